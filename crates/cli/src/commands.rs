@@ -1,0 +1,277 @@
+//! Subcommands: argument structs (the literal flags) and what each one does.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use swarmcast_core::metrics::{EpisodeMetrics, Summary};
+use swarmcast_core::scenario::{ScenarioError, BUILTIN_SCENARIOS};
+use swarmcast_core::sim::{EpisodeLog, Simulation};
+use swarmcast_io::{json::write_json, npz::write_episode_npz, plot};
+
+use crate::report::{episode_table, summary_markdown};
+use crate::select::{PlannerChoice, ScenarioSource, UsageError, PLANNERS};
+
+/// Communication-free multi-robot motion planning for quadrotors among moving obstacles.
+#[derive(Parser, Debug)]
+#[command(name = "swarmcast", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Runs the best available planner on a 6-robot asymmetric swap and writes its outputs.
+    Demo(DemoArgs),
+    /// Lists the built-in scenarios and planners.
+    Scenarios,
+    /// Runs one episode → DIR/episode.npz, DIR/metrics.json, DIR/trajectories.png.
+    Run(RunArgs),
+    /// Runs many episodes → DIR/summary.json, DIR/summary.md (Table I layout).
+    Evaluate(EvaluateArgs),
+    /// Measures simulation speed → DIR/bench.json.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+struct ScenarioArgs {
+    /// Robots for `random-goals` (default 10).
+    #[arg(long)]
+    robots: Option<usize>,
+    /// Obstacles for `random-goals` (default 10).
+    #[arg(long)]
+    obstacles: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+struct DemoArgs {
+    /// Output folder.
+    #[arg(long, default_value = "out/demo")]
+    out: PathBuf,
+    /// Instance of the asymmetric swap.
+    #[arg(long, default_value_t = 0)]
+    instance: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// Built-in scenario name or a scenario .toml file.
+    #[arg(long)]
+    scenario: String,
+    /// Planner name (see `swarmcast scenarios`).
+    #[arg(long)]
+    planner: String,
+    /// Instance index of a built-in scenario.
+    #[arg(long, default_value_t = 0)]
+    instance: u64,
+    /// Seed of the scenario generator and of the episode's randomness.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write an animated replay (replay.gif).
+    #[arg(long)]
+    gif: bool,
+    #[command(flatten)]
+    counts: ScenarioArgs,
+}
+
+#[derive(Args, Debug)]
+struct EvaluateArgs {
+    /// Scenario names or files (repeat the flag or give several).
+    #[arg(long, num_args = 1.., required = true)]
+    scenario: Vec<String>,
+    /// Planner names (repeat the flag or give several).
+    #[arg(long, num_args = 1.., required = true)]
+    planner: Vec<String>,
+    /// Instances per scenario.
+    #[arg(long, default_value_t = 50)]
+    instances: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    counts: ScenarioArgs,
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Simulated steps for the simulation-speed measurement.
+    #[arg(long, default_value_t = 20000)]
+    steps: usize,
+}
+
+/// Runs a parsed command line.
+pub fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Demo(a) => demo(a),
+        Command::Scenarios => {
+            println!("Built-in scenarios:");
+            for (name, about) in BUILTIN_SCENARIOS {
+                println!("  {name:<16} {about}");
+            }
+            println!("\nPlanners:");
+            for (name, about) in PLANNERS {
+                println!("  {name:<16} {about}");
+            }
+            Ok(())
+        }
+        Command::Run(a) => run(a),
+        Command::Evaluate(a) => evaluate(a),
+        Command::Bench(a) => crate::bench::bench(&a.out, a.steps),
+    }
+}
+
+/// Exit code of an error: 2 for bad input (scenario or usage), 1 otherwise.
+pub fn exit_code(err: &anyhow::Error) -> u8 {
+    let bad_input = err.chain().any(|e| {
+        e.downcast_ref::<ScenarioError>().is_some() || e.downcast_ref::<UsageError>().is_some()
+    });
+    if bad_input {
+        2
+    } else {
+        1
+    }
+}
+
+/// Episode seed of instance `k` under the user seed: distinct per instance, reproducible.
+fn episode_seed(seed: u64, k: u64) -> u64 {
+    swarmcast_core::rng::mix64(seed ^ swarmcast_core::rng::mix64(k))
+}
+
+/// Writes the three outputs of one episode into `out`.
+fn write_episode_outputs(
+    out: &Path,
+    log: &EpisodeLog,
+    metrics: &EpisodeMetrics,
+    world: &swarmcast_core::world::WorldBox,
+    gif: bool,
+) -> Result<()> {
+    write_episode_npz(&out.join("episode.npz"), log)?;
+    write_json(&out.join("metrics.json"), metrics)?;
+    plot::write_trajectory_png(&out.join("trajectories.png"), log, world)?;
+    if gif {
+        plot::write_replay_gif(&out.join("replay.gif"), log, world, 4)?;
+    }
+    Ok(())
+}
+
+fn run(a: RunArgs) -> Result<()> {
+    let source = ScenarioSource::resolve(&a.scenario, a.counts.robots, a.counts.obstacles)?;
+    let planner = PlannerChoice::parse(&a.planner)?;
+    let scenario = source.instance(a.instance, a.seed);
+    let mut team = planner.build(&scenario, true);
+    let log = Simulation::new(&scenario, episode_seed(a.seed, a.instance)).run(team.as_mut());
+    let metrics = EpisodeMetrics::from_log(&log);
+    write_episode_outputs(&a.out, &log, &metrics, &scenario.world, a.gif)?;
+    print!("{}", episode_table(&metrics));
+    println!(
+        "wrote {}/{{episode.npz, metrics.json, trajectories.png{}}}",
+        a.out.display(),
+        if a.gif { ", replay.gif" } else { "" }
+    );
+    Ok(())
+}
+
+fn demo(a: DemoArgs) -> Result<()> {
+    let source = ScenarioSource::resolve("asymmetric-swap", None, None)?;
+    // The best planner available so far.
+    let planner = PlannerChoice::GoToGoal;
+    let scenario = source.instance(a.instance, a.seed);
+    println!(
+        "demo: 6-robot asymmetric swap (instance {}, seed {}) with the `{}` planner",
+        a.instance,
+        a.seed,
+        planner.name()
+    );
+    let mut team = planner.build(&scenario, true);
+    let log = Simulation::new(&scenario, episode_seed(a.seed, a.instance)).run(team.as_mut());
+    let metrics = EpisodeMetrics::from_log(&log);
+    write_episode_outputs(&a.out, &log, &metrics, &scenario.world, true)?;
+    print!("{}", episode_table(&metrics));
+    println!(
+        "wrote {0}/episode.npz, {0}/metrics.json, {0}/trajectories.png and {0}/replay.gif",
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn evaluate(a: EvaluateArgs) -> Result<()> {
+    let sources = a
+        .scenario
+        .iter()
+        .map(|s| ScenarioSource::resolve(s, a.counts.robots, a.counts.obstacles))
+        .collect::<Result<Vec<_>, _>>()?;
+    let planners = a
+        .planner
+        .iter()
+        .map(|p| PlannerChoice::parse(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    if a.instances == 0 {
+        return Err(UsageError("--instances: must be at least 1".into()).into());
+    }
+    let jobs: Vec<(usize, usize, u64)> = (0..sources.len())
+        .flat_map(|s| {
+            (0..planners.len()).flat_map(move |p| (0..a.instances).map(move |k| (s, p, k)))
+        })
+        .collect();
+    let bar = ProgressBar::new(jobs.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} episodes  {elapsed} elapsed, ETA {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix("evaluate");
+    let done = AtomicUsize::new(0);
+    let metrics: Vec<(usize, usize, EpisodeMetrics)> = jobs
+        .par_iter()
+        .map(|&(s, p, k)| {
+            let scenario = sources[s].instance(k, a.seed);
+            // Episodes already run in parallel: robots plan sequentially inside each.
+            let mut team = planners[p].build(&scenario, false);
+            let log = Simulation::new(&scenario, episode_seed(a.seed, k)).run(team.as_mut());
+            done.fetch_add(1, Ordering::Relaxed);
+            bar.inc(1);
+            (s, p, EpisodeMetrics::from_log(&log))
+        })
+        .collect();
+    bar.finish();
+    let mut summaries = Vec::new();
+    for (s, source) in sources.iter().enumerate() {
+        for (p, planner) in planners.iter().enumerate() {
+            let episodes: Vec<EpisodeMetrics> = metrics
+                .iter()
+                .filter(|(ms, mp, _)| *ms == s && *mp == p)
+                .map(|(_, _, m)| m.clone())
+                .collect();
+            summaries.push(Summary::of(&source.label(), planner.name(), &episodes));
+        }
+    }
+    let episodes: Vec<&EpisodeMetrics> = metrics.iter().map(|(_, _, m)| m).collect();
+    write_json(&a.out.join("episodes.json"), &episodes)?;
+    write_json(&a.out.join("summary.json"), &summaries)?;
+    let table = summary_markdown(&summaries);
+    swarmcast_io::atomic::write_bytes_atomic(&a.out.join("summary.md"), table.as_bytes())
+        .with_context(|| "writing summary.md")?;
+    print!("{table}");
+    println!(
+        "wrote {0}/summary.json, {0}/summary.md, {0}/episodes.json",
+        a.out.display()
+    );
+    Ok(())
+}

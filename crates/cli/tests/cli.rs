@@ -1,0 +1,189 @@
+//! End-to-end tests of the `swarmcast` binary in a temporary folder.
+
+use std::path::Path;
+use std::process::Command;
+
+fn swarmcast(args: &[&str], dir: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("binary runs")
+}
+
+const PAIR: &str = r#"
+name = "pair"
+time_limit_s = 12.0
+[[robots]]
+start_m = [-2.0, 0.0, 1.2]
+goal_m = [2.0, 0.0, 1.2]
+[[robots]]
+start_m = [-2.0, 2.0, 1.2]
+goal_m = [2.0, 2.0, 1.2]
+"#;
+
+#[test]
+fn run_writes_the_three_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("pair.toml"), PAIR).unwrap();
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "pair.toml",
+            "--planner",
+            "go-to-goal",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in ["episode.npz", "metrics.json", "trajectories.png"] {
+        let meta = std::fs::metadata(dir.path().join("ep").join(f)).unwrap();
+        assert!(meta.len() > 100, "{f} too small");
+    }
+    let metrics: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("ep/metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(metrics["collision"], false);
+    assert_eq!(metrics["robots"][0]["reached"], true);
+    // No temporary files are left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path().join("ep"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".swarmcast-"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn bad_scenario_file_exits_2_naming_file_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = PAIR.replace("goal_m = [2.0, 2.0, 1.2]", "goal_m = [2.0, 2.0, 9.0]");
+    std::fs::write(dir.path().join("bad.toml"), bad).unwrap();
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "bad.toml",
+            "--planner",
+            "go-to-goal",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("robots[1].goal_m"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    assert!(!dir.path().join("ep").exists(), "no output for bad input");
+
+    let typo = PAIR.replace("time_limit_s", "time_limit");
+    std::fs::write(dir.path().join("typo.toml"), typo).unwrap();
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "typo.toml",
+            "--planner",
+            "go-to-goal",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("time_limit"));
+
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "pair-swap",
+            "--planner",
+            "go-to-goal",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "symmetric-swap",
+            "--planner",
+            "magic",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--planner"));
+}
+
+#[test]
+fn evaluate_writes_summary_with_the_contract_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = swarmcast(
+        &[
+            "evaluate",
+            "--scenario",
+            "symmetric-swap",
+            "random-moving",
+            "--planner",
+            "go-to-goal",
+            "--instances",
+            "3",
+            "--out",
+            "ev",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("ev/summary.json")).unwrap())
+            .unwrap();
+    let rows = summary.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for row in rows {
+        for key in [
+            "scenario",
+            "planner",
+            "instances",
+            "collision_instances",
+            "timeouts",
+            "solver_failures",
+            "length_m",
+            "duration_s",
+            "speed_mps",
+            "min_separation_m",
+            "step_time_ms",
+        ] {
+            assert!(row.get(key).is_some(), "missing {key}");
+        }
+        assert_eq!(row["instances"], 3);
+    }
+    // Symmetric swap without avoidance: every instance collides at the centre.
+    assert_eq!(rows[0]["collision_instances"], 3);
+    let md = std::fs::read_to_string(dir.path().join("ev/summary.md")).unwrap();
+    assert!(
+        md.contains("| symmetric-swap | go-to-goal | 3 | 3 |"),
+        "{md}"
+    );
+}

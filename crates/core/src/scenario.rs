@@ -1,0 +1,710 @@
+//! Scenarios: a typed TOML format and the built-in generators of the paper's evaluations.
+//!
+//! # File format
+//! Every length is in metres, every speed in m/s, every time in seconds. Unknown fields are rejected.
+//! ```toml
+//! name = "two-robot-swap"
+//! dt_s = 0.05              # optional, default 0.05
+//! time_limit_s = 20.0      # optional, default 30
+//! robot_radius_m = 0.4     # optional, default 0.4
+//! goal_tolerance_m = 0.1   # optional, default 0.1: "reached" means within this distance
+//! goal_mode = "fixed"      # or "redraw-on-reach" (a robot gets a new random goal when it reaches one)
+//!
+//! [world]                  # optional, default x, y ∈ [−5, 5], z ∈ [0, 3]
+//! min_m = [-5.0, -5.0, 0.0]
+//! max_m = [5.0, 5.0, 3.0]
+//!
+//! [[robots]]
+//! start_m = [-2.0, 0.0, 1.2]
+//! goal_m = [2.0, 0.0, 1.2]
+//!
+//! [[obstacles]]
+//! position_m = [0.0, 3.0, 0.9]
+//! velocity_mps = [0.0, -1.0, 0.0]
+//! semi_axes_m = [0.4, 0.4, 0.9]          # optional, default (0.4, 0.4, 0.9)
+//! motion = { type = "constant-velocity", noise_std_mps = 0.05 }   # or { type = "static" }
+//! ```
+
+use std::path::Path;
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::rng;
+use crate::world::{
+    distance, obstacle_omega_distance, ObstacleMotion, Vec3, WorldBox,
+    DEFAULT_OBSTACLE_SEMI_AXES_M, DEFAULT_ROBOT_RADIUS_M,
+};
+
+/// What happens when a robot reaches its goal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GoalMode {
+    /// The goal stays; the episode ends when every robot has reached its goal (or at the time limit).
+    #[default]
+    Fixed,
+    /// A robot that reaches its goal gets a new random goal, collision-free with the other robots'
+    /// goals and with the obstacles; the episode runs to the time limit (the demonstration world).
+    RedrawOnReach,
+}
+
+/// One robot: where it starts and where it must go.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// Start position (m); the robot starts hovering (zero velocity and attitude).
+    pub start_m: Vec3,
+    /// Goal position (m).
+    pub goal_m: Vec3,
+}
+
+/// One obstacle at time 0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Centre at time 0 (m).
+    pub position_m: Vec3,
+    /// Nominal velocity (m/s).
+    #[serde(default)]
+    pub velocity_mps: Vec3,
+    /// Semi-axes (a, b, c) of the upright ellipsoid (m).
+    #[serde(default = "default_semi_axes")]
+    pub semi_axes_m: Vec3,
+    /// Motion model.
+    #[serde(default = "ObstacleMotion::walking")]
+    pub motion: ObstacleMotion,
+}
+
+fn default_semi_axes() -> Vec3 {
+    DEFAULT_OBSTACLE_SEMI_AXES_M
+}
+fn default_dt() -> f64 {
+    0.05
+}
+fn default_time_limit() -> f64 {
+    30.0
+}
+fn default_radius() -> f64 {
+    DEFAULT_ROBOT_RADIUS_M
+}
+fn default_tolerance() -> f64 {
+    0.1
+}
+
+/// A complete scenario: world, robots, obstacles and timing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Human-readable name.
+    pub name: String,
+    /// Sampling time (s).
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// Episode time limit (s).
+    #[serde(default = "default_time_limit")]
+    pub time_limit_s: f64,
+    /// Robot sphere radius (m).
+    #[serde(default = "default_radius")]
+    pub robot_radius_m: f64,
+    /// A robot has reached its goal when its centre is within this distance of it (m).
+    #[serde(default = "default_tolerance")]
+    pub goal_tolerance_m: f64,
+    /// Fixed goals or re-drawn goals.
+    #[serde(default)]
+    pub goal_mode: GoalMode,
+    /// World box.
+    #[serde(default)]
+    pub world: WorldBox,
+    /// Robots, in id order.
+    pub robots: Vec<RobotSpec>,
+    /// Obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+}
+
+/// Why a scenario could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        /// File path.
+        file: String,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or does not match the schema.
+    #[error("{file}: {message}")]
+    Parse {
+        /// File path.
+        file: String,
+        /// One-line reason, with the line and the offending field.
+        message: String,
+    },
+    /// A field holds a value that cannot be used.
+    #[error("{file}: field `{field}`: {reason}")]
+    Invalid {
+        /// File path (or generator name).
+        file: String,
+        /// Dotted path of the field, e.g. `robots[2].start_m`.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// Unknown built-in scenario name.
+    #[error(
+        "unknown scenario `{0}` (run `swarmcast scenarios` for the list, or pass a .toml file)"
+    )]
+    UnknownName(String),
+}
+
+impl Scenario {
+    /// Parses and validates a scenario from TOML text; `file` names the source in errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ScenarioError> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| {
+                    format!(
+                        "line {}: ",
+                        text[..s.start.min(text.len())].lines().count().max(1)
+                    )
+                })
+                .unwrap_or_default();
+            ScenarioError::Parse {
+                file: file.to_string(),
+                message: format!("{line}{}", e.message().trim().replace('\n', " ")),
+            }
+        })?;
+        scenario.validate(file)?;
+        Ok(scenario)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    pub fn from_toml_file(path: &Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &file)
+    }
+
+    /// Serialises to TOML (the inverse of [`Scenario::from_toml_str`]).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string_pretty(self).expect("scenario serialises")
+    }
+
+    /// Number of simulation steps in the time limit.
+    pub fn max_steps(&self) -> usize {
+        (self.time_limit_s / self.dt_s).round() as usize
+    }
+
+    /// Checks every field: positive times and sizes, starts and goals inside the world with the robot
+    /// sphere, no two starts (or goals) closer than 2r, no start inside an obstacle.
+    pub fn validate(&self, file: &str) -> Result<(), ScenarioError> {
+        let bad = |field: String, reason: String| ScenarioError::Invalid {
+            file: file.to_string(),
+            field,
+            reason,
+        };
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(
+                    name.to_string(),
+                    format!("must be a positive number, got {v}"),
+                ))
+            }
+        };
+        positive("dt_s", self.dt_s)?;
+        positive("time_limit_s", self.time_limit_s)?;
+        positive("robot_radius_m", self.robot_radius_m)?;
+        positive("goal_tolerance_m", self.goal_tolerance_m)?;
+        if self.time_limit_s < self.dt_s {
+            return Err(bad(
+                "time_limit_s".into(),
+                "shorter than one step dt_s".into(),
+            ));
+        }
+        for i in 0..3 {
+            let (lo, hi) = (self.world.min_m[i], self.world.max_m[i]);
+            if !(lo.is_finite() && hi.is_finite() && hi - lo > 2.0 * self.robot_radius_m) {
+                return Err(bad(
+                    format!("world.max_m[{i}]"),
+                    format!("world extent [{lo}, {hi}] must be finite and wider than a robot"),
+                ));
+            }
+        }
+        if self.robots.is_empty() {
+            return Err(bad("robots".into(), "at least one robot is needed".into()));
+        }
+        let r = self.robot_radius_m;
+        for (kind, pick) in [("start_m", 0usize), ("goal_m", 1)] {
+            let pos = |s: &RobotSpec| if pick == 0 { s.start_m } else { s.goal_m };
+            for (i, spec) in self.robots.iter().enumerate() {
+                let p = pos(spec);
+                let field = format!("robots[{i}].{kind}");
+                if !p.iter().all(|v| v.is_finite()) {
+                    return Err(bad(field, "not a finite position".into()));
+                }
+                if !self.world.contains_sphere(&p, r) {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "{p:?} puts the robot sphere (r = {r} m) outside the world {:?}–{:?}",
+                            self.world.min_m, self.world.max_m
+                        ),
+                    ));
+                }
+                for (j, other) in self.robots.iter().enumerate().take(i) {
+                    let d = distance(&p, &pos(other));
+                    if d < 2.0 * r {
+                        return Err(bad(
+                            field,
+                            format!(
+                                "{d:.3} m from robots[{j}].{kind}, closer than 2r = {} m",
+                                2.0 * r
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        for (o, obs) in self.obstacles.iter().enumerate() {
+            if !obs.semi_axes_m.iter().all(|a| a.is_finite() && *a > 0.0) {
+                return Err(bad(
+                    format!("obstacles[{o}].semi_axes_m"),
+                    "semi-axes must be positive".into(),
+                ));
+            }
+            if !self.world.contains(&obs.position_m) {
+                return Err(bad(
+                    format!("obstacles[{o}].position_m"),
+                    format!("{:?} is outside the world", obs.position_m),
+                ));
+            }
+            if !obs.velocity_mps.iter().all(|v| v.is_finite()) {
+                return Err(bad(
+                    format!("obstacles[{o}].velocity_mps"),
+                    "not finite".into(),
+                ));
+            }
+            if let ObstacleMotion::ConstantVelocity {
+                noise_std_mps,
+                min_speed_mps,
+                max_speed_mps,
+            } = obs.motion
+            {
+                if !(noise_std_mps >= 0.0 && min_speed_mps >= 0.0 && max_speed_mps >= min_speed_mps)
+                {
+                    return Err(bad(
+                        format!("obstacles[{o}].motion"),
+                        "need noise_std_mps ≥ 0 and 0 ≤ min_speed_mps ≤ max_speed_mps".into(),
+                    ));
+                }
+            }
+            for (i, spec) in self.robots.iter().enumerate() {
+                if obstacle_omega_distance(&spec.start_m, &obs.position_m, &obs.semi_axes_m, r)
+                    < 1.0
+                {
+                    return Err(bad(
+                        format!("robots[{i}].start_m"),
+                        format!("starts inside obstacles[{o}] (enlarged by the robot radius)"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The built-in scenario families.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Generator {
+    /// 6 robots on a regular horizontal hexagon swap to the opposite vertex.
+    SymmetricSwap,
+    /// 6 robots on an irregular horizontal hexagon swap to the opposite vertex.
+    AsymmetricSwap,
+    /// 6 robots at random starts, in 3 pairs that swap positions.
+    PairwiseSwap,
+    /// 6 robots from random starts to random goals.
+    RandomMoving,
+    /// `robots` robots and `obstacles` moving obstacles; goals re-drawn on reach.
+    RandomGoals {
+        /// Number of robots.
+        robots: usize,
+        /// Number of moving obstacles.
+        obstacles: usize,
+    },
+}
+
+/// Names and one-line descriptions of the built-in scenarios.
+pub const BUILTIN_SCENARIOS: [(&str, &str); 5] = [
+    (
+        "symmetric-swap",
+        "6 robots on a regular hexagon (radius 2.75–4.25 m, any rotation, height 1.0–2.0 m) swap to the opposite vertex",
+    ),
+    (
+        "asymmetric-swap",
+        "as symmetric-swap on an irregular hexagon (vertex angle ±15°, radius ×0.8–1.2) — harder",
+    ),
+    (
+        "pairwise-swap",
+        "6 robots at random starts (≥ 1.2 m apart) in 3 pairs that swap positions",
+    ),
+    ("random-moving", "6 robots from random starts to random goals"),
+    (
+        "random-goals",
+        "n robots (default 10) and m moving obstacles (default 10); each goal is re-drawn when reached",
+    ),
+];
+
+/// Region where random starts and goals are drawn: x, y ∈ [−4, 4] m, z ∈ [0.8, 2.2] m.
+const RANDOM_XY_M: f64 = 4.0;
+const RANDOM_Z_M: (f64, f64) = (0.8, 2.2);
+/// Minimum distance between random starts (and between random goals) (m): 2r plus a margin.
+const RANDOM_MIN_SEPARATION_M: f64 = 1.2;
+
+impl Generator {
+    /// Looks up a built-in name (see [`BUILTIN_SCENARIOS`]).
+    pub fn from_name(name: &str) -> Result<Self, ScenarioError> {
+        Ok(match name {
+            "symmetric-swap" => Self::SymmetricSwap,
+            "asymmetric-swap" => Self::AsymmetricSwap,
+            "pairwise-swap" => Self::PairwiseSwap,
+            "random-moving" => Self::RandomMoving,
+            "random-goals" => Self::RandomGoals {
+                robots: 10,
+                obstacles: 10,
+            },
+            other => return Err(ScenarioError::UnknownName(other.to_string())),
+        })
+    }
+
+    /// The built-in name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::SymmetricSwap => "symmetric-swap",
+            Self::AsymmetricSwap => "asymmetric-swap",
+            Self::PairwiseSwap => "pairwise-swap",
+            Self::RandomMoving => "random-moving",
+            Self::RandomGoals { .. } => "random-goals",
+        }
+    }
+
+    /// Instance `instance` of this family under `seed`: always the same scenario for the same pair.
+    pub fn generate(&self, instance: u64, seed: u64) -> Scenario {
+        let mut rng = rng::stream(seed, self.name(), instance);
+        let base = Scenario {
+            name: format!("{}#{instance}", self.name()),
+            dt_s: default_dt(),
+            time_limit_s: default_time_limit(),
+            robot_radius_m: default_radius(),
+            goal_tolerance_m: default_tolerance(),
+            goal_mode: GoalMode::Fixed,
+            world: WorldBox::default(),
+            robots: Vec::new(),
+            obstacles: Vec::new(),
+        };
+        let scenario = match *self {
+            Self::SymmetricSwap => Scenario {
+                robots: hexagon_swap(&mut rng, false),
+                ..base
+            },
+            Self::AsymmetricSwap => Scenario {
+                robots: hexagon_swap(&mut rng, true),
+                ..base
+            },
+            Self::PairwiseSwap => {
+                let starts = random_points(&mut rng, 6, &[]);
+                let robots = (0..6)
+                    .map(|i| RobotSpec {
+                        start_m: starts[i],
+                        goal_m: starts[i ^ 1],
+                    })
+                    .collect();
+                Scenario { robots, ..base }
+            }
+            Self::RandomMoving => {
+                let starts = random_points(&mut rng, 6, &[]);
+                let goals = random_points(&mut rng, 6, &[]);
+                let robots = starts
+                    .into_iter()
+                    .zip(goals)
+                    .map(|(start_m, goal_m)| RobotSpec { start_m, goal_m })
+                    .collect();
+                Scenario { robots, ..base }
+            }
+            Self::RandomGoals { robots, obstacles } => {
+                let world = base.world;
+                let obstacle_specs: Vec<ObstacleSpec> = (0..obstacles)
+                    .map(|_| random_walker(&mut rng, &world))
+                    .collect();
+                let keep_out: Vec<(Vec3, Vec3)> = obstacle_specs
+                    .iter()
+                    .map(|o| (o.position_m, o.semi_axes_m))
+                    .collect();
+                let starts = random_points(&mut rng, robots, &keep_out);
+                let goals = random_points(&mut rng, robots, &keep_out);
+                let robots = starts
+                    .into_iter()
+                    .zip(goals)
+                    .map(|(start_m, goal_m)| RobotSpec { start_m, goal_m })
+                    .collect();
+                Scenario {
+                    goal_mode: GoalMode::RedrawOnReach,
+                    time_limit_s: 60.0,
+                    robots,
+                    obstacles: obstacle_specs,
+                    ..base
+                }
+            }
+        };
+        debug_assert!(scenario.validate(self.name()).is_ok());
+        scenario
+    }
+}
+
+/// Six robots on a horizontal hexagon; robot k's goal is vertex k + 3.
+///
+/// Radius R ~ U[2.75, 4.25] m (straight-line lengths 2R ∈ [5.5, 8.5] m, the paper's Table I range),
+/// rotation ~ U[0, 60°), height ~ U[1.0, 2.0] m. Irregular: each vertex's angle moves by U[−15°, 15°]
+/// and its radius is scaled by U[0.8, 1.2], capped at 4.4 m so the robot stays in the world.
+fn hexagon_swap<R: Rng>(rng: &mut R, irregular: bool) -> Vec<RobotSpec> {
+    let radius: f64 = rng.gen_range(2.75..4.25);
+    let rotation: f64 = rng.gen_range(0.0..std::f64::consts::FRAC_PI_3);
+    let height: f64 = rng.gen_range(1.0..2.0);
+    let vertices: Vec<Vec3> = (0..6)
+        .map(|k| {
+            let (mut angle, mut r) = (rotation + k as f64 * std::f64::consts::FRAC_PI_3, radius);
+            if irregular {
+                angle += rng.gen_range(-15f64..15.0).to_radians();
+                r = (r * rng.gen_range(0.8..1.2)).min(4.4);
+            }
+            [r * angle.cos(), r * angle.sin(), height]
+        })
+        .collect();
+    (0..6)
+        .map(|k| RobotSpec {
+            start_m: vertices[k],
+            goal_m: vertices[(k + 3) % 6],
+        })
+        .collect()
+}
+
+/// `n` random points in the random region, pairwise ≥ 1.2 m apart and outside every `(centre,
+/// semi_axes)` obstacle enlarged by the robot radius (Ω-distance ≥ 1.2).
+pub fn random_points<R: Rng>(rng: &mut R, n: usize, obstacles: &[(Vec3, Vec3)]) -> Vec<Vec3> {
+    let mut points: Vec<Vec3> = Vec::with_capacity(n);
+    let mut separation = RANDOM_MIN_SEPARATION_M;
+    let mut tries = 0usize;
+    while points.len() < n {
+        let p = [
+            rng.gen_range(-RANDOM_XY_M..RANDOM_XY_M),
+            rng.gen_range(-RANDOM_XY_M..RANDOM_XY_M),
+            rng.gen_range(RANDOM_Z_M.0..RANDOM_Z_M.1),
+        ];
+        let clear_of_points = points.iter().all(|q| distance(&p, q) >= separation);
+        let clear_of_obstacles = obstacles
+            .iter()
+            .all(|(c, axes)| obstacle_omega_distance(&p, c, axes, DEFAULT_ROBOT_RADIUS_M) >= 1.2);
+        if clear_of_points && clear_of_obstacles {
+            points.push(p);
+        }
+        tries += 1;
+        // Crowded teams (e.g. 20 robots): relax the margin, never below 2r + 0.05 m.
+        if tries % 5000 == 0 {
+            separation = (separation - 0.05).max(2.0 * DEFAULT_ROBOT_RADIUS_M + 0.05);
+        }
+    }
+    points
+}
+
+/// A walking obstacle at a random place, heading in a random horizontal direction.
+fn random_walker<R: Rng>(rng: &mut R, world: &WorldBox) -> ObstacleSpec {
+    let speed: f64 = rng.gen_range(0.5..=1.2);
+    let heading: f64 = rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
+    let margin = 0.5;
+    ObstacleSpec {
+        position_m: [
+            rng.gen_range(world.min_m[0] + margin..world.max_m[0] - margin),
+            rng.gen_range(world.min_m[1] + margin..world.max_m[1] - margin),
+            DEFAULT_OBSTACLE_SEMI_AXES_M[2],
+        ],
+        velocity_mps: [speed * heading.cos(), speed * heading.sin(), 0.0],
+        semi_axes_m: DEFAULT_OBSTACLE_SEMI_AXES_M,
+        motion: ObstacleMotion::walking(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "two"
+time_limit_s = 10.0
+[[robots]]
+start_m = [-2.0, 0.0, 1.2]
+goal_m = [2.0, 0.0, 1.2]
+[[robots]]
+start_m = [2.0, 1.0, 1.2]
+goal_m = [-2.0, 1.0, 1.2]
+[[obstacles]]
+position_m = [0.0, 3.0, 0.9]
+velocity_mps = [0.0, -1.0, 0.0]
+motion = { type = "static" }
+"#;
+
+    #[test]
+    fn parses_a_good_file_with_defaults() {
+        let s = Scenario::from_toml_str(GOOD, "good.toml").unwrap();
+        assert_eq!(s.robots.len(), 2);
+        assert_eq!(s.dt_s, 0.05);
+        assert_eq!(s.robot_radius_m, 0.4);
+        assert_eq!(s.obstacles[0].semi_axes_m, [0.4, 0.4, 0.9]);
+        assert_eq!(s.obstacles[0].motion, ObstacleMotion::Static);
+        assert_eq!(s.max_steps(), 200);
+        // Round trip.
+        let again = Scenario::from_toml_str(&s.to_toml_string(), "again.toml").unwrap();
+        assert_eq!(again, s);
+    }
+
+    #[test]
+    fn unknown_field_is_named() {
+        let text = GOOD.replace(
+            "goal_m = [2.0, 0.0, 1.2]",
+            "goal_m = [2.0, 0.0, 1.2]\nspeed = 3",
+        );
+        let err = Scenario::from_toml_str(&text, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.starts_with("bad.toml: "), "{err}");
+        assert!(err.contains("speed"), "{err}");
+        assert!(!err.contains('\n'), "one line: {err}");
+    }
+
+    #[test]
+    fn missing_field_is_named() {
+        let text = GOOD.replace("goal_m = [2.0, 0.0, 1.2]\n", "");
+        let err = Scenario::from_toml_str(&text, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("goal_m"), "{err}");
+    }
+
+    #[test]
+    fn start_outside_world_is_named() {
+        let text = GOOD.replace("start_m = [2.0, 1.0, 1.2]", "start_m = [4.8, 1.0, 1.2]");
+        let err = Scenario::from_toml_str(&text, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("robots[1].start_m"), "{err}");
+        assert!(err.contains("outside the world"), "{err}");
+    }
+
+    #[test]
+    fn colliding_goals_are_named() {
+        let text = GOOD.replace("goal_m = [-2.0, 1.0, 1.2]", "goal_m = [2.0, 0.5, 1.2]");
+        let err = Scenario::from_toml_str(&text, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("robots[1].goal_m"), "{err}");
+    }
+
+    #[test]
+    fn start_inside_obstacle_is_named() {
+        let text = GOOD.replace(
+            "position_m = [0.0, 3.0, 0.9]",
+            "position_m = [2.0, 1.3, 0.9]",
+        );
+        let err = Scenario::from_toml_str(&text, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("robots[1].start_m") && err.contains("obstacles[0]"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn wrong_type_is_named() {
+        let text = GOOD.replace("time_limit_s = 10.0", "time_limit_s = \"ten\"");
+        let err = Scenario::from_toml_str(&text, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("line 3"), "{err}");
+        let text = GOOD.replace("time_limit_s = 10.0", "time_limit_s = -1.0");
+        let err = Scenario::from_toml_str(&text, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("time_limit_s"), "{err}");
+    }
+
+    fn all_generators() -> Vec<Generator> {
+        vec![
+            Generator::SymmetricSwap,
+            Generator::AsymmetricSwap,
+            Generator::PairwiseSwap,
+            Generator::RandomMoving,
+            Generator::RandomGoals {
+                robots: 10,
+                obstacles: 10,
+            },
+            Generator::RandomGoals {
+                robots: 20,
+                obstacles: 10,
+            },
+        ]
+    }
+
+    #[test]
+    fn generators_are_reproducible_and_valid() {
+        for g in all_generators() {
+            for k in 0..25 {
+                let a = g.generate(k, 42);
+                let b = g.generate(k, 42);
+                assert_eq!(a, b, "{} #{k} not reproducible", g.name());
+                a.validate(g.name()).unwrap_or_else(|e| panic!("{e}"));
+            }
+            assert_ne!(g.generate(0, 42), g.generate(1, 42));
+            assert_ne!(g.generate(0, 42), g.generate(0, 43));
+        }
+    }
+
+    #[test]
+    fn swap_shapes() {
+        for k in 0..20 {
+            let s = Generator::SymmetricSwap.generate(k, 1);
+            let z = s.robots[0].start_m[2];
+            let r0 = (s.robots[0].start_m[0].powi(2) + s.robots[0].start_m[1].powi(2)).sqrt();
+            for (i, robot) in s.robots.iter().enumerate() {
+                // Opposite vertex = antipode on a regular hexagon; same height everywhere.
+                assert!((robot.goal_m[0] + robot.start_m[0]).abs() < 1e-12);
+                assert!((robot.goal_m[1] + robot.start_m[1]).abs() < 1e-12);
+                assert_eq!(robot.start_m[2], z);
+                let r = (robot.start_m[0].powi(2) + robot.start_m[1].powi(2)).sqrt();
+                assert!((r - r0).abs() < 1e-9, "robot {i}");
+                let len = distance(&robot.start_m, &robot.goal_m);
+                assert!((5.5..=8.5).contains(&len), "length {len}");
+            }
+            let a = Generator::AsymmetricSwap.generate(k, 1);
+            let lengths: Vec<f64> = a
+                .robots
+                .iter()
+                .map(|r| distance(&r.start_m, &r.goal_m))
+                .collect();
+            let spread = lengths.iter().cloned().fold(0.0, f64::max)
+                - lengths.iter().cloned().fold(f64::MAX, f64::min);
+            assert!(
+                spread > 1e-3,
+                "irregular hexagon should have unequal lengths"
+            );
+            let p = Generator::PairwiseSwap.generate(k, 1);
+            assert_eq!(p.robots[0].goal_m, p.robots[1].start_m);
+            assert_eq!(p.robots[5].goal_m, p.robots[4].start_m);
+        }
+    }
+}

@@ -1,0 +1,558 @@
+//! The simulation loop, generic over planners, with the information boundary in the types.
+//!
+//! # Step order
+//! Every step of [`Simulation::step`] runs, in this order:
+//! 1. **observe** — a [`TeamView`] of the true state at time t is built: every robot's state and
+//!    goal, every obstacle's position, velocity and size, and the plans the robots published at the
+//!    previous step;
+//! 2. **plan** — the [`TeamPlanner`] fills one [`RobotCommand`] per robot;
+//! 3. **apply controls** — each command is clamped to the input box; a non-finite command is
+//!    replaced by zero input (level attitude, zero climb: the robot brakes through drag) and counted
+//!    as a solver failure;
+//! 4. **integrate** — robots advance by one model step Δt, obstacles by Δt (with their velocity
+//!    noise and respawn);
+//! 5. **check collisions** — robot–robot (‖p_i − p_j‖ < 2r) and robot–obstacle (‖p − p_o‖_Ω < 1)
+//!    at time t + Δt;
+//! 6. **record** — the new frame and this step's commands go into the [`EpisodeLog`]; goals reached
+//!    are noted (and re-drawn in [`GoalMode::RedrawOnReach`]).
+//!
+//! # Information boundary
+//! A [`TeamPlanner`] sees the whole [`TeamView`], including other robots' plans: only planners that
+//! are allowed to communicate (the centralized sequential planner) implement it directly. A
+//! decentralized robot implements [`RobotPlanner`], whose only input is an [`Observation`]: the
+//! current positions and velocities of every robot and obstacle plus its own state and goal. There
+//! is no way to reach another robot's plan from an `Observation`, and [`Decentralized`] — the only
+//! bridge from `RobotPlanner` to `TeamPlanner` — never passes one.
+
+use std::time::Instant;
+
+use rand::Rng;
+use rayon::prelude::*;
+
+use crate::model::{hover_state, Bebop, Control, State};
+use crate::rng::{self, ChaCha8Rng};
+use crate::scenario::{random_points, GoalMode, Scenario};
+use crate::world::{
+    distance, obstacle_omega_distance, ObstacleMotion, ObstacleState, Vec3, WorldBox,
+};
+
+/// Position and velocity of one agent as an observer measures them.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AgentObservation {
+    /// Position (m).
+    pub position: Vec3,
+    /// Velocity (m/s).
+    pub velocity: Vec3,
+}
+
+/// What an observer measures of one obstacle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObstacleObservation {
+    /// Centre (m).
+    pub position: Vec3,
+    /// Velocity (m/s).
+    pub velocity: Vec3,
+    /// Semi-axes of the upright ellipsoid (m).
+    pub semi_axes: Vec3,
+}
+
+/// Everything one robot can observe at one instant: no other robot's plan, by construction.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a> {
+    /// Index of the observing robot.
+    pub ego: usize,
+    /// Step index (t = step·Δt).
+    pub step: usize,
+    /// Sampling time Δt (s).
+    pub dt_s: f64,
+    /// Robot radius (m).
+    pub robot_radius_m: f64,
+    /// World box.
+    pub world: &'a WorldBox,
+    /// The observer's own full state (it knows its attitude).
+    pub ego_state: &'a State,
+    /// The observer's own goal (m).
+    pub ego_goal: Vec3,
+    /// Positions and velocities of all robots, the observer included (at index `ego`).
+    pub robots: &'a [AgentObservation],
+    /// All obstacles.
+    pub obstacles: &'a [ObstacleObservation],
+}
+
+/// What a planner outputs for one robot at one step.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RobotCommand {
+    /// Control to apply: `[roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)]`.
+    pub control: Control,
+    /// Planned positions for stages 1…N (m); empty for planners without a horizon.
+    pub plan: Vec<Vec3>,
+    /// True when the planner's solver failed and its fallback was used.
+    pub solver_failed: bool,
+    /// Wall-clock time spent planning for this robot at this step (s).
+    pub planning_time_s: f64,
+}
+
+/// The full team state at one instant: what a communicating planner may use.
+#[derive(Clone, Copy, Debug)]
+pub struct TeamView<'a> {
+    /// Step index.
+    pub step: usize,
+    /// Sampling time Δt (s).
+    pub dt_s: f64,
+    /// Robot radius (m).
+    pub robot_radius_m: f64,
+    /// World box.
+    pub world: &'a WorldBox,
+    /// True states of all robots.
+    pub states: &'a [State],
+    /// Current goals of all robots (m).
+    pub goals: &'a [Vec3],
+    /// Positions and velocities of all robots.
+    pub robots: &'a [AgentObservation],
+    /// All obstacles.
+    pub obstacles: &'a [ObstacleObservation],
+    /// The commands (and plans) every robot published at the previous step; empty at step 0.
+    pub published: &'a [RobotCommand],
+}
+
+impl<'a> TeamView<'a> {
+    /// The observation robot `ego` is allowed to use (no plans).
+    pub fn observation(&self, ego: usize) -> Observation<'a> {
+        Observation {
+            ego,
+            step: self.step,
+            dt_s: self.dt_s,
+            robot_radius_m: self.robot_radius_m,
+            world: self.world,
+            ego_state: &self.states[ego],
+            ego_goal: self.goals[ego],
+            robots: self.robots,
+            obstacles: self.obstacles,
+        }
+    }
+}
+
+/// A planner for one robot that sees only its own [`Observation`]s (decentralized, no communication).
+/// It may keep its own memory of past observations.
+pub trait RobotPlanner: Send {
+    /// Short name for tables and logs.
+    fn name(&self) -> String;
+    /// Plans one step. Must set `out.control`; may fill `out.plan` and `out.solver_failed`.
+    fn plan(&mut self, observation: &Observation<'_>, out: &mut RobotCommand);
+}
+
+/// A planner for the whole team. Implement it directly only for planners that communicate.
+pub trait TeamPlanner: Send {
+    /// Short name for tables and logs.
+    fn name(&self) -> String;
+    /// Whether this planner reads other robots' plans (`TeamView::published` or its own shared state).
+    fn communicates(&self) -> bool;
+    /// Fills `out[i]` for every robot i. `out` holds this planner's previous commands on entry.
+    fn plan_team(&mut self, view: &TeamView<'_>, out: &mut [RobotCommand]);
+}
+
+/// Runs one [`RobotPlanner`] per robot, in parallel, each on its own observation.
+pub struct Decentralized {
+    robots: Vec<Box<dyn RobotPlanner>>,
+    parallel: bool,
+}
+
+impl Decentralized {
+    /// One planner per robot, in robot order.
+    pub fn new(robots: Vec<Box<dyn RobotPlanner>>) -> Self {
+        Self {
+            robots,
+            parallel: true,
+        }
+    }
+
+    /// Plans the robots one after another on the calling thread (for single-threaded timing, or
+    /// when episodes already run in parallel).
+    pub fn sequential(mut self) -> Self {
+        self.parallel = false;
+        self
+    }
+}
+
+impl TeamPlanner for Decentralized {
+    fn name(&self) -> String {
+        let mut names: Vec<String> = self.robots.iter().map(|r| r.name()).collect();
+        names.dedup();
+        names.join("+")
+    }
+
+    fn communicates(&self) -> bool {
+        false
+    }
+
+    fn plan_team(&mut self, view: &TeamView<'_>, out: &mut [RobotCommand]) {
+        assert_eq!(self.robots.len(), out.len(), "one planner per robot");
+        let run = |(ego, (planner, command)): (
+            usize,
+            (&mut Box<dyn RobotPlanner>, &mut RobotCommand),
+        )| {
+            let observation = view.observation(ego);
+            let start = Instant::now();
+            planner.plan(&observation, command);
+            command.planning_time_s = start.elapsed().as_secs_f64();
+        };
+        if self.parallel {
+            self.robots
+                .par_iter_mut()
+                .zip(out.par_iter_mut())
+                .enumerate()
+                .for_each(run);
+        } else {
+            self.robots
+                .iter_mut()
+                .zip(out.iter_mut())
+                .enumerate()
+                .for_each(run);
+        }
+    }
+}
+
+/// Kind of a collision event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CollisionKind {
+    /// Two robots closer than 2r.
+    RobotRobot,
+    /// A robot inside an enlarged obstacle ellipsoid.
+    RobotObstacle,
+}
+
+/// One collision at one step (recorded at every step it persists).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CollisionEvent {
+    /// Step index of the frame where it was detected (time = step·Δt).
+    pub step: usize,
+    /// Kind.
+    pub kind: CollisionKind,
+    /// Robot index.
+    pub robot: usize,
+    /// Other robot or obstacle index.
+    pub other: usize,
+}
+
+/// The state of the world at one instant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Time (s).
+    pub time_s: f64,
+    /// Robot states.
+    pub states: Vec<State>,
+    /// Robot goals (m).
+    pub goals: Vec<Vec3>,
+    /// Obstacles.
+    pub obstacles: Vec<ObstacleObservation>,
+}
+
+/// Everything an episode produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeLog {
+    /// Scenario name.
+    pub scenario: String,
+    /// Planner name.
+    pub planner: String,
+    /// Seed of the episode's random stream.
+    pub seed: u64,
+    /// Δt (s).
+    pub dt_s: f64,
+    /// Robot radius (m).
+    pub robot_radius_m: f64,
+    /// Goal tolerance (m).
+    pub goal_tolerance_m: f64,
+    /// Goal mode.
+    pub goal_mode: GoalMode,
+    /// Time limit (s).
+    pub time_limit_s: f64,
+    /// Frames at t = 0, Δt, …, T·Δt (T + 1 of them).
+    pub frames: Vec<Frame>,
+    /// Commands applied at steps 0…T−1 (the control after clamping).
+    pub commands: Vec<Vec<RobotCommand>>,
+    /// Collision events.
+    pub collisions: Vec<CollisionEvent>,
+    /// For each robot, the step indices (frame indices) at which it reached a goal.
+    pub goal_reached_steps: Vec<Vec<usize>>,
+}
+
+/// A running episode.
+pub struct Simulation {
+    model: Bebop,
+    scenario: Scenario,
+    states: Vec<State>,
+    goals: Vec<Vec3>,
+    obstacles: Vec<ObstacleState>,
+    commands: Vec<RobotCommand>,
+    rng: ChaCha8Rng,
+    step: usize,
+    log: EpisodeLog,
+    reached_current_goal: Vec<bool>,
+}
+
+impl Simulation {
+    /// Sets up an episode of a validated scenario; `seed` drives obstacle noise, respawns and
+    /// goal re-draws.
+    pub fn new(scenario: &Scenario, seed: u64) -> Self {
+        let states: Vec<State> = scenario
+            .robots
+            .iter()
+            .map(|r| hover_state(r.start_m))
+            .collect();
+        let goals: Vec<Vec3> = scenario.robots.iter().map(|r| r.goal_m).collect();
+        let obstacles: Vec<ObstacleState> = scenario
+            .obstacles
+            .iter()
+            .map(|o| ObstacleState::new(o.position_m, o.velocity_mps, o.semi_axes_m, o.motion))
+            .collect();
+        let n = states.len();
+        let mut sim = Self {
+            model: Bebop::with_dt(scenario.dt_s),
+            scenario: scenario.clone(),
+            states,
+            goals,
+            obstacles,
+            commands: vec![RobotCommand::default(); n],
+            rng: rng::stream(seed, "episode", 0),
+            step: 0,
+            log: EpisodeLog {
+                scenario: scenario.name.clone(),
+                planner: String::new(),
+                seed,
+                dt_s: scenario.dt_s,
+                robot_radius_m: scenario.robot_radius_m,
+                goal_tolerance_m: scenario.goal_tolerance_m,
+                goal_mode: scenario.goal_mode,
+                time_limit_s: scenario.time_limit_s,
+                frames: Vec::new(),
+                commands: Vec::new(),
+                collisions: Vec::new(),
+                goal_reached_steps: vec![Vec::new(); n],
+            },
+            reached_current_goal: vec![false; n],
+        };
+        sim.check_collisions();
+        sim.record_frame();
+        sim.note_goals();
+        sim
+    }
+
+    /// Current robot states.
+    pub fn states(&self) -> &[State] {
+        &self.states
+    }
+
+    /// Current step index.
+    pub fn step_index(&self) -> usize {
+        self.step
+    }
+
+    /// True when the episode is over: time limit, or (fixed goals) every robot has reached its goal.
+    pub fn finished(&self) -> bool {
+        self.step >= self.scenario.max_steps()
+            || (self.scenario.goal_mode == GoalMode::Fixed
+                && self.reached_current_goal.iter().all(|r| *r))
+    }
+
+    fn observations(&self) -> (Vec<AgentObservation>, Vec<ObstacleObservation>) {
+        let robots = self
+            .states
+            .iter()
+            .map(|s| AgentObservation {
+                position: [s[0], s[1], s[2]],
+                velocity: [s[3], s[4], s[5]],
+            })
+            .collect();
+        let obstacles = self.obstacles.iter().map(observe_obstacle).collect();
+        (robots, obstacles)
+    }
+
+    /// Runs one step (see the module docs for the order).
+    pub fn step<P: TeamPlanner + ?Sized>(&mut self, planner: &mut P) {
+        // 1. observe
+        let (robots, obstacles) = self.observations();
+        let published = if self.step == 0 {
+            Vec::new()
+        } else {
+            self.commands.clone()
+        };
+        let view = TeamView {
+            step: self.step,
+            dt_s: self.scenario.dt_s,
+            robot_radius_m: self.scenario.robot_radius_m,
+            world: &self.scenario.world,
+            states: &self.states,
+            goals: &self.goals,
+            robots: &robots,
+            obstacles: &obstacles,
+            published: &published,
+        };
+        // 2. plan
+        planner.plan_team(&view, &mut self.commands);
+        // 3. apply controls
+        for command in &mut self.commands {
+            if command.control.iter().all(|v| v.is_finite()) {
+                command.control = self.model.clamp_control(&command.control);
+            } else {
+                command.control = Control::zeros();
+                command.solver_failed = true;
+            }
+        }
+        // 4. integrate
+        for (state, command) in self.states.iter_mut().zip(&self.commands) {
+            *state = self.model.step(state, &command.control);
+        }
+        let positions: Vec<Vec3> = self.states.iter().map(|s| [s[0], s[1], s[2]]).collect();
+        for obstacle in &mut self.obstacles {
+            obstacle.advance(
+                self.scenario.dt_s,
+                &self.scenario.world,
+                &positions,
+                self.scenario.robot_radius_m,
+                &mut self.rng,
+            );
+        }
+        self.step += 1;
+        // 5. check collisions
+        self.check_collisions();
+        // 6. record
+        self.log.commands.push(self.commands.clone());
+        self.record_frame();
+        self.note_goals();
+    }
+
+    /// Runs until [`Simulation::finished`] and returns the log.
+    pub fn run<P: TeamPlanner + ?Sized>(mut self, planner: &mut P) -> EpisodeLog {
+        self.log.planner = planner.name();
+        while !self.finished() {
+            self.step(planner);
+        }
+        self.log
+    }
+
+    /// Finishes early and returns the log so far.
+    pub fn into_log(self) -> EpisodeLog {
+        self.log
+    }
+
+    fn record_frame(&mut self) {
+        let frame = Frame {
+            time_s: self.step as f64 * self.scenario.dt_s,
+            states: self.states.clone(),
+            goals: self.goals.clone(),
+            obstacles: self.obstacles.iter().map(observe_obstacle).collect(),
+        };
+        self.log.frames.push(frame);
+    }
+
+    fn check_collisions(&mut self) {
+        let r = self.scenario.robot_radius_m;
+        let n = self.states.len();
+        let pos = |s: &State| [s[0], s[1], s[2]];
+        for i in 0..n {
+            for j in (i + 1)..n {
+                if distance(&pos(&self.states[i]), &pos(&self.states[j])) < 2.0 * r {
+                    self.log.collisions.push(CollisionEvent {
+                        step: self.step,
+                        kind: CollisionKind::RobotRobot,
+                        robot: i,
+                        other: j,
+                    });
+                }
+            }
+            for (o, obstacle) in self.obstacles.iter().enumerate() {
+                if obstacle_omega_distance(
+                    &pos(&self.states[i]),
+                    &obstacle.position,
+                    &obstacle.semi_axes,
+                    r,
+                ) < 1.0
+                {
+                    self.log.collisions.push(CollisionEvent {
+                        step: self.step,
+                        kind: CollisionKind::RobotObstacle,
+                        robot: i,
+                        other: o,
+                    });
+                }
+            }
+        }
+    }
+
+    fn note_goals(&mut self) {
+        let tolerance = self.scenario.goal_tolerance_m;
+        for i in 0..self.states.len() {
+            if self.reached_current_goal[i] {
+                continue;
+            }
+            let p = [self.states[i][0], self.states[i][1], self.states[i][2]];
+            if distance(&p, &self.goals[i]) <= tolerance {
+                self.log.goal_reached_steps[i].push(self.step);
+                self.reached_current_goal[i] = true;
+                if self.scenario.goal_mode == GoalMode::RedrawOnReach {
+                    self.goals[i] = self.draw_goal(i);
+                    self.reached_current_goal[i] = false;
+                }
+            }
+        }
+    }
+
+    /// A new random goal for robot `i`, clear of the other goals (≥ 1.2 m) and of every obstacle's
+    /// current position.
+    fn draw_goal(&mut self, i: usize) -> Vec3 {
+        let keep_out: Vec<(Vec3, Vec3)> = self
+            .obstacles
+            .iter()
+            .map(|o| (o.position, o.semi_axes))
+            .collect();
+        loop {
+            let candidate = random_points(&mut self.rng, 1, &keep_out)[0];
+            let clear = self
+                .goals
+                .iter()
+                .enumerate()
+                .all(|(j, g)| j == i || distance(g, &candidate) >= 1.2);
+            let moves = distance(&candidate, &self.goals[i]) > 1.0 || self.rng.gen_bool(0.01);
+            if clear && moves {
+                return candidate;
+            }
+        }
+    }
+}
+
+fn observe_obstacle(o: &ObstacleState) -> ObstacleObservation {
+    ObstacleObservation {
+        position: o.position,
+        velocity: match o.motion {
+            ObstacleMotion::Static => [0.0; 3],
+            ObstacleMotion::ConstantVelocity { .. } => o.velocity,
+        },
+        semi_axes: o.semi_axes,
+    }
+}
+
+/// Runs one episode per scenario in parallel (rayon), each with a planner made by `make_planner`
+/// and the episode seed `seed_of(index)`. `on_done` is called once per finished episode.
+pub fn run_parallel<P, M, S, D>(
+    scenarios: &[Scenario],
+    make_planner: M,
+    seed_of: S,
+    on_done: D,
+) -> Vec<EpisodeLog>
+where
+    P: TeamPlanner,
+    M: Fn(usize, &Scenario) -> P + Sync,
+    S: Fn(usize) -> u64 + Sync,
+    D: Fn() + Sync,
+{
+    scenarios
+        .par_iter()
+        .enumerate()
+        .map(|(i, scenario)| {
+            let mut planner = make_planner(i, scenario);
+            let log = Simulation::new(scenario, seed_of(i)).run(&mut planner);
+            on_done();
+            log
+        })
+        .collect()
+}

@@ -1,0 +1,44 @@
+//! # swarmcast-io
+//!
+//! Episode outputs: `.npz` logs ([`npz`]), JSON ([`json`]) and figures ([`plot`]). Every file is
+//! written to a temporary name in its folder and renamed ([`atomic`]), so no half-written output
+//! is ever left behind.
+#![warn(missing_docs)]
+
+pub mod atomic;
+pub mod json;
+pub mod npz;
+pub mod plot;
+
+use std::path::Path;
+
+/// Why an output could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// File-system error.
+    #[error("{file}: {source}")]
+    Io {
+        /// File path.
+        file: String,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// Encoding or drawing error.
+    #[error("{file}: {reason}")]
+    Format {
+        /// File path.
+        file: String,
+        /// Reason.
+        reason: String,
+    },
+}
+
+impl OutputError {
+    /// An I/O error on `path`.
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Self::Io {
+            file: path.display().to_string(),
+            source,
+        }
+    }
+}
