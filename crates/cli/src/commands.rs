@@ -190,7 +190,7 @@ fn run(a: RunArgs) -> Result<()> {
 fn demo(a: DemoArgs) -> Result<()> {
     let source = ScenarioSource::resolve("asymmetric-swap", None, None)?;
     // The best planner available so far.
-    let planner = PlannerChoice::GoToGoal;
+    let planner = PlannerChoice::Centralized;
     let scenario = source.instance(a.instance, a.seed);
     println!(
         "demo: 6-robot asymmetric swap (instance {}, seed {}) with the `{}` planner",

@@ -2,9 +2,11 @@
 
 use std::path::Path;
 
+use swarmcast_core::model::Bebop;
 use swarmcast_core::scenario::{Generator, Scenario, ScenarioError};
 use swarmcast_core::sim::{Decentralized, RobotPlanner, TeamPlanner};
-use swarmcast_planners::GoToGoal;
+use swarmcast_mpc::MpcConfig;
+use swarmcast_planners::{Centralized, GoToGoal};
 
 /// A bad command-line value: reported with exit code 2.
 #[derive(Debug)]
@@ -67,14 +69,32 @@ impl ScenarioSource {
 }
 
 /// Planner names the CLI knows.
-pub const PLANNERS: [(&str, &str); 1] = [(
-    "go-to-goal",
-    "reference baseline: saturated feedback to the goal, no collision avoidance (not a planner of the paper)",
-)];
+pub const PLANNERS: [(&str, &str); 2] = [
+    (
+        "centralized",
+        "centralized sequential NMPC with shared plans (the paper's Cen. Comm.; communicates)",
+    ),
+    (
+        "go-to-goal",
+        "reference baseline: saturated feedback to the goal, no collision avoidance (not a planner of the paper)",
+    ),
+];
+
+/// The NMPC settings for a scenario: its Δt, robot radius and world, the paper's defaults otherwise.
+pub fn mpc_config(scenario: &Scenario) -> MpcConfig {
+    MpcConfig {
+        model: Bebop::with_dt(scenario.dt_s),
+        robot_radius_m: scenario.robot_radius_m,
+        world: scenario.world,
+        ..MpcConfig::default()
+    }
+}
 
 /// A planner choice from `--planner`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum PlannerChoice {
+    /// [`Centralized`].
+    Centralized,
     /// [`GoToGoal`] on every robot.
     GoToGoal,
 }
@@ -84,6 +104,7 @@ impl PlannerChoice {
     pub fn parse(name: &str) -> Result<Self, UsageError> {
         match name {
             "go-to-goal" => Ok(Self::GoToGoal),
+            "centralized" => Ok(Self::Centralized),
             other => Err(UsageError(format!(
                 "--planner: unknown planner `{other}` (known: {})",
                 PLANNERS
@@ -99,6 +120,7 @@ impl PlannerChoice {
     pub fn name(&self) -> &'static str {
         match self {
             Self::GoToGoal => "go-to-goal",
+            Self::Centralized => "centralized",
         }
     }
 
@@ -106,6 +128,11 @@ impl PlannerChoice {
     /// threads within a step (off when episodes already run in parallel, and for timing).
     pub fn build(&self, scenario: &Scenario, parallel: bool) -> Box<dyn TeamPlanner> {
         match self {
+            Self::Centralized => Box::new(Centralized::new(
+                mpc_config(scenario),
+                scenario.robots.len(),
+                scenario.obstacles.len(),
+            )),
             Self::GoToGoal => {
                 let robots: Vec<Box<dyn RobotPlanner>> = scenario
                     .robots

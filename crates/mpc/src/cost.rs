@@ -1,0 +1,300 @@
+//! The NMPC cost by single shooting: a forward rollout of the Bebop model over the 3N inputs and
+//! an adjoint (backward) pass for the exact gradient.
+//!
+//! J(u) = Σ_{k=0}^{N−1} w_u ‖u_k / u_max‖²
+//!      + Σ_{k=1}^{N} [ w_c^k Σ_j σ_j(d_jk)² + w_s Σ_j max(0, 1 − d_jk)² ]      (robots and obstacles)
+//!      + Σ_{k=1}^{N} [ w_v ‖max(0, |v_k| − v_max)‖² + w_p ‖dist(p_k, workspace)‖² ]
+//!      + w_g ‖p_g − p_N‖² / max(‖p_g − p_0‖², 1)
+//!
+//! with d_jk the normalised (ellipsoidal) distance of stage k to neighbour j's stage k: d = 1 is
+//! contact at 2r (robots) or on the obstacle ellipsoid enlarged by r. The squared hinge
+//! max(0, 1 − d)² is exactly the quadratic slack cost of the paper's soft constraint
+//! d ≥ 1 − s, s ≥ 0, minimised over s (one slack per constraint).
+
+use swarmcast_core::model::{Control, ControlJacobian, State, StateJacobian, NX};
+use swarmcast_core::world::Vec3;
+
+use crate::config::{MpcConfig, Sigmoid};
+
+/// The parameters of one solve: initial state, goal and the trajectories to avoid.
+#[derive(Clone, Debug, Default)]
+pub struct ProblemData {
+    /// Current state x_0.
+    pub x0: State,
+    /// Goal position (m).
+    pub goal: Vec3,
+    /// Other robots' positions, `horizon` per robot, stage k at index `j·N + k − 1` (m).
+    pub robots: Vec<Vec3>,
+    /// Obstacles' predicted centres, same layout (m).
+    pub obstacles: Vec<Vec3>,
+    /// Obstacles' combined semi-axes (a + r + margin, …) (m), one per obstacle.
+    pub obstacle_axes: Vec<Vec3>,
+}
+
+impl ProblemData {
+    /// Number of other robots.
+    pub fn n_robots(&self, horizon: usize) -> usize {
+        self.robots.len() / horizon
+    }
+    /// Number of obstacles.
+    pub fn n_obstacles(&self) -> usize {
+        self.obstacle_axes.len()
+    }
+}
+
+/// Buffers for the rollout (allocated once per controller).
+#[derive(Clone, Debug)]
+pub struct Rollout {
+    /// States x_0…x_N.
+    pub states: Vec<State>,
+    a: Vec<StateJacobian>,
+    b: Vec<ControlJacobian>,
+}
+
+impl Rollout {
+    /// Buffers for horizon N.
+    pub fn new(horizon: usize) -> Self {
+        Self {
+            states: vec![State::zeros(); horizon + 1],
+            a: vec![StateJacobian::zeros(); horizon],
+            b: vec![ControlJacobian::zeros(); horizon],
+        }
+    }
+}
+
+#[inline]
+fn control_at(u: &[f64], k: usize) -> Control {
+    Control::new(u[3 * k], u[3 * k + 1], u[3 * k + 2])
+}
+
+/// Potential σ² plus slack penalty of one pair at normalised distance `d`, and its derivative in d.
+#[inline]
+fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, w_s: f64) -> (f64, f64) {
+    let mut value = 0.0;
+    let mut slope = 0.0;
+    let z = potential.lambda * (d - potential.beta);
+    // Beyond z = 35 the potential is below 1e-30: skip the exponential.
+    if z < 35.0 {
+        let sigma = 1.0 / (1.0 + z.exp());
+        value += w_c * sigma * sigma;
+        slope += w_c * 2.0 * sigma * (-potential.lambda * sigma * (1.0 - sigma));
+    }
+    let h = 1.0 - d;
+    if h > 0.0 {
+        value += w_s * h * h;
+        slope -= 2.0 * w_s * h;
+    }
+    (value, slope)
+}
+
+/// Normalised distance d = ‖(p − q) ⊘ s‖ and, when `grad` is set, adds `scale·∂d/∂p` to it.
+#[inline]
+fn scaled_distance(p: &Vec3, q: &Vec3, inv_s2: &Vec3) -> (f64, Vec3) {
+    let delta = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+    let d2 = delta[0] * delta[0] * inv_s2[0]
+        + delta[1] * delta[1] * inv_s2[1]
+        + delta[2] * delta[2] * inv_s2[2];
+    let d = d2.sqrt().max(1e-9);
+    (
+        d,
+        [
+            delta[0] * inv_s2[0] / d,
+            delta[1] * inv_s2[1] / d,
+            delta[2] * inv_s2[2] / d,
+        ],
+    )
+}
+
+/// The stage cost of state `x` at stage `k` (1…N), with its gradient added into `grad` if given.
+fn state_cost(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    k: usize,
+    x: &State,
+    mut grad: Option<&mut State>,
+) -> f64 {
+    let n = cfg.horizon;
+    let w = &cfg.weights;
+    let p = [x[0], x[1], x[2]];
+    let mut cost = 0.0;
+    let mut gp = [0.0; 3];
+    let mut gv = [0.0; 3];
+    let w_c = if k == n {
+        w.collision_terminal
+    } else {
+        w.collision_stage
+    };
+
+    // Robot–robot terms: spheres of radius r, so the combined semi-axis is 2r (+ margin).
+    let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
+    let inv = [1.0 / (s * s); 3];
+    let n_robots = data.robots.len() / n;
+    for j in 0..n_robots {
+        let q = &data.robots[j * n + k - 1];
+        let (d, dd) = scaled_distance(&p, q, &inv);
+        let (c, slope) = pair_cost(d, &cfg.robot_potential, w_c, w.collision_slack);
+        cost += c;
+        if slope != 0.0 {
+            for i in 0..3 {
+                gp[i] += slope * dd[i];
+            }
+        }
+    }
+    // Robot–obstacle terms: the ellipsoid enlarged by r (+ margin).
+    for (o, axes) in data.obstacle_axes.iter().enumerate() {
+        let q = &data.obstacles[o * n + k - 1];
+        let inv = [
+            1.0 / (axes[0] * axes[0]),
+            1.0 / (axes[1] * axes[1]),
+            1.0 / (axes[2] * axes[2]),
+        ];
+        let (d, dd) = scaled_distance(&p, q, &inv);
+        let (c, slope) = pair_cost(d, &cfg.obstacle_potential, w_c, w.collision_slack);
+        cost += c;
+        if slope != 0.0 {
+            for i in 0..3 {
+                gp[i] += slope * dd[i];
+            }
+        }
+    }
+    // Velocity bounds.
+    let vmax = [
+        cfg.model.params.max_vxy_mps,
+        cfg.model.params.max_vxy_mps,
+        cfg.model.params.max_vz_mps,
+    ];
+    for i in 0..3 {
+        let excess = x[3 + i].abs() - vmax[i];
+        if excess > 0.0 {
+            cost += w.velocity_slack * excess * excess;
+            gv[i] += 2.0 * w.velocity_slack * excess * x[3 + i].signum();
+        }
+    }
+    // Workspace: the centre stays in the world shrunk by r.
+    let r = cfg.robot_radius_m;
+    for i in 0..3 {
+        let below = cfg.world.min_m[i] + r - p[i];
+        let above = p[i] - (cfg.world.max_m[i] - r);
+        if below > 0.0 {
+            cost += w.workspace_slack * below * below;
+            gp[i] -= 2.0 * w.workspace_slack * below;
+        } else if above > 0.0 {
+            cost += w.workspace_slack * above * above;
+            gp[i] += 2.0 * w.workspace_slack * above;
+        }
+    }
+    // Terminal goal term, normalised by the squared start-to-goal distance (≥ 1 m²).
+    if k == n {
+        let g = &data.goal;
+        let p0 = [data.x0[0], data.x0[1], data.x0[2]];
+        let norm =
+            ((g[0] - p0[0]).powi(2) + (g[1] - p0[1]).powi(2) + (g[2] - p0[2]).powi(2)).max(1.0);
+        let scale = w.goal_terminal / norm;
+        for i in 0..3 {
+            let e = p[i] - g[i];
+            cost += scale * e * e;
+            gp[i] += 2.0 * scale * e;
+        }
+    }
+    if let Some(g) = grad.as_deref_mut() {
+        for i in 0..3 {
+            g[i] += gp[i];
+            g[3 + i] += gv[i];
+        }
+    }
+    cost
+}
+
+fn input_scale(cfg: &MpcConfig) -> [f64; 3] {
+    let t = cfg.model.params.max_tilt_cmd_rad;
+    let vz = cfg.model.params.max_vz_cmd_mps;
+    [1.0 / (t * t), 1.0 / (t * t), 1.0 / (vz * vz)]
+}
+
+/// The cost J(u).
+pub fn cost(cfg: &MpcConfig, data: &ProblemData, u: &[f64], rollout: &mut Rollout) -> f64 {
+    let n = cfg.horizon;
+    let scale = input_scale(cfg);
+    let mut total = 0.0;
+    rollout.states[0] = data.x0;
+    for k in 0..n {
+        let uk = control_at(u, k);
+        for i in 0..3 {
+            total += cfg.weights.input * uk[i] * uk[i] * scale[i];
+        }
+        rollout.states[k + 1] = cfg.model.step(&rollout.states[k], &uk);
+        total += state_cost(cfg, data, k + 1, &rollout.states[k + 1], None);
+    }
+    total
+}
+
+/// The cost J(u) and its gradient ∇J(u) (written into `grad`) by the adjoint method:
+/// λ_N = ∇ℓ_N(x_N); ∇_{u_k} J = ∇ℓ_u(u_k) + B_kᵀ λ_{k+1}; λ_k = ∇ℓ_k(x_k) + A_kᵀ λ_{k+1}.
+pub fn cost_and_gradient(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    grad: &mut [f64],
+    rollout: &mut Rollout,
+) -> f64 {
+    let n = cfg.horizon;
+    let scale = input_scale(cfg);
+    let mut total = 0.0;
+    rollout.states[0] = data.x0;
+    for k in 0..n {
+        let uk = control_at(u, k);
+        for i in 0..3 {
+            total += cfg.weights.input * uk[i] * uk[i] * scale[i];
+            grad[3 * k + i] = 2.0 * cfg.weights.input * uk[i] * scale[i];
+        }
+        let (next, a, b) = cfg.model.step_with_jacobians(&rollout.states[k], &uk);
+        rollout.states[k + 1] = next;
+        rollout.a[k] = a;
+        rollout.b[k] = b;
+    }
+    let mut lambda = State::zeros();
+    for k in (0..n).rev() {
+        // λ_{k+1} += ∇ℓ_{k+1}(x_{k+1})
+        let x = rollout.states[k + 1];
+        total += state_cost(cfg, data, k + 1, &x, Some(&mut lambda));
+        let gu = rollout.b[k].transpose() * lambda;
+        for i in 0..3 {
+            grad[3 * k + i] += gu[i];
+        }
+        lambda = rollout.a[k].transpose() * lambda;
+    }
+    debug_assert_eq!(lambda.len(), NX);
+    total
+}
+
+/// Largest violation of a collision constraint (1 − d, normalised units; ≤ 0 when all hold) along
+/// the rollout of `u`.
+pub fn max_collision_violation(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    rollout: &mut Rollout,
+) -> f64 {
+    let n = cfg.horizon;
+    rollout.states[0] = data.x0;
+    let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
+    let inv = [1.0 / (s * s); 3];
+    let mut worst = f64::NEG_INFINITY;
+    for k in 0..n {
+        rollout.states[k + 1] = cfg.model.step(&rollout.states[k], &control_at(u, k));
+        let x = rollout.states[k + 1];
+        let p = [x[0], x[1], x[2]];
+        for j in 0..data.robots.len() / n {
+            worst = worst.max(1.0 - scaled_distance(&p, &data.robots[j * n + k], &inv).0);
+        }
+        for (o, axes) in data.obstacle_axes.iter().enumerate() {
+            let inv = [
+                1.0 / (axes[0] * axes[0]),
+                1.0 / (axes[1] * axes[1]),
+                1.0 / (axes[2] * axes[2]),
+            ];
+            worst = worst.max(1.0 - scaled_distance(&p, &data.obstacles[o * n + k], &inv).0);
+        }
+    }
+    worst
+}

@@ -1,0 +1,148 @@
+//! # swarmcast-mpc
+//!
+//! The per-robot nonlinear MPC of the paper (eq. (2)): N = 20 stages of Δt = 0.05 s of the Bebop 2
+//! model, solved by single shooting over the 3N inputs with PANOC (`optimization_engine`), the
+//! input box as the projection set.
+//!
+//! **Why penalties and not ALM.** The paper's collision constraints are soft: `d ≥ 1 − s`, `s ≥ 0`
+//! with a quadratic slack cost. Minimising a quadratic slack cost over s is exactly a squared-hinge
+//! penalty on the constraint, so PANOC on the penalised cost solves the paper's problem itself,
+//! not an approximation of it (one slack per constraint instead of the original's one slack shared
+//! per stage). The velocity and workspace bounds are treated the same way with large weights.
+//! See `docs/benchmarks.md` for the measured comparison with an augmented-Lagrangian outer loop.
+//!
+//! Costs follow the original code (spec §2.1): terminal goal term 8·‖p_g − p_N‖²/max(‖p_g − p_0‖², 1),
+//! input cost 0.1·‖u/u_max‖² at every stage (the original's bug that counts v_z,cmd twice and never
+//! the yaw rate is not reproduced: there is no yaw here), squared logistic collision potential
+//! (λ = 10, β = 1.2 robots / 1.4 obstacles, weight 1.0, 1.2 at stage N) and slack weight 1e4.
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod cost;
+mod solver;
+
+pub use config::{MpcConfig, Sigmoid, Weights};
+pub use cost::ProblemData;
+pub use solver::{FailureReason, Fallback, Nmpc, SolveReport, SolveStatus};
+
+#[cfg(test)]
+mod tests {
+    use super::cost::{cost, cost_and_gradient, Rollout};
+    use super::*;
+    use swarmcast_core::model::State;
+
+    fn busy_problem(cfg: &MpcConfig) -> ProblemData {
+        let n = cfg.horizon;
+        let mut data = ProblemData {
+            x0: State::from([0.1, -0.2, 1.3, 0.9, -0.3, 0.1, 0.05, 0.08]),
+            goal: [3.0, 1.0, 1.6],
+            ..Default::default()
+        };
+        // Two robots crossing the ego's path and one obstacle walking towards it.
+        for k in 1..=n {
+            let t = k as f64 * cfg.model.dt;
+            data.robots.push([0.6 + 0.3 * t, -0.1 + 0.2 * t, 1.3]);
+            data.robots.push([1.2 - 1.0 * t, 0.4, 1.2 + 0.1 * t]);
+            data.obstacles.push([1.5 - 0.8 * t, -0.6 + 0.4 * t, 0.9]);
+        }
+        // Re-layout robots: trajectory-major as ProblemData expects (j·N + k − 1).
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for (i, p) in data.robots.iter().enumerate() {
+            if i % 2 == 0 {
+                a.push(*p)
+            } else {
+                b.push(*p)
+            }
+        }
+        data.robots = a.into_iter().chain(b).collect();
+        data.obstacle_axes
+            .push([0.4 + 0.42, 0.4 + 0.42, 0.9 + 0.42]);
+        data
+    }
+
+    #[test]
+    fn gradient_matches_central_differences() {
+        let cfg = MpcConfig::default();
+        let data = busy_problem(&cfg);
+        let mut rollout = Rollout::new(cfg.horizon);
+        // Inputs inside the box, varied per stage, including velocity-bound and collision activity.
+        let u: Vec<f64> = (0..cfg.n_vars())
+            .map(|i| 0.15 * ((i as f64) * 0.7).sin())
+            .collect();
+        let mut grad = vec![0.0; u.len()];
+        let j = cost_and_gradient(&cfg, &data, &u, &mut grad, &mut rollout);
+        assert!((j - cost(&cfg, &data, &u, &mut rollout)).abs() < 1e-9 * j.abs().max(1.0));
+        let h = 1e-6;
+        let mut worst = 0.0f64;
+        for i in 0..u.len() {
+            let mut up = u.clone();
+            let mut um = u.clone();
+            up[i] += h;
+            um[i] -= h;
+            let fd = (cost(&cfg, &data, &up, &mut rollout) - cost(&cfg, &data, &um, &mut rollout))
+                / (2.0 * h);
+            let err = (fd - grad[i]).abs() / fd.abs().max(1.0);
+            worst = worst.max(err);
+        }
+        assert!(worst < 1e-5, "worst relative gradient error {worst}");
+        // The collision terms are active in this problem (the check is not vacuous).
+        let mut far = data.clone();
+        far.robots
+            .iter_mut()
+            .chain(far.obstacles.iter_mut())
+            .for_each(|p| p[0] += 50.0);
+        assert!(cost(&cfg, &data, &u, &mut rollout) > cost(&cfg, &far, &u, &mut rollout) + 1.0);
+    }
+
+    #[test]
+    fn solve_reaches_towards_goal_and_respects_bounds() {
+        let cfg = MpcConfig::default();
+        let mut mpc = Nmpc::new(cfg.clone(), 0, 0);
+        mpc.set_state_and_goal(
+            &swarmcast_core::model::hover_state([0.0, 0.0, 1.0]),
+            [3.0, 0.0, 1.0],
+        );
+        let report = mpc.solve();
+        assert!(!report.failed(), "{report:?}");
+        let u = mpc.control();
+        // Full forward tilt (pitch command positive) to accelerate towards +x.
+        assert!(u[1] > 0.1, "pitch {}", u[1]);
+        assert!(u[1] <= cfg.model.params.max_tilt_cmd_rad + 1e-12);
+        let plan = mpc.plan();
+        assert_eq!(plan.len(), 20);
+        assert!(plan[19][0] > plan[0][0] + 0.5);
+    }
+
+    #[test]
+    fn forced_failure_uses_shifted_plan_then_brakes() {
+        let cfg = MpcConfig::default();
+        let mut mpc = Nmpc::new(cfg.clone(), 0, 0);
+        let x0 = swarmcast_core::model::hover_state([0.0, 0.0, 1.0]);
+        mpc.set_state_and_goal(&x0, [3.0, 0.0, 1.0]);
+        assert!(!mpc.solve().failed());
+        let good: Vec<f64> = mpc.inputs().to_vec();
+        // A non-finite state forces a numerical failure: the fallback is the plan shifted by one.
+        let mut bad = x0;
+        bad[3] = f64::NAN;
+        mpc.set_state_and_goal(&bad, [3.0, 0.0, 1.0]);
+        let report = mpc.solve();
+        assert_eq!(report.status, SolveStatus::Failed(FailureReason::Numerical));
+        assert_eq!(report.fallback, Fallback::ShiftedPlan);
+        assert_eq!(&mpc.inputs()[..3], &good[3..6]);
+        // Out of time: a zero wall-clock cap.
+        let mut strict = Nmpc::new(
+            MpcConfig {
+                max_duration: std::time::Duration::ZERO,
+                ..cfg
+            },
+            0,
+            0,
+        );
+        strict.set_state_and_goal(&x0, [3.0, 0.0, 1.0]);
+        let report = strict.solve();
+        assert_eq!(report.status, SolveStatus::Failed(FailureReason::OutOfTime));
+        // No accepted plan yet: brake (level attitude at hover).
+        assert_eq!(report.fallback, Fallback::Brake);
+        assert_eq!(strict.control(), swarmcast_core::model::Control::zeros());
+    }
+}

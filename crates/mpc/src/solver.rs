@@ -1,0 +1,349 @@
+//! One robot's NMPC controller: solver memory built once, warm start, wall-clock cap, fallback.
+
+use std::cell::RefCell;
+use std::time::{Duration, Instant};
+
+use optimization_engine::constraints::Rectangle;
+use optimization_engine::core::ExitStatus;
+use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
+use optimization_engine::{Problem, SolverError};
+use swarmcast_core::model::{Control, State};
+use swarmcast_core::world::Vec3;
+
+use crate::config::MpcConfig;
+use crate::cost::{self, ProblemData, Rollout};
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolveStatus {
+    /// PANOC met its tolerance.
+    Converged,
+    /// Iteration cap reached with an iterate whose constraint violation is acceptable: applied.
+    AcceptedUnconverged,
+    /// The solver failed (see [`FailureReason`]): the fallback was applied.
+    Failed(FailureReason),
+}
+
+/// Why a solve counts as failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FailureReason {
+    /// The wall-clock cap ran out.
+    OutOfTime,
+    /// Iteration cap reached and the iterate violates a collision constraint.
+    Infeasible,
+    /// Non-finite numbers or another solver error.
+    Numerical,
+}
+
+/// What the fallback applied after a failure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fallback {
+    /// No fallback: the solution was applied.
+    None,
+    /// The last accepted plan, shifted by the steps elapsed since it was computed.
+    ShiftedPlan,
+    /// No usable plan left: level out and brake towards hover.
+    Brake,
+}
+
+/// Outcome of one [`Nmpc::solve`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveReport {
+    /// How the solve ended.
+    pub status: SolveStatus,
+    /// The fallback used, if any.
+    pub fallback: Fallback,
+    /// PANOC iterations.
+    pub iterations: usize,
+    /// Wall-clock time of the whole call (s).
+    pub solve_time_s: f64,
+    /// Cost of the returned iterate (NaN on a numerical failure).
+    pub cost: f64,
+    /// Largest collision-constraint violation of the iterate (normalised; ≤ 0 when all hold).
+    pub max_violation: f64,
+}
+
+impl SolveReport {
+    /// True when the fallback had to be applied.
+    pub fn failed(&self) -> bool {
+        matches!(self.status, SolveStatus::Failed(_))
+    }
+}
+
+/// One robot's NMPC: PANOC over the 3N inputs with box constraints, cost and gradient from
+/// [`crate::cost`]. Every buffer is allocated in [`Nmpc::new`]; a solve allocates nothing as long as
+/// the number of neighbours does not exceed what the buffers have held before.
+pub struct Nmpc {
+    cfg: MpcConfig,
+    cache: PANOCCache,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// Decision variables: warm start on entry, solution on exit.
+    u: Vec<f64>,
+    /// The last accepted input sequence and how many steps ago it was computed.
+    accepted: Vec<f64>,
+    accepted_age: Option<usize>,
+    data: ProblemData,
+    rollout: RefCell<Rollout>,
+    plan: Vec<Vec3>,
+    control: Control,
+}
+
+impl Nmpc {
+    /// Builds the controller and its solver memory. Reserves room for `max_robots` other robots
+    /// and `max_obstacles` obstacles (more are accepted, at the cost of one reallocation).
+    pub fn new(cfg: MpcConfig, max_robots: usize, max_obstacles: usize) -> Self {
+        let n = cfg.horizon;
+        let nu = cfg.n_vars();
+        let t = cfg.model.params.max_tilt_cmd_rad;
+        let vz = cfg.model.params.max_vz_cmd_mps;
+        let upper: Vec<f64> = (0..nu).map(|i| [t, t, vz][i % 3]).collect();
+        let lower: Vec<f64> = upper.iter().map(|v| -v).collect();
+        let data = ProblemData {
+            x0: State::zeros(),
+            goal: [0.0; 3],
+            robots: Vec::with_capacity(max_robots * n),
+            obstacles: Vec::with_capacity(max_obstacles * n),
+            obstacle_axes: Vec::with_capacity(max_obstacles),
+        };
+        Self {
+            cache: PANOCCache::new(nu, cfg.tolerance, cfg.lbfgs_memory),
+            lower,
+            upper,
+            u: vec![0.0; nu],
+            accepted: vec![0.0; nu],
+            accepted_age: None,
+            data,
+            rollout: RefCell::new(Rollout::new(n)),
+            plan: vec![[0.0; 3]; n],
+            control: Control::zeros(),
+            cfg,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &MpcConfig {
+        &self.cfg
+    }
+
+    /// Sets the current state and the goal (m) for the next solve.
+    pub fn set_state_and_goal(&mut self, x0: &State, goal: Vec3) {
+        self.data.x0 = *x0;
+        self.data.goal = goal;
+    }
+
+    /// Removes every robot and obstacle to avoid.
+    pub fn clear_neighbours(&mut self) {
+        self.data.robots.clear();
+        self.data.obstacles.clear();
+        self.data.obstacle_axes.clear();
+    }
+
+    /// Adds another robot's trajectory: exactly N positions for stages 1…N (m).
+    pub fn add_robot(&mut self, trajectory: impl IntoIterator<Item = Vec3>) {
+        let before = self.data.robots.len();
+        self.data.robots.extend(trajectory);
+        assert_eq!(
+            self.data.robots.len() - before,
+            self.cfg.horizon,
+            "one position per stage"
+        );
+    }
+
+    /// Adds an obstacle with semi-axes (a, b, c) (m) and its predicted centres for stages 1…N (m).
+    pub fn add_obstacle(&mut self, semi_axes: Vec3, trajectory: impl IntoIterator<Item = Vec3>) {
+        let before = self.data.obstacles.len();
+        self.data.obstacles.extend(trajectory);
+        assert_eq!(
+            self.data.obstacles.len() - before,
+            self.cfg.horizon,
+            "one position per stage"
+        );
+        let grow = self.cfg.robot_radius_m + self.cfg.safety_margin_m;
+        self.data.obstacle_axes.push([
+            semi_axes[0] + grow,
+            semi_axes[1] + grow,
+            semi_axes[2] + grow,
+        ]);
+    }
+
+    /// The problem data of the next solve (read-only).
+    pub fn data(&self) -> &ProblemData {
+        &self.data
+    }
+
+    /// The control to apply after the last solve.
+    pub fn control(&self) -> Control {
+        self.control
+    }
+
+    /// Planned positions of stages 1…N after the last solve (m).
+    pub fn plan(&self) -> &[Vec3] {
+        &self.plan
+    }
+
+    /// The input sequence after the last solve (3N values).
+    pub fn inputs(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// Forgets the warm start and the fallback plan (e.g. on a new episode).
+    pub fn reset(&mut self) {
+        self.u.iter_mut().for_each(|v| *v = 0.0);
+        self.accepted_age = None;
+    }
+
+    /// Solves with the current state, goal and neighbours; afterwards [`Nmpc::control`] and
+    /// [`Nmpc::plan`] hold the result (or the fallback's).
+    pub fn solve(&mut self) -> SolveReport {
+        let start = Instant::now();
+        let n = self.cfg.horizon;
+        // Warm start: the last accepted plan shifted by the steps since, last stage repeated.
+        if let Some(age) = self.accepted_age.as_mut() {
+            *age += 1;
+            let age = *age;
+            for k in 0..n {
+                let src = (k + age).min(n - 1);
+                for i in 0..3 {
+                    self.u[3 * k + i] = self.accepted[3 * src + i];
+                }
+            }
+        }
+        let outcome = self.run_panoc();
+        let (status, iterations, cost_value) = match outcome {
+            Ok((exit, iterations, cost_value)) => {
+                let violation = {
+                    let mut rollout = self.rollout.borrow_mut();
+                    cost::max_collision_violation(&self.cfg, &self.data, &self.u, &mut rollout)
+                };
+                let status = match exit {
+                    ExitStatus::Converged => SolveStatus::Converged,
+                    ExitStatus::NotConvergedOutOfTime => {
+                        SolveStatus::Failed(FailureReason::OutOfTime)
+                    }
+                    ExitStatus::NotConvergedIterations
+                        if violation <= self.cfg.accept_violation =>
+                    {
+                        SolveStatus::AcceptedUnconverged
+                    }
+                    ExitStatus::NotConvergedIterations => {
+                        SolveStatus::Failed(FailureReason::Infeasible)
+                    }
+                };
+                (status, iterations, cost_value)
+            }
+            Err(_) => (SolveStatus::Failed(FailureReason::Numerical), 0, f64::NAN),
+        };
+        let fallback = if matches!(status, SolveStatus::Failed(_)) {
+            self.apply_fallback()
+        } else {
+            self.accepted.copy_from_slice(&self.u);
+            self.accepted_age = Some(0);
+            Fallback::None
+        };
+        self.control = Control::new(self.u[0], self.u[1], self.u[2]);
+        self.fill_plan();
+        let max_violation = {
+            let mut rollout = self.rollout.borrow_mut();
+            cost::max_collision_violation(&self.cfg, &self.data, &self.u, &mut rollout)
+        };
+        SolveReport {
+            status,
+            fallback,
+            iterations,
+            solve_time_s: start.elapsed().as_secs_f64(),
+            cost: cost_value,
+            max_violation,
+        }
+    }
+
+    fn run_panoc(&mut self) -> Result<(ExitStatus, usize, f64), SolverError> {
+        if !self.data.x0.iter().all(|v| v.is_finite()) {
+            return Err(SolverError::NotFiniteComputation(
+                "initial state is not finite",
+            ));
+        }
+        let cfg = &self.cfg;
+        let data = &self.data;
+        let rollout = &self.rollout;
+        let bounds = Rectangle::new(Some(&self.lower), Some(&self.upper));
+        let f = |u: &[f64], c: &mut f64| {
+            *c = cost::cost(cfg, data, u, &mut rollout.borrow_mut());
+            Ok(())
+        };
+        let df = |u: &[f64], g: &mut [f64]| {
+            cost::cost_and_gradient(cfg, data, u, g, &mut rollout.borrow_mut());
+            Ok(())
+        };
+        let problem = Problem::new(&bounds, df, f);
+        let mut optimizer = PANOCOptimizer::new(problem, &mut self.cache)
+            .with_tolerance(cfg.tolerance)
+            .with_max_iter(cfg.max_iterations)
+            .with_max_duration(cfg.max_duration.max(Duration::from_nanos(1)));
+        let status = optimizer.solve(&mut self.u)?;
+        if !status.cost_value().is_finite() {
+            return Err(SolverError::NotFiniteComputation("cost is not finite"));
+        }
+        Ok((
+            status.exit_status(),
+            status.iterations(),
+            status.cost_value(),
+        ))
+    }
+
+    /// Replaces `u` by the fallback sequence and says which one it was.
+    fn apply_fallback(&mut self) -> Fallback {
+        let n = self.cfg.horizon;
+        match self.accepted_age {
+            Some(age) if age < n => {
+                for k in 0..n {
+                    let src = k + age;
+                    for i in 0..3 {
+                        self.u[3 * k + i] = if src < n {
+                            self.accepted[3 * src + i]
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+                Fallback::ShiftedPlan
+            }
+            _ => {
+                let brake = self.brake_control();
+                for k in 0..n {
+                    for i in 0..3 {
+                        self.u[3 * k + i] = brake[i];
+                    }
+                }
+                Fallback::Brake
+            }
+        }
+    }
+
+    /// Level out and decelerate: tilt against the velocity for a deceleration of 2 s⁻¹ · v.
+    fn brake_control(&self) -> Control {
+        let p = &self.cfg.model.params;
+        let x = &self.data.x0;
+        let (vx, vy) = if x[3].is_finite() && x[4].is_finite() {
+            (x[3], x[4])
+        } else {
+            (0.0, 0.0)
+        };
+        let pitch = (-2.0 * vx / p.gravity).atan() / p.gain_pitch;
+        let roll = (2.0 * vy / p.gravity).atan() / p.gain_roll;
+        self.cfg
+            .model
+            .clamp_control(&Control::new(roll, pitch, 0.0))
+    }
+
+    fn fill_plan(&mut self) {
+        let mut x = self.data.x0;
+        for k in 0..self.cfg.horizon {
+            x = self.cfg.model.step(
+                &x,
+                &Control::new(self.u[3 * k], self.u[3 * k + 1], self.u[3 * k + 2]),
+            );
+            self.plan[k] = [x[0], x[1], x[2]];
+        }
+    }
+}

@@ -1,0 +1,95 @@
+//! The centralized sequential planner (the paper's "Cen. Comm."; spec §3): robots plan in order
+//! i = 1…n; robot i avoids this step's plans of robots j < i and the previous step's plans of
+//! robots j > i. It communicates by design, and it is the source of the demonstration data.
+//!
+//! Unlike the original, the previous step's plans are **time-shifted** by one stage before use:
+//! their stage k + 1 is the position at the ego's stage k (the last stage is extrapolated
+//! linearly). At the first step, robots without a plan are predicted at constant velocity.
+
+use swarmcast_core::sim::{RobotCommand, TeamPlanner, TeamView};
+use swarmcast_core::world::Vec3;
+use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
+
+use crate::prediction::{constant_velocity, shifted_stage};
+
+/// Sequential NMPC for the whole team with shared plans.
+pub struct Centralized {
+    controllers: Vec<Nmpc>,
+    plans: Vec<Vec<Vec3>>,
+    planned_this_step: Vec<bool>,
+    has_plan: Vec<bool>,
+    /// Report of each robot's last solve.
+    pub last_reports: Vec<Option<SolveReport>>,
+}
+
+impl Centralized {
+    /// One NMPC per robot for a team of `robots` among up to `obstacles` obstacles.
+    pub fn new(cfg: MpcConfig, robots: usize, obstacles: usize) -> Self {
+        let n = cfg.horizon;
+        Self {
+            controllers: (0..robots)
+                .map(|_| Nmpc::new(cfg.clone(), robots.saturating_sub(1), obstacles))
+                .collect(),
+            plans: vec![vec![[0.0; 3]; n]; robots],
+            planned_this_step: vec![false; robots],
+            has_plan: vec![false; robots],
+            last_reports: vec![None; robots],
+        }
+    }
+}
+
+impl TeamPlanner for Centralized {
+    fn name(&self) -> String {
+        "centralized".into()
+    }
+
+    fn communicates(&self) -> bool {
+        true
+    }
+
+    fn plan_team(&mut self, view: &TeamView<'_>, out: &mut [RobotCommand]) {
+        let n_robots = self.controllers.len();
+        assert_eq!(n_robots, view.states.len(), "one controller per robot");
+        self.planned_this_step.iter_mut().for_each(|p| *p = false);
+        for i in 0..n_robots {
+            let start = std::time::Instant::now();
+            let mpc = &mut self.controllers[i];
+            let horizon = mpc.config().horizon;
+            let dt = view.dt_s;
+            mpc.set_state_and_goal(&view.states[i], view.goals[i]);
+            mpc.clear_neighbours();
+            for j in (0..n_robots).filter(|&j| j != i) {
+                let plan = &self.plans[j];
+                if self.planned_this_step[j] {
+                    // Planned this step: its stages line up with ours.
+                    mpc.add_robot(plan.iter().copied());
+                } else if self.has_plan[j] {
+                    // Planned last step: one stage older.
+                    mpc.add_robot((1..=horizon).map(|k| shifted_stage(plan, k)));
+                } else {
+                    let r = &view.robots[j];
+                    mpc.add_robot(
+                        (1..=horizon).map(|k| constant_velocity(&r.position, &r.velocity, k, dt)),
+                    );
+                }
+            }
+            for o in view.obstacles {
+                mpc.add_obstacle(
+                    o.semi_axes,
+                    (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, k, dt)),
+                );
+            }
+            let report = mpc.solve();
+            self.plans[i].copy_from_slice(mpc.plan());
+            self.planned_this_step[i] = true;
+            self.has_plan[i] = true;
+            let command = &mut out[i];
+            command.control = mpc.control();
+            command.plan.clear();
+            command.plan.extend_from_slice(mpc.plan());
+            command.solver_failed = report.failed();
+            command.planning_time_s = start.elapsed().as_secs_f64();
+            self.last_reports[i] = Some(report);
+        }
+    }
+}
