@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use serde::Serialize;
+use swarmcast_core::metrics::Percentiles;
 use swarmcast_core::scenario::Generator;
 use swarmcast_core::sim::Simulation;
 use swarmcast_io::json::write_json;
@@ -23,10 +24,50 @@ struct SimSpeed {
     real_time_factor: f64,
 }
 
+/// Optimality of the default NMPC against long high-accuracy solves.
+#[derive(Serialize)]
+struct ReferenceSummary {
+    instances: usize,
+    neighbours: usize,
+    obstacles: usize,
+    median_relative_cost_gap: f64,
+    share_within_1e3: f64,
+    max_relative_cost_gap: f64,
+    max_violation: f64,
+}
+
 #[derive(Serialize)]
 struct Bench {
     machine: String,
+    /// One robot's NMPC solve among 6 robots in `asymmetric-swap` (centralized, closed loop).
+    mpc_solve_ms: Percentiles,
+    /// One robot's NMPC solve with 9 other robots and 10 obstacles in `random-goals`.
+    mpc_solve_ms_random_goals: Percentiles,
+    /// The whole centralized step of 6 robots in `asymmetric-swap`.
+    centralized_step_ms: Percentiles,
+    /// Solver failures over the measured episodes (robot-steps).
+    solver_failures: usize,
+    mpc_reference: ReferenceSummary,
     simulation: SimSpeed,
+}
+
+/// Closed-loop centralized episodes on one thread: per robot-step solve times and per-step totals (ms).
+fn centralized_timings(
+    scenarios: &[swarmcast_core::scenario::Scenario],
+) -> (Vec<f64>, Vec<f64>, usize) {
+    let mut per_robot = Vec::new();
+    let mut per_step = Vec::new();
+    let mut failures = 0;
+    for (k, scenario) in scenarios.iter().enumerate() {
+        let mut team = PlannerChoice::Centralized.build(scenario, false);
+        let log = Simulation::new(scenario, k as u64).run(team.as_mut());
+        for step in &log.commands {
+            per_step.push(step.iter().map(|c| c.planning_time_s * 1e3).sum());
+            per_robot.extend(step.iter().map(|c| c.planning_time_s * 1e3));
+            failures += step.iter().filter(|c| c.solver_failed).count();
+        }
+    }
+    (per_robot, per_step, failures)
 }
 
 fn machine() -> String {
@@ -71,8 +112,70 @@ pub fn bench(out: &Path, steps: usize) -> Result<()> {
         "simulation: {} steps of 6 robots + 10 obstacles ({}) in {:.3} s → {:.0} steps/s ({:.0}× real time)",
         done, simulation.planner, wall_s, simulation.steps_per_s, simulation.real_time_factor
     );
+
+    // NMPC: closed-loop centralized episodes, single-threaded.
+    let swaps: Vec<_> = (0..10)
+        .map(|k| Generator::AsymmetricSwap.generate(k, 0))
+        .collect();
+    let (swap_solves, swap_steps, swap_failures) = centralized_timings(&swaps);
+    let mut crowd = Generator::RandomGoals {
+        robots: 10,
+        obstacles: 10,
+    }
+    .generate(0, 0);
+    crowd.time_limit_s = 20.0;
+    let (crowd_solves, _, crowd_failures) = centralized_timings(&[crowd]);
+    let mpc_solve_ms = Percentiles::of(&swap_solves);
+    let mpc_solve_ms_random_goals = Percentiles::of(&crowd_solves);
+    let centralized_step_ms = Percentiles::of(&swap_steps);
+    println!(
+        "mpc solve, 6 robots (asymmetric-swap, {} robot-steps): p50 {:.3} / p99 {:.3} / max {:.3} ms",
+        swap_solves.len(), mpc_solve_ms.p50, mpc_solve_ms.p99, mpc_solve_ms.max
+    );
+    println!(
+        "mpc solve, 10 robots + 10 obstacles (random-goals, {} robot-steps): p50 {:.3} / p99 {:.3} / max {:.3} ms",
+        crowd_solves.len(), mpc_solve_ms_random_goals.p50, mpc_solve_ms_random_goals.p99, mpc_solve_ms_random_goals.max
+    );
+    println!(
+        "centralized step, 6 robots: p50 {:.3} / p99 {:.3} / max {:.3} ms",
+        centralized_step_ms.p50, centralized_step_ms.p99, centralized_step_ms.max
+    );
+    let gaps = swarmcast_mpc::reference::reference_check(
+        &swarmcast_mpc::MpcConfig::default(),
+        20,
+        5,
+        2,
+        0,
+    );
+    let mut rel: Vec<f64> = gaps.iter().map(|g| g.relative_cost_gap).collect();
+    rel.sort_by(f64::total_cmp);
+    let mpc_reference = ReferenceSummary {
+        instances: gaps.len(),
+        neighbours: 5,
+        obstacles: 2,
+        median_relative_cost_gap: rel[rel.len() / 2],
+        share_within_1e3: rel.iter().filter(|g| **g < 1e-3).count() as f64 / rel.len() as f64,
+        max_relative_cost_gap: *rel.last().unwrap(),
+        max_violation: gaps
+            .iter()
+            .map(|g| g.max_violation)
+            .fold(f64::NEG_INFINITY, f64::max),
+    };
+    println!(
+        "mpc vs reference ({} instances): median relative cost gap {:.2e}, {:.0}% within 1e-3, max {:.2e}, max violation {:.3}",
+        mpc_reference.instances,
+        mpc_reference.median_relative_cost_gap,
+        100.0 * mpc_reference.share_within_1e3,
+        mpc_reference.max_relative_cost_gap,
+        mpc_reference.max_violation
+    );
     let bench = Bench {
         machine: machine(),
+        mpc_solve_ms,
+        mpc_solve_ms_random_goals,
+        centralized_step_ms,
+        solver_failures: swap_failures + crowd_failures,
+        mpc_reference,
         simulation,
     };
     write_json(&out.join("bench.json"), &bench)?;

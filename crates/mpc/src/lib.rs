@@ -19,6 +19,7 @@
 
 pub mod config;
 pub mod cost;
+pub mod reference;
 mod solver;
 
 pub use config::{MpcConfig, Sigmoid, Weights};
@@ -58,6 +59,25 @@ mod tests {
         data.obstacle_axes
             .push([0.4 + 0.42, 0.4 + 0.42, 0.9 + 0.42]);
         data
+    }
+
+    #[test]
+    fn default_solves_are_near_the_high_accuracy_reference() {
+        let gaps = reference::reference_check(&MpcConfig::default(), 10, 5, 2, 3);
+        let mut rel: Vec<f64> = gaps.iter().map(|g| g.relative_cost_gap).collect();
+        rel.sort_by(f64::total_cmp);
+        // Same local minimum: the default tolerance stops within 1e-4 (median) of the optimum.
+        let median = rel[rel.len() / 2];
+        assert!(median < 1e-4, "median relative cost gap {median}: {rel:?}");
+        // The problem is non-convex: on a minority of instances the long run leaves the default
+        // solution for another local minimum (passing a neighbour on its other side).
+        let close = rel.iter().filter(|g| **g < 1e-3).count();
+        assert!(close >= 7, "only {close}/10 within 1e-3: {rel:?}");
+        let mut best: Vec<f64> = gaps.iter().map(|g| g.best_known_gap).collect();
+        best.sort_by(f64::total_cmp);
+        assert!(best[best.len() / 2] < 1e-3, "{best:?}");
+        // The soft constraints are met to within a centimetre-scale fraction of 2r.
+        assert!(gaps.iter().all(|g| g.max_violation < 0.01), "{gaps:?}");
     }
 
     #[test]

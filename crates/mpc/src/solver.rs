@@ -187,6 +187,12 @@ impl Nmpc {
         &self.u
     }
 
+    /// Sets the initial guess of the next solve (3N inputs), replacing the shifted warm start.
+    pub fn set_initial_guess(&mut self, inputs: &[f64]) {
+        self.u.copy_from_slice(inputs);
+        self.accepted_age = None;
+    }
+
     /// Forgets the warm start and the fallback plan (e.g. on a new episode).
     pub fn reset(&mut self) {
         self.u.iter_mut().for_each(|v| *v = 0.0);
