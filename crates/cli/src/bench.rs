@@ -36,6 +36,18 @@ struct ReferenceSummary {
     max_violation: f64,
 }
 
+/// Soft (slack penalty) versus hard (ALM) collision constraints, centralized, asymmetric swap.
+#[derive(Serialize)]
+struct ModeComparison {
+    mode: &'static str,
+    instances: usize,
+    mpc_solve_ms: Percentiles,
+    solver_failures: usize,
+    collision_instances: usize,
+    min_separation_m: f64,
+    mean_duration_s: f64,
+}
+
 #[derive(Serialize)]
 struct Bench {
     machine: String,
@@ -48,7 +60,45 @@ struct Bench {
     /// Solver failures over the measured episodes (robot-steps).
     solver_failures: usize,
     mpc_reference: ReferenceSummary,
+    constraint_modes: Vec<ModeComparison>,
     simulation: SimSpeed,
+}
+
+fn compare_modes(scenarios: &[swarmcast_core::scenario::Scenario]) -> Vec<ModeComparison> {
+    use swarmcast_core::metrics::{EpisodeMetrics, Summary};
+    use swarmcast_mpc::ConstraintMode;
+    [("slack-penalty", ConstraintMode::SlackPenalty), ("alm", ConstraintMode::alm())]
+        .into_iter()
+        .map(|(name, mode)| {
+            let mut times = Vec::new();
+            let mut episodes = Vec::new();
+            for (k, scenario) in scenarios.iter().enumerate() {
+                let cfg = swarmcast_mpc::MpcConfig {
+                    constraint_mode: mode,
+                    ..crate::select::mpc_config(scenario)
+                };
+                let mut planner = swarmcast_planners::Centralized::new(cfg, scenario.robots.len(), scenario.obstacles.len());
+                let log = Simulation::new(scenario, k as u64).run(&mut planner);
+                times.extend(log.commands.iter().flat_map(|s| s.iter().map(|c| c.planning_time_s * 1e3)));
+                episodes.push(EpisodeMetrics::from_log(&log));
+            }
+            let summary = Summary::of("asymmetric-swap", name, &episodes);
+            let row = ModeComparison {
+                mode: name,
+                instances: scenarios.len(),
+                mpc_solve_ms: Percentiles::of(&times),
+                solver_failures: summary.solver_failures,
+                collision_instances: summary.collision_instances,
+                min_separation_m: summary.min_separation_m,
+                mean_duration_s: summary.duration_s.map_or(f64::NAN, |d| d.mean),
+            };
+            println!(
+                "constraints {name:>13}: solve p50 {:.3} / p99 {:.3} / max {:.3} ms, failures {}, collision instances {}, min separation {:.3} m, mean duration {:.2} s",
+                row.mpc_solve_ms.p50, row.mpc_solve_ms.p99, row.mpc_solve_ms.max, row.solver_failures, row.collision_instances, row.min_separation_m, row.mean_duration_s
+            );
+            row
+        })
+        .collect()
 }
 
 /// Closed-loop centralized episodes on one thread: per robot-step solve times and per-step totals (ms).
@@ -169,8 +219,10 @@ pub fn bench(out: &Path, steps: usize) -> Result<()> {
         mpc_reference.max_relative_cost_gap,
         mpc_reference.max_violation
     );
+    let constraint_modes = compare_modes(&swaps);
     let bench = Bench {
         machine: machine(),
+        constraint_modes,
         mpc_solve_ms,
         mpc_solve_ms_random_goals,
         centralized_step_ms,

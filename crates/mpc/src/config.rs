@@ -47,6 +47,38 @@ pub struct Sigmoid {
     pub beta: f64,
 }
 
+/// How the collision constraints are enforced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConstraintMode {
+    /// The paper's soft constraints: quadratic slack cost w_s (a squared-hinge penalty), one PANOC
+    /// solve per step.
+    SlackPenalty,
+    /// Hard constraints by an augmented-Lagrangian outer loop around PANOC (the slack is dropped):
+    /// μ ← max(0, μ + ρ·g), ρ ← `growth`·ρ while the violation does not shrink by 4×.
+    AugmentedLagrangian {
+        /// Initial penalty ρ.
+        initial_penalty: f64,
+        /// Penalty growth factor.
+        growth: f64,
+        /// Outer iterations at most.
+        max_outer_iterations: usize,
+        /// Stop when every constraint g = 1 − d is below this.
+        tolerance: f64,
+    },
+}
+
+impl ConstraintMode {
+    /// ALM with ρ₀ = 100, growth 10, 10 outer iterations, tolerance 1e-4.
+    pub fn alm() -> Self {
+        ConstraintMode::AugmentedLagrangian {
+            initial_penalty: 100.0,
+            growth: 10.0,
+            max_outer_iterations: 10,
+            tolerance: 1e-4,
+        }
+    }
+}
+
 /// Everything that defines one robot's NMPC.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MpcConfig {
@@ -63,6 +95,8 @@ pub struct MpcConfig {
     pub world: WorldBox,
     /// Cost weights.
     pub weights: Weights,
+    /// Soft (slack penalty, the default) or hard (ALM) collision constraints.
+    pub constraint_mode: ConstraintMode,
     /// Robot–robot potential (λ = 10, β = 1.2 in the original).
     pub robot_potential: Sigmoid,
     /// Robot–obstacle potential (λ = 10, β = 1.4 in the original).
@@ -90,6 +124,7 @@ impl Default for MpcConfig {
             safety_margin_m: 0.02,
             world: WorldBox::default(),
             weights: Weights::default(),
+            constraint_mode: ConstraintMode::SlackPenalty,
             robot_potential: Sigmoid {
                 lambda: 10.0,
                 beta: 1.2,

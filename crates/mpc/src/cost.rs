@@ -29,6 +29,12 @@ pub struct ProblemData {
     pub obstacles: Vec<Vec3>,
     /// Obstacles' combined semi-axes (a + r + margin, …) (m), one per obstacle.
     pub obstacle_axes: Vec<Vec3>,
+    /// Augmented-Lagrangian mode when > 0: the collision constraints 1 − d ≤ 0 get the term
+    /// (ρ/2)·max(0, 1 − d + μ/ρ)² with this ρ instead of the slack penalty w_s·max(0, 1 − d)².
+    pub alm_penalty: f64,
+    /// Multipliers μ ≥ 0 of the ALM mode, one per (stage, pair): index (k − 1)·P + j, with the P
+    /// pairs ordered robots first, then obstacles.
+    pub multipliers: Vec<f64>,
 }
 
 impl ProblemData {
@@ -69,7 +75,7 @@ fn control_at(u: &[f64], k: usize) -> Control {
 
 /// Potential σ² plus slack penalty of one pair at normalised distance `d`, and its derivative in d.
 #[inline]
-fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, w_s: f64) -> (f64, f64) {
+fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, constraint: ConstraintTerm) -> (f64, f64) {
     let mut value = 0.0;
     let mut slope = 0.0;
     let z = potential.lambda * (d - potential.beta);
@@ -79,12 +85,44 @@ fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, w_s: f64) -> (f64, f64) {
         value += w_c * sigma * sigma;
         slope += w_c * 2.0 * sigma * (-potential.lambda * sigma * (1.0 - sigma));
     }
-    let h = 1.0 - d;
-    if h > 0.0 {
-        value += w_s * h * h;
-        slope -= 2.0 * w_s * h;
+    match constraint {
+        ConstraintTerm::Slack(w_s) => {
+            let h = 1.0 - d;
+            if h > 0.0 {
+                value += w_s * h * h;
+                slope -= 2.0 * w_s * h;
+            }
+        }
+        ConstraintTerm::Augmented { rho, mu } => {
+            let h = 1.0 - d + mu / rho;
+            if h > 0.0 {
+                value += 0.5 * rho * h * h;
+                slope -= rho * h;
+            }
+        }
     }
     (value, slope)
+}
+
+/// How a collision constraint enters the cost.
+#[derive(Clone, Copy)]
+enum ConstraintTerm {
+    /// Quadratic slack cost (the paper's soft constraint).
+    Slack(f64),
+    /// Augmented-Lagrangian term with penalty ρ and multiplier μ.
+    Augmented { rho: f64, mu: f64 },
+}
+
+#[inline]
+fn constraint_term(cfg: &MpcConfig, data: &ProblemData, index: usize) -> ConstraintTerm {
+    if data.alm_penalty > 0.0 {
+        ConstraintTerm::Augmented {
+            rho: data.alm_penalty,
+            mu: data.multipliers[index],
+        }
+    } else {
+        ConstraintTerm::Slack(cfg.weights.collision_slack)
+    }
 }
 
 /// Normalised distance d = ‖(p − q) ⊘ s‖ and, when `grad` is set, adds `scale·∂d/∂p` to it.
@@ -129,10 +167,12 @@ fn state_cost(
     let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
     let inv = [1.0 / (s * s); 3];
     let n_robots = data.robots.len() / n;
+    let pairs = n_robots + data.obstacle_axes.len();
     for j in 0..n_robots {
         let q = &data.robots[j * n + k - 1];
         let (d, dd) = scaled_distance(&p, q, &inv);
-        let (c, slope) = pair_cost(d, &cfg.robot_potential, w_c, w.collision_slack);
+        let term = constraint_term(cfg, data, (k - 1) * pairs + j);
+        let (c, slope) = pair_cost(d, &cfg.robot_potential, w_c, term);
         cost += c;
         if slope != 0.0 {
             for i in 0..3 {
@@ -149,7 +189,8 @@ fn state_cost(
             1.0 / (axes[2] * axes[2]),
         ];
         let (d, dd) = scaled_distance(&p, q, &inv);
-        let (c, slope) = pair_cost(d, &cfg.obstacle_potential, w_c, w.collision_slack);
+        let term = constraint_term(cfg, data, (k - 1) * pairs + n_robots + o);
+        let (c, slope) = pair_cost(d, &cfg.obstacle_potential, w_c, term);
         cost += c;
         if slope != 0.0 {
             for i in 0..3 {
@@ -265,6 +306,40 @@ pub fn cost_and_gradient(
     }
     debug_assert_eq!(lambda.len(), NX);
     total
+}
+
+/// Writes every collision constraint value g = 1 − d (≤ 0 when it holds) along the rollout of `u`
+/// into `out`, in the multiplier layout of [`ProblemData::multipliers`].
+pub fn collision_constraints(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    rollout: &mut Rollout,
+    out: &mut [f64],
+) {
+    let n = cfg.horizon;
+    let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
+    let inv = [1.0 / (s * s); 3];
+    let n_robots = data.robots.len() / n;
+    let pairs = n_robots + data.obstacle_axes.len();
+    rollout.states[0] = data.x0;
+    for k in 0..n {
+        rollout.states[k + 1] = cfg.model.step(&rollout.states[k], &control_at(u, k));
+        let x = rollout.states[k + 1];
+        let p = [x[0], x[1], x[2]];
+        for j in 0..n_robots {
+            out[k * pairs + j] = 1.0 - scaled_distance(&p, &data.robots[j * n + k], &inv).0;
+        }
+        for (o, axes) in data.obstacle_axes.iter().enumerate() {
+            let inv = [
+                1.0 / (axes[0] * axes[0]),
+                1.0 / (axes[1] * axes[1]),
+                1.0 / (axes[2] * axes[2]),
+            ];
+            out[k * pairs + n_robots + o] =
+                1.0 - scaled_distance(&p, &data.obstacles[o * n + k], &inv).0;
+        }
+    }
 }
 
 /// Largest violation of a collision constraint (1 − d, normalised units; ≤ 0 when all hold) along

@@ -22,7 +22,7 @@ pub mod cost;
 pub mod reference;
 mod solver;
 
-pub use config::{MpcConfig, Sigmoid, Weights};
+pub use config::{ConstraintMode, MpcConfig, Sigmoid, Weights};
 pub use cost::ProblemData;
 pub use solver::{FailureReason, Fallback, Nmpc, SolveReport, SolveStatus};
 
@@ -112,6 +112,55 @@ mod tests {
             .chain(far.obstacles.iter_mut())
             .for_each(|p| p[0] += 50.0);
         assert!(cost(&cfg, &data, &u, &mut rollout) > cost(&cfg, &far, &u, &mut rollout) + 1.0);
+    }
+
+    #[test]
+    fn alm_gradient_matches_central_differences() {
+        let cfg = MpcConfig::default();
+        let mut data = busy_problem(&cfg);
+        let pairs = data.n_robots(cfg.horizon) + data.n_obstacles();
+        data.alm_penalty = 300.0;
+        data.multipliers = (0..cfg.horizon * pairs)
+            .map(|i| (i % 7) as f64 * 0.3)
+            .collect();
+        let mut rollout = Rollout::new(cfg.horizon);
+        let u: Vec<f64> = (0..cfg.n_vars())
+            .map(|i| 0.15 * ((i as f64) * 0.7).sin())
+            .collect();
+        let mut grad = vec![0.0; u.len()];
+        cost_and_gradient(&cfg, &data, &u, &mut grad, &mut rollout);
+        let h = 1e-6;
+        for i in 0..u.len() {
+            let mut up = u.clone();
+            let mut um = u.clone();
+            up[i] += h;
+            um[i] -= h;
+            let fd = (cost(&cfg, &data, &up, &mut rollout) - cost(&cfg, &data, &um, &mut rollout))
+                / (2.0 * h);
+            assert!(
+                (fd - grad[i]).abs() / fd.abs().max(1.0) < 1e-5,
+                "u[{i}]: fd {fd} vs {}",
+                grad[i]
+            );
+        }
+    }
+
+    #[test]
+    fn alm_makes_an_overlapping_constraint_hard() {
+        // A neighbour parked right on the straight path: the soft penalty and ALM must both go
+        // round, ALM to within its tolerance of contact at most.
+        let mut cfg = MpcConfig::default();
+        cfg.constraint_mode = ConstraintMode::alm();
+        cfg.max_duration = std::time::Duration::from_millis(500);
+        let mut mpc = Nmpc::new(cfg, 1, 0);
+        mpc.set_state_and_goal(
+            &swarmcast_core::model::hover_state([0.0, 0.0, 1.0]),
+            [2.0, 0.0, 1.0],
+        );
+        mpc.add_robot((0..20).map(|_| [0.9, 0.05, 1.0]));
+        let report = mpc.solve();
+        assert!(!report.failed(), "{report:?}");
+        assert!(report.max_violation <= 1e-3, "{report:?}");
     }
 
     #[test]

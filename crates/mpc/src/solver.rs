@@ -10,7 +10,7 @@ use optimization_engine::{Problem, SolverError};
 use swarmcast_core::model::{Control, State};
 use swarmcast_core::world::Vec3;
 
-use crate::config::MpcConfig;
+use crate::config::{ConstraintMode, MpcConfig};
 use crate::cost::{self, ProblemData, Rollout};
 
 /// How a solve ended.
@@ -87,6 +87,8 @@ pub struct Nmpc {
     rollout: RefCell<Rollout>,
     plan: Vec<Vec3>,
     control: Control,
+    /// Constraint values g = 1 − d of the ALM mode (same layout as the multipliers).
+    constraint_values: Vec<f64>,
 }
 
 impl Nmpc {
@@ -105,6 +107,8 @@ impl Nmpc {
             robots: Vec::with_capacity(max_robots * n),
             obstacles: Vec::with_capacity(max_obstacles * n),
             obstacle_axes: Vec::with_capacity(max_obstacles),
+            alm_penalty: 0.0,
+            multipliers: Vec::with_capacity(n * (max_robots + max_obstacles)),
         };
         Self {
             cache: PANOCCache::new(nu, cfg.tolerance, cfg.lbfgs_memory),
@@ -117,6 +121,7 @@ impl Nmpc {
             rollout: RefCell::new(Rollout::new(n)),
             plan: vec![[0.0; 3]; n],
             control: Control::zeros(),
+            constraint_values: Vec::with_capacity(n * (max_robots + max_obstacles)),
             cfg,
         }
     }
@@ -215,7 +220,13 @@ impl Nmpc {
                 }
             }
         }
-        let outcome = self.run_panoc();
+        let outcome = match self.cfg.constraint_mode {
+            ConstraintMode::SlackPenalty => {
+                self.data.alm_penalty = 0.0;
+                self.run_panoc(self.cfg.max_duration)
+            }
+            ConstraintMode::AugmentedLagrangian { .. } => self.run_alm(start),
+        };
         let (status, iterations, cost_value) = match outcome {
             Ok((exit, iterations, cost_value)) => {
                 let violation = {
@@ -263,7 +274,70 @@ impl Nmpc {
         }
     }
 
-    fn run_panoc(&mut self) -> Result<(ExitStatus, usize, f64), SolverError> {
+    /// Augmented-Lagrangian outer loop around PANOC for hard collision constraints.
+    fn run_alm(&mut self, start: Instant) -> Result<(ExitStatus, usize, f64), SolverError> {
+        let ConstraintMode::AugmentedLagrangian {
+            initial_penalty,
+            growth,
+            max_outer_iterations,
+            tolerance,
+        } = self.cfg.constraint_mode
+        else {
+            unreachable!("called in ALM mode only")
+        };
+        let n = self.cfg.horizon;
+        let size = n * (self.data.n_robots(n) + self.data.n_obstacles());
+        self.data.multipliers.clear();
+        self.data.multipliers.resize(size, 0.0);
+        self.constraint_values.clear();
+        self.constraint_values.resize(size, 0.0);
+        let mut rho = initial_penalty;
+        let mut previous = f64::INFINITY;
+        let mut iterations = 0;
+        let mut last = (ExitStatus::NotConvergedIterations, 0.0);
+        for _ in 0..max_outer_iterations.max(1) {
+            let left = self.cfg.max_duration.saturating_sub(start.elapsed());
+            self.data.alm_penalty = rho;
+            let (exit, its, value) = self.run_panoc(left)?;
+            iterations += its;
+            last = (exit, value);
+            if exit == ExitStatus::NotConvergedOutOfTime {
+                break;
+            }
+            {
+                let mut rollout = self.rollout.borrow_mut();
+                cost::collision_constraints(
+                    &self.cfg,
+                    &self.data,
+                    &self.u,
+                    &mut rollout,
+                    &mut self.constraint_values,
+                );
+            }
+            let violation = self.constraint_values.iter().cloned().fold(0.0, f64::max);
+            if violation <= tolerance {
+                last.0 = ExitStatus::Converged;
+                break;
+            }
+            for (mu, g) in self
+                .data
+                .multipliers
+                .iter_mut()
+                .zip(&self.constraint_values)
+            {
+                *mu = (*mu + rho * g).max(0.0);
+            }
+            if violation > 0.25 * previous {
+                rho *= growth;
+            }
+            previous = violation;
+            last.0 = ExitStatus::NotConvergedIterations;
+        }
+        self.data.alm_penalty = 0.0;
+        Ok((last.0, iterations, last.1))
+    }
+
+    fn run_panoc(&mut self, budget: Duration) -> Result<(ExitStatus, usize, f64), SolverError> {
         if !self.data.x0.iter().all(|v| v.is_finite()) {
             return Err(SolverError::NotFiniteComputation(
                 "initial state is not finite",
@@ -285,7 +359,7 @@ impl Nmpc {
         let mut optimizer = PANOCOptimizer::new(problem, &mut self.cache)
             .with_tolerance(cfg.tolerance)
             .with_max_iter(cfg.max_iterations)
-            .with_max_duration(cfg.max_duration.max(Duration::from_nanos(1)));
+            .with_max_duration(budget.max(Duration::from_nanos(1)));
         let status = optimizer.solve(&mut self.u)?;
         if !status.cost_value().is_finite() {
             return Err(SolverError::NotFiniteComputation("cost is not finite"));
