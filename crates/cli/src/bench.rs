@@ -17,7 +17,7 @@ use crate::select::PlannerChoice;
 struct SimSpeed {
     robots: usize,
     obstacles: usize,
-    planner: &'static str,
+    planner: String,
     steps: usize,
     wall_s: f64,
     steps_per_s: f64,
@@ -57,6 +57,8 @@ struct Bench {
     mpc_solve_ms_random_goals: Percentiles,
     /// The whole centralized step of 6 robots in `asymmetric-swap`.
     centralized_step_ms: Percentiles,
+    /// One decentralized CVM robot's whole step (prediction of 5 neighbours + NMPC), `asymmetric-swap`.
+    decentralized_step_ms: Percentiles,
     /// Solver failures over the measured episodes (robot-steps).
     solver_failures: usize,
     mpc_reference: ReferenceSummary,
@@ -101,15 +103,18 @@ fn compare_modes(scenarios: &[swarmcast_core::scenario::Scenario]) -> Vec<ModeCo
         .collect()
 }
 
-/// Closed-loop centralized episodes on one thread: per robot-step solve times and per-step totals (ms).
-fn centralized_timings(
+/// Closed-loop episodes on one thread: per robot-step planning times and per-step totals (ms).
+fn planner_timings(
+    planner: &PlannerChoice,
     scenarios: &[swarmcast_core::scenario::Scenario],
 ) -> (Vec<f64>, Vec<f64>, usize) {
     let mut per_robot = Vec::new();
     let mut per_step = Vec::new();
     let mut failures = 0;
     for (k, scenario) in scenarios.iter().enumerate() {
-        let mut team = PlannerChoice::Centralized.build(scenario, false);
+        let mut team = planner
+            .build(scenario, false)
+            .expect("bench planners fit their scenarios");
         let log = Simulation::new(scenario, k as u64).run(team.as_mut());
         for step in &log.commands {
             per_step.push(step.iter().map(|c| c.planning_time_s * 1e3).sum());
@@ -143,8 +148,8 @@ pub fn bench(out: &Path, steps: usize) -> Result<()> {
     }
     .generate(0, 0);
     scenario.time_limit_s = steps as f64 * scenario.dt_s;
-    let planner = PlannerChoice::GoToGoal;
-    let mut team = planner.build(&scenario, false);
+    let planner = PlannerChoice::parse("go-to-goal").expect("known planner");
+    let mut team = planner.build(&scenario, false).expect("fits");
     let start = Instant::now();
     let log = Simulation::new(&scenario, 0).run(team.as_mut());
     let wall_s = start.elapsed().as_secs_f64();
@@ -167,14 +172,15 @@ pub fn bench(out: &Path, steps: usize) -> Result<()> {
     let swaps: Vec<_> = (0..10)
         .map(|k| Generator::AsymmetricSwap.generate(k, 0))
         .collect();
-    let (swap_solves, swap_steps, swap_failures) = centralized_timings(&swaps);
+    let (swap_solves, swap_steps, swap_failures) =
+        planner_timings(&PlannerChoice::CENTRALIZED, &swaps);
     let mut crowd = Generator::RandomGoals {
         robots: 10,
         obstacles: 10,
     }
     .generate(0, 0);
     crowd.time_limit_s = 20.0;
-    let (crowd_solves, _, crowd_failures) = centralized_timings(&[crowd]);
+    let (crowd_solves, _, crowd_failures) = planner_timings(&PlannerChoice::CENTRALIZED, &[crowd]);
     let mpc_solve_ms = Percentiles::of(&swap_solves);
     let mpc_solve_ms_random_goals = Percentiles::of(&crowd_solves);
     let centralized_step_ms = Percentiles::of(&swap_steps);
@@ -219,6 +225,13 @@ pub fn bench(out: &Path, steps: usize) -> Result<()> {
         mpc_reference.max_relative_cost_gap,
         mpc_reference.max_violation
     );
+    let cvm = PlannerChoice::parse("cvm").expect("known planner");
+    let (cvm_steps, _, cvm_failures) = planner_timings(&cvm, &swaps);
+    let decentralized_step_ms = Percentiles::of(&cvm_steps);
+    println!(
+        "decentralized CVM robot step (prediction + NMPC), 6 robots: p50 {:.3} / p99 {:.3} / max {:.3} ms",
+        decentralized_step_ms.p50, decentralized_step_ms.p99, decentralized_step_ms.max
+    );
     let constraint_modes = compare_modes(&swaps);
     let bench = Bench {
         machine: machine(),
@@ -226,7 +239,8 @@ pub fn bench(out: &Path, steps: usize) -> Result<()> {
         mpc_solve_ms,
         mpc_solve_ms_random_goals,
         centralized_step_ms,
-        solver_failures: swap_failures + crowd_failures,
+        decentralized_step_ms,
+        solver_failures: swap_failures + crowd_failures + cvm_failures,
         mpc_reference,
         simulation,
     };

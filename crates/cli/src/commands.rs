@@ -65,9 +65,12 @@ struct RunArgs {
     /// Built-in scenario name or a scenario .toml file.
     #[arg(long)]
     scenario: String,
-    /// Planner name (see `swarmcast scenarios`).
+    /// Planner name (see `swarmcast scenarios`); `cvm+bvc:2` mixes in 2 BVC robots.
     #[arg(long)]
     planner: String,
+    /// Mixed team: FAMILY:COUNT robots of another decentralized planner (e.g. `bvc:2`).
+    #[arg(long)]
+    mix: Option<String>,
     /// Instance index of a built-in scenario.
     #[arg(long, default_value_t = 0)]
     instance: u64,
@@ -89,9 +92,12 @@ struct EvaluateArgs {
     /// Scenario names or files (repeat the flag or give several).
     #[arg(long, num_args = 1.., required = true)]
     scenario: Vec<String>,
-    /// Planner names (repeat the flag or give several).
+    /// Planner names (repeat the flag or give several); `cvm+bvc:2` mixes in 2 BVC robots.
     #[arg(long, num_args = 1.., required = true)]
     planner: Vec<String>,
+    /// Mixed teams for every planner: FAMILY:COUNT robots of another decentralized planner.
+    #[arg(long)]
+    mix: Option<String>,
     /// Instances per scenario.
     #[arg(long, default_value_t = 50)]
     instances: u64,
@@ -172,9 +178,9 @@ fn write_episode_outputs(
 
 fn run(a: RunArgs) -> Result<()> {
     let source = ScenarioSource::resolve(&a.scenario, a.counts.robots, a.counts.obstacles)?;
-    let planner = PlannerChoice::parse(&a.planner)?;
+    let planner = PlannerChoice::parse_with_mix(&a.planner, a.mix.as_deref())?;
     let scenario = source.instance(a.instance, a.seed);
-    let mut team = planner.build(&scenario, true);
+    let mut team = planner.build(&scenario, true)?;
     let log = Simulation::new(&scenario, episode_seed(a.seed, a.instance)).run(team.as_mut());
     let metrics = EpisodeMetrics::from_log(&log);
     write_episode_outputs(&a.out, &log, &metrics, &scenario.world, a.gif)?;
@@ -190,7 +196,7 @@ fn run(a: RunArgs) -> Result<()> {
 fn demo(a: DemoArgs) -> Result<()> {
     let source = ScenarioSource::resolve("asymmetric-swap", None, None)?;
     // The best planner available so far.
-    let planner = PlannerChoice::Centralized;
+    let planner = PlannerChoice::CENTRALIZED;
     let scenario = source.instance(a.instance, a.seed);
     println!(
         "demo: 6-robot asymmetric swap (instance {}, seed {}) with the `{}` planner",
@@ -198,7 +204,7 @@ fn demo(a: DemoArgs) -> Result<()> {
         a.seed,
         planner.name()
     );
-    let mut team = planner.build(&scenario, true);
+    let mut team = planner.build(&scenario, true)?;
     let log = Simulation::new(&scenario, episode_seed(a.seed, a.instance)).run(team.as_mut());
     let metrics = EpisodeMetrics::from_log(&log);
     write_episode_outputs(&a.out, &log, &metrics, &scenario.world, true)?;
@@ -219,8 +225,15 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
     let planners = a
         .planner
         .iter()
-        .map(|p| PlannerChoice::parse(p))
+        .map(|p| PlannerChoice::parse_with_mix(p, a.mix.as_deref()))
         .collect::<Result<Vec<_>, _>>()?;
+    // Every planner must fit every scenario (e.g. a mix larger than the team) before anything runs.
+    for source in &sources {
+        let scenario = source.instance(0, a.seed);
+        for planner in &planners {
+            planner.build(&scenario, false)?;
+        }
+    }
     if a.instances == 0 {
         return Err(UsageError("--instances: must be at least 1".into()).into());
     }
@@ -243,7 +256,9 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
         .map(|&(s, p, k)| {
             let scenario = sources[s].instance(k, a.seed);
             // Episodes already run in parallel: robots plan sequentially inside each.
-            let mut team = planners[p].build(&scenario, false);
+            let mut team = planners[p]
+                .build(&scenario, false)
+                .expect("checked before the run");
             let log = Simulation::new(&scenario, episode_seed(a.seed, k)).run(team.as_mut());
             done.fetch_add(1, Ordering::Relaxed);
             bar.inc(1);
@@ -259,7 +274,7 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
                 .filter(|(ms, mp, _)| *ms == s && *mp == p)
                 .map(|(_, _, m)| m.clone())
                 .collect();
-            summaries.push(Summary::of(&source.label(), planner.name(), &episodes));
+            summaries.push(Summary::of(&source.label(), &planner.name(), &episodes));
         }
     }
     let episodes: Vec<&EpisodeMetrics> = metrics.iter().map(|(_, _, m)| m).collect();

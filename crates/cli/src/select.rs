@@ -6,7 +6,9 @@ use swarmcast_core::model::Bebop;
 use swarmcast_core::scenario::{Generator, Scenario, ScenarioError};
 use swarmcast_core::sim::{Decentralized, RobotPlanner, TeamPlanner};
 use swarmcast_mpc::MpcConfig;
-use swarmcast_planners::{Centralized, GoToGoal};
+use swarmcast_planners::{
+    BufferedVoronoi, Centralized, ConstantVelocityPredictor, GoToGoal, PredictiveMpc,
+};
 
 /// A bad command-line value: reported with exit code 2.
 #[derive(Debug)]
@@ -69,10 +71,18 @@ impl ScenarioSource {
 }
 
 /// Planner names the CLI knows.
-pub const PLANNERS: [(&str, &str); 2] = [
+pub const PLANNERS: [(&str, &str); 4] = [
     (
         "centralized",
         "centralized sequential NMPC with shared plans (the paper's Cen. Comm.; communicates)",
+    ),
+    (
+        "cvm",
+        "decentralized NMPC, neighbours predicted at constant velocity (the paper's Decen. CVM)",
+    ),
+    (
+        "bvc",
+        "decentralized buffered Voronoi cells with the same NMPC (the paper's Decen. BVC)",
     ),
     (
         "go-to-goal",
@@ -90,59 +100,170 @@ pub fn mpc_config(scenario: &Scenario) -> MpcConfig {
     }
 }
 
-/// A planner choice from `--planner`.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum PlannerChoice {
-    /// [`Centralized`].
+/// One planner family.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlannerKind {
+    /// [`Centralized`] (communicates; cannot be mixed).
     Centralized,
-    /// [`GoToGoal`] on every robot.
+    /// [`PredictiveMpc`] with [`ConstantVelocityPredictor`].
+    Cvm,
+    /// [`BufferedVoronoi`].
+    Bvc,
+    /// [`GoToGoal`].
     GoToGoal,
 }
 
-impl PlannerChoice {
-    /// Parses a planner name.
-    pub fn parse(name: &str) -> Result<Self, UsageError> {
-        match name {
-            "go-to-goal" => Ok(Self::GoToGoal),
-            "centralized" => Ok(Self::Centralized),
-            other => Err(UsageError(format!(
-                "--planner: unknown planner `{other}` (known: {})",
-                PLANNERS
-                    .iter()
-                    .map(|(n, _)| *n)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ))),
+impl PlannerKind {
+    fn parse(name: &str) -> Result<Self, UsageError> {
+        Ok(match name {
+            "centralized" => Self::Centralized,
+            "cvm" => Self::Cvm,
+            "bvc" => Self::Bvc,
+            "go-to-goal" => Self::GoToGoal,
+            other => {
+                return Err(UsageError(format!(
+                    "--planner: unknown planner `{other}` (known: {})",
+                    PLANNERS
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )))
+            }
+        })
+    }
+
+    fn name(&self) -> &'static str {
+        match self {
+            Self::Centralized => "centralized",
+            Self::Cvm => "cvm",
+            Self::Bvc => "bvc",
+            Self::GoToGoal => "go-to-goal",
         }
     }
 
-    /// Name for tables.
-    pub fn name(&self) -> &'static str {
+    fn robot(&self, scenario: &Scenario) -> Box<dyn RobotPlanner> {
+        let (n, m) = (scenario.robots.len(), scenario.obstacles.len());
         match self {
-            Self::GoToGoal => "go-to-goal",
-            Self::Centralized => "centralized",
+            Self::Cvm => Box::new(PredictiveMpc::new(
+                ConstantVelocityPredictor,
+                mpc_config(scenario),
+                n,
+                m,
+            )),
+            Self::Bvc => Box::new(BufferedVoronoi::new(mpc_config(scenario), n, m)),
+            Self::GoToGoal => Box::new(GoToGoal::default()),
+            Self::Centralized => unreachable!("the centralized planner is not a per-robot planner"),
         }
+    }
+}
+
+/// A planner choice: a family for every robot, optionally with `K` robots of another family (the
+/// mixed teams of the paper's Table II). Written `cvm`, or `cvm+bvc:2` (also `--mix bvc:2`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PlannerChoice {
+    /// Family of most robots.
+    pub kind: PlannerKind,
+    /// Family and count of the mixed-in robots.
+    pub mix: Option<(PlannerKind, usize)>,
+}
+
+impl PlannerChoice {
+    /// The centralized planner.
+    pub const CENTRALIZED: Self = Self {
+        kind: PlannerKind::Centralized,
+        mix: None,
+    };
+
+    /// Parses `name` (`cvm`, `cvm+bvc:2`) and an optional separate `--mix` value (`bvc:2`).
+    pub fn parse_with_mix(name: &str, mix: Option<&str>) -> Result<Self, UsageError> {
+        let (base, inline) = match name.split_once('+') {
+            Some((b, m)) => (b, Some(m)),
+            None => (name, None),
+        };
+        let kind = PlannerKind::parse(base)?;
+        let mix_text = match (inline, mix) {
+            (Some(_), Some(_)) => {
+                return Err(UsageError(format!(
+                    "--planner `{name}` already has a mix; drop --mix"
+                )))
+            }
+            (a, b) => a.or(b),
+        };
+        let mix = match mix_text {
+            None => None,
+            Some(text) => {
+                let (family, count) = text.split_once(':').ok_or_else(|| {
+                    UsageError(format!(
+                        "--mix: expected FAMILY:COUNT such as bvc:2, got `{text}`"
+                    ))
+                })?;
+                let family = PlannerKind::parse(family)?;
+                let count: usize = count
+                    .parse()
+                    .map_err(|_| UsageError(format!("--mix: `{count}` is not a robot count")))?;
+                if kind == PlannerKind::Centralized || family == PlannerKind::Centralized {
+                    return Err(UsageError(
+                        "--mix: the centralized planner communicates and cannot be mixed".into(),
+                    ));
+                }
+                Some((family, count))
+            }
+        };
+        Ok(Self { kind, mix })
+    }
+
+    /// Parses a planner name without `--mix`.
+    pub fn parse(name: &str) -> Result<Self, UsageError> {
+        Self::parse_with_mix(name, None)
+    }
+
+    /// Name for tables (`cvm`, `cvm+bvc:2`).
+    pub fn name(&self) -> String {
+        match self.mix {
+            None => self.kind.name().to_string(),
+            Some((family, k)) => format!("{}+{}:{k}", self.kind.name(), family.name()),
+        }
+    }
+
+    /// Which robots run the mixed-in family: `k` indices spread evenly over the team
+    /// (⌊j·n/k⌋ for j = 0…k−1).
+    pub fn mixed_robots(n: usize, k: usize) -> Vec<usize> {
+        (0..k.min(n)).map(|j| j * n / k.max(1)).collect()
     }
 
     /// Builds the team planner for `scenario`. `parallel` lets decentralized robots plan on several
     /// threads within a step (off when episodes already run in parallel, and for timing).
-    pub fn build(&self, scenario: &Scenario, parallel: bool) -> Box<dyn TeamPlanner> {
-        match self {
-            Self::Centralized => Box::new(Centralized::new(
+    pub fn build(
+        &self,
+        scenario: &Scenario,
+        parallel: bool,
+    ) -> Result<Box<dyn TeamPlanner>, UsageError> {
+        if self.kind == PlannerKind::Centralized {
+            return Ok(Box::new(Centralized::new(
                 mpc_config(scenario),
                 scenario.robots.len(),
                 scenario.obstacles.len(),
-            )),
-            Self::GoToGoal => {
-                let robots: Vec<Box<dyn RobotPlanner>> = scenario
-                    .robots
-                    .iter()
-                    .map(|_| Box::new(GoToGoal::default()) as Box<dyn RobotPlanner>)
-                    .collect();
-                let team = Decentralized::new(robots);
-                Box::new(if parallel { team } else { team.sequential() })
-            }
+            )));
         }
+        let n = scenario.robots.len();
+        let mixed = match self.mix {
+            Some((_, k)) if k > n => {
+                return Err(UsageError(format!(
+                    "--mix: {k} robots requested but the scenario has {n}"
+                )))
+            }
+            Some((_, k)) => Self::mixed_robots(n, k),
+            None => Vec::new(),
+        };
+        let robots: Vec<Box<dyn RobotPlanner>> = (0..n)
+            .map(|i| match self.mix {
+                Some((family, _)) if mixed.contains(&i) => family.robot(scenario),
+                _ => self.kind.robot(scenario),
+            })
+            .collect();
+        let team = Decentralized::new(robots);
+        Ok(Box::new(if parallel { team } else { team.sequential() }))
     }
 }
 

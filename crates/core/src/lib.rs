@@ -24,6 +24,7 @@
 
 pub mod metrics;
 pub mod model;
+pub mod predict;
 pub mod rng;
 pub mod scenario;
 pub mod sim;

@@ -23,6 +23,34 @@
 //! current positions and velocities of every robot and obstacle plus its own state and goal. There
 //! is no way to reach another robot's plan from an `Observation`, and [`Decentralized`] — the only
 //! bridge from `RobotPlanner` to `TeamPlanner` — never passes one.
+//!
+//! The boundary is enforced by the compiler: a decentralized planner that tries to read the plans
+//! does not build.
+//! ```compile_fail
+//! use swarmcast_core::sim::{Observation, RobotCommand, RobotPlanner};
+//! struct Eavesdropper;
+//! impl RobotPlanner for Eavesdropper {
+//!     fn name(&self) -> String { "eavesdropper".into() }
+//!     fn plan(&mut self, observation: &Observation<'_>, out: &mut RobotCommand) {
+//!         let plans: &[RobotCommand] = observation.published; // no such field
+//!         out.plan = plans[0].plan.clone();
+//!     }
+//! }
+//! ```
+//! while a communicating planner reads them from its [`TeamView`]:
+//! ```
+//! use swarmcast_core::sim::{RobotCommand, TeamPlanner, TeamView};
+//! struct Broadcast;
+//! impl TeamPlanner for Broadcast {
+//!     fn name(&self) -> String { "broadcast".into() }
+//!     fn communicates(&self) -> bool { true }
+//!     fn plan_team(&mut self, view: &TeamView<'_>, out: &mut [RobotCommand]) {
+//!         for (i, command) in out.iter_mut().enumerate() {
+//!             command.plan = view.published.get(i).map(|c| c.plan.clone()).unwrap_or_default();
+//!         }
+//!     }
+//! }
+//! ```
 
 use std::time::Instant;
 

@@ -22,6 +22,8 @@ pub struct Weights {
     pub velocity_slack: f64,
     /// Weight on each squared workspace violation (m²).
     pub workspace_slack: f64,
+    /// Weight on each squared violation of a cell half-space (m²) (buffered Voronoi cells).
+    pub cell_slack: f64,
 }
 
 impl Default for Weights {
@@ -34,6 +36,7 @@ impl Default for Weights {
             collision_slack: 1e4,
             velocity_slack: 1e4,
             workspace_slack: 1e4,
+            cell_slack: 1e5,
         }
     }
 }

@@ -29,6 +29,9 @@ pub struct ProblemData {
     pub obstacles: Vec<Vec3>,
     /// Obstacles' combined semi-axes (a + r + margin, …) (m), one per obstacle.
     pub obstacle_axes: Vec<Vec3>,
+    /// Half-spaces nᵀp ≤ b (n unit, b in m) every planned position must satisfy (the buffered
+    /// Voronoi cell), penalised by `Weights::cell_slack`·max(0, nᵀp − b)².
+    pub halfspaces: Vec<(Vec3, f64)>,
     /// Augmented-Lagrangian mode when > 0: the collision constraints 1 − d ≤ 0 get the term
     /// (ρ/2)·max(0, 1 − d + μ/ρ)² with this ρ instead of the slack penalty w_s·max(0, 1 − d)².
     pub alm_penalty: f64,
@@ -198,6 +201,16 @@ fn state_cost(
             }
         }
     }
+    // Cell half-spaces (buffered Voronoi cell).
+    for (normal, offset) in &data.halfspaces {
+        let excess = normal[0] * p[0] + normal[1] * p[1] + normal[2] * p[2] - offset;
+        if excess > 0.0 {
+            cost += w.cell_slack * excess * excess;
+            for i in 0..3 {
+                gp[i] += 2.0 * w.cell_slack * excess * normal[i];
+            }
+        }
+    }
     // Velocity bounds.
     let vmax = [
         cfg.model.params.max_vxy_mps,
@@ -343,7 +356,7 @@ pub fn collision_constraints(
 }
 
 /// Largest violation of a collision constraint (1 − d, normalised units; ≤ 0 when all hold) along
-/// the rollout of `u`.
+/// the rollout of `u`; a cell half-space counts with its excess divided by 2r (+ margin).
 pub fn max_collision_violation(
     cfg: &MpcConfig,
     data: &ProblemData,
@@ -369,6 +382,11 @@ pub fn max_collision_violation(
                 1.0 / (axes[2] * axes[2]),
             ];
             worst = worst.max(1.0 - scaled_distance(&p, &data.obstacles[o * n + k], &inv).0);
+        }
+        // Cell half-spaces, in the same units: metres of excess over 2r.
+        for (normal, offset) in &data.halfspaces {
+            let excess = normal[0] * p[0] + normal[1] * p[1] + normal[2] * p[2] - offset;
+            worst = worst.max(excess / s);
         }
     }
     worst

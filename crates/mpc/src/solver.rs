@@ -107,6 +107,7 @@ impl Nmpc {
             robots: Vec::with_capacity(max_robots * n),
             obstacles: Vec::with_capacity(max_obstacles * n),
             obstacle_axes: Vec::with_capacity(max_obstacles),
+            halfspaces: Vec::with_capacity(max_robots),
             alm_penalty: 0.0,
             multipliers: Vec::with_capacity(n * (max_robots + max_obstacles)),
         };
@@ -142,6 +143,18 @@ impl Nmpc {
         self.data.robots.clear();
         self.data.obstacles.clear();
         self.data.obstacle_axes.clear();
+        self.data.halfspaces.clear();
+    }
+
+    /// Adds a half-space nᵀp ≤ b (n is normalised here; b in m) that every planned position must
+    /// satisfy.
+    pub fn add_halfspace(&mut self, normal: Vec3, offset: f64) {
+        let norm = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
+        assert!(norm > 0.0, "half-space normal must be non-zero");
+        self.data.halfspaces.push((
+            [normal[0] / norm, normal[1] / norm, normal[2] / norm],
+            offset / norm,
+        ));
     }
 
     /// Adds another robot's trajectory: exactly N positions for stages 1…N (m).

@@ -10,6 +10,15 @@ use swarmcast_core::model::hover_state;
 use swarmcast_mpc::{MpcConfig, Nmpc};
 
 struct Counting;
+
+thread_local! {
+    /// Only allocations of the measuring thread count (the test harness allocates on its own).
+    static MEASURING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn measuring() -> bool {
+    MEASURING.try_with(|m| m.get()).unwrap_or(false)
+}
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 /// Allocations whose size is not the Lipschitz workspace's.
 static OTHER_ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
@@ -17,9 +26,11 @@ const WORKSPACE_BYTES: usize = 3 * 20 * 8;
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        if layout.size() != WORKSPACE_BYTES {
-            OTHER_ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if measuring() {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+            if layout.size() != WORKSPACE_BYTES {
+                OTHER_ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+            }
         }
         System.alloc(layout)
     }
@@ -27,8 +38,10 @@ unsafe impl GlobalAlloc for Counting {
         System.dealloc(ptr, layout)
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        OTHER_ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if measuring() {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+            OTHER_ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         System.realloc(ptr, layout, new_size)
     }
 }
@@ -47,6 +60,7 @@ fn solves_do_not_allocate() {
     let mut counted = 0;
     let mut other = 0;
     let mut iterations = 0;
+    MEASURING.with(|m| m.set(true));
     for step in 0..40 {
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         let other_before = OTHER_ALLOCATIONS.load(Ordering::SeqCst);

@@ -2,12 +2,23 @@
 //!
 //! Planners that plug into the simulation loop of `swarmcast-core`.
 //! - [`Centralized`]: the centralized sequential NMPC with shared plans (the paper's "Cen. Comm.").
+//! - [`PredictiveMpc`]: a decentralized robot with its own memory, a [`Predictor`] for its
+//!   neighbours and its own NMPC; with [`ConstantVelocityPredictor`] it is the paper's "Decen. (CVM)".
+//! - [`BufferedVoronoi`]: buffered Voronoi cells with the same NMPC (the paper's "Decen. (BVC)").
 //! - [`GoToGoal`]: saturated feedback, no avoidance — a reference baseline, not a planner of the paper.
+//!
+//! [`Predictor`]: swarmcast_core::predict::Predictor
 #![warn(missing_docs)]
 
+mod bvc;
 mod centralized;
+mod cvm;
 mod go_to_goal;
 pub mod prediction;
+mod predictive;
 
+pub use bvc::BufferedVoronoi;
 pub use centralized::Centralized;
+pub use cvm::ConstantVelocityPredictor;
 pub use go_to_goal::GoToGoal;
+pub use predictive::{PredictiveMpc, MEMORY_LENGTH};

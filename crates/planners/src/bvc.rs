@@ -1,0 +1,147 @@
+//! Buffered Voronoi cells (Zhou et al. 2017) with the Bebop NMPC.
+//!
+//! From the current positions only, robot i keeps, for every other robot j, the half-space
+//! `aᵀp ≤ aᵀ(p_i + p_j)/2 − r` with `a = (p_j − p_i)/‖p_j − p_i‖` (the sister project's
+//! hyperplanes, buffer r_bvc = r): its Voronoi cell shrunk by the robot radius. Every planned
+//! position of the horizon must stay in the cell (a heavily weighted squared-hinge penalty in the
+//! same NMPC), obstacles are avoided as by the other planners, and no neighbour trajectory is used.
+//! Two cells never overlap and are 2r apart, so robots that stay in their cells never collide.
+//!
+//! **Deadlock rule.** Symmetric encounters (a head-on swap) stall on the shared face. As Zhou et
+//! al.'s right-hand rule, every separating plane is rotated by `right_hand_rule_rad` about the
+//! vertical through the pair's midpoint. Both robots rotate it the same way (R(−a) = −R(a)), so
+//! the two cells still share one plane, 2r apart: safety is kept and both slide to their right.
+//! Jams of several robots (six meeting at the centre of a swap) still stall on their faces, so a
+//! robot that is slower than `deadlock_speed_mps` while more than 0.5 m from its goal aims at a
+//! point 1 m to the right of its goal direction until it moves again. Both values (15°, 0.3 m/s)
+//! were chosen on instances 0–9 of the swap scenarios: with the plane rotation alone 6–10 of 10
+//! symmetric swaps time out; with the goal rule alone 1–2 of 10 still do; with both, none.
+
+use swarmcast_core::sim::{Observation, RobotCommand, RobotPlanner};
+use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
+
+use crate::prediction::constant_velocity;
+
+/// A BVC robot.
+pub struct BufferedVoronoi {
+    mpc: Nmpc,
+    /// Rotation of each separating plane about the vertical (rad); 0 disables the rule.
+    pub right_hand_rule_rad: f64,
+    /// Extra buffer beyond r (m), for the soft cell constraint's tiny violations.
+    pub extra_buffer_m: f64,
+    /// Deadlock escape: when the robot is slower than this (m/s) while more than 0.5 m from its
+    /// goal, it aims at a point to the right of the goal direction instead (0 disables it).
+    pub deadlock_speed_mps: f64,
+    /// Report of the last solve.
+    pub last_report: Option<SolveReport>,
+}
+
+impl BufferedVoronoi {
+    /// A BVC robot of a team of `robots` among `obstacles` obstacles.
+    pub fn new(cfg: MpcConfig, robots: usize, obstacles: usize) -> Self {
+        Self {
+            mpc: Nmpc::new(cfg, robots.saturating_sub(1), obstacles),
+            right_hand_rule_rad: 15f64.to_radians(),
+            extra_buffer_m: 0.02,
+            deadlock_speed_mps: 0.3,
+            last_report: None,
+        }
+    }
+
+    /// The cell half-spaces (unit normal, offset in m) of robot `ego` among `positions`.
+    pub fn cell(
+        &self,
+        positions: &[[f64; 3]],
+        ego: usize,
+        robot_radius_m: f64,
+    ) -> Vec<([f64; 3], f64)> {
+        let mut faces = Vec::with_capacity(positions.len());
+        let buffer = robot_radius_m + self.extra_buffer_m;
+        cell_faces(
+            positions.iter().copied(),
+            ego,
+            buffer,
+            self.right_hand_rule_rad,
+            |n, b| faces.push((n, b)),
+        );
+        faces
+    }
+}
+
+/// Calls `face(a, b)` for the half-space aᵀp ≤ b of every robot j ≠ `ego`: the plane between the
+/// two robots (rotated by `rotation_rad` about the vertical), moved towards the ego by `buffer` (m).
+fn cell_faces(
+    positions: impl Iterator<Item = [f64; 3]> + Clone,
+    ego: usize,
+    buffer: f64,
+    rotation_rad: f64,
+    mut face: impl FnMut([f64; 3], f64),
+) {
+    let p = positions.clone().nth(ego).expect("ego index in range");
+    let (sin, cos) = (-rotation_rad).sin_cos();
+    for (j, q) in positions.enumerate() {
+        if j == ego {
+            continue;
+        }
+        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+        let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
+        let a = [d[0] / norm, d[1] / norm, d[2] / norm];
+        // Clockwise about z (seen from above), so that both robots pass on their right.
+        let a = [cos * a[0] - sin * a[1], sin * a[0] + cos * a[1], a[2]];
+        let mid = [
+            (p[0] + q[0]) / 2.0,
+            (p[1] + q[1]) / 2.0,
+            (p[2] + q[2]) / 2.0,
+        ];
+        face(a, a[0] * mid[0] + a[1] * mid[1] + a[2] * mid[2] - buffer);
+    }
+}
+
+impl RobotPlanner for BufferedVoronoi {
+    fn name(&self) -> String {
+        "bvc".into()
+    }
+
+    fn plan(&mut self, obs: &Observation<'_>, out: &mut RobotCommand) {
+        let horizon = self.mpc.config().horizon;
+        let p = obs.robots[obs.ego].position;
+        let v = obs.robots[obs.ego].velocity;
+        let to_goal = [
+            obs.ego_goal[0] - p[0],
+            obs.ego_goal[1] - p[1],
+            obs.ego_goal[2] - p[2],
+        ];
+        let distance = (to_goal[0].powi(2) + to_goal[1].powi(2) + to_goal[2].powi(2)).sqrt();
+        let speed = (v[0].powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt();
+        let goal = if distance > 0.5 && speed < self.deadlock_speed_mps {
+            // Right of the goal direction, seen from above, 1 m out.
+            let (ex, ey) = (to_goal[0] / distance, to_goal[1] / distance);
+            [p[0] + 0.5 * ex + ey, p[1] + 0.5 * ey - ex, obs.ego_goal[2]]
+        } else {
+            obs.ego_goal
+        };
+        self.mpc.set_state_and_goal(obs.ego_state, goal);
+        self.mpc.clear_neighbours();
+        let buffer = obs.robot_radius_m + self.extra_buffer_m;
+        let mpc = &mut self.mpc;
+        cell_faces(
+            obs.robots.iter().map(|r| r.position),
+            obs.ego,
+            buffer,
+            self.right_hand_rule_rad,
+            |a, b| mpc.add_halfspace(a, b),
+        );
+        for o in obs.obstacles {
+            self.mpc.add_obstacle(
+                o.semi_axes,
+                (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, k, obs.dt_s)),
+            );
+        }
+        let report = self.mpc.solve();
+        out.control = self.mpc.control();
+        out.plan.clear();
+        out.plan.extend_from_slice(self.mpc.plan());
+        out.solver_failed = report.failed();
+        self.last_report = Some(report);
+    }
+}

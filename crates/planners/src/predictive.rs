@@ -1,0 +1,89 @@
+//! A decentralized robot: its own memory, a [`Predictor`] for its neighbours, its own NMPC.
+//! No plan ever reaches it: its only input is its [`Observation`].
+
+use swarmcast_core::predict::{ObservationMemory, Predictor};
+use swarmcast_core::sim::{Observation, RobotCommand, RobotPlanner};
+use swarmcast_core::world::Vec3;
+use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
+
+use crate::prediction::constant_velocity;
+
+/// Observation history length T_O (samples, the current one included).
+pub const MEMORY_LENGTH: usize = 20;
+
+/// Decentralized predictive NMPC: predict every other robot with `P`, then plan against the
+/// predictions (and constant-velocity obstacle predictions).
+pub struct PredictiveMpc<P: Predictor> {
+    predictor: P,
+    memory: ObservationMemory,
+    mpc: Nmpc,
+    queries: Vec<usize>,
+    predictions: Vec<Vec3>,
+    /// Time spent in the predictor at the last step (s).
+    pub last_prediction_s: f64,
+    /// Report of the last solve.
+    pub last_report: Option<SolveReport>,
+}
+
+impl<P: Predictor> PredictiveMpc<P> {
+    /// A robot of a team of `robots` among `obstacles` obstacles.
+    pub fn new(predictor: P, cfg: MpcConfig, robots: usize, obstacles: usize) -> Self {
+        let horizon = cfg.horizon;
+        Self {
+            predictor,
+            memory: ObservationMemory::new(MEMORY_LENGTH),
+            mpc: Nmpc::new(cfg, robots.saturating_sub(1), obstacles),
+            queries: Vec::with_capacity(robots),
+            predictions: Vec::with_capacity(robots * horizon),
+            last_prediction_s: 0.0,
+            last_report: None,
+        }
+    }
+}
+
+impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
+    fn name(&self) -> String {
+        self.predictor.name()
+    }
+
+    fn plan(&mut self, obs: &Observation<'_>, out: &mut RobotCommand) {
+        self.memory.record(obs);
+        let horizon = self.mpc.config().horizon;
+        self.queries.clear();
+        self.queries
+            .extend((0..obs.robots.len()).filter(|&j| j != obs.ego));
+        self.predictions.clear();
+        self.predictions
+            .resize(self.queries.len() * horizon, [0.0; 3]);
+        let start = std::time::Instant::now();
+        self.predictor.predict(
+            &self.memory,
+            obs.ego,
+            &self.queries,
+            horizon,
+            &mut self.predictions,
+        );
+        self.last_prediction_s = start.elapsed().as_secs_f64();
+        self.mpc.set_state_and_goal(obs.ego_state, obs.ego_goal);
+        self.mpc.clear_neighbours();
+        for q in 0..self.queries.len() {
+            self.mpc.add_robot(
+                self.predictions[q * horizon..(q + 1) * horizon]
+                    .iter()
+                    .copied(),
+            );
+        }
+        for o in obs.obstacles {
+            self.mpc.add_obstacle(
+                o.semi_axes,
+                (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, k, obs.dt_s)),
+            );
+        }
+        let report = self.mpc.solve();
+        out.control = self.mpc.control();
+        out.plan.clear();
+        out.plan.extend_from_slice(self.mpc.plan());
+        out.solver_failed = report.failed();
+        self.last_report = Some(report);
+    }
+}
