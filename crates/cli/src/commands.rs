@@ -33,8 +33,12 @@ enum Command {
     Run(RunArgs),
     /// Runs many episodes → DIR/summary.json, DIR/summary.md (Table I layout).
     Evaluate(EvaluateArgs),
-    /// Measures simulation speed → DIR/bench.json.
+    /// Measures NMPC, planner and simulation speed → DIR/bench.json.
     Bench(BenchArgs),
+    /// Generates demonstration data with the centralized planner → FILE.npz.
+    Generate(crate::generate::GenerateArgs),
+    /// Joins data-set shards → FILE.npz.
+    Merge(crate::generate::MergeArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -139,6 +143,8 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Run(a) => run(a),
         Command::Evaluate(a) => evaluate(a),
         Command::Bench(a) => crate::bench::bench(&a.out, a.steps),
+        Command::Generate(a) => crate::generate::generate(a),
+        Command::Merge(a) => crate::generate::merge(a),
     }
 }
 

@@ -2,6 +2,7 @@
 
 mod bench;
 mod commands;
+mod generate;
 mod report;
 mod select;
 

@@ -6,6 +6,7 @@
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod dataset;
 pub mod json;
 pub mod npz;
 pub mod plot;

@@ -1,0 +1,259 @@
+//! Demonstration data sets: raw logs of the centralized planner in the `random-goals` world, as
+//! `.npz` (numpy opens them). Training windows are cut from these logs when training, never stored.
+//!
+//! Arrays (F frames over all segments, n robots, m obstacles):
+//! - `position`, `velocity`, `goal` (F, n, 3) float32 (m, m/s, m);
+//! - `obstacle_position`, `obstacle_velocity` (F, m, 3) float32; `obstacle_semi_axes` (m, 3) float32;
+//! - `segment` (F,) int64: the independent episode each frame belongs to (windows never cross one);
+//! - `dt_s`, `robot_radius_m` (scalars, float64); `seed` (scalar, uint64);
+//! - `segment_ids`, `segment_solver_failures`, `segment_collision_events` (S,) int64: per segment.
+
+use std::fs::File;
+use std::path::Path;
+
+use ndarray::{arr0, Array0, Array1, Array2, Array3, Ix0, Ix1, Ix2, Ix3};
+use ndarray_npy::{NpzReader, NpzWriter};
+
+use crate::atomic::write_atomic;
+use crate::OutputError;
+
+/// A demonstration log (one or more segments).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DemoLog {
+    /// Robot positions (F, n, 3) (m).
+    pub position: Array3<f32>,
+    /// Robot velocities (F, n, 3) (m/s).
+    pub velocity: Array3<f32>,
+    /// Robot goals (F, n, 3) (m).
+    pub goal: Array3<f32>,
+    /// Obstacle centres (F, m, 3) (m).
+    pub obstacle_position: Array3<f32>,
+    /// Obstacle velocities (F, m, 3) (m/s).
+    pub obstacle_velocity: Array3<f32>,
+    /// Obstacle semi-axes (m, 3) (m).
+    pub obstacle_semi_axes: Array2<f32>,
+    /// Segment id of every frame (F,).
+    pub segment: Array1<i64>,
+    /// Sampling time (s).
+    pub dt_s: f64,
+    /// Robot radius (m).
+    pub robot_radius_m: f64,
+    /// Generator seed.
+    pub seed: u64,
+    /// Segment ids present, in order (S,).
+    pub segment_ids: Array1<i64>,
+    /// Solver failures (robot-steps) per segment (S,).
+    pub segment_solver_failures: Array1<i64>,
+    /// Collision events per segment (S,).
+    pub segment_collision_events: Array1<i64>,
+}
+
+/// Why a data set could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// The file could not be opened or is not a valid .npz.
+    #[error("{file}: cannot read as .npz: {reason}")]
+    Unreadable {
+        /// File path.
+        file: String,
+        /// Reason.
+        reason: String,
+    },
+    /// An array is missing, of the wrong type, or of the wrong shape.
+    #[error("{file}: array `{array}`: {reason}")]
+    BadArray {
+        /// File path.
+        file: String,
+        /// Array name.
+        array: String,
+        /// Reason.
+        reason: String,
+    },
+}
+
+impl DemoLog {
+    /// Number of frames F.
+    pub fn frames(&self) -> usize {
+        self.position.shape()[0]
+    }
+    /// Number of robots n.
+    pub fn robots(&self) -> usize {
+        self.position.shape()[1]
+    }
+    /// Number of obstacles m.
+    pub fn obstacles(&self) -> usize {
+        self.obstacle_position.shape()[1]
+    }
+
+    /// Writes the log to `path` (compressed .npz), atomically.
+    pub fn write(&self, path: &Path) -> Result<(), OutputError> {
+        write_atomic(path, |w| {
+            let err = |e: ndarray_npy::WriteNpzError| OutputError::Format {
+                file: path.display().to_string(),
+                reason: e.to_string(),
+            };
+            let mut npz = NpzWriter::new_compressed(w);
+            npz.add_array("position", &self.position).map_err(err)?;
+            npz.add_array("velocity", &self.velocity).map_err(err)?;
+            npz.add_array("goal", &self.goal).map_err(err)?;
+            npz.add_array("obstacle_position", &self.obstacle_position).map_err(err)?;
+            npz.add_array("obstacle_velocity", &self.obstacle_velocity).map_err(err)?;
+            npz.add_array("obstacle_semi_axes", &self.obstacle_semi_axes).map_err(err)?;
+            npz.add_array("segment", &self.segment).map_err(err)?;
+            npz.add_array("dt_s", &arr0(self.dt_s)).map_err(err)?;
+            npz.add_array("robot_radius_m", &arr0(self.robot_radius_m)).map_err(err)?;
+            npz.add_array("seed", &arr0(self.seed)).map_err(err)?;
+            npz.add_array("segment_ids", &self.segment_ids).map_err(err)?;
+            npz.add_array("segment_solver_failures", &self.segment_solver_failures).map_err(err)?;
+            npz.add_array("segment_collision_events", &self.segment_collision_events).map_err(err)?;
+            npz.finish().map_err(err)?;
+            Ok(())
+        })
+    }
+
+    /// Reads and validates a log: every array present with consistent shapes and finite values.
+    pub fn read(path: &Path) -> Result<Self, DatasetError> {
+        let file = path.display().to_string();
+        let unreadable = |reason: String| DatasetError::Unreadable {
+            file: file.clone(),
+            reason,
+        };
+        let handle = File::open(path).map_err(|e| unreadable(e.to_string()))?;
+        let mut npz = NpzReader::new(handle).map_err(|e| unreadable(e.to_string()))?;
+        let bad = |array: &str, reason: String| DatasetError::BadArray {
+            file: file.clone(),
+            array: array.to_string(),
+            reason,
+        };
+        macro_rules! get {
+            ($name:expr, $ty:ty, $dim:ty) => {{
+                let key = if npz.names().map_err(|e| unreadable(e.to_string()))?.iter().any(|n| n == $name) {
+                    $name.to_string()
+                } else {
+                    format!("{}.npy", $name)
+                };
+                npz.by_name::<ndarray::OwnedRepr<$ty>, $dim>(&key)
+                    .map_err(|e| bad($name, e.to_string()))?
+            }};
+        }
+        let position: Array3<f32> = get!("position", f32, Ix3);
+        let velocity: Array3<f32> = get!("velocity", f32, Ix3);
+        let goal: Array3<f32> = get!("goal", f32, Ix3);
+        let obstacle_position: Array3<f32> = get!("obstacle_position", f32, Ix3);
+        let obstacle_velocity: Array3<f32> = get!("obstacle_velocity", f32, Ix3);
+        let obstacle_semi_axes: Array2<f32> = get!("obstacle_semi_axes", f32, Ix2);
+        let segment: Array1<i64> = get!("segment", i64, Ix1);
+        let dt: Array0<f64> = get!("dt_s", f64, Ix0);
+        let radius: Array0<f64> = get!("robot_radius_m", f64, Ix0);
+        let seed: Array0<u64> = get!("seed", u64, Ix0);
+        let segment_ids: Array1<i64> = get!("segment_ids", i64, Ix1);
+        let segment_solver_failures: Array1<i64> = get!("segment_solver_failures", i64, Ix1);
+        let segment_collision_events: Array1<i64> = get!("segment_collision_events", i64, Ix1);
+
+        let f = position.shape()[0];
+        let n = position.shape()[1];
+        let m = obstacle_position.shape()[1];
+        let expect = |name: &str, shape: &[usize], want: &[usize]| {
+            if shape == want {
+                Ok(())
+            } else {
+                Err(bad(name, format!("shape {shape:?}, expected {want:?}")))
+            }
+        };
+        expect("position", position.shape(), &[f, n, 3])?;
+        expect("velocity", velocity.shape(), &[f, n, 3])?;
+        expect("goal", goal.shape(), &[f, n, 3])?;
+        expect("obstacle_position", obstacle_position.shape(), &[f, m, 3])?;
+        expect("obstacle_velocity", obstacle_velocity.shape(), &[f, m, 3])?;
+        expect("obstacle_semi_axes", obstacle_semi_axes.shape(), &[m, 3])?;
+        expect("segment", segment.shape(), &[f])?;
+        let s = segment_ids.len();
+        expect("segment_solver_failures", segment_solver_failures.shape(), &[s])?;
+        expect("segment_collision_events", segment_collision_events.shape(), &[s])?;
+        if n == 0 || f == 0 {
+            return Err(bad("position", "no robots or no frames".into()));
+        }
+        for (name, a) in [("position", &position), ("velocity", &velocity), ("goal", &goal)] {
+            if !a.iter().all(|v| v.is_finite()) {
+                return Err(bad(name, "contains non-finite values".into()));
+            }
+        }
+        let dt_s = *dt.first().expect("0-d array");
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(bad("dt_s", format!("must be positive, got {dt_s}")));
+        }
+        Ok(Self {
+            position,
+            velocity,
+            goal,
+            obstacle_position,
+            obstacle_velocity,
+            obstacle_semi_axes,
+            segment,
+            dt_s,
+            robot_radius_m: *radius.first().expect("0-d array"),
+            seed: *seed.first().expect("0-d array"),
+            segment_ids,
+            segment_solver_failures,
+            segment_collision_events,
+        })
+    }
+
+    /// Joins logs of one configuration (same robots, obstacles, Δt), ordered by segment id.
+    pub fn merge(mut parts: Vec<DemoLog>, names: &[String]) -> Result<DemoLog, DatasetError> {
+        let first = parts.first().ok_or_else(|| DatasetError::Unreadable {
+            file: "(none)".into(),
+            reason: "nothing to merge".into(),
+        })?;
+        let (n, m, dt) = (first.robots(), first.obstacles(), first.dt_s);
+        for (part, name) in parts.iter().zip(names) {
+            if part.robots() != n || part.obstacles() != m || part.dt_s != dt {
+                return Err(DatasetError::BadArray {
+                    file: name.clone(),
+                    array: "position".into(),
+                    reason: format!(
+                        "{} robots, {} obstacles, dt {} s; the first file has {n}, {m}, {dt}",
+                        part.robots(),
+                        part.obstacles(),
+                        part.dt_s
+                    ),
+                });
+            }
+        }
+        parts.sort_by_key(|p| p.segment_ids.first().copied().unwrap_or(0));
+        let mut ids: Vec<i64> = parts.iter().flat_map(|p| p.segment_ids.iter().copied()).collect();
+        let count = ids.len();
+        ids.sort_unstable();
+        ids.dedup();
+        if ids.len() != count {
+            return Err(DatasetError::BadArray {
+                file: names.join(", "),
+                array: "segment_ids".into(),
+                reason: "the same segment appears in two files".into(),
+            });
+        }
+        let cat3 = |pick: fn(&DemoLog) -> &Array3<f32>| {
+            let views: Vec<_> = parts.iter().map(|p| pick(p).view()).collect();
+            ndarray::concatenate(ndarray::Axis(0), &views).expect("same trailing shapes")
+        };
+        let cat1 = |pick: fn(&DemoLog) -> &Array1<i64>| {
+            let views: Vec<_> = parts.iter().map(|p| pick(p).view()).collect();
+            ndarray::concatenate(ndarray::Axis(0), &views).expect("1-d arrays")
+        };
+        Ok(DemoLog {
+            position: cat3(|p| &p.position),
+            velocity: cat3(|p| &p.velocity),
+            goal: cat3(|p| &p.goal),
+            obstacle_position: cat3(|p| &p.obstacle_position),
+            obstacle_velocity: cat3(|p| &p.obstacle_velocity),
+            obstacle_semi_axes: parts[0].obstacle_semi_axes.clone(),
+            segment: cat1(|p| &p.segment),
+            dt_s: dt,
+            robot_radius_m: parts[0].robot_radius_m,
+            seed: parts[0].seed,
+            segment_ids: cat1(|p| &p.segment_ids),
+            segment_solver_failures: cat1(|p| &p.segment_solver_failures),
+            segment_collision_events: cat1(|p| &p.segment_collision_events),
+        })
+    }
+}
