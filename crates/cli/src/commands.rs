@@ -39,6 +39,9 @@ enum Command {
     Generate(crate::generate::GenerateArgs),
     /// Joins data-set shards → FILE.npz.
     Merge(crate::generate::MergeArgs),
+    /// Trains the interaction-aware LSTM or the query-only baseline → DIR/{model.safetensors, config.json}.
+    #[cfg(feature = "learn")]
+    Train(TrainArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -125,6 +128,84 @@ struct BenchArgs {
     steps: usize,
 }
 
+#[cfg(feature = "learn")]
+#[derive(Args, Debug)]
+struct TrainArgs {
+    /// Training data sets (.npz from `swarmcast generate`).
+    #[arg(long, num_args = 1.., required = true)]
+    data: Vec<PathBuf>,
+    /// Validation data sets.
+    #[arg(long, num_args = 1.., required = true)]
+    valid: Vec<PathBuf>,
+    /// `interaction` (the paper's model) or `query-only` (the paper's simple RNN).
+    #[arg(long, default_value = "interaction")]
+    model: String,
+    /// Output folder, e.g. models/interaction.
+    #[arg(long)]
+    out: PathBuf,
+    /// L2 factor λ on the weight matrices (the paper states 0.01; the original code applied none).
+    #[arg(long, default_value_t = 0.0)]
+    l2: f64,
+    /// Epoch cap.
+    #[arg(long, default_value_t = 50)]
+    epochs: usize,
+    /// Early-stopping patience.
+    #[arg(long, default_value_t = 4)]
+    patience: usize,
+    /// Batch size.
+    #[arg(long, default_value_t = 512)]
+    batch: usize,
+    /// Random windows per epoch.
+    #[arg(long, default_value_t = 20_480)]
+    windows_per_epoch: usize,
+    /// Validation windows.
+    #[arg(long, default_value_t = 4_096)]
+    valid_windows: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Continue from DIR/checkpoint.* after an interruption.
+    #[arg(long)]
+    resume: bool,
+}
+
+#[cfg(feature = "learn")]
+fn train(a: TrainArgs) -> Result<()> {
+    use swarmcast_learn::train::{train, TrainOptions};
+    let kind = match a.model.as_str() {
+        "interaction" => swarmcast_lstm::ModelKind::Interaction,
+        "query-only" => swarmcast_lstm::ModelKind::QueryOnly,
+        other => return Err(UsageError(format!("--model: `{other}` is not interaction or query-only")).into()),
+    };
+    // candle's CPU kernels are faster on one thread for this small network.
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
+    let opts = TrainOptions {
+        max_epochs: a.epochs,
+        patience: a.patience,
+        batch: a.batch,
+        l2: a.l2,
+        windows_per_epoch: a.windows_per_epoch,
+        valid_windows: a.valid_windows,
+        seed: a.seed,
+        resume: a.resume,
+        ..TrainOptions::paper(a.data, a.valid, kind, a.out.clone())
+    };
+    let report = train(&opts)?;
+    println!(
+        "trained {} epochs (best {} with validation MSE {:.5} on scaled velocities) in {:.0} s; {} training windows available; wrote {}/model.safetensors and {}/config.json",
+        report.state.epoch,
+        report.state.best_epoch,
+        report.state.best_valid,
+        report.state.wall_s,
+        report.train_windows,
+        a.out.display(),
+        a.out.display()
+    );
+    Ok(())
+}
+
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
@@ -145,19 +226,38 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Bench(a) => crate::bench::bench(&a.out, a.steps),
         Command::Generate(a) => crate::generate::generate(a),
         Command::Merge(a) => crate::generate::merge(a),
+        #[cfg(feature = "learn")]
+        Command::Train(a) => train(a),
     }
 }
 
 /// Exit code of an error: 2 for bad input (scenario or usage), 1 otherwise.
 pub fn exit_code(err: &anyhow::Error) -> u8 {
     let bad_input = err.chain().any(|e| {
-        e.downcast_ref::<ScenarioError>().is_some() || e.downcast_ref::<UsageError>().is_some()
+        e.downcast_ref::<ScenarioError>().is_some()
+            || e.downcast_ref::<UsageError>().is_some()
+            || e.downcast_ref::<swarmcast_io::dataset::DatasetError>().is_some()
+            || e.downcast_ref::<swarmcast_lstm::ModelError>().is_some()
+            || learn_bad_input(e)
     });
     if bad_input {
         2
     } else {
         1
     }
+}
+
+#[cfg(feature = "learn")]
+fn learn_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
+    matches!(
+        e.downcast_ref::<swarmcast_learn::LearnError>(),
+        Some(swarmcast_learn::LearnError::Dataset(_) | swarmcast_learn::LearnError::Data(_))
+    )
+}
+
+#[cfg(not(feature = "learn"))]
+fn learn_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
+    false
 }
 
 /// Episode seed of instance `k` under the user seed: distinct per instance, reproducible.

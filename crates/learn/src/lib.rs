@@ -1,0 +1,27 @@
+//! # swarmcast-learn
+//!
+//! Training of the interaction-aware LSTM (and the query-only baseline) with candle: training
+//! windows cut from demonstration logs ([`data`]), the network ([`model`]) and the training loop
+//! ([`train`]). The trained weights are served by the DL-free `swarmcast-lstm` crate.
+#![warn(missing_docs)]
+
+pub mod data;
+pub mod model;
+pub mod train;
+
+/// Why training failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LearnError {
+    /// A data set could not be read.
+    #[error(transparent)]
+    Dataset(#[from] swarmcast_io::dataset::DatasetError),
+    /// The data cannot be trained on.
+    #[error("{0}")]
+    Data(String),
+    /// File-system error.
+    #[error("{0}")]
+    Io(String),
+    /// candle error.
+    #[error("candle: {0}")]
+    Candle(#[from] candle_core::Error),
+}

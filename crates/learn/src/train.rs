@@ -1,0 +1,375 @@
+//! The training loop: min-max scaling fitted on the training set, MSE on scaled velocities
+//! (+ optional L2 on the weight matrices), Adam, early stopping on the validation loss, a checkpoint
+//! every epoch and `resume`, the best model written as safetensors + JSON config.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::seq::SliceRandom;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use swarmcast_core::rng;
+use swarmcast_io::dataset::DemoLog;
+use swarmcast_lstm::features::write_features;
+use swarmcast_lstm::{Architecture, ModelConfig, ModelKind, Scaler};
+
+use crate::data::{fit_scaler, windows, LogHistory, Window};
+use crate::model::{l2_weights, mse, Batch, PredictorNet};
+use crate::LearnError;
+
+/// Training settings.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    /// Training logs.
+    pub data: Vec<PathBuf>,
+    /// Validation logs.
+    pub valid: Vec<PathBuf>,
+    /// Network kind.
+    pub kind: ModelKind,
+    /// Output folder (model.safetensors, config.json, checkpoint.*).
+    pub out: PathBuf,
+    /// Epoch cap.
+    pub max_epochs: usize,
+    /// Early-stopping patience (epochs without a better validation loss).
+    pub patience: usize,
+    /// Batch size.
+    pub batch: usize,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// L2 factor λ on the weight matrices (0 = none, as the original code in effect).
+    pub l2: f64,
+    /// Windows drawn at random per epoch (consecutive windows are nearly identical).
+    pub windows_per_epoch: usize,
+    /// Validation windows (a fixed random subset).
+    pub valid_windows: usize,
+    /// Seed of initialisation, sampling and shuffling.
+    pub seed: u64,
+    /// Continue from `out/checkpoint.*` if present.
+    pub resume: bool,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+impl TrainOptions {
+    /// The paper's settings for `kind` (Adam 1e-3, batch 512, ≤ 50 epochs, patience 4).
+    pub fn paper(data: Vec<PathBuf>, valid: Vec<PathBuf>, kind: ModelKind, out: PathBuf) -> Self {
+        Self {
+            data,
+            valid,
+            kind,
+            out,
+            max_epochs: 50,
+            patience: 4,
+            batch: 512,
+            learning_rate: 1e-3,
+            l2: 0.0,
+            windows_per_epoch: 20_480,
+            valid_windows: 4_096,
+            seed: 0,
+            resume: false,
+            progress: true,
+        }
+    }
+}
+
+/// Progress saved after every epoch.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Epochs done.
+    pub epoch: usize,
+    /// Best validation loss so far.
+    pub best_valid: f64,
+    /// Epoch of the best validation loss.
+    pub best_epoch: usize,
+    /// Epochs since the best.
+    pub bad_epochs: usize,
+    /// (train loss, validation loss) per epoch.
+    pub history: Vec<(f64, f64)>,
+    /// Wall time so far (s).
+    pub wall_s: f64,
+}
+
+fn load_logs(paths: &[PathBuf]) -> Result<Vec<DemoLog>, LearnError> {
+    paths.iter().map(|p| DemoLog::read(p).map_err(LearnError::from)).collect()
+}
+
+/// FNV-1a hash of the files' bytes, as hex: ties a model to the exact data it was trained on.
+pub fn data_hash(paths: &[PathBuf]) -> Result<String, LearnError> {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in paths {
+        let bytes = std::fs::read(p).map_err(|e| LearnError::Io(format!("{}: {e}", p.display())))?;
+        for b in bytes {
+            h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01B3);
+        }
+    }
+    Ok(format!("{h:016x}"))
+}
+
+/// Builds a padded batch from windows of several logs.
+pub fn make_batch(logs: &[DemoLog], items: &[(usize, Window)], cfg: &ModelConfig, device: &Device) -> candle_core::Result<Batch> {
+    let (t_o, t_h) = (cfg.history, cfg.horizon);
+    let b = items.len();
+    let k_max = items.iter().map(|(l, _)| logs[*l].robots() - 1).max().unwrap_or(0);
+    let m_max = items.iter().map(|(l, _)| logs[*l].obstacles()).max().unwrap_or(0);
+    let mut query = vec![0f32; b * t_o * 3];
+    let mut others = vec![0f32; b * k_max * t_o * 6];
+    let mut others_mask = vec![0f32; b * k_max];
+    let mut obstacles = vec![0f32; b * m_max * 6];
+    let mut obstacles_mask = vec![0f32; b * m_max];
+    let mut target = vec![0f32; b * t_h * 3];
+    for (i, (l, w)) in items.iter().enumerate() {
+        let log = &logs[*l];
+        let (k, m) = (log.robots() - 1, log.obstacles());
+        let history = LogHistory { log, t: w.t };
+        write_features(
+            &history,
+            w.query,
+            t_o,
+            &cfg.scaler,
+            &mut query[i * t_o * 3..(i + 1) * t_o * 3],
+            &mut others[i * k_max * t_o * 6..(i * k_max + k) * t_o * 6],
+            &mut obstacles[i * m_max * 6..(i * m_max + m) * 6],
+        );
+        others_mask[i * k_max..i * k_max + k].iter_mut().for_each(|v| *v = 1.0);
+        obstacles_mask[i * m_max..i * m_max + m].iter_mut().for_each(|v| *v = 1.0);
+        for s in 0..t_h {
+            for d in 0..3 {
+                target[(i * t_h + s) * 3 + d] = cfg.scaler.target.scale(d, log.velocity[[w.t + 1 + s, w.query, d]]);
+            }
+        }
+    }
+    Ok(Batch {
+        query: Tensor::from_vec(query, (b, t_o, 3), device)?,
+        others: Tensor::from_vec(others, (b, k_max, t_o, 6), device)?,
+        others_mask: Tensor::from_vec(others_mask, (b, k_max), device)?,
+        obstacles: Tensor::from_vec(obstacles, (b, m_max, 6), device)?,
+        obstacles_mask: Tensor::from_vec(obstacles_mask, (b, m_max), device)?,
+        target: Tensor::from_vec(target, (b, t_h, 3), device)?,
+    })
+}
+
+/// Re-initialises every variable from the seeded stream: U(−1/√fan, 1/√fan) for weights
+/// (fan = the layer's hidden size for LSTMs, its input size for Dense layers, as PyTorch), zero
+/// biases. candle's own initialiser draws from an unseeded generator.
+pub fn seeded_init(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
+    let data = varmap.data().lock().expect("var map lock");
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    for (i, name) in names.iter().enumerate() {
+        let var = &data[*name];
+        let shape = var.as_tensor().dims().to_vec();
+        let count: usize = shape.iter().product();
+        let values: Vec<f32> = if name.contains("bias") {
+            vec![0.0; count]
+        } else {
+            let fan = if name.contains("weight_hh") || name.contains("weight_ih") { shape[0] / 4 } else { shape[1] };
+            let bound = 1.0 / (fan as f32).sqrt();
+            let mut r = rng::stream(seed, name, i as u64);
+            (0..count).map(|_| r.gen_range(-bound..bound)).collect()
+        };
+        var.set(&Tensor::from_vec(values, shape, var.as_tensor().device())?)?;
+    }
+    Ok(())
+}
+
+/// A fresh model config of `kind` with the paper's sizes.
+pub fn paper_config(kind: ModelKind, scaler: Scaler, dt_s: f64) -> ModelConfig {
+    ModelConfig {
+        kind,
+        architecture: Architecture::default(),
+        history: 20,
+        horizon: 20,
+        dt_s,
+        scaler,
+        training: serde_json::Value::Null,
+    }
+}
+
+/// Mean validation MSE (scaled units) over `items`, in batches.
+pub fn validation_loss(net: &PredictorNet, logs: &[DemoLog], items: &[(usize, Window)], cfg: &ModelConfig, batch: usize) -> Result<f64, LearnError> {
+    let device = Device::Cpu;
+    let mut total = 0.0;
+    let mut count = 0usize;
+    for chunk in items.chunks(batch.max(1)) {
+        let b = make_batch(logs, chunk, cfg, &device)?;
+        let loss = mse(&net.forward(&b)?, &b.target)?.to_scalar::<f32>()? as f64;
+        total += loss * chunk.len() as f64;
+        count += chunk.len();
+    }
+    Ok(total / count.max(1) as f64)
+}
+
+fn save_atomic(varmap: &VarMap, path: &Path) -> Result<(), LearnError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let temp = tempfile::Builder::new()
+        .prefix(".swarmcast-")
+        .suffix(".safetensors")
+        .tempfile_in(dir)
+        .map_err(|e| LearnError::Io(e.to_string()))?
+        .into_temp_path();
+    varmap.save(&temp)?;
+    temp.persist(path).map_err(|e| LearnError::Io(format!("{}: {}", path.display(), e.error)))?;
+    Ok(())
+}
+
+fn write_json_atomic<T: Serialize>(value: &T, path: &Path) -> Result<(), LearnError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| LearnError::Io(e.to_string()))?;
+    swarmcast_io::atomic::write_bytes_atomic(path, text.as_bytes()).map_err(|e| LearnError::Io(e.to_string()))
+}
+
+/// Result of a training run.
+#[derive(Clone, Debug, Serialize)]
+pub struct TrainReport {
+    /// Final state (epochs, losses).
+    pub state: TrainState,
+    /// Training windows available.
+    pub train_windows: usize,
+    /// Validation windows available.
+    pub valid_windows: usize,
+}
+
+/// Trains and writes `out/model.safetensors` + `out/config.json` (the best epoch).
+pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
+    let start = Instant::now();
+    std::fs::create_dir_all(&opts.out).map_err(|e| LearnError::Io(format!("{}: {e}", opts.out.display())))?;
+    let train_logs = load_logs(&opts.data)?;
+    let valid_logs = load_logs(&opts.valid)?;
+    let dt_s = train_logs[0].dt_s;
+    let scaler = {
+        let mut s = fit_scaler(&train_logs[0]);
+        for log in &train_logs[1..] {
+            let other = fit_scaler(log);
+            for (a, b) in [(&mut s.query, &other.query), (&mut s.others, &other.others), (&mut s.obstacles, &other.obstacles), (&mut s.target, &other.target)] {
+                for i in 0..a.min.len() {
+                    a.min[i] = a.min[i].min(b.min[i]);
+                    a.max[i] = a.max[i].max(b.max[i]);
+                }
+            }
+        }
+        s
+    };
+    let mut cfg = paper_config(opts.kind, scaler, dt_s);
+    let collect = |logs: &[DemoLog]| -> Vec<(usize, Window)> {
+        logs.iter()
+            .enumerate()
+            .flat_map(|(l, log)| windows(log, cfg.history, cfg.horizon).into_iter().map(move |w| (l, w)))
+            .collect()
+    };
+    let train_windows = collect(&train_logs);
+    let mut valid_all = collect(&valid_logs);
+    if train_windows.is_empty() || valid_all.is_empty() {
+        return Err(LearnError::Data("no complete 40-step window in the training or validation data".into()));
+    }
+    valid_all.shuffle(&mut rng::stream(opts.seed, "valid-subset", 0));
+    let valid_items: Vec<(usize, Window)> = valid_all.iter().take(opts.valid_windows).copied().collect();
+
+    let device = Device::Cpu;
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
+    let net = PredictorNet::new(&cfg, vb)?;
+    seeded_init(&varmap, opts.seed)?;
+    let checkpoint = opts.out.join("checkpoint.safetensors");
+    let state_path = opts.out.join("checkpoint.json");
+    let mut state = TrainState {
+        best_valid: f64::INFINITY,
+        ..Default::default()
+    };
+    if opts.resume && checkpoint.exists() && state_path.exists() {
+        let mut vm = varmap.clone();
+        vm.load(&checkpoint)?;
+        let text = std::fs::read_to_string(&state_path).map_err(|e| LearnError::Io(e.to_string()))?;
+        state = serde_json::from_str(&text).map_err(|e| LearnError::Data(format!("{}: {e}", state_path.display())))?;
+        eprintln!("resuming after epoch {} (best validation loss {:.5} at epoch {})", state.epoch, state.best_valid, state.best_epoch);
+    }
+    let mut named: Vec<(String, candle_core::Var)> = varmap.data().lock().expect("lock").iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    named.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut optimizer = AdamW::new(
+        named.iter().map(|(_, v)| v.clone()).collect(),
+        ParamsAdamW {
+            lr: opts.learning_rate,
+            weight_decay: 0.0,
+            ..Default::default()
+        },
+    )?;
+    let batches = opts.windows_per_epoch.div_ceil(opts.batch).max(1);
+    while state.epoch < opts.max_epochs && state.bad_epochs < opts.patience {
+        let epoch = state.epoch;
+        let mut r = rng::stream(opts.seed, "epoch", epoch as u64);
+        let bar = if opts.progress {
+            ProgressBar::new(batches as u64).with_style(
+                ProgressStyle::with_template("epoch {prefix} [{bar:30}] {pos}/{len} batches  loss {msg}  {elapsed}, ETA {eta}")
+                    .expect("valid template")
+                    .progress_chars("=> "),
+            )
+        } else {
+            ProgressBar::hidden()
+        };
+        bar.set_prefix(format!("{}", epoch + 1));
+        let mut running = 0.0;
+        for i in 0..batches {
+            let items: Vec<(usize, Window)> = (0..opts.batch).map(|_| train_windows[r.gen_range(0..train_windows.len())]).collect();
+            let b = make_batch(&train_logs, &items, &cfg, &device)?;
+            let data_loss = mse(&net.forward(&b)?, &b.target)?;
+            let loss = if opts.l2 > 0.0 { (&data_loss + (l2_weights(&named)? * opts.l2)?)? } else { data_loss.clone() };
+            optimizer.backward_step(&loss)?;
+            let value = data_loss.to_scalar::<f32>()? as f64;
+            running += value;
+            bar.set_message(format!("{:.5}", running / (i + 1) as f64));
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        let train_loss = running / batches as f64;
+        let valid_loss = validation_loss(&net, &valid_logs, &valid_items, &cfg, opts.batch)?;
+        state.epoch += 1;
+        state.history.push((train_loss, valid_loss));
+        if valid_loss < state.best_valid {
+            state.best_valid = valid_loss;
+            state.best_epoch = state.epoch;
+            state.bad_epochs = 0;
+            save_atomic(&varmap, &opts.out.join("model.safetensors"))?;
+        } else {
+            state.bad_epochs += 1;
+        }
+        state.wall_s += 0.0;
+        save_atomic(&varmap, &checkpoint)?;
+        let mut snapshot = state.clone();
+        snapshot.wall_s = state.wall_s + start.elapsed().as_secs_f64();
+        write_json_atomic(&snapshot, &state_path)?;
+        eprintln!(
+            "epoch {:>2}: train {:.5}  valid {:.5}{}",
+            state.epoch,
+            train_loss,
+            valid_loss,
+            if state.bad_epochs == 0 { "  (best)" } else { "" }
+        );
+    }
+    state.wall_s += start.elapsed().as_secs_f64();
+    cfg.training = serde_json::json!({
+        "data": opts.data.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "valid": opts.valid.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "data_hash_fnv1a": data_hash(&opts.data)?,
+        "seed": opts.seed,
+        "optimizer": "Adam",
+        "learning_rate": opts.learning_rate,
+        "batch": opts.batch,
+        "l2": opts.l2,
+        "windows_per_epoch": opts.windows_per_epoch,
+        "valid_windows": valid_items.len(),
+        "train_windows_available": train_windows.len(),
+        "epochs": state.epoch,
+        "best_epoch": state.best_epoch,
+        "best_valid_mse_scaled": state.best_valid,
+        "history": state.history,
+        "wall_s": state.wall_s,
+        "parameters": named.iter().map(|(_, v)| v.as_tensor().elem_count()).sum::<usize>(),
+    });
+    write_json_atomic(&cfg, &opts.out.join("config.json"))?;
+    Ok(TrainReport {
+        state,
+        train_windows: train_windows.len(),
+        valid_windows: valid_items.len(),
+    })
+}

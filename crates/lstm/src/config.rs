@@ -1,0 +1,151 @@
+//! The model's JSON config: architecture, history and horizon lengths, and the min-max scaler
+//! fitted on the training set. It travels next to the safetensors weights.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::ModelError;
+
+/// Which network.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelKind {
+    /// The paper's interaction- and obstacle-aware model (query encoder + environment encoder).
+    Interaction,
+    /// The paper's "simple RNN": query encoder and decoder only.
+    QueryOnly,
+}
+
+/// Layer sizes (the paper: 64, 64, 64, 128, 64).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Architecture {
+    /// Query LSTM hidden size.
+    pub query_hidden: usize,
+    /// Other-robots LSTM hidden size (= obstacle Dense size: they are max-pooled together).
+    pub others_hidden: usize,
+    /// Decoder LSTM hidden size.
+    pub decoder_hidden: usize,
+    /// Decoder Dense size.
+    pub dense: usize,
+}
+
+impl Default for Architecture {
+    fn default() -> Self {
+        Self {
+            query_hidden: 64,
+            others_hidden: 64,
+            decoder_hidden: 128,
+            dense: 64,
+        }
+    }
+}
+
+/// Min-max scaling of one feature group to [−1, 1]: x_s = 2 (x − min) / (max − min) − 1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MinMax {
+    /// Per-feature minimum.
+    pub min: Vec<f32>,
+    /// Per-feature maximum.
+    pub max: Vec<f32>,
+}
+
+impl MinMax {
+    /// Identity-like scaler of `n` features on [−1, 1].
+    pub fn unit(n: usize) -> Self {
+        Self {
+            min: vec![-1.0; n],
+            max: vec![1.0; n],
+        }
+    }
+
+    /// Scales feature `i` of value `x`.
+    #[inline]
+    pub fn scale(&self, i: usize, x: f32) -> f32 {
+        let span = (self.max[i] - self.min[i]).max(1e-6);
+        2.0 * (x - self.min[i]) / span - 1.0
+    }
+
+    /// Inverse of [`MinMax::scale`].
+    #[inline]
+    pub fn unscale(&self, i: usize, s: f32) -> f32 {
+        let span = (self.max[i] - self.min[i]).max(1e-6);
+        (s + 1.0) * 0.5 * span + self.min[i]
+    }
+}
+
+/// The scalers of the four feature groups.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scaler {
+    /// Query velocities (3).
+    pub query: MinMax,
+    /// Other robots' relative position and velocity (6).
+    pub others: MinMax,
+    /// Obstacles' relative position and velocity (6).
+    pub obstacles: MinMax,
+    /// Target (future) velocities (3).
+    pub target: MinMax,
+}
+
+/// Everything needed to rebuild the network around its weights.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Network kind.
+    pub kind: ModelKind,
+    /// Layer sizes.
+    pub architecture: Architecture,
+    /// History length T_O (samples, the current one included).
+    pub history: usize,
+    /// Prediction horizon T_H (steps).
+    pub horizon: usize,
+    /// Sampling time (s).
+    pub dt_s: f64,
+    /// Feature scaling.
+    pub scaler: Scaler,
+    /// Free-form training record (data set hash, command, metrics, wall time).
+    #[serde(default)]
+    pub training: serde_json::Value,
+}
+
+impl ModelConfig {
+    /// Reads and parses a config JSON.
+    pub fn read(path: &Path) -> Result<Self, ModelError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+            file: file.clone(),
+            reason: e.to_string(),
+        })?;
+        let cfg: ModelConfig = serde_json::from_str(&text).map_err(|e| ModelError::Invalid {
+            file: file.clone(),
+            field: format!("line {}", e.line()),
+            reason: e.to_string(),
+        })?;
+        let groups = [
+            ("scaler.query", &cfg.scaler.query, 3),
+            ("scaler.others", &cfg.scaler.others, 6),
+            ("scaler.obstacles", &cfg.scaler.obstacles, 6),
+            ("scaler.target", &cfg.scaler.target, 3),
+        ];
+        for (field, s, n) in groups {
+            if s.min.len() != n || s.max.len() != n {
+                return Err(ModelError::Invalid {
+                    file: file.clone(),
+                    field: field.into(),
+                    reason: format!("needs {n} min and {n} max values"),
+                });
+            }
+        }
+        if cfg.history == 0 || cfg.horizon == 0 || !(cfg.dt_s > 0.0) {
+            return Err(ModelError::Invalid {
+                file,
+                field: "history/horizon/dt_s".into(),
+                reason: "must be positive".into(),
+            });
+        }
+        Ok(cfg)
+    }
+}

@@ -1,0 +1,93 @@
+//! The model's inputs, computed the same way for training windows and for online prediction
+//! (the paper's §IV-A; `rnn-model.md` §2):
+//! - query: its velocities at the T_O samples t − T_O + 1 … t (oldest first);
+//! - every other robot j: (p_j − p_q, v_j − v_q) at each of those samples, both taken at the same
+//!   sample (world axes, translation only);
+//! - every obstacle: (p_o − p_q, v_o − v_q) at the current sample t.
+//!
+//! All features are written min-max scaled to [−1, 1].
+
+use swarmcast_core::predict::ObservationMemory;
+
+use crate::config::Scaler;
+
+/// Read access to a history of robot and obstacle states.
+pub trait History {
+    /// Number of robots.
+    fn robots(&self) -> usize;
+    /// Number of obstacles.
+    fn obstacles(&self) -> usize;
+    /// Position (m) and velocity (m/s) of robot `j`, `back` samples before the current one.
+    fn robot(&self, back: usize, j: usize) -> ([f32; 3], [f32; 3]);
+    /// Current position and velocity of obstacle `o`.
+    fn obstacle(&self, o: usize) -> ([f32; 3], [f32; 3]);
+}
+
+/// Writes the scaled features of `query` into the three output slices:
+/// `query_out` (T_O·3), `others_out` ((n − 1)·T_O·6, other robots in index order), `obstacles_out`
+/// (m·6).
+pub fn write_features<H: History + ?Sized>(
+    history: &H,
+    query: usize,
+    t_o: usize,
+    scaler: &Scaler,
+    query_out: &mut [f32],
+    others_out: &mut [f32],
+    obstacles_out: &mut [f32],
+) {
+    let n = history.robots();
+    for s in 0..t_o {
+        let back = t_o - 1 - s;
+        let (_, v) = history.robot(back, query);
+        for d in 0..3 {
+            query_out[s * 3 + d] = scaler.query.scale(d, v[d]);
+        }
+    }
+    let mut slot = 0;
+    for j in (0..n).filter(|&j| j != query) {
+        for s in 0..t_o {
+            let back = t_o - 1 - s;
+            let (pq, vq) = history.robot(back, query);
+            let (pj, vj) = history.robot(back, j);
+            let base = (slot * t_o + s) * 6;
+            for d in 0..3 {
+                others_out[base + d] = scaler.others.scale(d, pj[d] - pq[d]);
+                others_out[base + 3 + d] = scaler.others.scale(3 + d, vj[d] - vq[d]);
+            }
+        }
+        slot += 1;
+    }
+    let (pq, vq) = history.robot(0, query);
+    for o in 0..history.obstacles() {
+        let (po, vo) = history.obstacle(o);
+        for d in 0..3 {
+            obstacles_out[o * 6 + d] = scaler.obstacles.scale(d, po[d] - pq[d]);
+            obstacles_out[o * 6 + 3 + d] = scaler.obstacles.scale(3 + d, vo[d] - vq[d]);
+        }
+    }
+}
+
+/// A robot's [`ObservationMemory`] as a [`History`]. Until it holds T_O samples, the oldest
+/// sample is repeated (the robot pads its history with its first observation).
+pub struct MemoryHistory<'a>(pub &'a ObservationMemory);
+
+fn f32x3(v: &[f64; 3]) -> [f32; 3] {
+    [v[0] as f32, v[1] as f32, v[2] as f32]
+}
+
+impl History for MemoryHistory<'_> {
+    fn robots(&self) -> usize {
+        self.0.latest().map_or(0, |f| f.robots.len())
+    }
+    fn obstacles(&self) -> usize {
+        self.0.latest().map_or(0, |f| f.obstacles.len())
+    }
+    fn robot(&self, back: usize, j: usize) -> ([f32; 3], [f32; 3]) {
+        let r = &self.0.padded(back).expect("non-empty memory").robots[j];
+        (f32x3(&r.position), f32x3(&r.velocity))
+    }
+    fn obstacle(&self, o: usize) -> ([f32; 3], [f32; 3]) {
+        let r = &self.0.latest().expect("non-empty memory").obstacles[o];
+        (f32x3(&r.position), f32x3(&r.velocity))
+    }
+}

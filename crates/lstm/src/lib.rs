@@ -1,0 +1,39 @@
+//! # swarmcast-lstm
+//!
+//! The interaction-aware LSTM predictor of the paper without a deep-learning framework, so that
+//! the control loop pays no framework overhead: feature extraction shared with training
+//! ([`features`]), the model config and scaler ([`config`]), safetensors loading and an f32 forward
+//! pass through `matrixmultiply` ([`network`]), and the core's `Predictor` ([`LstmPredictor`]).
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod features;
+pub mod network;
+mod predictor;
+
+pub use config::{Architecture, MinMax, ModelConfig, ModelKind, Scaler};
+pub use network::{Network, Workspace};
+pub use predictor::LstmPredictor;
+
+/// Why a model could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {reason}")]
+    Io {
+        /// File path.
+        file: String,
+        /// Reason.
+        reason: String,
+    },
+    /// A field or tensor is missing or has the wrong type or shape.
+    #[error("{file}: `{field}`: {reason}")]
+    Invalid {
+        /// File path.
+        file: String,
+        /// Field or tensor name.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
