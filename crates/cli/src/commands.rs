@@ -175,7 +175,12 @@ fn train(a: TrainArgs) -> Result<()> {
     let kind = match a.model.as_str() {
         "interaction" => swarmcast_lstm::ModelKind::Interaction,
         "query-only" => swarmcast_lstm::ModelKind::QueryOnly,
-        other => return Err(UsageError(format!("--model: `{other}` is not interaction or query-only")).into()),
+        other => {
+            return Err(UsageError(format!(
+                "--model: `{other}` is not interaction or query-only"
+            ))
+            .into())
+        }
     };
     // candle's CPU kernels are faster on one thread for this small network.
     if std::env::var_os("RAYON_NUM_THREADS").is_none() {
@@ -236,7 +241,8 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
     let bad_input = err.chain().any(|e| {
         e.downcast_ref::<ScenarioError>().is_some()
             || e.downcast_ref::<UsageError>().is_some()
-            || e.downcast_ref::<swarmcast_io::dataset::DatasetError>().is_some()
+            || e.downcast_ref::<swarmcast_io::dataset::DatasetError>()
+                .is_some()
             || e.downcast_ref::<swarmcast_lstm::ModelError>().is_some()
             || learn_bad_input(e)
     });

@@ -68,7 +68,11 @@ pub struct MergeArgs {
 }
 
 fn parse_shard(text: &str) -> Result<(usize, usize), UsageError> {
-    let bad = || UsageError(format!("--shard: expected I/N with 0 ≤ I < N, got `{text}`"));
+    let bad = || {
+        UsageError(format!(
+            "--shard: expected I/N with 0 ≤ I < N, got `{text}`"
+        ))
+    };
     let (i, n) = text.split_once('/').ok_or_else(bad)?;
     let (i, n): (usize, usize) = (i.parse().map_err(|_| bad())?, n.parse().map_err(|_| bad())?);
     if n == 0 || i >= n {
@@ -108,7 +112,12 @@ fn to_demo(log: &EpisodeLog, segment: i64, semi_axes: &[[f64; 3]], seed: u64) ->
             axes[[o, d]] = a[d] as f32;
         }
     }
-    let failures = log.commands.iter().flatten().filter(|c| c.solver_failed).count() as i64;
+    let failures = log
+        .commands
+        .iter()
+        .flatten()
+        .filter(|c| c.solver_failed)
+        .count() as i64;
     DemoLog {
         position,
         velocity,
@@ -141,7 +150,9 @@ pub fn generate(a: GenerateArgs) -> Result<()> {
     let obstacles = a.obstacles.or(preset.map(|p| p.2)).unwrap_or(10);
     let steps = a.steps.or(preset.map(|p| p.3)).unwrap_or(100_000);
     if robots == 0 || steps == 0 || a.segment_steps == 0 {
-        return Err(UsageError("--robots, --steps and --segment-steps must be positive".into()).into());
+        return Err(
+            UsageError("--robots, --steps and --segment-steps must be positive".into()).into(),
+        );
     }
     let seed = match preset {
         Some(p) => mix64(a.seed ^ label_hash(p.0)),
@@ -163,15 +174,18 @@ pub fn generate(a: GenerateArgs) -> Result<()> {
         mine.len()
     );
     let bar = ProgressBar::new(my_steps as u64).with_style(
-        ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} steps  {per_sec}  {elapsed} elapsed, ETA {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} steps  {per_sec}  {elapsed} elapsed, ETA {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     bar.set_prefix("generate");
     let parts: Vec<DemoLog> = mine
         .par_iter()
         .map(|&k| {
-            let mut scenario = Generator::RandomGoals { robots, obstacles }.generate(k as u64, seed);
+            let mut scenario =
+                Generator::RandomGoals { robots, obstacles }.generate(k as u64, seed);
             let seg_steps = a.segment_steps.min(steps - k * a.segment_steps);
             scenario.time_limit_s = seg_steps as f64 * scenario.dt_s;
             // Iteration caps only, no wall-clock cap: the data must not depend on machine load.
@@ -185,7 +199,8 @@ pub fn generate(a: GenerateArgs) -> Result<()> {
                 sim.step(&mut planner);
                 bar.inc(1);
             }
-            let semi_axes: Vec<[f64; 3]> = scenario.obstacles.iter().map(|o| o.semi_axes_m).collect();
+            let semi_axes: Vec<[f64; 3]> =
+                scenario.obstacles.iter().map(|o| o.semi_axes_m).collect();
             to_demo(&sim.into_log(), k as i64, &semi_axes, seed)
         })
         .collect();

@@ -96,16 +96,23 @@ impl DemoLog {
             npz.add_array("position", &self.position).map_err(err)?;
             npz.add_array("velocity", &self.velocity).map_err(err)?;
             npz.add_array("goal", &self.goal).map_err(err)?;
-            npz.add_array("obstacle_position", &self.obstacle_position).map_err(err)?;
-            npz.add_array("obstacle_velocity", &self.obstacle_velocity).map_err(err)?;
-            npz.add_array("obstacle_semi_axes", &self.obstacle_semi_axes).map_err(err)?;
+            npz.add_array("obstacle_position", &self.obstacle_position)
+                .map_err(err)?;
+            npz.add_array("obstacle_velocity", &self.obstacle_velocity)
+                .map_err(err)?;
+            npz.add_array("obstacle_semi_axes", &self.obstacle_semi_axes)
+                .map_err(err)?;
             npz.add_array("segment", &self.segment).map_err(err)?;
             npz.add_array("dt_s", &arr0(self.dt_s)).map_err(err)?;
-            npz.add_array("robot_radius_m", &arr0(self.robot_radius_m)).map_err(err)?;
+            npz.add_array("robot_radius_m", &arr0(self.robot_radius_m))
+                .map_err(err)?;
             npz.add_array("seed", &arr0(self.seed)).map_err(err)?;
-            npz.add_array("segment_ids", &self.segment_ids).map_err(err)?;
-            npz.add_array("segment_solver_failures", &self.segment_solver_failures).map_err(err)?;
-            npz.add_array("segment_collision_events", &self.segment_collision_events).map_err(err)?;
+            npz.add_array("segment_ids", &self.segment_ids)
+                .map_err(err)?;
+            npz.add_array("segment_solver_failures", &self.segment_solver_failures)
+                .map_err(err)?;
+            npz.add_array("segment_collision_events", &self.segment_collision_events)
+                .map_err(err)?;
             npz.finish().map_err(err)?;
             Ok(())
         })
@@ -127,7 +134,12 @@ impl DemoLog {
         };
         macro_rules! get {
             ($name:expr, $ty:ty, $dim:ty) => {{
-                let key = if npz.names().map_err(|e| unreadable(e.to_string()))?.iter().any(|n| n == $name) {
+                let key = if npz
+                    .names()
+                    .map_err(|e| unreadable(e.to_string()))?
+                    .iter()
+                    .any(|n| n == $name)
+                {
                     $name.to_string()
                 } else {
                     format!("{}.npy", $name)
@@ -168,12 +180,24 @@ impl DemoLog {
         expect("obstacle_semi_axes", obstacle_semi_axes.shape(), &[m, 3])?;
         expect("segment", segment.shape(), &[f])?;
         let s = segment_ids.len();
-        expect("segment_solver_failures", segment_solver_failures.shape(), &[s])?;
-        expect("segment_collision_events", segment_collision_events.shape(), &[s])?;
+        expect(
+            "segment_solver_failures",
+            segment_solver_failures.shape(),
+            &[s],
+        )?;
+        expect(
+            "segment_collision_events",
+            segment_collision_events.shape(),
+            &[s],
+        )?;
         if n == 0 || f == 0 {
             return Err(bad("position", "no robots or no frames".into()));
         }
-        for (name, a) in [("position", &position), ("velocity", &velocity), ("goal", &goal)] {
+        for (name, a) in [
+            ("position", &position),
+            ("velocity", &velocity),
+            ("goal", &goal),
+        ] {
             if !a.iter().all(|v| v.is_finite()) {
                 return Err(bad(name, "contains non-finite values".into()));
             }
@@ -221,7 +245,10 @@ impl DemoLog {
             }
         }
         parts.sort_by_key(|p| p.segment_ids.first().copied().unwrap_or(0));
-        let mut ids: Vec<i64> = parts.iter().flat_map(|p| p.segment_ids.iter().copied()).collect();
+        let mut ids: Vec<i64> = parts
+            .iter()
+            .flat_map(|p| p.segment_ids.iter().copied())
+            .collect();
         let count = ids.len();
         ids.sort_unstable();
         ids.dedup();

@@ -33,7 +33,8 @@ pub fn windows(log: &DemoLog, t_o: usize, t_h: usize) -> Vec<Window> {
             for t in (start + t_o - 1)..(end - t_h) {
                 for q in 0..n {
                     let g0 = log.goal.slice(ndarray::s![t + 1 - t_o, q, ..]);
-                    let same = (t + 2 - t_o..=t + t_h).all(|k| log.goal.slice(ndarray::s![k, q, ..]) == g0);
+                    let same = (t + 2 - t_o..=t + t_h)
+                        .all(|k| log.goal.slice(ndarray::s![k, q, ..]) == g0);
                     if same {
                         out.push(Window { t, query: q });
                     }
@@ -64,13 +65,19 @@ impl History for LogHistory<'_> {
         let k = self.t - back;
         let p = &self.log.position;
         let v = &self.log.velocity;
-        ([p[[k, j, 0]], p[[k, j, 1]], p[[k, j, 2]]], [v[[k, j, 0]], v[[k, j, 1]], v[[k, j, 2]]])
+        (
+            [p[[k, j, 0]], p[[k, j, 1]], p[[k, j, 2]]],
+            [v[[k, j, 0]], v[[k, j, 1]], v[[k, j, 2]]],
+        )
     }
     fn obstacle(&self, o: usize) -> ([f32; 3], [f32; 3]) {
         let p = &self.log.obstacle_position;
         let v = &self.log.obstacle_velocity;
         let t = self.t;
-        ([p[[t, o, 0]], p[[t, o, 1]], p[[t, o, 2]]], [v[[t, o, 0]], v[[t, o, 1]], v[[t, o, 2]]])
+        (
+            [p[[t, o, 0]], p[[t, o, 1]], p[[t, o, 2]]],
+            [v[[t, o, 0]], v[[t, o, 1]], v[[t, o, 2]]],
+        )
     }
 }
 
@@ -95,14 +102,30 @@ pub fn fit_scaler(log: &DemoLog) -> Scaler {
             }
             for j in (0..n).filter(|&j| j != q) {
                 for d in 0..3 {
-                    extend(&mut others, d, log.position[[k, j, d]] - log.position[[k, q, d]]);
-                    extend(&mut others, 3 + d, log.velocity[[k, j, d]] - log.velocity[[k, q, d]]);
+                    extend(
+                        &mut others,
+                        d,
+                        log.position[[k, j, d]] - log.position[[k, q, d]],
+                    );
+                    extend(
+                        &mut others,
+                        3 + d,
+                        log.velocity[[k, j, d]] - log.velocity[[k, q, d]],
+                    );
                 }
             }
             for o in 0..m {
                 for d in 0..3 {
-                    extend(&mut obstacles, d, log.obstacle_position[[k, o, d]] - log.position[[k, q, d]]);
-                    extend(&mut obstacles, 3 + d, log.obstacle_velocity[[k, o, d]] - log.velocity[[k, q, d]]);
+                    extend(
+                        &mut obstacles,
+                        d,
+                        log.obstacle_position[[k, o, d]] - log.position[[k, q, d]],
+                    );
+                    extend(
+                        &mut obstacles,
+                        3 + d,
+                        log.obstacle_velocity[[k, o, d]] - log.velocity[[k, q, d]],
+                    );
                 }
             }
         }

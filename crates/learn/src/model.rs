@@ -51,7 +51,12 @@ impl PredictorNet {
         let query = candle_nn::lstm(3, a.query_hidden, lstm_cfg, vb.pp("query"))?;
         let (others, obstacles, joint) = match cfg.kind {
             ModelKind::Interaction => (
-                Some(candle_nn::lstm(6, a.others_hidden, lstm_cfg, vb.pp("others"))?),
+                Some(candle_nn::lstm(
+                    6,
+                    a.others_hidden,
+                    lstm_cfg,
+                    vb.pp("others"),
+                )?),
                 Some(candle_nn::linear(6, a.others_hidden, vb.pp("obstacles"))?),
                 a.query_hidden + a.others_hidden,
             ),
@@ -108,7 +113,10 @@ impl PredictorNet {
             _ => z_q,
         };
         let width = joint.dim(1)?;
-        let repeated = joint.unsqueeze(1)?.broadcast_as((b, self.horizon, width))?.contiguous()?;
+        let repeated = joint
+            .unsqueeze(1)?
+            .broadcast_as((b, self.horizon, width))?
+            .contiguous()?;
         let states = self.decoder.seq(&repeated)?;
         let h = self.decoder.states_to_tensor(&states)?;
         let d = self.dense.forward(&h)?.tanh()?;
@@ -139,5 +147,8 @@ pub fn mse(prediction: &Tensor, target: &Tensor) -> Result<Tensor> {
 
 /// Per-sample MSE (B,).
 pub fn per_sample_mse(prediction: &Tensor, target: &Tensor) -> Result<Tensor> {
-    (prediction - target)?.sqr()?.flatten_from(1)?.mean(D::Minus1)
+    (prediction - target)?
+        .sqr()?
+        .flatten_from(1)?
+        .mean(D::Minus1)
 }

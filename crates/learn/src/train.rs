@@ -93,14 +93,18 @@ pub struct TrainState {
 }
 
 fn load_logs(paths: &[PathBuf]) -> Result<Vec<DemoLog>, LearnError> {
-    paths.iter().map(|p| DemoLog::read(p).map_err(LearnError::from)).collect()
+    paths
+        .iter()
+        .map(|p| DemoLog::read(p).map_err(LearnError::from))
+        .collect()
 }
 
 /// FNV-1a hash of the files' bytes, as hex: ties a model to the exact data it was trained on.
 pub fn data_hash(paths: &[PathBuf]) -> Result<String, LearnError> {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for p in paths {
-        let bytes = std::fs::read(p).map_err(|e| LearnError::Io(format!("{}: {e}", p.display())))?;
+        let bytes =
+            std::fs::read(p).map_err(|e| LearnError::Io(format!("{}: {e}", p.display())))?;
         for b in bytes {
             h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01B3);
         }
@@ -109,11 +113,24 @@ pub fn data_hash(paths: &[PathBuf]) -> Result<String, LearnError> {
 }
 
 /// Builds a padded batch from windows of several logs.
-pub fn make_batch(logs: &[DemoLog], items: &[(usize, Window)], cfg: &ModelConfig, device: &Device) -> candle_core::Result<Batch> {
+pub fn make_batch(
+    logs: &[DemoLog],
+    items: &[(usize, Window)],
+    cfg: &ModelConfig,
+    device: &Device,
+) -> candle_core::Result<Batch> {
     let (t_o, t_h) = (cfg.history, cfg.horizon);
     let b = items.len();
-    let k_max = items.iter().map(|(l, _)| logs[*l].robots() - 1).max().unwrap_or(0);
-    let m_max = items.iter().map(|(l, _)| logs[*l].obstacles()).max().unwrap_or(0);
+    let k_max = items
+        .iter()
+        .map(|(l, _)| logs[*l].robots() - 1)
+        .max()
+        .unwrap_or(0);
+    let m_max = items
+        .iter()
+        .map(|(l, _)| logs[*l].obstacles())
+        .max()
+        .unwrap_or(0);
     let mut query = vec![0f32; b * t_o * 3];
     let mut others = vec![0f32; b * k_max * t_o * 6];
     let mut others_mask = vec![0f32; b * k_max];
@@ -133,11 +150,18 @@ pub fn make_batch(logs: &[DemoLog], items: &[(usize, Window)], cfg: &ModelConfig
             &mut others[i * k_max * t_o * 6..(i * k_max + k) * t_o * 6],
             &mut obstacles[i * m_max * 6..(i * m_max + m) * 6],
         );
-        others_mask[i * k_max..i * k_max + k].iter_mut().for_each(|v| *v = 1.0);
-        obstacles_mask[i * m_max..i * m_max + m].iter_mut().for_each(|v| *v = 1.0);
+        others_mask[i * k_max..i * k_max + k]
+            .iter_mut()
+            .for_each(|v| *v = 1.0);
+        obstacles_mask[i * m_max..i * m_max + m]
+            .iter_mut()
+            .for_each(|v| *v = 1.0);
         for s in 0..t_h {
             for d in 0..3 {
-                target[(i * t_h + s) * 3 + d] = cfg.scaler.target.scale(d, log.velocity[[w.t + 1 + s, w.query, d]]);
+                target[(i * t_h + s) * 3 + d] = cfg
+                    .scaler
+                    .target
+                    .scale(d, log.velocity[[w.t + 1 + s, w.query, d]]);
             }
         }
     }
@@ -165,7 +189,11 @@ pub fn seeded_init(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
         let values: Vec<f32> = if name.contains("bias") {
             vec![0.0; count]
         } else {
-            let fan = if name.contains("weight_hh") || name.contains("weight_ih") { shape[0] / 4 } else { shape[1] };
+            let fan = if name.contains("weight_hh") || name.contains("weight_ih") {
+                shape[0] / 4
+            } else {
+                shape[1]
+            };
             let bound = 1.0 / (fan as f32).sqrt();
             let mut r = rng::stream(seed, name, i as u64);
             (0..count).map(|_| r.gen_range(-bound..bound)).collect()
@@ -189,7 +217,13 @@ pub fn paper_config(kind: ModelKind, scaler: Scaler, dt_s: f64) -> ModelConfig {
 }
 
 /// Mean validation MSE (scaled units) over `items`, in batches.
-pub fn validation_loss(net: &PredictorNet, logs: &[DemoLog], items: &[(usize, Window)], cfg: &ModelConfig, batch: usize) -> Result<f64, LearnError> {
+pub fn validation_loss(
+    net: &PredictorNet,
+    logs: &[DemoLog],
+    items: &[(usize, Window)],
+    cfg: &ModelConfig,
+    batch: usize,
+) -> Result<f64, LearnError> {
     let device = Device::Cpu;
     let mut total = 0.0;
     let mut count = 0usize;
@@ -211,13 +245,15 @@ fn save_atomic(varmap: &VarMap, path: &Path) -> Result<(), LearnError> {
         .map_err(|e| LearnError::Io(e.to_string()))?
         .into_temp_path();
     varmap.save(&temp)?;
-    temp.persist(path).map_err(|e| LearnError::Io(format!("{}: {}", path.display(), e.error)))?;
+    temp.persist(path)
+        .map_err(|e| LearnError::Io(format!("{}: {}", path.display(), e.error)))?;
     Ok(())
 }
 
 fn write_json_atomic<T: Serialize>(value: &T, path: &Path) -> Result<(), LearnError> {
     let text = serde_json::to_string_pretty(value).map_err(|e| LearnError::Io(e.to_string()))?;
-    swarmcast_io::atomic::write_bytes_atomic(path, text.as_bytes()).map_err(|e| LearnError::Io(e.to_string()))
+    swarmcast_io::atomic::write_bytes_atomic(path, text.as_bytes())
+        .map_err(|e| LearnError::Io(e.to_string()))
 }
 
 /// Result of a training run.
@@ -234,7 +270,8 @@ pub struct TrainReport {
 /// Trains and writes `out/model.safetensors` + `out/config.json` (the best epoch).
 pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let start = Instant::now();
-    std::fs::create_dir_all(&opts.out).map_err(|e| LearnError::Io(format!("{}: {e}", opts.out.display())))?;
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| LearnError::Io(format!("{}: {e}", opts.out.display())))?;
     let train_logs = load_logs(&opts.data)?;
     let valid_logs = load_logs(&opts.valid)?;
     let dt_s = train_logs[0].dt_s;
@@ -242,7 +279,12 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         let mut s = fit_scaler(&train_logs[0]);
         for log in &train_logs[1..] {
             let other = fit_scaler(log);
-            for (a, b) in [(&mut s.query, &other.query), (&mut s.others, &other.others), (&mut s.obstacles, &other.obstacles), (&mut s.target, &other.target)] {
+            for (a, b) in [
+                (&mut s.query, &other.query),
+                (&mut s.others, &other.others),
+                (&mut s.obstacles, &other.obstacles),
+                (&mut s.target, &other.target),
+            ] {
                 for i in 0..a.min.len() {
                     a.min[i] = a.min[i].min(b.min[i]);
                     a.max[i] = a.max[i].max(b.max[i]);
@@ -255,16 +297,23 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let collect = |logs: &[DemoLog]| -> Vec<(usize, Window)> {
         logs.iter()
             .enumerate()
-            .flat_map(|(l, log)| windows(log, cfg.history, cfg.horizon).into_iter().map(move |w| (l, w)))
+            .flat_map(|(l, log)| {
+                windows(log, cfg.history, cfg.horizon)
+                    .into_iter()
+                    .map(move |w| (l, w))
+            })
             .collect()
     };
     let train_windows = collect(&train_logs);
     let mut valid_all = collect(&valid_logs);
     if train_windows.is_empty() || valid_all.is_empty() {
-        return Err(LearnError::Data("no complete 40-step window in the training or validation data".into()));
+        return Err(LearnError::Data(
+            "no complete 40-step window in the training or validation data".into(),
+        ));
     }
     valid_all.shuffle(&mut rng::stream(opts.seed, "valid-subset", 0));
-    let valid_items: Vec<(usize, Window)> = valid_all.iter().take(opts.valid_windows).copied().collect();
+    let valid_items: Vec<(usize, Window)> =
+        valid_all.iter().take(opts.valid_windows).copied().collect();
 
     let device = Device::Cpu;
     let varmap = VarMap::new();
@@ -280,11 +329,22 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     if opts.resume && checkpoint.exists() && state_path.exists() {
         let mut vm = varmap.clone();
         vm.load(&checkpoint)?;
-        let text = std::fs::read_to_string(&state_path).map_err(|e| LearnError::Io(e.to_string()))?;
-        state = serde_json::from_str(&text).map_err(|e| LearnError::Data(format!("{}: {e}", state_path.display())))?;
-        eprintln!("resuming after epoch {} (best validation loss {:.5} at epoch {})", state.epoch, state.best_valid, state.best_epoch);
+        let text =
+            std::fs::read_to_string(&state_path).map_err(|e| LearnError::Io(e.to_string()))?;
+        state = serde_json::from_str(&text)
+            .map_err(|e| LearnError::Data(format!("{}: {e}", state_path.display())))?;
+        eprintln!(
+            "resuming after epoch {} (best validation loss {:.5} at epoch {})",
+            state.epoch, state.best_valid, state.best_epoch
+        );
     }
-    let mut named: Vec<(String, candle_core::Var)> = varmap.data().lock().expect("lock").iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    let mut named: Vec<(String, candle_core::Var)> = varmap
+        .data()
+        .lock()
+        .expect("lock")
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
     named.sort_by(|a, b| a.0.cmp(&b.0));
     let mut optimizer = AdamW::new(
         named.iter().map(|(_, v)| v.clone()).collect(),
@@ -310,10 +370,16 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         bar.set_prefix(format!("{}", epoch + 1));
         let mut running = 0.0;
         for i in 0..batches {
-            let items: Vec<(usize, Window)> = (0..opts.batch).map(|_| train_windows[r.gen_range(0..train_windows.len())]).collect();
+            let items: Vec<(usize, Window)> = (0..opts.batch)
+                .map(|_| train_windows[r.gen_range(0..train_windows.len())])
+                .collect();
             let b = make_batch(&train_logs, &items, &cfg, &device)?;
             let data_loss = mse(&net.forward(&b)?, &b.target)?;
-            let loss = if opts.l2 > 0.0 { (&data_loss + (l2_weights(&named)? * opts.l2)?)? } else { data_loss.clone() };
+            let loss = if opts.l2 > 0.0 {
+                (&data_loss + (l2_weights(&named)? * opts.l2)?)?
+            } else {
+                data_loss.clone()
+            };
             optimizer.backward_step(&loss)?;
             let value = data_loss.to_scalar::<f32>()? as f64;
             running += value;
@@ -343,7 +409,11 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             state.epoch,
             train_loss,
             valid_loss,
-            if state.bad_epochs == 0 { "  (best)" } else { "" }
+            if state.bad_epochs == 0 {
+                "  (best)"
+            } else {
+                ""
+            }
         );
     }
     state.wall_s += start.elapsed().as_secs_f64();

@@ -77,7 +77,20 @@ fn gemm(m: usize, k: usize, n: usize, a: &[f32], rsa: usize, b: &[f32], beta: f3
     // (checked above in debug builds; the callers size every buffer before calling).
     unsafe {
         matrixmultiply::sgemm(
-            m, k, n, 1.0, a.as_ptr(), rsa as isize, 1, b.as_ptr(), n as isize, 1, beta, c.as_mut_ptr(), n as isize, 1,
+            m,
+            k,
+            n,
+            1.0,
+            a.as_ptr(),
+            rsa as isize,
+            1,
+            b.as_ptr(),
+            n as isize,
+            1,
+            beta,
+            c.as_mut_ptr(),
+            n as isize,
+            1,
         );
     }
 }
@@ -107,7 +120,15 @@ impl Lstm {
 
     /// Runs `batch` sequences of `steps` inputs (row b, step t at `x[(b·steps + t)·in ..]`) from a
     /// zero state and leaves the last hidden states in `h` (B × H).
-    fn run_last(&self, batch: usize, steps: usize, x: &[f32], ws_gates: &mut Vec<f32>, h: &mut Vec<f32>, c: &mut Vec<f32>) {
+    fn run_last(
+        &self,
+        batch: usize,
+        steps: usize,
+        x: &[f32],
+        ws_gates: &mut Vec<f32>,
+        h: &mut Vec<f32>,
+        c: &mut Vec<f32>,
+    ) {
         let hd = self.hidden;
         grow(ws_gates, batch * 4 * hd);
         grow(h, batch * hd);
@@ -122,8 +143,26 @@ impl Lstm {
             for b in 0..batch {
                 gates[b * 4 * hd..(b + 1) * 4 * hd].copy_from_slice(&self.bias);
             }
-            gemm(batch, self.input, 4 * hd, &x[t * self.input..], steps * self.input, &self.w_ih_t, 1.0, gates);
-            gemm(batch, hd, 4 * hd, &h[..batch * hd], hd, &self.w_hh_t, 1.0, gates);
+            gemm(
+                batch,
+                self.input,
+                4 * hd,
+                &x[t * self.input..],
+                steps * self.input,
+                &self.w_ih_t,
+                1.0,
+                gates,
+            );
+            gemm(
+                batch,
+                hd,
+                4 * hd,
+                &h[..batch * hd],
+                hd,
+                &self.w_hh_t,
+                1.0,
+                gates,
+            );
             self.cell(batch, gates, &mut h[..batch * hd], &mut c[..batch * hd]);
         }
     }
@@ -136,16 +175,32 @@ impl Dense {
             out[b * self.output..(b + 1) * self.output].copy_from_slice(&self.bias);
         }
         if batch > 0 {
-            gemm(batch, self.input, self.output, x, self.input, &self.w_t, 1.0, out);
+            gemm(
+                batch,
+                self.input,
+                self.output,
+                x,
+                self.input,
+                &self.w_t,
+                1.0,
+                out,
+            );
         }
         if tanh {
-            out[..batch * self.output].iter_mut().for_each(|v| *v = v.tanh());
+            out[..batch * self.output]
+                .iter_mut()
+                .for_each(|v| *v = v.tanh());
         }
     }
 }
 
 /// Reads one f32 tensor of the expected shape.
-fn tensor(st: &SafeTensors<'_>, file: &str, name: &str, shape: &[usize]) -> Result<Vec<f32>, ModelError> {
+fn tensor(
+    st: &SafeTensors<'_>,
+    file: &str,
+    name: &str,
+    shape: &[usize],
+) -> Result<Vec<f32>, ModelError> {
     let bad = |reason: String| ModelError::Invalid {
         file: file.to_string(),
         field: name.to_string(),
@@ -175,9 +230,25 @@ fn transpose(w: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     t
 }
 
-fn load_lstm(st: &SafeTensors<'_>, file: &str, prefix: &str, input: usize, hidden: usize) -> Result<Lstm, ModelError> {
-    let w_ih = tensor(st, file, &format!("{prefix}.weight_ih_l0"), &[4 * hidden, input])?;
-    let w_hh = tensor(st, file, &format!("{prefix}.weight_hh_l0"), &[4 * hidden, hidden])?;
+fn load_lstm(
+    st: &SafeTensors<'_>,
+    file: &str,
+    prefix: &str,
+    input: usize,
+    hidden: usize,
+) -> Result<Lstm, ModelError> {
+    let w_ih = tensor(
+        st,
+        file,
+        &format!("{prefix}.weight_ih_l0"),
+        &[4 * hidden, input],
+    )?;
+    let w_hh = tensor(
+        st,
+        file,
+        &format!("{prefix}.weight_hh_l0"),
+        &[4 * hidden, hidden],
+    )?;
     let b_ih = tensor(st, file, &format!("{prefix}.bias_ih_l0"), &[4 * hidden])?;
     let b_hh = tensor(st, file, &format!("{prefix}.bias_hh_l0"), &[4 * hidden])?;
     Ok(Lstm {
@@ -189,7 +260,13 @@ fn load_lstm(st: &SafeTensors<'_>, file: &str, prefix: &str, input: usize, hidde
     })
 }
 
-fn load_dense(st: &SafeTensors<'_>, file: &str, prefix: &str, input: usize, output: usize) -> Result<Dense, ModelError> {
+fn load_dense(
+    st: &SafeTensors<'_>,
+    file: &str,
+    prefix: &str,
+    input: usize,
+    output: usize,
+) -> Result<Dense, ModelError> {
     let w = tensor(st, file, &format!("{prefix}.weight"), &[output, input])?;
     let bias = tensor(st, file, &format!("{prefix}.bias"), &[output])?;
     Ok(Dense {
@@ -269,9 +346,11 @@ impl Network {
         let joint_size = self.decoder.input;
         grow(&mut ws.joint, queries * joint_size);
         // Query encoder.
-        self.query.run_last(queries, t_o, query_seq, &mut ws.gates, &mut ws.h, &mut ws.c);
+        self.query
+            .run_last(queries, t_o, query_seq, &mut ws.gates, &mut ws.h, &mut ws.c);
         for q in 0..queries {
-            ws.joint[q * joint_size..q * joint_size + hq].copy_from_slice(&ws.h[q * hq..(q + 1) * hq]);
+            ws.joint[q * joint_size..q * joint_size + hq]
+                .copy_from_slice(&ws.h[q * hq..(q + 1) * hq]);
         }
         // Environment encoder: shared LSTM over each other robot, shared Dense over each obstacle,
         // max-pooled together (zero when there is nothing to pool).
@@ -290,8 +369,11 @@ impl Network {
                     continue;
                 }
                 pooled.iter_mut().for_each(|v| *v = f32::NEG_INFINITY);
-                let robot_codes = ws.others_code[q * n_others * he..(q + 1) * n_others * he].chunks_exact(he);
-                let obstacle_codes = ws.obstacle_code[q * n_obstacles * he..(q + 1) * n_obstacles * he].chunks_exact(he);
+                let robot_codes =
+                    ws.others_code[q * n_others * he..(q + 1) * n_others * he].chunks_exact(he);
+                let obstacle_codes = ws.obstacle_code
+                    [q * n_obstacles * he..(q + 1) * n_obstacles * he]
+                    .chunks_exact(he);
                 for code in robot_codes.chain(obstacle_codes) {
                     for (p, v) in pooled.iter_mut().zip(code) {
                         *p = p.max(*v);
@@ -305,7 +387,16 @@ impl Network {
         for q in 0..queries {
             ws.projection[q * 4 * hd..(q + 1) * 4 * hd].copy_from_slice(&self.decoder.bias);
         }
-        gemm(queries, joint_size, 4 * hd, &ws.joint, joint_size, &self.decoder.w_ih_t, 1.0, &mut ws.projection);
+        gemm(
+            queries,
+            joint_size,
+            4 * hd,
+            &ws.joint,
+            joint_size,
+            &self.decoder.w_ih_t,
+            1.0,
+            &mut ws.projection,
+        );
         grow(&mut ws.h, queries * hd);
         grow(&mut ws.c, queries * hd);
         grow(&mut ws.gates, queries * 4 * hd);
@@ -317,11 +408,31 @@ impl Network {
         for t in 0..t_h {
             let gates = &mut ws.gates[..queries * 4 * hd];
             gates.copy_from_slice(&ws.projection[..queries * 4 * hd]);
-            gemm(queries, hd, 4 * hd, &ws.h[..queries * hd], hd, &self.decoder.w_hh_t, 1.0, gates);
-            self.decoder.cell(queries, gates, &mut ws.h[..queries * hd], &mut ws.c[..queries * hd]);
-            self.dense.apply(queries, &ws.h[..queries * hd], &mut ws.dense, true);
+            gemm(
+                queries,
+                hd,
+                4 * hd,
+                &ws.h[..queries * hd],
+                hd,
+                &self.decoder.w_hh_t,
+                1.0,
+                gates,
+            );
+            self.decoder.cell(
+                queries,
+                gates,
+                &mut ws.h[..queries * hd],
+                &mut ws.c[..queries * hd],
+            );
+            self.dense
+                .apply(queries, &ws.h[..queries * hd], &mut ws.dense, true);
             for q in 0..queries {
-                self.output.apply(1, &ws.dense[q * a.dense..(q + 1) * a.dense], &mut step_out, false);
+                self.output.apply(
+                    1,
+                    &ws.dense[q * a.dense..(q + 1) * a.dense],
+                    &mut step_out,
+                    false,
+                );
                 ws.output[(q * t_h + t) * 3..(q * t_h + t) * 3 + 3].copy_from_slice(&step_out);
             }
         }

@@ -53,12 +53,25 @@ impl LstmPredictor {
 
     /// Predicts the scaled-back velocities of `queries` from any [`History`] into `out`
     /// (Q × T_H × 3, m/s).
-    pub fn predict_velocities<H: History + ?Sized>(&mut self, history: &H, queries: &[usize], out: &mut Vec<f32>) {
+    pub fn predict_velocities<H: History + ?Sized>(
+        &mut self,
+        history: &H,
+        queries: &[usize],
+        out: &mut Vec<f32>,
+    ) {
         let cfg = &self.network.config;
         let (t_o, t_h) = (cfg.history, cfg.horizon);
         let n = history.robots();
-        let m = if cfg.kind == ModelKind::Interaction { history.obstacles() } else { 0 };
-        let k = if cfg.kind == ModelKind::Interaction { n.saturating_sub(1) } else { 0 };
+        let m = if cfg.kind == ModelKind::Interaction {
+            history.obstacles()
+        } else {
+            0
+        };
+        let k = if cfg.kind == ModelKind::Interaction {
+            n.saturating_sub(1)
+        } else {
+            0
+        };
         let q_count = queries.len();
         self.query_buf.resize(q_count * t_o * 3, 0.0);
         self.others_buf.resize(q_count * k * t_o * 6, 0.0);
@@ -108,7 +121,14 @@ impl Predictor for LstmPredictor {
         self.label.clone()
     }
 
-    fn predict(&mut self, memory: &ObservationMemory, _ego: usize, queries: &[usize], horizon: usize, out: &mut [Vec3]) {
+    fn predict(
+        &mut self,
+        memory: &ObservationMemory,
+        _ego: usize,
+        queries: &[usize],
+        horizon: usize,
+        out: &mut [Vec3],
+    ) {
         let history = MemoryHistory(memory);
         let mut velocities = std::mem::take(&mut self.workspace.output);
         self.predict_velocities(&history, queries, &mut velocities);

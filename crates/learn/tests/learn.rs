@@ -1,0 +1,281 @@
+//! Learning: window cutting and features on a constructed log, masking, the DL-free inference
+//! against candle, a short training run, and bad files.
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use ndarray::{Array1, Array2, Array3};
+use swarmcast_io::dataset::DemoLog;
+use swarmcast_learn::data::{windows, LogHistory};
+use swarmcast_learn::model::{Batch, PredictorNet};
+use swarmcast_learn::train::{paper_config, seeded_init, train, TrainOptions};
+use swarmcast_lstm::features::write_features;
+use swarmcast_lstm::{MinMax, ModelKind, Network, Scaler, Workspace};
+
+fn unit_scaler() -> Scaler {
+    Scaler {
+        query: MinMax::unit(3),
+        others: MinMax::unit(6),
+        obstacles: MinMax::unit(6),
+        target: MinMax::unit(3),
+    }
+}
+
+/// Robot 0 moves along +x at 1 m/s, robot 1 sits at (0, 2, 1); goal of robot 0 changes at frame 50.
+fn constructed_log(frames: usize) -> DemoLog {
+    let mut position = Array3::<f32>::zeros((frames, 2, 3));
+    let mut velocity = Array3::<f32>::zeros((frames, 2, 3));
+    let mut goal = Array3::<f32>::zeros((frames, 2, 3));
+    for k in 0..frames {
+        position[[k, 0, 0]] = 0.05 * k as f32;
+        position[[k, 0, 2]] = 1.0;
+        velocity[[k, 0, 0]] = 1.0;
+        position[[k, 1, 1]] = 2.0;
+        position[[k, 1, 2]] = 1.0;
+        goal[[k, 0, 0]] = if k < 50 { 5.0 } else { -5.0 };
+        goal[[k, 1, 1]] = 2.0;
+    }
+    let mut obstacle_position = Array3::<f32>::zeros((frames, 1, 3));
+    let mut obstacle_velocity = Array3::<f32>::zeros((frames, 1, 3));
+    for k in 0..frames {
+        obstacle_position[[k, 0, 0]] = 3.0;
+        obstacle_velocity[[k, 0, 1]] = 0.5;
+    }
+    DemoLog {
+        position,
+        velocity,
+        goal,
+        obstacle_position,
+        obstacle_velocity,
+        obstacle_semi_axes: Array2::from_elem((1, 3), 0.4),
+        segment: Array1::zeros(frames),
+        dt_s: 0.05,
+        robot_radius_m: 0.4,
+        seed: 0,
+        segment_ids: Array1::zeros(1),
+        segment_solver_failures: Array1::zeros(1),
+        segment_collision_events: Array1::zeros(1),
+    }
+}
+
+#[test]
+fn windows_skip_goal_changes_and_features_are_relative() {
+    let log = constructed_log(100);
+    let ws = windows(&log, 20, 20);
+    // Robot 1 (fixed goal): every t in 19..80. Robot 0: windows whose 40 frames avoid the change at
+    // frame 50: t − 19 ≥ 50 or t + 20 < 50, i.e. t ≤ 29 or t ≥ 69.
+    let r1: Vec<usize> = ws.iter().filter(|w| w.query == 1).map(|w| w.t).collect();
+    assert_eq!(r1, (19..80).collect::<Vec<_>>());
+    let r0: Vec<usize> = ws.iter().filter(|w| w.query == 0).map(|w| w.t).collect();
+    assert_eq!(r0, (19..=29).chain(69..80).collect::<Vec<_>>());
+    // Features of robot 1 as the query at t = 30 (unit scaler: raw values).
+    let h = LogHistory { log: &log, t: 30 };
+    let (mut q, mut o, mut ob) = (vec![0.0; 60], vec![0.0; 120], vec![0.0; 6]);
+    write_features(&h, 1, 20, &unit_scaler(), &mut q, &mut o, &mut ob);
+    assert!(q.iter().all(|v| *v == 0.0), "robot 1 is at rest");
+    // Other robot (0) relative to the query at the oldest sample (t = 11) and the newest (t = 30).
+    let oldest = &o[0..6];
+    let newest = &o[19 * 6..20 * 6];
+    assert!((oldest[0] - 0.55).abs() < 1e-6 && (oldest[1] + 2.0).abs() < 1e-6 && oldest[3] == 1.0);
+    assert!((newest[0] - 1.5).abs() < 1e-6 && (newest[1] + 2.0).abs() < 1e-6);
+    // Obstacle, current sample: (3, −2, −1) relative position, (0, 0.5, 0) relative velocity.
+    assert_eq!(ob, vec![3.0, -2.0, -1.0, 0.0, 0.5, 0.0]);
+}
+
+fn random_model(kind: ModelKind, seed: u64) -> (VarMap, PredictorNet, swarmcast_lstm::ModelConfig) {
+    let cfg = paper_config(kind, unit_scaler(), 0.05);
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+    let net = PredictorNet::new(&cfg, vb).unwrap();
+    seeded_init(&varmap, seed).unwrap();
+    (varmap, net, cfg)
+}
+
+fn random_inputs(b: usize, k: usize, m: usize, seed: u64) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    use rand::Rng;
+    let mut r = swarmcast_core::rng::stream(seed, "inputs", 0);
+    let mut v = |n: usize| {
+        (0..n)
+            .map(|_| r.gen_range(-1.0f32..1.0))
+            .collect::<Vec<f32>>()
+    };
+    (v(b * 20 * 3), v(b * k * 20 * 6), v(b * m * 6))
+}
+
+fn batch(b: usize, k: usize, m: usize, q: &[f32], o: &[f32], ob: &[f32]) -> Batch {
+    let d = Device::Cpu;
+    Batch {
+        query: Tensor::from_slice(q, (b, 20, 3), &d).unwrap(),
+        others: Tensor::from_slice(o, (b, k, 20, 6), &d).unwrap(),
+        others_mask: Tensor::ones((b, k), DType::F32, &d).unwrap(),
+        obstacles: Tensor::from_slice(ob, (b, m, 6), &d).unwrap(),
+        obstacles_mask: Tensor::ones((b, m), DType::F32, &d).unwrap(),
+        target: Tensor::zeros((b, 20, 3), DType::F32, &d).unwrap(),
+    }
+}
+
+#[test]
+fn fast_inference_matches_candle() {
+    for kind in [ModelKind::Interaction, ModelKind::QueryOnly] {
+        let (varmap, net, cfg) = random_model(kind, 3);
+        let dir = tempfile::tempdir().unwrap();
+        varmap.save(dir.path().join("model.safetensors")).unwrap();
+        std::fs::write(
+            dir.path().join("config.json"),
+            serde_json::to_string(&cfg).unwrap(),
+        )
+        .unwrap();
+        let fast = Network::load_dir(dir.path()).unwrap();
+        let (b, k, m) = (4, 5, 3);
+        let (q, o, ob) = random_inputs(b, k, m, 9);
+        let reference: Vec<f32> = net
+            .forward(&batch(b, k, m, &q, &o, &ob))
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        let mut ws = Workspace::default();
+        let (k_in, m_in) = if kind == ModelKind::Interaction {
+            (k, m)
+        } else {
+            (0, 0)
+        };
+        let ours = fast.forward(&mut ws, b, &q, k_in, &o, m_in, &ob).to_vec();
+        assert_eq!(ours.len(), reference.len());
+        let worst = ours
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-5, "{kind:?}: max abs difference {worst}");
+        // A second call of the same size reuses the buffers and gives the same numbers.
+        assert_eq!(
+            fast.forward(&mut ws, b, &q, k_in, &o, m_in, &ob).to_vec(),
+            ours
+        );
+    }
+}
+
+#[test]
+fn padded_batch_gives_the_unpadded_output() {
+    let (_, net, _) = random_model(ModelKind::Interaction, 4);
+    let (b, k, m) = (3, 2, 1);
+    let (q, o, ob) = random_inputs(b, k, m, 5);
+    let plain: Vec<f32> = net
+        .forward(&batch(b, k, m, &q, &o, &ob))
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    // Pad to 4 robots and 3 obstacles with garbage in the padded slots, masked out.
+    let (kp, mp) = (4, 3);
+    let mut op = vec![7.0f32; b * kp * 20 * 6];
+    let mut obp = vec![-9.0f32; b * mp * 6];
+    let mut om = vec![0.0f32; b * kp];
+    let mut obm = vec![0.0f32; b * mp];
+    for i in 0..b {
+        op[i * kp * 120..(i * kp + k) * 120].copy_from_slice(&o[i * k * 120..(i + 1) * k * 120]);
+        obp[i * mp * 6..(i * mp + m) * 6].copy_from_slice(&ob[i * m * 6..(i + 1) * m * 6]);
+        om[i * kp..i * kp + k].iter_mut().for_each(|v| *v = 1.0);
+        obm[i * mp..i * mp + m].iter_mut().for_each(|v| *v = 1.0);
+    }
+    let d = Device::Cpu;
+    let mut padded = batch(b, kp, mp, &q, &op, &obp);
+    padded.others_mask = Tensor::from_vec(om, (b, kp), &d).unwrap();
+    padded.obstacles_mask = Tensor::from_vec(obm, (b, mp), &d).unwrap();
+    let out: Vec<f32> = net
+        .forward(&padded)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    let worst = out
+        .iter()
+        .zip(&plain)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-6, "padding changed the output by {worst}");
+}
+
+#[test]
+fn short_training_lowers_the_validation_loss() {
+    let dir = tempfile::tempdir().unwrap();
+    let (train_path, valid_path) = (dir.path().join("train.npz"), dir.path().join("valid.npz"));
+    // Demonstrations: the constructed motions, shifted per segment so that they vary.
+    constructed_log(120).write(&train_path).unwrap();
+    constructed_log(100).write(&valid_path).unwrap();
+    let mut opts = TrainOptions::paper(
+        vec![train_path],
+        vec![valid_path],
+        ModelKind::Interaction,
+        dir.path().join("model"),
+    );
+    opts.max_epochs = 4;
+    opts.batch = 32;
+    opts.windows_per_epoch = 256;
+    opts.valid_windows = 128;
+    opts.progress = false;
+    let report = train(&opts).unwrap();
+    let first = report.state.history[0].1;
+    let best = report.state.best_valid;
+    assert!(best < 0.7 * first, "validation loss {first} → {best}");
+    let net = Network::load_dir(&dir.path().join("model")).unwrap();
+    assert_eq!(net.config.kind, ModelKind::Interaction);
+    // Resume continues after the last epoch instead of starting over.
+    opts.max_epochs = 5;
+    opts.resume = true;
+    let resumed = train(&opts).unwrap();
+    assert_eq!(resumed.state.epoch, 5);
+    assert_eq!(resumed.state.history.len(), 5);
+}
+
+#[test]
+fn bad_model_and_data_files_give_clear_errors() {
+    let (varmap, _, cfg) = random_model(ModelKind::Interaction, 1);
+    let dir = tempfile::tempdir().unwrap();
+    varmap.save(dir.path().join("model.safetensors")).unwrap();
+    // Wrong shape: a config claiming a larger decoder.
+    let mut wrong = cfg.clone();
+    wrong.architecture.decoder_hidden = 96;
+    std::fs::write(
+        dir.path().join("config.json"),
+        serde_json::to_string(&wrong).unwrap(),
+    )
+    .unwrap();
+    let err = Network::load_dir(dir.path()).unwrap_err().to_string();
+    assert!(
+        err.contains("model.safetensors")
+            && err.contains("decoder.weight_ih_l0")
+            && err.contains("shape"),
+        "{err}"
+    );
+    // Truncated weights.
+    std::fs::write(
+        dir.path().join("config.json"),
+        serde_json::to_string(&cfg).unwrap(),
+    )
+    .unwrap();
+    let bytes = std::fs::read(dir.path().join("model.safetensors")).unwrap();
+    std::fs::write(
+        dir.path().join("model.safetensors"),
+        &bytes[..bytes.len() / 2],
+    )
+    .unwrap();
+    let err = Network::load_dir(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("model.safetensors"), "{err}");
+    // Truncated data set.
+    let data = dir.path().join("data.npz");
+    constructed_log(60).write(&data).unwrap();
+    let bytes = std::fs::read(&data).unwrap();
+    std::fs::write(&data, &bytes[..bytes.len() / 3]).unwrap();
+    let err = DemoLog::read(&data).unwrap_err().to_string();
+    assert!(err.contains("data.npz"), "{err}");
+    // Mismatched shapes inside a data set.
+    let mut log = constructed_log(60);
+    log.goal = Array3::zeros((59, 2, 3));
+    log.write(&data).unwrap();
+    let err = DemoLog::read(&data).unwrap_err().to_string();
+    assert!(err.contains("`goal`") && err.contains("shape"), "{err}");
+}
