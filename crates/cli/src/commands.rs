@@ -39,6 +39,8 @@ enum Command {
     Generate(crate::generate::GenerateArgs),
     /// Joins data-set shards → FILE.npz.
     Merge(crate::generate::MergeArgs),
+    /// Position error along the horizon of CVM, learned models and open-loop MPC → DIR/prediction.{json,png}.
+    EvalPrediction(crate::predict_eval::EvalPredictionArgs),
     /// Trains the interaction-aware LSTM or the query-only baseline → DIR/{model.safetensors, config.json}.
     #[cfg(feature = "learn")]
     Train(TrainArgs),
@@ -231,6 +233,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Bench(a) => crate::bench::bench(&a.out, a.steps),
         Command::Generate(a) => crate::generate::generate(a),
         Command::Merge(a) => crate::generate::merge(a),
+        Command::EvalPrediction(a) => crate::predict_eval::eval_prediction(a),
         #[cfg(feature = "learn")]
         Command::Train(a) => train(a),
     }

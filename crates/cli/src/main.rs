@@ -3,6 +3,7 @@
 mod bench;
 mod commands;
 mod generate;
+mod predict_eval;
 mod report;
 mod select;
 

@@ -45,17 +45,33 @@ impl ObservationMemory {
 
     /// Records an observation, dropping the oldest frame when full.
     pub fn record(&mut self, observation: &Observation<'_>) {
+        self.record_frame(
+            observation.step,
+            observation.dt_s,
+            observation.robots,
+            observation.obstacles,
+        );
+    }
+
+    /// Records a frame given directly (offline evaluation on logged data).
+    pub fn record_frame(
+        &mut self,
+        step: usize,
+        dt_s: f64,
+        robots: &[AgentObservation],
+        obstacles: &[ObstacleObservation],
+    ) {
         let mut frame = if self.frames.len() == self.capacity {
             self.frames.pop_front().expect("full memory has a frame")
         } else {
             MemoryFrame::default()
         };
-        frame.step = observation.step;
+        frame.step = step;
         frame.robots.clear();
-        frame.robots.extend_from_slice(observation.robots);
+        frame.robots.extend_from_slice(robots);
         frame.obstacles.clear();
-        frame.obstacles.extend_from_slice(observation.obstacles);
-        self.dt_s = observation.dt_s;
+        frame.obstacles.extend_from_slice(obstacles);
+        self.dt_s = dt_s;
         self.frames.push_back(frame);
     }
 
@@ -105,7 +121,8 @@ pub trait Predictor: Send {
     /// Short name for tables.
     fn name(&self) -> String;
 
-    /// Predicts, for each robot index in `queries` (never the ego), its positions at the next
+    /// `ego` is the observing robot (`usize::MAX` in offline evaluation on logs, where every robot
+    /// is a query and nobody observes). Predicts, for each robot index in `queries` (never the ego), its positions at the next
     /// `horizon` steps (t + Δt … t + horizon·Δt), writing query `q`'s step `k` (1-based) into
     /// `out[q_index · horizon + k − 1]`. `out` has exactly `queries.len() · horizon` entries.
     /// All queries come in one call so that an implementation can batch them.

@@ -235,3 +235,125 @@ pub fn write_replay_gif(
     }
     persist_temp_path(temp, path)
 }
+
+/// One line of a panel figure, with a shaded band of ± `band` around it.
+#[derive(Clone, Debug)]
+pub struct Curve {
+    /// Panel it belongs to (one panel per distinct name, in order of appearance).
+    pub panel: String,
+    /// Legend label (same label, same colour across panels).
+    pub label: String,
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Ordinates.
+    pub y: Vec<f64>,
+    /// Half-width of the shaded band (empty for none).
+    pub band: Vec<f64>,
+}
+
+/// Draws panels of curves side by side (like the paper's Fig. 4) into a PNG, atomically.
+pub fn write_curves_png(
+    path: &Path,
+    curves: &[Curve],
+    x_label: &str,
+    y_label: &str,
+) -> Result<(), OutputError> {
+    ensure_font();
+    let mut panels: Vec<&str> = Vec::new();
+    let mut labels: Vec<&str> = Vec::new();
+    for c in curves {
+        if !panels.contains(&c.panel.as_str()) {
+            panels.push(&c.panel);
+        }
+        if !labels.contains(&c.label.as_str()) {
+            labels.push(&c.label);
+        }
+    }
+    if panels.is_empty() {
+        return Err(OutputError::Format {
+            file: path.display().to_string(),
+            reason: "no curves to draw".into(),
+        });
+    }
+    let temp = temp_path_for(path)?;
+    {
+        let width = (420 * panels.len()).max(600) as u32;
+        let root = BitMapBackend::new(&temp, (width, 420)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(path))?;
+        let areas = root.split_evenly((1, panels.len()));
+        for (area, panel) in areas.iter().zip(&panels) {
+            let mine: Vec<&Curve> = curves.iter().filter(|c| c.panel == *panel).collect();
+            let x_max = mine
+                .iter()
+                .flat_map(|c| c.x.iter())
+                .cloned()
+                .fold(0.0, f64::max);
+            let y_max = mine
+                .iter()
+                .flat_map(|c| {
+                    c.y.iter()
+                        .zip(c.band.iter().chain(std::iter::repeat(&0.0)))
+                        .map(|(y, b)| y + b)
+                })
+                .fold(0.0, f64::max)
+                * 1.05;
+            let mut chart = ChartBuilder::on(area)
+                .caption(*panel, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(36)
+                .y_label_area_size(48)
+                .build_cartesian_2d(0.0..x_max.max(1e-9), 0.0..y_max.max(1e-9))
+                .map_err(draw_err(path))?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(draw_err(path))?;
+            for c in mine {
+                let color = robot_color(labels.iter().position(|l| *l == c.label).unwrap_or(0));
+                if c.band.len() == c.y.len() && !c.band.is_empty() {
+                    let upper =
+                        c.x.iter()
+                            .zip(&c.y)
+                            .zip(&c.band)
+                            .map(|((x, y), b)| (*x, y + b));
+                    let lower =
+                        c.x.iter()
+                            .zip(&c.y)
+                            .zip(&c.band)
+                            .rev()
+                            .map(|((x, y), b)| (*x, (y - b).max(0.0)));
+                    let outline: Vec<(f64, f64)> = upper.chain(lower).collect();
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            outline,
+                            color.mix(0.15).filled(),
+                        )))
+                        .map_err(draw_err(path))?;
+                }
+                chart
+                    .draw_series(LineSeries::new(
+                        c.x.iter().cloned().zip(c.y.iter().cloned()),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(draw_err(path))?
+                    .label(c.label.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK.mix(0.3))
+                .label_font(("sans-serif", 12))
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .map_err(draw_err(path))?;
+        }
+        root.present().map_err(draw_err(path))?;
+    }
+    persist_temp_path(temp, path)
+}

@@ -1,11 +1,10 @@
 //! # swarmcast-learn
 //!
 //! Training of the interaction-aware LSTM (and the query-only baseline) with candle: training
-//! windows cut from demonstration logs ([`data`]), the network ([`model`]) and the training loop
+//! windows cut from demonstration logs (`swarmcast_io::windows`), the network ([`model`]) and the training loop
 //! ([`train`]). The trained weights are served by the DL-free `swarmcast-lstm` crate.
 #![warn(missing_docs)]
 
-pub mod data;
 pub mod model;
 pub mod train;
 

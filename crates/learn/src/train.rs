@@ -16,9 +16,9 @@ use swarmcast_io::dataset::DemoLog;
 use swarmcast_lstm::features::write_features;
 use swarmcast_lstm::{Architecture, ModelConfig, ModelKind, Scaler};
 
-use crate::data::{fit_scaler, windows, LogHistory, Window};
 use crate::model::{l2_weights, mse, Batch, PredictorNet};
 use crate::LearnError;
+use swarmcast_io::windows::{fit_scaler, windows, LogHistory, Window};
 
 /// Training settings.
 #[derive(Clone, Debug)]

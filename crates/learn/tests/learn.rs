@@ -5,7 +5,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use ndarray::{Array1, Array2, Array3};
 use swarmcast_io::dataset::DemoLog;
-use swarmcast_learn::data::{windows, LogHistory};
+use swarmcast_io::windows::{windows, LogHistory};
 use swarmcast_learn::model::{Batch, PredictorNet};
 use swarmcast_learn::train::{paper_config, seeded_init, train, TrainOptions};
 use swarmcast_lstm::features::write_features;

@@ -3,7 +3,7 @@
 //! unchanged over those T_O + T_H samples (windows across a goal change are dropped, as the
 //! original does).
 
-use swarmcast_io::dataset::DemoLog;
+use crate::dataset::DemoLog;
 use swarmcast_lstm::features::History;
 use swarmcast_lstm::{MinMax, Scaler};
 
@@ -16,32 +16,32 @@ pub struct Window {
     pub query: usize,
 }
 
-/// Every valid window of `log`.
+/// Every valid window of `log`, in (t, query) order.
 pub fn windows(log: &DemoLog, t_o: usize, t_h: usize) -> Vec<Window> {
     let f = log.frames();
     let n = log.robots();
-    let mut out = Vec::new();
-    let mut start = 0;
-    while start < f {
-        let seg = log.segment[start];
-        let mut end = start;
-        while end < f && log.segment[end] == seg {
-            end += 1;
+    // run_start[k·n + q]: first frame of the run of frames (same segment, same goal of q) that
+    // contains frame k. A window at t is valid when frame t + T_H's run began by t − T_O + 1.
+    let mut run_start = vec![0usize; f * n];
+    for k in 0..f {
+        for q in 0..n {
+            let continues = k > 0
+                && log.segment[k] == log.segment[k - 1]
+                && (0..3).all(|d| log.goal[[k, q, d]] == log.goal[[k - 1, q, d]]);
+            run_start[k * n + q] = if continues {
+                run_start[(k - 1) * n + q]
+            } else {
+                k
+            };
         }
-        // Frames start..end belong to one segment.
-        if end - start >= t_o + t_h {
-            for t in (start + t_o - 1)..(end - t_h) {
-                for q in 0..n {
-                    let g0 = log.goal.slice(ndarray::s![t + 1 - t_o, q, ..]);
-                    let same = (t + 2 - t_o..=t + t_h)
-                        .all(|k| log.goal.slice(ndarray::s![k, q, ..]) == g0);
-                    if same {
-                        out.push(Window { t, query: q });
-                    }
-                }
+    }
+    let mut out = Vec::new();
+    for t in t_o.saturating_sub(1)..f.saturating_sub(t_h) {
+        for q in 0..n {
+            if run_start[(t + t_h) * n + q] + t_o <= t + 1 {
+                out.push(Window { t, query: q });
             }
         }
-        start = end;
     }
     out
 }

@@ -1,0 +1,284 @@
+//! `swarmcast eval-prediction`: position error along the horizon (the paper's Fig. 4) of the CVM,
+//! the learned models and the privileged open-loop MPC on demonstration test sets.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use swarmcast_core::predict::{ObservationMemory, Predictor};
+use swarmcast_core::sim::{AgentObservation, ObstacleObservation};
+use swarmcast_core::world::Vec3;
+use swarmcast_io::dataset::DemoLog;
+use swarmcast_io::windows::windows;
+use swarmcast_lstm::LstmPredictor;
+use swarmcast_mpc::MpcConfig;
+use swarmcast_planners::{ConstantVelocityPredictor, OpenLoopMpcPredictor};
+
+use crate::select::UsageError;
+
+#[derive(Args, Debug)]
+pub struct EvalPredictionArgs {
+    /// Test data sets (.npz from `swarmcast generate`).
+    #[arg(long, num_args = 1.., required = true)]
+    data: Vec<PathBuf>,
+    /// Model folders (model.safetensors + config.json).
+    #[arg(long, num_args = 0..)]
+    model: Vec<PathBuf>,
+    /// Use every S-th time step of a data set (every robot is a query at each used step).
+    #[arg(long, default_value_t = 10)]
+    stride: usize,
+    /// Skip the open-loop MPC baseline (the slowest).
+    #[arg(long)]
+    no_mpc: bool,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// One curve of Fig. 4.
+#[derive(Clone, Debug, Serialize)]
+pub struct PredictionCurve {
+    /// Data set name (file stem).
+    pub dataset: String,
+    /// Method name.
+    pub method: String,
+    /// Samples (query-steps).
+    pub samples: usize,
+    /// Mean 3D position error at horizon steps 1…T_H (m).
+    pub error_m: Vec<f64>,
+    /// Standard deviation at each step (m).
+    pub std_m: Vec<f64>,
+}
+
+enum Method {
+    Cvm(ConstantVelocityPredictor),
+    Lstm(String, Box<LstmPredictor>),
+    OpenLoop(Box<OpenLoopMpcPredictor>),
+}
+
+impl Method {
+    fn name(&self) -> String {
+        match self {
+            Method::Cvm(p) => p.name(),
+            Method::Lstm(name, _) => name.clone(),
+            Method::OpenLoop(p) => p.name(),
+        }
+    }
+    fn predictor(&mut self) -> &mut dyn Predictor {
+        match self {
+            Method::Cvm(p) => p,
+            Method::Lstm(_, p) => p.as_mut(),
+            Method::OpenLoop(p) => p.as_mut(),
+        }
+    }
+}
+
+fn frame_observations(
+    log: &DemoLog,
+    t: usize,
+    robots: &mut Vec<AgentObservation>,
+    obstacles: &mut Vec<ObstacleObservation>,
+) {
+    let f = |a: &ndarray::Array3<f32>, k: usize, i: usize| {
+        [
+            a[[k, i, 0]] as f64,
+            a[[k, i, 1]] as f64,
+            a[[k, i, 2]] as f64,
+        ]
+    };
+    robots.clear();
+    robots.extend((0..log.robots()).map(|i| AgentObservation {
+        position: f(&log.position, t, i),
+        velocity: f(&log.velocity, t, i),
+    }));
+    obstacles.clear();
+    obstacles.extend((0..log.obstacles()).map(|o| ObstacleObservation {
+        position: f(&log.obstacle_position, t, o),
+        velocity: f(&log.obstacle_velocity, t, o),
+        semi_axes: [
+            log.obstacle_semi_axes[[o, 0]] as f64,
+            log.obstacle_semi_axes[[o, 1]] as f64,
+            log.obstacle_semi_axes[[o, 2]] as f64,
+        ],
+    }));
+}
+
+/// Evaluates every method on one data set.
+fn evaluate_dataset(
+    name: &str,
+    log: &DemoLog,
+    methods: &mut [Method],
+    stride: usize,
+    horizon: usize,
+    bar: &ProgressBar,
+) -> Vec<PredictionCurve> {
+    let t_o = 20;
+    let all = windows(log, t_o, horizon);
+    let mut sums = vec![vec![0.0f64; horizon]; methods.len()];
+    let mut squares = vec![vec![0.0f64; horizon]; methods.len()];
+    let mut samples = 0usize;
+    let mut memory = ObservationMemory::new(t_o);
+    let (mut robots, mut obstacles) = (Vec::new(), Vec::new());
+    let mut out: Vec<Vec3> = Vec::new();
+    let mut queries: Vec<usize> = Vec::new();
+    let mut goals: Vec<Vec3> = Vec::new();
+    let mut w = 0;
+    while w < all.len() {
+        let t = all[w].t;
+        queries.clear();
+        while w < all.len() && all[w].t == t {
+            queries.push(all[w].query);
+            w += 1;
+        }
+        if t % stride != 0 {
+            continue;
+        }
+        // The memory holds exactly the window's T_O samples (no padding in evaluation).
+        memory.clear();
+        for k in (t + 1 - t_o)..=t {
+            frame_observations(log, k, &mut robots, &mut obstacles);
+            memory.record_frame(k, log.dt_s, &robots, &obstacles);
+        }
+        goals.clear();
+        goals.extend((0..log.robots()).map(|i| {
+            [
+                log.goal[[t, i, 0]] as f64,
+                log.goal[[t, i, 1]] as f64,
+                log.goal[[t, i, 2]] as f64,
+            ]
+        }));
+        out.resize(queries.len() * horizon, [0.0; 3]);
+        for (mi, method) in methods.iter_mut().enumerate() {
+            if let Method::OpenLoop(p) = method {
+                p.set_goals(&goals);
+            }
+            method
+                .predictor()
+                .predict(&memory, usize::MAX, &queries, horizon, &mut out);
+            for (qi, &q) in queries.iter().enumerate() {
+                for k in 0..horizon {
+                    let truth = [
+                        log.position[[t + 1 + k, q, 0]] as f64,
+                        log.position[[t + 1 + k, q, 1]] as f64,
+                        log.position[[t + 1 + k, q, 2]] as f64,
+                    ];
+                    let e = swarmcast_core::world::distance(&out[qi * horizon + k], &truth);
+                    sums[mi][k] += e;
+                    squares[mi][k] += e * e;
+                }
+            }
+        }
+        samples += queries.len();
+        bar.inc(1);
+    }
+    methods
+        .iter()
+        .enumerate()
+        .map(|(mi, m)| {
+            let n = samples.max(1) as f64;
+            let mean: Vec<f64> = sums[mi].iter().map(|s| s / n).collect();
+            let std = squares[mi]
+                .iter()
+                .zip(&mean)
+                .map(|(sq, mu)| (sq / n - mu * mu).max(0.0).sqrt())
+                .collect();
+            PredictionCurve {
+                dataset: name.to_string(),
+                method: m.name(),
+                samples,
+                error_m: mean,
+                std_m: std,
+            }
+        })
+        .collect()
+}
+
+/// Runs the evaluation and writes `prediction.json` and `prediction.png`.
+pub fn eval_prediction(a: EvalPredictionArgs) -> Result<()> {
+    if a.stride == 0 {
+        return Err(UsageError("--stride: must be at least 1".into()).into());
+    }
+    let horizon = 20;
+    let mut models = Vec::new();
+    for dir in &a.model {
+        let p = LstmPredictor::load_dir(dir)?;
+        let name = dir
+            .file_name()
+            .map_or_else(|| p.name(), |n| n.to_string_lossy().into_owned());
+        models.push((name, p));
+    }
+    let mut curves = Vec::new();
+    for path in &a.data {
+        let log = DemoLog::read(path)?;
+        let name = path
+            .file_stem()
+            .map_or("data".into(), |s| s.to_string_lossy().into_owned());
+        let mut methods = vec![Method::Cvm(ConstantVelocityPredictor)];
+        for (label, p) in &models {
+            methods.push(Method::Lstm(label.clone(), Box::new(p.clone())));
+        }
+        if !a.no_mpc {
+            let cfg = MpcConfig {
+                model: swarmcast_core::model::Bebop::with_dt(log.dt_s),
+                robot_radius_m: log.robot_radius_m,
+                ..MpcConfig::default()
+            };
+            methods.push(Method::OpenLoop(Box::new(OpenLoopMpcPredictor::new(
+                cfg,
+                log.robots(),
+                log.obstacles(),
+            ))));
+        }
+        let steps = (log.frames() / a.stride) as u64;
+        let bar = ProgressBar::new(steps).with_style(
+            ProgressStyle::with_template(
+                "{prefix} [{bar:40}] {pos}/{len} steps  {elapsed}, ETA {eta}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(name.clone());
+        let result = evaluate_dataset(&name, &log, &mut methods, a.stride, horizon, &bar);
+        bar.finish_and_clear();
+        for c in &result {
+            println!(
+                "{:<12} {:<16} {:>6} samples  error at 0.25/0.5/0.75/1.0 s: {:.3} / {:.3} / {:.3} / {:.3} m",
+                c.dataset, c.method, c.samples, c.error_m[4], c.error_m[9], c.error_m[14], c.error_m[19]
+            );
+        }
+        curves.extend(result);
+    }
+    swarmcast_io::json::write_json(&a.out.join("prediction.json"), &curves)?;
+    write_plot(&a.out.join("prediction.png"), &curves, log_dt(&a.data)?)?;
+    println!(
+        "wrote {0}/prediction.json and {0}/prediction.png",
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn log_dt(paths: &[PathBuf]) -> Result<f64> {
+    Ok(DemoLog::read(&paths[0])?.dt_s)
+}
+
+fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()> {
+    let series: Vec<swarmcast_io::plot::Curve> = curves
+        .iter()
+        .map(|c| swarmcast_io::plot::Curve {
+            panel: c.dataset.clone(),
+            label: c.method.clone(),
+            x: (1..=c.error_m.len()).map(|k| k as f64 * dt).collect(),
+            y: c.error_m.clone(),
+            band: c.std_m.iter().map(|s| 0.3 * s).collect(),
+        })
+        .collect();
+    swarmcast_io::plot::write_curves_png(
+        path,
+        &series,
+        "prediction horizon (s)",
+        "position error (m)",
+    )?;
+    Ok(())
+}
