@@ -48,8 +48,60 @@ struct ModeComparison {
     mean_duration_s: f64,
 }
 
+/// One robot's learned prediction of its neighbours (fast f32 path), single-threaded.
+#[derive(Serialize)]
+struct PredictTimes {
+    model: String,
+    /// 6-robot team, no obstacles: 5 neighbours.
+    five_neighbours: Percentiles,
+    /// 20 robots and 10 obstacles: 19 neighbours.
+    nineteen_neighbours_ten_obstacles: Percentiles,
+}
+
+/// Times `calls` predictions of all neighbours of robot 0 after 20 observed steps of a
+/// `random-goals` world with `robots` robots and `obstacles` obstacles.
+fn time_prediction(
+    model: &swarmcast_lstm::LstmPredictor,
+    robots: usize,
+    obstacles: usize,
+    calls: usize,
+) -> Percentiles {
+    use swarmcast_core::predict::{ObservationMemory, Predictor};
+    let mut scenario = Generator::RandomGoals { robots, obstacles }.generate(0, 0);
+    scenario.time_limit_s = 1.0;
+    let mut team = PlannerChoice::parse("go-to-goal")
+        .expect("known")
+        .build(&scenario, false)
+        .expect("fits");
+    let log = Simulation::new(&scenario, 0).run(team.as_mut());
+    let mut memory = ObservationMemory::new(20);
+    for frame in &log.frames[log.frames.len() - 20..] {
+        let robots: Vec<_> = frame
+            .states
+            .iter()
+            .map(|s| swarmcast_core::sim::AgentObservation {
+                position: [s[0], s[1], s[2]],
+                velocity: [s[3], s[4], s[5]],
+            })
+            .collect();
+        memory.record_frame(0, scenario.dt_s, &robots, &frame.obstacles);
+    }
+    let mut predictor = model.clone();
+    let queries: Vec<usize> = (1..robots).collect();
+    let mut out = vec![[0.0; 3]; queries.len() * 20];
+    let mut times = Vec::with_capacity(calls);
+    for _ in 0..calls {
+        let start = Instant::now();
+        predictor.predict(&memory, 0, &queries, 20, &mut out);
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    Percentiles::of(&times)
+}
+
 #[derive(Serialize)]
 struct Bench {
+    /// Learned prediction (absent when no model is found).
+    predict_ms: Option<PredictTimes>,
     machine: String,
     /// One robot's NMPC solve among 6 robots in `asymmetric-swap` (centralized, closed loop).
     mpc_solve_ms: Percentiles,
@@ -140,8 +192,33 @@ fn machine() -> String {
     )
 }
 
-/// Runs the benchmarks and writes `out/bench.json`.
-pub fn bench(out: &Path, steps: usize) -> Result<()> {
+/// Runs the benchmarks and writes `out/bench.json`; `model` is the learned predictor to time.
+pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Result<()> {
+    let predict_ms = match swarmcast_lstm::LstmPredictor::load_dir(model) {
+        Ok(p) => {
+            let times = PredictTimes {
+                model: model.display().to_string(),
+                five_neighbours: time_prediction(&p, 6, 0, 2000),
+                nineteen_neighbours_ten_obstacles: time_prediction(&p, 20, 10, 500),
+            };
+            println!(
+                "prediction ({}): 5 neighbours p50 {:.3} / p99 {:.3} ms; 19 neighbours + 10 obstacles p50 {:.3} / p99 {:.3} ms",
+                times.model,
+                times.five_neighbours.p50,
+                times.five_neighbours.p99,
+                times.nineteen_neighbours_ten_obstacles.p50,
+                times.nineteen_neighbours_ten_obstacles.p99
+            );
+            Some(times)
+        }
+        Err(e) => {
+            println!("prediction: skipped ({e})");
+            None
+        }
+    };
+    if predict_only {
+        return Ok(());
+    }
     let mut scenario = Generator::RandomGoals {
         robots: 6,
         obstacles: 10,
@@ -234,6 +311,7 @@ pub fn bench(out: &Path, steps: usize) -> Result<()> {
     );
     let constraint_modes = compare_modes(&swaps);
     let bench = Bench {
+        predict_ms,
         machine: machine(),
         constraint_modes,
         mpc_solve_ms,

@@ -80,6 +80,9 @@ struct RunArgs {
     /// Mixed team: FAMILY:COUNT robots of another decentralized planner (e.g. `bvc:2`).
     #[arg(long)]
     mix: Option<String>,
+    /// Model folder of the rnn planner (default models/interaction).
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Instance index of a built-in scenario.
     #[arg(long, default_value_t = 0)]
     instance: u64,
@@ -107,6 +110,9 @@ struct EvaluateArgs {
     /// Mixed teams for every planner: FAMILY:COUNT robots of another decentralized planner.
     #[arg(long)]
     mix: Option<String>,
+    /// Model folder of the rnn planner (default models/interaction).
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Instances per scenario.
     #[arg(long, default_value_t = 50)]
     instances: u64,
@@ -128,6 +134,12 @@ struct BenchArgs {
     /// Simulated steps for the simulation-speed measurement.
     #[arg(long, default_value_t = 20000)]
     steps: usize,
+    /// Model folder whose prediction is timed.
+    #[arg(long, default_value = crate::select::DEFAULT_MODEL_DIR)]
+    model: PathBuf,
+    /// Only time the learned prediction.
+    #[arg(long)]
+    predict_only: bool,
 }
 
 #[cfg(feature = "learn")]
@@ -230,7 +242,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         }
         Command::Run(a) => run(a),
         Command::Evaluate(a) => evaluate(a),
-        Command::Bench(a) => crate::bench::bench(&a.out, a.steps),
+        Command::Bench(a) => crate::bench::bench(&a.out, a.steps, &a.model, a.predict_only),
         Command::Generate(a) => crate::generate::generate(a),
         Command::Merge(a) => crate::generate::merge(a),
         Command::EvalPrediction(a) => crate::predict_eval::eval_prediction(a),
@@ -293,7 +305,8 @@ fn write_episode_outputs(
 
 fn run(a: RunArgs) -> Result<()> {
     let source = ScenarioSource::resolve(&a.scenario, a.counts.robots, a.counts.obstacles)?;
-    let planner = PlannerChoice::parse_with_mix(&a.planner, a.mix.as_deref())?;
+    let planner =
+        PlannerChoice::parse_with_model(&a.planner, a.mix.as_deref(), a.model.as_deref())?;
     let scenario = source.instance(a.instance, a.seed);
     let mut team = planner.build(&scenario, true)?;
     let log = Simulation::new(&scenario, episode_seed(a.seed, a.instance)).run(team.as_mut());
@@ -340,7 +353,7 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
     let planners = a
         .planner
         .iter()
-        .map(|p| PlannerChoice::parse_with_mix(p, a.mix.as_deref()))
+        .map(|p| PlannerChoice::parse_with_model(p, a.mix.as_deref(), a.model.as_deref()))
         .collect::<Result<Vec<_>, _>>()?;
     // Every planner must fit every scenario (e.g. a mix larger than the team) before anything runs.
     for source in &sources {

@@ -1,6 +1,9 @@
 //! Resolving the command line into library objects: scenarios and planners by name.
 
 use std::path::Path;
+use std::sync::Arc;
+
+use swarmcast_lstm::LstmPredictor;
 
 use swarmcast_core::model::Bebop;
 use swarmcast_core::scenario::{Generator, Scenario, ScenarioError};
@@ -71,7 +74,11 @@ impl ScenarioSource {
 }
 
 /// Planner names the CLI knows.
-pub const PLANNERS: [(&str, &str); 4] = [
+pub const PLANNERS: [(&str, &str); 5] = [
+    (
+        "rnn",
+        "decentralized NMPC, neighbours predicted by the interaction-aware LSTM (the paper's Decen. RNN; --model DIR, default models/interaction)",
+    ),
     (
         "centralized",
         "centralized sequential NMPC with shared plans (the paper's Cen. Comm.; communicates)",
@@ -111,6 +118,8 @@ pub enum PlannerKind {
     Bvc,
     /// [`GoToGoal`].
     GoToGoal,
+    /// [`PredictiveMpc`] with the learned [`LstmPredictor`].
+    Rnn,
 }
 
 impl PlannerKind {
@@ -120,6 +129,7 @@ impl PlannerKind {
             "cvm" => Self::Cvm,
             "bvc" => Self::Bvc,
             "go-to-goal" => Self::GoToGoal,
+            "rnn" => Self::Rnn,
             other => {
                 return Err(UsageError(format!(
                     "--planner: unknown planner `{other}` (known: {})",
@@ -139,10 +149,11 @@ impl PlannerKind {
             Self::Cvm => "cvm",
             Self::Bvc => "bvc",
             Self::GoToGoal => "go-to-goal",
+            Self::Rnn => "rnn",
         }
     }
 
-    fn robot(&self, scenario: &Scenario) -> Box<dyn RobotPlanner> {
+    fn robot(&self, scenario: &Scenario, model: Option<&LstmPredictor>) -> Box<dyn RobotPlanner> {
         let (n, m) = (scenario.robots.len(), scenario.obstacles.len());
         match self {
             Self::Cvm => Box::new(PredictiveMpc::new(
@@ -153,6 +164,14 @@ impl PlannerKind {
             )),
             Self::Bvc => Box::new(BufferedVoronoi::new(mpc_config(scenario), n, m)),
             Self::GoToGoal => Box::new(GoToGoal::default()),
+            Self::Rnn => Box::new(PredictiveMpc::new(
+                model
+                    .expect("model loaded when the choice was parsed")
+                    .clone(),
+                mpc_config(scenario),
+                n,
+                m,
+            )),
             Self::Centralized => unreachable!("the centralized planner is not a per-robot planner"),
         }
     }
@@ -160,20 +179,43 @@ impl PlannerKind {
 
 /// A planner choice: a family for every robot, optionally with `K` robots of another family (the
 /// mixed teams of the paper's Table II). Written `cvm`, or `cvm+bvc:2` (also `--mix bvc:2`).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug)]
 pub struct PlannerChoice {
     /// Family of most robots.
     pub kind: PlannerKind,
     /// Family and count of the mixed-in robots.
     pub mix: Option<(PlannerKind, usize)>,
+    /// The learned predictor, loaded once when `rnn` is part of the choice.
+    pub model: Option<Arc<LstmPredictor>>,
 }
+
+/// Where `--planner rnn` looks for its model when `--model` is not given.
+pub const DEFAULT_MODEL_DIR: &str = "models/interaction";
 
 impl PlannerChoice {
     /// The centralized planner.
     pub const CENTRALIZED: Self = Self {
         kind: PlannerKind::Centralized,
         mix: None,
+        model: None,
     };
+
+    /// Parses `name` and `mix` as [`PlannerChoice::parse_with_mix`] and loads the model from
+    /// `model_dir` (default [`DEFAULT_MODEL_DIR`]) if an `rnn` robot is part of the team.
+    pub fn parse_with_model(
+        name: &str,
+        mix: Option<&str>,
+        model_dir: Option<&Path>,
+    ) -> anyhow::Result<Self> {
+        let mut choice = Self::parse_with_mix(name, mix)?;
+        let needs =
+            choice.kind == PlannerKind::Rnn || matches!(choice.mix, Some((PlannerKind::Rnn, _)));
+        if needs {
+            let dir = model_dir.unwrap_or(Path::new(DEFAULT_MODEL_DIR));
+            choice.model = Some(Arc::new(LstmPredictor::load_dir(dir)?));
+        }
+        Ok(choice)
+    }
 
     /// Parses `name` (`cvm`, `cvm+bvc:2`) and an optional separate `--mix` value (`bvc:2`).
     pub fn parse_with_mix(name: &str, mix: Option<&str>) -> Result<Self, UsageError> {
@@ -210,7 +252,11 @@ impl PlannerChoice {
                 Some((family, count))
             }
         };
-        Ok(Self { kind, mix })
+        Ok(Self {
+            kind,
+            mix,
+            model: None,
+        })
     }
 
     /// Parses a planner name without `--mix`.
@@ -258,8 +304,10 @@ impl PlannerChoice {
         };
         let robots: Vec<Box<dyn RobotPlanner>> = (0..n)
             .map(|i| match self.mix {
-                Some((family, _)) if mixed.contains(&i) => family.robot(scenario),
-                _ => self.kind.robot(scenario),
+                Some((family, _)) if mixed.contains(&i) => {
+                    family.robot(scenario, self.model.as_deref())
+                }
+                _ => self.kind.robot(scenario, self.model.as_deref()),
             })
             .collect();
         let team = Decentralized::new(robots);

@@ -355,6 +355,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         },
     )?;
     let batches = opts.windows_per_epoch.div_ceil(opts.batch).max(1);
+    let hash = data_hash(&opts.data)?;
     while state.epoch < opts.max_epochs && state.bad_epochs < opts.patience {
         let epoch = state.epoch;
         let mut r = rng::stream(opts.seed, "epoch", epoch as u64);
@@ -396,10 +397,22 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             state.best_epoch = state.epoch;
             state.bad_epochs = 0;
             save_atomic(&varmap, &opts.out.join("model.safetensors"))?;
+            // The config travels with every best model, so an interrupted run still leaves a
+            // usable model behind.
+            let mut snapshot = state.clone();
+            snapshot.wall_s += start.elapsed().as_secs_f64();
+            cfg.training = training_record(
+                opts,
+                &snapshot,
+                &named,
+                valid_items.len(),
+                train_windows.len(),
+                &hash,
+            )?;
+            write_json_atomic(&cfg, &opts.out.join("config.json"))?;
         } else {
             state.bad_epochs += 1;
         }
-        state.wall_s += 0.0;
         save_atomic(&varmap, &checkpoint)?;
         let mut snapshot = state.clone();
         snapshot.wall_s = state.wall_s + start.elapsed().as_secs_f64();
@@ -417,29 +430,48 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         );
     }
     state.wall_s += start.elapsed().as_secs_f64();
-    cfg.training = serde_json::json!({
-        "data": opts.data.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-        "valid": opts.valid.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-        "data_hash_fnv1a": data_hash(&opts.data)?,
-        "seed": opts.seed,
-        "optimizer": "Adam",
-        "learning_rate": opts.learning_rate,
-        "batch": opts.batch,
-        "l2": opts.l2,
-        "windows_per_epoch": opts.windows_per_epoch,
-        "valid_windows": valid_items.len(),
-        "train_windows_available": train_windows.len(),
-        "epochs": state.epoch,
-        "best_epoch": state.best_epoch,
-        "best_valid_mse_scaled": state.best_valid,
-        "history": state.history,
-        "wall_s": state.wall_s,
-        "parameters": named.iter().map(|(_, v)| v.as_tensor().elem_count()).sum::<usize>(),
-    });
+    cfg.training = training_record(
+        opts,
+        &state,
+        &named,
+        valid_items.len(),
+        train_windows.len(),
+        &hash,
+    )?;
     write_json_atomic(&cfg, &opts.out.join("config.json"))?;
     Ok(TrainReport {
         state,
         train_windows: train_windows.len(),
         valid_windows: valid_items.len(),
     })
+}
+
+/// The `training` record of the config: data, settings, losses, wall time.
+fn training_record(
+    opts: &TrainOptions,
+    state: &TrainState,
+    named: &[(String, candle_core::Var)],
+    valid_windows: usize,
+    train_windows: usize,
+    hash: &str,
+) -> Result<serde_json::Value, LearnError> {
+    Ok(serde_json::json!({
+        "data": opts.data.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "valid": opts.valid.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "data_hash_fnv1a": hash,
+        "seed": opts.seed,
+        "optimizer": "Adam",
+        "learning_rate": opts.learning_rate,
+        "batch": opts.batch,
+        "l2": opts.l2,
+        "windows_per_epoch": opts.windows_per_epoch,
+        "valid_windows": valid_windows,
+        "train_windows_available": train_windows,
+        "epochs": state.epoch,
+        "best_epoch": state.best_epoch,
+        "best_valid_mse_scaled": state.best_valid,
+        "history": state.history,
+        "wall_s": state.wall_s,
+        "parameters": named.iter().map(|(_, v)| v.as_tensor().elem_count()).sum::<usize>(),
+    }))
 }

@@ -95,25 +95,55 @@ fn gemm(m: usize, k: usize, n: usize, a: &[f32], rsa: usize, b: &[f32], beta: f3
     }
 }
 
-#[inline]
+/// e^x for f32 without branches, so that loops over it vectorise: x = n·ln 2 + r with
+/// |r| ≤ ln 2 / 2, e^r by a degree-6 polynomial (relative error < 2e-7 on that interval), 2^n by
+/// building the exponent bits. Inputs are clamped to [−87, 88] (the normal f32 range).
+#[inline(always)]
+fn fast_exp(x: f32) -> f32 {
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * std::f32::consts::LOG2_E).round();
+    // ln 2 split in two for an exact reduction.
+    let r = x - n * 0.693_145_75 - n * 1.428_606_8e-6;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (0.166_666_67 + r * (0.041_666_52 + r * (0.008_333_7 + r * 0.001_389_6)))));
+    let bits = ((n as i32 + 127) as u32) << 23;
+    p * f32::from_bits(bits)
+}
+
+/// Logistic function through [`fast_exp`].
+#[inline(always)]
 fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
+    1.0 / (1.0 + fast_exp(-x))
+}
+
+/// tanh(x) = 2σ(2x) − 1, through [`fast_exp`] (absolute error < 1e-6).
+#[inline(always)]
+fn tanh(x: f32) -> f32 {
+    2.0 / (1.0 + fast_exp(-2.0 * x)) - 1.0
 }
 
 impl Lstm {
-    /// Gate update for `batch` rows: gates (B × 4H) hold the pre-activations on entry.
-    fn cell(&self, batch: usize, gates: &[f32], h: &mut [f32], c: &mut [f32]) {
+    /// Gate update for `batch` rows: gates (B × 4H) hold the pre-activations on entry and are
+    /// overwritten. Written as straight loops over contiguous slices so that they vectorise.
+    fn cell(&self, batch: usize, gates: &mut [f32], h: &mut [f32], c: &mut [f32]) {
         let hd = self.hidden;
         for b in 0..batch {
-            let g = &gates[b * 4 * hd..(b + 1) * 4 * hd];
+            let g = &mut gates[b * 4 * hd..(b + 1) * 4 * hd];
+            let (ifg, o) = g.split_at_mut(3 * hd);
+            let (if_, cell) = ifg.split_at_mut(2 * hd);
+            if_.iter_mut().for_each(|v| *v = sigmoid(*v));
+            cell.iter_mut().for_each(|v| *v = tanh(*v));
+            o.iter_mut().for_each(|v| *v = sigmoid(*v));
+            let (i, f) = if_.split_at(hd);
+            let cb = &mut c[b * hd..(b + 1) * hd];
+            let hb = &mut h[b * hd..(b + 1) * hd];
             for u in 0..hd {
-                let i = sigmoid(g[u]);
-                let f = sigmoid(g[hd + u]);
-                let cell = g[2 * hd + u].tanh();
-                let o = sigmoid(g[3 * hd + u]);
-                let cu = f * c[b * hd + u] + i * cell;
-                c[b * hd + u] = cu;
-                h[b * hd + u] = o * cu.tanh();
+                cb[u] = f[u] * cb[u] + i[u] * cell[u];
+            }
+            for u in 0..hd {
+                hb[u] = o[u] * tanh(cb[u]);
             }
         }
     }
@@ -437,5 +467,29 @@ impl Network {
             }
         }
         &ws.output[..queries * t_h * 3]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{fast_exp, sigmoid, tanh};
+
+    #[test]
+    fn fast_math_is_accurate() {
+        let mut worst = (0.0f32, 0.0f32, 0.0f32);
+        let mut x = -30.0f32;
+        while x < 30.0 {
+            worst.0 = worst.0.max(((fast_exp(x) - x.exp()) / x.exp()).abs());
+            worst.1 = worst.1.max((sigmoid(x) - 1.0 / (1.0 + (-x).exp())).abs());
+            worst.2 = worst.2.max((tanh(x) - x.tanh()).abs());
+            x += 0.001;
+        }
+        assert!(worst.0 < 1e-6, "exp relative error {}", worst.0);
+        assert!(
+            worst.1 < 1e-6 && worst.2 < 2e-6,
+            "sigmoid {}, tanh {}",
+            worst.1,
+            worst.2
+        );
     }
 }
