@@ -156,7 +156,7 @@ fn compare_modes(scenarios: &[swarmcast_core::scenario::Scenario]) -> Vec<ModeCo
 }
 
 /// Closed-loop episodes on one thread: per robot-step planning times and per-step totals (ms).
-fn planner_timings(
+pub(crate) fn planner_timings(
     planner: &PlannerChoice,
     scenarios: &[swarmcast_core::scenario::Scenario],
 ) -> (Vec<f64>, Vec<f64>, usize) {

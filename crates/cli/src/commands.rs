@@ -1,7 +1,6 @@
 //! Subcommands: argument structs (the literal flags) and what each one does.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
@@ -41,6 +40,8 @@ enum Command {
     Merge(crate::generate::MergeArgs),
     /// Position error along the horizon of CVM, learned models and open-loop MPC → DIR/prediction.{json,png}.
     EvalPrediction(crate::predict_eval::EvalPredictionArgs),
+    /// The paper's evaluation end to end → DIR/report.md (Tables I and II, Figs. 4 and 5, timing).
+    Reproduce(crate::reproduce::ReproduceArgs),
     /// Trains the interaction-aware LSTM or the query-only baseline → DIR/{model.safetensors, config.json}.
     #[cfg(feature = "learn")]
     Train(TrainArgs),
@@ -144,47 +145,47 @@ struct BenchArgs {
 
 #[cfg(feature = "learn")]
 #[derive(Args, Debug)]
-struct TrainArgs {
+pub(crate) struct TrainArgs {
     /// Training data sets (.npz from `swarmcast generate`).
     #[arg(long, num_args = 1.., required = true)]
-    data: Vec<PathBuf>,
+    pub(crate) data: Vec<PathBuf>,
     /// Validation data sets.
     #[arg(long, num_args = 1.., required = true)]
-    valid: Vec<PathBuf>,
+    pub(crate) valid: Vec<PathBuf>,
     /// `interaction` (the paper's model) or `query-only` (the paper's simple RNN).
     #[arg(long, default_value = "interaction")]
-    model: String,
+    pub(crate) model: String,
     /// Output folder, e.g. models/interaction.
     #[arg(long)]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
     /// L2 factor λ on the weight matrices (the paper states 0.01; the original code applied none).
     #[arg(long, default_value_t = 0.0)]
-    l2: f64,
+    pub(crate) l2: f64,
     /// Epoch cap.
     #[arg(long, default_value_t = 50)]
-    epochs: usize,
+    pub(crate) epochs: usize,
     /// Early-stopping patience.
     #[arg(long, default_value_t = 4)]
-    patience: usize,
+    pub(crate) patience: usize,
     /// Batch size.
     #[arg(long, default_value_t = 512)]
-    batch: usize,
+    pub(crate) batch: usize,
     /// Random windows per epoch.
     #[arg(long, default_value_t = 20_480)]
-    windows_per_epoch: usize,
+    pub(crate) windows_per_epoch: usize,
     /// Validation windows.
     #[arg(long, default_value_t = 4_096)]
-    valid_windows: usize,
+    pub(crate) valid_windows: usize,
     /// Seed.
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub(crate) seed: u64,
     /// Continue from DIR/checkpoint.* after an interruption.
     #[arg(long)]
-    resume: bool,
+    pub(crate) resume: bool,
 }
 
 #[cfg(feature = "learn")]
-fn train(a: TrainArgs) -> Result<()> {
+pub(crate) fn train(a: TrainArgs) -> Result<()> {
     use swarmcast_learn::train::{train, TrainOptions};
     let kind = match a.model.as_str() {
         "interaction" => swarmcast_lstm::ModelKind::Interaction,
@@ -225,6 +226,63 @@ fn train(a: TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// Runs `instances` episodes of every (scenario, planner) pair in parallel with a progress bar;
+/// returns one summary per pair (scenario-major) and every episode's metrics.
+pub fn run_evaluation(
+    sources: &[ScenarioSource],
+    planners: &[PlannerChoice],
+    instances: u64,
+    seed: u64,
+) -> Result<(Vec<Summary>, Vec<EpisodeMetrics>)> {
+    // Every planner must fit every scenario (e.g. a mix larger than the team) before anything runs.
+    for source in sources {
+        let scenario = source.instance(0, seed);
+        for planner in planners {
+            planner.build(&scenario, false)?;
+        }
+    }
+    if instances == 0 {
+        return Err(UsageError("--instances: must be at least 1".into()).into());
+    }
+    let jobs: Vec<(usize, usize, u64)> = (0..sources.len())
+        .flat_map(|s| (0..planners.len()).flat_map(move |p| (0..instances).map(move |k| (s, p, k))))
+        .collect();
+    let bar = ProgressBar::new(jobs.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} episodes  {elapsed} elapsed, ETA {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix("evaluate");
+    let metrics: Vec<(usize, usize, EpisodeMetrics)> = jobs
+        .par_iter()
+        .map(|&(s, p, k)| {
+            let scenario = sources[s].instance(k, seed);
+            // Episodes already run in parallel: robots plan sequentially inside each.
+            let mut team = planners[p]
+                .build(&scenario, false)
+                .expect("checked before the run");
+            let log = Simulation::new(&scenario, episode_seed(seed, k)).run(team.as_mut());
+            bar.inc(1);
+            (s, p, EpisodeMetrics::from_log(&log))
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut summaries = Vec::new();
+    for (s, source) in sources.iter().enumerate() {
+        for (p, planner) in planners.iter().enumerate() {
+            let episodes: Vec<EpisodeMetrics> = metrics
+                .iter()
+                .filter(|(ms, mp, _)| *ms == s && *mp == p)
+                .map(|(_, _, m)| m.clone())
+                .collect();
+            summaries.push(Summary::of(&source.label(), &planner.name(), &episodes));
+        }
+    }
+    Ok((summaries, metrics.into_iter().map(|(_, _, m)| m).collect()))
+}
+
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
@@ -246,6 +304,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Generate(a) => crate::generate::generate(a),
         Command::Merge(a) => crate::generate::merge(a),
         Command::EvalPrediction(a) => crate::predict_eval::eval_prediction(a),
+        Command::Reproduce(a) => crate::reproduce::reproduce(a),
         #[cfg(feature = "learn")]
         Command::Train(a) => train(a),
     }
@@ -282,12 +341,12 @@ fn learn_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
 }
 
 /// Episode seed of instance `k` under the user seed: distinct per instance, reproducible.
-fn episode_seed(seed: u64, k: u64) -> u64 {
+pub(crate) fn episode_seed(seed: u64, k: u64) -> u64 {
     swarmcast_core::rng::mix64(seed ^ swarmcast_core::rng::mix64(k))
 }
 
 /// Writes the three outputs of one episode into `out`.
-fn write_episode_outputs(
+pub(crate) fn write_episode_outputs(
     out: &Path,
     log: &EpisodeLog,
     metrics: &EpisodeMetrics,
@@ -355,58 +414,8 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
         .iter()
         .map(|p| PlannerChoice::parse_with_model(p, a.mix.as_deref(), a.model.as_deref()))
         .collect::<Result<Vec<_>, _>>()?;
-    // Every planner must fit every scenario (e.g. a mix larger than the team) before anything runs.
-    for source in &sources {
-        let scenario = source.instance(0, a.seed);
-        for planner in &planners {
-            planner.build(&scenario, false)?;
-        }
-    }
-    if a.instances == 0 {
-        return Err(UsageError("--instances: must be at least 1".into()).into());
-    }
-    let jobs: Vec<(usize, usize, u64)> = (0..sources.len())
-        .flat_map(|s| {
-            (0..planners.len()).flat_map(move |p| (0..a.instances).map(move |k| (s, p, k)))
-        })
-        .collect();
-    let bar = ProgressBar::new(jobs.len() as u64).with_style(
-        ProgressStyle::with_template(
-            "{prefix} [{bar:40}] {pos}/{len} episodes  {elapsed} elapsed, ETA {eta}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    bar.set_prefix("evaluate");
-    let done = AtomicUsize::new(0);
-    let metrics: Vec<(usize, usize, EpisodeMetrics)> = jobs
-        .par_iter()
-        .map(|&(s, p, k)| {
-            let scenario = sources[s].instance(k, a.seed);
-            // Episodes already run in parallel: robots plan sequentially inside each.
-            let mut team = planners[p]
-                .build(&scenario, false)
-                .expect("checked before the run");
-            let log = Simulation::new(&scenario, episode_seed(a.seed, k)).run(team.as_mut());
-            done.fetch_add(1, Ordering::Relaxed);
-            bar.inc(1);
-            (s, p, EpisodeMetrics::from_log(&log))
-        })
-        .collect();
-    bar.finish();
-    let mut summaries = Vec::new();
-    for (s, source) in sources.iter().enumerate() {
-        for (p, planner) in planners.iter().enumerate() {
-            let episodes: Vec<EpisodeMetrics> = metrics
-                .iter()
-                .filter(|(ms, mp, _)| *ms == s && *mp == p)
-                .map(|(_, _, m)| m.clone())
-                .collect();
-            summaries.push(Summary::of(&source.label(), &planner.name(), &episodes));
-        }
-    }
-    let episodes: Vec<&EpisodeMetrics> = metrics.iter().map(|(_, _, m)| m).collect();
-    write_json(&a.out.join("episodes.json"), &episodes)?;
+    let (summaries, metrics) = run_evaluation(&sources, &planners, a.instances, a.seed)?;
+    write_json(&a.out.join("episodes.json"), &metrics)?;
     write_json(&a.out.join("summary.json"), &summaries)?;
     let table = summary_markdown(&summaries);
     swarmcast_io::atomic::write_bytes_atomic(&a.out.join("summary.md"), table.as_bytes())

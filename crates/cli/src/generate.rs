@@ -33,28 +33,28 @@ pub struct GenerateArgs {
     /// A preset (train, valid, test-4, test-10, test-10-10, test-20, test-20-10) sets robots, obstacles and
     /// steps; explicit flags override it.
     #[arg(long)]
-    preset: Option<String>,
+    pub(crate) preset: Option<String>,
     /// Robots.
     #[arg(long)]
-    robots: Option<usize>,
+    pub(crate) robots: Option<usize>,
     /// Moving obstacles.
     #[arg(long)]
-    obstacles: Option<usize>,
+    pub(crate) obstacles: Option<usize>,
     /// Simulated steps in all (split into independent segments).
     #[arg(long)]
-    steps: Option<usize>,
+    pub(crate) steps: Option<usize>,
     /// Steps per independent segment (episode).
     #[arg(long, default_value_t = 5000)]
-    segment_steps: usize,
+    pub(crate) segment_steps: usize,
     /// Seed (a preset mixes its name in, so presets differ under one seed).
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub(crate) seed: u64,
     /// Generate only shard I of N (segments k with k mod N = I), e.g. `--shard 0/4`.
     #[arg(long)]
-    shard: Option<String>,
+    pub(crate) shard: Option<String>,
     /// Output .npz.
     #[arg(long)]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
 #[derive(Args, Debug)]

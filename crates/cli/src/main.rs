@@ -5,6 +5,7 @@ mod commands;
 mod generate;
 mod predict_eval;
 mod report;
+mod reproduce;
 mod select;
 
 use std::process::ExitCode;

@@ -22,19 +22,19 @@ use crate::select::UsageError;
 pub struct EvalPredictionArgs {
     /// Test data sets (.npz from `swarmcast generate`).
     #[arg(long, num_args = 1.., required = true)]
-    data: Vec<PathBuf>,
+    pub(crate) data: Vec<PathBuf>,
     /// Model folders (model.safetensors + config.json).
     #[arg(long, num_args = 0..)]
-    model: Vec<PathBuf>,
+    pub(crate) model: Vec<PathBuf>,
     /// Use every S-th time step of a data set (every robot is a query at each used step).
     #[arg(long, default_value_t = 10)]
-    stride: usize,
+    pub(crate) stride: usize,
     /// Skip the open-loop MPC baseline (the slowest).
     #[arg(long)]
-    no_mpc: bool,
+    pub(crate) no_mpc: bool,
     /// Output folder.
     #[arg(long)]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
 /// One curve of Fig. 4.
@@ -197,12 +197,29 @@ fn evaluate_dataset(
 
 /// Runs the evaluation and writes `prediction.json` and `prediction.png`.
 pub fn eval_prediction(a: EvalPredictionArgs) -> Result<()> {
-    if a.stride == 0 {
+    eval_prediction_curves(&a.data, &a.model, a.stride, a.no_mpc, &a.out)?;
+    println!(
+        "wrote {0}/prediction.json and {0}/prediction.png",
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// Evaluates CVM, every model in `models` and (unless `no_mpc`) the open-loop MPC on every data
+/// set, prints the errors at 0.25/0.5/0.75/1 s and writes `out/prediction.{json,png}`.
+pub fn eval_prediction_curves(
+    data: &[PathBuf],
+    model_dirs: &[PathBuf],
+    stride: usize,
+    no_mpc: bool,
+    out: &Path,
+) -> Result<Vec<PredictionCurve>> {
+    if stride == 0 {
         return Err(UsageError("--stride: must be at least 1".into()).into());
     }
     let horizon = 20;
     let mut models = Vec::new();
-    for dir in &a.model {
+    for dir in model_dirs {
         let p = LstmPredictor::load_dir(dir)?;
         let name = dir
             .file_name()
@@ -210,7 +227,7 @@ pub fn eval_prediction(a: EvalPredictionArgs) -> Result<()> {
         models.push((name, p));
     }
     let mut curves = Vec::new();
-    for path in &a.data {
+    for path in data {
         let log = DemoLog::read(path)?;
         let name = path
             .file_stem()
@@ -219,7 +236,7 @@ pub fn eval_prediction(a: EvalPredictionArgs) -> Result<()> {
         for (label, p) in &models {
             methods.push(Method::Lstm(label.clone(), Box::new(p.clone())));
         }
-        if !a.no_mpc {
+        if !no_mpc {
             let cfg = MpcConfig {
                 model: swarmcast_core::model::Bebop::with_dt(log.dt_s),
                 robot_radius_m: log.robot_radius_m,
@@ -231,7 +248,7 @@ pub fn eval_prediction(a: EvalPredictionArgs) -> Result<()> {
                 log.obstacles(),
             ))));
         }
-        let steps = (log.frames() / a.stride) as u64;
+        let steps = (log.frames() / stride) as u64;
         let bar = ProgressBar::new(steps).with_style(
             ProgressStyle::with_template(
                 "{prefix} [{bar:40}] {pos}/{len} steps  {elapsed}, ETA {eta}",
@@ -240,7 +257,7 @@ pub fn eval_prediction(a: EvalPredictionArgs) -> Result<()> {
             .progress_chars("=> "),
         );
         bar.set_prefix(name.clone());
-        let result = evaluate_dataset(&name, &log, &mut methods, a.stride, horizon, &bar);
+        let result = evaluate_dataset(&name, &log, &mut methods, stride, horizon, &bar);
         bar.finish_and_clear();
         for c in &result {
             println!(
@@ -250,13 +267,9 @@ pub fn eval_prediction(a: EvalPredictionArgs) -> Result<()> {
         }
         curves.extend(result);
     }
-    swarmcast_io::json::write_json(&a.out.join("prediction.json"), &curves)?;
-    write_plot(&a.out.join("prediction.png"), &curves, log_dt(&a.data)?)?;
-    println!(
-        "wrote {0}/prediction.json and {0}/prediction.png",
-        a.out.display()
-    );
-    Ok(())
+    swarmcast_io::json::write_json(&out.join("prediction.json"), &curves)?;
+    write_plot(&out.join("prediction.png"), &curves, log_dt(data)?)?;
+    Ok(curves)
 }
 
 fn log_dt(paths: &[PathBuf]) -> Result<f64> {

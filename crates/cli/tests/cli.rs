@@ -187,3 +187,78 @@ fn evaluate_writes_summary_with_the_contract_keys() {
         "{md}"
     );
 }
+
+#[test]
+fn rnn_planner_with_the_shipped_model_swaps_two_robots() {
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/interaction");
+    let dir = tempfile::tempdir().unwrap();
+    let pair = r#"
+name = "offset-swap"
+time_limit_s = 15.0
+[[robots]]
+start_m = [-2.5, 0.5, 1.2]
+goal_m = [2.5, 0.5, 1.2]
+[[robots]]
+start_m = [2.5, -0.5, 1.3]
+goal_m = [-2.5, -0.5, 1.3]
+[[robots]]
+start_m = [0.0, 3.5, 1.5]
+goal_m = [0.0, -3.5, 1.5]
+"#;
+    std::fs::write(dir.path().join("swap.toml"), pair).unwrap();
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "swap.toml",
+            "--planner",
+            "rnn",
+            "--model",
+            model.to_str().unwrap(),
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let metrics: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("ep/metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(metrics["collision"], false, "{metrics}");
+    assert_eq!(metrics["timeout"], false, "{metrics}");
+    for r in metrics["robots"].as_array().unwrap() {
+        assert_eq!(r["reached"], true);
+    }
+    // A wrong-shape model is refused with exit code 2 and the file named.
+    let bad = dir.path().join("bad-model");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::copy(
+        model.join("model.safetensors"),
+        bad.join("model.safetensors"),
+    )
+    .unwrap();
+    let config = std::fs::read_to_string(model.join("config.json"))
+        .unwrap()
+        .replace("\"decoder_hidden\": 128", "\"decoder_hidden\": 64");
+    std::fs::write(bad.join("config.json"), config).unwrap();
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "swap.toml",
+            "--planner",
+            "rnn",
+            "--model",
+            bad.to_str().unwrap(),
+            "--out",
+            "ep2",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("model.safetensors"));
+}

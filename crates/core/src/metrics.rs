@@ -61,6 +61,11 @@ pub struct EpisodeMetrics {
     pub planning_times_ms: Vec<f64>,
     /// Planning time per robot-step (ms).
     pub step_time_ms: Percentiles,
+    /// Prediction times of all robot-steps (ms), in order (zeros for planners that do not predict).
+    #[serde(skip)]
+    pub prediction_times_ms: Vec<f64>,
+    /// Prediction time per robot-step (ms), part of `step_time_ms`.
+    pub prediction_time_ms: Percentiles,
     /// Per-robot results.
     pub robots: Vec<RobotMetrics>,
 }
@@ -182,6 +187,11 @@ impl EpisodeMetrics {
             .iter()
             .flat_map(|step| step.iter().map(|c| c.planning_time_s * 1e3))
             .collect();
+        let prediction_times_ms: Vec<f64> = log
+            .commands
+            .iter()
+            .flat_map(|step| step.iter().map(|c| c.prediction_time_s * 1e3))
+            .collect();
         let count = |kind| log.collisions.iter().filter(|c| c.kind == kind).count();
         let robot_robot_collisions = count(CollisionKind::RobotRobot);
         let robot_obstacle_collisions = count(CollisionKind::RobotObstacle);
@@ -205,6 +215,8 @@ impl EpisodeMetrics {
             steps: log.commands.len(),
             step_time_ms: Percentiles::of(&planning_times_ms),
             planning_times_ms,
+            prediction_time_ms: Percentiles::of(&prediction_times_ms),
+            prediction_times_ms,
             robots,
         }
     }
@@ -240,6 +252,10 @@ pub struct Summary {
     pub min_separation_m: f64,
     /// Planning time per robot-step over all instances (ms).
     pub step_time_ms: Percentiles,
+    /// Prediction time per robot-step over all instances (ms), part of `step_time_ms`.
+    pub prediction_time_ms: Percentiles,
+    /// NMPC (and everything else but prediction) per robot-step (ms).
+    pub solve_time_ms: Percentiles,
 }
 
 impl Summary {
@@ -264,6 +280,11 @@ impl Summary {
             .iter()
             .flat_map(|e| e.planning_times_ms.iter().copied())
             .collect();
+        let predictions: Vec<f64> = episodes
+            .iter()
+            .flat_map(|e| e.prediction_times_ms.iter().copied())
+            .collect();
+        let solves: Vec<f64> = times.iter().zip(&predictions).map(|(t, p)| t - p).collect();
         Self {
             scenario: scenario.to_string(),
             planner: planner.to_string(),
@@ -282,6 +303,8 @@ impl Summary {
                 .map(|e| e.min_separation_m)
                 .fold(f64::INFINITY, f64::min),
             step_time_ms: Percentiles::of(&times),
+            prediction_time_ms: Percentiles::of(&predictions),
+            solve_time_ms: Percentiles::of(&solves),
         }
     }
 }

@@ -116,8 +116,11 @@ pub struct RobotCommand {
     pub plan: Vec<Vec3>,
     /// True when the planner's solver failed and its fallback was used.
     pub solver_failed: bool,
-    /// Wall-clock time spent planning for this robot at this step (s).
+    /// Wall-clock time spent planning for this robot at this step (s), prediction included.
     pub planning_time_s: f64,
+    /// Part of `planning_time_s` spent predicting the neighbours (s); 0 for planners that do not
+    /// predict.
+    pub prediction_time_s: f64,
 }
 
 /// The full team state at one instant: what a communicating planner may use.

@@ -91,3 +91,52 @@ impl History for MemoryHistory<'_> {
         (f32x3(&r.position), f32x3(&r.velocity))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::MinMax;
+    use swarmcast_core::sim::AgentObservation;
+
+    fn robots(step: usize) -> Vec<AgentObservation> {
+        (0..3)
+            .map(|i| AgentObservation {
+                position: [i as f64 + 0.1 * step as f64, -(i as f64), 1.0],
+                velocity: [1.0 + 0.01 * step as f64, 0.0, 0.1 * i as f64],
+            })
+            .collect()
+    }
+
+    #[test]
+    fn short_memory_is_padded_with_its_first_observation() {
+        let scaler = Scaler {
+            query: MinMax::unit(3),
+            others: MinMax::unit(6),
+            obstacles: MinMax::unit(6),
+            target: MinMax::unit(3),
+        };
+        // A robot that has observed 3 steps …
+        let mut short = ObservationMemory::new(20);
+        for step in 0..3 {
+            short.record_frame(step, 0.05, &robots(step), &[]);
+        }
+        // … sees the same history as one whose first observation was repeated 17 more times.
+        let mut padded = ObservationMemory::new(20);
+        for _ in 0..18 {
+            padded.record_frame(0, 0.05, &robots(0), &[]);
+        }
+        for step in 1..3 {
+            padded.record_frame(step, 0.05, &robots(step), &[]);
+        }
+        let run = |m: &ObservationMemory| {
+            let (mut q, mut o, mut ob) = (vec![0.0; 60], vec![0.0; 2 * 120], vec![]);
+            write_features(&MemoryHistory(m), 1, 20, &scaler, &mut q, &mut o, &mut ob);
+            (q, o)
+        };
+        assert_eq!(run(&short), run(&padded));
+        let (q, _) = run(&short);
+        // Oldest 18 samples are the first observation's velocity, then steps 1 and 2.
+        assert!(q[..54].chunks(3).all(|v| (v[0] - 1.0).abs() < 1e-6));
+        assert!((q[57] - 1.02).abs() < 1e-6);
+    }
+}

@@ -84,6 +84,7 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
         out.plan.clear();
         out.plan.extend_from_slice(self.mpc.plan());
         out.solver_failed = report.failed();
+        out.prediction_time_s = self.last_prediction_s;
         self.last_report = Some(report);
     }
 }

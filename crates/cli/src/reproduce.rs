@@ -1,0 +1,454 @@
+//! `swarmcast reproduce`: the paper's evaluation in one command, written to `DIR/report.md` with
+//! every table and figure beside the paper's numbers.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use swarmcast_core::metrics::{EpisodeMetrics, Percentiles, Summary};
+use swarmcast_core::scenario::Generator;
+use swarmcast_core::sim::Simulation;
+
+use crate::commands::{episode_seed, run_evaluation, write_episode_outputs};
+use crate::generate::{GenerateArgs, PRESETS};
+use crate::predict_eval::{eval_prediction_curves, PredictionCurve};
+use crate::select::{PlannerChoice, ScenarioSource, DEFAULT_MODEL_DIR};
+
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Output folder (report.md, figures, JSON).
+    #[arg(long)]
+    out: PathBuf,
+    /// A reduced run (4 instances per table cell, short test sets) that finishes in a few minutes.
+    #[arg(long)]
+    quick: bool,
+    /// Also generate the training data and train both models (hours), instead of using the shipped ones.
+    #[arg(long)]
+    retrain: bool,
+    /// Interaction model folder (default models/interaction).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Query-only model folder (default models/query-only).
+    #[arg(long)]
+    query_model: Option<PathBuf>,
+    /// Instances per table cell (default 50, or 4 with --quick).
+    #[arg(long)]
+    instances: Option<u64>,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// The paper's Table I: (scenario, planner, collision instances, length mean, length std,
+/// duration mean, duration std, speed mean).
+const PAPER_TABLE_I: [(&str, &str, u32, f64, f64, f64, f64, f64); 16] = [
+    (
+        "symmetric-swap",
+        "centralized",
+        0,
+        7.22,
+        0.85,
+        5.62,
+        0.24,
+        1.27,
+    ),
+    ("symmetric-swap", "bvc", 0, 7.63, 0.87, 12.21, 1.25, 0.63),
+    ("symmetric-swap", "cvm", 4, 7.45, 0.88, 6.02, 0.55, 1.23),
+    ("symmetric-swap", "rnn", 0, 7.35, 0.91, 5.59, 0.40, 1.30),
+    (
+        "asymmetric-swap",
+        "centralized",
+        0,
+        6.77,
+        0.80,
+        5.17,
+        0.30,
+        1.30,
+    ),
+    ("asymmetric-swap", "bvc", 0, 7.25, 0.87, 11.34, 1.00, 0.65),
+    ("asymmetric-swap", "cvm", 15, 7.76, 1.89, 5.96, 0.51, 1.28),
+    ("asymmetric-swap", "rnn", 3, 7.14, 1.10, 5.48, 0.42, 1.29),
+    (
+        "pairwise-swap",
+        "centralized",
+        0,
+        5.10,
+        1.87,
+        4.76,
+        0.44,
+        1.06,
+    ),
+    ("pairwise-swap", "bvc", 0, 5.25, 1.93, 7.58, 1.66, 0.67),
+    ("pairwise-swap", "cvm", 3, 5.54, 2.53, 5.00, 0.65, 1.06),
+    ("pairwise-swap", "rnn", 0, 4.94, 2.02, 4.83, 0.45, 1.01),
+    (
+        "random-moving",
+        "centralized",
+        0,
+        4.66,
+        1.94,
+        7.72,
+        0.40,
+        0.98,
+    ),
+    ("random-moving", "bvc", 0, 4.81, 2.00, 7.13, 1.30, 0.69),
+    ("random-moving", "cvm", 0, 4.82, 2.06, 4.89, 0.57, 0.98),
+    ("random-moving", "rnn", 0, 4.36, 2.11, 4.76, 0.43, 0.91),
+];
+
+/// The paper's Table II: BVC robots, collision instances, average duration (s).
+const PAPER_TABLE_II: [(usize, u32, f64); 5] = [
+    (0, 0, 5.59),
+    (1, 0, 6.82),
+    (2, 2, 8.517),
+    (3, 4, 9.63),
+    (4, 1, 10.27),
+];
+
+fn fmt_stat(s: Option<swarmcast_core::metrics::Stats>) -> String {
+    s.map_or("—".into(), |s| format!("{:.2} ± {:.2}", s.mean, s.std))
+}
+
+fn table_one(rows: &[Summary]) -> String {
+    let mut t = String::from(
+        "| scenario | planner | source | coll. inst. | time-outs | solver failures | length (m) | duration (s) | avg speed (m/s) | min sep. (m) |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        if let Some(p) = PAPER_TABLE_I
+            .iter()
+            .find(|p| p.0 == r.scenario && p.1 == r.planner)
+        {
+            let _ = writeln!(
+                t,
+                "| {} | {} | paper | {} | — | — | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} | — |",
+                r.scenario, r.planner, p.2, p.3, p.4, p.5, p.6, p.7
+            );
+        }
+        let _ = writeln!(
+            t,
+            "| {} | {} | **ours** | **{}** / {} | {} | {} | {} | {} | {} | {:.3} |",
+            r.scenario,
+            r.planner,
+            r.collision_instances,
+            r.instances,
+            r.timeouts,
+            r.solver_failures,
+            fmt_stat(r.length_m),
+            fmt_stat(r.duration_s),
+            r.speed_mps
+                .map_or("—".into(), |v| format!("{:.2} ± {:.2}", v.mean, v.std)),
+            r.min_separation_m
+        );
+    }
+    t
+}
+
+fn percent(p: &Percentiles) -> String {
+    format!("{:.3} / {:.3} / {:.3}", p.p50, p.p99, p.max)
+}
+
+fn prediction_table(curves: &[PredictionCurve]) -> String {
+    let mut t = String::from("| test set | method | samples | 0.25 s | 0.5 s | 0.75 s | 1.0 s |\n|---|---|---|---|---|---|---|\n");
+    for c in curves {
+        let _ = writeln!(
+            t,
+            "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            c.dataset,
+            c.method,
+            c.samples,
+            c.error_m[4],
+            c.error_m[9],
+            c.error_m[14],
+            c.error_m[19]
+        );
+    }
+    t
+}
+
+/// Runs everything and writes the report.
+pub fn reproduce(a: ReproduceArgs) -> Result<()> {
+    let start = Instant::now();
+    let instances = a.instances.unwrap_or(if a.quick { 4 } else { 50 });
+    let data_dir = a.out.join("data");
+    let (model_dir, query_dir) = if a.retrain {
+        retrain(&a.out, a.seed)?
+    } else {
+        (
+            a.model
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(DEFAULT_MODEL_DIR)),
+            a.query_model
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("models/query-only")),
+        )
+    };
+    let rnn = PlannerChoice::parse_with_model("rnn", None, Some(&model_dir))?;
+    let mut report = String::new();
+    let _ = writeln!(
+        report,
+        "# swarmcast reproduction report\n\nCommand: `swarmcast reproduce --out {}{}{}` (seed {}, {} instances per cell). Model: `{}`. Every number below was measured by this run; the paper's numbers are beside ours.\n",
+        a.out.display(),
+        if a.quick { " --quick" } else { "" },
+        if a.retrain { " --retrain" } else { "" },
+        a.seed,
+        instances,
+        model_dir.display()
+    );
+
+    // Table I.
+    eprintln!("Table I: 4 scenarios × 4 planners × {instances} instances");
+    let scenarios: Vec<ScenarioSource> = [
+        "symmetric-swap",
+        "asymmetric-swap",
+        "pairwise-swap",
+        "random-moving",
+    ]
+    .iter()
+    .map(|s| ScenarioSource::resolve(s, None, None))
+    .collect::<Result<_, _>>()?;
+    let planners = vec![
+        PlannerChoice::CENTRALIZED,
+        PlannerChoice::parse("bvc")?,
+        PlannerChoice::parse("cvm")?,
+        rnn.clone(),
+    ];
+    let (table1, episodes1) = run_evaluation(&scenarios, &planners, instances, a.seed)?;
+    swarmcast_io::json::write_json(&a.out.join("table1.json"), &table1)?;
+    let _ = writeln!(
+        report,
+        "## Table I — planners on the four scenarios\n\nPer robot over the successful instances (no collision, no time-out); collision instances are out of the instances run.\n\n{}",
+        table_one(&table1)
+    );
+    let _ = writeln!(report, "RNN versus centralized mean duration:\n");
+    for s in [
+        "symmetric-swap",
+        "asymmetric-swap",
+        "pairwise-swap",
+        "random-moving",
+    ] {
+        let find = |p: &str| {
+            table1
+                .iter()
+                .find(|r| r.scenario == s && r.planner == p)
+                .and_then(|r| r.duration_s)
+        };
+        if let (Some(c), Some(r)) = (find("centralized"), find("rnn")) {
+            let _ = writeln!(report, "- {s}: {:+.1} %", 100.0 * (r.mean / c.mean - 1.0));
+        }
+    }
+
+    // Table II.
+    eprintln!("Table II: symmetric swap with 0–4 BVC robots × {instances} instances");
+    let mixes: Vec<PlannerChoice> = (0..=4)
+        .map(|k| {
+            let mut c = rnn.clone();
+            if k > 0 {
+                c.mix = Some((crate::select::PlannerKind::Bvc, k));
+            }
+            c
+        })
+        .collect();
+    let (table2, _) = run_evaluation(&scenarios[..1], &mixes, instances, a.seed)?;
+    swarmcast_io::json::write_json(&a.out.join("table2.json"), &table2)?;
+    let mut t2 = String::from("| BVC robots | paper coll. inst. | ours coll. inst. | ours time-outs | paper avg duration (s) | ours avg duration (s) |\n|---|---|---|---|---|---|\n");
+    for (k, row) in table2.iter().enumerate() {
+        let paper = PAPER_TABLE_II[k];
+        let _ = writeln!(
+            t2,
+            "| {k} | {} | {} / {} | {} | {:.2} | {} |",
+            paper.1,
+            row.collision_instances,
+            row.instances,
+            row.timeouts,
+            paper.2,
+            row.duration_s
+                .map_or("—".into(), |d| format!("{:.2}", d.mean))
+        );
+    }
+    let _ = writeln!(
+        report,
+        "\n## Table II — symmetric swap, RNN-MPC team with 0–4 BVC robots\n\n{t2}"
+    );
+
+    // Computation time.
+    let mut timing = String::from("| planner | what | p50 (ms) | p99 (ms) | max (ms) | paper (mean) |\n|---|---|---|---|---|---|\n");
+    for p in ["centralized", "cvm", "rnn", "bvc"] {
+        let eps: Vec<EpisodeMetrics> = episodes1
+            .iter()
+            .filter(|e| e.planner == p)
+            .cloned()
+            .collect();
+        let s = Summary::of("all", p, &eps);
+        let paper = match p {
+            "rnn" => "36.3 ms",
+            _ => "—",
+        };
+        let _ = writeln!(
+            timing,
+            "| {p} | robot-step (prediction + NMPC) | {} | {paper} |",
+            percent(&s.step_time_ms).replace(" / ", " | ")
+        );
+        if p == "rnn" || p == "cvm" {
+            let _ = writeln!(
+                timing,
+                "| {p} | prediction | {} | — |",
+                percent(&s.prediction_time_ms).replace(" / ", " | ")
+            );
+            let _ = writeln!(
+                timing,
+                "| {p} | NMPC | {} | — |",
+                percent(&s.solve_time_ms).replace(" / ", " | ")
+            );
+        }
+    }
+    let swaps: Vec<_> = (0..instances.min(10))
+        .map(|k| Generator::AsymmetricSwap.generate(k, a.seed))
+        .collect();
+    let (_, steps, _) = crate::bench::planner_timings(&PlannerChoice::CENTRALIZED, &swaps);
+    let _ = writeln!(
+        timing,
+        "| centralized | whole step of 6 robots (single thread) | {} | 43.9 ms |",
+        percent(&Percentiles::of(&steps)).replace(" / ", " | ")
+    );
+    let _ = writeln!(
+        report,
+        "\n## Computation time\n\nPer robot-step, over every step of Table I (episodes ran two at a time on this machine's cores, so these include contention); the centralized whole step is measured alone on one thread.\n\n{timing}"
+    );
+
+    // Fig. 5: trajectories of one asymmetric-swap instance.
+    let scenario = Generator::AsymmetricSwap.generate(0, a.seed);
+    let mut figures = String::new();
+    for planner in [
+        PlannerChoice::CENTRALIZED,
+        PlannerChoice::parse("cvm")?,
+        rnn.clone(),
+    ] {
+        let mut team = planner.build(&scenario, true)?;
+        let log = Simulation::new(&scenario, episode_seed(a.seed, 0)).run(team.as_mut());
+        let metrics = EpisodeMetrics::from_log(&log);
+        let dir = a.out.join(format!("fig5-{}", planner.name()));
+        write_episode_outputs(&dir, &log, &metrics, &scenario.world, false)?;
+        let _ = writeln!(
+            figures,
+            "- `{}`: ![{}]({}/trajectories.png) collision {}, last arrival {:.2} s",
+            planner.name(),
+            planner.name(),
+            dir.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            if metrics.collision { "YES" } else { "no" },
+            metrics
+                .robots
+                .iter()
+                .filter_map(|r| r.duration_s)
+                .fold(0.0, f64::max)
+        );
+    }
+    let _ = writeln!(
+        report,
+        "\n## Fig. 5 — asymmetric swap, instance 0 (top view X-Y, side view X-Z)\n\n{figures}"
+    );
+
+    // Fig. 4: prediction error along the horizon.
+    let test_sets = prediction_sets(&data_dir, a.quick, a.retrain, a.seed)?;
+    let mut models = vec![model_dir.clone()];
+    if query_dir.join("config.json").exists() {
+        models.push(query_dir.clone());
+    }
+    let stride = if a.quick { 20 } else { 10 };
+    let curves = eval_prediction_curves(&test_sets, &models, stride, false, &a.out)?;
+    let _ = writeln!(
+        report,
+        "\n## Fig. 4 — prediction error along the horizon\n\nMean 3-D position error (m); every robot is a query at every {stride}th step of each test set. ![prediction](prediction.png)\n\n{}",
+        prediction_table(&curves)
+    );
+    let _ = writeln!(
+        report,
+        "\nTotal wall time: {:.0} s.",
+        start.elapsed().as_secs_f64()
+    );
+    swarmcast_io::atomic::write_bytes_atomic(&a.out.join("report.md"), report.as_bytes())?;
+    println!("{report}");
+    println!("wrote {}/report.md", a.out.display());
+    Ok(())
+}
+
+/// The five test sets of Fig. 4: the full presets when retraining, else shorter runs of the same
+/// presets (4,000 steps; 600 with --quick) generated into `dir`.
+fn prediction_sets(dir: &Path, quick: bool, retrain: bool, seed: u64) -> Result<Vec<PathBuf>> {
+    let mut sets = Vec::new();
+    for (name, _, _, full) in PRESETS.iter().filter(|p| p.0.starts_with("test-")) {
+        let path = dir.join(format!("{name}.npz"));
+        if !path.exists() {
+            let steps = if retrain {
+                *full
+            } else if quick {
+                600
+            } else {
+                4000
+            };
+            crate::generate::generate(GenerateArgs {
+                preset: Some(name.to_string()),
+                robots: None,
+                obstacles: None,
+                steps: Some(steps),
+                segment_steps: steps.min(5000).div_ceil(2).max(300),
+                seed,
+                shard: None,
+                out: path.clone(),
+            })?;
+        }
+        sets.push(path);
+    }
+    Ok(sets)
+}
+
+#[cfg(feature = "learn")]
+fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
+    let data = out.join("data");
+    for preset in ["train", "valid"] {
+        let path = data.join(format!("{preset}.npz"));
+        if !path.exists() {
+            crate::generate::generate(GenerateArgs {
+                preset: Some(preset.to_string()),
+                robots: None,
+                obstacles: None,
+                steps: None,
+                segment_steps: 5000,
+                seed,
+                shard: None,
+                out: path,
+            })?;
+        }
+    }
+    let mut dirs = Vec::new();
+    for kind in ["interaction", "query-only"] {
+        let dir = out.join("models").join(kind);
+        crate::commands::train(crate::commands::TrainArgs {
+            data: vec![data.join("train.npz")],
+            valid: vec![data.join("valid.npz")],
+            model: kind.to_string(),
+            out: dir.clone(),
+            l2: 0.0,
+            epochs: 50,
+            patience: 4,
+            batch: 512,
+            windows_per_epoch: 20_480,
+            valid_windows: 4_096,
+            seed,
+            resume: true,
+        })?;
+        dirs.push(dir);
+    }
+    Ok((dirs[0].clone(), dirs[1].clone()))
+}
+
+#[cfg(not(feature = "learn"))]
+fn retrain(_: &Path, _: u64) -> Result<(PathBuf, PathBuf)> {
+    Err(crate::select::UsageError(
+        "--retrain needs the `learn` feature (build with default features)".into(),
+    )
+    .into())
+}
