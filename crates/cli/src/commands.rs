@@ -24,7 +24,7 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Runs the best available planner on a 6-robot asymmetric swap and writes its outputs.
+    /// Runs the RNN-MPC planner on the shipped model on a 6-robot asymmetric swap; writes metrics, figure and replay.
     Demo(DemoArgs),
     /// Lists the built-in scenarios and planners.
     Scenarios,
@@ -68,6 +68,9 @@ struct DemoArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Model folder (default models/interaction).
+    #[arg(long)]
+    model: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -382,14 +385,15 @@ fn run(a: RunArgs) -> Result<()> {
 
 fn demo(a: DemoArgs) -> Result<()> {
     let source = ScenarioSource::resolve("asymmetric-swap", None, None)?;
-    // The best planner available so far.
-    let planner = PlannerChoice::CENTRALIZED;
+    // The paper's planner: decentralized RNN-MPC on the shipped model.
+    let planner = PlannerChoice::parse_with_model("rnn", None, a.model.as_deref())?;
     let scenario = source.instance(a.instance, a.seed);
     println!(
-        "demo: 6-robot asymmetric swap (instance {}, seed {}) with the `{}` planner",
+        "demo: 6-robot asymmetric swap (instance {}, seed {}) with the `{}` planner (model {})",
         a.instance,
         a.seed,
-        planner.name()
+        planner.name(),
+        a.model.as_deref().unwrap_or(Path::new(crate::select::DEFAULT_MODEL_DIR)).display()
     );
     let mut team = planner.build(&scenario, true)?;
     let log = Simulation::new(&scenario, episode_seed(a.seed, a.instance)).run(team.as_mut());
