@@ -393,7 +393,10 @@ fn demo(a: DemoArgs) -> Result<()> {
         a.instance,
         a.seed,
         planner.name(),
-        a.model.as_deref().unwrap_or(Path::new(crate::select::DEFAULT_MODEL_DIR)).display()
+        a.model
+            .as_deref()
+            .unwrap_or(Path::new(crate::select::DEFAULT_MODEL_DIR))
+            .display()
     );
     let mut team = planner.build(&scenario, true)?;
     let log = Simulation::new(&scenario, episode_seed(a.seed, a.instance)).run(team.as_mut());

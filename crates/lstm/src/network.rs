@@ -126,9 +126,33 @@ fn tanh(x: f32) -> f32 {
 
 impl Lstm {
     /// Gate update for `batch` rows: gates (B × 4H) hold the pre-activations on entry and are
-    /// overwritten. Written as straight loops over contiguous slices so that they vectorise.
+    /// overwritten. On x86-64 CPUs with AVX2 and FMA a copy compiled for them runs (8 lanes instead
+    /// of SSE2's 4); the arithmetic is the same.
     fn cell(&self, batch: usize, gates: &mut [f32], h: &mut [f32], c: &mut [f32]) {
-        let hd = self.hidden;
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                unsafe { cell_avx2(self.hidden, batch, gates, h, c) };
+                return;
+            }
+        }
+        cell_portable(self.hidden, batch, gates, h, c);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn cell_avx2(hd: usize, batch: usize, gates: &mut [f32], h: &mut [f32], c: &mut [f32]) {
+    cell_portable(hd, batch, gates, h, c)
+}
+
+/// The LSTM cell update, written as straight loops over contiguous slices so that they vectorise.
+#[inline(always)]
+fn cell_portable(hd: usize, batch: usize, gates: &mut [f32], h: &mut [f32], c: &mut [f32]) {
+    {
         for b in 0..batch {
             let g = &mut gates[b * 4 * hd..(b + 1) * 4 * hd];
             let (ifg, o) = g.split_at_mut(3 * hd);
@@ -147,7 +171,9 @@ impl Lstm {
             }
         }
     }
+}
 
+impl Lstm {
     /// Runs `batch` sequences of `steps` inputs (row b, step t at `x[(b·steps + t)·in ..]`) from a
     /// zero state and leaves the last hidden states in `h` (B × H).
     fn run_last(
