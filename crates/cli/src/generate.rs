@@ -18,9 +18,12 @@ use swarmcast_planners::Centralized;
 use crate::select::{mpc_config, UsageError};
 
 /// Data-set presets of the paper: the training set and the five test sets of Fig. 4.
-pub const PRESETS: [(&str, usize, usize, usize); 7] = [
+pub const PRESETS: [(&str, usize, usize, usize); 9] = [
     ("train", 10, 10, 100_000),
     ("valid", 10, 10, 20_000),
+    // Obstacle-free companions: one model serves any obstacle count only if it saw both.
+    ("train-free", 10, 0, 50_000),
+    ("valid-free", 10, 0, 10_000),
     ("test-4", 4, 0, 20_000),
     ("test-10", 10, 0, 20_000),
     ("test-10-10", 10, 10, 20_000),
@@ -30,7 +33,7 @@ pub const PRESETS: [(&str, usize, usize, usize); 7] = [
 
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
-    /// A preset (train, valid, test-4, test-10, test-10-10, test-20, test-20-10) sets robots, obstacles and
+    /// A preset (train, valid, train-free, valid-free, test-4, test-10, test-10-10, test-20, test-20-10) sets robots, obstacles and
     /// steps; explicit flags override it.
     #[arg(long)]
     pub(crate) preset: Option<String>,

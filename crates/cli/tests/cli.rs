@@ -262,3 +262,65 @@ goal_m = [0.0, -3.5, 1.5]
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("model.safetensors"));
 }
+
+#[test]
+fn sharded_generation_merges_into_the_unsharded_data_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let common = [
+        "generate",
+        "--robots",
+        "3",
+        "--obstacles",
+        "1",
+        "--steps",
+        "240",
+        "--segment-steps",
+        "80",
+        "--seed",
+        "4",
+    ];
+    let run = |extra: &[&str]| {
+        let args: Vec<&str> = common
+            .iter()
+            .copied()
+            .chain(extra.iter().copied())
+            .collect();
+        let out = swarmcast(&args, dir.path());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run(&["--out", "full.npz"]);
+    run(&["--shard", "0/2", "--out", "a.npz"]);
+    run(&["--shard", "1/2", "--out", "b.npz"]);
+    let out = swarmcast(
+        &["merge", "b.npz", "a.npz", "--out", "merged.npz"],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let full = swarmcast_io::dataset::DemoLog::read(&dir.path().join("full.npz")).unwrap();
+    let merged = swarmcast_io::dataset::DemoLog::read(&dir.path().join("merged.npz")).unwrap();
+    assert_eq!(full.frames(), 3 * 81);
+    assert_eq!(
+        full, merged,
+        "shards merged in any order equal the single run"
+    );
+    // Merging a shard twice is refused.
+    let out = swarmcast(
+        &["merge", "a.npz", "a.npz", "--out", "twice.npz"],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    // A truncated data set is refused with its name.
+    let bytes = std::fs::read(dir.path().join("a.npz")).unwrap();
+    std::fs::write(dir.path().join("cut.npz"), &bytes[..bytes.len() / 2]).unwrap();
+    let out = swarmcast(&["merge", "cut.npz", "b.npz", "--out", "x.npz"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cut.npz"));
+}

@@ -224,7 +224,7 @@ impl DemoLog {
     }
 
     /// Joins logs of one configuration (same robots, obstacles, Δt), ordered by segment id.
-    pub fn merge(mut parts: Vec<DemoLog>, names: &[String]) -> Result<DemoLog, DatasetError> {
+    pub fn merge(parts: Vec<DemoLog>, names: &[String]) -> Result<DemoLog, DatasetError> {
         let first = parts.first().ok_or_else(|| DatasetError::Unreadable {
             file: "(none)".into(),
             reason: "nothing to merge".into(),
@@ -244,28 +244,55 @@ impl DemoLog {
                 });
             }
         }
-        parts.sort_by_key(|p| p.segment_ids.first().copied().unwrap_or(0));
-        let mut ids: Vec<i64> = parts
-            .iter()
-            .flat_map(|p| p.segment_ids.iter().copied())
-            .collect();
-        let count = ids.len();
-        ids.sort_unstable();
-        ids.dedup();
-        if ids.len() != count {
+        // Every segment of every part, ordered by segment id: (id, part, first frame, end frame, index in part).
+        let mut pieces: Vec<(i64, usize, usize, usize, usize)> = Vec::new();
+        for (pi, part) in parts.iter().enumerate() {
+            for (si, &id) in part.segment_ids.iter().enumerate() {
+                let frames: Vec<usize> = (0..part.frames())
+                    .filter(|&k| part.segment[k] == id)
+                    .collect();
+                let (first, last) = (
+                    frames.first().copied().unwrap_or(0),
+                    frames.last().copied().unwrap_or(0),
+                );
+                if frames.len() != last + 1 - first {
+                    return Err(DatasetError::BadArray {
+                        file: names.get(pi).cloned().unwrap_or_default(),
+                        array: "segment".into(),
+                        reason: format!("frames of segment {id} are not contiguous"),
+                    });
+                }
+                pieces.push((id, pi, first, last + 1, si));
+            }
+        }
+        pieces.sort_by_key(|p| p.0);
+        if pieces.windows(2).any(|w| w[0].0 == w[1].0) {
             return Err(DatasetError::BadArray {
                 file: names.join(", "),
                 array: "segment_ids".into(),
-                reason: "the same segment appears in two files".into(),
+                reason: "the same segment appears twice".into(),
             });
         }
         let cat3 = |pick: fn(&DemoLog) -> &Array3<f32>| {
-            let views: Vec<_> = parts.iter().map(|p| pick(p).view()).collect();
+            let views: Vec<_> = pieces
+                .iter()
+                .map(|&(_, pi, a, b, _)| pick(&parts[pi]).slice(ndarray::s![a..b, .., ..]))
+                .collect();
             ndarray::concatenate(ndarray::Axis(0), &views).expect("same trailing shapes")
         };
-        let cat1 = |pick: fn(&DemoLog) -> &Array1<i64>| {
-            let views: Vec<_> = parts.iter().map(|p| pick(p).view()).collect();
-            ndarray::concatenate(ndarray::Axis(0), &views).expect("1-d arrays")
+        let segment = ndarray::concatenate(
+            ndarray::Axis(0),
+            &pieces
+                .iter()
+                .map(|&(_, pi, a, b, _)| parts[pi].segment.slice(ndarray::s![a..b]))
+                .collect::<Vec<_>>(),
+        )
+        .expect("1-d arrays");
+        let per_segment = |pick: fn(&DemoLog) -> &Array1<i64>| -> Array1<i64> {
+            pieces
+                .iter()
+                .map(|&(_, pi, _, _, si)| pick(&parts[pi])[si])
+                .collect()
         };
         Ok(DemoLog {
             position: cat3(|p| &p.position),
@@ -274,13 +301,13 @@ impl DemoLog {
             obstacle_position: cat3(|p| &p.obstacle_position),
             obstacle_velocity: cat3(|p| &p.obstacle_velocity),
             obstacle_semi_axes: parts[0].obstacle_semi_axes.clone(),
-            segment: cat1(|p| &p.segment),
+            segment,
             dt_s: dt,
             robot_radius_m: parts[0].robot_radius_m,
             seed: parts[0].seed,
-            segment_ids: cat1(|p| &p.segment_ids),
-            segment_solver_failures: cat1(|p| &p.segment_solver_failures),
-            segment_collision_events: cat1(|p| &p.segment_collision_events),
+            segment_ids: per_segment(|p| &p.segment_ids),
+            segment_solver_failures: per_segment(|p| &p.segment_solver_failures),
+            segment_collision_events: per_segment(|p| &p.segment_collision_events),
         })
     }
 }
