@@ -20,7 +20,7 @@
 use swarmcast_core::sim::{Observation, RobotCommand, RobotPlanner};
 use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
 
-use crate::prediction::constant_velocity;
+use crate::prediction::{add_cvm_obstacles, fill_command};
 
 /// A BVC robot.
 pub struct BufferedVoronoi {
@@ -103,7 +103,6 @@ impl RobotPlanner for BufferedVoronoi {
     }
 
     fn plan(&mut self, obs: &Observation<'_>, out: &mut RobotCommand) {
-        let horizon = self.mpc.config().horizon;
         let p = obs.robots[obs.ego].position;
         let v = obs.robots[obs.ego].velocity;
         let to_goal = [
@@ -131,17 +130,9 @@ impl RobotPlanner for BufferedVoronoi {
             self.right_hand_rule_rad,
             |a, b| mpc.add_halfspace(a, b),
         );
-        for o in obs.obstacles {
-            self.mpc.add_obstacle(
-                o.semi_axes,
-                (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, k, obs.dt_s)),
-            );
-        }
+        add_cvm_obstacles(&mut self.mpc, obs.obstacles, obs.dt_s);
         let report = self.mpc.solve();
-        out.control = self.mpc.control();
-        out.plan.clear();
-        out.plan.extend_from_slice(self.mpc.plan());
-        out.solver_failed = report.failed();
+        fill_command(&self.mpc, &report, out);
         self.last_report = Some(report);
     }
 }

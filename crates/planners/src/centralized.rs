@@ -10,7 +10,7 @@ use swarmcast_core::sim::{RobotCommand, TeamPlanner, TeamView};
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
 
-use crate::prediction::{constant_velocity, shifted_stage};
+use crate::prediction::{add_cvm_obstacles, constant_velocity, fill_command, shifted_stage};
 
 /// Sequential NMPC for the whole team with shared plans.
 pub struct Centralized {
@@ -73,21 +73,13 @@ impl TeamPlanner for Centralized {
                     );
                 }
             }
-            for o in view.obstacles {
-                mpc.add_obstacle(
-                    o.semi_axes,
-                    (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, k, dt)),
-                );
-            }
+            add_cvm_obstacles(mpc, view.obstacles, dt);
             let report = mpc.solve();
             self.plans[i].copy_from_slice(mpc.plan());
             self.planned_this_step[i] = true;
             self.has_plan[i] = true;
             let command = &mut out[i];
-            command.control = mpc.control();
-            command.plan.clear();
-            command.plan.extend_from_slice(mpc.plan());
-            command.solver_failed = report.failed();
+            fill_command(mpc, &report, command);
             command.planning_time_s = start.elapsed().as_secs_f64();
             self.last_reports[i] = Some(report);
         }

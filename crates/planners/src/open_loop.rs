@@ -8,7 +8,7 @@ use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{MpcConfig, Nmpc};
 
-use crate::prediction::constant_velocity;
+use crate::prediction::{add_cvm_obstacles, constant_velocity};
 
 /// Open-loop MPC prediction with privileged goals.
 pub struct OpenLoopMpcPredictor {
@@ -69,12 +69,7 @@ impl Predictor for OpenLoopMpcPredictor {
                     (1..=n_mpc).map(|k| constant_velocity(&other.position, &other.velocity, k, dt)),
                 );
             }
-            for o in &frame.obstacles {
-                self.mpc.add_obstacle(
-                    o.semi_axes,
-                    (1..=n_mpc).map(|k| constant_velocity(&o.position, &o.velocity, k, dt)),
-                );
-            }
+            add_cvm_obstacles(&mut self.mpc, &frame.obstacles, dt);
             // A fresh solve per query: the warm start of one robot means nothing for the next.
             self.mpc.reset();
             self.mpc.solve();

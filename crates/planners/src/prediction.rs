@@ -1,7 +1,9 @@
 //! Constant-velocity extrapolation, used for obstacles by every planner (the paper's assumption for
 //! walking people over the 1 s horizon) and for robots whose plan is not known.
 
+use swarmcast_core::sim::{ObstacleObservation, RobotCommand};
 use swarmcast_core::world::Vec3;
+use swarmcast_mpc::{Nmpc, SolveReport};
 
 /// Position `k·dt` seconds ahead of `p` at constant velocity `v`.
 #[inline]
@@ -23,4 +25,23 @@ pub fn shifted_stage(old_plan: &[Vec3], k: usize) -> Vec3 {
     } else {
         old_plan[n - 1]
     }
+}
+
+/// Adds every obstacle to `mpc` with its constant-velocity prediction over the horizon.
+pub fn add_cvm_obstacles(mpc: &mut Nmpc, obstacles: &[ObstacleObservation], dt: f64) {
+    let horizon = mpc.config().horizon;
+    for o in obstacles {
+        mpc.add_obstacle(
+            o.semi_axes,
+            (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, k, dt)),
+        );
+    }
+}
+
+/// Writes the controller's result (control, plan, failure flag) into a command.
+pub fn fill_command(mpc: &Nmpc, report: &SolveReport, out: &mut RobotCommand) {
+    out.control = mpc.control();
+    out.plan.clear();
+    out.plan.extend_from_slice(mpc.plan());
+    out.solver_failed = report.failed();
 }

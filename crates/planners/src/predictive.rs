@@ -6,7 +6,7 @@ use swarmcast_core::sim::{Observation, RobotCommand, RobotPlanner};
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
 
-use crate::prediction::constant_velocity;
+use crate::prediction::{add_cvm_obstacles, fill_command};
 
 /// Observation history length T_O (samples, the current one included).
 pub const MEMORY_LENGTH: usize = 20;
@@ -73,17 +73,9 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
                     .copied(),
             );
         }
-        for o in obs.obstacles {
-            self.mpc.add_obstacle(
-                o.semi_axes,
-                (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, k, obs.dt_s)),
-            );
-        }
+        add_cvm_obstacles(&mut self.mpc, obs.obstacles, obs.dt_s);
         let report = self.mpc.solve();
-        out.control = self.mpc.control();
-        out.plan.clear();
-        out.plan.extend_from_slice(self.mpc.plan());
-        out.solver_failed = report.failed();
+        fill_command(&self.mpc, &report, out);
         out.prediction_time_s = self.last_prediction_s;
         self.last_report = Some(report);
     }
