@@ -185,6 +185,9 @@ pub(crate) struct TrainArgs {
     /// Continue from DIR/checkpoint.* after an interruption.
     #[arg(long)]
     pub(crate) resume: bool,
+    /// Start from the weights of another model file (fine-tuning) instead of a random initialisation.
+    #[arg(long)]
+    pub(crate) init_from: Option<PathBuf>,
 }
 
 #[cfg(feature = "learn")]
@@ -213,6 +216,7 @@ pub(crate) fn train(a: TrainArgs) -> Result<()> {
         valid_windows: a.valid_windows,
         seed: a.seed,
         resume: a.resume,
+        init_from: a.init_from,
         ..TrainOptions::paper(a.data, a.valid, kind, a.out.clone())
     };
     let report = train(&opts)?;

@@ -408,7 +408,7 @@ fn prediction_sets(dir: &Path, quick: bool, retrain: bool, seed: u64) -> Result<
 #[cfg(feature = "learn")]
 fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
     let data = out.join("data");
-    for preset in ["train", "valid"] {
+    for preset in ["train", "valid", "train-free", "valid-free"] {
         let path = data.join(format!("{preset}.npz"));
         if !path.exists() {
             crate::generate::generate(GenerateArgs {
@@ -427,8 +427,9 @@ fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
     for kind in ["interaction", "query-only"] {
         let dir = out.join("models").join(kind);
         crate::commands::train(crate::commands::TrainArgs {
-            data: vec![data.join("train.npz")],
-            valid: vec![data.join("valid.npz")],
+            // With and without obstacles, so that one model serves both (see docs/training.md).
+            data: vec![data.join("train.npz"), data.join("train-free.npz")],
+            valid: vec![data.join("valid.npz"), data.join("valid-free.npz")],
             model: kind.to_string(),
             out: dir.clone(),
             l2: 0.0,
@@ -439,6 +440,7 @@ fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
             valid_windows: 4_096,
             seed,
             resume: true,
+            init_from: None,
         })?;
         dirs.push(dir);
     }

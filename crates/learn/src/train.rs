@@ -49,6 +49,9 @@ pub struct TrainOptions {
     pub seed: u64,
     /// Continue from `out/checkpoint.*` if present.
     pub resume: bool,
+    /// Start from these weights (a `model.safetensors` or `checkpoint.safetensors` of the same
+    /// architecture) instead of a random initialisation: fine-tuning on other data.
+    pub init_from: Option<PathBuf>,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -70,6 +73,7 @@ impl TrainOptions {
             valid_windows: 4_096,
             seed: 0,
             resume: false,
+            init_from: None,
             progress: true,
         }
     }
@@ -320,6 +324,11 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
     let net = PredictorNet::new(&cfg, vb)?;
     seeded_init(&varmap, opts.seed)?;
+    if let Some(init) = &opts.init_from {
+        let mut vm = varmap.clone();
+        vm.load(init)
+            .map_err(|e| LearnError::Data(format!("{}: {e}", init.display())))?;
+    }
     let checkpoint = opts.out.join("checkpoint.safetensors");
     let state_path = opts.out.join("checkpoint.json");
     let mut state = TrainState {
@@ -460,6 +469,7 @@ fn training_record(
         "valid": opts.valid.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "data_hash_fnv1a": hash,
         "seed": opts.seed,
+        "init_from": opts.init_from.as_ref().map(|p| p.display().to_string()),
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,
