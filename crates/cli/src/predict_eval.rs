@@ -227,8 +227,10 @@ pub fn eval_prediction_curves(
         models.push((name, p));
     }
     let mut curves = Vec::new();
+    let mut dt = 0.05;
     for path in data {
         let log = DemoLog::read(path)?;
+        dt = log.dt_s;
         let name = path
             .file_stem()
             .map_or("data".into(), |s| s.to_string_lossy().into_owned());
@@ -268,12 +270,8 @@ pub fn eval_prediction_curves(
         curves.extend(result);
     }
     swarmcast_io::json::write_json(&out.join("prediction.json"), &curves)?;
-    write_plot(&out.join("prediction.png"), &curves, log_dt(data)?)?;
+    write_plot(&out.join("prediction.png"), &curves, dt)?;
     Ok(curves)
-}
-
-fn log_dt(paths: &[PathBuf]) -> Result<f64> {
-    Ok(DemoLog::read(&paths[0])?.dt_s)
 }
 
 fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()> {

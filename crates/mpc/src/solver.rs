@@ -240,9 +240,10 @@ impl Nmpc {
             }
             ConstraintMode::AugmentedLagrangian { .. } => self.run_alm(start),
         };
+        let mut violation = f64::NAN;
         let (status, iterations, cost_value) = match outcome {
             Ok((exit, iterations, cost_value)) => {
-                let violation = {
+                violation = {
                     let mut rollout = self.rollout.borrow_mut();
                     cost::max_collision_violation(&self.cfg, &self.data, &self.u, &mut rollout)
                 };
@@ -273,7 +274,10 @@ impl Nmpc {
         };
         self.control = Control::new(self.u[0], self.u[1], self.u[2]);
         self.fill_plan();
-        let max_violation = {
+        // The fallback replaced the inputs: their violation is the one to report.
+        let max_violation = if fallback == Fallback::None {
+            violation
+        } else {
             let mut rollout = self.rollout.borrow_mut();
             cost::max_collision_violation(&self.cfg, &self.data, &self.u, &mut rollout)
         };
