@@ -401,15 +401,21 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         let valid_loss = validation_loss(&net, &valid_logs, &valid_items, &cfg, opts.batch)?;
         state.epoch += 1;
         state.history.push((train_loss, valid_loss));
-        if valid_loss < state.best_valid {
+        let improved = valid_loss < state.best_valid;
+        if improved {
             state.best_valid = valid_loss;
             state.best_epoch = state.epoch;
             state.bad_epochs = 0;
+        } else {
+            state.bad_epochs += 1;
+        }
+        // The state as of now, wall time of earlier runs included.
+        let mut snapshot = state.clone();
+        snapshot.wall_s += start.elapsed().as_secs_f64();
+        if improved {
             save_atomic(&varmap, &opts.out.join("model.safetensors"))?;
             // The config travels with every best model, so an interrupted run still leaves a
             // usable model behind.
-            let mut snapshot = state.clone();
-            snapshot.wall_s += start.elapsed().as_secs_f64();
             cfg.training = training_record(
                 opts,
                 &snapshot,
@@ -419,12 +425,8 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
                 &hash,
             )?;
             write_json_atomic(&cfg, &opts.out.join("config.json"))?;
-        } else {
-            state.bad_epochs += 1;
         }
         save_atomic(&varmap, &checkpoint)?;
-        let mut snapshot = state.clone();
-        snapshot.wall_s = state.wall_s + start.elapsed().as_secs_f64();
         write_json_atomic(&snapshot, &state_path)?;
         eprintln!(
             "epoch {:>2}: train {:.5}  valid {:.5}{}",

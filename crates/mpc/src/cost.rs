@@ -186,12 +186,7 @@ fn state_cost(
     // Robot–obstacle terms: the ellipsoid enlarged by r (+ margin).
     for (o, axes) in data.obstacle_axes.iter().enumerate() {
         let q = &data.obstacles[o * n + k - 1];
-        let inv = [
-            1.0 / (axes[0] * axes[0]),
-            1.0 / (axes[1] * axes[1]),
-            1.0 / (axes[2] * axes[2]),
-        ];
-        let (d, dd) = scaled_distance(&p, q, &inv);
+        let (d, dd) = scaled_distance(&p, q, &inverse_squares(axes));
         let term = constraint_term(cfg, data, (k - 1) * pairs + n_robots + o);
         let (c, slope) = pair_cost(d, &cfg.obstacle_potential, w_c, term);
         cost += c;
@@ -321,6 +316,50 @@ pub fn cost_and_gradient(
     total
 }
 
+/// 1 / s² per axis for an ellipsoid of semi-axes `axes` (m).
+#[inline]
+fn inverse_squares(axes: &Vec3) -> Vec3 {
+    [
+        1.0 / (axes[0] * axes[0]),
+        1.0 / (axes[1] * axes[1]),
+        1.0 / (axes[2] * axes[2]),
+    ]
+}
+
+/// Rolls out `u` and calls `visit(stage k (0-based), pair index, g = 1 − d)` for every collision
+/// pair (robots first, then obstacles), then `at_stage(position)` once per stage.
+fn for_each_collision_constraint(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    rollout: &mut Rollout,
+    mut visit: impl FnMut(usize, usize, f64),
+    mut at_stage: impl FnMut(&Vec3),
+) {
+    let n = cfg.horizon;
+    let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
+    let robot_inv = [1.0 / (s * s); 3];
+    let n_robots = data.robots.len() / n;
+    rollout.states[0] = data.x0;
+    for k in 0..n {
+        rollout.states[k + 1] = cfg.model.step(&rollout.states[k], &control_at(u, k));
+        let x = rollout.states[k + 1];
+        let p = [x[0], x[1], x[2]];
+        for j in 0..n_robots {
+            visit(
+                k,
+                j,
+                1.0 - scaled_distance(&p, &data.robots[j * n + k], &robot_inv).0,
+            );
+        }
+        for (o, axes) in data.obstacle_axes.iter().enumerate() {
+            let g = 1.0 - scaled_distance(&p, &data.obstacles[o * n + k], &inverse_squares(axes)).0;
+            visit(k, n_robots + o, g);
+        }
+        at_stage(&p);
+    }
+}
+
 /// Writes every collision constraint value g = 1 − d (≤ 0 when it holds) along the rollout of `u`
 /// into `out`, in the multiplier layout of [`ProblemData::multipliers`].
 pub fn collision_constraints(
@@ -330,29 +369,15 @@ pub fn collision_constraints(
     rollout: &mut Rollout,
     out: &mut [f64],
 ) {
-    let n = cfg.horizon;
-    let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
-    let inv = [1.0 / (s * s); 3];
-    let n_robots = data.robots.len() / n;
-    let pairs = n_robots + data.obstacle_axes.len();
-    rollout.states[0] = data.x0;
-    for k in 0..n {
-        rollout.states[k + 1] = cfg.model.step(&rollout.states[k], &control_at(u, k));
-        let x = rollout.states[k + 1];
-        let p = [x[0], x[1], x[2]];
-        for j in 0..n_robots {
-            out[k * pairs + j] = 1.0 - scaled_distance(&p, &data.robots[j * n + k], &inv).0;
-        }
-        for (o, axes) in data.obstacle_axes.iter().enumerate() {
-            let inv = [
-                1.0 / (axes[0] * axes[0]),
-                1.0 / (axes[1] * axes[1]),
-                1.0 / (axes[2] * axes[2]),
-            ];
-            out[k * pairs + n_robots + o] =
-                1.0 - scaled_distance(&p, &data.obstacles[o * n + k], &inv).0;
-        }
-    }
+    let pairs = data.robots.len() / cfg.horizon + data.obstacle_axes.len();
+    for_each_collision_constraint(
+        cfg,
+        data,
+        u,
+        rollout,
+        |k, j, g| out[k * pairs + j] = g,
+        |_| {},
+    );
 }
 
 /// Largest violation of a collision constraint (1 − d, normalised units; ≤ 0 when all hold) along
@@ -363,31 +388,22 @@ pub fn max_collision_violation(
     u: &[f64],
     rollout: &mut Rollout,
 ) -> f64 {
-    let n = cfg.horizon;
-    rollout.states[0] = data.x0;
     let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
-    let inv = [1.0 / (s * s); 3];
     let mut worst = f64::NEG_INFINITY;
-    for k in 0..n {
-        rollout.states[k + 1] = cfg.model.step(&rollout.states[k], &control_at(u, k));
-        let x = rollout.states[k + 1];
-        let p = [x[0], x[1], x[2]];
-        for j in 0..data.robots.len() / n {
-            worst = worst.max(1.0 - scaled_distance(&p, &data.robots[j * n + k], &inv).0);
-        }
-        for (o, axes) in data.obstacle_axes.iter().enumerate() {
-            let inv = [
-                1.0 / (axes[0] * axes[0]),
-                1.0 / (axes[1] * axes[1]),
-                1.0 / (axes[2] * axes[2]),
-            ];
-            worst = worst.max(1.0 - scaled_distance(&p, &data.obstacles[o * n + k], &inv).0);
-        }
-        // Cell half-spaces, in the same units: metres of excess over 2r.
-        for (normal, offset) in &data.halfspaces {
-            let excess = normal[0] * p[0] + normal[1] * p[1] + normal[2] * p[2] - offset;
-            worst = worst.max(excess / s);
-        }
-    }
-    worst
+    let mut cells = f64::NEG_INFINITY;
+    for_each_collision_constraint(
+        cfg,
+        data,
+        u,
+        rollout,
+        |_, _, g| worst = worst.max(g),
+        |p| {
+            // Cell half-spaces, in the same units: metres of excess over 2r.
+            for (normal, offset) in &data.halfspaces {
+                let excess = normal[0] * p[0] + normal[1] * p[1] + normal[2] * p[2] - offset;
+                cells = cells.max(excess / s);
+            }
+        },
+    );
+    worst.max(cells)
 }
