@@ -3,11 +3,13 @@
 //! The interaction-aware LSTM predictor of the paper without a deep-learning framework, so that
 //! the control loop pays no framework overhead: feature extraction shared with training
 //! ([`features`]), the model config and scaler ([`config`]), safetensors loading and an f32 forward
-//! pass through `matrixmultiply` ([`network`]), and the core's `Predictor` ([`LstmPredictor`]).
+//! pass ([`network`]) over weights packed once for its fused products ([`kernel`]), and the core's `Predictor` ([`LstmPredictor`]).
 #![warn(missing_docs)]
 
+pub mod activation;
 pub mod config;
 pub mod features;
+pub mod kernel;
 pub mod network;
 mod predictor;
 

@@ -1,6 +1,7 @@
-//! The network in plain f32: weights loaded from safetensors, and a batched forward pass whose
-//! matrix products go through `matrixmultiply`'s SGEMM. Buffers live in a [`Workspace`] that only
-//! grows, so repeated calls of one size allocate nothing.
+//! The network in plain f32: weights loaded from safetensors and packed once for the products of
+//! [`crate::kernel`], and a batched forward pass that fuses each LSTM cell update into its matrix
+//! product. Buffers live in a [`Workspace`] that only grows, so repeated calls of one size
+//! allocate nothing.
 //!
 //! Parameter names and layouts are those of candle-nn (PyTorch's): an LSTM `P` has
 //! `P.weight_ih_l0` (4H × in), `P.weight_hh_l0` (4H × H), `P.bias_ih_l0`, `P.bias_hh_l0` (4H), gates
@@ -10,29 +11,62 @@ use std::path::Path;
 
 use safetensors::{Dtype, SafeTensors};
 
+use crate::activation::{bound, exp_in_range, tanh, Arith};
 use crate::config::{ModelConfig, ModelKind};
+use crate::kernel::{Epilogue, Init, PackedAffine, StoreTiles, TILE};
 use crate::ModelError;
 
-/// An LSTM layer, weights transposed for row-major products.
-#[derive(Clone, Debug)]
-pub struct Lstm {
+/// Hidden units per packed panel: a panel holds the four gates of [`UNITS`] units, so that the
+/// cell update of those units runs on one finished tile.
+const UNITS: usize = TILE / 4;
+
+/// An LSTM's weights in PyTorch's layout, as read from the file.
+struct LstmTensors {
     input: usize,
     hidden: usize,
-    /// (in × 4H)
-    w_ih_t: Vec<f32>,
-    /// (H × 4H)
-    w_hh_t: Vec<f32>,
+    /// (4H × in)
+    w_ih: Vec<f32>,
+    /// (4H × H)
+    w_hh: Vec<f32>,
     /// b_ih + b_hh (4H)
     bias: Vec<f32>,
 }
 
-/// A dense layer, weight transposed (in × out).
+impl LstmTensors {
+    /// The original gate row of packed column `j`: panel p = j / TILE holds units
+    /// p·UNITS .. (p+1)·UNITS of the input, forget, cell and output gates, in that order.
+    fn gate_row(&self, j: usize) -> usize {
+        let (panel, within) = (j / TILE, j % TILE);
+        (within / UNITS) * self.hidden + panel * UNITS + within % UNITS
+    }
+}
+
+/// An encoder LSTM (query or other robots): input and recurrent weights stacked into one packed
+/// matrix, so that one product per step takes the row [x_t | h_{t−1}].
 #[derive(Clone, Debug)]
-pub struct Dense {
+struct EncoderLstm {
     input: usize,
+    hidden: usize,
+    /// ((in + H) × 4H), gate-interleaved columns.
+    weights: PackedAffine,
+}
+
+/// The decoder LSTM: its input (the joint code) is the same at every step, so the input product
+/// is taken once per call and seeds the recurrent product's accumulators.
+#[derive(Clone, Debug)]
+struct DecoderLstm {
+    hidden: usize,
+    /// (in × 4H) with the bias, gate-interleaved columns.
+    input_weights: PackedAffine,
+    /// (H × 4H), no bias, same column order.
+    recurrent: PackedAffine,
+}
+
+/// A dense layer (columns zero-padded to a multiple of [`TILE`]).
+#[derive(Clone, Debug)]
+struct Dense {
     output: usize,
-    w_t: Vec<f32>,
-    bias: Vec<f32>,
+    weights: PackedAffine,
 }
 
 /// The whole predictor network.
@@ -40,10 +74,10 @@ pub struct Dense {
 pub struct Network {
     /// Its config (architecture, scaler).
     pub config: ModelConfig,
-    query: Lstm,
-    others: Option<Lstm>,
+    query: EncoderLstm,
+    others: Option<EncoderLstm>,
     obstacles: Option<Dense>,
-    decoder: Lstm,
+    decoder: DecoderLstm,
     dense: Dense,
     output: Dense,
 }
@@ -51,9 +85,10 @@ pub struct Network {
 /// Reusable buffers of the forward pass.
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
-    h: Vec<f32>,
+    /// Encoder rows [x_t | h] for the current and the next step.
+    rows: [Vec<f32>; 2],
     c: Vec<f32>,
-    gates: Vec<f32>,
+    h: [Vec<f32>; 2],
     others_code: Vec<f32>,
     obstacle_code: Vec<f32>,
     joint: Vec<f32>,
@@ -69,184 +104,204 @@ fn grow(buffer: &mut Vec<f32>, len: usize) {
     }
 }
 
-/// C (m × n) = beta·C + A (m × k, row stride `rsa`) · B (k × n), all row-major.
-#[inline]
-fn gemm(m: usize, k: usize, n: usize, a: &[f32], rsa: usize, b: &[f32], beta: f32, c: &mut [f32]) {
-    debug_assert!(a.len() >= (m - 1) * rsa + k && b.len() >= k * n && c.len() >= m * n);
-    // SAFETY: the slices hold at least the elements addressed by these dimensions and strides
-    // (checked above in debug builds; the callers size every buffer before calling).
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            rsa as isize,
-            1,
-            b.as_ptr(),
-            n as isize,
-            1,
-            beta,
-            c.as_mut_ptr(),
-            n as isize,
-            1,
+/// Bound on the exponent arguments of [`cell_update`]: σ(±20) and tanh(±10) are ±1 (or 0) to
+/// f32 precision, and products of three e^20 stay far below f32's range.
+const CELL_ARG: f32 = 20.0;
+
+/// The cell update of [`UNITS`] units from their finished gate tile: c ← σ(f)·c + σ(i)·tanh(g),
+/// h ← σ(o)·tanh(c). With e_x = e^{−x} and e_g = e^{−2g} the products of logistic and tanh terms
+/// share denominators, so two divisions per unit do the work of five:
+/// c' = (c·(1+e_i)(1+e_g) + (1−e_g)(1+e_f)) / ((1+e_f)(1+e_i)(1+e_g)),
+/// h = (1−e_c) / ((1+e_o)(1+e_c)) with e_c = e^{−2c'}.
+#[inline(always)]
+fn cell_update<A: Arith>(tile: &[f32; TILE], c: &mut [f32], h: &mut [f32]) {
+    let (c, h) = (&mut c[..UNITS], &mut h[..UNITS]);
+    let bounded = |x: f32| exp_in_range::<A>(bound(x, -CELL_ARG, CELL_ARG));
+    for u in 0..UNITS {
+        let ei = bounded(-tile[u]);
+        let ef = bounded(-tile[UNITS + u]);
+        let eg = bounded(-2.0 * tile[2 * UNITS + u]);
+        let eo = bounded(-tile[3 * UNITS + u]);
+        let a = 1.0 + ef;
+        let b = (1.0 + ei) * (1.0 + eg);
+        let cn = A::madd(c[u], b, (1.0 - eg) * a) / (a * b);
+        let ec = bounded(-2.0 * cn);
+        c[u] = cn;
+        h[u] = (1.0 - ec) / ((1.0 + eo) * (1.0 + ec));
+    }
+}
+
+/// The epilogue of an LSTM step: the cell update of row r's units, c (stride H) in place, h to
+/// `h[r·h_stride + h_offset ..]`.
+struct CellOut<'a> {
+    c: &'a mut [f32],
+    hidden: usize,
+    h: &'a mut [f32],
+    h_stride: usize,
+    h_offset: usize,
+}
+
+impl Epilogue for CellOut<'_> {
+    #[inline(always)]
+    fn tile<A: Arith>(&mut self, row: usize, panel: usize, tile: &[f32; TILE]) {
+        let unit = panel * UNITS;
+        cell_update::<A>(
+            tile,
+            &mut self.c[row * self.hidden + unit..],
+            &mut self.h[row * self.h_stride + self.h_offset + unit..],
         );
     }
 }
 
-/// e^x for f32 without branches, so that loops over it vectorise: x = n·ln 2 + r with
-/// |r| ≤ ln 2 / 2, e^r by a degree-6 polynomial (relative error < 2e-7 on that interval), 2^n by
-/// building the exponent bits. Inputs are clamped to [−87, 88] (the normal f32 range).
-#[inline(always)]
-fn fast_exp(x: f32) -> f32 {
-    let x = x.clamp(-87.0, 88.0);
-    let n = (x * std::f32::consts::LOG2_E).round();
-    // ln 2 split in two for an exact reduction.
-    let r = x - n * 0.693_145_75 - n * 1.428_606_8e-6;
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (0.166_666_67 + r * (0.041_666_52 + r * (0.008_333_7 + r * 0.001_389_6)))));
-    let bits = ((n as i32 + 127) as u32) << 23;
-    p * f32::from_bits(bits)
+/// The epilogue of a dense layer: the first `width` columns, optionally through tanh, to
+/// `out[r·stride ..]`.
+struct DenseOut<'a> {
+    out: &'a mut [f32],
+    stride: usize,
+    width: usize,
+    tanh: bool,
 }
 
-/// Logistic function through [`fast_exp`].
-#[inline(always)]
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + fast_exp(-x))
-}
-
-/// tanh(x) = 2σ(2x) − 1, through [`fast_exp`] (absolute error < 1e-6).
-#[inline(always)]
-fn tanh(x: f32) -> f32 {
-    2.0 / (1.0 + fast_exp(-2.0 * x)) - 1.0
-}
-
-impl Lstm {
-    /// Gate update for `batch` rows: gates (B × 4H) hold the pre-activations on entry and are
-    /// overwritten. On x86-64 CPUs with AVX2 and FMA a copy compiled for them runs (8 lanes instead
-    /// of SSE2's 4); the arithmetic is the same.
-    fn cell(&self, batch: usize, gates: &mut [f32], h: &mut [f32], c: &mut [f32]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: the CPU supports the features the function is compiled for.
-                unsafe { cell_avx2(self.hidden, batch, gates, h, c) };
-                return;
-            }
-        }
-        cell_portable(self.hidden, batch, gates, h, c);
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn cell_avx2(hd: usize, batch: usize, gates: &mut [f32], h: &mut [f32], c: &mut [f32]) {
-    cell_portable(hd, batch, gates, h, c)
-}
-
-/// The LSTM cell update, written as straight loops over contiguous slices so that they vectorise.
-#[inline(always)]
-fn cell_portable(hd: usize, batch: usize, gates: &mut [f32], h: &mut [f32], c: &mut [f32]) {
-    {
-        for b in 0..batch {
-            let g = &mut gates[b * 4 * hd..(b + 1) * 4 * hd];
-            let (ifg, o) = g.split_at_mut(3 * hd);
-            let (if_, cell) = ifg.split_at_mut(2 * hd);
-            if_.iter_mut().for_each(|v| *v = sigmoid(*v));
-            cell.iter_mut().for_each(|v| *v = tanh(*v));
-            o.iter_mut().for_each(|v| *v = sigmoid(*v));
-            let (i, f) = if_.split_at(hd);
-            let cb = &mut c[b * hd..(b + 1) * hd];
-            let hb = &mut h[b * hd..(b + 1) * hd];
-            for u in 0..hd {
-                cb[u] = f[u] * cb[u] + i[u] * cell[u];
-            }
-            for u in 0..hd {
-                hb[u] = o[u] * tanh(cb[u]);
-            }
+impl Epilogue for DenseOut<'_> {
+    #[inline(always)]
+    fn tile<A: Arith>(&mut self, row: usize, panel: usize, tile: &[f32; TILE]) {
+        let first = panel * TILE;
+        let width = TILE.min(self.width - first);
+        let dst = &mut self.out[row * self.stride + first..][..width];
+        if self.tanh {
+            dst.iter_mut()
+                .zip(tile)
+                .for_each(|(d, v)| *d = tanh::<A>(*v));
+        } else {
+            dst.copy_from_slice(&tile[..width]);
         }
     }
 }
 
-impl Lstm {
+impl EncoderLstm {
+    fn new(t: &LstmTensors) -> Self {
+        let (input, hidden) = (t.input, t.hidden);
+        let weights = PackedAffine::from_fn(
+            input + hidden,
+            4 * hidden,
+            |k, j| {
+                let row = t.gate_row(j);
+                if k < input {
+                    t.w_ih[row * input + k]
+                } else {
+                    t.w_hh[row * hidden + k - input]
+                }
+            },
+            |j| t.bias[t.gate_row(j)],
+        );
+        Self {
+            input,
+            hidden,
+            weights,
+        }
+    }
+
     /// Runs `batch` sequences of `steps` inputs (row b, step t at `x[(b·steps + t)·in ..]`) from a
-    /// zero state and leaves the last hidden states in `h` (B × H).
+    /// zero state and writes the last hidden state of row b to `out[b·ldo ..][..H]`.
     fn run_last(
         &self,
+        ws: &mut Workspace,
         batch: usize,
         steps: usize,
         x: &[f32],
-        ws_gates: &mut Vec<f32>,
-        h: &mut Vec<f32>,
-        c: &mut Vec<f32>,
+        out: &mut [f32],
+        ldo: usize,
     ) {
-        let hd = self.hidden;
-        grow(ws_gates, batch * 4 * hd);
-        grow(h, batch * hd);
-        grow(c, batch * hd);
-        h[..batch * hd].iter_mut().for_each(|v| *v = 0.0);
-        c[..batch * hd].iter_mut().for_each(|v| *v = 0.0);
+        let (input, hd) = (self.input, self.hidden);
         if batch == 0 {
             return;
         }
+        if steps == 0 {
+            (0..batch).for_each(|b| out[b * ldo..b * ldo + hd].fill(0.0));
+            return;
+        }
+        let width = input + hd;
+        let [cur, next] = &mut ws.rows;
+        grow(cur, batch * width);
+        grow(next, batch * width);
+        grow(&mut ws.c, batch * hd);
+        ws.c[..batch * hd].fill(0.0);
+        for b in 0..batch {
+            cur[b * width + input..(b + 1) * width].fill(0.0);
+        }
+        let c = &mut ws.c;
         for t in 0..steps {
-            let gates = &mut ws_gates[..batch * 4 * hd];
             for b in 0..batch {
-                gates[b * 4 * hd..(b + 1) * 4 * hd].copy_from_slice(&self.bias);
+                let src = (b * steps + t) * input;
+                cur[b * width..b * width + input].copy_from_slice(&x[src..src + input]);
             }
-            gemm(
-                batch,
-                self.input,
-                4 * hd,
-                &x[t * self.input..],
-                steps * self.input,
-                &self.w_ih_t,
-                1.0,
-                gates,
-            );
-            gemm(
-                batch,
-                hd,
-                4 * hd,
-                &h[..batch * hd],
-                hd,
-                &self.w_hh_t,
-                1.0,
-                gates,
-            );
-            self.cell(batch, gates, &mut h[..batch * hd], &mut c[..batch * hd]);
+            let mut epilogue = if t + 1 == steps {
+                CellOut {
+                    c,
+                    hidden: hd,
+                    h: out,
+                    h_stride: ldo,
+                    h_offset: 0,
+                }
+            } else {
+                CellOut {
+                    c,
+                    hidden: hd,
+                    h: next,
+                    h_stride: width,
+                    h_offset: input,
+                }
+            };
+            self.weights
+                .rows(batch, cur, width, Init::Bias, &mut epilogue);
+            std::mem::swap(cur, next);
+        }
+    }
+}
+
+impl DecoderLstm {
+    fn new(t: &LstmTensors) -> Self {
+        let (input, hidden) = (t.input, t.hidden);
+        Self {
+            hidden,
+            input_weights: PackedAffine::from_fn(
+                input,
+                4 * hidden,
+                |k, j| t.w_ih[t.gate_row(j) * input + k],
+                |j| t.bias[t.gate_row(j)],
+            ),
+            recurrent: PackedAffine::from_fn(
+                hidden,
+                4 * hidden,
+                |k, j| t.w_hh[t.gate_row(j) * hidden + k],
+                |_| 0.0,
+            ),
         }
     }
 }
 
 impl Dense {
-    /// out (B × out) = act(x (B × in) · Wᵀ + b).
-    fn apply(&self, batch: usize, x: &[f32], out: &mut [f32], tanh: bool) {
-        for b in 0..batch {
-            out[b * self.output..(b + 1) * self.output].copy_from_slice(&self.bias);
-        }
-        if batch > 0 {
-            gemm(
-                batch,
-                self.input,
-                self.output,
-                x,
-                self.input,
-                &self.w_t,
-                1.0,
-                out,
-            );
-        }
-        if tanh {
-            out[..batch * self.output]
-                .iter_mut()
-                .for_each(|v| *v = v.tanh());
-        }
+    fn new(w: &[f32], bias: &[f32], input: usize, output: usize) -> Self {
+        let columns = output.div_ceil(TILE) * TILE;
+        let weights = PackedAffine::from_fn(
+            input,
+            columns,
+            |k, j| if j < output { w[j * input + k] } else { 0.0 },
+            |j| if j < output { bias[j] } else { 0.0 },
+        );
+        Self { output, weights }
+    }
+
+    /// out (B × out, row stride `ldo`) = act(x (B × in) · Wᵀ + b).
+    fn apply(&self, batch: usize, x: &[f32], out: &mut [f32], ldo: usize, tanh_act: bool) {
+        let mut epilogue = DenseOut {
+            out,
+            stride: ldo,
+            width: self.output,
+            tanh: tanh_act,
+        };
+        self.weights
+            .rows(batch, x, self.weights.inputs(), Init::Bias, &mut epilogue);
     }
 }
 
@@ -276,23 +331,20 @@ fn tensor(
         .collect())
 }
 
-fn transpose(w: &[f32], rows: usize, cols: usize) -> Vec<f32> {
-    let mut t = vec![0.0; rows * cols];
-    for r in 0..rows {
-        for c in 0..cols {
-            t[c * rows + r] = w[r * cols + c];
-        }
-    }
-    t
-}
-
 fn load_lstm(
     st: &SafeTensors<'_>,
     file: &str,
     prefix: &str,
     input: usize,
     hidden: usize,
-) -> Result<Lstm, ModelError> {
+) -> Result<LstmTensors, ModelError> {
+    if hidden == 0 || hidden % UNITS != 0 {
+        return Err(ModelError::Invalid {
+            file: file.to_string(),
+            field: format!("{prefix} hidden size"),
+            reason: format!("{hidden} is not a positive multiple of {UNITS}"),
+        });
+    }
     let w_ih = tensor(
         st,
         file,
@@ -307,11 +359,11 @@ fn load_lstm(
     )?;
     let b_ih = tensor(st, file, &format!("{prefix}.bias_ih_l0"), &[4 * hidden])?;
     let b_hh = tensor(st, file, &format!("{prefix}.bias_hh_l0"), &[4 * hidden])?;
-    Ok(Lstm {
+    Ok(LstmTensors {
         input,
         hidden,
-        w_ih_t: transpose(&w_ih, 4 * hidden, input),
-        w_hh_t: transpose(&w_hh, 4 * hidden, hidden),
+        w_ih,
+        w_hh,
         bias: b_ih.iter().zip(&b_hh).map(|(a, b)| a + b).collect(),
     })
 }
@@ -325,12 +377,7 @@ fn load_dense(
 ) -> Result<Dense, ModelError> {
     let w = tensor(st, file, &format!("{prefix}.weight"), &[output, input])?;
     let bias = tensor(st, file, &format!("{prefix}.bias"), &[output])?;
-    Ok(Dense {
-        input,
-        output,
-        w_t: transpose(&w, output, input),
-        bias,
-    })
+    Ok(Dense::new(&w, &bias, input, output))
 }
 
 impl Network {
@@ -358,16 +405,22 @@ impl Network {
             reason: format!("not a safetensors file: {e}"),
         })?;
         let a = config.architecture;
-        let query = load_lstm(&st, file, "query", 3, a.query_hidden)?;
+        let query = EncoderLstm::new(&load_lstm(&st, file, "query", 3, a.query_hidden)?);
         let (others, obstacles, joint) = match config.kind {
             ModelKind::Interaction => (
-                Some(load_lstm(&st, file, "others", 6, a.others_hidden)?),
+                Some(EncoderLstm::new(&load_lstm(
+                    &st,
+                    file,
+                    "others",
+                    6,
+                    a.others_hidden,
+                )?)),
                 Some(load_dense(&st, file, "obstacles", 6, a.others_hidden)?),
                 a.query_hidden + a.others_hidden,
             ),
             ModelKind::QueryOnly => (None, None, a.query_hidden),
         };
-        let decoder = load_lstm(&st, file, "decoder", joint, a.decoder_hidden)?;
+        let decoder = DecoderLstm::new(&load_lstm(&st, file, "decoder", joint, a.decoder_hidden)?);
         let dense = load_dense(&st, file, "dense", a.decoder_hidden, a.dense)?;
         let output = load_dense(&st, file, "output", a.dense, 3)?;
         Ok(Self {
@@ -399,32 +452,30 @@ impl Network {
         let t_h = self.config.horizon;
         let a = self.config.architecture;
         let (hq, he) = (a.query_hidden, a.others_hidden);
-        let joint_size = self.decoder.input;
-        grow(&mut ws.joint, queries * joint_size);
-        // Query encoder.
+        let joint_size = self.decoder.input_weights.inputs();
+        // Query encoder, straight into the first part of the joint code.
+        let mut joint = std::mem::take(&mut ws.joint);
+        grow(&mut joint, queries * joint_size);
         self.query
-            .run_last(queries, t_o, query_seq, &mut ws.gates, &mut ws.h, &mut ws.c);
-        for q in 0..queries {
-            ws.joint[q * joint_size..q * joint_size + hq]
-                .copy_from_slice(&ws.h[q * hq..(q + 1) * hq]);
-        }
+            .run_last(ws, queries, t_o, query_seq, &mut joint, joint_size);
         // Environment encoder: shared LSTM over each other robot, shared Dense over each obstacle,
         // max-pooled together (zero when there is nothing to pool).
         if let (Some(others), Some(obstacle_layer)) = (&self.others, &self.obstacles) {
             let rows = queries * n_others;
-            others.run_last(rows, t_o, others_seq, &mut ws.gates, &mut ws.h, &mut ws.c);
-            grow(&mut ws.others_code, rows * he);
-            ws.others_code[..rows * he].copy_from_slice(&ws.h[..rows * he]);
+            let mut codes = std::mem::take(&mut ws.others_code);
+            grow(&mut codes, rows * he);
+            others.run_last(ws, rows, t_o, others_seq, &mut codes, he);
+            ws.others_code = codes;
             let orows = queries * n_obstacles;
             grow(&mut ws.obstacle_code, orows * he);
-            obstacle_layer.apply(orows, obstacles, &mut ws.obstacle_code, true);
+            obstacle_layer.apply(orows, obstacles, &mut ws.obstacle_code, he, true);
             for q in 0..queries {
-                let pooled = &mut ws.joint[q * joint_size + hq..(q + 1) * joint_size];
+                let pooled = &mut joint[q * joint_size + hq..(q + 1) * joint_size];
                 if n_others + n_obstacles == 0 {
-                    pooled.iter_mut().for_each(|v| *v = 0.0);
+                    pooled.fill(0.0);
                     continue;
                 }
-                pooled.iter_mut().for_each(|v| *v = f32::NEG_INFINITY);
+                pooled.fill(f32::NEG_INFINITY);
                 let robot_codes =
                     ws.others_code[q * n_others * he..(q + 1) * n_others * he].chunks_exact(he);
                 let obstacle_codes = ws.obstacle_code
@@ -437,60 +488,51 @@ impl Network {
                 }
             }
         }
-        // Decoder: the same joint vector at every step, so its input projection is computed once.
+        // Decoder: the same joint code at every step, so its input product is taken once and
+        // seeds the accumulators of every step's recurrent product.
         let hd = self.decoder.hidden;
-        grow(&mut ws.projection, queries * 4 * hd);
-        for q in 0..queries {
-            ws.projection[q * 4 * hd..(q + 1) * 4 * hd].copy_from_slice(&self.decoder.bias);
-        }
-        gemm(
+        let gates = 4 * hd;
+        grow(&mut ws.projection, queries * gates);
+        self.decoder.input_weights.rows(
             queries,
+            &joint,
             joint_size,
-            4 * hd,
-            &ws.joint,
-            joint_size,
-            &self.decoder.w_ih_t,
-            1.0,
-            &mut ws.projection,
+            Init::Bias,
+            &mut StoreTiles {
+                out: &mut ws.projection,
+                stride: gates,
+            },
         );
-        grow(&mut ws.h, queries * hd);
+        ws.joint = joint;
         grow(&mut ws.c, queries * hd);
-        grow(&mut ws.gates, queries * 4 * hd);
         grow(&mut ws.dense, queries * a.dense);
         grow(&mut ws.output, queries * t_h * 3);
-        ws.h[..queries * hd].iter_mut().for_each(|v| *v = 0.0);
-        ws.c[..queries * hd].iter_mut().for_each(|v| *v = 0.0);
-        let mut step_out = [0.0f32; 3];
+        let [h, h_next] = &mut ws.h;
+        grow(h, queries * hd);
+        grow(h_next, queries * hd);
+        h[..queries * hd].fill(0.0);
+        let c = &mut ws.c;
+        c[..queries * hd].fill(0.0);
+        let init = Init::Rows {
+            values: &ws.projection,
+            stride: gates,
+        };
         for t in 0..t_h {
-            let gates = &mut ws.gates[..queries * 4 * hd];
-            gates.copy_from_slice(&ws.projection[..queries * 4 * hd]);
-            gemm(
-                queries,
-                hd,
-                4 * hd,
-                &ws.h[..queries * hd],
-                hd,
-                &self.decoder.w_hh_t,
-                1.0,
-                gates,
-            );
-            self.decoder.cell(
-                queries,
-                gates,
-                &mut ws.h[..queries * hd],
-                &mut ws.c[..queries * hd],
-            );
-            self.dense
-                .apply(queries, &ws.h[..queries * hd], &mut ws.dense, true);
-            for q in 0..queries {
-                self.output.apply(
-                    1,
-                    &ws.dense[q * a.dense..(q + 1) * a.dense],
-                    &mut step_out,
-                    false,
-                );
-                ws.output[(q * t_h + t) * 3..(q * t_h + t) * 3 + 3].copy_from_slice(&step_out);
-            }
+            let mut epilogue = CellOut {
+                c,
+                hidden: hd,
+                h: h_next,
+                h_stride: hd,
+                h_offset: 0,
+            };
+            self.decoder
+                .recurrent
+                .rows(queries, h, hd, init, &mut epilogue);
+            std::mem::swap(h, h_next);
+            self.dense.apply(queries, h, &mut ws.dense, a.dense, true);
+            // Row q's step t lands at (q·T_H + t)·3.
+            self.output
+                .apply(queries, &ws.dense, &mut ws.output[t * 3..], t_h * 3, false);
         }
         &ws.output[..queries * t_h * 3]
     }
@@ -498,24 +540,40 @@ impl Network {
 
 #[cfg(test)]
 mod tests {
-    use super::{fast_exp, sigmoid, tanh};
+    use super::{cell_update, TILE, UNITS};
+    use crate::activation::{Fused, Separate};
 
+    /// The shared-denominator cell update against the textbook one, including saturated gates.
     #[test]
-    fn fast_math_is_accurate() {
-        let mut worst = (0.0f32, 0.0f32, 0.0f32);
-        let mut x = -30.0f32;
-        while x < 30.0 {
-            worst.0 = worst.0.max(((fast_exp(x) - x.exp()) / x.exp()).abs());
-            worst.1 = worst.1.max((sigmoid(x) - 1.0 / (1.0 + (-x).exp())).abs());
-            worst.2 = worst.2.max((tanh(x) - x.tanh()).abs());
-            x += 0.001;
+    fn cell_update_matches_the_plain_formula() {
+        let mut s = 3u32;
+        let mut rnd = |scale: f32| {
+            s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            ((s >> 8) as f32 / (1 << 24) as f32 * 2.0 - 1.0) * scale
+        };
+        let exact = |x: f32| 1.0 / (1.0 + (-x).exp());
+        for scale in [0.5f32, 4.0, 60.0] {
+            for _ in 0..200 {
+                let tile: [f32; TILE] = std::array::from_fn(|_| rnd(scale));
+                let c0: Vec<f32> = (0..UNITS).map(|_| rnd(3.0)).collect();
+                let (mut c, mut h) = (c0.clone(), vec![0.0; UNITS]);
+                cell_update::<Separate>(&tile, &mut c, &mut h);
+                let (mut c_fused, mut h_fused) = (c0.clone(), vec![0.0; UNITS]);
+                cell_update::<Fused>(&tile, &mut c_fused, &mut h_fused);
+                for u in 0..UNITS {
+                    assert!((c[u] - c_fused[u]).abs() < 1e-6 * (1.0 + c[u].abs()));
+                    assert!((h[u] - h_fused[u]).abs() < 1e-6);
+                    let cn = exact(tile[UNITS + u]) * c0[u]
+                        + exact(tile[u]) * tile[2 * UNITS + u].tanh();
+                    let hn = exact(tile[3 * UNITS + u]) * cn.tanh();
+                    assert!(
+                        (c[u] - cn).abs() < 2e-6 * (1.0 + cn.abs()),
+                        "c {} vs {cn}",
+                        c[u]
+                    );
+                    assert!((h[u] - hn).abs() < 2e-6, "h {} vs {hn}", h[u]);
+                }
+            }
         }
-        assert!(worst.0 < 1e-6, "exp relative error {}", worst.0);
-        assert!(
-            worst.1 < 1e-6 && worst.2 < 2e-6,
-            "sigmoid {}, tanh {}",
-            worst.1,
-            worst.2
-        );
     }
 }

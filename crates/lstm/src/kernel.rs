@@ -1,0 +1,380 @@
+//! The one matrix product the forward pass needs: a small batch of rows times a fixed weight
+//! matrix, plus a bias, with the result handed tile by tile to an epilogue (store, tanh, or a whole
+//! LSTM cell update).
+//!
+//! Why not only a general SGEMM: the weights never change while the row batches are tiny (5–400
+//! rows), so a GEMM library re-packs a 64–256 KB weight matrix on every one of the 60 products per
+//! prediction, and the gates make a round trip through memory before the cell update (measured:
+//! 1.8 ms for 5 neighbours through `matrixmultiply` alone, 0.5 ms with this kernel). The weights
+//! are packed once at load time into panels of [`TILE`] columns (each panel's rows contiguous),
+//! and the epilogue sees a finished tile while it is still hot. On x86-64 with AVX2 + FMA a
+//! register-blocked kernel runs (3 rows × 32 columns per block; an AVX-512 copy with 8 rows per
+//! block was measured no faster on this VM's Xeon and dropped). Other CPUs take each panel's
+//! product from `matrixmultiply` (tuned for SSE2, NEON, …) and run the same epilogues.
+
+use crate::activation::{Arith, PortableArith};
+
+/// Columns per packed panel (and per epilogue call).
+pub const TILE: usize = 32;
+
+/// What happens to each finished tile of a product (a store, an activation, an LSTM cell
+/// update). A trait with `#[inline(always)]` implementations rather than a closure, so that the
+/// epilogue is always inlined into the SIMD kernel and compiled for its CPU features.
+pub trait Epilogue {
+    /// Receives columns `panel·TILE ..` of output row `row`; `A` says how the epilogue's own
+    /// multiply-adds are done (fused in the SIMD kernels).
+    fn tile<A: Arith>(&mut self, row: usize, panel: usize, tile: &[f32; TILE]);
+}
+
+/// The epilogue that stores whole tiles: row r, panel p at `out[r·stride + p·TILE ..]`.
+pub struct StoreTiles<'a> {
+    /// Destination (at least rows × stride).
+    pub out: &'a mut [f32],
+    /// Floats per row.
+    pub stride: usize,
+}
+
+impl Epilogue for StoreTiles<'_> {
+    #[inline(always)]
+    fn tile<A: Arith>(&mut self, row: usize, panel: usize, tile: &[f32; TILE]) {
+        self.out[row * self.stride + panel * TILE..][..TILE].copy_from_slice(tile);
+    }
+}
+
+/// A weight matrix W (k × n) and bias b (n) packed for [`PackedAffine::rows`]: panel `p` holds
+/// columns `p·TILE .. (p+1)·TILE` as k rows of [`TILE`] floats.
+#[derive(Clone, Debug)]
+pub struct PackedAffine {
+    k: usize,
+    panels: usize,
+    weights: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+/// Where the accumulators of each row start.
+#[derive(Clone, Copy, Debug)]
+pub enum Init<'a> {
+    /// From the packed bias.
+    Bias,
+    /// From row `r` of `values` (stride `stride`, columns in packed order), e.g. a precomputed
+    /// input projection.
+    Rows {
+        /// Initial values (at least rows × stride).
+        values: &'a [f32],
+        /// Floats per row.
+        stride: usize,
+    },
+}
+
+impl PackedAffine {
+    /// Packs W (k × `columns`, `columns` a multiple of [`TILE`]) given element-wise by
+    /// `weight(row, column)` and `bias(column)`, columns in the packed order.
+    pub fn from_fn(
+        k: usize,
+        columns: usize,
+        weight: impl Fn(usize, usize) -> f32,
+        bias: impl Fn(usize) -> f32,
+    ) -> Self {
+        assert!(
+            columns % TILE == 0,
+            "packed columns must be a multiple of {TILE}"
+        );
+        let panels = columns / TILE;
+        let mut weights = Vec::with_capacity(panels * k * TILE);
+        for p in 0..panels {
+            for row in 0..k {
+                weights.extend((0..TILE).map(|j| weight(row, p * TILE + j)));
+            }
+        }
+        Self {
+            k,
+            panels,
+            weights,
+            bias: (0..columns).map(bias).collect(),
+        }
+    }
+
+    /// Rows of the input (the inner dimension k).
+    pub fn inputs(&self) -> usize {
+        self.k
+    }
+
+    /// Packed output columns (a multiple of [`TILE`]).
+    pub fn columns(&self) -> usize {
+        self.panels * TILE
+    }
+
+    /// For every row r < `rows` of `a` (row r at `a[r·lda ..][..k]`) and every panel p, computes
+    /// the tile `init_r[p·TILE ..] + a_r · W[:, p·TILE ..]` and calls `epilogue(r, p, &tile)`.
+    /// Panels are the outer loop, so one panel of weights stays in L1 while all rows pass it.
+    pub fn rows<E: Epilogue>(
+        &self,
+        rows: usize,
+        a: &[f32],
+        lda: usize,
+        init: Init<'_>,
+        epilogue: &mut E,
+    ) {
+        if rows == 0 {
+            return;
+        }
+        // These bounds make every raw read of the kernels below in range.
+        assert!(lda >= self.k && a.len() >= (rows - 1) * lda + self.k);
+        if let Init::Rows { values, stride } = init {
+            assert!(
+                stride >= self.columns() && values.len() >= (rows - 1) * stride + self.columns()
+            );
+        }
+        match simd() {
+            // SAFETY: the CPU has the features; the asserts above bound every access.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe { avx2::rows(self, rows, a, lda, init, epilogue) },
+            _ => self.rows_portable(rows, a, lda, init, epilogue),
+        }
+    }
+
+    /// The portable path of [`Self::rows`] (also used to test the SIMD ones): each panel's
+    /// product through `matrixmultiply`'s SGEMM (tuned for SSE2, NEON, …) into a per-thread
+    /// buffer that only grows, then the epilogue per tile.
+    pub(crate) fn rows_portable<E: Epilogue>(
+        &self,
+        rows: usize,
+        a: &[f32],
+        lda: usize,
+        init: Init<'_>,
+        epilogue: &mut E,
+    ) {
+        thread_local! {
+            static PRODUCT: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
+        PRODUCT.with_borrow_mut(|product| {
+            if product.len() < rows * TILE {
+                product.resize(rows * TILE, 0.0);
+            }
+            for p in 0..self.panels {
+                for r in 0..rows {
+                    product[r * TILE..(r + 1) * TILE].copy_from_slice(self.init_row(init, r, p));
+                }
+                let panel = &self.weights[p * self.k * TILE..(p + 1) * self.k * TILE];
+                // SAFETY: `rows` checked that `a` holds rows × lda (last row k); the panel holds
+                // k × TILE and the product rows × TILE.
+                unsafe {
+                    matrixmultiply::sgemm(
+                        rows,
+                        self.k,
+                        TILE,
+                        1.0,
+                        a.as_ptr(),
+                        lda as isize,
+                        1,
+                        panel.as_ptr(),
+                        TILE as isize,
+                        1,
+                        1.0,
+                        product.as_mut_ptr(),
+                        TILE as isize,
+                        1,
+                    );
+                }
+                for (r, tile) in product[..rows * TILE].chunks_exact(TILE).enumerate() {
+                    let tile: &[f32; TILE] = tile.try_into().expect("TILE-sized chunk");
+                    epilogue.tile::<PortableArith>(r, p, tile);
+                }
+            }
+        });
+    }
+
+    #[inline(always)]
+    fn init_row<'s>(&'s self, init: Init<'s>, r: usize, p: usize) -> &'s [f32] {
+        match init {
+            Init::Bias => &self.bias[p * TILE..(p + 1) * TILE],
+            Init::Rows { values, stride } => &values[r * stride + p * TILE..][..TILE],
+        }
+    }
+}
+
+/// Which kernel this CPU runs, detected once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Simd {
+    Avx2,
+    Portable,
+}
+
+fn simd() -> Simd {
+    static DETECTED: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
+    *DETECTED.get_or_init(|| {
+        // `SWARMCAST_SIMD=portable` forces the portable path (to compare kernels on one machine).
+        let cap = std::env::var("SWARMCAST_SIMD").unwrap_or_default();
+        if cap == "portable" {
+            return Simd::Portable;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Simd::Avx2;
+            }
+        }
+        Simd::Portable
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::{Epilogue, Init, PackedAffine, TILE};
+    use crate::activation::Fused;
+
+    /// Rows per block: 3 rows × 4 ymm accumulators + 3 broadcasts + 1 weight vector = 16
+    /// registers.
+    const ROW_BLOCK: usize = 3;
+
+    /// [`PackedAffine::rows`] with AVX2 + FMA. The epilogue is inlined here, so its arithmetic is
+    /// compiled for the same features.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn rows<E: Epilogue>(
+        pa: &PackedAffine,
+        rows: usize,
+        a: &[f32],
+        lda: usize,
+        init: Init<'_>,
+        epilogue: &mut E,
+    ) {
+        // Panels outer: one panel of weights stays in L1 while all rows pass it.
+        for p in 0..pa.panels {
+            let panel = pa.weights.as_ptr().add(p * pa.k * TILE);
+            let mut r0 = 0;
+            while r0 + ROW_BLOCK <= rows {
+                let tiles = block::<ROW_BLOCK>(pa, a, lda, init, panel, r0, p);
+                emit(epilogue, r0, p, &tiles);
+                r0 += ROW_BLOCK;
+            }
+            match rows - r0 {
+                2 => emit(epilogue, r0, p, &block::<2>(pa, a, lda, init, panel, r0, p)),
+                1 => emit(epilogue, r0, p, &block::<1>(pa, a, lda, init, panel, r0, p)),
+                _ => {}
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn emit<E: Epilogue, const MR: usize>(
+        epilogue: &mut E,
+        r0: usize,
+        p: usize,
+        tiles: &[[f32; TILE]; MR],
+    ) {
+        for (i, tile) in tiles.iter().enumerate() {
+            epilogue.tile::<Fused>(r0 + i, p, tile);
+        }
+    }
+
+    /// MR rows × one panel: 4·MR ymm accumulators; per inner index MR broadcasts, four weight
+    /// loads and 4·MR fused multiply-adds.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    #[allow(clippy::needless_range_loop)] // i and j name the register tile's rows and columns
+    unsafe fn block<const MR: usize>(
+        pa: &PackedAffine,
+        a: &[f32],
+        lda: usize,
+        init: Init<'_>,
+        panel: *const f32,
+        r0: usize,
+        p: usize,
+    ) -> [[f32; TILE]; MR] {
+        let mut acc = [[_mm256_setzero_ps(); 4]; MR];
+        for (i, acc) in acc.iter_mut().enumerate() {
+            let start = pa.init_row(init, r0 + i, p).as_ptr();
+            for (j, v) in acc.iter_mut().enumerate() {
+                *v = _mm256_loadu_ps(start.add(8 * j));
+            }
+        }
+        let rows: [*const f32; MR] = std::array::from_fn(|i| a.as_ptr().add((r0 + i) * lda));
+        // Broadcasts first, then one weight vector at a time: 12 accumulators + 3 broadcasts + 1
+        // weight vector fill the 16 ymm registers exactly (preloading all four weight vectors
+        // would spill).
+        for kk in 0..pa.k {
+            let w = panel.add(kk * TILE);
+            let x: [__m256; MR] = std::array::from_fn(|i| _mm256_broadcast_ss(&*rows[i].add(kk)));
+            for j in 0..4 {
+                let wj = _mm256_loadu_ps(w.add(8 * j));
+                for i in 0..MR {
+                    acc[i][j] = _mm256_fmadd_ps(x[i], wj, acc[i][j]);
+                }
+            }
+        }
+        let mut out = [[0.0f32; TILE]; MR];
+        for (o, acc) in out.iter_mut().zip(&acc) {
+            for (j, v) in acc.iter().enumerate() {
+                _mm256_storeu_ps(o.as_mut_ptr().add(8 * j), *v);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(state: &mut u64) -> f32 {
+        *state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((*state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    }
+
+    /// Both paths against a naive product, for every remainder of the row blocking and both
+    /// kinds of initial values.
+    #[test]
+    fn packed_products_match_a_naive_product() {
+        let mut s = 7u64;
+        let (k, n) = (37, 64);
+        let w: Vec<f32> = (0..k * n).map(|_| lcg(&mut s)).collect();
+        let b: Vec<f32> = (0..n).map(|_| lcg(&mut s)).collect();
+        let pa = PackedAffine::from_fn(k, n, |r, c| w[r * n + c], |c| b[c]);
+        for rows in 1..8 {
+            let lda = k + 3;
+            let a: Vec<f32> = (0..rows * lda).map(|_| lcg(&mut s)).collect();
+            let start: Vec<f32> = (0..rows * n).map(|_| lcg(&mut s)).collect();
+            for use_rows in [false, true] {
+                let init = if use_rows {
+                    Init::Rows {
+                        values: &start,
+                        stride: n,
+                    }
+                } else {
+                    Init::Bias
+                };
+                let expected: Vec<f32> = (0..rows * n)
+                    .map(|i| {
+                        let (r, c) = (i / n, i % n);
+                        let base = if use_rows { start[i] } else { b[c] };
+                        base + (0..k)
+                            .map(|kk| a[r * lda + kk] * w[kk * n + c])
+                            .sum::<f32>()
+                    })
+                    .collect();
+                let mut fast = vec![f32::NAN; rows * n];
+                let mut store = StoreTiles {
+                    out: &mut fast,
+                    stride: n,
+                };
+                pa.rows(rows, &a, lda, init, &mut store);
+                let mut plain = vec![f32::NAN; rows * n];
+                let mut store = StoreTiles {
+                    out: &mut plain,
+                    stride: n,
+                };
+                pa.rows_portable(rows, &a, lda, init, &mut store);
+                for i in 0..rows * n {
+                    assert!((fast[i] - expected[i]).abs() < 1e-4, "rows {rows}, {i}");
+                    assert!((plain[i] - expected[i]).abs() < 1e-4, "rows {rows}, {i}");
+                }
+            }
+        }
+    }
+}
