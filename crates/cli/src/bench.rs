@@ -111,6 +111,9 @@ struct Bench {
     centralized_step_ms: Percentiles,
     /// One decentralized CVM robot's whole step (prediction of 5 neighbours + NMPC), `asymmetric-swap`.
     decentralized_step_ms: Percentiles,
+    /// One decentralized RNN-MPC robot's step and its parts, `asymmetric-swap` (absent without
+    /// a model).
+    decentralized_rnn_step_ms: Option<StepParts>,
     /// Solver failures over the measured episodes (robot-steps).
     solver_failures: usize,
     mpc_reference: ReferenceSummary,
@@ -156,25 +159,87 @@ fn compare_modes(scenarios: &[swarmcast_core::scenario::Scenario]) -> Vec<ModeCo
 }
 
 /// Closed-loop episodes on one thread: per robot-step planning times and per-step totals (ms).
+/// Planning times (ms) of closed-loop episodes.
+pub(crate) struct PlannerTimings {
+    /// Each robot's whole step (prediction + NMPC).
+    pub per_robot: Vec<f64>,
+    /// The part of each robot's step spent predicting its neighbours (same order).
+    pub prediction: Vec<f64>,
+    /// The sum over robots of each simulation step.
+    pub per_step: Vec<f64>,
+    /// Robot-steps whose solve failed.
+    pub failures: usize,
+}
+
+/// Runs `planner` on each scenario single-threaded and collects its planning times.
 pub(crate) fn planner_timings(
     planner: &PlannerChoice,
     scenarios: &[swarmcast_core::scenario::Scenario],
-) -> (Vec<f64>, Vec<f64>, usize) {
-    let mut per_robot = Vec::new();
-    let mut per_step = Vec::new();
-    let mut failures = 0;
+) -> PlannerTimings {
+    let mut t = PlannerTimings {
+        per_robot: Vec::new(),
+        prediction: Vec::new(),
+        per_step: Vec::new(),
+        failures: 0,
+    };
     for (k, scenario) in scenarios.iter().enumerate() {
         let mut team = planner
             .build(scenario, false)
             .expect("bench planners fit their scenarios");
         let log = Simulation::new(scenario, k as u64).run(team.as_mut());
         for step in &log.commands {
-            per_step.push(step.iter().map(|c| c.planning_time_s * 1e3).sum());
-            per_robot.extend(step.iter().map(|c| c.planning_time_s * 1e3));
-            failures += step.iter().filter(|c| c.solver_failed).count();
+            t.per_step
+                .push(step.iter().map(|c| c.planning_time_s * 1e3).sum());
+            t.per_robot
+                .extend(step.iter().map(|c| c.planning_time_s * 1e3));
+            t.prediction
+                .extend(step.iter().map(|c| c.prediction_time_s * 1e3));
+            t.failures += step.iter().filter(|c| c.solver_failed).count();
         }
     }
-    (per_robot, per_step, failures)
+    t
+}
+
+/// A decentralized robot's step split into its parts (ms).
+#[derive(Serialize)]
+struct StepParts {
+    planner: String,
+    robot_steps: usize,
+    /// Prediction + NMPC.
+    step: Percentiles,
+    prediction: Percentiles,
+    nmpc: Percentiles,
+}
+
+impl StepParts {
+    fn of(planner: String, t: &PlannerTimings) -> Self {
+        let nmpc: Vec<f64> = t
+            .per_robot
+            .iter()
+            .zip(&t.prediction)
+            .map(|(s, p)| s - p)
+            .collect();
+        Self {
+            planner,
+            robot_steps: t.per_robot.len(),
+            step: Percentiles::of(&t.per_robot),
+            prediction: Percentiles::of(&t.prediction),
+            nmpc: Percentiles::of(&nmpc),
+        }
+    }
+
+    fn print(&self) {
+        println!(
+            "decentralized {} robot step, 6 robots (asymmetric-swap, {} robot-steps): whole p50 {:.3} / p99 {:.3} / max {:.3} ms; prediction p50 {:.3}; NMPC p50 {:.3} ms",
+            self.planner,
+            self.robot_steps,
+            self.step.p50,
+            self.step.p99,
+            self.step.max,
+            self.prediction.p50,
+            self.nmpc.p50
+        );
+    }
 }
 
 fn machine() -> String {
@@ -216,6 +281,19 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
             None
         }
     };
+    // The same 10 asymmetric swaps for every closed-loop timing below.
+    let swaps: Vec<_> = (0..10)
+        .map(|k| Generator::AsymmetricSwap.generate(k, 0))
+        .collect();
+    let decentralized_rnn_step_ms = match predict_ms {
+        Some(_) => {
+            let rnn = PlannerChoice::parse_with_model("rnn", None, Some(model))?;
+            let parts = StepParts::of(rnn.name(), &planner_timings(&rnn, &swaps));
+            parts.print();
+            Some(parts)
+        }
+        None => None,
+    };
     if predict_only {
         return Ok(());
     }
@@ -246,28 +324,24 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
     );
 
     // NMPC: closed-loop centralized episodes, single-threaded.
-    let swaps: Vec<_> = (0..10)
-        .map(|k| Generator::AsymmetricSwap.generate(k, 0))
-        .collect();
-    let (swap_solves, swap_steps, swap_failures) =
-        planner_timings(&PlannerChoice::CENTRALIZED, &swaps);
+    let centralized = planner_timings(&PlannerChoice::CENTRALIZED, &swaps);
     let mut crowd = Generator::RandomGoals {
         robots: 10,
         obstacles: 10,
     }
     .generate(0, 0);
     crowd.time_limit_s = 20.0;
-    let (crowd_solves, _, crowd_failures) = planner_timings(&PlannerChoice::CENTRALIZED, &[crowd]);
-    let mpc_solve_ms = Percentiles::of(&swap_solves);
-    let mpc_solve_ms_random_goals = Percentiles::of(&crowd_solves);
-    let centralized_step_ms = Percentiles::of(&swap_steps);
+    let crowd = planner_timings(&PlannerChoice::CENTRALIZED, &[crowd]);
+    let mpc_solve_ms = Percentiles::of(&centralized.per_robot);
+    let mpc_solve_ms_random_goals = Percentiles::of(&crowd.per_robot);
+    let centralized_step_ms = Percentiles::of(&centralized.per_step);
     println!(
         "mpc solve, 6 robots (asymmetric-swap, {} robot-steps): p50 {:.3} / p99 {:.3} / max {:.3} ms",
-        swap_solves.len(), mpc_solve_ms.p50, mpc_solve_ms.p99, mpc_solve_ms.max
+        centralized.per_robot.len(), mpc_solve_ms.p50, mpc_solve_ms.p99, mpc_solve_ms.max
     );
     println!(
         "mpc solve, 10 robots + 10 obstacles (random-goals, {} robot-steps): p50 {:.3} / p99 {:.3} / max {:.3} ms",
-        crowd_solves.len(), mpc_solve_ms_random_goals.p50, mpc_solve_ms_random_goals.p99, mpc_solve_ms_random_goals.max
+        crowd.per_robot.len(), mpc_solve_ms_random_goals.p50, mpc_solve_ms_random_goals.p99, mpc_solve_ms_random_goals.max
     );
     println!(
         "centralized step, 6 robots: p50 {:.3} / p99 {:.3} / max {:.3} ms",
@@ -303,8 +377,8 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
         mpc_reference.max_violation
     );
     let cvm = PlannerChoice::parse("cvm").expect("known planner");
-    let (cvm_steps, _, cvm_failures) = planner_timings(&cvm, &swaps);
-    let decentralized_step_ms = Percentiles::of(&cvm_steps);
+    let cvm_timings = planner_timings(&cvm, &swaps);
+    let decentralized_step_ms = Percentiles::of(&cvm_timings.per_robot);
     println!(
         "decentralized CVM robot step (prediction + NMPC), 6 robots: p50 {:.3} / p99 {:.3} / max {:.3} ms",
         decentralized_step_ms.p50, decentralized_step_ms.p99, decentralized_step_ms.max
@@ -318,7 +392,8 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
         mpc_solve_ms_random_goals,
         centralized_step_ms,
         decentralized_step_ms,
-        solver_failures: swap_failures + crowd_failures + cvm_failures,
+        decentralized_rnn_step_ms,
+        solver_failures: centralized.failures + crowd.failures + cvm_timings.failures,
         mpc_reference,
         simulation,
     };

@@ -306,7 +306,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     let swaps: Vec<_> = (0..instances.min(10))
         .map(|k| Generator::AsymmetricSwap.generate(k, a.seed))
         .collect();
-    let (_, steps, _) = crate::bench::planner_timings(&PlannerChoice::CENTRALIZED, &swaps);
+    let steps = crate::bench::planner_timings(&PlannerChoice::CENTRALIZED, &swaps).per_step;
     let _ = writeln!(
         timing,
         "| centralized | whole step of 6 robots (single thread) | {} | 43.9 ms |",
