@@ -164,6 +164,9 @@ pub(crate) struct TrainArgs {
     /// L2 factor λ on the weight matrices (the paper states 0.01; the original code applied none).
     #[arg(long, default_value_t = 0.0)]
     pub(crate) l2: f64,
+    /// Adam learning rate (e.g. 1e-4 for a second, fine-tuning stage with `--init-from`).
+    #[arg(long, default_value_t = 1e-3)]
+    pub(crate) lr: f64,
     /// Epoch cap.
     #[arg(long, default_value_t = 50)]
     pub(crate) epochs: usize,
@@ -212,6 +215,7 @@ pub(crate) fn train(a: TrainArgs) -> Result<()> {
         patience: a.patience,
         batch: a.batch,
         l2: a.l2,
+        learning_rate: a.lr,
         windows_per_epoch: a.windows_per_epoch,
         valid_windows: a.valid_windows,
         seed: a.seed,

@@ -365,6 +365,22 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     )?;
     let batches = opts.windows_per_epoch.div_ceil(opts.batch).max(1);
     let hash = data_hash(&opts.data)?;
+    if opts.init_from.is_some() && state.epoch == 0 {
+        // Fine-tuning starts from the initial weights' own validation loss (epoch 0), so that
+        // the written model is never worse than the one it started from.
+        state.best_valid = validation_loss(&net, &valid_logs, &valid_items, &cfg, opts.batch)?;
+        eprintln!("initial weights: validation loss {:.5}", state.best_valid);
+        cfg.training = training_record(
+            opts,
+            &state,
+            &named,
+            valid_items.len(),
+            train_windows.len(),
+            &hash,
+        )?;
+        save_atomic(&varmap, &opts.out.join("model.safetensors"))?;
+        write_json_atomic(&cfg, &opts.out.join("config.json"))?;
+    }
     while state.epoch < opts.max_epochs && state.bad_epochs < opts.patience {
         let epoch = state.epoch;
         let mut r = rng::stream(opts.seed, "epoch", epoch as u64);

@@ -229,6 +229,25 @@ fn short_training_lowers_the_validation_loss() {
     let resumed = train(&opts).unwrap();
     assert_eq!(resumed.state.epoch, 5);
     assert_eq!(resumed.state.history.len(), 5);
+    // Fine-tuning starts from the initial weights' validation loss: with a vanishing learning
+    // rate no epoch beats it, and the written model is the one it started from.
+    let initial = std::fs::read(dir.path().join("model/model.safetensors")).unwrap();
+    let mut fine = opts.clone();
+    fine.out = dir.path().join("fine");
+    fine.resume = false;
+    fine.max_epochs = 1;
+    fine.learning_rate = 1e-12;
+    fine.init_from = Some(dir.path().join("model/model.safetensors"));
+    let tuned = train(&fine).unwrap();
+    assert_eq!(tuned.state.best_epoch, 0);
+    assert!((tuned.state.best_valid - resumed.state.best_valid).abs() < 1e-6);
+    let tuned_net = Network::load_dir(&fine.out).unwrap();
+    let initial_net = Network::from_bytes(&initial, "initial", tuned_net.config.clone()).unwrap();
+    let mut ws = swarmcast_lstm::Workspace::default();
+    let q = vec![0.1f32; 20 * 3];
+    let a = tuned_net.forward(&mut ws, 1, &q, 0, &[], 0, &[]).to_vec();
+    let b = initial_net.forward(&mut ws, 1, &q, 0, &[], 0, &[]).to_vec();
+    assert_eq!(a, b);
 }
 
 #[test]
