@@ -433,6 +433,7 @@ fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
             model: kind.to_string(),
             out: dir.clone(),
             l2: 0.0,
+            lr: 1e-3,
             epochs: 50,
             patience: 4,
             batch: 512,
