@@ -6,7 +6,7 @@ use std::sync::Arc;
 use swarmcast_lstm::LstmPredictor;
 
 use swarmcast_core::model::Bebop;
-use swarmcast_core::scenario::{Generator, Scenario, ScenarioError};
+use swarmcast_core::scenario::{Generator, PlantSpec, Scenario, ScenarioError};
 use swarmcast_core::sim::{Decentralized, RobotPlanner, TeamPlanner};
 use swarmcast_mpc::MpcConfig;
 use swarmcast_planners::{
@@ -23,9 +23,15 @@ impl std::fmt::Display for UsageError {
     }
 }
 
-/// Where scenarios come from: a built-in family or one file.
+/// Where scenarios come from: a built-in family or one file, optionally with another plant.
 #[derive(Clone, Debug)]
-pub enum ScenarioSource {
+pub struct ScenarioSource {
+    origin: Origin,
+    plant: Option<PlantSpec>,
+}
+
+#[derive(Clone, Debug)]
+enum Origin {
     /// A generator; `instance k` of `seed` is reproducible.
     Builtin(Generator),
     /// A TOML file (the same scenario for every instance).
@@ -40,36 +46,57 @@ impl ScenarioSource {
         robots: Option<usize>,
         obstacles: Option<usize>,
     ) -> Result<Self, ScenarioError> {
-        if arg.ends_with(".toml") || Path::new(arg).is_file() {
-            return Ok(Self::File(Scenario::from_toml_file(Path::new(arg))?));
-        }
-        let generator = match Generator::from_name(arg)? {
-            Generator::RandomGoals {
-                robots: r,
-                obstacles: o,
-            } => Generator::RandomGoals {
-                robots: robots.unwrap_or(r),
-                obstacles: obstacles.unwrap_or(o),
-            },
-            other => other,
+        let origin = if arg.ends_with(".toml") || Path::new(arg).is_file() {
+            Origin::File(Scenario::from_toml_file(Path::new(arg))?)
+        } else {
+            Origin::Builtin(match Generator::from_name(arg)? {
+                Generator::RandomGoals {
+                    robots: r,
+                    obstacles: o,
+                } => Generator::RandomGoals {
+                    robots: robots.unwrap_or(r),
+                    obstacles: obstacles.unwrap_or(o),
+                },
+                other => other,
+            })
         };
-        Ok(Self::Builtin(generator))
+        Ok(Self {
+            origin,
+            plant: None,
+        })
     }
 
-    /// Label for tables.
+    /// Every instance with this plant instead of the scenario's own (`None` keeps it).
+    pub fn with_plant(mut self, plant: Option<PlantSpec>) -> Self {
+        self.plant = plant;
+        self
+    }
+
+    /// Label for tables (a plant override is named: `symmetric-swap (noise 0.05 m/s, delay 2)`).
     pub fn label(&self) -> String {
-        match self {
-            Self::Builtin(g) => g.name().to_string(),
-            Self::File(s) => s.name.clone(),
+        let base = match &self.origin {
+            Origin::Builtin(g) => g.name().to_string(),
+            Origin::File(s) => s.name.clone(),
+        };
+        match self.plant {
+            Some(p) if !p.is_ideal() => format!(
+                "{base} (noise {} m/s, delay {})",
+                p.velocity_noise_std_mps, p.command_delay_steps
+            ),
+            _ => base,
         }
     }
 
     /// Instance `k` under `seed`.
     pub fn instance(&self, k: u64, seed: u64) -> Scenario {
-        match self {
-            Self::Builtin(g) => g.generate(k, seed),
-            Self::File(s) => s.clone(),
+        let mut scenario = match &self.origin {
+            Origin::Builtin(g) => g.generate(k, seed),
+            Origin::File(s) => s.clone(),
+        };
+        if let Some(plant) = self.plant {
+            scenario.plant = plant;
         }
+        scenario
     }
 }
 

@@ -131,6 +131,44 @@ fn bad_scenario_file_exits_2_naming_file_and_field() {
     );
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--planner"));
+
+    // A bad plant, on the command line or in the file, is refused and named.
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "symmetric-swap",
+            "--planner",
+            "go-to-goal",
+            "--velocity-noise",
+            "-0.1",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--velocity-noise"));
+    let windy = format!("{PAIR}\n[plant]\nvelocity_noise_std_mps = -1.0\n");
+    std::fs::write(dir.path().join("windy.toml"), windy).unwrap();
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "windy.toml",
+            "--planner",
+            "go-to-goal",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("windy.toml") && err.contains("plant.velocity_noise_std_mps"),
+        "{err}"
+    );
 }
 
 #[test]

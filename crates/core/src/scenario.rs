@@ -18,6 +18,10 @@
 //! start_m = [-2.0, 0.0, 1.2]
 //! goal_m = [2.0, 0.0, 1.2]
 //!
+//! [plant]                  # optional: how the simulated robots differ from the planners' model
+//! velocity_noise_std_mps = 0.0   # random velocity change per axis and step (wind, tracking error)
+//! command_delay_steps = 0        # steps between a command and its effect (latency)
+//!
 //! [[obstacles]]
 //! position_m = [0.0, 3.0, 0.9]
 //! velocity_mps = [0.0, -1.0, 0.0]
@@ -35,6 +39,29 @@ use crate::world::{
     distance, obstacle_omega_distance, ObstacleMotion, Vec3, WorldBox,
     DEFAULT_OBSTACLE_SEMI_AXES_M, DEFAULT_ROBOT_RADIUS_M,
 };
+
+/// How the simulated robots differ from the model the planners use. The default is no difference
+/// at all: the plant is the NMPC's own Bebop 2 model, commands act at once and nothing disturbs
+/// the robots. A real team (and the paper's Gazebo simulation) has both latency and disturbances.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// Standard deviation (m/s) of a random velocity change added to every robot, on every axis,
+    /// at every step (wind gusts, tracking error). 0 = none.
+    #[serde(default)]
+    pub velocity_noise_std_mps: f64,
+    /// Steps between a planner's command and the robot applying it (communication and actuation
+    /// latency); the robot keeps hovering commands (zero attitude) until the first one arrives.
+    #[serde(default)]
+    pub command_delay_steps: usize,
+}
+
+impl PlantSpec {
+    /// True when the plant is exactly the planners' model.
+    pub fn is_ideal(&self) -> bool {
+        self.velocity_noise_std_mps == 0.0 && self.command_delay_steps == 0
+    }
+}
 
 /// What happens when a robot reaches its goal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -120,6 +147,9 @@ pub struct Scenario {
     /// Obstacles.
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
+    /// Differences between the simulated robots and the planners' model (none by default).
+    #[serde(default)]
+    pub plant: PlantSpec,
 }
 
 /// Why a scenario could not be used.
@@ -239,6 +269,22 @@ impl Scenario {
         }
         if self.robots.is_empty() {
             return Err(bad("robots".into(), "at least one robot is needed".into()));
+        }
+        let noise = self.plant.velocity_noise_std_mps;
+        if !(noise.is_finite() && noise >= 0.0) {
+            return Err(bad(
+                "plant.velocity_noise_std_mps".into(),
+                format!("must be a finite number ≥ 0, got {noise}"),
+            ));
+        }
+        if self.plant.command_delay_steps > 100 {
+            return Err(bad(
+                "plant.command_delay_steps".into(),
+                format!(
+                    "{} steps is more than the 100 this simulator supports",
+                    self.plant.command_delay_steps
+                ),
+            ));
         }
         let r = self.robot_radius_m;
         for (kind, pick) in [("start_m", 0usize), ("goal_m", 1)] {
@@ -407,6 +453,7 @@ impl Generator {
             world: WorldBox::default(),
             robots: Vec::new(),
             obstacles: Vec::new(),
+            plant: PlantSpec::default(),
         };
         let scenario = match *self {
             Self::SymmetricSwap => Scenario {

@@ -9,8 +9,10 @@
 //! 3. **apply controls** — each command is clamped to the input box; a non-finite command is
 //!    replaced by zero input (level attitude, zero climb: the robot brakes through drag) and counted
 //!    as a solver failure;
-//! 4. **integrate** — robots advance by one model step Δt, obstacles by Δt (with their velocity
-//!    noise and respawn);
+//! 4. **integrate** — robots advance by one model step Δt under the controls that reach them now
+//!    (with a [`PlantSpec`](crate::scenario::PlantSpec) latency, those of an earlier step) and take
+//!    its velocity disturbance, if any; obstacles advance by Δt (with their velocity noise and
+//!    respawn);
 //! 5. **check collisions** — robot–robot (‖p_i − p_j‖ < 2r) and robot–obstacle (‖p − p_o‖_Ω < 1)
 //!    at time t + Δt;
 //! 6. **record** — the new frame and this step's commands go into the [`EpisodeLog`]; goals reached
@@ -55,6 +57,7 @@
 use std::time::Instant;
 
 use rand::Rng;
+use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
 use crate::model::{hover_state, Bebop, Control, State};
@@ -316,6 +319,11 @@ pub struct Simulation {
     obstacles: Vec<ObstacleState>,
     commands: Vec<RobotCommand>,
     rng: ChaCha8Rng,
+    /// Plant disturbances draw from their own stream, so that an ideal plant leaves every other
+    /// random draw of the episode as it was.
+    plant_rng: ChaCha8Rng,
+    /// Controls on their way to the robots (`plant.command_delay_steps` steps of latency).
+    in_flight: std::collections::VecDeque<Vec<Control>>,
     step: usize,
     log: EpisodeLog,
     reached_current_goal: Vec<bool>,
@@ -345,6 +353,10 @@ impl Simulation {
             obstacles,
             commands: vec![RobotCommand::default(); n],
             rng: rng::stream(seed, "episode", 0),
+            plant_rng: rng::stream(seed, "plant", 0),
+            in_flight: (0..scenario.plant.command_delay_steps)
+                .map(|_| vec![Control::zeros(); n])
+                .collect(),
             step: 0,
             log: EpisodeLog {
                 scenario: scenario.name.clone(),
@@ -429,9 +441,21 @@ impl Simulation {
                 command.solver_failed = true;
             }
         }
-        // 4. integrate
-        for (state, command) in self.states.iter_mut().zip(&self.commands) {
-            *state = self.model.step(state, &command.control);
+        // 4. integrate (the controls that reach the robots now, disturbed as the plant says)
+        self.in_flight
+            .push_back(self.commands.iter().map(|c| c.control).collect());
+        let applied = self.in_flight.pop_front().expect("just pushed");
+        for (state, control) in self.states.iter_mut().zip(&applied) {
+            *state = self.model.step(state, control);
+        }
+        let noise = self.scenario.plant.velocity_noise_std_mps;
+        if noise > 0.0 {
+            let normal = Normal::new(0.0, noise).expect("validated finite std");
+            for state in &mut self.states {
+                for axis in 3..6 {
+                    state[axis] += normal.sample(&mut self.plant_rng);
+                }
+            }
         }
         let positions: Vec<Vec3> = self.states.iter().map(|s| [s[0], s[1], s[2]]).collect();
         for obstacle in &mut self.obstacles {
@@ -586,4 +610,83 @@ where
             log
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{PlantSpec, RobotSpec};
+
+    /// Pitches forward (+x) at every step.
+    struct Forward;
+
+    impl TeamPlanner for Forward {
+        fn name(&self) -> String {
+            "forward".into()
+        }
+        fn communicates(&self) -> bool {
+            false
+        }
+        fn plan_team(&mut self, _view: &TeamView<'_>, out: &mut [RobotCommand]) {
+            for command in out {
+                command.control = Control::new(0.0, 0.2, 0.0);
+            }
+        }
+    }
+
+    fn run(plant: PlantSpec, seed: u64) -> Vec<Vec3> {
+        let scenario = Scenario {
+            name: "plant".into(),
+            dt_s: 0.05,
+            time_limit_s: 1.0,
+            robot_radius_m: 0.4,
+            goal_tolerance_m: 0.1,
+            goal_mode: GoalMode::Fixed,
+            world: crate::world::WorldBox::default(),
+            robots: vec![RobotSpec {
+                start_m: [-3.0, 0.0, 1.5],
+                goal_m: [3.0, 0.0, 1.5],
+            }],
+            obstacles: Vec::new(),
+            plant,
+        };
+        scenario.validate("test").unwrap();
+        let log = Simulation::new(&scenario, seed).run(&mut Forward);
+        log.frames
+            .iter()
+            .map(|f| [f.states[0][0], f.states[0][1], f.states[0][2]])
+            .collect()
+    }
+
+    #[test]
+    fn command_delay_shifts_the_motion_by_whole_steps() {
+        let ideal = run(PlantSpec::default(), 0);
+        let delayed = run(
+            PlantSpec {
+                command_delay_steps: 3,
+                ..PlantSpec::default()
+            },
+            0,
+        );
+        // Hovering until the first command arrives, then the ideal motion three steps late.
+        assert!(delayed[..4].iter().all(|p| *p == ideal[0]));
+        for k in 4..ideal.len() {
+            assert_eq!(delayed[k], ideal[k - 3]);
+        }
+        assert!(ideal[4][0] > ideal[0][0]);
+    }
+
+    #[test]
+    fn velocity_noise_disturbs_reproducibly() {
+        let ideal = run(PlantSpec::default(), 0);
+        let windy = PlantSpec {
+            velocity_noise_std_mps: 0.05,
+            ..PlantSpec::default()
+        };
+        let (a, b, c) = (run(windy, 0), run(windy, 0), run(windy, 1));
+        assert_eq!(a, b, "same seed, same disturbance");
+        assert_ne!(a, c, "another seed, another disturbance");
+        let drift = distance(a.last().unwrap(), ideal.last().unwrap());
+        assert!(drift > 1e-3 && drift < 0.5, "drift {drift} m");
+    }
 }
