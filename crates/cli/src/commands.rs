@@ -7,12 +7,12 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use swarmcast_core::metrics::{EpisodeMetrics, Summary};
-use swarmcast_core::scenario::{PlantSpec, ScenarioError, BUILTIN_SCENARIOS};
+use swarmcast_core::scenario::{ScenarioError, BUILTIN_SCENARIOS};
 use swarmcast_core::sim::{EpisodeLog, Simulation};
 use swarmcast_io::{json::write_json, npz::write_episode_npz, plot};
 
 use crate::report::{episode_table, summary_markdown};
-use crate::select::{PlannerChoice, ScenarioSource, UsageError, PLANNERS};
+use crate::select::{PlannerChoice, PlantArgs, ScenarioSource, UsageError, PLANNERS};
 
 /// Communication-free multi-robot motion planning for quadrotors among moving obstacles.
 #[derive(Parser, Debug)]
@@ -55,40 +55,8 @@ struct ScenarioArgs {
     /// Obstacles for `random-goals` (default 10).
     #[arg(long)]
     obstacles: Option<usize>,
-    /// Plant disturbance: std (m/s) of a random velocity change per axis and step, replacing the
-    /// scenario's `plant.velocity_noise_std_mps` (default: the scenario's, 0 for built-ins).
-    #[arg(long, allow_negative_numbers = true)]
-    velocity_noise: Option<f64>,
-    /// Plant latency: steps between a command and its effect, replacing the scenario's
-    /// `plant.command_delay_steps`.
-    #[arg(long)]
-    command_delay: Option<usize>,
-}
-
-impl ScenarioArgs {
-    /// The plant override of `--velocity-noise` / `--command-delay` (`None` when neither is given).
-    fn plant(&self) -> Result<Option<PlantSpec>, UsageError> {
-        if self.velocity_noise.is_none() && self.command_delay.is_none() {
-            return Ok(None);
-        }
-        let plant = PlantSpec {
-            velocity_noise_std_mps: self.velocity_noise.unwrap_or(0.0),
-            command_delay_steps: self.command_delay.unwrap_or(0),
-        };
-        if !(plant.velocity_noise_std_mps.is_finite() && plant.velocity_noise_std_mps >= 0.0) {
-            return Err(UsageError(format!(
-                "--velocity-noise: must be a finite number ≥ 0, got {}",
-                plant.velocity_noise_std_mps
-            )));
-        }
-        if plant.command_delay_steps > 100 {
-            return Err(UsageError(format!(
-                "--command-delay: {} steps is more than the 100 the simulator supports",
-                plant.command_delay_steps
-            )));
-        }
-        Ok(Some(plant))
-    }
+    #[command(flatten)]
+    plant: PlantArgs,
 }
 
 #[derive(Args, Debug)]
@@ -409,7 +377,7 @@ pub(crate) fn write_episode_outputs(
 
 fn run(a: RunArgs) -> Result<()> {
     let source = ScenarioSource::resolve(&a.scenario, a.counts.robots, a.counts.obstacles)?
-        .with_plant(a.counts.plant()?);
+        .with_plant(a.counts.plant.plant()?);
     let planner =
         PlannerChoice::parse_with_model(&a.planner, a.mix.as_deref(), a.model.as_deref())?;
     let scenario = source.instance(a.instance, a.seed);
@@ -454,7 +422,7 @@ fn demo(a: DemoArgs) -> Result<()> {
 }
 
 fn evaluate(a: EvaluateArgs) -> Result<()> {
-    let plant = a.counts.plant()?;
+    let plant = a.counts.plant.plant()?;
     let sources = a
         .scenario
         .iter()

@@ -58,6 +58,9 @@ pub struct GenerateArgs {
     /// Output .npz.
     #[arg(long)]
     pub(crate) out: PathBuf,
+    /// Demonstrations flown with a non-ideal plant (default: the ideal one).
+    #[command(flatten)]
+    pub(crate) plant: crate::select::PlantArgs,
 }
 
 #[derive(Args, Debug)]
@@ -184,6 +187,7 @@ pub fn generate(a: GenerateArgs) -> Result<()> {
         .progress_chars("=> "),
     );
     bar.set_prefix("generate");
+    let plant = a.plant.plant()?;
     let parts: Vec<DemoLog> = mine
         .par_iter()
         .map(|&k| {
@@ -191,6 +195,9 @@ pub fn generate(a: GenerateArgs) -> Result<()> {
                 Generator::RandomGoals { robots, obstacles }.generate(k as u64, seed);
             let seg_steps = a.segment_steps.min(steps - k * a.segment_steps);
             scenario.time_limit_s = seg_steps as f64 * scenario.dt_s;
+            if let Some(plant) = plant {
+                scenario.plant = plant;
+            }
             // Iteration caps only, no wall-clock cap: the data must not depend on machine load.
             let cfg = swarmcast_mpc::MpcConfig {
                 max_duration: Duration::from_secs(1),

@@ -398,6 +398,7 @@ fn prediction_sets(dir: &Path, quick: bool, retrain: bool, seed: u64) -> Result<
                 seed,
                 shard: None,
                 out: path.clone(),
+                plant: Default::default(),
             })?;
         }
         sets.push(path);
@@ -420,6 +421,7 @@ fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
                 seed,
                 shard: None,
                 out: path,
+                plant: Default::default(),
             })?;
         }
     }

@@ -23,6 +23,45 @@ impl std::fmt::Display for UsageError {
     }
 }
 
+/// `--velocity-noise` / `--command-delay`: a plant that differs from the planners' model.
+#[derive(clap::Args, Debug, Clone, Copy, Default)]
+pub struct PlantArgs {
+    /// Plant disturbance: std (m/s) of a random velocity change per axis and step, replacing the
+    /// scenario's `plant.velocity_noise_std_mps` (default: the scenario's, 0 for built-ins).
+    #[arg(long, allow_negative_numbers = true)]
+    pub velocity_noise: Option<f64>,
+    /// Plant latency: steps between a command and its effect, replacing the scenario's
+    /// `plant.command_delay_steps`.
+    #[arg(long)]
+    pub command_delay: Option<usize>,
+}
+
+impl PlantArgs {
+    /// The plant override (`None` when neither flag is given).
+    pub fn plant(&self) -> Result<Option<PlantSpec>, UsageError> {
+        if self.velocity_noise.is_none() && self.command_delay.is_none() {
+            return Ok(None);
+        }
+        let plant = PlantSpec {
+            velocity_noise_std_mps: self.velocity_noise.unwrap_or(0.0),
+            command_delay_steps: self.command_delay.unwrap_or(0),
+        };
+        if !(plant.velocity_noise_std_mps.is_finite() && plant.velocity_noise_std_mps >= 0.0) {
+            return Err(UsageError(format!(
+                "--velocity-noise: must be a finite number ≥ 0, got {}",
+                plant.velocity_noise_std_mps
+            )));
+        }
+        if plant.command_delay_steps > 100 {
+            return Err(UsageError(format!(
+                "--command-delay: {} steps is more than the 100 the simulator supports",
+                plant.command_delay_steps
+            )));
+        }
+        Ok(Some(plant))
+    }
+}
+
 /// Where scenarios come from: a built-in family or one file, optionally with another plant.
 #[derive(Clone, Debug)]
 pub struct ScenarioSource {
