@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Args;
 use swarmcast_core::metrics::{EpisodeMetrics, Percentiles, Summary};
-use swarmcast_core::scenario::Generator;
+use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_core::sim::Simulation;
 
 use crate::commands::{episode_seed, run_evaluation, write_episode_outputs};
@@ -33,6 +33,10 @@ pub struct ReproduceArgs {
     /// Query-only model folder (default models/query-only).
     #[arg(long)]
     query_model: Option<PathBuf>,
+    /// Interaction model trained on demonstrations flown with the non-ideal plant (default
+    /// models/interaction-d4); its rows are left out when the folder does not exist.
+    #[arg(long)]
+    plant_model: Option<PathBuf>,
     /// Instances per table cell (default 50, or 4 with --quick).
     #[arg(long)]
     instances: Option<u64>,
@@ -140,6 +144,54 @@ fn table_one(rows: &[Summary]) -> String {
             r.speed_mps
                 .map_or("—".into(), |v| format!("{:.2} ± {:.2}", v.mean, v.std)),
             r.min_separation_m
+        );
+    }
+    t
+}
+
+/// The paper's collision instances of CVM and RNN per scenario (Table I).
+const PAPER_COLLISIONS: [(&str, u32, u32); 4] = [
+    ("symmetric-swap", 4, 0),
+    ("asymmetric-swap", 15, 3),
+    ("pairwise-swap", 3, 0),
+    ("random-moving", 0, 0),
+];
+
+fn plant_table(rows: &[Summary], matched: &[Summary]) -> String {
+    let mut t = String::from("| scenario | paper CVM | ours CVM | paper RNN | ours RNN (ideal-plant model) | ours RNN (plant-matched) | ours centralized | durations cen. / CVM / RNN / RNN matched (s) |\n|---|---|---|---|---|---|---|---|\n");
+    for (scenario, paper_cvm, paper_rnn) in PAPER_COLLISIONS {
+        let find = |rows: &[Summary], p: &str| {
+            rows.iter()
+                .find(|r| r.scenario.starts_with(scenario) && r.planner == p)
+                .cloned()
+        };
+        let cell = |r: &Option<Summary>| {
+            r.as_ref().map_or("—".into(), |r| {
+                format!("{} / {}", r.collision_instances, r.instances)
+            })
+        };
+        let dur = |r: &Option<Summary>| {
+            r.as_ref()
+                .and_then(|r| r.duration_s)
+                .map_or("—".into(), |d| format!("{:.2}", d.mean))
+        };
+        let (cen, cvm, rnn, m) = (
+            find(rows, "centralized"),
+            find(rows, "cvm"),
+            find(rows, "rnn"),
+            find(matched, "rnn"),
+        );
+        let _ = writeln!(
+            t,
+            "| {scenario} | {paper_cvm} | {} | {paper_rnn} | {} | {} | {} | {} / {} / {} / {} |",
+            cell(&cvm),
+            cell(&rnn),
+            cell(&m),
+            cell(&cen),
+            dur(&cen),
+            dur(&cvm),
+            dur(&rnn),
+            dur(&m)
         );
     }
     t
@@ -270,6 +322,48 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     let _ = writeln!(
         report,
         "\n## Table II — symmetric swap, RNN-MPC team with 0–4 BVC robots\n\n{t2}"
+    );
+
+    // Table I with a non-ideal plant: 200 ms latency and velocity disturbances.
+    let plant = PlantSpec {
+        velocity_noise_std_mps: 0.05,
+        command_delay_steps: 4,
+    };
+    eprintln!("Table I with a non-ideal plant: 4 scenarios × 3–4 planners × {instances} instances");
+    let plant_scenarios: Vec<ScenarioSource> = scenarios
+        .iter()
+        .cloned()
+        .map(|s| s.with_plant(Some(plant)))
+        .collect();
+    let (plant_rows, _) = run_evaluation(
+        &plant_scenarios,
+        &[
+            PlannerChoice::CENTRALIZED,
+            PlannerChoice::parse("cvm")?,
+            rnn.clone(),
+        ],
+        instances,
+        a.seed,
+    )?;
+    let plant_dir = a
+        .plant_model
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("models/interaction-d4"));
+    let matched_rows = if plant_dir.join("model.safetensors").exists() {
+        let matched = PlannerChoice::parse_with_model("rnn", None, Some(&plant_dir))?;
+        run_evaluation(&plant_scenarios, &[matched], instances, a.seed)?.0
+    } else {
+        Vec::new()
+    };
+    swarmcast_io::json::write_json(
+        &a.out.join("table1_plant.json"),
+        &serde_json::json!({ "ideal_plant_model": &plant_rows, "plant_matched_model": &matched_rows }),
+    )?;
+    let _ = writeln!(
+        report,
+        "\n## Table I with a non-ideal plant\n\nEvery robot's commands act 4 steps (200 ms) late and its velocity takes a random change of 0.05 m/s (std per axis and step); the planners still plan with the ideal model. \"RNN (plant-matched)\" is `{}`, trained on demonstrations flown with this plant.\n\n{}",
+        plant_dir.display(),
+        plant_table(&plant_rows, &matched_rows)
     );
 
     // Computation time.
