@@ -349,15 +349,29 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         .plant_model
         .clone()
         .unwrap_or_else(|| PathBuf::from("models/interaction-d4"));
-    let matched_rows = if plant_dir.join("model.safetensors").exists() {
+    let (matched_rows, matched_mixes) = if plant_dir.join("model.safetensors").exists() {
         let matched = PlannerChoice::parse_with_model("rnn", None, Some(&plant_dir))?;
-        run_evaluation(&plant_scenarios, &[matched], instances, a.seed)?.0
+        let rows = run_evaluation(&plant_scenarios, &[matched.clone()], instances, a.seed)?.0;
+        // Table II with the same plant: the plant-matched team with 1–4 BVC robots.
+        let mixes: Vec<PlannerChoice> = (1..=4)
+            .map(|k| {
+                let mut c = matched.clone();
+                c.mix = Some((crate::select::PlannerKind::Bvc, k));
+                c
+            })
+            .collect();
+        let mixed = run_evaluation(&plant_scenarios[..1], &mixes, instances, a.seed)?.0;
+        (rows, mixed)
     } else {
-        Vec::new()
+        (Vec::new(), Vec::new())
     };
     swarmcast_io::json::write_json(
         &a.out.join("table1_plant.json"),
-        &serde_json::json!({ "ideal_plant_model": &plant_rows, "plant_matched_model": &matched_rows }),
+        &serde_json::json!({
+            "ideal_plant_model": &plant_rows,
+            "plant_matched_model": &matched_rows,
+            "plant_matched_with_bvc": &matched_mixes,
+        }),
     )?;
     let _ = writeln!(
         report,
@@ -365,6 +379,27 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         plant_dir.display(),
         plant_table(&plant_rows, &matched_rows)
     );
+    if let Some(zero) = matched_rows.first() {
+        let mut t = String::from("| BVC robots | paper coll. inst. | ours coll. inst. | ours time-outs | paper avg duration (s) | ours avg duration (s) |\n|---|---|---|---|---|---|\n");
+        for (k, row) in std::iter::once(zero).chain(&matched_mixes).enumerate() {
+            let paper = PAPER_TABLE_II[k];
+            let _ = writeln!(
+                t,
+                "| {k} | {} | {} / {} | {} | {:.2} | {} |",
+                paper.1,
+                row.collision_instances,
+                row.instances,
+                row.timeouts,
+                paper.2,
+                row.duration_s
+                    .map_or("—".into(), |d| format!("{:.2}", d.mean))
+            );
+        }
+        let _ = writeln!(
+            report,
+            "\nTable II with the same plant (symmetric swap, the plant-matched RNN team with 0–4 BVC robots):\n\n{t}"
+        );
+    }
 
     // Computation time.
     let mut timing = String::from("| planner | what | p50 (ms) | p99 (ms) | max (ms) | paper (mean) |\n|---|---|---|---|---|---|\n");
