@@ -36,9 +36,8 @@ pub type PortableArith = Fused;
 #[cfg(not(any(target_arch = "aarch64", target_feature = "fma")))]
 pub type PortableArith = Separate;
 
-/// e^x for |x| ≤ 87 (no clamping): x = n·ln 2 + r with |r| ≤ ln 2 / 2, e^r by a degree-6
-/// polynomial in Estrin's form (relative error < 2e-7; a shorter dependency chain than
-/// Horner's), 2^n by building the exponent bits.
+/// e^x for |x| ≤ 87 (no clamping): x = n·ln 2 + r with |r| ≤ ln 2 / 2, e^r by a degree-5
+/// polynomial (relative error < 3e-7 in f32), 2^n by building the exponent bits.
 #[inline(always)]
 pub fn exp_in_range<A: Arith>(x: f32) -> f32 {
     // Round to nearest by adding 1.5·2²³: n then sits in the low mantissa bits of `shifted`, so
@@ -48,11 +47,13 @@ pub fn exp_in_range<A: Arith>(x: f32) -> f32 {
     let n = shifted - SHIFT;
     // ln 2 split in two for an exact reduction.
     let r = A::madd(n, -1.428_606_8e-6, A::madd(n, -0.693_145_75, x));
-    let r2 = r * r;
-    let p01 = 1.0 + r;
-    let p23 = A::madd(r, 0.166_666_67, 0.5);
-    let p45 = A::madd(r, 0.008_333_7, 0.041_666_52);
-    let p = A::madd(r2, A::madd(r2, A::madd(r2, 0.001_389_6, p45), p23), p01);
+    // Degree-5 near-minimax polynomial (Chebyshev fit on |r| ≤ ln 2 / 2, relative error ≈ 1e-7),
+    // by Horner's rule: 5 multiply-adds.
+    let p = A::madd(r, 0.008_375_13, 0.041_917_53);
+    let p = A::madd(r, p, 0.166_664_15);
+    let p = A::madd(r, p, 0.499_988_69);
+    let p = A::madd(r, p, 1.000_000_04);
+    let p = A::madd(r, p, 1.000_000_08);
     // 2^n: the biased exponent n + 127 (1 ..= 254 for |x| ≤ 87) in the exponent field.
     let bits = shifted
         .to_bits()

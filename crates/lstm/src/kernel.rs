@@ -115,11 +115,26 @@ impl PackedAffine {
         init: Init<'_>,
         epilogue: &mut E,
     ) {
+        self.rows_leading(self.k, rows, a, lda, init, epilogue);
+    }
+
+    /// [`Self::rows`] for inputs whose entries after the first `used` are all zero (an LSTM's
+    /// first step, whose previous hidden state is zero): only the first `used` rows of W are
+    /// multiplied. `used = 0` gives `init` through the epilogue.
+    pub fn rows_leading<E: Epilogue>(
+        &self,
+        used: usize,
+        rows: usize,
+        a: &[f32],
+        lda: usize,
+        init: Init<'_>,
+        epilogue: &mut E,
+    ) {
         if rows == 0 {
             return;
         }
         // These bounds make every raw read of the kernels below in range.
-        assert!(lda >= self.k && a.len() >= (rows - 1) * lda + self.k);
+        assert!(used <= self.k && lda >= used && a.len() >= (rows - 1) * lda + used);
         if let Init::Rows { values, stride } = init {
             assert!(
                 stride >= self.columns() && values.len() >= (rows - 1) * stride + self.columns()
@@ -128,8 +143,8 @@ impl PackedAffine {
         match simd() {
             // SAFETY: the CPU has the features; the asserts above bound every access.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => unsafe { avx2::rows(self, rows, a, lda, init, epilogue) },
-            _ => self.rows_portable(rows, a, lda, init, epilogue),
+            Simd::Avx2 => unsafe { avx2::rows(self, used, rows, a, lda, init, epilogue) },
+            _ => self.rows_portable(used, rows, a, lda, init, epilogue),
         }
     }
 
@@ -138,6 +153,7 @@ impl PackedAffine {
     /// buffer that only grows, then the epilogue per tile.
     pub(crate) fn rows_portable<E: Epilogue>(
         &self,
+        used: usize,
         rows: usize,
         a: &[f32],
         lda: usize,
@@ -161,7 +177,7 @@ impl PackedAffine {
                 unsafe {
                     matrixmultiply::sgemm(
                         rows,
-                        self.k,
+                        used,
                         TILE,
                         1.0,
                         a.as_ptr(),
@@ -236,6 +252,7 @@ mod avx2 {
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn rows<E: Epilogue>(
         pa: &PackedAffine,
+        used: usize,
         rows: usize,
         a: &[f32],
         lda: usize,
@@ -247,13 +264,23 @@ mod avx2 {
             let panel = pa.weights.as_ptr().add(p * pa.k * TILE);
             let mut r0 = 0;
             while r0 + ROW_BLOCK <= rows {
-                let tiles = block::<ROW_BLOCK>(pa, a, lda, init, panel, r0, p);
+                let tiles = block::<ROW_BLOCK>(pa, used, a, lda, init, panel, r0, p);
                 emit(epilogue, r0, p, &tiles);
                 r0 += ROW_BLOCK;
             }
             match rows - r0 {
-                2 => emit(epilogue, r0, p, &block::<2>(pa, a, lda, init, panel, r0, p)),
-                1 => emit(epilogue, r0, p, &block::<1>(pa, a, lda, init, panel, r0, p)),
+                2 => emit(
+                    epilogue,
+                    r0,
+                    p,
+                    &block::<2>(pa, used, a, lda, init, panel, r0, p),
+                ),
+                1 => emit(
+                    epilogue,
+                    r0,
+                    p,
+                    &block::<1>(pa, used, a, lda, init, panel, r0, p),
+                ),
                 _ => {}
             }
         }
@@ -276,8 +303,10 @@ mod avx2 {
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     #[allow(clippy::needless_range_loop)] // i and j name the register tile's rows and columns
+    #[allow(clippy::too_many_arguments)]
     unsafe fn block<const MR: usize>(
         pa: &PackedAffine,
+        used: usize,
         a: &[f32],
         lda: usize,
         init: Init<'_>,
@@ -296,7 +325,7 @@ mod avx2 {
         // Broadcasts first, then one weight vector at a time: 12 accumulators + 3 broadcasts + 1
         // weight vector fill the 16 ymm registers exactly (preloading all four weight vectors
         // would spill).
-        for kk in 0..pa.k {
+        for kk in 0..used {
             let w = panel.add(kk * TILE);
             let x: [__m256; MR] = std::array::from_fn(|i| _mm256_broadcast_ss(&*rows[i].add(kk)));
             for j in 0..4 {
@@ -369,10 +398,28 @@ mod tests {
                     out: &mut plain,
                     stride: n,
                 };
-                pa.rows_portable(rows, &a, lda, init, &mut store);
+                pa.rows_portable(k, rows, &a, lda, init, &mut store);
                 for i in 0..rows * n {
                     assert!((fast[i] - expected[i]).abs() < 1e-4, "rows {rows}, {i}");
                     assert!((plain[i] - expected[i]).abs() < 1e-4, "rows {rows}, {i}");
+                }
+                // Only the leading inputs: the same as a product over those alone.
+                for used in [0, 5] {
+                    let mut lead = vec![f32::NAN; rows * n];
+                    let mut store = StoreTiles {
+                        out: &mut lead,
+                        stride: n,
+                    };
+                    pa.rows_leading(used, rows, &a, lda, init, &mut store);
+                    for i in 0..rows * n {
+                        let (r, c) = (i / n, i % n);
+                        let base = if use_rows { start[i] } else { b[c] };
+                        let want = base
+                            + (0..used)
+                                .map(|kk| a[r * lda + kk] * w[kk * n + c])
+                                .sum::<f32>();
+                        assert!((lead[i] - want).abs() < 1e-4, "used {used}, rows {rows}");
+                    }
                 }
             }
         }

@@ -252,8 +252,10 @@ impl EncoderLstm {
                     h_offset: input,
                 }
             };
+            // At t = 0 the previous hidden state is zero: only the input rows of W count.
+            let used = if t == 0 { input } else { width };
             self.weights
-                .rows(batch, cur, width, Init::Bias, &mut epilogue);
+                .rows_leading(used, batch, cur, width, Init::Bias, &mut epilogue);
             std::mem::swap(cur, next);
         }
     }
@@ -525,9 +527,11 @@ impl Network {
                 h_stride: hd,
                 h_offset: 0,
             };
+            // The first step's hidden state is zero: the gates are the input product alone.
+            let used = if t == 0 { 0 } else { hd };
             self.decoder
                 .recurrent
-                .rows(queries, h, hd, init, &mut epilogue);
+                .rows_leading(used, queries, h, hd, init, &mut epilogue);
             std::mem::swap(h, h_next);
             self.dense.apply(queries, h, &mut ws.dense, a.dense, true);
             // Row q's step t lands at (q·T_H + t)·3.
