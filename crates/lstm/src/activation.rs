@@ -52,8 +52,8 @@ pub fn exp_in_range<A: Arith>(x: f32) -> f32 {
     let p = A::madd(r, 0.008_375_13, 0.041_917_53);
     let p = A::madd(r, p, 0.166_664_15);
     let p = A::madd(r, p, 0.499_988_69);
-    let p = A::madd(r, p, 1.000_000_04);
-    let p = A::madd(r, p, 1.000_000_08);
+    let p = A::madd(r, p, 1.0);
+    let p = A::madd(r, p, 1.000_000_1);
     // 2^n: the biased exponent n + 127 (1 ..= 254 for |x| ≤ 87) in the exponent field.
     let bits = shifted
         .to_bits()
