@@ -149,6 +149,25 @@ fn table_one(rows: &[Summary]) -> String {
     t
 }
 
+/// Table II beside the paper's: row k is the team with k BVC robots.
+fn table_two(rows: &[&Summary]) -> String {
+    let mut t = String::from("| BVC robots | paper coll. inst. | ours coll. inst. | ours time-outs | paper avg duration (s) | ours avg duration (s) |\n|---|---|---|---|---|---|\n");
+    for (k, (row, paper)) in rows.iter().zip(PAPER_TABLE_II).enumerate() {
+        let _ = writeln!(
+            t,
+            "| {k} | {} | {} / {} | {} | {:.2} | {} |",
+            paper.1,
+            row.collision_instances,
+            row.instances,
+            row.timeouts,
+            paper.2,
+            row.duration_s
+                .map_or("—".into(), |d| format!("{:.2}", d.mean))
+        );
+    }
+    t
+}
+
 /// The paper's collision instances of CVM and RNN per scenario (Table I).
 const PAPER_COLLISIONS: [(&str, u32, u32); 4] = [
     ("symmetric-swap", 4, 0),
@@ -304,21 +323,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         .collect();
     let (table2, _) = run_evaluation(&scenarios[..1], &mixes, instances, a.seed)?;
     swarmcast_io::json::write_json(&a.out.join("table2.json"), &table2)?;
-    let mut t2 = String::from("| BVC robots | paper coll. inst. | ours coll. inst. | ours time-outs | paper avg duration (s) | ours avg duration (s) |\n|---|---|---|---|---|---|\n");
-    for (k, row) in table2.iter().enumerate() {
-        let paper = PAPER_TABLE_II[k];
-        let _ = writeln!(
-            t2,
-            "| {k} | {} | {} / {} | {} | {:.2} | {} |",
-            paper.1,
-            row.collision_instances,
-            row.instances,
-            row.timeouts,
-            paper.2,
-            row.duration_s
-                .map_or("—".into(), |d| format!("{:.2}", d.mean))
-        );
-    }
+    let t2 = table_two(&table2.iter().collect::<Vec<_>>());
     let _ = writeln!(
         report,
         "\n## Table II — symmetric swap, RNN-MPC team with 0–4 BVC robots\n\n{t2}"
@@ -351,7 +356,13 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from("models/interaction-d4"));
     let (matched_rows, matched_mixes) = if plant_dir.join("model.safetensors").exists() {
         let matched = PlannerChoice::parse_with_model("rnn", None, Some(&plant_dir))?;
-        let rows = run_evaluation(&plant_scenarios, &[matched.clone()], instances, a.seed)?.0;
+        let rows = run_evaluation(
+            &plant_scenarios,
+            std::slice::from_ref(&matched),
+            instances,
+            a.seed,
+        )?
+        .0;
         // Table II with the same plant: the plant-matched team with 1–4 BVC robots.
         let mixes: Vec<PlannerChoice> = (1..=4)
             .map(|k| {
@@ -380,21 +391,8 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         plant_table(&plant_rows, &matched_rows)
     );
     if let Some(zero) = matched_rows.first() {
-        let mut t = String::from("| BVC robots | paper coll. inst. | ours coll. inst. | ours time-outs | paper avg duration (s) | ours avg duration (s) |\n|---|---|---|---|---|---|\n");
-        for (k, row) in std::iter::once(zero).chain(&matched_mixes).enumerate() {
-            let paper = PAPER_TABLE_II[k];
-            let _ = writeln!(
-                t,
-                "| {k} | {} | {} / {} | {} | {:.2} | {} |",
-                paper.1,
-                row.collision_instances,
-                row.instances,
-                row.timeouts,
-                paper.2,
-                row.duration_s
-                    .map_or("—".into(), |d| format!("{:.2}", d.mean))
-            );
-        }
+        let rows: Vec<&Summary> = std::iter::once(zero).chain(&matched_mixes).collect();
+        let t = table_two(&rows);
         let _ = writeln!(
             report,
             "\nTable II with the same plant (symmetric swap, the plant-matched RNN team with 0–4 BVC robots):\n\n{t}"

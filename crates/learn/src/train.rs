@@ -365,21 +365,27 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     )?;
     let batches = opts.windows_per_epoch.div_ceil(opts.batch).max(1);
     let hash = data_hash(&opts.data)?;
+    // The best model so far and its config (which travels with every best model, so an
+    // interrupted run still leaves a usable model behind).
+    let write_best =
+        |cfg: &mut swarmcast_lstm::ModelConfig, state: &TrainState| -> Result<(), LearnError> {
+            save_atomic(&varmap, &opts.out.join("model.safetensors"))?;
+            cfg.training = training_record(
+                opts,
+                state,
+                &named,
+                valid_items.len(),
+                train_windows.len(),
+                &hash,
+            )?;
+            write_json_atomic(cfg, &opts.out.join("config.json"))
+        };
     if opts.init_from.is_some() && state.epoch == 0 {
         // Fine-tuning starts from the initial weights' own validation loss (epoch 0), so that
         // the written model is never worse than the one it started from.
         state.best_valid = validation_loss(&net, &valid_logs, &valid_items, &cfg, opts.batch)?;
         eprintln!("initial weights: validation loss {:.5}", state.best_valid);
-        cfg.training = training_record(
-            opts,
-            &state,
-            &named,
-            valid_items.len(),
-            train_windows.len(),
-            &hash,
-        )?;
-        save_atomic(&varmap, &opts.out.join("model.safetensors"))?;
-        write_json_atomic(&cfg, &opts.out.join("config.json"))?;
+        write_best(&mut cfg, &state)?;
     }
     while state.epoch < opts.max_epochs && state.bad_epochs < opts.patience {
         let epoch = state.epoch;
@@ -429,18 +435,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         let mut snapshot = state.clone();
         snapshot.wall_s += start.elapsed().as_secs_f64();
         if improved {
-            save_atomic(&varmap, &opts.out.join("model.safetensors"))?;
-            // The config travels with every best model, so an interrupted run still leaves a
-            // usable model behind.
-            cfg.training = training_record(
-                opts,
-                &snapshot,
-                &named,
-                valid_items.len(),
-                train_windows.len(),
-                &hash,
-            )?;
-            write_json_atomic(&cfg, &opts.out.join("config.json"))?;
+            write_best(&mut cfg, &snapshot)?;
         }
         save_atomic(&varmap, &checkpoint)?;
         write_json_atomic(&snapshot, &state_path)?;
