@@ -442,11 +442,22 @@ impl Simulation {
             }
         }
         // 4. integrate (the controls that reach the robots now, disturbed as the plant says)
-        self.in_flight
-            .push_back(self.commands.iter().map(|c| c.control).collect());
-        let applied = self.in_flight.pop_front().expect("just pushed");
-        for (state, control) in self.states.iter_mut().zip(&applied) {
-            *state = self.model.step(state, control);
+        match self.in_flight.pop_front() {
+            // Latency: the oldest controls act now; their buffer carries this step's onwards.
+            Some(mut applied) => {
+                for (state, control) in self.states.iter_mut().zip(&applied) {
+                    *state = self.model.step(state, control);
+                }
+                for (slot, command) in applied.iter_mut().zip(&self.commands) {
+                    *slot = command.control;
+                }
+                self.in_flight.push_back(applied);
+            }
+            None => {
+                for (state, command) in self.states.iter_mut().zip(&self.commands) {
+                    *state = self.model.step(state, &command.control);
+                }
+            }
         }
         let noise = self.scenario.plant.velocity_noise_std_mps;
         if noise > 0.0 {

@@ -225,10 +225,9 @@ impl EncoderLstm {
         grow(cur, batch * width);
         grow(next, batch * width);
         grow(&mut ws.c, batch * hd);
+        // The cell state starts at zero; the zero hidden state is never read (the first step's
+        // product takes the input columns only).
         ws.c[..batch * hd].fill(0.0);
-        for b in 0..batch {
-            cur[b * width + input..(b + 1) * width].fill(0.0);
-        }
         let c = &mut ws.c;
         for t in 0..steps {
             for b in 0..batch {
@@ -512,7 +511,8 @@ impl Network {
         let [h, h_next] = &mut ws.h;
         grow(h, queries * hd);
         grow(h_next, queries * hd);
-        h[..queries * hd].fill(0.0);
+        // As in the encoders, only the cell state needs its zero start: the first step's product
+        // does not read `h`.
         let c = &mut ws.c;
         c[..queries * hd].fill(0.0);
         let init = Init::Rows {
