@@ -46,18 +46,13 @@ impl PlantArgs {
             velocity_noise_std_mps: self.velocity_noise.unwrap_or(0.0),
             command_delay_steps: self.command_delay.unwrap_or(0),
         };
-        if !(plant.velocity_noise_std_mps.is_finite() && plant.velocity_noise_std_mps >= 0.0) {
-            return Err(UsageError(format!(
-                "--velocity-noise: must be a finite number ≥ 0, got {}",
-                plant.velocity_noise_std_mps
-            )));
-        }
-        if plant.command_delay_steps > 100 {
-            return Err(UsageError(format!(
-                "--command-delay: {} steps is more than the 100 the simulator supports",
-                plant.command_delay_steps
-            )));
-        }
+        plant.check().map_err(|(field, reason)| {
+            let flag = match field {
+                "velocity_noise_std_mps" => "--velocity-noise",
+                _ => "--command-delay",
+            };
+            UsageError(format!("{flag}: {reason}"))
+        })?;
         Ok(Some(plant))
     }
 }

@@ -57,9 +57,34 @@ pub struct PlantSpec {
 }
 
 impl PlantSpec {
+    /// Longest supported latency (steps).
+    pub const MAX_COMMAND_DELAY_STEPS: usize = 100;
+
     /// True when the plant is exactly the planners' model.
     pub fn is_ideal(&self) -> bool {
         self.velocity_noise_std_mps == 0.0 && self.command_delay_steps == 0
+    }
+
+    /// Checks the values; on error gives the offending field's name and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        let noise = self.velocity_noise_std_mps;
+        if !(noise.is_finite() && noise >= 0.0) {
+            return Err((
+                "velocity_noise_std_mps",
+                format!("must be a finite number ≥ 0, got {noise}"),
+            ));
+        }
+        if self.command_delay_steps > Self::MAX_COMMAND_DELAY_STEPS {
+            return Err((
+                "command_delay_steps",
+                format!(
+                    "{} steps is more than the {} this simulator supports",
+                    self.command_delay_steps,
+                    Self::MAX_COMMAND_DELAY_STEPS
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -270,22 +295,9 @@ impl Scenario {
         if self.robots.is_empty() {
             return Err(bad("robots".into(), "at least one robot is needed".into()));
         }
-        let noise = self.plant.velocity_noise_std_mps;
-        if !(noise.is_finite() && noise >= 0.0) {
-            return Err(bad(
-                "plant.velocity_noise_std_mps".into(),
-                format!("must be a finite number ≥ 0, got {noise}"),
-            ));
-        }
-        if self.plant.command_delay_steps > 100 {
-            return Err(bad(
-                "plant.command_delay_steps".into(),
-                format!(
-                    "{} steps is more than the 100 this simulator supports",
-                    self.plant.command_delay_steps
-                ),
-            ));
-        }
+        self.plant
+            .check()
+            .map_err(|(field, reason)| bad(format!("plant.{field}"), reason))?;
         let r = self.robot_radius_m;
         for (kind, pick) in [("start_m", 0usize), ("goal_m", 1)] {
             let pos = |s: &RobotSpec| if pick == 0 { s.start_m } else { s.goal_m };
