@@ -57,6 +57,16 @@ fn constructed_log(frames: usize) -> DemoLog {
     }
 }
 
+/// The framework's forward pass, flattened.
+fn candle_forward(net: &PredictorNet, batch: &Batch) -> Vec<f32> {
+    net.forward(batch)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap()
+}
+
 #[test]
 fn windows_skip_goal_changes_and_features_are_relative() {
     let log = constructed_log(100);
@@ -127,13 +137,7 @@ fn fast_inference_matches_candle() {
         let fast = Network::load_dir(dir.path()).unwrap();
         let (b, k, m) = (4, 5, 3);
         let (q, o, ob) = random_inputs(b, k, m, 9);
-        let reference: Vec<f32> = net
-            .forward(&batch(b, k, m, &q, &o, &ob))
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .to_vec1()
-            .unwrap();
+        let reference = candle_forward(&net, &batch(b, k, m, &q, &o, &ob));
         let mut ws = Workspace::default();
         let (k_in, m_in) = if kind == ModelKind::Interaction {
             (k, m)
@@ -161,13 +165,7 @@ fn padded_batch_gives_the_unpadded_output() {
     let (_, net, _) = random_model(ModelKind::Interaction, 4);
     let (b, k, m) = (3, 2, 1);
     let (q, o, ob) = random_inputs(b, k, m, 5);
-    let plain: Vec<f32> = net
-        .forward(&batch(b, k, m, &q, &o, &ob))
-        .unwrap()
-        .flatten_all()
-        .unwrap()
-        .to_vec1()
-        .unwrap();
+    let plain = candle_forward(&net, &batch(b, k, m, &q, &o, &ob));
     // Pad to 4 robots and 3 obstacles with garbage in the padded slots, masked out.
     let (kp, mp) = (4, 3);
     let mut op = vec![7.0f32; b * kp * 20 * 6];
@@ -184,13 +182,7 @@ fn padded_batch_gives_the_unpadded_output() {
     let mut padded = batch(b, kp, mp, &q, &op, &obp);
     padded.others_mask = Tensor::from_vec(om, (b, kp), &d).unwrap();
     padded.obstacles_mask = Tensor::from_vec(obm, (b, mp), &d).unwrap();
-    let out: Vec<f32> = net
-        .forward(&padded)
-        .unwrap()
-        .flatten_all()
-        .unwrap()
-        .to_vec1()
-        .unwrap();
+    let out = candle_forward(&net, &padded);
     let worst = out
         .iter()
         .zip(&plain)
