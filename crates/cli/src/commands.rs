@@ -45,6 +45,9 @@ enum Command {
     /// Trains the interaction-aware LSTM or the query-only baseline → DIR/{model.safetensors, config.json}.
     #[cfg(feature = "learn")]
     Train(TrainArgs),
+    /// Weighted average of trained models of one architecture and scaler → DIR/{model.safetensors, config.json}.
+    #[cfg(feature = "learn")]
+    Average(AverageArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -196,6 +199,43 @@ pub(crate) struct TrainArgs {
 }
 
 #[cfg(feature = "learn")]
+#[derive(Args, Debug)]
+pub(crate) struct AverageArgs {
+    /// Model folders (model.safetensors + config.json), at least two, e.g. two stages of one run.
+    #[arg(long, num_args = 2.., required = true)]
+    pub(crate) model: Vec<PathBuf>,
+    /// One weight per model, ≥ 0, summing to 1 (default: equal weights).
+    #[arg(long, num_args = 1..)]
+    pub(crate) weight: Vec<f64>,
+    /// Output folder.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+}
+
+#[cfg(feature = "learn")]
+pub(crate) fn average(a: AverageArgs) -> Result<()> {
+    let weights = if a.weight.is_empty() {
+        vec![1.0 / a.model.len() as f64; a.model.len()]
+    } else {
+        a.weight
+    };
+    swarmcast_learn::average::average_models(&a.model, &weights, &a.out)?;
+    let parts: Vec<String> = a
+        .model
+        .iter()
+        .zip(&weights)
+        .map(|(m, w)| format!("{w} × {}", m.display()))
+        .collect();
+    println!(
+        "wrote {}/model.safetensors and {}/config.json = {}",
+        a.out.display(),
+        a.out.display(),
+        parts.join(" + ")
+    );
+    Ok(())
+}
+
+#[cfg(feature = "learn")]
 pub(crate) fn train(a: TrainArgs) -> Result<()> {
     use swarmcast_learn::train::{train, TrainOptions};
     let kind = match a.model.as_str() {
@@ -320,6 +360,8 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Reproduce(a) => crate::reproduce::reproduce(a),
         #[cfg(feature = "learn")]
         Command::Train(a) => train(a),
+        #[cfg(feature = "learn")]
+        Command::Average(a) => average(a),
     }
 }
 

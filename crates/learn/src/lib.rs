@@ -1,10 +1,12 @@
 //! # swarmcast-learn
 //!
 //! Training of the interaction-aware LSTM (and the query-only baseline) with candle: training
-//! windows cut from demonstration logs (`swarmcast_io::windows`), the network ([`model`]) and the training loop
-//! ([`train`]). The trained weights are served by the DL-free `swarmcast-lstm` crate.
+//! windows cut from demonstration logs (`swarmcast_io::windows`), the network ([`model`]), the
+//! training loop ([`train`]) and weight averaging of trained models ([`average`]). The trained
+//! weights are served by the DL-free `swarmcast-lstm` crate.
 #![warn(missing_docs)]
 
+pub mod average;
 pub mod model;
 pub mod train;
 

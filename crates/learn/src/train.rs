@@ -241,6 +241,15 @@ pub fn validation_loss(
 }
 
 fn save_atomic(varmap: &VarMap, path: &Path) -> Result<(), LearnError> {
+    write_via_temp(path, |temp| varmap.save(temp).map_err(LearnError::from))
+}
+
+/// Writes `path` through `write`, which fills a temporary file beside it; the temporary file is
+/// renamed over `path` only when `write` succeeded (never a half-written model file).
+pub(crate) fn write_via_temp(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), LearnError>,
+) -> Result<(), LearnError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let temp = tempfile::Builder::new()
         .prefix(".swarmcast-")
@@ -248,13 +257,13 @@ fn save_atomic(varmap: &VarMap, path: &Path) -> Result<(), LearnError> {
         .tempfile_in(dir)
         .map_err(|e| LearnError::Io(e.to_string()))?
         .into_temp_path();
-    varmap.save(&temp)?;
+    write(&temp)?;
     temp.persist(path)
         .map_err(|e| LearnError::Io(format!("{}: {}", path.display(), e.error)))?;
     Ok(())
 }
 
-fn write_json_atomic<T: Serialize>(value: &T, path: &Path) -> Result<(), LearnError> {
+pub(crate) fn write_json_atomic<T: Serialize>(value: &T, path: &Path) -> Result<(), LearnError> {
     let text = serde_json::to_string_pretty(value).map_err(|e| LearnError::Io(e.to_string()))?;
     swarmcast_io::atomic::write_bytes_atomic(path, text.as_bytes())
         .map_err(|e| LearnError::Io(e.to_string()))

@@ -290,3 +290,94 @@ fn bad_model_and_data_files_give_clear_errors() {
     let err = DemoLog::read(&data).unwrap_err().to_string();
     assert!(err.contains("`goal`") && err.contains("shape"), "{err}");
 }
+
+fn saved_model(kind: ModelKind, seed: u64, dir: &std::path::Path) -> swarmcast_lstm::ModelConfig {
+    let (varmap, _, cfg) = random_model(kind, seed);
+    std::fs::create_dir_all(dir).unwrap();
+    varmap.save(dir.join("model.safetensors")).unwrap();
+    std::fs::write(
+        dir.join("config.json"),
+        serde_json::to_string(&cfg).unwrap(),
+    )
+    .unwrap();
+    cfg
+}
+
+#[test]
+fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
+    use swarmcast_learn::average::average_models;
+    let root = tempfile::tempdir().unwrap();
+    let (a, b, out) = (
+        root.path().join("a"),
+        root.path().join("b"),
+        root.path().join("avg"),
+    );
+    saved_model(ModelKind::Interaction, 1, &a);
+    let cfg_b = saved_model(ModelKind::Interaction, 2, &b);
+    average_models(&[a.clone(), b.clone()], &[0.25, 0.75], &out).unwrap();
+    let load = |d: &std::path::Path| {
+        candle_core::safetensors::load(d.join("model.safetensors"), &Device::Cpu).unwrap()
+    };
+    let (ta, tb, tavg) = (load(&a), load(&b), load(&out));
+    assert_eq!(tavg.len(), ta.len());
+    for (name, avg) in &tavg {
+        let expect = ((&ta[name] * 0.25).unwrap() + (&tb[name] * 0.75).unwrap()).unwrap();
+        let diff = (avg - expect)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert!(diff < 1e-7, "{name}: {diff}");
+    }
+    // The result loads in the DL-free network and records where it came from.
+    Network::load_dir(&out).unwrap();
+    let cfg = swarmcast_lstm::ModelConfig::read(&out.join("config.json")).unwrap();
+    assert_eq!(cfg.scaler, cfg_b.scaler);
+    assert_eq!(cfg.training["averaged"][1]["weight"], 0.75);
+
+    // Averaging a model with itself gives the same predictions.
+    let same = root.path().join("same");
+    average_models(&[a.clone(), a.clone()], &[0.5, 0.5], &same).unwrap();
+    let (q, o, ob) = random_inputs(2, 3, 2, 7);
+    let mut ws = Workspace::default();
+    let p_a = Network::load_dir(&a)
+        .unwrap()
+        .forward(&mut ws, 2, &q, 3, &o, 2, &ob)
+        .to_vec();
+    let p_same = Network::load_dir(&same)
+        .unwrap()
+        .forward(&mut ws, 2, &q, 3, &o, 2, &ob)
+        .to_vec();
+    assert_eq!(p_a, p_same);
+
+    // Bad inputs: a clear error naming the file or the flag, and nothing written.
+    let bad = root.path().join("bad");
+    let err = |models: &[std::path::PathBuf], w: &[f64]| {
+        average_models(models, w, &bad).unwrap_err().to_string()
+    };
+    let e = err(&[a.clone(), b.clone()], &[0.5, 0.6]);
+    assert!(e.contains("--weight") && e.contains("sum"), "{e}");
+    let e = err(&[a.clone(), b.clone()], &[1.5, -0.5]);
+    assert!(e.contains("--weight") && e.contains("-0.5"), "{e}");
+    let e = err(&[a.clone()], &[1.0]);
+    assert!(e.contains("at least two"), "{e}");
+    let q_only = root.path().join("q");
+    saved_model(ModelKind::QueryOnly, 1, &q_only);
+    let e = err(&[a.clone(), q_only], &[0.5, 0.5]);
+    assert!(e.contains("q/config.json") && e.contains("kind"), "{e}");
+    let mut other_scale = cfg_b.clone();
+    other_scale.scaler.target.max[0] = 3.0;
+    std::fs::write(
+        b.join("config.json"),
+        serde_json::to_string(&other_scale).unwrap(),
+    )
+    .unwrap();
+    let e = err(&[a.clone(), b.clone()], &[0.5, 0.5]);
+    assert!(e.contains("b/config.json") && e.contains("scaler"), "{e}");
+    assert!(!bad.exists());
+}
