@@ -362,3 +362,40 @@ fn sharded_generation_merges_into_the_unsharded_data_set() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cut.npz"));
 }
+
+#[test]
+fn average_of_the_shipped_model_with_itself_and_bad_weights() {
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/interaction");
+    let model = model.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = swarmcast(
+        &["average", "--model", model, model, "--out", "avg"],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("0.5 ×"), "{stdout}");
+    // The new config records its parents and their weights.
+    let config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("avg/config.json")).unwrap())
+            .unwrap();
+    assert_eq!(config["training"]["averaged"][0]["weight"], 0.5);
+    assert!(dir.path().join("avg/model.safetensors").exists());
+    let out = swarmcast(
+        &[
+            "average", "--model", model, model, "--weight", "0.5", "0.6", "--out", "bad",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--weight") && stderr.contains("1.1"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("bad").exists());
+}
