@@ -48,6 +48,9 @@ enum Command {
     /// Weighted average of trained models of one architecture and scaler → DIR/{model.safetensors, config.json}.
     #[cfg(feature = "learn")]
     Average(AverageArgs),
+    /// Chooses among weight averages of two models by validation prediction error and closed-loop runs → DIR/{model.safetensors, config.json, selection.md}.
+    #[cfg(feature = "learn")]
+    SelectAverage(crate::model_selection::SelectAverageArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -219,7 +222,7 @@ pub(crate) fn average(a: AverageArgs) -> Result<()> {
     } else {
         a.weight
     };
-    swarmcast_learn::average::average_models(&a.model, &weights, &a.out)?;
+    swarmcast_learn::average::average_models(&a.model, &weights, None, &a.out)?;
     let parts: Vec<String> = a
         .model
         .iter()
@@ -362,6 +365,18 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Train(a) => train(a),
         #[cfg(feature = "learn")]
         Command::Average(a) => average(a),
+        #[cfg(feature = "learn")]
+        Command::SelectAverage(a) => {
+            let selection = crate::model_selection::select_average(&a)?;
+            println!("{}", crate::model_selection::selection_table(&selection));
+            println!(
+                "chose weight {} of {}; wrote {}/model.safetensors, config.json, selection.md and selection.json",
+                selection.chosen_weight,
+                a.model[1].display(),
+                a.out.display()
+            );
+            Ok(())
+        }
     }
 }
 

@@ -3,6 +3,8 @@
 mod bench;
 mod commands;
 mod generate;
+#[cfg(feature = "learn")]
+mod model_selection;
 mod predict_eval;
 mod report;
 mod reproduce;

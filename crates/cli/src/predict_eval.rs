@@ -214,6 +214,20 @@ pub fn eval_prediction_curves(
     no_mpc: bool,
     out: &Path,
 ) -> Result<Vec<PredictionCurve>> {
+    let (curves, dt) = prediction_curves(data, model_dirs, stride, no_mpc)?;
+    swarmcast_io::json::write_json(&out.join("prediction.json"), &curves)?;
+    write_plot(&out.join("prediction.png"), &curves, dt)?;
+    Ok(curves)
+}
+
+/// The curves of [`eval_prediction_curves`] without writing anything, and the data's sampling
+/// time (s).
+pub fn prediction_curves(
+    data: &[PathBuf],
+    model_dirs: &[PathBuf],
+    stride: usize,
+    no_mpc: bool,
+) -> Result<(Vec<PredictionCurve>, f64)> {
     if stride == 0 {
         return Err(UsageError("--stride: must be at least 1".into()).into());
     }
@@ -269,9 +283,7 @@ pub fn eval_prediction_curves(
         }
         curves.extend(result);
     }
-    swarmcast_io::json::write_json(&out.join("prediction.json"), &curves)?;
-    write_plot(&out.join("prediction.png"), &curves, dt)?;
-    Ok(curves)
+    Ok((curves, dt))
 }
 
 fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()> {

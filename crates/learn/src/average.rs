@@ -22,8 +22,14 @@ const WEIGHT_SUM_TOLERANCE: f64 = 1e-6;
 /// Writes `out/model.safetensors` + `out/config.json`: Σ_k `weights[k]` · `models[k]` (each a
 /// folder with `model.safetensors` and `config.json`). The weights must be ≥ 0 and sum to 1; the
 /// models must agree on kind, architecture, history, horizon, Δt, scaler, tensor names and shapes.
-/// The config's `training` record lists the inputs, their weights and their own records.
-pub fn average_models(models: &[PathBuf], weights: &[f64], out: &Path) -> Result<(), LearnError> {
+/// The config's `training` record lists the inputs, their weights and their own records, and
+/// `selection` (how the weights were chosen) when given.
+pub fn average_models(
+    models: &[PathBuf],
+    weights: &[f64],
+    selection: Option<&serde_json::Value>,
+    out: &Path,
+) -> Result<(), LearnError> {
     if models.len() < 2 {
         return Err(LearnError::Data(
             "--model: give at least two models to average".into(),
@@ -143,5 +149,8 @@ pub fn average_models(models: &[PathBuf], weights: &[f64], out: &Path) -> Result
             }))
             .collect::<Vec<_>>(),
     });
+    if let Some(selection) = selection {
+        cfg.training["selection"] = selection.clone();
+    }
     write_json_atomic(&cfg, &out.join("config.json"))
 }

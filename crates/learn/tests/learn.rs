@@ -314,7 +314,7 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
     );
     saved_model(ModelKind::Interaction, 1, &a);
     let cfg_b = saved_model(ModelKind::Interaction, 2, &b);
-    average_models(&[a.clone(), b.clone()], &[0.25, 0.75], &out).unwrap();
+    average_models(&[a.clone(), b.clone()], &[0.25, 0.75], None, &out).unwrap();
     let load = |d: &std::path::Path| {
         candle_core::safetensors::load(d.join("model.safetensors"), &Device::Cpu).unwrap()
     };
@@ -342,7 +342,7 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
 
     // Averaging a model with itself gives the same predictions.
     let same = root.path().join("same");
-    average_models(&[a.clone(), a.clone()], &[0.5, 0.5], &same).unwrap();
+    average_models(&[a.clone(), a.clone()], &[0.5, 0.5], None, &same).unwrap();
     let (q, o, ob) = random_inputs(2, 3, 2, 7);
     let mut ws = Workspace::default();
     let p_a = Network::load_dir(&a)
@@ -358,7 +358,9 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
     // Bad inputs: a clear error naming the file or the flag, and nothing written.
     let bad = root.path().join("bad");
     let err = |models: &[std::path::PathBuf], w: &[f64]| {
-        average_models(models, w, &bad).unwrap_err().to_string()
+        average_models(models, w, None, &bad)
+            .unwrap_err()
+            .to_string()
     };
     let e = err(&[a.clone(), b.clone()], &[0.5, 0.6]);
     assert!(e.contains("--weight") && e.contains("sum"), "{e}");

@@ -1,0 +1,369 @@
+//! `swarmcast select-average`: choose a predictor for both things it is for — predicting well and
+//! letting the planner fly well — among weight averages of two models of one training run.
+//!
+//! Every candidate w·B + (1 − w)·A is scored on validation data (mean position error at the end
+//! of the horizon) and flown by the RNN-MPC team on validation instances beside the centralized
+//! planner. The chosen one is the most accurate candidate with no collision, no time-out and a
+//! mean duration at most `max_slowdown` above the centralized planner's in every scenario.
+//! Validation instances use their own seed, apart from the seeds of reported tables.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use serde::Serialize;
+use swarmcast_core::metrics::Summary;
+
+use crate::commands::run_evaluation;
+use crate::predict_eval::prediction_curves;
+use crate::select::{PlannerChoice, ScenarioSource, UsageError};
+
+/// The four planning scenarios of Table I.
+pub const VALIDATION_SCENARIOS: [&str; 4] = [
+    "symmetric-swap",
+    "asymmetric-swap",
+    "pairwise-swap",
+    "random-moving",
+];
+
+#[derive(Args, Debug, Clone)]
+pub struct SelectAverageArgs {
+    /// The two models A and B (weight 0 and weight 1), e.g. two stages of one training run.
+    #[arg(long, num_args = 2, required = true)]
+    pub(crate) model: Vec<PathBuf>,
+    /// Weights of B to try.
+    #[arg(long, num_args = 1.., default_values_t = [0.0, 0.25, 0.5, 0.75, 1.0])]
+    pub(crate) weights: Vec<f64>,
+    /// Validation data sets (.npz) for the prediction error.
+    #[arg(long, num_args = 1.., required = true)]
+    pub(crate) valid: Vec<PathBuf>,
+    /// Scenarios of the closed-loop runs (default: the four of Table I).
+    #[arg(long, num_args = 1..)]
+    pub(crate) scenario: Vec<String>,
+    /// Instances per scenario.
+    #[arg(long, default_value_t = 50)]
+    pub(crate) instances: u64,
+    /// Seed of the validation instances (keep it apart from the seeds of reported results).
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+    /// Largest accepted slowdown of the RNN-MPC team against the centralized planner (fraction of
+    /// its mean duration): the 5 % target less a margin for instance-to-instance variation.
+    #[arg(long, default_value_t = 0.03)]
+    pub(crate) max_slowdown: f64,
+    /// Use every S-th step of the validation data.
+    #[arg(long, default_value_t = 10)]
+    pub(crate) stride: usize,
+    /// Output folder: the chosen model (model.safetensors, config.json), selection.{md,json}.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+}
+
+/// One candidate's scores.
+#[derive(Clone, Debug, Serialize)]
+pub struct Candidate {
+    /// Weight of model B.
+    pub weight: f64,
+    /// Mean position error at the end of the horizon over the validation data (m).
+    pub valid_error_m: f64,
+    /// The same for constant-velocity prediction (m).
+    pub cvm_error_m: f64,
+    /// Per scenario: (name, collision instances, time-outs, RNN / centralized − 1 of the mean
+    /// duration; `None` without a successful instance).
+    pub scenarios: Vec<(String, usize, usize, Option<f64>)>,
+    /// No collision, no time-out, every slowdown within the limit.
+    pub admissible: bool,
+}
+
+/// The outcome of a selection.
+#[derive(Clone, Debug, Serialize)]
+pub struct Selection {
+    /// The two models.
+    pub models: Vec<String>,
+    /// Seed and instances of the closed-loop runs.
+    pub seed: u64,
+    /// Instances per scenario.
+    pub instances: u64,
+    /// The slowdown limit.
+    pub max_slowdown: f64,
+    /// Every candidate, in the order tried.
+    pub candidates: Vec<Candidate>,
+    /// Weight of B in the chosen model.
+    pub chosen_weight: f64,
+    /// Whether some candidate was admissible (otherwise the least-bad one was taken).
+    pub met_limit: bool,
+}
+
+/// Runs the selection and writes the chosen model and `selection.{md,json}` into `args.out`.
+pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
+    if args.weights.is_empty() || args.weights.iter().any(|w| !(0.0..=1.0).contains(w)) {
+        return Err(UsageError("--weights: give weights in [0, 1]".into()).into());
+    }
+    if !(args.max_slowdown >= 0.0) {
+        return Err(UsageError("--max-slowdown: must be ≥ 0".into()).into());
+    }
+    let names: Vec<String> = if args.scenario.is_empty() {
+        VALIDATION_SCENARIOS.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.scenario.clone()
+    };
+    let sources: Vec<ScenarioSource> = names
+        .iter()
+        .map(|s| ScenarioSource::resolve(s, None, None))
+        .collect::<Result<_, _>>()?;
+    eprintln!(
+        "select-average: centralized baseline, {} scenarios × {} instances (seed {})",
+        sources.len(),
+        args.instances,
+        args.seed
+    );
+    let (centralized, _) = run_evaluation(
+        &sources,
+        &[PlannerChoice::CENTRALIZED],
+        args.instances,
+        args.seed,
+    )?;
+    let work = tempfile::tempdir().map_err(|e| anyhow::anyhow!("temporary folder: {e}"))?;
+    let mut candidates = Vec::new();
+    for &w in &args.weights {
+        let dir = work.path().join(format!("w{w}"));
+        swarmcast_learn::average::average_models(&args.model, &[1.0 - w, w], None, &dir)?;
+        eprintln!("select-average: weight {w}: prediction error, then closed loop");
+        let (curves, _) = prediction_curves(&args.valid, &[dir.clone()], args.stride, true)?;
+        let rnn = PlannerChoice::parse_with_model("rnn", None, Some(&dir))?;
+        let (flown, _) = run_evaluation(&sources, &[rnn], args.instances, args.seed)?;
+        candidates.push(score(w, &curves, &flown, &centralized, args.max_slowdown));
+    }
+    let (chosen, met_limit) = choose(&candidates);
+    let selection = Selection {
+        models: args.model.iter().map(|m| m.display().to_string()).collect(),
+        seed: args.seed,
+        instances: args.instances,
+        max_slowdown: args.max_slowdown,
+        chosen_weight: candidates[chosen].weight,
+        met_limit,
+        candidates,
+    };
+    let record = serde_json::to_value(&selection)?;
+    let w = selection.chosen_weight;
+    swarmcast_learn::average::average_models(&args.model, &[1.0 - w, w], Some(&record), &args.out)?;
+    swarmcast_io::json::write_json(&args.out.join("selection.json"), &selection)?;
+    swarmcast_io::atomic::write_bytes_atomic(
+        &args.out.join("selection.md"),
+        selection_table(&selection).as_bytes(),
+    )?;
+    Ok(selection)
+}
+
+/// Mean of the last-step error over the data sets, weighted by their samples: (model, CVM).
+fn end_of_horizon_errors(curves: &[crate::predict_eval::PredictionCurve]) -> (f64, f64) {
+    let mut sums = [(0.0, 0usize); 2];
+    for c in curves {
+        let slot = usize::from(c.method != "cvm");
+        let last = c.error_m.last().copied().unwrap_or(f64::NAN);
+        sums[slot].0 += last * c.samples as f64;
+        sums[slot].1 += c.samples;
+    }
+    let mean = |(s, n): (f64, usize)| if n == 0 { f64::NAN } else { s / n as f64 };
+    (mean(sums[1]), mean(sums[0]))
+}
+
+fn score(
+    weight: f64,
+    curves: &[crate::predict_eval::PredictionCurve],
+    flown: &[Summary],
+    centralized: &[Summary],
+    max_slowdown: f64,
+) -> Candidate {
+    let (valid_error_m, cvm_error_m) = end_of_horizon_errors(curves);
+    let scenarios: Vec<(String, usize, usize, Option<f64>)> = flown
+        .iter()
+        .zip(centralized)
+        .map(|(r, c)| {
+            let slowdown = match (&r.duration_s, &c.duration_s) {
+                (Some(r), Some(c)) => Some(r.mean / c.mean - 1.0),
+                _ => None,
+            };
+            (
+                r.scenario.clone(),
+                r.collision_instances,
+                r.timeouts,
+                slowdown,
+            )
+        })
+        .collect();
+    let admissible = scenarios.iter().all(|(_, coll, out, slow)| {
+        *coll == 0 && *out == 0 && slow.is_some_and(|s| s <= max_slowdown)
+    });
+    Candidate {
+        weight,
+        valid_error_m,
+        cvm_error_m,
+        scenarios,
+        admissible,
+    }
+}
+
+/// Index of the chosen candidate and whether it was admissible: the most accurate admissible
+/// one, else the one with the fewest collision and time-out instances, then the smallest worst
+/// slowdown.
+pub fn choose(candidates: &[Candidate]) -> (usize, bool) {
+    let by_error = |a: &&Candidate, b: &&Candidate| a.valid_error_m.total_cmp(&b.valid_error_m);
+    if let Some(best) = candidates.iter().filter(|c| c.admissible).min_by(by_error) {
+        let index = candidates
+            .iter()
+            .position(|c| std::ptr::eq(c, best))
+            .expect("member");
+        return (index, true);
+    }
+    let badness = |c: &Candidate| {
+        let failures: usize = c.scenarios.iter().map(|(_, coll, out, _)| coll + out).sum();
+        let worst = c
+            .scenarios
+            .iter()
+            .map(|(_, _, _, s)| s.unwrap_or(f64::INFINITY))
+            .fold(f64::NEG_INFINITY, f64::max);
+        (failures, worst)
+    };
+    let index = (0..candidates.len())
+        .min_by(|&a, &b| {
+            let (fa, wa) = badness(&candidates[a]);
+            let (fb, wb) = badness(&candidates[b]);
+            fa.cmp(&fb).then(wa.total_cmp(&wb))
+        })
+        .expect("at least one candidate");
+    (index, false)
+}
+
+/// The selection as a Markdown table.
+pub fn selection_table(s: &Selection) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Candidates w·B + (1 − w)·A with A = `{}`, B = `{}`; closed loop on seed {} × {} instances per scenario; admissible: no collision, no time-out, RNN − centralized mean duration ≤ {:+.1} % in every scenario.\n",
+        s.models[0],
+        s.models[1],
+        s.seed,
+        s.instances,
+        100.0 * s.max_slowdown
+    );
+    let scenario_names: Vec<&str> = s.candidates[0]
+        .scenarios
+        .iter()
+        .map(|(n, _, _, _)| n.as_str())
+        .collect();
+    let _ = writeln!(
+        out,
+        "| w | validation error at end of horizon (m) | × CVM | {} | admissible |",
+        scenario_names
+            .iter()
+            .map(|n| format!("{n}: coll. / time-outs / RNN − cen."))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(
+        out,
+        "|---|---|---|{}---|",
+        "---|".repeat(scenario_names.len())
+    );
+    for c in &s.candidates {
+        let cells: Vec<String> = c
+            .scenarios
+            .iter()
+            .map(|(_, coll, out, slow)| {
+                let slow = slow.map_or("—".to_string(), |v| format!("{:+.1} %", 100.0 * v));
+                format!("{coll} / {out} / {slow}")
+            })
+            .collect();
+        let chosen = if c.weight == s.chosen_weight {
+            " (chosen)"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            out,
+            "| {}{} | {:.3} | {:.2} | {} | {} |",
+            c.weight,
+            chosen,
+            c.valid_error_m,
+            c.valid_error_m / c.cvm_error_m,
+            cells.join(" | "),
+            if c.admissible { "yes" } else { "no" }
+        );
+    }
+    if !s.met_limit {
+        let _ = writeln!(
+            out,
+            "\nNo candidate met the limit; the one with the fewest failed instances, then the smallest worst slowdown, was taken."
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn candidate(weight: f64, error: f64, coll: usize, slowdown: f64, limit: f64) -> Candidate {
+        Candidate {
+            weight,
+            valid_error_m: error,
+            cvm_error_m: 0.47,
+            scenarios: vec![
+                ("a".into(), coll, 0, Some(slowdown)),
+                ("b".into(), 0, 0, Some(0.0)),
+            ],
+            admissible: coll == 0 && slowdown <= limit,
+        }
+    }
+
+    #[test]
+    fn the_most_accurate_admissible_candidate_wins() {
+        let c = vec![
+            candidate(0.0, 0.230, 0, -0.017, 0.03),
+            candidate(0.5, 0.222, 0, 0.022, 0.03),
+            candidate(0.75, 0.216, 0, 0.044, 0.03),
+            candidate(1.0, 0.214, 0, 0.069, 0.03),
+        ];
+        assert_eq!(choose(&c), (1, true));
+        // A collision makes the most accurate one inadmissible however fast it is.
+        let c = vec![
+            candidate(0.0, 0.230, 0, 0.01, 0.03),
+            candidate(1.0, 0.214, 1, 0.0, 0.03),
+        ];
+        assert_eq!(choose(&c), (0, true));
+    }
+
+    #[test]
+    fn without_an_admissible_candidate_the_least_bad_is_taken() {
+        let c = vec![
+            candidate(0.0, 0.230, 2, 0.01, 0.03),
+            candidate(0.5, 0.222, 0, 0.08, 0.03),
+            candidate(1.0, 0.214, 0, 0.06, 0.03),
+        ];
+        assert_eq!(choose(&c), (2, false));
+    }
+
+    #[test]
+    fn table_marks_the_choice() {
+        let c = vec![
+            candidate(0.0, 0.230, 0, -0.017, 0.03),
+            candidate(0.5, 0.222, 0, 0.022, 0.03),
+        ];
+        let s = Selection {
+            models: vec!["A".into(), "B".into()],
+            seed: 1,
+            instances: 50,
+            max_slowdown: 0.03,
+            chosen_weight: 0.5,
+            met_limit: true,
+            candidates: c,
+        };
+        let t = selection_table(&s);
+        assert!(
+            t.contains("| 0.5 (chosen) | 0.222 | 0.47 | 0 / 0 / +2.2 % | 0 / 0 / +0.0 % | yes |"),
+            "{t}"
+        );
+        assert!(t.contains("| 0 | 0.230 | 0.49 | 0 / 0 / -1.7 % |"), "{t}");
+    }
+}
