@@ -21,10 +21,11 @@ pub struct ReproduceArgs {
     /// Output folder (report.md, figures, JSON).
     #[arg(long)]
     out: PathBuf,
-    /// A reduced run (4 instances per table cell, short test sets) that finishes in a few minutes.
+    /// A reduced run (4 instances per table cell, short test sets) that finishes in a few minutes;
+    /// with --retrain a smoke test of the training pipeline (tiny data, 2 epochs per stage).
     #[arg(long)]
     quick: bool,
-    /// Also generate the training data and train both models (hours), instead of using the shipped ones.
+    /// Also generate the training data and train both models (hours; minutes with --quick), instead of using the shipped ones.
     #[arg(long)]
     retrain: bool,
     /// Interaction model folder (default models/interaction).
@@ -243,8 +244,8 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     let start = Instant::now();
     let instances = a.instances.unwrap_or(if a.quick { 4 } else { 50 });
     let data_dir = a.out.join("data");
-    let (model_dir, query_dir) = if a.retrain {
-        retrain(&a.out, a.seed)?
+    let (model_dir, query_dir, selection) = if a.retrain {
+        retrain(&a.out, a.seed, instances, a.quick)?
     } else {
         (
             a.model
@@ -253,6 +254,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
             a.query_model
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("models/query-only")),
+            None,
         )
     };
     let rnn = PlannerChoice::parse_with_model("rnn", None, Some(&model_dir))?;
@@ -267,6 +269,12 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         instances,
         model_dir.display()
     );
+    if let Some(table) = &selection {
+        let _ = writeln!(
+            report,
+            "## Model selection (retrained)\n\nThe interaction model is the weight average of its two training stages that predicts best on the validation data among those that fly within the limit on validation instances:\n\n{table}"
+        );
+    }
 
     // Table I.
     eprintln!("Table I: 4 scenarios × 4 planners × {instances} instances");
@@ -502,17 +510,17 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     Ok(())
 }
 
-/// The five test sets of Fig. 4: the full presets when retraining, else shorter runs of the same
-/// presets (4,000 steps; 600 with --quick) generated into `dir`.
+/// The five test sets of Fig. 4 generated into `dir`: 600 steps of each preset with --quick, else
+/// the full presets when retraining and 4,000 steps otherwise.
 fn prediction_sets(dir: &Path, quick: bool, retrain: bool, seed: u64) -> Result<Vec<PathBuf>> {
     let mut sets = Vec::new();
     for (name, _, _, full) in PRESETS.iter().filter(|p| p.0.starts_with("test-")) {
         let path = dir.join(format!("{name}.npz"));
         if !path.exists() {
-            let steps = if retrain {
-                *full
-            } else if quick {
+            let steps = if quick {
                 600
+            } else if retrain {
+                *full
             } else {
                 4000
             };
@@ -533,8 +541,18 @@ fn prediction_sets(dir: &Path, quick: bool, retrain: bool, seed: u64) -> Result<
     Ok(sets)
 }
 
+/// Data, the two models and, for the interaction model, the weight average of its two stages
+/// chosen on validation data and validation instances (seed `seed + 1`): the recipe of
+/// `docs/training.md`. With `quick`, a smoke test of the whole pipeline in minutes: 2,000-step
+/// data sets and 2 short epochs per stage (the models are then far from trained). Returns the
+/// interaction and query-only folders and the selection table.
 #[cfg(feature = "learn")]
-fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
+fn retrain(
+    out: &Path,
+    seed: u64,
+    instances: u64,
+    quick: bool,
+) -> Result<(PathBuf, PathBuf, Option<String>)> {
     let data = out.join("data");
     for preset in ["train", "valid", "train-free", "valid-free"] {
         let path = data.join(format!("{preset}.npz"));
@@ -543,8 +561,8 @@ fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
                 preset: Some(preset.to_string()),
                 robots: None,
                 obstacles: None,
-                steps: None,
-                segment_steps: 5000,
+                steps: quick.then_some(2_000),
+                segment_steps: if quick { 1_000 } else { 5_000 },
                 seed,
                 shard: None,
                 out: path,
@@ -552,33 +570,67 @@ fn retrain(out: &Path, seed: u64) -> Result<(PathBuf, PathBuf)> {
             })?;
         }
     }
-    let mut dirs = Vec::new();
-    for kind in ["interaction", "query-only"] {
-        let dir = out.join("models").join(kind);
+    let (epochs, windows_per_epoch, valid_windows) = if quick {
+        (2, 2_048, 512)
+    } else {
+        (50, 20_480, 4_096)
+    };
+    // With and without obstacles, so that one model serves both (see docs/training.md).
+    let train_sets = vec![data.join("train.npz"), data.join("train-free.npz")];
+    let valid_sets = vec![data.join("valid.npz"), data.join("valid-free.npz")];
+    let models = out.join("models");
+    let stage = |kind: &str, dir: &Path, lr: f64, seed: u64, init: Option<PathBuf>| {
         crate::commands::train(crate::commands::TrainArgs {
-            // With and without obstacles, so that one model serves both (see docs/training.md).
-            data: vec![data.join("train.npz"), data.join("train-free.npz")],
-            valid: vec![data.join("valid.npz"), data.join("valid-free.npz")],
+            data: train_sets.clone(),
+            valid: valid_sets.clone(),
             model: kind.to_string(),
-            out: dir.clone(),
+            out: dir.to_path_buf(),
             l2: 0.0,
-            lr: 1e-3,
-            epochs: 50,
+            lr,
+            epochs,
             patience: 4,
             batch: 512,
-            windows_per_epoch: 20_480,
-            valid_windows: 4_096,
+            windows_per_epoch,
+            valid_windows,
             seed,
             resume: true,
-            init_from: None,
+            init_from: init,
+        })
+    };
+    let query_dir = models.join("query-only");
+    stage("query-only", &query_dir, 1e-3, seed, None)?;
+    let first = models.join("interaction-stage1");
+    let second = models.join("interaction-stage2");
+    stage("interaction", &first, 1e-3, seed, None)?;
+    stage(
+        "interaction",
+        &second,
+        1e-4,
+        seed.wrapping_add(1),
+        Some(first.join("model.safetensors")),
+    )?;
+    let chosen = models.join("interaction");
+    let selection =
+        crate::model_selection::select_average(&crate::model_selection::SelectAverageArgs {
+            model: vec![first, second],
+            weights: vec![0.0, 0.25, 0.5, 0.75, 1.0],
+            valid: valid_sets,
+            scenario: Vec::new(),
+            instances,
+            seed: seed.wrapping_add(1),
+            max_slowdown: 0.03,
+            stride: 10,
+            out: chosen.clone(),
         })?;
-        dirs.push(dir);
-    }
-    Ok((dirs[0].clone(), dirs[1].clone()))
+    Ok((
+        chosen,
+        query_dir,
+        Some(crate::model_selection::selection_table(&selection)),
+    ))
 }
 
 #[cfg(not(feature = "learn"))]
-fn retrain(_: &Path, _: u64) -> Result<(PathBuf, PathBuf)> {
+fn retrain(_: &Path, _: u64, _: u64, _: bool) -> Result<(PathBuf, PathBuf, Option<String>)> {
     Err(crate::select::UsageError(
         "--retrain needs the `learn` feature (build with default features)".into(),
     )
