@@ -399,3 +399,58 @@ fn average_of_the_shipped_model_with_itself_and_bad_weights() {
     );
     assert!(!dir.path().join("bad").exists());
 }
+
+/// The whole `--retrain` pipeline in its smoke-test size: data, both models in their stages, the
+/// choice among the interaction stages' averages, and every table of the report.
+#[test]
+fn quick_retrain_runs_the_whole_pipeline() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = swarmcast(
+        &[
+            "reproduce",
+            "--quick",
+            "--retrain",
+            "--instances",
+            "1",
+            "--out",
+            "r",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = dir.path().join("r");
+    for model in [
+        "query-only",
+        "interaction-stage1",
+        "interaction-stage2",
+        "interaction",
+    ] {
+        assert!(
+            r.join("models")
+                .join(model)
+                .join("model.safetensors")
+                .exists(),
+            "{model}"
+        );
+    }
+    let chosen: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(r.join("models/interaction/selection.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(chosen["candidates"].as_array().unwrap().len(), 5);
+    let report = std::fs::read_to_string(r.join("report.md")).unwrap();
+    for section in [
+        "## Model selection (retrained)",
+        "## Table I",
+        "## Table II",
+        "## Fig. 4",
+        "## Computation time",
+    ] {
+        assert!(report.contains(section), "{section}");
+    }
+    assert!(report.contains("(chosen)"));
+}
