@@ -63,6 +63,10 @@ struct ScenarioArgs {
     obstacles: Option<usize>,
     #[command(flatten)]
     plant: PlantArgs,
+    /// The cvm and rnn robots plan from their own state predicted through their commands still in
+    /// flight (with --command-delay), neighbours and obstacles predicted as far ahead.
+    #[arg(long)]
+    compensate_latency: bool,
 }
 
 #[derive(Args, Debug)]
@@ -436,7 +440,8 @@ fn run(a: RunArgs) -> Result<()> {
     let source = ScenarioSource::resolve(&a.scenario, a.counts.robots, a.counts.obstacles)?
         .with_plant(a.counts.plant.plant()?);
     let planner =
-        PlannerChoice::parse_with_model(&a.planner, a.mix.as_deref(), a.model.as_deref())?;
+        PlannerChoice::parse_with_model(&a.planner, a.mix.as_deref(), a.model.as_deref())?
+            .with_latency_compensation(a.counts.compensate_latency);
     let scenario = source.instance(a.instance, a.seed);
     let mut team = planner.build(&scenario, true)?;
     let log = Simulation::new(&scenario, episode_seed(a.seed, a.instance)).run(team.as_mut());
@@ -491,7 +496,10 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
     let planners = a
         .planner
         .iter()
-        .map(|p| PlannerChoice::parse_with_model(p, a.mix.as_deref(), a.model.as_deref()))
+        .map(|p| {
+            PlannerChoice::parse_with_model(p, a.mix.as_deref(), a.model.as_deref())
+                .map(|c| c.with_latency_compensation(a.counts.compensate_latency))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let (summaries, metrics) = run_evaluation(&sources, &planners, a.instances, a.seed)?;
     write_json(&a.out.join("episodes.json"), &metrics)?;

@@ -214,25 +214,31 @@ impl PlannerKind {
         }
     }
 
-    fn robot(&self, scenario: &Scenario, model: Option<&LstmPredictor>) -> Box<dyn RobotPlanner> {
+    fn robot(
+        &self,
+        scenario: &Scenario,
+        model: Option<&LstmPredictor>,
+        compensate_latency: bool,
+    ) -> Box<dyn RobotPlanner> {
         let (n, m) = (scenario.robots.len(), scenario.obstacles.len());
         match self {
-            Self::Cvm => Box::new(PredictiveMpc::new(
-                ConstantVelocityPredictor,
-                mpc_config(scenario),
-                n,
-                m,
-            )),
+            Self::Cvm => Box::new(
+                PredictiveMpc::new(ConstantVelocityPredictor, mpc_config(scenario), n, m)
+                    .with_latency_compensation(compensate_latency),
+            ),
             Self::Bvc => Box::new(BufferedVoronoi::new(mpc_config(scenario), n, m)),
             Self::GoToGoal => Box::new(GoToGoal::default()),
-            Self::Rnn => Box::new(PredictiveMpc::new(
-                model
-                    .expect("model loaded when the choice was parsed")
-                    .clone(),
-                mpc_config(scenario),
-                n,
-                m,
-            )),
+            Self::Rnn => Box::new(
+                PredictiveMpc::new(
+                    model
+                        .expect("model loaded when the choice was parsed")
+                        .clone(),
+                    mpc_config(scenario),
+                    n,
+                    m,
+                )
+                .with_latency_compensation(compensate_latency),
+            ),
             Self::Centralized => unreachable!("the centralized planner is not a per-robot planner"),
         }
     }
@@ -248,6 +254,9 @@ pub struct PlannerChoice {
     pub mix: Option<(PlannerKind, usize)>,
     /// The learned predictor, loaded once when `rnn` is part of the choice.
     pub model: Option<Arc<LstmPredictor>>,
+    /// The predictive NMPC robots (cvm, rnn) plan from their state predicted through their own
+    /// commands in flight ([`PredictiveMpc::with_latency_compensation`]).
+    pub compensate_latency: bool,
 }
 
 /// Where `--planner rnn` looks for its model when `--model` is not given.
@@ -259,6 +268,7 @@ impl PlannerChoice {
         kind: PlannerKind::Centralized,
         mix: None,
         model: None,
+        compensate_latency: false,
     };
 
     /// Parses `name` and `mix` as [`PlannerChoice::parse_with_mix`] and loads the model from
@@ -317,6 +327,7 @@ impl PlannerChoice {
             kind,
             mix,
             model: None,
+            compensate_latency: false,
         })
     }
 
@@ -325,11 +336,25 @@ impl PlannerChoice {
         Self::parse_with_mix(name, None)
     }
 
-    /// Name for tables (`cvm`, `cvm+bvc:2`).
+    /// Sets [`PlannerChoice::compensate_latency`].
+    pub fn with_latency_compensation(mut self, on: bool) -> Self {
+        self.compensate_latency = on;
+        self
+    }
+
+    /// Name for tables (`cvm`, `cvm+bvc:2`; `… (latency-compensated)` with compensation).
     pub fn name(&self) -> String {
-        match self.mix {
+        let base = match self.mix {
             None => self.kind.name().to_string(),
             Some((family, k)) => format!("{}+{}:{k}", self.kind.name(), family.name()),
+        };
+        let predictive = |k: PlannerKind| matches!(k, PlannerKind::Cvm | PlannerKind::Rnn);
+        let compensated = self.compensate_latency
+            && (predictive(self.kind) || self.mix.is_some_and(|(f, _)| predictive(f)));
+        if compensated {
+            format!("{base} (latency-compensated)")
+        } else {
+            base
         }
     }
 
@@ -366,9 +391,11 @@ impl PlannerChoice {
         let robots: Vec<Box<dyn RobotPlanner>> = (0..n)
             .map(|i| match self.mix {
                 Some((family, _)) if mixed.contains(&i) => {
-                    family.robot(scenario, self.model.as_deref())
+                    family.robot(scenario, self.model.as_deref(), self.compensate_latency)
                 }
-                _ => self.kind.robot(scenario, self.model.as_deref()),
+                _ => self
+                    .kind
+                    .robot(scenario, self.model.as_deref(), self.compensate_latency),
             })
             .collect();
         let team = Decentralized::new(robots);

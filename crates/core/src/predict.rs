@@ -155,6 +155,7 @@ mod tests {
             ego_goal: [0.0; 3],
             robots,
             obstacles: &[],
+            controls_in_flight: &std::collections::VecDeque::new(),
         };
         f(&obs);
     }

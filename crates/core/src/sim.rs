@@ -54,6 +54,7 @@
 //! }
 //! ```
 
+use std::collections::VecDeque;
 use std::time::Instant;
 
 use rand::Rng;
@@ -108,6 +109,16 @@ pub struct Observation<'a> {
     pub robots: &'a [AgentObservation],
     /// All obstacles.
     pub obstacles: &'a [ObstacleObservation],
+    /// Controls issued but not yet acting (plant latency), oldest first, one per robot per step;
+    /// empty with an ideal plant. A robot may read its own entries: it knows what it commanded.
+    pub controls_in_flight: &'a VecDeque<Vec<Control>>,
+}
+
+impl Observation<'_> {
+    /// The observer's own controls still in flight, oldest (the one acting at this step) first.
+    pub fn own_controls_in_flight(&self) -> impl Iterator<Item = &Control> + '_ {
+        self.controls_in_flight.iter().map(|c| &c[self.ego])
+    }
 }
 
 /// What a planner outputs for one robot at one step.
@@ -147,6 +158,8 @@ pub struct TeamView<'a> {
     pub obstacles: &'a [ObstacleObservation],
     /// The commands (and plans) every robot published at the previous step; empty at step 0.
     pub published: &'a [RobotCommand],
+    /// Controls issued but not yet acting, oldest first (see [`Observation::controls_in_flight`]).
+    pub controls_in_flight: &'a VecDeque<Vec<Control>>,
 }
 
 impl<'a> TeamView<'a> {
@@ -162,6 +175,7 @@ impl<'a> TeamView<'a> {
             ego_goal: self.goals[ego],
             robots: self.robots,
             obstacles: self.obstacles,
+            controls_in_flight: self.controls_in_flight,
         }
     }
 }
@@ -323,7 +337,7 @@ pub struct Simulation {
     /// random draw of the episode as it was.
     plant_rng: ChaCha8Rng,
     /// Controls on their way to the robots (`plant.command_delay_steps` steps of latency).
-    in_flight: std::collections::VecDeque<Vec<Control>>,
+    in_flight: VecDeque<Vec<Control>>,
     step: usize,
     log: EpisodeLog,
     reached_current_goal: Vec<bool>,
@@ -429,6 +443,7 @@ impl Simulation {
             robots: &robots,
             obstacles: &obstacles,
             published: &published,
+            controls_in_flight: &self.in_flight,
         };
         // 2. plan
         planner.plan_team(&view, &mut self.commands);

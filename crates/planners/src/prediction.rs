@@ -29,11 +29,22 @@ pub fn shifted_stage(old_plan: &[Vec3], k: usize) -> Vec3 {
 
 /// Adds every obstacle to `mpc` with its constant-velocity prediction over the horizon.
 pub fn add_cvm_obstacles(mpc: &mut Nmpc, obstacles: &[ObstacleObservation], dt: f64) {
+    add_cvm_obstacles_ahead(mpc, obstacles, dt, 0);
+}
+
+/// [`add_cvm_obstacles`] for a plan whose stage k lies `ahead` + k steps in the future (a plan
+/// made from a state predicted `ahead` steps on, see latency compensation).
+pub fn add_cvm_obstacles_ahead(
+    mpc: &mut Nmpc,
+    obstacles: &[ObstacleObservation],
+    dt: f64,
+    ahead: usize,
+) {
     let horizon = mpc.config().horizon;
     for o in obstacles {
         mpc.add_obstacle(
             o.semi_axes,
-            (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, k, dt)),
+            (1..=horizon).map(|k| constant_velocity(&o.position, &o.velocity, ahead + k, dt)),
         );
     }
 }

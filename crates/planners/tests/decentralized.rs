@@ -22,6 +22,7 @@ fn record(memory: &mut ObservationMemory, step: usize, robots: &[AgentObservatio
         ego_goal: [0.0; 3],
         robots,
         obstacles: &[],
+        controls_in_flight: &std::collections::VecDeque::new(),
     });
 }
 
@@ -177,4 +178,64 @@ fn two_cvm_robots_head_on_swap() {
     };
     let m = episode(vec![cvm(), cvm()]);
     assert!(!m.collision && !m.timeout, "{m:?}");
+}
+
+/// Two robots far apart (no interaction), the second scenario with 4 steps of command latency.
+fn solo_pair(delay: usize) -> Scenario {
+    let text = format!(
+        r#"
+name = "solo-pair"
+time_limit_s = 12.0
+[plant]
+command_delay_steps = {delay}
+[[robots]]
+start_m = [-3.0, 0.0, 1.2]
+goal_m = [3.0, 0.0, 1.2]
+[[robots]]
+start_m = [-3.0, 4.0, 1.5]
+goal_m = [3.0, 4.5, 1.2]
+"#
+    );
+    Scenario::from_toml_str(&text, "solo-pair.toml").unwrap()
+}
+
+#[test]
+fn latency_compensation_replays_the_ideal_flight_delay_steps_later() {
+    let cvm = |compensate: bool| {
+        Decentralized::new(
+            (0..2)
+                .map(|_| {
+                    Box::new(
+                        PredictiveMpc::new(ConstantVelocityPredictor, MpcConfig::default(), 2, 0)
+                            .with_latency_compensation(compensate),
+                    ) as Box<dyn RobotPlanner>
+                })
+                .collect(),
+        )
+        .sequential()
+    };
+    let ideal = Simulation::new(&solo_pair(0), 3).run(&mut cvm(true));
+    let compensated = Simulation::new(&solo_pair(4), 3).run(&mut cvm(true));
+    let late = Simulation::new(&solo_pair(4), 3).run(&mut cvm(false));
+    // Without noise the state predicted through the commands in flight is exact, so the robots
+    // plan exactly the ideal plan, and fly it 4 steps later (they hover until then).
+    assert_eq!(compensated.frames.len(), ideal.frames.len() + 4);
+    for (t, frame) in ideal.frames.iter().enumerate() {
+        for (a, b) in frame.states.iter().zip(&compensated.frames[t + 4].states) {
+            let gap = a
+                .iter()
+                .zip(b.iter())
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(gap < 1e-9, "frame {t}: {gap}");
+        }
+    }
+    // Planning from the measured state instead flies differently (and here, longer).
+    let (m_ideal, m_late) = (
+        EpisodeMetrics::from_log(&ideal),
+        EpisodeMetrics::from_log(&late),
+    );
+    let d_ideal = m_ideal.robots[0].duration_s.unwrap();
+    let d_late = m_late.robots[0].duration_s.unwrap();
+    assert!(d_late > d_ideal + 0.2 + 1e-9, "{d_late} vs {d_ideal}");
 }
