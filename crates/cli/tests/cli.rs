@@ -454,3 +454,35 @@ fn quick_retrain_runs_the_whole_pipeline() {
     }
     assert!(report.contains("(chosen)"));
 }
+
+#[test]
+fn compensated_cvm_pair_reaches_its_goals_under_latency() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("pair.toml"), PAIR).unwrap();
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "pair.toml",
+            "--planner",
+            "cvm",
+            "--command-delay",
+            "4",
+            "--compensate-latency",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let metrics: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("ep/metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(metrics["planner"], "cvm (latency-compensated)");
+    assert_eq!(metrics["collision"], false);
+    assert_eq!(metrics["timeout"], false);
+}

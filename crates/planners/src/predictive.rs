@@ -54,7 +54,11 @@ impl<P: Predictor> PredictiveMpc<P> {
 
 impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
     fn name(&self) -> String {
-        self.predictor.name()
+        if self.compensate_latency {
+            format!("{} (latency-compensated)", self.predictor.name())
+        } else {
+            self.predictor.name()
+        }
     }
 
     fn plan(&mut self, obs: &Observation<'_>, out: &mut RobotCommand) {
