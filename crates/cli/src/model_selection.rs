@@ -129,7 +129,8 @@ pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
         let dir = work.path().join(format!("w{w}"));
         swarmcast_learn::average::average_models(&args.model, &[1.0 - w, w], None, &dir)?;
         eprintln!("select-average: weight {w}: prediction error, then closed loop");
-        let (curves, _) = prediction_curves(&args.valid, &[dir.clone()], args.stride, true)?;
+        let (curves, _) =
+            prediction_curves(&args.valid, std::slice::from_ref(&dir), args.stride, true)?;
         let rnn = PlannerChoice::parse_with_model("rnn", None, Some(&dir))?;
         let (flown, _) = run_evaluation(&sources, &[rnn], args.instances, args.seed)?;
         candidates.push(score(w, &curves, &flown, &centralized, args.max_slowdown));

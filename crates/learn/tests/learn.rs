@@ -366,7 +366,7 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
     assert!(e.contains("--weight") && e.contains("sum"), "{e}");
     let e = err(&[a.clone(), b.clone()], &[1.5, -0.5]);
     assert!(e.contains("--weight") && e.contains("-0.5"), "{e}");
-    let e = err(&[a.clone()], &[1.0]);
+    let e = err(std::slice::from_ref(&a), &[1.0]);
     assert!(e.contains("at least two"), "{e}");
     let q_only = root.path().join("q");
     saved_model(ModelKind::QueryOnly, 1, &q_only);
