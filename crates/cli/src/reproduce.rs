@@ -261,13 +261,14 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     let mut report = String::new();
     let _ = writeln!(
         report,
-        "# swarmcast reproduction report\n\nCommand: `swarmcast reproduce --out {}{}{}` (seed {}, {} instances per cell). Model: `{}`. Every number below was measured by this run; the paper's numbers are beside ours.\n",
+        "# swarmcast reproduction report\n\nCommand: `swarmcast reproduce --out {}{}{}` (seed {}, {} instances per cell). Model: `{}`{}. Every number below was measured by this run; the paper's numbers are beside ours.\n",
         a.out.display(),
         if a.quick { " --quick" } else { "" },
         if a.retrain { " --retrain" } else { "" },
         a.seed,
         instances,
-        model_dir.display()
+        model_dir.display(),
+        provenance(&model_dir)
     );
     if let Some(table) = &selection {
         let _ = writeln!(
@@ -508,6 +509,28 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     println!("{report}");
     println!("wrote {}/report.md", a.out.display());
     Ok(())
+}
+
+/// " (w₁ × A + w₂ × B)" for a model made by weight averaging (its config's training record), else
+/// nothing.
+fn provenance(model_dir: &Path) -> String {
+    let Ok(cfg) = swarmcast_lstm::ModelConfig::read(&model_dir.join("config.json")) else {
+        return String::new();
+    };
+    let Some(parts) = cfg.training["averaged"].as_array() else {
+        return String::new();
+    };
+    let terms: Vec<String> = parts
+        .iter()
+        .map(|p| {
+            format!(
+                "{} × `{}`",
+                p["weight"].as_f64().unwrap_or(f64::NAN),
+                p["model"].as_str().unwrap_or("?")
+            )
+        })
+        .collect();
+    format!(" (weight average {})", terms.join(" + "))
 }
 
 /// The five test sets of Fig. 4 generated into `dir`: 600 steps of each preset with --quick, else
