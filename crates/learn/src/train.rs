@@ -250,17 +250,11 @@ pub(crate) fn write_via_temp(
     path: &Path,
     write: impl FnOnce(&Path) -> Result<(), LearnError>,
 ) -> Result<(), LearnError> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let temp = tempfile::Builder::new()
-        .prefix(".swarmcast-")
-        .suffix(".safetensors")
-        .tempfile_in(dir)
-        .map_err(|e| LearnError::Io(e.to_string()))?
-        .into_temp_path();
+    let io = |e: swarmcast_io::OutputError| LearnError::Io(e.to_string());
+    let temp = swarmcast_io::atomic::temp_path_for(path).map_err(io)?;
     write(&temp)?;
-    temp.persist(path)
-        .map_err(|e| LearnError::Io(format!("{}: {}", path.display(), e.error)))?;
-    Ok(())
+    // Renamed with the usual permissions (temporary files are created owner-only).
+    swarmcast_io::atomic::persist_temp_path(temp, path).map_err(io)
 }
 
 pub(crate) fn write_json_atomic<T: Serialize>(value: &T, path: &Path) -> Result<(), LearnError> {
