@@ -124,16 +124,28 @@ pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
         args.seed,
     )?;
     let work = tempfile::tempdir().map_err(|e| anyhow::anyhow!("temporary folder: {e}"))?;
+    let dirs: Vec<PathBuf> = args
+        .weights
+        .iter()
+        .map(|w| work.path().join(format!("w{w}")))
+        .collect();
+    for (&w, dir) in args.weights.iter().zip(&dirs) {
+        swarmcast_learn::average::average_models(&args.model, &[1.0 - w, w], None, dir)?;
+    }
+    eprintln!(
+        "select-average: prediction error of {} candidates",
+        dirs.len()
+    );
+    // One pass over the data for all candidates (CVM is evaluated once).
+    let (curves, _) = prediction_curves(&args.valid, &dirs, args.stride, true)?;
     let mut candidates = Vec::new();
-    for &w in &args.weights {
-        let dir = work.path().join(format!("w{w}"));
-        swarmcast_learn::average::average_models(&args.model, &[1.0 - w, w], None, &dir)?;
-        eprintln!("select-average: weight {w}: prediction error, then closed loop");
-        let (curves, _) =
-            prediction_curves(&args.valid, std::slice::from_ref(&dir), args.stride, true)?;
-        let rnn = PlannerChoice::parse_with_model("rnn", None, Some(&dir))?;
+    for (&w, dir) in args.weights.iter().zip(&dirs) {
+        eprintln!("select-average: weight {w}: closed loop");
+        let label = format!("w{w}");
+        let errors = end_of_horizon_errors(&curves, &label);
+        let rnn = PlannerChoice::parse_with_model("rnn", None, Some(dir))?;
         let (flown, _) = run_evaluation(&sources, &[rnn], args.instances, args.seed)?;
-        candidates.push(score(w, &curves, &flown, &centralized, args.max_slowdown));
+        candidates.push(score(w, errors, &flown, &centralized, args.max_slowdown));
     }
     let (chosen, met_limit) = choose(&candidates);
     let selection = Selection {
@@ -156,27 +168,37 @@ pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
     Ok(selection)
 }
 
-/// Mean of the last-step error over the data sets, weighted by their samples: (model, CVM).
-fn end_of_horizon_errors(curves: &[crate::predict_eval::PredictionCurve]) -> (f64, f64) {
-    let mut sums = [(0.0, 0usize); 2];
-    for c in curves {
-        let slot = usize::from(c.method != "cvm");
-        let last = c.error_m.last().copied().unwrap_or(f64::NAN);
-        sums[slot].0 += last * c.samples as f64;
-        sums[slot].1 += c.samples;
-    }
-    let mean = |(s, n): (f64, usize)| if n == 0 { f64::NAN } else { s / n as f64 };
-    (mean(sums[1]), mean(sums[0]))
+/// Mean of the last-step error over the data sets, weighted by their samples, of the method
+/// `label` and of CVM.
+fn end_of_horizon_errors(
+    curves: &[crate::predict_eval::PredictionCurve],
+    label: &str,
+) -> (f64, f64) {
+    let mean = |method: &str| {
+        let (sum, n) =
+            curves
+                .iter()
+                .filter(|c| c.method == method)
+                .fold((0.0, 0usize), |(sum, n), c| {
+                    let last = c.error_m.last().copied().unwrap_or(f64::NAN);
+                    (sum + last * c.samples as f64, n + c.samples)
+                });
+        if n == 0 {
+            f64::NAN
+        } else {
+            sum / n as f64
+        }
+    };
+    (mean(label), mean("cvm"))
 }
 
 fn score(
     weight: f64,
-    curves: &[crate::predict_eval::PredictionCurve],
+    (valid_error_m, cvm_error_m): (f64, f64),
     flown: &[Summary],
     centralized: &[Summary],
     max_slowdown: f64,
 ) -> Candidate {
-    let (valid_error_m, cvm_error_m) = end_of_horizon_errors(curves);
     let scenarios: Vec<(String, usize, usize, Option<f64>)> = flown
         .iter()
         .zip(centralized)
