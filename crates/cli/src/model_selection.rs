@@ -17,15 +17,14 @@ use swarmcast_core::metrics::Summary;
 
 use crate::commands::run_evaluation;
 use crate::predict_eval::prediction_curves;
-use crate::select::{PlannerChoice, ScenarioSource, UsageError};
+use crate::select::{PlannerChoice, ScenarioSource, UsageError, TABLE_ONE_SCENARIOS};
 
-/// The four planning scenarios of Table I.
-pub const VALIDATION_SCENARIOS: [&str; 4] = [
-    "symmetric-swap",
-    "asymmetric-swap",
-    "pairwise-swap",
-    "random-moving",
-];
+/// Weights of model B tried by default.
+pub const DEFAULT_WEIGHTS: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+/// Default slowdown limit: the 5 % target less a margin for instance-to-instance variation.
+pub const DEFAULT_MAX_SLOWDOWN: f64 = 0.03;
+/// Default stride over the validation data (every S-th step).
+pub const DEFAULT_STRIDE: usize = 10;
 
 #[derive(Args, Debug, Clone)]
 pub struct SelectAverageArgs {
@@ -33,7 +32,7 @@ pub struct SelectAverageArgs {
     #[arg(long, num_args = 2, required = true)]
     pub(crate) model: Vec<PathBuf>,
     /// Weights of B to try.
-    #[arg(long, num_args = 1.., default_values_t = [0.0, 0.25, 0.5, 0.75, 1.0])]
+    #[arg(long, num_args = 1.., default_values_t = DEFAULT_WEIGHTS)]
     pub(crate) weights: Vec<f64>,
     /// Validation data sets (.npz) for the prediction error.
     #[arg(long, num_args = 1.., required = true)]
@@ -49,10 +48,10 @@ pub struct SelectAverageArgs {
     pub(crate) seed: u64,
     /// Largest accepted slowdown of the RNN-MPC team against the centralized planner (fraction of
     /// its mean duration): the 5 % target less a margin for instance-to-instance variation.
-    #[arg(long, default_value_t = 0.03)]
+    #[arg(long, default_value_t = DEFAULT_MAX_SLOWDOWN)]
     pub(crate) max_slowdown: f64,
     /// Use every S-th step of the validation data.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = DEFAULT_STRIDE)]
     pub(crate) stride: usize,
     /// Output folder: the chosen model (model.safetensors, config.json), selection.{md,json}.
     #[arg(long)]
@@ -103,7 +102,7 @@ pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
         return Err(UsageError("--max-slowdown: must be ≥ 0".into()).into());
     }
     let names: Vec<String> = if args.scenario.is_empty() {
-        VALIDATION_SCENARIOS.iter().map(|s| s.to_string()).collect()
+        TABLE_ONE_SCENARIOS.iter().map(|s| s.to_string()).collect()
     } else {
         args.scenario.clone()
     };

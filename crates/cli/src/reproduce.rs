@@ -14,7 +14,7 @@ use swarmcast_core::sim::Simulation;
 use crate::commands::{episode_seed, run_evaluation, write_episode_outputs};
 use crate::generate::{GenerateArgs, PRESETS};
 use crate::predict_eval::{eval_prediction_curves, PredictionCurve};
-use crate::select::{PlannerChoice, ScenarioSource, DEFAULT_MODEL_DIR};
+use crate::select::{PlannerChoice, ScenarioSource, DEFAULT_MODEL_DIR, TABLE_ONE_SCENARIOS};
 
 #[derive(Args, Debug)]
 pub struct ReproduceArgs {
@@ -279,15 +279,10 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
 
     // Table I.
     eprintln!("Table I: 4 scenarios × 4 planners × {instances} instances");
-    let scenarios: Vec<ScenarioSource> = [
-        "symmetric-swap",
-        "asymmetric-swap",
-        "pairwise-swap",
-        "random-moving",
-    ]
-    .iter()
-    .map(|s| ScenarioSource::resolve(s, None, None))
-    .collect::<Result<_, _>>()?;
+    let scenarios: Vec<ScenarioSource> = TABLE_ONE_SCENARIOS
+        .iter()
+        .map(|s| ScenarioSource::resolve(s, None, None))
+        .collect::<Result<_, _>>()?;
     let planners = vec![
         PlannerChoice::CENTRALIZED,
         PlannerChoice::parse("bvc")?,
@@ -302,12 +297,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         table_one(&table1)
     );
     let _ = writeln!(report, "RNN versus centralized mean duration:\n");
-    for s in [
-        "symmetric-swap",
-        "asymmetric-swap",
-        "pairwise-swap",
-        "random-moving",
-    ] {
+    for s in TABLE_ONE_SCENARIOS {
         let find = |p: &str| {
             table1
                 .iter()
@@ -636,13 +626,13 @@ fn retrain(
     let selection =
         crate::model_selection::select_average(&crate::model_selection::SelectAverageArgs {
             model: vec![first, second],
-            weights: vec![0.0, 0.25, 0.5, 0.75, 1.0],
+            weights: crate::model_selection::DEFAULT_WEIGHTS.to_vec(),
             valid: valid_sets,
             scenario: Vec::new(),
             instances,
             seed: seed.wrapping_add(1),
-            max_slowdown: 0.03,
-            stride: 10,
+            max_slowdown: crate::model_selection::DEFAULT_MAX_SLOWDOWN,
+            stride: crate::model_selection::DEFAULT_STRIDE,
             out: chosen.clone(),
         })?;
     Ok((

@@ -262,6 +262,14 @@ pub struct PlannerChoice {
 /// Where `--planner rnn` looks for its model when `--model` is not given.
 pub const DEFAULT_MODEL_DIR: &str = "models/interaction";
 
+/// The four planning scenarios of the paper's Table I.
+pub const TABLE_ONE_SCENARIOS: [&str; 4] = [
+    "symmetric-swap",
+    "asymmetric-swap",
+    "pairwise-swap",
+    "random-moving",
+];
+
 impl PlannerChoice {
     /// The centralized planner.
     pub const CENTRALIZED: Self = Self {
@@ -352,7 +360,7 @@ impl PlannerChoice {
         let compensated = self.compensate_latency
             && (predictive(self.kind) || self.mix.is_some_and(|(f, _)| predictive(f)));
         if compensated {
-            format!("{base} (latency-compensated)")
+            swarmcast_planners::latency_compensated_name(&base)
         } else {
             base
         }

@@ -24,4 +24,4 @@ pub use centralized::Centralized;
 pub use cvm::ConstantVelocityPredictor;
 pub use go_to_goal::GoToGoal;
 pub use open_loop::OpenLoopMpcPredictor;
-pub use predictive::{PredictiveMpc, MEMORY_LENGTH};
+pub use predictive::{latency_compensated_name, PredictiveMpc, MEMORY_LENGTH};

@@ -11,6 +11,11 @@ use crate::prediction::{add_cvm_obstacles_ahead, fill_command};
 /// Observation history length T_O (samples, the current one included).
 pub const MEMORY_LENGTH: usize = 20;
 
+/// The table and log name of a planner `base` with latency compensation on.
+pub fn latency_compensated_name(base: &str) -> String {
+    format!("{base} (latency-compensated)")
+}
+
 /// Decentralized predictive NMPC: predict every other robot with `P`, then plan against the
 /// predictions (and constant-velocity obstacle predictions).
 pub struct PredictiveMpc<P: Predictor> {
@@ -55,7 +60,7 @@ impl<P: Predictor> PredictiveMpc<P> {
 impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
     fn name(&self) -> String {
         if self.compensate_latency {
-            format!("{} (latency-compensated)", self.predictor.name())
+            latency_compensated_name(&self.predictor.name())
         } else {
             self.predictor.name()
         }
