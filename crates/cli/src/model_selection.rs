@@ -110,18 +110,6 @@ pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
         .iter()
         .map(|s| ScenarioSource::resolve(s, None, None))
         .collect::<Result<_, _>>()?;
-    eprintln!(
-        "select-average: centralized baseline, {} scenarios × {} instances (seed {})",
-        sources.len(),
-        args.instances,
-        args.seed
-    );
-    let (centralized, _) = run_evaluation(
-        &sources,
-        &[PlannerChoice::CENTRALIZED],
-        args.instances,
-        args.seed,
-    )?;
     let work = tempfile::tempdir().map_err(|e| anyhow::anyhow!("temporary folder: {e}"))?;
     let dirs: Vec<PathBuf> = args
         .weights
@@ -135,8 +123,21 @@ pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
         "select-average: prediction error of {} candidates",
         dirs.len()
     );
-    // One pass over the data for all candidates (CVM is evaluated once).
+    // One pass over the data for all candidates (CVM is evaluated once), before the closed-loop
+    // runs so that bad models or data fail fast.
     let (curves, _) = prediction_curves(&args.valid, &dirs, args.stride, true)?;
+    eprintln!(
+        "select-average: centralized baseline, {} scenarios × {} instances (seed {})",
+        sources.len(),
+        args.instances,
+        args.seed
+    );
+    let (centralized, _) = run_evaluation(
+        &sources,
+        &[PlannerChoice::CENTRALIZED],
+        args.instances,
+        args.seed,
+    )?;
     let mut candidates = Vec::new();
     for (&w, dir) in args.weights.iter().zip(&dirs) {
         eprintln!("select-average: weight {w}: closed loop");
