@@ -5,25 +5,32 @@
 //! generators ([`scenario`]), the simulation loop with its information boundary ([`sim`]) and the
 //! episode metrics of the paper's Table I ([`metrics`]).
 //!
+//! Planner settings are in [`config`]; what one robot observes, keyed by body id, in
+//! [`observation`]; its id-keyed history and the prediction seam in [`predict`].
+//!
 //! ```
 //! use swarmcast_core::scenario::Generator;
-//! use swarmcast_core::sim::{Decentralized, Simulation};
-//! # use swarmcast_core::sim::{Observation, RobotCommand, RobotPlanner};
-//! # struct Hover;
-//! # impl RobotPlanner for Hover {
-//! #     fn name(&self) -> String { "hover".into() }
-//! #     fn plan(&mut self, _: &Observation<'_>, out: &mut RobotCommand) { out.control = Default::default(); }
-//! # }
+//! use swarmcast_core::sim::{RobotCommand, Simulation, TeamPlanner, TeamView};
+//! /// Every robot hovers in place.
+//! struct Hover;
+//! impl TeamPlanner for Hover {
+//!     fn name(&self) -> String { "hover".into() }
+//!     fn communicates(&self) -> bool { false }
+//!     fn plan_team(&mut self, _: &TeamView<'_>, out: &mut [RobotCommand]) {
+//!         out.iter_mut().for_each(|c| c.control = Default::default());
+//!     }
+//! }
 //! let scenario = Generator::SymmetricSwap.generate(0, 7);
-//! let mut team = Decentralized::new((0..6).map(|_| Box::new(Hover) as _).collect());
 //! let mut sim = Simulation::new(&scenario, 7);
-//! sim.step(&mut team);
+//! sim.step(&mut Hover);
 //! assert_eq!(sim.step_index(), 1);
 //! ```
 #![warn(missing_docs)]
 
+pub mod config;
 pub mod metrics;
 pub mod model;
+pub mod observation;
 pub mod predict;
 pub mod rng;
 pub mod scenario;

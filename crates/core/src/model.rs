@@ -21,8 +21,21 @@
 //! Δt = 0.05 s, in the plant and in the MPC alike (the original uses FORCES' `RK2` for both, so
 //! there is no model mismatch):
 //! `k1 = f(x, u)`, `x_mid = x + Δt/2·k1`, `x⁺ = x + Δt·f(x_mid, u)`.
+//!
+//! # The vehicle seam
+//! The simulator and the NMPC take their dynamics through the [`Vehicle`] trait (one step and its
+//! Jacobians, the input box, the velocity bounds, a braking input). Every vehicle shares the state
+//! layout `[p (m), v (m/s), i₁, i₂]`: position and velocity first (what an observer measures),
+//! then two internal states of the vehicle's own meaning, and three inputs. [`Bebop`] is the
+//! paper's quadrotor (internal states roll and pitch); [`PointMass`] is a double integrator with
+//! linear drag (acceleration inputs, internal states unused), the textbook model of multi-robot
+//! planning papers, there to keep the seam honest. [`VehicleModel`] names the built-in ones, and
+//! [`VehicleSpec`] is their file format (the `[vehicle]` table of a scenario).
 
 use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+use crate::world::Vec3;
 
 /// Number of state components.
 pub const NX: usize = 8;
@@ -39,7 +52,8 @@ pub type StateJacobian = SMatrix<f64, NX, NX>;
 pub type ControlJacobian = SMatrix<f64, NX, NU>;
 
 /// Identified Bebop 2 parameters and bounds (spec §1; `bebop_dynamics.m` of the original).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BebopParams {
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
@@ -188,11 +202,374 @@ impl Bebop {
         (next, a, b)
     }
 
-    /// Clamps a control to the input box (|roll_cmd|, |pitch_cmd| ≤ 12°, |vz_cmd| ≤ 1 m/s).
-    pub fn clamp_control(&self, u: &Control) -> Control {
+}
+
+impl Vehicle for Bebop {
+    fn dt_s(&self) -> f64 {
+        self.dt
+    }
+
+    #[inline]
+    fn step(&self, x: &State, u: &Control) -> State {
+        Bebop::step(self, x, u)
+    }
+
+    #[inline]
+    fn step_with_jacobians(&self, x: &State, u: &Control) -> (State, StateJacobian, ControlJacobian) {
+        Bebop::step_with_jacobians(self, x, u)
+    }
+
+    /// |roll_cmd|, |pitch_cmd| ≤ 12°, |vz_cmd| ≤ 1 m/s.
+    fn max_control(&self) -> Control {
         let t = self.params.max_tilt_cmd_rad;
-        let vz = self.params.max_vz_cmd_mps;
-        Control::new(u[0].clamp(-t, t), u[1].clamp(-t, t), u[2].clamp(-vz, vz))
+        Control::new(t, t, self.params.max_vz_cmd_mps)
+    }
+
+    fn max_velocity_mps(&self) -> Vec3 {
+        let p = &self.params;
+        [p.max_vxy_mps, p.max_vxy_mps, p.max_vz_mps]
+    }
+
+    /// Level out and decelerate: tilt against the velocity for a deceleration of 2 s⁻¹ · v, no
+    /// climb command (the vertical loop brings v_z to 0).
+    fn brake_control(&self, x: &State) -> Control {
+        let p = &self.params;
+        let (vx, vy) = if x[3].is_finite() && x[4].is_finite() {
+            (x[3], x[4])
+        } else {
+            (0.0, 0.0)
+        };
+        let pitch = (-2.0 * vx / p.gravity).atan() / p.gain_pitch;
+        let roll = (2.0 * vy / p.gravity).atan() / p.gain_roll;
+        self.clamp_control(&Control::new(roll, pitch, 0.0))
+    }
+}
+
+/// What the simulator and the NMPC need of a vehicle: a discrete step of Δt with its Jacobians,
+/// the input box and the velocity bounds. States follow the shared layout `[p, v, i₁, i₂]` (see
+/// the module docs); inputs are three numbers of the vehicle's own meaning.
+pub trait Vehicle {
+    /// Sampling time Δt of one step (s).
+    fn dt_s(&self) -> f64;
+    /// One step of Δt under input `u`.
+    fn step(&self, x: &State, u: &Control) -> State;
+    /// One step with its Jacobians `(x⁺, ∂x⁺/∂x, ∂x⁺/∂u)`.
+    fn step_with_jacobians(&self, x: &State, u: &Control) -> (State, StateJacobian, ControlJacobian);
+    /// The input box is |u_i| ≤ `max_control()[i]` (each entry > 0).
+    fn max_control(&self) -> Control;
+    /// Velocity bounds |v_x|, |v_y|, |v_z| (m/s) the NMPC keeps (soft state constraints).
+    fn max_velocity_mps(&self) -> Vec3;
+    /// An input that slows the vehicle down towards hover from state `x` (the solver's last
+    /// fallback); it must be finite for any `x`.
+    fn brake_control(&self, x: &State) -> Control;
+    /// The state at rest at position `p` (m).
+    fn rest_state(&self, p: Vec3) -> State {
+        hover_state(p)
+    }
+    /// `u` clamped to the input box.
+    fn clamp_control(&self, u: &Control) -> Control {
+        let m = self.max_control();
+        Control::new(
+            u[0].clamp(-m[0], m[0]),
+            u[1].clamp(-m[1], m[1]),
+            u[2].clamp(-m[2], m[2]),
+        )
+    }
+}
+
+/// Explicit-midpoint step of ẋ = f(x, u) with its Jacobians from the continuous ones:
+/// `∂x⁺/∂x = I + Δt·F(x_mid)·(I + Δt/2·F(x))`, `∂x⁺/∂u = Δt·(F(x_mid)·Δt/2·G(x) + G(x_mid))`.
+#[inline]
+fn midpoint_with_jacobians(
+    dt: f64,
+    x: &State,
+    f: impl Fn(&State) -> State,
+    f_x: impl Fn(&State) -> StateJacobian,
+    g: impl Fn(&State) -> ControlJacobian,
+) -> (State, StateJacobian, ControlJacobian) {
+    let k1 = f(x);
+    let mid = x + k1 * (0.5 * dt);
+    let next = x + f(&mid) * dt;
+    let half = 0.5 * dt;
+    let a = StateJacobian::identity() + f_x(&mid) * (StateJacobian::identity() + f_x(x) * half) * dt;
+    let b = (f_x(&mid) * g(x) * half + g(&mid)) * dt;
+    (next, a, b)
+}
+
+/// Parameters of the [`PointMass`] vehicle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PointMassParams {
+    /// Linear drag coefficient k (1/s): v̇ = a − k·v.
+    pub drag_per_s: f64,
+    /// Bound on |a_x| and |a_y| (m/s²).
+    pub max_accel_xy_mps2: f64,
+    /// Bound on |a_z| (m/s²).
+    pub max_accel_z_mps2: f64,
+    /// Bound on |v_x| and |v_y| (m/s), a state constraint of the MPC.
+    pub max_vxy_mps: f64,
+    /// Bound on |v_z| (m/s), a state constraint of the MPC.
+    pub max_vz_mps: f64,
+}
+
+impl Default for PointMassParams {
+    /// A small multirotor flown in acceleration mode: 2.5 m/s² horizontally (about 14° of tilt),
+    /// 1.5 m/s² vertically, the Bebop's velocity bounds and a light drag of 0.3 s⁻¹.
+    fn default() -> Self {
+        Self {
+            drag_per_s: 0.3,
+            max_accel_xy_mps2: 2.5,
+            max_accel_z_mps2: 1.5,
+            max_vxy_mps: 2.0,
+            max_vz_mps: 1.0,
+        }
+    }
+}
+
+/// A double integrator with linear drag: ṗ = v, v̇ = a − k·v, inputs `a = [a_x, a_y, a_z]`
+/// (m/s²), internal states unused (always 0). Stepped by the same explicit midpoint rule as the
+/// Bebop, so that its NMPC is exact for its plant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointMass {
+    /// Parameters and bounds.
+    pub params: PointMassParams,
+    /// Sampling time Δt (s).
+    pub dt: f64,
+}
+
+impl PointMass {
+    fn derivative(&self, x: &State, u: &Control) -> State {
+        let k = self.params.drag_per_s;
+        State::from([
+            x[3],
+            x[4],
+            x[5],
+            u[0] - k * x[3],
+            u[1] - k * x[4],
+            u[2] - k * x[5],
+            0.0,
+            0.0,
+        ])
+    }
+
+    fn state_jacobian(&self) -> StateJacobian {
+        let mut a = StateJacobian::zeros();
+        for i in 0..3 {
+            a[(i, 3 + i)] = 1.0;
+            a[(3 + i, 3 + i)] = -self.params.drag_per_s;
+        }
+        a
+    }
+
+    fn control_jacobian() -> ControlJacobian {
+        let mut b = ControlJacobian::zeros();
+        for i in 0..3 {
+            b[(3 + i, i)] = 1.0;
+        }
+        b
+    }
+}
+
+impl Vehicle for PointMass {
+    fn dt_s(&self) -> f64 {
+        self.dt
+    }
+
+    #[inline]
+    fn step(&self, x: &State, u: &Control) -> State {
+        let k1 = self.derivative(x, u);
+        let mid = x + k1 * (0.5 * self.dt);
+        x + self.derivative(&mid, u) * self.dt
+    }
+
+    fn step_with_jacobians(&self, x: &State, u: &Control) -> (State, StateJacobian, ControlJacobian) {
+        let a = self.state_jacobian();
+        midpoint_with_jacobians(
+            self.dt,
+            x,
+            |s| self.derivative(s, u),
+            |_| a,
+            |_| Self::control_jacobian(),
+        )
+    }
+
+    fn max_control(&self) -> Control {
+        let p = &self.params;
+        Control::new(p.max_accel_xy_mps2, p.max_accel_xy_mps2, p.max_accel_z_mps2)
+    }
+
+    fn max_velocity_mps(&self) -> Vec3 {
+        let p = &self.params;
+        [p.max_vxy_mps, p.max_vxy_mps, p.max_vz_mps]
+    }
+
+    /// Decelerate at 2 s⁻¹ · v on every axis (clamped).
+    fn brake_control(&self, x: &State) -> Control {
+        let v = |i: usize| if x[i].is_finite() { x[i] } else { 0.0 };
+        self.clamp_control(&Control::new(-2.0 * v(3), -2.0 * v(4), -2.0 * v(5)))
+    }
+}
+
+/// The vehicles swarmcast ships, with their sampling time: what the simulator integrates and the
+/// NMPC plans with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum VehicleModel {
+    /// The Parrot Bebop 2 (the paper's quadrotor).
+    Bebop2(Bebop),
+    /// A double integrator with drag.
+    PointMass(PointMass),
+}
+
+impl Default for VehicleModel {
+    fn default() -> Self {
+        VehicleModel::Bebop2(Bebop::default())
+    }
+}
+
+impl VehicleModel {
+    /// The Bebop 2 with its identified parameters and sampling time `dt` (s).
+    pub fn bebop(dt: f64) -> Self {
+        VehicleModel::Bebop2(Bebop::with_dt(dt))
+    }
+
+    /// The vehicle of `spec` with sampling time `dt` (s).
+    pub fn from_spec(spec: &VehicleSpec, dt: f64) -> Self {
+        match *spec {
+            VehicleSpec::Bebop2(params) => VehicleModel::Bebop2(Bebop { params, dt }),
+            VehicleSpec::PointMass(params) => VehicleModel::PointMass(PointMass { params, dt }),
+        }
+    }
+
+    /// Short name (`bebop2`, `point-mass`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            VehicleModel::Bebop2(_) => "bebop2",
+            VehicleModel::PointMass(_) => "point-mass",
+        }
+    }
+}
+
+impl Vehicle for VehicleModel {
+    #[inline]
+    fn dt_s(&self) -> f64 {
+        match self {
+            VehicleModel::Bebop2(v) => v.dt,
+            VehicleModel::PointMass(v) => v.dt,
+        }
+    }
+    #[inline]
+    fn step(&self, x: &State, u: &Control) -> State {
+        match self {
+            VehicleModel::Bebop2(v) => Vehicle::step(v, x, u),
+            VehicleModel::PointMass(v) => v.step(x, u),
+        }
+    }
+    #[inline]
+    fn step_with_jacobians(&self, x: &State, u: &Control) -> (State, StateJacobian, ControlJacobian) {
+        match self {
+            VehicleModel::Bebop2(v) => Vehicle::step_with_jacobians(v, x, u),
+            VehicleModel::PointMass(v) => v.step_with_jacobians(x, u),
+        }
+    }
+    #[inline]
+    fn max_control(&self) -> Control {
+        match self {
+            VehicleModel::Bebop2(v) => v.max_control(),
+            VehicleModel::PointMass(v) => v.max_control(),
+        }
+    }
+    #[inline]
+    fn max_velocity_mps(&self) -> Vec3 {
+        match self {
+            VehicleModel::Bebop2(v) => v.max_velocity_mps(),
+            VehicleModel::PointMass(v) => v.max_velocity_mps(),
+        }
+    }
+    fn brake_control(&self, x: &State) -> Control {
+        match self {
+            VehicleModel::Bebop2(v) => v.brake_control(x),
+            VehicleModel::PointMass(v) => v.brake_control(x),
+        }
+    }
+}
+
+/// The `[vehicle]` table of a scenario: which model, with which parameters (the sampling time is
+/// the scenario's `dt_s`). Default: the Bebop 2 with its identified parameters.
+/// ```toml
+/// [vehicle]
+/// type = "point-mass"        # or "bebop2" (default)
+/// max_accel_xy_mps2 = 2.5    # every parameter is optional
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case")]
+pub enum VehicleSpec {
+    /// [`Bebop`] with these parameters.
+    Bebop2(BebopParams),
+    /// [`PointMass`] with these parameters.
+    PointMass(PointMassParams),
+}
+
+impl Default for VehicleSpec {
+    fn default() -> Self {
+        VehicleSpec::Bebop2(BebopParams::default())
+    }
+}
+
+impl VehicleSpec {
+    /// Checks the parameters; on error gives the offending field's name and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        let positive = |name: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((name, format!("must be a positive number, got {v}")))
+            }
+        };
+        match self {
+            VehicleSpec::Bebop2(p) => {
+                positive("gravity", p.gravity)?;
+                positive("tau_vz", p.tau_vz)?;
+                positive("tau_roll", p.tau_roll)?;
+                positive("tau_pitch", p.tau_pitch)?;
+                positive("gain_vz", p.gain_vz)?;
+                positive("gain_roll", p.gain_roll)?;
+                positive("gain_pitch", p.gain_pitch)?;
+                positive("max_vz_cmd_mps", p.max_vz_cmd_mps)?;
+                positive("max_vxy_mps", p.max_vxy_mps)?;
+                positive("max_vz_mps", p.max_vz_mps)?;
+                if !(p.drag_x.is_finite() && p.drag_x >= 0.0) {
+                    return Err(("drag_x", format!("must be a finite number ≥ 0, got {}", p.drag_x)));
+                }
+                if !(p.drag_y.is_finite() && p.drag_y >= 0.0) {
+                    return Err(("drag_y", format!("must be a finite number ≥ 0, got {}", p.drag_y)));
+                }
+                // tan(roll) must stay finite: the attitude settles at gain · command.
+                let settle = p.gain_roll.max(p.gain_pitch) * p.max_tilt_cmd_rad;
+                if !(p.max_tilt_cmd_rad > 0.0 && settle < 1.2) {
+                    return Err((
+                        "max_tilt_cmd_rad",
+                        format!(
+                            "must be in (0, {:.3}] rad so that the attitude stays below 1.2 rad, got {}",
+                            1.2 / p.gain_roll.max(p.gain_pitch),
+                            p.max_tilt_cmd_rad
+                        ),
+                    ));
+                }
+                Ok(())
+            }
+            VehicleSpec::PointMass(p) => {
+                if !(p.drag_per_s.is_finite() && p.drag_per_s >= 0.0) {
+                    return Err((
+                        "drag_per_s",
+                        format!("must be a finite number ≥ 0, got {}", p.drag_per_s),
+                    ));
+                }
+                positive("max_accel_xy_mps2", p.max_accel_xy_mps2)?;
+                positive("max_accel_z_mps2", p.max_accel_z_mps2)?;
+                positive("max_vxy_mps", p.max_vxy_mps)?;
+                positive("max_vz_mps", p.max_vz_mps)
+            }
+        }
     }
 }
 
@@ -303,6 +680,74 @@ mod tests {
                 );
             }
         }
+    }
+
+    fn check_jacobians(m: &impl Vehicle, x: State, u: Control) {
+        let (next, a, b) = m.step_with_jacobians(&x, &u);
+        assert_eq!(next, m.step(&x, &u));
+        let h = 1e-6;
+        for j in 0..NX {
+            let (mut xp, mut xm) = (x, x);
+            xp[j] += h;
+            xm[j] -= h;
+            let col = (m.step(&xp, &u) - m.step(&xm, &u)) / (2.0 * h);
+            for i in 0..NX {
+                assert!((col[i] - a[(i, j)]).abs() < 1e-7, "A[{i},{j}]");
+            }
+        }
+        for j in 0..NU {
+            let (mut up, mut um) = (u, u);
+            up[j] += h;
+            um[j] -= h;
+            let col = (m.step(&x, &up) - m.step(&x, &um)) / (2.0 * h);
+            for i in 0..NX {
+                assert!((col[i] - b[(i, j)]).abs() < 1e-7, "B[{i},{j}]");
+            }
+        }
+    }
+
+    #[test]
+    fn point_mass_is_a_damped_double_integrator() {
+        let m = PointMass {
+            params: PointMassParams::default(),
+            dt: 0.05,
+        };
+        let x = State::from([0.3, -1.2, 1.4, 0.8, -0.5, 0.2, 0.0, 0.0]);
+        let u = Control::new(1.0, -0.5, 0.3);
+        check_jacobians(&m, x, u);
+        // Hover is an equilibrium; the midpoint rule is exact for a constant acceleration without drag.
+        assert_eq!(m.step(&hover_state([1.0, 2.0, 1.5]), &Control::zeros()), hover_state([1.0, 2.0, 1.5]));
+        let free = PointMass {
+            params: PointMassParams {
+                drag_per_s: 0.0,
+                ..PointMassParams::default()
+            },
+            dt: 0.1,
+        };
+        let next = free.step(&State::zeros(), &Control::new(2.0, 0.0, 0.0));
+        assert!((next[0] - 0.5 * 2.0 * 0.01).abs() < 1e-15 && (next[3] - 0.2).abs() < 1e-15);
+        // The brake opposes the velocity and respects the box.
+        let brake = m.brake_control(&x);
+        assert!(brake[0] < 0.0 && brake[1] > 0.0 && brake[2] < 0.0);
+        assert_eq!(m.clamp_control(&brake), brake);
+    }
+
+    #[test]
+    fn vehicle_model_dispatches_to_the_bebop_exactly() {
+        let bebop = Bebop::default();
+        let model = VehicleModel::Bebop2(bebop);
+        let x = sample_state();
+        let u = Control::new(0.12, -0.09, 0.6);
+        assert_eq!(model.step(&x, &u), bebop.step(&x, &u));
+        assert_eq!(model.step_with_jacobians(&x, &u), bebop.step_with_jacobians(&x, &u));
+        check_jacobians(&model, x, u);
+        let spec: VehicleSpec = toml::from_str("type = \"point-mass\"\nmax_accel_xy_mps2 = 3.0").unwrap();
+        assert_eq!(
+            VehicleModel::from_spec(&spec, 0.05).max_control(),
+            Control::new(3.0, 3.0, 1.5)
+        );
+        assert!(toml::from_str::<VehicleSpec>("type = \"bebop2\"\ndrag = 1.0").is_err());
+        assert!(VehicleSpec::Bebop2(BebopParams { tau_vz: 0.0, ..Default::default() }).check().is_err());
     }
 
     #[test]

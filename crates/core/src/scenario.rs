@@ -27,6 +27,14 @@
 //! velocity_mps = [0.0, -1.0, 0.0]
 //! semi_axes_m = [0.4, 0.4, 0.9]          # optional, default (0.4, 0.4, 0.9)
 //! motion = { type = "constant-velocity", noise_std_mps = 0.05 }   # or { type = "static" }
+//!
+//! [vehicle]                # optional, default the Bebop 2 (see `model::VehicleSpec`)
+//! type = "bebop2"          # or "point-mass"
+//!
+//! [planner.mpc]            # optional: NMPC settings (see `config`), the paper's by default
+//! horizon = 20
+//! [planner.bvc]            # optional: buffered-Voronoi-cell settings
+//! extra_buffer_m = 0.02
 //! ```
 
 use std::path::Path;
@@ -34,6 +42,8 @@ use std::path::Path;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::config::{MpcConfig, PlannerSettings};
+use crate::model::{VehicleModel, VehicleSpec};
 use crate::rng;
 use crate::world::{
     distance, obstacle_omega_distance, ObstacleMotion, Vec3, WorldBox,
@@ -175,6 +185,12 @@ pub struct Scenario {
     /// Differences between the simulated robots and the planners' model (none by default).
     #[serde(default)]
     pub plant: PlantSpec,
+    /// The robots' vehicle model (the Bebop 2 by default).
+    #[serde(default)]
+    pub vehicle: VehicleSpec,
+    /// Planner settings (the paper's by default).
+    #[serde(default)]
+    pub planner: PlannerSettings,
 }
 
 /// Why a scenario could not be used.
@@ -213,26 +229,50 @@ pub enum ScenarioError {
     UnknownName(String),
 }
 
+/// Parses TOML text into `T`, with an error that names `file`, the line and the offending field.
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    file: &str,
+) -> Result<T, ScenarioError> {
+    toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| {
+                format!(
+                    "line {}: ",
+                    text[..s.start.min(text.len())].lines().count().max(1)
+                )
+            })
+            .unwrap_or_default();
+        ScenarioError::Parse {
+            file: file.to_string(),
+            message: format!("{line}{}", e.message().trim().replace('\n', " ")),
+        }
+    })
+}
+
 impl Scenario {
     /// Parses and validates a scenario from TOML text; `file` names the source in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| {
-                    format!(
-                        "line {}: ",
-                        text[..s.start.min(text.len())].lines().count().max(1)
-                    )
-                })
-                .unwrap_or_default();
-            ScenarioError::Parse {
-                file: file.to_string(),
-                message: format!("{line}{}", e.message().trim().replace('\n', " ")),
-            }
-        })?;
+        let scenario: Scenario = parse_toml(text, file)?;
         scenario.validate(file)?;
         Ok(scenario)
+    }
+
+    /// The robots' vehicle with the scenario's sampling time.
+    pub fn vehicle_model(&self) -> VehicleModel {
+        VehicleModel::from_spec(&self.vehicle, self.dt_s)
+    }
+
+    /// The NMPC settings of this scenario's robots: the `[planner.mpc]` table with the scenario's
+    /// vehicle, Δt, robot radius and world.
+    pub fn mpc_config(&self) -> MpcConfig {
+        MpcConfig {
+            model: self.vehicle_model(),
+            robot_radius_m: self.robot_radius_m,
+            world: self.world,
+            ..self.planner.mpc.clone()
+        }
     }
 
     /// Reads, parses and validates a scenario file.
@@ -298,6 +338,12 @@ impl Scenario {
         self.plant
             .check()
             .map_err(|(field, reason)| bad(format!("plant.{field}"), reason))?;
+        self.vehicle
+            .check()
+            .map_err(|(field, reason)| bad(format!("vehicle.{field}"), reason))?;
+        self.planner
+            .check()
+            .map_err(|(field, reason)| bad(format!("planner.{field}"), reason))?;
         let r = self.robot_radius_m;
         for (kind, pick) in [("start_m", 0usize), ("goal_m", 1)] {
             let pos = |s: &RobotSpec| if pick == 0 { s.start_m } else { s.goal_m };
@@ -466,6 +512,8 @@ impl Generator {
             robots: Vec::new(),
             obstacles: Vec::new(),
             plant: PlantSpec::default(),
+            vehicle: VehicleSpec::default(),
+            planner: PlannerSettings::default(),
         };
         let scenario = match *self {
             Self::SymmetricSwap => Scenario {

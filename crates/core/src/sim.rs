@@ -21,25 +21,11 @@
 //! # Information boundary
 //! A [`TeamPlanner`] sees the whole [`TeamView`], including other robots' plans: only planners that
 //! are allowed to communicate (the centralized sequential planner) implement it directly. A
-//! decentralized robot implements [`RobotPlanner`], whose only input is an [`Observation`]: the
-//! current positions and velocities of every robot and obstacle plus its own state and goal. There
-//! is no way to reach another robot's plan from an `Observation`, and [`Decentralized`] — the only
-//! bridge from `RobotPlanner` to `TeamPlanner` — never passes one.
-//!
-//! The boundary is enforced by the compiler: a decentralized planner that tries to read the plans
-//! does not build.
-//! ```compile_fail
-//! use swarmcast_core::sim::{Observation, RobotCommand, RobotPlanner};
-//! struct Eavesdropper;
-//! impl RobotPlanner for Eavesdropper {
-//!     fn name(&self) -> String { "eavesdropper".into() }
-//!     fn plan(&mut self, observation: &Observation<'_>, out: &mut RobotCommand) {
-//!         let plans: &[RobotCommand] = observation.published; // no such field
-//!         out.plan = plans[0].plan.clone();
-//!     }
-//! }
-//! ```
-//! while a communicating planner reads them from its [`TeamView`]:
+//! decentralized robot is fed one
+//! [`RobotObservation`](crate::observation::RobotObservation) per step — the other robots' and
+//! obstacles' positions and velocities by id, its own state and goal — which has no field for
+//! another robot's plan (the one-robot API and its team adapter live in `swarmcast-planners`).
+//! A communicating planner reads the plans from its [`TeamView`]:
 //! ```
 //! use swarmcast_core::sim::{RobotCommand, TeamPlanner, TeamView};
 //! struct Broadcast;
@@ -55,74 +41,23 @@
 //! ```
 
 use std::collections::VecDeque;
-use std::time::Instant;
 
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
-use crate::model::{hover_state, Bebop, Control, State};
+use crate::model::{Control, State, Vehicle, VehicleModel};
 use crate::rng::{self, ChaCha8Rng};
 use crate::scenario::{random_points, GoalMode, Scenario};
 use crate::world::{
     distance, obstacle_omega_distance, ObstacleMotion, ObstacleState, Vec3, WorldBox,
 };
 
-/// Position and velocity of one agent as an observer measures them.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct AgentObservation {
-    /// Position (m).
-    pub position: Vec3,
-    /// Velocity (m/s).
-    pub velocity: Vec3,
-}
-
-/// What an observer measures of one obstacle.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ObstacleObservation {
-    /// Centre (m).
-    pub position: Vec3,
-    /// Velocity (m/s).
-    pub velocity: Vec3,
-    /// Semi-axes of the upright ellipsoid (m).
-    pub semi_axes: Vec3,
-}
-
-/// Everything one robot can observe at one instant: no other robot's plan, by construction.
-#[derive(Clone, Copy, Debug)]
-pub struct Observation<'a> {
-    /// Index of the observing robot.
-    pub ego: usize,
-    /// Step index (t = step·Δt).
-    pub step: usize,
-    /// Sampling time Δt (s).
-    pub dt_s: f64,
-    /// Robot radius (m).
-    pub robot_radius_m: f64,
-    /// World box.
-    pub world: &'a WorldBox,
-    /// The observer's own full state (it knows its attitude).
-    pub ego_state: &'a State,
-    /// The observer's own goal (m).
-    pub ego_goal: Vec3,
-    /// Positions and velocities of all robots, the observer included (at index `ego`).
-    pub robots: &'a [AgentObservation],
-    /// All obstacles.
-    pub obstacles: &'a [ObstacleObservation],
-    /// Controls issued but not yet acting (plant latency), oldest first, one per robot per step;
-    /// empty with an ideal plant. A robot may read its own entries: it knows what it commanded.
-    pub controls_in_flight: &'a VecDeque<Vec<Control>>,
-}
-
-impl Observation<'_> {
-    /// The observer's own controls still in flight, oldest (the one acting at this step) first.
-    pub fn own_controls_in_flight(&self) -> impl Iterator<Item = &Control> + '_ {
-        self.controls_in_flight.iter().map(|c| &c[self.ego])
-    }
-}
+pub use crate::observation::{AgentObservation, ObstacleObservation};
 
 /// What a planner outputs for one robot at one step.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
 pub struct RobotCommand {
     /// Control to apply: `[roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)]`.
     pub control: Control,
@@ -158,35 +93,6 @@ pub struct TeamView<'a> {
     pub obstacles: &'a [ObstacleObservation],
     /// The commands (and plans) every robot published at the previous step; empty at step 0.
     pub published: &'a [RobotCommand],
-    /// Controls issued but not yet acting, oldest first (see [`Observation::controls_in_flight`]).
-    pub controls_in_flight: &'a VecDeque<Vec<Control>>,
-}
-
-impl<'a> TeamView<'a> {
-    /// The observation robot `ego` is allowed to use (no plans).
-    pub fn observation(&self, ego: usize) -> Observation<'a> {
-        Observation {
-            ego,
-            step: self.step,
-            dt_s: self.dt_s,
-            robot_radius_m: self.robot_radius_m,
-            world: self.world,
-            ego_state: &self.states[ego],
-            ego_goal: self.goals[ego],
-            robots: self.robots,
-            obstacles: self.obstacles,
-            controls_in_flight: self.controls_in_flight,
-        }
-    }
-}
-
-/// A planner for one robot that sees only its own [`Observation`]s (decentralized, no communication).
-/// It may keep its own memory of past observations.
-pub trait RobotPlanner: Send {
-    /// Short name for tables and logs.
-    fn name(&self) -> String;
-    /// Plans one step. Must set `out.control`; may fill `out.plan` and `out.solver_failed`.
-    fn plan(&mut self, observation: &Observation<'_>, out: &mut RobotCommand);
 }
 
 /// A planner for the whole team. Implement it directly only for planners that communicate.
@@ -197,67 +103,6 @@ pub trait TeamPlanner: Send {
     fn communicates(&self) -> bool;
     /// Fills `out[i]` for every robot i. `out` holds this planner's previous commands on entry.
     fn plan_team(&mut self, view: &TeamView<'_>, out: &mut [RobotCommand]);
-}
-
-/// Runs one [`RobotPlanner`] per robot, in parallel, each on its own observation.
-pub struct Decentralized {
-    robots: Vec<Box<dyn RobotPlanner>>,
-    parallel: bool,
-}
-
-impl Decentralized {
-    /// One planner per robot, in robot order.
-    pub fn new(robots: Vec<Box<dyn RobotPlanner>>) -> Self {
-        Self {
-            robots,
-            parallel: true,
-        }
-    }
-
-    /// Plans the robots one after another on the calling thread (for single-threaded timing, or
-    /// when episodes already run in parallel).
-    pub fn sequential(mut self) -> Self {
-        self.parallel = false;
-        self
-    }
-}
-
-impl TeamPlanner for Decentralized {
-    fn name(&self) -> String {
-        let mut names: Vec<String> = self.robots.iter().map(|r| r.name()).collect();
-        names.dedup();
-        names.join("+")
-    }
-
-    fn communicates(&self) -> bool {
-        false
-    }
-
-    fn plan_team(&mut self, view: &TeamView<'_>, out: &mut [RobotCommand]) {
-        assert_eq!(self.robots.len(), out.len(), "one planner per robot");
-        let run = |(ego, (planner, command)): (
-            usize,
-            (&mut Box<dyn RobotPlanner>, &mut RobotCommand),
-        )| {
-            let observation = view.observation(ego);
-            let start = Instant::now();
-            planner.plan(&observation, command);
-            command.planning_time_s = start.elapsed().as_secs_f64();
-        };
-        if self.parallel {
-            self.robots
-                .par_iter_mut()
-                .zip(out.par_iter_mut())
-                .enumerate()
-                .for_each(run);
-        } else {
-            self.robots
-                .iter_mut()
-                .zip(out.iter_mut())
-                .enumerate()
-                .for_each(run);
-        }
-    }
 }
 
 /// Kind of a collision event.
@@ -326,7 +171,7 @@ pub struct EpisodeLog {
 
 /// A running episode.
 pub struct Simulation {
-    model: Bebop,
+    model: VehicleModel,
     scenario: Scenario,
     states: Vec<State>,
     goals: Vec<Vec3>,
@@ -347,10 +192,11 @@ impl Simulation {
     /// Sets up an episode of a validated scenario; `seed` drives obstacle noise, respawns and
     /// goal re-draws.
     pub fn new(scenario: &Scenario, seed: u64) -> Self {
+        let model = scenario.vehicle_model();
         let states: Vec<State> = scenario
             .robots
             .iter()
-            .map(|r| hover_state(r.start_m))
+            .map(|r| model.rest_state(r.start_m))
             .collect();
         let goals: Vec<Vec3> = scenario.robots.iter().map(|r| r.goal_m).collect();
         let obstacles: Vec<ObstacleState> = scenario
@@ -360,7 +206,7 @@ impl Simulation {
             .collect();
         let n = states.len();
         let mut sim = Self {
-            model: Bebop::with_dt(scenario.dt_s),
+            model,
             scenario: scenario.clone(),
             states,
             goals,
@@ -443,7 +289,6 @@ impl Simulation {
             robots: &robots,
             obstacles: &obstacles,
             published: &published,
-            controls_in_flight: &self.in_flight,
         };
         // 2. plan
         planner.plan_team(&view, &mut self.commands);
@@ -675,6 +520,8 @@ mod tests {
             }],
             obstacles: Vec::new(),
             plant,
+            vehicle: Default::default(),
+            planner: Default::default(),
         };
         scenario.validate("test").unwrap();
         let log = Simulation::new(&scenario, seed).run(&mut Forward);

@@ -119,7 +119,13 @@ impl ModelConfig {
             file: file.clone(),
             reason: e.to_string(),
         })?;
-        let cfg: ModelConfig = serde_json::from_str(&text).map_err(|e| ModelError::Invalid {
+        Self::from_json_str(&text, &file)
+    }
+
+    /// Parses and checks a config JSON's text; `file` names the source in errors.
+    pub fn from_json_str(text: &str, file: &str) -> Result<Self, ModelError> {
+        let file = file.to_string();
+        let cfg: ModelConfig = serde_json::from_str(text).map_err(|e| ModelError::Invalid {
             file: file.clone(),
             field: format!("line {}", e.line()),
             reason: e.to_string(),

@@ -67,8 +67,8 @@ pub fn write_features<H: History + ?Sized>(
     }
 }
 
-/// A robot's [`ObservationMemory`] as a [`History`]. Until it holds T_O samples, the oldest
-/// sample is repeated (the robot pads its history with its first observation).
+/// A robot's [`ObservationMemory`] as a [`History`]. Until a robot's track holds T_O samples,
+/// its oldest sample is repeated (the robot pads each history with its first observation).
 pub struct MemoryHistory<'a>(pub &'a ObservationMemory);
 
 fn f32x3(v: &[f64; 3]) -> [f32; 3] {
@@ -77,17 +77,17 @@ fn f32x3(v: &[f64; 3]) -> [f32; 3] {
 
 impl History for MemoryHistory<'_> {
     fn robots(&self) -> usize {
-        self.0.latest().map_or(0, |f| f.robots.len())
+        self.0.robots()
     }
     fn obstacles(&self) -> usize {
-        self.0.latest().map_or(0, |f| f.obstacles.len())
+        self.0.obstacles().len()
     }
     fn robot(&self, back: usize, j: usize) -> ([f32; 3], [f32; 3]) {
-        let r = &self.0.padded(back).expect("non-empty memory").robots[j];
+        let r = self.0.robot(back, j);
         (f32x3(&r.position), f32x3(&r.velocity))
     }
     fn obstacle(&self, o: usize) -> ([f32; 3], [f32; 3]) {
-        let r = &self.0.latest().expect("non-empty memory").obstacles[o];
+        let r = &self.0.obstacles()[o];
         (f32x3(&r.position), f32x3(&r.velocity))
     }
 }

@@ -3,7 +3,8 @@
 //! The interaction-aware LSTM predictor of the paper without a deep-learning framework, so that
 //! the control loop pays no framework overhead: feature extraction shared with training
 //! ([`features`]), the model config and scaler ([`config`]), safetensors loading and an f32 forward
-//! pass ([`network`]) over weights packed once for its fused products ([`kernel`]), and the core's `Predictor` ([`LstmPredictor`]).
+//! pass ([`network`]) over weights packed once for its fused products ([`kernel`]), the core's
+//! `Predictor` ([`LstmPredictor`]) and the trained models compiled in ([`ShippedModel`]).
 #![warn(missing_docs)]
 
 pub mod activation;
@@ -12,13 +13,15 @@ pub mod features;
 pub mod kernel;
 pub mod network;
 mod predictor;
+pub mod shipped;
 
 pub use config::{Architecture, MinMax, ModelConfig, ModelKind, Scaler};
 pub use network::{Network, Workspace};
 pub use predictor::LstmPredictor;
+pub use shipped::{ModelSource, ShippedModel};
 
 /// Why a model could not be loaded.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum ModelError {
     /// The file could not be read.
     #[error("{file}: cannot read: {reason}")]

@@ -1,4 +1,4 @@
-//! The NMPC cost by single shooting: a forward rollout of the Bebop model over the 3N inputs and
+//! The NMPC cost by single shooting: a forward rollout of the vehicle model over the 3N inputs and
 //! an adjoint (backward) pass for the exact gradient.
 //!
 //! J(u) = Σ_{k=0}^{N−1} w_u ‖u_k / u_max‖²
@@ -11,7 +11,7 @@
 //! max(0, 1 − d)² is exactly the quadratic slack cost of the paper's soft constraint
 //! d ≥ 1 − s, s ≥ 0, minimised over s (one slack per constraint).
 
-use swarmcast_core::model::{Control, ControlJacobian, State, StateJacobian, NX};
+use swarmcast_core::model::{Control, ControlJacobian, State, StateJacobian, Vehicle, NX};
 use swarmcast_core::world::Vec3;
 
 use crate::config::{MpcConfig, Sigmoid};
@@ -207,11 +207,7 @@ fn state_cost(
         }
     }
     // Velocity bounds.
-    let vmax = [
-        cfg.model.params.max_vxy_mps,
-        cfg.model.params.max_vxy_mps,
-        cfg.model.params.max_vz_mps,
-    ];
+    let vmax = cfg.model.max_velocity_mps();
     for i in 0..3 {
         let excess = x[3 + i].abs() - vmax[i];
         if excess > 0.0 {
@@ -254,10 +250,10 @@ fn state_cost(
     cost
 }
 
+/// 1 / u_max² per input (the input cost is on u / u_max).
 fn input_scale(cfg: &MpcConfig) -> [f64; 3] {
-    let t = cfg.model.params.max_tilt_cmd_rad;
-    let vz = cfg.model.params.max_vz_cmd_mps;
-    [1.0 / (t * t), 1.0 / (t * t), 1.0 / (vz * vz)]
+    let m = cfg.model.max_control();
+    [1.0 / (m[0] * m[0]), 1.0 / (m[1] * m[1]), 1.0 / (m[2] * m[2])]
 }
 
 /// The cost J(u).

@@ -30,7 +30,7 @@ pub use solver::{FailureReason, Fallback, Nmpc, SolveReport, SolveStatus};
 mod tests {
     use super::cost::{cost, cost_and_gradient, Rollout};
     use super::*;
-    use swarmcast_core::model::State;
+    use swarmcast_core::model::{State, Vehicle};
 
     fn busy_problem(cfg: &MpcConfig) -> ProblemData {
         let n = cfg.horizon;
@@ -41,7 +41,7 @@ mod tests {
         };
         // Two robots crossing the ego's path and one obstacle walking towards it.
         for k in 1..=n {
-            let t = k as f64 * cfg.model.dt;
+            let t = k as f64 * cfg.model.dt_s();
             data.robots.push([0.6 + 0.3 * t, -0.1 + 0.2 * t, 1.3]);
             data.robots.push([1.2 - 1.0 * t, 0.4, 1.2 + 0.1 * t]);
             data.obstacles.push([1.5 - 0.8 * t, -0.6 + 0.4 * t, 0.9]);
@@ -151,7 +151,7 @@ mod tests {
         // round, ALM to within its tolerance of contact at most.
         let mut cfg = MpcConfig::default();
         cfg.constraint_mode = ConstraintMode::alm();
-        cfg.max_duration = std::time::Duration::from_millis(500);
+        cfg.max_solve_time_s = Some(0.5);
         let mut mpc = Nmpc::new(cfg, 1, 0);
         mpc.set_state_and_goal(
             &swarmcast_core::model::hover_state([0.0, 0.0, 1.0]),
@@ -176,7 +176,7 @@ mod tests {
         let u = mpc.control();
         // Full forward tilt (pitch command positive) to accelerate towards +x.
         assert!(u[1] > 0.1, "pitch {}", u[1]);
-        assert!(u[1] <= cfg.model.params.max_tilt_cmd_rad + 1e-12);
+        assert!(u[1] <= cfg.model.max_control()[1] + 1e-12);
         let plan = mpc.plan();
         assert_eq!(plan.len(), 20);
         assert!(plan[19][0] > plan[0][0] + 0.5);
@@ -201,7 +201,7 @@ mod tests {
         // Out of time: a zero wall-clock cap.
         let mut strict = Nmpc::new(
             MpcConfig {
-                max_duration: std::time::Duration::ZERO,
+                max_solve_time_s: Some(0.0),
                 ..cfg
             },
             0,

@@ -5,7 +5,7 @@
 //! one started from the default solution (same basin: measures how far the default tolerance stops
 //! from the local optimum) and one from zero inputs (another basin: catches a worse local minimum).
 
-use std::time::Duration;
+use swarmcast_core::model::Vehicle;
 
 use rand::Rng;
 use serde::Serialize;
@@ -36,7 +36,7 @@ pub struct ReferenceGap {
 pub fn random_instance(mpc: &mut Nmpc, robots: usize, obstacles: usize, seed: u64, index: u64) {
     let mut rng = rng::stream(seed, "mpc-reference", index);
     let horizon = mpc.config().horizon;
-    let dt = mpc.config().model.dt;
+    let dt = mpc.config().model.dt_s();
     let angle: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
     let speed: f64 = rng.gen_range(0.0..1.2);
     let x0 = State::from([
@@ -103,7 +103,7 @@ pub fn reference_check(
     let long = MpcConfig {
         tolerance: 1e-10,
         max_iterations: 20_000,
-        max_duration: Duration::from_secs(10),
+        max_solve_time_s: Some(10.0),
         ..cfg.clone()
     };
     let mut rollout = Rollout::new(cfg.horizon);

@@ -7,14 +7,17 @@ use optimization_engine::constraints::Rectangle;
 use optimization_engine::core::ExitStatus;
 use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
-use swarmcast_core::model::{Control, State};
+use swarmcast_core::model::{Control, State, Vehicle};
 use swarmcast_core::world::Vec3;
+
+use serde::{Deserialize, Serialize};
 
 use crate::config::{ConstraintMode, MpcConfig};
 use crate::cost::{self, ProblemData, Rollout};
 
 /// How a solve ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum SolveStatus {
     /// PANOC met its tolerance.
     Converged,
@@ -25,7 +28,8 @@ pub enum SolveStatus {
 }
 
 /// Why a solve counts as failed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum FailureReason {
     /// The wall-clock cap ran out.
     OutOfTime,
@@ -36,7 +40,8 @@ pub enum FailureReason {
 }
 
 /// What the fallback applied after a failure.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Fallback {
     /// No fallback: the solution was applied.
     None,
@@ -47,7 +52,7 @@ pub enum Fallback {
 }
 
 /// Outcome of one [`Nmpc::solve`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolveReport {
     /// How the solve ended.
     pub status: SolveStatus,
@@ -97,9 +102,8 @@ impl Nmpc {
     pub fn new(cfg: MpcConfig, max_robots: usize, max_obstacles: usize) -> Self {
         let n = cfg.horizon;
         let nu = cfg.n_vars();
-        let t = cfg.model.params.max_tilt_cmd_rad;
-        let vz = cfg.model.params.max_vz_cmd_mps;
-        let upper: Vec<f64> = (0..nu).map(|i| [t, t, vz][i % 3]).collect();
+        let max = cfg.model.max_control();
+        let upper: Vec<f64> = (0..nu).map(|i| max[i % 3]).collect();
         let lower: Vec<f64> = upper.iter().map(|v| -v).collect();
         let data = ProblemData {
             x0: State::zeros(),
@@ -236,7 +240,7 @@ impl Nmpc {
         let outcome = match self.cfg.constraint_mode {
             ConstraintMode::SlackPenalty => {
                 self.data.alm_penalty = 0.0;
-                self.run_panoc(self.cfg.max_duration)
+                self.run_panoc(self.cfg.max_duration())
             }
             ConstraintMode::AugmentedLagrangian { .. } => self.run_alm(start),
         };
@@ -313,7 +317,10 @@ impl Nmpc {
         let mut iterations = 0;
         let mut last = (ExitStatus::NotConvergedIterations, 0.0);
         for _ in 0..max_outer_iterations.max(1) {
-            let left = self.cfg.max_duration.saturating_sub(start.elapsed());
+            let left = self
+                .cfg
+                .max_duration()
+                .map(|cap| cap.saturating_sub(start.elapsed()));
             self.data.alm_penalty = rho;
             let (exit, its, value) = self.run_panoc(left)?;
             iterations += its;
@@ -354,7 +361,11 @@ impl Nmpc {
         Ok((last.0, iterations, last.1))
     }
 
-    fn run_panoc(&mut self, budget: Duration) -> Result<(ExitStatus, usize, f64), SolverError> {
+    /// One PANOC solve from the current `u`, within `budget` if given (iteration cap only otherwise).
+    fn run_panoc(
+        &mut self,
+        budget: Option<Duration>,
+    ) -> Result<(ExitStatus, usize, f64), SolverError> {
         if !self.data.x0.iter().all(|v| v.is_finite()) {
             return Err(SolverError::NotFiniteComputation(
                 "initial state is not finite",
@@ -373,11 +384,18 @@ impl Nmpc {
             Ok(())
         };
         let problem = Problem::new(&bounds, df, f);
-        let mut optimizer = PANOCOptimizer::new(problem, &mut self.cache)
+        let optimizer = PANOCOptimizer::new(problem, &mut self.cache)
             .with_tolerance(cfg.tolerance)
-            .with_max_iter(cfg.max_iterations)
-            .with_max_duration(budget.max(Duration::from_nanos(1)));
-        let status = optimizer.solve(&mut self.u)?;
+            .with_max_iter(cfg.max_iterations);
+        let status = match budget {
+            Some(budget) => optimizer
+                .with_max_duration(budget.max(Duration::from_nanos(1)))
+                .solve(&mut self.u)?,
+            None => {
+                let mut optimizer = optimizer;
+                optimizer.solve(&mut self.u)?
+            }
+        };
         if !status.cost_value().is_finite() {
             return Err(SolverError::NotFiniteComputation("cost is not finite"));
         }
@@ -417,20 +435,9 @@ impl Nmpc {
         }
     }
 
-    /// Level out and decelerate: tilt against the velocity for a deceleration of 2 s⁻¹ · v.
+    /// The vehicle's braking input from the current state.
     fn brake_control(&self) -> Control {
-        let p = &self.cfg.model.params;
-        let x = &self.data.x0;
-        let (vx, vy) = if x[3].is_finite() && x[4].is_finite() {
-            (x[3], x[4])
-        } else {
-            (0.0, 0.0)
-        };
-        let pitch = (-2.0 * vx / p.gravity).atan() / p.gain_pitch;
-        let roll = (2.0 * vy / p.gravity).atan() / p.gain_roll;
-        self.cfg
-            .model
-            .clamp_control(&Control::new(roll, pitch, 0.0))
+        self.cfg.model.brake_control(&self.data.x0)
     }
 
     fn fill_plan(&mut self) {

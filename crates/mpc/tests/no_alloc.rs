@@ -6,7 +6,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use swarmcast_core::model::hover_state;
+use swarmcast_core::model::{hover_state, Vehicle};
 use swarmcast_mpc::{MpcConfig, Nmpc};
 
 struct Counting;
@@ -53,7 +53,7 @@ static GLOBAL: Counting = Counting;
 fn solves_do_not_allocate() {
     let cfg = MpcConfig::default();
     let n = cfg.horizon;
-    let dt = cfg.model.dt;
+    let dt = cfg.model.dt_s();
     let mut mpc = Nmpc::new(cfg, 5, 3);
     let mut x = hover_state([-3.0, 0.0, 1.2]);
     let goal = [3.0, 0.0, 1.2];

@@ -17,34 +17,27 @@
 //! were chosen on instances 0–9 of the swap scenarios: with the plane rotation alone 6–10 of 10
 //! symmetric swaps time out; with the goal rule alone 1–2 of 10 still do; with both, none.
 
-use swarmcast_core::sim::{Observation, RobotCommand, RobotPlanner};
-use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
+use swarmcast_core::config::BvcSettings;
+use swarmcast_mpc::{MpcConfig, Nmpc};
 
 use crate::prediction::{add_cvm_obstacles, fill_command};
+use crate::robot::{PlanInput, RobotPlanner, StepOutput};
 
 /// A BVC robot.
 pub struct BufferedVoronoi {
     mpc: Nmpc,
-    /// Rotation of each separating plane about the vertical (rad); 0 disables the rule.
-    pub right_hand_rule_rad: f64,
-    /// Extra buffer beyond r (m), for the soft cell constraint's tiny violations.
-    pub extra_buffer_m: f64,
-    /// Deadlock escape: when the robot is slower than this (m/s) while more than 0.5 m from its
-    /// goal, it aims at a point to the right of the goal direction instead (0 disables it).
-    pub deadlock_speed_mps: f64,
-    /// Report of the last solve.
-    pub last_report: Option<SolveReport>,
+    /// The cell and deadlock rules.
+    pub settings: BvcSettings,
+    positions: Vec<[f64; 3]>,
 }
 
 impl BufferedVoronoi {
-    /// A BVC robot of a team of `robots` among `obstacles` obstacles.
-    pub fn new(cfg: MpcConfig, robots: usize, obstacles: usize) -> Self {
+    /// A BVC robot of a team of `robots` among `obstacles` obstacles (room is reserved for them).
+    pub fn new(cfg: MpcConfig, settings: BvcSettings, robots: usize, obstacles: usize) -> Self {
         Self {
             mpc: Nmpc::new(cfg, robots.saturating_sub(1), obstacles),
-            right_hand_rule_rad: 15f64.to_radians(),
-            extra_buffer_m: 0.02,
-            deadlock_speed_mps: 0.3,
-            last_report: None,
+            settings,
+            positions: Vec::with_capacity(robots),
         }
     }
 
@@ -56,12 +49,12 @@ impl BufferedVoronoi {
         robot_radius_m: f64,
     ) -> Vec<([f64; 3], f64)> {
         let mut faces = Vec::with_capacity(positions.len());
-        let buffer = robot_radius_m + self.extra_buffer_m;
+        let buffer = robot_radius_m + self.settings.extra_buffer_m;
         cell_faces(
             positions.iter().copied(),
             ego,
             buffer,
-            self.right_hand_rule_rad,
+            self.settings.right_hand_rule_rad,
             |n, b| faces.push((n, b)),
         );
         faces
@@ -102,37 +95,38 @@ impl RobotPlanner for BufferedVoronoi {
         "bvc".into()
     }
 
-    fn plan(&mut self, obs: &Observation<'_>, out: &mut RobotCommand) {
-        let p = obs.robots[obs.ego].position;
-        let v = obs.robots[obs.ego].velocity;
-        let to_goal = [
-            obs.ego_goal[0] - p[0],
-            obs.ego_goal[1] - p[1],
-            obs.ego_goal[2] - p[2],
-        ];
+    fn plan(&mut self, input: &PlanInput<'_>, out: &mut StepOutput) {
+        let memory = input.memory;
+        let own = memory.robot(0, input.ego_index);
+        let (p, v) = (own.position, own.velocity);
+        let goal_m = input.observation.goal_m;
+        let to_goal = [goal_m[0] - p[0], goal_m[1] - p[1], goal_m[2] - p[2]];
         let distance = (to_goal[0].powi(2) + to_goal[1].powi(2) + to_goal[2].powi(2)).sqrt();
         let speed = (v[0].powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt();
-        let goal = if distance > 0.5 && speed < self.deadlock_speed_mps {
+        let goal = if distance > 0.5 && speed < self.settings.deadlock_speed_mps {
             // Right of the goal direction, seen from above, 1 m out.
             let (ex, ey) = (to_goal[0] / distance, to_goal[1] / distance);
-            [p[0] + 0.5 * ex + ey, p[1] + 0.5 * ey - ex, obs.ego_goal[2]]
+            [p[0] + 0.5 * ex + ey, p[1] + 0.5 * ey - ex, goal_m[2]]
         } else {
-            obs.ego_goal
+            goal_m
         };
-        self.mpc.set_state_and_goal(obs.ego_state, goal);
+        self.mpc.set_state_and_goal(&input.state, goal);
         self.mpc.clear_neighbours();
-        let buffer = obs.robot_radius_m + self.extra_buffer_m;
+        let buffer = input.robot_radius_m + self.settings.extra_buffer_m;
+        self.positions.clear();
+        self.positions
+            .extend((0..memory.robots()).map(|j| memory.robot(0, j).position));
         let mpc = &mut self.mpc;
         cell_faces(
-            obs.robots.iter().map(|r| r.position),
-            obs.ego,
+            self.positions.iter().copied(),
+            input.ego_index,
             buffer,
-            self.right_hand_rule_rad,
+            self.settings.right_hand_rule_rad,
             |a, b| mpc.add_halfspace(a, b),
         );
-        add_cvm_obstacles(&mut self.mpc, obs.obstacles, obs.dt_s);
+        add_cvm_obstacles(&mut self.mpc, memory.obstacles(), input.dt_s);
         let report = self.mpc.solve();
-        fill_command(&self.mpc, &report, out);
-        self.last_report = Some(report);
+        fill_command(&self.mpc, &report, &mut out.command);
+        out.solve = Some(report);
     }
 }

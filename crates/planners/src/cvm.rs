@@ -23,11 +23,8 @@ impl Predictor for ConstantVelocityPredictor {
         horizon: usize,
         out: &mut [Vec3],
     ) {
-        let frame = memory
-            .latest()
-            .expect("predict after at least one observation");
         for (q, &robot) in queries.iter().enumerate() {
-            let r = &frame.robots[robot];
+            let r = memory.robot(0, robot);
             for k in 1..=horizon {
                 out[q * horizon + k - 1] =
                     constant_velocity(&r.position, &r.velocity, k, memory.dt_s);

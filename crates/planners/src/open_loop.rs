@@ -25,7 +25,8 @@ impl OpenLoopMpcPredictor {
         }
     }
 
-    /// Gives the true goals of every robot (privileged information) for the next prediction.
+    /// Gives the true goals of every robot (privileged information) for the next prediction,
+    /// indexed like the memory's robots.
     pub fn set_goals(&mut self, goals: &[Vec3]) {
         self.goals.clear();
         self.goals.extend_from_slice(goals);
@@ -45,13 +46,10 @@ impl Predictor for OpenLoopMpcPredictor {
         horizon: usize,
         out: &mut [Vec3],
     ) {
-        let frame = memory
-            .latest()
-            .expect("predict after at least one observation");
         let dt = memory.dt_s;
         let n_mpc = self.mpc.config().horizon;
         for (qi, &q) in queries.iter().enumerate() {
-            let r = &frame.robots[q];
+            let r = memory.robot(0, q);
             let x0 = State::from([
                 r.position[0],
                 r.position[1],
@@ -64,12 +62,13 @@ impl Predictor for OpenLoopMpcPredictor {
             ]);
             self.mpc.set_state_and_goal(&x0, self.goals[q]);
             self.mpc.clear_neighbours();
-            for (_, other) in frame.robots.iter().enumerate().filter(|(j, _)| *j != q) {
+            for j in (0..memory.robots()).filter(|&j| j != q) {
+                let other = memory.robot(0, j);
                 self.mpc.add_robot(
                     (1..=n_mpc).map(|k| constant_velocity(&other.position, &other.velocity, k, dt)),
                 );
             }
-            add_cvm_obstacles(&mut self.mpc, &frame.obstacles, dt);
+            add_cvm_obstacles(&mut self.mpc, memory.obstacles(), dt);
             // A fresh solve per query: the warm start of one robot means nothing for the next.
             self.mpc.reset();
             self.mpc.solve();

@@ -1,7 +1,8 @@
 //! Constant-velocity extrapolation, used for obstacles by every planner (the paper's assumption for
 //! walking people over the 1 s horizon) and for robots whose plan is not known.
 
-use swarmcast_core::sim::{ObstacleObservation, RobotCommand};
+use swarmcast_core::observation::ObstacleObservation;
+use swarmcast_core::sim::RobotCommand;
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{Nmpc, SolveReport};
 

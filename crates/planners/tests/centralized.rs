@@ -71,7 +71,7 @@ fn robot_crossing_a_moving_obstacle_avoids_it() {
 fn forced_solver_failures_fall_back_and_are_counted() {
     // A zero wall-clock cap makes every solve run out of time.
     let cfg = MpcConfig {
-        max_duration: std::time::Duration::ZERO,
+        max_solve_time_s: Some(0.0),
         ..MpcConfig::default()
     };
     let m = run(HEAD_ON, cfg);

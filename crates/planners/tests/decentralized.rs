@@ -1,29 +1,19 @@
 //! The decentralized planners: constant-velocity prediction, buffered Voronoi cells, mixed teams.
 
+use swarmcast_core::config::BvcSettings;
 use swarmcast_core::metrics::EpisodeMetrics;
-use swarmcast_core::model::State;
+use swarmcast_core::observation::AgentObservation;
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::scenario::Scenario;
-use swarmcast_core::sim::{AgentObservation, Decentralized, Observation, RobotPlanner, Simulation};
-use swarmcast_core::world::{distance, WorldBox};
+use swarmcast_core::sim::Simulation;
+use swarmcast_core::world::distance;
 use swarmcast_mpc::MpcConfig;
-use swarmcast_planners::{BufferedVoronoi, ConstantVelocityPredictor, PredictiveMpc};
+use swarmcast_planners::{
+    BufferedVoronoi, ConstantVelocityPredictor, Decentralized, PlannerKind, RobotController,
+};
 
 fn record(memory: &mut ObservationMemory, step: usize, robots: &[AgentObservation]) {
-    let world = WorldBox::default();
-    let state = State::zeros();
-    memory.record(&Observation {
-        ego: 0,
-        step,
-        dt_s: 0.05,
-        robot_radius_m: 0.4,
-        world: &world,
-        ego_state: &state,
-        ego_goal: [0.0; 3],
-        robots,
-        obstacles: &[],
-        controls_in_flight: &std::collections::VecDeque::new(),
-    });
+    memory.record_frame(step, 0.05, robots, &[]);
 }
 
 #[test]
@@ -69,7 +59,7 @@ fn cvm_extrapolates_the_latest_velocity() {
 
 #[test]
 fn bvc_cell_contains_its_robot_and_excludes_buffered_neighbours() {
-    let bvc = BufferedVoronoi::new(MpcConfig::default(), 4, 0);
+    let bvc = BufferedVoronoi::new(MpcConfig::default(), BvcSettings::default(), 4, 0);
     let positions = [
         [0.0, 0.0, 1.0],
         [2.0, 0.0, 1.0],
@@ -142,18 +132,29 @@ start_m = [2.5, 0.0, 1.2]
 goal_m = [-2.5, 0.0, 1.2]
 "#;
 
-fn episode(team: Vec<Box<dyn RobotPlanner>>) -> EpisodeMetrics {
+/// A team of `kind` robots for `scenario` (robot i has id i).
+fn team(kind: PlannerKind, scenario: &Scenario, latency: usize) -> Decentralized {
+    Decentralized::new(
+        (0..scenario.robots.len())
+            .map(|i| {
+                RobotController::builder(i as u64, kind)
+                    .scenario(scenario)
+                    .latency_compensation_steps(latency)
+                    .build()
+                    .unwrap()
+            })
+            .collect(),
+    )
+}
+
+fn episode(kind: PlannerKind) -> EpisodeMetrics {
     let scenario = Scenario::from_toml_str(HEAD_ON, "head-on.toml").unwrap();
-    let mut team = Decentralized::new(team);
-    EpisodeMetrics::from_log(&Simulation::new(&scenario, 2).run(&mut team))
+    EpisodeMetrics::from_log(&Simulation::new(&scenario, 2).run(&mut team(kind, &scenario, 0)))
 }
 
 #[test]
 fn two_bvc_robots_head_on_never_violate_2r() {
-    let m = episode(vec![
-        Box::new(BufferedVoronoi::new(MpcConfig::default(), 2, 0)),
-        Box::new(BufferedVoronoi::new(MpcConfig::default(), 2, 0)),
-    ]);
+    let m = episode(PlannerKind::Bvc);
     assert!(!m.collision, "{m:?}");
     assert!(
         m.min_separation_m >= 0.8,
@@ -168,15 +169,7 @@ fn two_bvc_robots_head_on_never_violate_2r() {
 
 #[test]
 fn two_cvm_robots_head_on_swap() {
-    let cvm = || {
-        Box::new(PredictiveMpc::new(
-            ConstantVelocityPredictor,
-            MpcConfig::default(),
-            2,
-            0,
-        )) as Box<dyn RobotPlanner>
-    };
-    let m = episode(vec![cvm(), cvm()]);
+    let m = episode(PlannerKind::Cvm);
     assert!(!m.collision && !m.timeout, "{m:?}");
 }
 
@@ -201,22 +194,11 @@ goal_m = [3.0, 4.5, 1.2]
 
 #[test]
 fn latency_compensation_replays_the_ideal_flight_delay_steps_later() {
-    let cvm = |compensate: bool| {
-        Decentralized::new(
-            (0..2)
-                .map(|_| {
-                    Box::new(
-                        PredictiveMpc::new(ConstantVelocityPredictor, MpcConfig::default(), 2, 0)
-                            .with_latency_compensation(compensate),
-                    ) as Box<dyn RobotPlanner>
-                })
-                .collect(),
-        )
-        .sequential()
-    };
-    let ideal = Simulation::new(&solo_pair(0), 3).run(&mut cvm(true));
-    let compensated = Simulation::new(&solo_pair(4), 3).run(&mut cvm(true));
-    let late = Simulation::new(&solo_pair(4), 3).run(&mut cvm(false));
+    let cvm = |scenario: &Scenario, latency: usize| team(PlannerKind::Cvm, scenario, latency).sequential();
+    let (ideal_world, delayed) = (solo_pair(0), solo_pair(4));
+    let ideal = Simulation::new(&ideal_world, 3).run(&mut cvm(&ideal_world, 0));
+    let compensated = Simulation::new(&delayed, 3).run(&mut cvm(&delayed, 4));
+    let late = Simulation::new(&delayed, 3).run(&mut cvm(&delayed, 0));
     // Without noise the state predicted through the commands in flight is exact, so the robots
     // plan exactly the ideal plan, and fly it 4 steps later (they hover until then).
     assert_eq!(compensated.frames.len(), ideal.frames.len() + 4);

@@ -3,16 +3,18 @@
 use swarmcast_core::metrics::EpisodeMetrics;
 use swarmcast_core::model::hover_state;
 use swarmcast_core::scenario::{Generator, Scenario};
-use swarmcast_core::sim::{
-    Decentralized, EpisodeLog, Frame, RobotCommand, RobotPlanner, Simulation,
-};
+use swarmcast_core::sim::{EpisodeLog, Frame, RobotCommand, Simulation};
 use swarmcast_core::world::distance;
-use swarmcast_planners::GoToGoal;
+use swarmcast_planners::{Decentralized, PlannerKind, RobotController};
 
 fn team(n: usize) -> Decentralized {
     Decentralized::new(
         (0..n)
-            .map(|_| Box::new(GoToGoal::default()) as Box<dyn RobotPlanner>)
+            .map(|i| {
+                RobotController::builder(i as u64, PlannerKind::GoToGoal)
+                    .build()
+                    .unwrap()
+            })
             .collect(),
     )
 }
@@ -122,20 +124,11 @@ fn metrics_match_hand_computed_values() {
             }
         })
         .collect();
-    let commands = vec![
-        vec![
-            RobotCommand {
-                planning_time_s: 0.001,
-                ..Default::default()
-            },
-            RobotCommand {
-                planning_time_s: 0.003,
-                solver_failed: true,
-                ..Default::default()
-            },
-        ];
-        6
-    ];
+    let (mut fast, mut failed) = (RobotCommand::default(), RobotCommand::default());
+    fast.planning_time_s = 0.001;
+    failed.planning_time_s = 0.003;
+    failed.solver_failed = true;
+    let commands = vec![vec![fast, failed]; 6];
     let log = EpisodeLog {
         scenario: "hand".into(),
         planner: "hand".into(),

@@ -1,0 +1,440 @@
+//! Planner settings: the NMPC's horizon, weights, collision potentials, solver limits and
+//! constraint mode, and the buffered-Voronoi-cell rules, with the paper's values as defaults.
+//!
+//! They are plain data so that a scenario file can carry them (its `[planner]` table), a robot's
+//! config can embed them and a separate TOML file can hold them; unknown fields are rejected.
+//! ```toml
+//! [planner.mpc]
+//! horizon = 20               # stages N of Δt
+//! safety_margin_m = 0.02
+//! tolerance = 1e-4           # PANOC fixed-point residual
+//! max_iterations = 200
+//! # max_solve_time_s = 0.02  # wall-clock cap per solve; absent = iteration caps only (deterministic)
+//! [planner.mpc.weights]
+//! goal_terminal = 8.0
+//! [planner.mpc.constraint_mode]
+//! type = "slack-penalty"     # or "augmented-lagrangian" (with its own fields)
+//! [planner.bvc]
+//! right_hand_rule_rad = 0.2618
+//! ```
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::VehicleModel;
+use crate::world::{WorldBox, DEFAULT_ROBOT_RADIUS_M};
+
+/// Cost weights (spec §2.1; the original's `initialize.m`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Weights {
+    /// Terminal goal weight w_wp on ‖p_g − p_N‖² / max(‖p_g − p_0‖², 1 m²).
+    pub goal_terminal: f64,
+    /// Input weight w_u on Σ (u / u_max)² at every stage.
+    pub input: f64,
+    /// Collision-potential weight w_c at stages 1…N−1.
+    pub collision_stage: f64,
+    /// Collision-potential weight w_c at stage N.
+    pub collision_terminal: f64,
+    /// Slack weight w_s on each squared collision violation (normalised distance units).
+    pub collision_slack: f64,
+    /// Weight on each squared velocity-bound violation ((m/s)²).
+    pub velocity_slack: f64,
+    /// Weight on each squared workspace violation (m²).
+    pub workspace_slack: f64,
+    /// Weight on each squared violation of a cell half-space (m²) (buffered Voronoi cells).
+    pub cell_slack: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Self {
+            goal_terminal: 8.0,
+            input: 0.1,
+            collision_stage: 1.0,
+            collision_terminal: 1.2,
+            collision_slack: 1e4,
+            velocity_slack: 1e4,
+            workspace_slack: 1e4,
+            cell_slack: 1e5,
+        }
+    }
+}
+
+/// Logistic collision potential σ(d) = 1 / (1 + exp(λ (d − β))) on the normalised distance d.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sigmoid {
+    /// Steepness λ.
+    pub lambda: f64,
+    /// Centre β (d = 1 is contact).
+    pub beta: f64,
+}
+
+/// How the collision constraints are enforced.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ConstraintMode {
+    /// The paper's soft constraints: quadratic slack cost w_s (a squared-hinge penalty), one PANOC
+    /// solve per step.
+    SlackPenalty,
+    /// Hard constraints by an augmented-Lagrangian outer loop around PANOC (the slack is dropped):
+    /// μ ← max(0, μ + ρ·g), ρ ← `growth`·ρ while the violation does not shrink by 4×.
+    AugmentedLagrangian {
+        /// Initial penalty ρ.
+        initial_penalty: f64,
+        /// Penalty growth factor.
+        growth: f64,
+        /// Outer iterations at most.
+        max_outer_iterations: usize,
+        /// Stop when every constraint g = 1 − d is below this.
+        tolerance: f64,
+    },
+}
+
+impl ConstraintMode {
+    /// ALM with ρ₀ = 100, growth 10, 10 outer iterations, tolerance 1e-4.
+    pub fn alm() -> Self {
+        ConstraintMode::AugmentedLagrangian {
+            initial_penalty: 100.0,
+            growth: 10.0,
+            max_outer_iterations: 10,
+            tolerance: 1e-4,
+        }
+    }
+}
+
+/// Everything that defines one robot's NMPC.
+///
+/// In files (the `[planner.mpc]` table) only the solver settings appear: `model`,
+/// `robot_radius_m` and `world` are not part of the format, they come from the scenario or the
+/// robot's own config.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MpcConfig {
+    /// Horizon N (stages 1…N are planned positions at t + kΔt).
+    pub horizon: usize,
+    /// Vehicle model (its Δt is the stage length).
+    #[serde(skip)]
+    pub model: VehicleModel,
+    /// Robot radius r (m).
+    #[serde(skip)]
+    pub robot_radius_m: f64,
+    /// Extra clearance added to every collision constraint (m), so that a plan on the boundary of a
+    /// constraint is still clear of the strict collision test.
+    pub safety_margin_m: f64,
+    /// Box the robot's centre must stay in (the world shrunk by r is used).
+    #[serde(skip)]
+    pub world: WorldBox,
+    /// Cost weights.
+    pub weights: Weights,
+    /// Soft (slack penalty, the default) or hard (ALM) collision constraints.
+    pub constraint_mode: ConstraintMode,
+    /// Robot–robot potential (λ = 10, β = 1.2 in the original).
+    pub robot_potential: Sigmoid,
+    /// Robot–obstacle potential (λ = 10, β = 1.4 in the original).
+    pub obstacle_potential: Sigmoid,
+    /// PANOC tolerance on the fixed-point residual.
+    pub tolerance: f64,
+    /// PANOC iteration cap per solve.
+    pub max_iterations: usize,
+    /// Wall-clock cap per solve (s); `None` (the default) stops on the iteration cap only, so that
+    /// results do not depend on machine load. Real-time use sets it (see [`MpcConfig::real_time`]).
+    pub max_solve_time_s: Option<f64>,
+    /// L-BFGS memory.
+    pub lbfgs_memory: usize,
+    /// Largest constraint violation (normalised distance units) of an unconverged iterate that is
+    /// still applied; beyond it the solve counts as failed and the fallback runs.
+    pub accept_violation: f64,
+}
+
+impl Default for MpcConfig {
+    /// The paper's N = 20, Δt = 0.05 s, r = 0.4 m and the original's weights; iteration caps only.
+    fn default() -> Self {
+        Self {
+            horizon: 20,
+            model: VehicleModel::default(),
+            robot_radius_m: DEFAULT_ROBOT_RADIUS_M,
+            safety_margin_m: 0.02,
+            world: WorldBox::default(),
+            weights: Weights::default(),
+            constraint_mode: ConstraintMode::SlackPenalty,
+            robot_potential: Sigmoid {
+                lambda: 10.0,
+                beta: 1.2,
+            },
+            obstacle_potential: Sigmoid {
+                lambda: 10.0,
+                beta: 1.4,
+            },
+            tolerance: 1e-4,
+            max_iterations: 200,
+            max_solve_time_s: None,
+            lbfgs_memory: 10,
+            accept_violation: 0.02,
+        }
+    }
+}
+
+/// Largest accepted NMPC horizon (stages).
+pub const MAX_HORIZON: usize = 500;
+
+impl MpcConfig {
+    /// The wall-clock cap of real-time use (20 ms per solve, under the 50 ms control period).
+    pub const REAL_TIME_CAP_S: f64 = 0.02;
+
+    /// The defaults with the real-time wall-clock cap of [`MpcConfig::REAL_TIME_CAP_S`].
+    pub fn real_time() -> Self {
+        Self {
+            max_solve_time_s: Some(Self::REAL_TIME_CAP_S),
+            ..Self::default()
+        }
+    }
+
+    /// Number of decision variables (3 inputs per stage).
+    pub fn n_vars(&self) -> usize {
+        3 * self.horizon
+    }
+
+    /// Sets the horizon N.
+    pub fn with_horizon(mut self, horizon: usize) -> Self {
+        assert!(horizon > 0, "horizon must be positive");
+        self.horizon = horizon;
+        self
+    }
+
+    /// The wall-clock cap as a duration (`None`: no cap).
+    pub fn max_duration(&self) -> Option<Duration> {
+        self.max_solve_time_s.map(Duration::from_secs_f64)
+    }
+
+    /// Checks the solver settings; on error gives the offending field's name and why.
+    pub fn check(&self) -> Result<(), (String, String)> {
+        let err = |field: &str, reason: String| Err((field.to_string(), reason));
+        let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if self.horizon == 0 || self.horizon > MAX_HORIZON {
+            return err(
+                "horizon",
+                format!("must be in 1..={MAX_HORIZON}, got {}", self.horizon),
+            );
+        }
+        if !finite_nonneg(self.safety_margin_m) || self.safety_margin_m > 1.0 {
+            return err(
+                "safety_margin_m",
+                format!("must be in [0, 1] m, got {}", self.safety_margin_m),
+            );
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return err(
+                "tolerance",
+                format!("must be a positive number, got {}", self.tolerance),
+            );
+        }
+        if self.max_iterations == 0 || self.max_iterations > 1_000_000 {
+            return err(
+                "max_iterations",
+                format!("must be in 1..=1000000, got {}", self.max_iterations),
+            );
+        }
+        if let Some(t) = self.max_solve_time_s {
+            if !(t.is_finite() && t > 0.0 && t <= 60.0) {
+                return err(
+                    "max_solve_time_s",
+                    format!("must be in (0, 60] s, got {t}"),
+                );
+            }
+        }
+        if self.lbfgs_memory == 0 || self.lbfgs_memory > 100 {
+            return err(
+                "lbfgs_memory",
+                format!("must be in 1..=100, got {}", self.lbfgs_memory),
+            );
+        }
+        if !finite_nonneg(self.accept_violation) {
+            return err(
+                "accept_violation",
+                format!("must be a finite number ≥ 0, got {}", self.accept_violation),
+            );
+        }
+        let w = &self.weights;
+        for (name, v) in [
+            ("goal_terminal", w.goal_terminal),
+            ("input", w.input),
+            ("collision_stage", w.collision_stage),
+            ("collision_terminal", w.collision_terminal),
+            ("collision_slack", w.collision_slack),
+            ("velocity_slack", w.velocity_slack),
+            ("workspace_slack", w.workspace_slack),
+            ("cell_slack", w.cell_slack),
+        ] {
+            if !finite_nonneg(v) || v > 1e12 {
+                return err(
+                    &format!("weights.{name}"),
+                    format!("must be in [0, 1e12], got {v}"),
+                );
+            }
+        }
+        for (name, s) in [
+            ("robot_potential", &self.robot_potential),
+            ("obstacle_potential", &self.obstacle_potential),
+        ] {
+            if !(s.lambda.is_finite() && s.lambda > 0.0 && s.beta.is_finite() && s.beta > 0.0) {
+                return err(
+                    name,
+                    format!("lambda and beta must be positive numbers, got {s:?}"),
+                );
+            }
+        }
+        if let ConstraintMode::AugmentedLagrangian {
+            initial_penalty,
+            growth,
+            max_outer_iterations,
+            tolerance,
+        } = self.constraint_mode
+        {
+            if !(initial_penalty.is_finite() && initial_penalty > 0.0)
+                || !(growth.is_finite() && growth >= 1.0)
+                || max_outer_iterations == 0
+                || max_outer_iterations > 1000
+                || !(tolerance.is_finite() && tolerance > 0.0)
+            {
+                return err(
+                    "constraint_mode",
+                    "augmented-lagrangian needs initial_penalty > 0, growth ≥ 1, 1 ≤ max_outer_iterations ≤ 1000, tolerance > 0".into(),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the buffered-Voronoi-cell robots (see the planner's docs for the rules).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BvcSettings {
+    /// Rotation of each separating plane about the vertical (rad); 0 disables the right-hand rule.
+    pub right_hand_rule_rad: f64,
+    /// Extra buffer beyond r (m), for the soft cell constraint's tiny violations.
+    pub extra_buffer_m: f64,
+    /// Deadlock escape: slower than this (m/s) while more than 0.5 m from its goal, a robot aims
+    /// to the right of its goal direction (0 disables it).
+    pub deadlock_speed_mps: f64,
+}
+
+impl Default for BvcSettings {
+    /// 15°, 0.02 m, 0.3 m/s (chosen on swap instances 0–9, see the planner's docs).
+    fn default() -> Self {
+        Self {
+            right_hand_rule_rad: 15f64.to_radians(),
+            extra_buffer_m: 0.02,
+            deadlock_speed_mps: 0.3,
+        }
+    }
+}
+
+impl BvcSettings {
+    /// Checks the values; on error gives the offending field's name and why.
+    pub fn check(&self) -> Result<(), (String, String)> {
+        if !(self.right_hand_rule_rad.is_finite() && self.right_hand_rule_rad.abs() < 1.5) {
+            return Err((
+                "right_hand_rule_rad".into(),
+                format!("must be in (−1.5, 1.5) rad, got {}", self.right_hand_rule_rad),
+            ));
+        }
+        if !(self.extra_buffer_m.is_finite() && (0.0..=1.0).contains(&self.extra_buffer_m)) {
+            return Err((
+                "extra_buffer_m".into(),
+                format!("must be in [0, 1] m, got {}", self.extra_buffer_m),
+            ));
+        }
+        if !(self.deadlock_speed_mps.is_finite() && self.deadlock_speed_mps >= 0.0) {
+            return Err((
+                "deadlock_speed_mps".into(),
+                format!("must be a finite number ≥ 0, got {}", self.deadlock_speed_mps),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The `[planner]` table of a scenario (or a planner file of its own): NMPC and BVC settings.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerSettings {
+    /// The NMPC of every MPC-based planner.
+    pub mpc: MpcConfig,
+    /// The buffered Voronoi cells.
+    pub bvc: BvcSettings,
+}
+
+impl PlannerSettings {
+    /// Parses a planner-settings TOML file's text (tables `[mpc]` and `[bvc]`); `file` names the
+    /// source in errors, which name the field.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, crate::scenario::ScenarioError> {
+        let settings: Self = crate::scenario::parse_toml(text, file)?;
+        settings.check().map_err(|(field, reason)| crate::scenario::ScenarioError::Invalid {
+            file: file.to_string(),
+            field,
+            reason,
+        })?;
+        Ok(settings)
+    }
+
+    /// Reads a planner-settings TOML file.
+    pub fn from_toml_file(path: &std::path::Path) -> Result<Self, crate::scenario::ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| {
+            crate::scenario::ScenarioError::Io {
+                file: file.clone(),
+                source,
+            }
+        })?;
+        Self::from_toml_str(&text, &file)
+    }
+
+    /// Checks both tables; the field is named with its table (`mpc.horizon`).
+    pub fn check(&self) -> Result<(), (String, String)> {
+        self.mpc.check().map_err(|(f, r)| (format!("mpc.{f}"), r))?;
+        self.bvc.check().map_err(|(f, r)| (format!("bvc.{f}"), r))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers_and_round_trip() {
+        let s = PlannerSettings::default();
+        assert_eq!(s.mpc.horizon, 20);
+        assert_eq!(s.mpc.max_solve_time_s, None);
+        s.check().unwrap();
+        let text = toml::to_string(&s).unwrap();
+        let back = PlannerSettings::from_toml_str(&text, "round-trip").unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn a_partial_table_keeps_the_other_defaults_and_unknown_fields_are_named() {
+        let s = PlannerSettings::from_toml_str(
+            "[mpc]\nhorizon = 15\nmax_solve_time_s = 0.02\n[mpc.weights]\ngoal_terminal = 6.0\n[mpc.constraint_mode]\ntype = \"augmented-lagrangian\"\ninitial_penalty = 100.0\ngrowth = 10.0\nmax_outer_iterations = 5\ntolerance = 1e-4\n",
+            "p.toml",
+        )
+        .unwrap();
+        assert_eq!(s.mpc.horizon, 15);
+        assert_eq!(s.mpc.weights.goal_terminal, 6.0);
+        assert_eq!(s.mpc.weights.input, 0.1);
+        assert_eq!(s.mpc.max_duration(), Some(Duration::from_millis(20)));
+        let err = PlannerSettings::from_toml_str("[mpc]\nhorizn = 15\n", "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("p.toml") && err.contains("horizn"), "{err}");
+        let err = PlannerSettings::from_toml_str("[mpc]\nhorizon = 0\n", "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("mpc.horizon"), "{err}");
+        // The vehicle and the world are not part of the format.
+        assert!(PlannerSettings::from_toml_str("[mpc]\nrobot_radius_m = 1.0\n", "p.toml").is_err());
+    }
+}

@@ -1,0 +1,315 @@
+//! What one robot observes: its own state and goal, and the other robots and obstacles keyed by
+//! **id**, time-stamped. This is the input of the one-robot API (`swarmcast_planners::robot`).
+//!
+//! # Frames and units
+//! Everything is in one world frame, as a motion-capture system gives it: x, y horizontal, z up,
+//! positions in metres, velocities in m/s, times in seconds. The Bebop model holds yaw at 0, so
+//! the robot's body x axis is the world's x axis.
+//!
+//! # Ids
+//! Other robots and obstacles may appear, disappear and come in any order between steps: the
+//! receiving side keeps each body's history by its [`BodyId`] (see
+//! [`ObservationMemory`](crate::predict::ObservationMemory)), never by its position in the list.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::State;
+use crate::world::Vec3;
+
+/// Stable identifier of a tracked body (a robot or an obstacle). Robot and obstacle ids are
+/// separate name spaces.
+pub type BodyId = u64;
+
+/// Position and velocity of one agent as an observer measures them.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct AgentObservation {
+    /// Position (m).
+    pub position: Vec3,
+    /// Velocity (m/s).
+    pub velocity: Vec3,
+}
+
+/// What an observer measures of one obstacle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObstacleObservation {
+    /// Centre (m).
+    pub position: Vec3,
+    /// Velocity (m/s).
+    pub velocity: Vec3,
+    /// Semi-axes of the upright ellipsoid (m).
+    pub semi_axes: Vec3,
+}
+
+/// Another robot, as observed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct TrackedRobot {
+    /// Its id.
+    pub id: BodyId,
+    /// Position (m).
+    pub position_m: Vec3,
+    /// Velocity (m/s).
+    pub velocity_mps: Vec3,
+}
+
+impl TrackedRobot {
+    /// A robot `id` at `position_m` moving at `velocity_mps`.
+    pub fn new(id: BodyId, position_m: Vec3, velocity_mps: Vec3) -> Self {
+        Self {
+            id,
+            position_m,
+            velocity_mps,
+        }
+    }
+}
+
+/// An obstacle (an upright ellipsoid, e.g. a walking person), as observed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct TrackedObstacle {
+    /// Its id.
+    pub id: BodyId,
+    /// Centre (m).
+    pub position_m: Vec3,
+    /// Velocity (m/s).
+    pub velocity_mps: Vec3,
+    /// Semi-axes (a, b, c) (m).
+    pub semi_axes_m: Vec3,
+}
+
+impl TrackedObstacle {
+    /// An obstacle `id` centred at `position_m`, moving at `velocity_mps`, of semi-axes `semi_axes_m`.
+    pub fn new(id: BodyId, position_m: Vec3, velocity_mps: Vec3, semi_axes_m: Vec3) -> Self {
+        Self {
+            id,
+            position_m,
+            velocity_mps,
+            semi_axes_m,
+        }
+    }
+}
+
+/// The observing robot's own state. Roll and pitch are the Bebop's attitude (rad); vehicles
+/// without attitude states (the point mass) leave them at 0.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct EgoState {
+    /// Position (m).
+    pub position_m: Vec3,
+    /// Velocity (m/s).
+    pub velocity_mps: Vec3,
+    /// Roll (rad), positive right wing down (accelerates towards −y).
+    pub roll_rad: f64,
+    /// Pitch (rad), positive nose down (accelerates towards +x).
+    pub pitch_rad: f64,
+}
+
+impl EgoState {
+    /// Level flight at `position_m` with `velocity_mps`.
+    pub fn new(position_m: Vec3, velocity_mps: Vec3) -> Self {
+        Self {
+            position_m,
+            velocity_mps,
+            roll_rad: 0.0,
+            pitch_rad: 0.0,
+        }
+    }
+
+    /// With roll and pitch (rad).
+    pub fn with_attitude(mut self, roll_rad: f64, pitch_rad: f64) -> Self {
+        self.roll_rad = roll_rad;
+        self.pitch_rad = pitch_rad;
+        self
+    }
+
+    /// From a model state `[p, v, roll, pitch]`.
+    pub fn from_state(x: &State) -> Self {
+        Self {
+            position_m: [x[0], x[1], x[2]],
+            velocity_mps: [x[3], x[4], x[5]],
+            roll_rad: x[6],
+            pitch_rad: x[7],
+        }
+    }
+
+    /// The model state `[p, v, roll, pitch]`.
+    pub fn to_state(&self) -> State {
+        let (p, v) = (self.position_m, self.velocity_mps);
+        State::from([
+            p[0],
+            p[1],
+            p[2],
+            v[0],
+            v[1],
+            v[2],
+            self.roll_rad,
+            self.pitch_rad,
+        ])
+    }
+}
+
+/// Everything one robot observes at one instant: no other robot's plan, by construction.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct RobotObservation {
+    /// Time of the observation (s); must increase from step to step. The planners expect one
+    /// observation per control period Δt; a longer gap holds the last sample of every body.
+    pub time_s: f64,
+    /// The robot's own state.
+    pub own: EgoState,
+    /// The robot's current goal (m).
+    pub goal_m: Vec3,
+    /// The other robots it sees (not itself), any order, ids unique.
+    pub robots: Vec<TrackedRobot>,
+    /// The obstacles it sees, any order, ids unique.
+    pub obstacles: Vec<TrackedObstacle>,
+}
+
+impl RobotObservation {
+    /// An observation at `time_s` of a robot in state `own` heading for `goal_m`, with nobody
+    /// else in sight.
+    pub fn new(time_s: f64, own: EgoState, goal_m: Vec3) -> Self {
+        Self {
+            time_s,
+            own,
+            goal_m,
+            robots: Vec::new(),
+            obstacles: Vec::new(),
+        }
+    }
+
+    /// Adds other robots.
+    pub fn with_robots(mut self, robots: impl IntoIterator<Item = TrackedRobot>) -> Self {
+        self.robots.extend(robots);
+        self
+    }
+
+    /// Adds obstacles.
+    pub fn with_obstacles(mut self, obstacles: impl IntoIterator<Item = TrackedObstacle>) -> Self {
+        self.obstacles.extend(obstacles);
+        self
+    }
+
+    /// Checks the observation of robot `own_id`: finite numbers, positive semi-axes, unique ids,
+    /// and no other robot with the observer's own id.
+    pub fn validate(&self, own_id: BodyId) -> Result<(), ObservationError> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let non_finite = |field: String| Err(ObservationError::NonFinite { field });
+        if !self.time_s.is_finite() {
+            return non_finite("time_s".into());
+        }
+        let o = &self.own;
+        if !finite(&o.position_m) || !finite(&o.velocity_mps) || !finite(&[o.roll_rad, o.pitch_rad])
+        {
+            return non_finite("own".into());
+        }
+        if !finite(&self.goal_m) {
+            return non_finite("goal_m".into());
+        }
+        let mut ids: Vec<BodyId> = Vec::with_capacity(self.robots.len().max(self.obstacles.len()));
+        for r in &self.robots {
+            if r.id == own_id {
+                return Err(ObservationError::OwnId(own_id));
+            }
+            if !finite(&r.position_m) || !finite(&r.velocity_mps) {
+                return non_finite(format!("robots[id {}]", r.id));
+            }
+            ids.push(r.id);
+        }
+        duplicates(&mut ids, "robot")?;
+        ids.clear();
+        for ob in &self.obstacles {
+            if !finite(&ob.position_m) || !finite(&ob.velocity_mps) {
+                return non_finite(format!("obstacles[id {}]", ob.id));
+            }
+            if !ob.semi_axes_m.iter().all(|a| a.is_finite() && *a > 0.0) {
+                return Err(ObservationError::SemiAxes(ob.id));
+            }
+            ids.push(ob.id);
+        }
+        duplicates(&mut ids, "obstacle")
+    }
+
+    /// Sorts robots and obstacles by id: the planners' canonical order, which makes their result
+    /// independent of the order the observation came in.
+    pub fn sort_by_id(&mut self) {
+        self.robots.sort_unstable_by_key(|r| r.id);
+        self.obstacles.sort_unstable_by_key(|o| o.id);
+    }
+}
+
+fn duplicates(ids: &mut [BodyId], kind: &'static str) -> Result<(), ObservationError> {
+    ids.sort_unstable();
+    match ids.windows(2).find(|w| w[0] == w[1]) {
+        Some(w) => Err(ObservationError::DuplicateId { kind, id: w[0] }),
+        None => Ok(()),
+    }
+}
+
+/// Why an observation cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ObservationError {
+    /// A number is NaN or infinite.
+    #[error("observation field `{field}`: not a finite number")]
+    NonFinite {
+        /// The field (`own`, `goal_m`, `robots[id 3]`, …).
+        field: String,
+    },
+    /// Two bodies of one kind share an id.
+    #[error("observation: two {kind}s with id {id}")]
+    DuplicateId {
+        /// `robot` or `obstacle`.
+        kind: &'static str,
+        /// The id.
+        id: BodyId,
+    },
+    /// Another robot carries the observer's own id.
+    #[error("observation: another robot has this robot's own id {0}")]
+    OwnId(BodyId),
+    /// An obstacle's semi-axes are not positive.
+    #[error("observation: obstacle {0} needs positive semi-axes")]
+    SemiAxes(BodyId),
+    /// The time did not increase.
+    #[error("observation time {now_s} s is not after the previous one ({previous_s} s)")]
+    TimeNotIncreasing {
+        /// The previous observation's time (s).
+        previous_s: f64,
+        /// This one's (s).
+        now_s: f64,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validation_names_what_is_wrong() {
+        let base = RobotObservation::new(0.0, EgoState::new([0.0; 3], [0.0; 3]), [1.0, 0.0, 1.0]);
+        assert!(base.validate(0).is_ok());
+        let dup = base.clone().with_robots([
+            TrackedRobot::new(2, [1.0; 3], [0.0; 3]),
+            TrackedRobot::new(2, [2.0; 3], [0.0; 3]),
+        ]);
+        assert_eq!(
+            dup.validate(0),
+            Err(ObservationError::DuplicateId { kind: "robot", id: 2 })
+        );
+        let own = base
+            .clone()
+            .with_robots([TrackedRobot::new(7, [1.0; 3], [0.0; 3])]);
+        assert_eq!(own.validate(7), Err(ObservationError::OwnId(7)));
+        let nan = base
+            .clone()
+            .with_obstacles([TrackedObstacle::new(1, [f64::NAN; 3], [0.0; 3], [0.4; 3])]);
+        assert!(nan.validate(0).unwrap_err().to_string().contains("obstacles[id 1]"));
+        let flat = base.with_obstacles([TrackedObstacle::new(1, [0.0; 3], [0.0; 3], [0.4, 0.0, 0.9])]);
+        assert_eq!(flat.validate(0), Err(ObservationError::SemiAxes(1)));
+    }
+
+    #[test]
+    fn ego_state_round_trips_the_model_state() {
+        let x = State::from([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.07, -0.08]);
+        assert_eq!(EgoState::from_state(&x).to_state(), x);
+    }
+}

@@ -1,0 +1,212 @@
+//! The trained models shipped with swarmcast, compiled into the binary so that the planner works
+//! from any folder (`cargo install` included). A model folder given by the user (`--model DIR`)
+//! still takes precedence wherever one is accepted.
+
+use std::sync::OnceLock;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::ModelConfig;
+use crate::network::Network;
+use crate::{LstmPredictor, ModelError};
+
+/// One of the shipped models (`models/<name>/` in the repository).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShippedModel {
+    /// The interaction-aware model of the paper (the `rnn` planner's default).
+    Interaction,
+    /// The paper's query-only baseline ("simple RNN").
+    QueryOnly,
+    /// The interaction model trained on demonstrations flown with 200 ms latency and 0.05 m/s
+    /// velocity disturbances (the non-ideal plant of `reproduce`).
+    InteractionPlant,
+}
+
+macro_rules! model_file {
+    ($dir:literal, $file:literal) => {
+        include_bytes!(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../models/",
+            $dir,
+            "/",
+            $file
+        ))
+    };
+}
+
+impl ShippedModel {
+    /// Every shipped model.
+    pub const ALL: [ShippedModel; 3] = [
+        ShippedModel::Interaction,
+        ShippedModel::QueryOnly,
+        ShippedModel::InteractionPlant,
+    ];
+
+    /// The folder name in the repository (`interaction`, `query-only`, `interaction-d4`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ShippedModel::Interaction => "interaction",
+            ShippedModel::QueryOnly => "query-only",
+            ShippedModel::InteractionPlant => "interaction-d4",
+        }
+    }
+
+    /// The model of folder name `name`, if it is a shipped one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Its `model.safetensors` bytes.
+    pub fn weights(self) -> &'static [u8] {
+        match self {
+            ShippedModel::Interaction => model_file!("interaction", "model.safetensors"),
+            ShippedModel::QueryOnly => model_file!("query-only", "model.safetensors"),
+            ShippedModel::InteractionPlant => model_file!("interaction-d4", "model.safetensors"),
+        }
+    }
+
+    /// Its `config.json` text.
+    pub fn config_json(self) -> &'static str {
+        let bytes: &'static [u8] = match self {
+            ShippedModel::Interaction => model_file!("interaction", "config.json"),
+            ShippedModel::QueryOnly => model_file!("query-only", "config.json"),
+            ShippedModel::InteractionPlant => model_file!("interaction-d4", "config.json"),
+        };
+        std::str::from_utf8(bytes).expect("shipped config.json is UTF-8")
+    }
+
+    /// The network, parsed and packed once per process.
+    pub fn network(self) -> Result<&'static Network, ModelError> {
+        static CACHE: [OnceLock<Result<Network, ModelError>>; 3] =
+            [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+        let index = Self::ALL.iter().position(|m| *m == self).expect("listed");
+        CACHE[index]
+            .get_or_init(|| {
+                let file = format!("(shipped) models/{}/model.safetensors", self.name());
+                let config = ModelConfig::from_json_str(
+                    self.config_json(),
+                    &format!("(shipped) models/{}/config.json", self.name()),
+                )?;
+                Network::from_bytes(self.weights(), &file, config)
+            })
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
+    /// A predictor on this model.
+    pub fn predictor(self) -> Result<LstmPredictor, ModelError> {
+        Ok(LstmPredictor::new(self.network()?.clone()))
+    }
+}
+
+/// Where a model comes from: a shipped one by name, or a folder holding `model.safetensors` and
+/// `config.json`. Written as text, a shipped name (`interaction`, `query-only`,
+/// `interaction-d4`) is the shipped model and anything else is a folder path.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum ModelSource {
+    /// A model compiled into the binary.
+    Shipped(ShippedModel),
+    /// A model folder on disk.
+    Dir(std::path::PathBuf),
+}
+
+impl Default for ModelSource {
+    /// The shipped interaction-aware model.
+    fn default() -> Self {
+        ModelSource::Shipped(ShippedModel::Interaction)
+    }
+}
+
+impl ModelSource {
+    /// Reads the text form (see the type's docs).
+    pub fn parse(text: &str) -> Self {
+        match ShippedModel::from_name(text) {
+            Some(m) => ModelSource::Shipped(m),
+            None => ModelSource::Dir(text.into()),
+        }
+    }
+
+    /// The network (a shipped one is parsed once per process).
+    pub fn network(&self) -> Result<Network, ModelError> {
+        match self {
+            ModelSource::Shipped(m) => m.network().cloned(),
+            ModelSource::Dir(dir) => Network::load_dir(dir),
+        }
+    }
+
+    /// A predictor on this model.
+    pub fn predictor(&self) -> Result<LstmPredictor, ModelError> {
+        Ok(LstmPredictor::new(self.network()?))
+    }
+
+    /// A label for tables: the shipped name or the folder's last component.
+    pub fn label(&self) -> String {
+        match self {
+            ModelSource::Shipped(m) => m.name().to_string(),
+            ModelSource::Dir(dir) => dir
+                .file_name()
+                .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned()),
+        }
+    }
+}
+
+impl std::fmt::Display for ModelSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ModelSource::Shipped(m) => write!(f, "{} (shipped)", m.name()),
+            ModelSource::Dir(dir) => write!(f, "{}", dir.display()),
+        }
+    }
+}
+
+impl Serialize for ModelSource {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            ModelSource::Shipped(m) => s.serialize_str(m.name()),
+            ModelSource::Dir(dir) => s.serialize_str(&dir.display().to_string()),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ModelSource {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Ok(ModelSource::parse(&String::deserialize(d)?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_models_load_and_match_their_folders() {
+        for model in ShippedModel::ALL {
+            let network = model.network().unwrap();
+            let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../models")
+                .join(model.name());
+            let from_disk = Network::load_dir(&dir).unwrap();
+            assert_eq!(network.config, from_disk.config, "{}", model.name());
+            assert_eq!(ShippedModel::from_name(model.name()), Some(model));
+        }
+        assert_eq!(
+            ShippedModel::Interaction.network().unwrap().config.kind,
+            crate::ModelKind::Interaction
+        );
+    }
+
+    #[test]
+    fn sources_parse_names_and_paths() {
+        assert_eq!(
+            ModelSource::parse("query-only"),
+            ModelSource::Shipped(ShippedModel::QueryOnly)
+        );
+        assert_eq!(
+            ModelSource::parse("models/query-only"),
+            ModelSource::Dir("models/query-only".into())
+        );
+        let err = ModelSource::parse("/nonexistent/model").predictor().unwrap_err();
+        assert!(err.to_string().contains("/nonexistent/model"), "{err}");
+    }
+}

@@ -1,0 +1,635 @@
+//! The one-robot API: a [`RobotController`] built from a config, fed one time-stamped,
+//! id-keyed [`RobotObservation`] per control period, returning the command, the plan and
+//! diagnostics. It knows nothing of a simulator: a robot process, a ROS 2 node, a Python binding
+//! or a foreign simulator call it the same way, and swarmcast's own simulator drives its
+//! decentralized robots through it (see [`crate::Decentralized`]).
+//!
+//! ```
+//! use swarmcast_core::observation::{EgoState, RobotObservation, TrackedRobot};
+//! use swarmcast_planners::{PlannerKind, RobotController};
+//!
+//! // A CVM robot (id 0) at the origin, heading for x = 3 m, with robot 7 crossing ahead.
+//! let mut robot = RobotController::builder(0, PlannerKind::Cvm).build().unwrap();
+//! let observation = RobotObservation::new(0.0, EgoState::new([0.0, 0.0, 1.0], [0.0; 3]), [3.0, 0.0, 1.0])
+//!     .with_robots([TrackedRobot::new(7, [1.5, -1.0, 1.0], [0.0, 0.8, 0.0])]);
+//! let out = robot.step(observation).unwrap();
+//! // [roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)]: pitch forward, within ±12°.
+//! assert!(out.command.control[1] > 0.0 && out.command.control[1] <= 12f64.to_radians());
+//! assert_eq!(out.command.plan.len(), 20); // planned positions at t + kΔt, k = 1…20 (m)
+//! assert_eq!(out.prediction(7).unwrap().len(), 20); // how it expects robot 7 to move
+//! assert!(!out.command.solver_failed);
+//! ```
+//!
+//! A decentralized planner has no way to read another robot's plan: the observation has no such
+//! field, so a planner that tries does not build.
+//! ```compile_fail
+//! use swarmcast_core::observation::RobotObservation;
+//! fn eavesdrop(o: &RobotObservation) -> usize { o.published.len() } // no such field
+//! ```
+
+use serde::{Deserialize, Serialize};
+use swarmcast_core::config::{BvcSettings, MpcConfig};
+use swarmcast_core::model::{Control, State, Vehicle, VehicleModel, VehicleSpec};
+use swarmcast_core::observation::{
+    AgentObservation, BodyId, ObservationError, ObstacleObservation, RobotObservation,
+};
+use swarmcast_core::predict::ObservationMemory;
+use swarmcast_core::sim::RobotCommand;
+use swarmcast_core::world::{Vec3, WorldBox, DEFAULT_ROBOT_RADIUS_M};
+use swarmcast_lstm::{LstmPredictor, ModelError, ModelSource};
+use swarmcast_mpc::SolveReport;
+
+use crate::{BufferedVoronoi, ConstantVelocityPredictor, GoToGoal, PlannerKind, PredictiveMpc};
+
+/// Observation history length T_O of the CVM robots and the memory's default (samples).
+pub const MEMORY_LENGTH: usize = 20;
+/// Longest accepted model history or horizon (steps).
+pub const MAX_MODEL_STEPS: usize = 1000;
+
+/// What a [`RobotPlanner`] sees at one step: the checked observation (robots and obstacles in
+/// ascending id order) and the robot's memory, which already holds it.
+#[derive(Clone, Copy, Debug)]
+pub struct PlanInput<'a> {
+    /// This step's observation, sorted by id.
+    pub observation: &'a RobotObservation,
+    /// The robot's own full state.
+    pub state: State,
+    /// The robot's id-keyed history, this observation included.
+    pub memory: &'a ObservationMemory,
+    /// The robot's own index in `memory`.
+    pub ego_index: usize,
+    /// The robot's own commands issued but not yet acting (latency compensation), oldest first;
+    /// empty without compensation.
+    pub commands_in_flight: &'a [Control],
+    /// Control period Δt (s).
+    pub dt_s: f64,
+    /// Robot radius (m).
+    pub robot_radius_m: f64,
+}
+
+/// A planner for one robot that sees only its own observations (decentralized, no
+/// communication). It may keep its own memory.
+pub trait RobotPlanner: Send {
+    /// Short name for tables and logs.
+    fn name(&self) -> String;
+    /// Plans one step: must set `out.command.control`; may fill the plan, the predictions and the
+    /// solve report.
+    fn plan(&mut self, input: &PlanInput<'_>, out: &mut StepOutput);
+}
+
+/// What one step returns.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct StepOutput {
+    /// The command (`control`: `[roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)]` for the Bebop,
+    /// `[a_x, a_y, a_z]` (m/s²) for the point mass), the plan (positions at t + kΔt, k = 1…N, m),
+    /// the solver-failure flag (the planner's fallback acted) and the time spent (s).
+    pub command: RobotCommand,
+    /// Ids of the neighbours predicted this step.
+    pub prediction_ids: Vec<BodyId>,
+    /// Their predicted positions (m), `prediction_horizon` per id, in the order of the ids.
+    pub predictions_m: Vec<Vec3>,
+    /// Stages per prediction.
+    pub prediction_horizon: usize,
+    /// The NMPC's report (`None` for planners without one).
+    pub solve: Option<SolveReport>,
+}
+
+impl StepOutput {
+    /// The predicted positions of neighbour `id` (m), if it was predicted.
+    pub fn prediction(&self, id: BodyId) -> Option<&[Vec3]> {
+        let i = self.prediction_ids.iter().position(|&x| x == id)?;
+        let h = self.prediction_horizon;
+        Some(&self.predictions_m[i * h..(i + 1) * h])
+    }
+
+    /// Every prediction as (id, positions).
+    pub fn predictions(&self) -> impl Iterator<Item = (BodyId, &[Vec3])> + '_ {
+        let h = self.prediction_horizon.max(1);
+        self.prediction_ids
+            .iter()
+            .copied()
+            .zip(self.predictions_m.chunks(h))
+    }
+
+    fn clear(&mut self) {
+        self.command.plan.clear();
+        self.command.solver_failed = false;
+        self.command.planning_time_s = 0.0;
+        self.command.prediction_time_s = 0.0;
+        self.prediction_ids.clear();
+        self.predictions_m.clear();
+        self.prediction_horizon = 0;
+        self.solve = None;
+    }
+}
+
+/// A robot's whole configuration, as a file or a binding gives it. Every field has a default:
+/// the paper's planner (`rnn` on the shipped interaction model), the Bebop 2 at Δt = 0.05 s,
+/// r = 0.4 m, the paper's 10 × 10 × 3 m world and NMPC, no latency compensation.
+/// ```toml
+/// planner = "cvm"              # rnn | cvm | bvc | go-to-goal
+/// model = "interaction"        # a shipped model or a folder (rnn only)
+/// dt_s = 0.05
+/// robot_radius_m = 0.4
+/// latency_compensation_steps = 0
+/// [vehicle]
+/// type = "bebop2"
+/// [world]
+/// min_m = [-5.0, -5.0, 0.0]
+/// max_m = [5.0, 5.0, 3.0]
+/// [mpc]
+/// horizon = 20
+/// max_solve_time_s = 0.02      # a wall-clock cap for real-time use
+/// [bvc]
+/// extra_buffer_m = 0.02
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Planner family (not `centralized`: it is not a per-robot planner).
+    pub planner: PlannerKind,
+    /// The learned model of the `rnn` planner.
+    pub model: ModelSource,
+    /// Vehicle model.
+    pub vehicle: VehicleSpec,
+    /// Control period Δt (s); the vehicle model's step and the model's sampling time.
+    pub dt_s: f64,
+    /// Robot radius r (m).
+    pub robot_radius_m: f64,
+    /// The box the robot must stay in (m).
+    pub world: WorldBox,
+    /// NMPC settings (`model`, `robot_radius_m` and `world` come from the fields above).
+    pub mpc: MpcConfig,
+    /// Buffered-Voronoi-cell settings (`bvc` planner).
+    pub bvc: BvcSettings,
+    /// Steps of command latency to compensate (cvm and rnn): plan from the own state predicted
+    /// through the commands still in flight. 0 = off.
+    pub latency_compensation_steps: usize,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            planner: PlannerKind::Rnn,
+            model: ModelSource::default(),
+            vehicle: VehicleSpec::default(),
+            dt_s: 0.05,
+            robot_radius_m: DEFAULT_ROBOT_RADIUS_M,
+            world: WorldBox::default(),
+            mpc: MpcConfig::default(),
+            bvc: BvcSettings::default(),
+            latency_compensation_steps: 0,
+        }
+    }
+}
+
+/// Why a controller could not be built.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum BuildError {
+    /// A setting is out of range or inconsistent; `field` names it.
+    #[error("robot config: `{field}`: {reason}")]
+    Invalid {
+        /// The field, e.g. `mpc.horizon` or `model.dt_s`.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The model could not be loaded.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+fn invalid(field: impl Into<String>, reason: impl Into<String>) -> BuildError {
+    BuildError::Invalid {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+/// Builds a [`RobotController`], checking the settings against each other.
+#[derive(Clone, Debug)]
+#[must_use]
+pub struct RobotBuilder {
+    id: BodyId,
+    config: RobotConfig,
+    predictor: Option<LstmPredictor>,
+    team_hint: (usize, usize),
+}
+
+impl RobotBuilder {
+    /// Replaces the whole config (the planner kind included).
+    pub fn config(mut self, config: RobotConfig) -> Self {
+        self.config = config;
+        self
+    }
+
+    /// The learned model (rnn).
+    pub fn model(mut self, model: ModelSource) -> Self {
+        self.config.model = model;
+        self
+    }
+
+    /// An already loaded predictor (rnn), instead of loading `model`: a team shares one load.
+    pub fn predictor(mut self, predictor: LstmPredictor) -> Self {
+        self.predictor = Some(predictor);
+        self
+    }
+
+    /// NMPC settings.
+    pub fn mpc(mut self, mpc: MpcConfig) -> Self {
+        self.config.mpc = mpc;
+        self
+    }
+
+    /// BVC settings.
+    pub fn bvc(mut self, bvc: BvcSettings) -> Self {
+        self.config.bvc = bvc;
+        self
+    }
+
+    /// Vehicle model.
+    pub fn vehicle(mut self, vehicle: VehicleSpec) -> Self {
+        self.config.vehicle = vehicle;
+        self
+    }
+
+    /// Control period Δt (s).
+    pub fn dt_s(mut self, dt_s: f64) -> Self {
+        self.config.dt_s = dt_s;
+        self
+    }
+
+    /// Robot radius (m).
+    pub fn robot_radius_m(mut self, r: f64) -> Self {
+        self.config.robot_radius_m = r;
+        self
+    }
+
+    /// World box.
+    pub fn world(mut self, world: WorldBox) -> Self {
+        self.config.world = world;
+        self
+    }
+
+    /// Steps of command latency to compensate (cvm, rnn; ignored by the other planners).
+    pub fn latency_compensation_steps(mut self, steps: usize) -> Self {
+        self.config.latency_compensation_steps = steps;
+        self
+    }
+
+    /// Everything a scenario fixes for its robots: Δt, radius, world, vehicle, the `[planner]`
+    /// settings, and room for its team and obstacles.
+    pub fn scenario(mut self, scenario: &swarmcast_core::scenario::Scenario) -> Self {
+        let c = &mut self.config;
+        c.dt_s = scenario.dt_s;
+        c.robot_radius_m = scenario.robot_radius_m;
+        c.world = scenario.world;
+        c.vehicle = scenario.vehicle;
+        c.mpc = scenario.planner.mpc.clone();
+        c.bvc = scenario.planner.bvc;
+        self.team_hint = (
+            scenario.robots.len().saturating_sub(1),
+            scenario.obstacles.len(),
+        );
+        self
+    }
+
+    /// How many other robots and obstacles to reserve room for (more are accepted).
+    pub fn team_size_hint(mut self, robots: usize, obstacles: usize) -> Self {
+        self.team_hint = (robots, obstacles);
+        self
+    }
+
+    /// Checks the settings, loads the model if needed and builds the controller.
+    pub fn build(self) -> Result<RobotController, BuildError> {
+        let c = &self.config;
+        if c.planner.communicates() {
+            return Err(invalid(
+                "planner",
+                "`centralized` plans the whole team with shared plans; it is not a per-robot planner",
+            ));
+        }
+        if !(c.dt_s.is_finite() && c.dt_s > 0.0 && c.dt_s <= 1.0) {
+            return Err(invalid("dt_s", format!("must be in (0, 1] s, got {}", c.dt_s)));
+        }
+        if !(c.robot_radius_m.is_finite() && c.robot_radius_m > 0.0) {
+            return Err(invalid(
+                "robot_radius_m",
+                format!("must be a positive number, got {}", c.robot_radius_m),
+            ));
+        }
+        for i in 0..3 {
+            let (lo, hi) = (c.world.min_m[i], c.world.max_m[i]);
+            if !(lo.is_finite() && hi.is_finite() && hi - lo > 2.0 * c.robot_radius_m) {
+                return Err(invalid(
+                    format!("world.max_m[{i}]"),
+                    format!("world extent [{lo}, {hi}] must be finite and wider than a robot"),
+                ));
+            }
+        }
+        c.vehicle
+            .check()
+            .map_err(|(f, r)| invalid(format!("vehicle.{f}"), r))?;
+        c.mpc.check().map_err(|(f, r)| invalid(format!("mpc.{f}"), r))?;
+        c.bvc.check().map_err(|(f, r)| invalid(format!("bvc.{f}"), r))?;
+        if c.latency_compensation_steps > 100 {
+            return Err(invalid(
+                "latency_compensation_steps",
+                format!("must be at most 100, got {}", c.latency_compensation_steps),
+            ));
+        }
+        let vehicle = VehicleModel::from_spec(&c.vehicle, c.dt_s);
+        let mpc = MpcConfig {
+            model: vehicle,
+            robot_radius_m: c.robot_radius_m,
+            world: c.world,
+            ..c.mpc.clone()
+        };
+        let (robots, obstacles) = self.team_hint;
+        let mut memory_length = MEMORY_LENGTH;
+        let planner: Box<dyn RobotPlanner> = match c.planner {
+            PlannerKind::Cvm => Box::new(PredictiveMpc::new(
+                ConstantVelocityPredictor,
+                mpc,
+                robots + 1,
+                obstacles,
+            )),
+            PlannerKind::Rnn => {
+                let predictor = match self.predictor {
+                    Some(p) => p,
+                    None => c.model.predictor()?,
+                };
+                let model = &predictor.network().config;
+                check_model(model, c.dt_s, mpc.horizon)?;
+                memory_length = model.history;
+                Box::new(PredictiveMpc::new(predictor, mpc, robots + 1, obstacles))
+            }
+            PlannerKind::Bvc => Box::new(BufferedVoronoi::new(mpc, c.bvc, robots + 1, obstacles)),
+            PlannerKind::GoToGoal => Box::new(GoToGoal::new(vehicle)),
+            PlannerKind::Centralized => unreachable!("refused above"),
+        };
+        let latency = if c.planner.predicts() {
+            c.latency_compensation_steps
+        } else {
+            0
+        };
+        let mut memory = ObservationMemory::new(memory_length);
+        memory.dt_s = c.dt_s;
+        Ok(RobotController {
+            id: self.id,
+            kind: c.planner,
+            planner,
+            memory,
+            vehicle,
+            dt_s: c.dt_s,
+            robot_radius_m: c.robot_radius_m,
+            in_flight: vec![Control::zeros(); latency],
+            last_time_s: None,
+            step: 0,
+            current: RobotObservation::new(0.0, Default::default(), [0.0; 3]),
+        })
+    }
+}
+
+/// The model must sample at the control period and predict at least the NMPC's horizon.
+fn check_model(
+    model: &swarmcast_lstm::ModelConfig,
+    dt_s: f64,
+    mpc_horizon: usize,
+) -> Result<(), BuildError> {
+    if (model.dt_s - dt_s).abs() > 1e-9 {
+        return Err(invalid(
+            "model.dt_s",
+            format!(
+                "the model samples every {} s but the robot plans every {dt_s} s",
+                model.dt_s
+            ),
+        ));
+    }
+    if model.history == 0 || model.history > MAX_MODEL_STEPS {
+        return Err(invalid(
+            "model.history",
+            format!("must be in 1..={MAX_MODEL_STEPS}, got {}", model.history),
+        ));
+    }
+    if model.horizon < mpc_horizon || model.horizon > MAX_MODEL_STEPS {
+        return Err(invalid(
+            "model.horizon",
+            format!(
+                "the model predicts {} steps but the NMPC plans {mpc_horizon} (need {mpc_horizon}..={MAX_MODEL_STEPS})",
+                model.horizon
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// One robot's planner with its memory: id-keyed, time-stamped observations in, commands out.
+pub struct RobotController {
+    id: BodyId,
+    kind: PlannerKind,
+    planner: Box<dyn RobotPlanner>,
+    memory: ObservationMemory,
+    vehicle: VehicleModel,
+    dt_s: f64,
+    robot_radius_m: f64,
+    /// Own commands not yet acting (latency compensation), oldest first.
+    in_flight: Vec<Control>,
+    last_time_s: Option<f64>,
+    step: u64,
+    /// The current observation, sorted (a buffer reused from step to step).
+    current: RobotObservation,
+}
+
+impl RobotController {
+    /// A builder for robot `id` with planner `kind` and every other setting at its default.
+    pub fn builder(id: BodyId, kind: PlannerKind) -> RobotBuilder {
+        RobotBuilder {
+            id,
+            config: RobotConfig {
+                planner: kind,
+                ..RobotConfig::default()
+            },
+            predictor: None,
+            team_hint: (0, 0),
+        }
+    }
+
+    /// Builds robot `id` from a whole config.
+    pub fn from_config(id: BodyId, config: &RobotConfig) -> Result<Self, BuildError> {
+        Self::builder(id, config.planner)
+            .config(config.clone())
+            .build()
+    }
+
+    /// The robot's id.
+    pub fn id(&self) -> BodyId {
+        self.id
+    }
+
+    /// Its planner family.
+    pub fn kind(&self) -> PlannerKind {
+        self.kind
+    }
+
+    /// Name for tables and logs (`cvm`, `rnn (latency-compensated)`, …).
+    pub fn name(&self) -> String {
+        let base = self.planner.name();
+        if self.in_flight.is_empty() {
+            base
+        } else {
+            crate::latency_compensated_name(&base)
+        }
+    }
+
+    /// Control period Δt (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Its memory of what it observed.
+    pub fn memory(&self) -> &ObservationMemory {
+        &self.memory
+    }
+
+    /// Plans one step from `observation` (moved in: no copy).
+    pub fn step(&mut self, observation: RobotObservation) -> Result<StepOutput, ObservationError> {
+        let mut out = StepOutput::default();
+        self.current = observation;
+        self.step_current(&mut out)?;
+        Ok(out)
+    }
+
+    /// Plans one step from `observation` into `out`, reusing their buffers (allocation-free once
+    /// warm): the form for control loops.
+    pub fn step_into(
+        &mut self,
+        observation: &RobotObservation,
+        out: &mut StepOutput,
+    ) -> Result<(), ObservationError> {
+        self.current.clone_from(observation);
+        self.step_current(out)
+    }
+
+    fn step_current(&mut self, out: &mut StepOutput) -> Result<(), ObservationError> {
+        let start = std::time::Instant::now();
+        out.clear();
+        let obs = &mut self.current;
+        obs.validate(self.id)?;
+        let step = match self.last_time_s {
+            None => 0,
+            Some(previous) => {
+                if !(obs.time_s > previous) {
+                    return Err(ObservationError::TimeNotIncreasing {
+                        previous_s: previous,
+                        now_s: obs.time_s,
+                    });
+                }
+                // Whole control periods since the last observation (at least one).
+                let periods = ((obs.time_s - previous) / self.dt_s).round().max(1.0);
+                self.step + periods.min(1e12) as u64
+            }
+        };
+        obs.sort_by_id();
+        let own = AgentObservation {
+            position: obs.own.position_m,
+            velocity: obs.own.velocity_mps,
+        };
+        let id = self.id;
+        self.memory.record(
+            step,
+            std::iter::once((id, own)).chain(obs.robots.iter().map(|r| {
+                (
+                    r.id,
+                    AgentObservation {
+                        position: r.position_m,
+                        velocity: r.velocity_mps,
+                    },
+                )
+            })),
+            obs.obstacles.iter().map(|o| {
+                (
+                    o.id,
+                    ObstacleObservation {
+                        position: o.position_m,
+                        velocity: o.velocity_mps,
+                        semi_axes: o.semi_axes_m,
+                    },
+                )
+            }),
+        );
+        self.last_time_s = Some(obs.time_s);
+        self.step = step;
+        let ego_index = self.memory.index_of(id).expect("the robot itself was recorded");
+        let input = PlanInput {
+            observation: obs,
+            state: obs.own.to_state(),
+            memory: &self.memory,
+            ego_index,
+            commands_in_flight: &self.in_flight,
+            dt_s: self.dt_s,
+            robot_radius_m: self.robot_radius_m,
+        };
+        self.planner.plan(&input, out);
+        if !self.in_flight.is_empty() {
+            // What the robot will apply: clamped, a non-finite command replaced by zero input.
+            let u = out.command.control;
+            let applied = if u.iter().all(|v| v.is_finite()) {
+                self.vehicle.clamp_control(&u)
+            } else {
+                Control::zeros()
+            };
+            self.in_flight.remove(0);
+            self.in_flight.push(applied);
+        }
+        out.command.planning_time_s = start.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_builder_checks_settings_and_the_model_against_the_mpc() {
+        let err = |b: RobotBuilder| b.build().err().expect("must fail").to_string();
+        assert!(err(RobotController::builder(0, PlannerKind::Centralized)).contains("planner"));
+        assert!(err(RobotController::builder(0, PlannerKind::Rnn).dt_s(0.1)).contains("model.dt_s"));
+        let long = MpcConfig::default().with_horizon(30);
+        assert!(err(RobotController::builder(0, PlannerKind::Rnn).mpc(long)).contains("model.horizon"));
+        let bad = MpcConfig {
+            tolerance: f64::NAN,
+            ..MpcConfig::default()
+        };
+        assert!(err(RobotController::builder(0, PlannerKind::Cvm).mpc(bad)).contains("mpc.tolerance"));
+        assert!(RobotController::builder(0, PlannerKind::Rnn).build().is_ok());
+        let text = "planner = \"bvc\"\n[mpc]\nhorizon = 15\n";
+        let config: RobotConfig = toml::from_str(text).unwrap();
+        let robot = RobotController::from_config(3, &config).unwrap();
+        assert_eq!((robot.id(), robot.kind(), robot.name()), (3, PlannerKind::Bvc, "bvc".into()));
+        assert!(toml::from_str::<RobotConfig>("planer = \"bvc\"").is_err());
+    }
+
+    #[test]
+    fn observations_must_move_forward_in_time() {
+        let mut robot = RobotController::builder(0, PlannerKind::GoToGoal).build().unwrap();
+        let at = |t: f64| {
+            RobotObservation::new(
+                t,
+                swarmcast_core::observation::EgoState::new([0.0, 0.0, 1.0], [0.0; 3]),
+                [1.0, 0.0, 1.0],
+            )
+        };
+        robot.step(at(1.0)).unwrap();
+        assert!(matches!(
+            robot.step(at(1.0)),
+            Err(ObservationError::TimeNotIncreasing { .. })
+        ));
+        robot.step(at(1.05)).unwrap();
+        let mut nan = at(1.1);
+        nan.goal_m[0] = f64::NAN;
+        assert!(robot.step(nan).is_err());
+    }
+}

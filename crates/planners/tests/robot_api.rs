@@ -1,0 +1,103 @@
+//! The one-robot API: histories follow ids, not list positions.
+
+use swarmcast_core::model::{Control, State, Vehicle, VehicleModel};
+use swarmcast_core::observation::{EgoState, RobotObservation, TrackedObstacle, TrackedRobot};
+use swarmcast_planners::{PlannerKind, RobotController, StepOutput};
+
+/// Neighbour `id`'s scripted position at step `k` (m): straight lines across the ego's path.
+fn neighbour(id: u64, k: usize) -> TrackedRobot {
+    let t = k as f64 * 0.05;
+    let (p0, v) = match id {
+        3 => ([2.5, -2.0, 1.2], [0.0, 0.9, 0.0]),
+        5 => ([1.0, 2.5, 1.3], [0.3, -0.8, 0.0]),
+        8 => ([4.0, 0.3, 1.1], [-0.9, 0.0, 0.05]),
+        _ => unreachable!(),
+    };
+    TrackedRobot::new(id, [p0[0] + v[0] * t, p0[1] + v[1] * t, p0[2] + v[2] * t], v)
+}
+
+/// Who is in sight at step k: robot 3 always, robot 5 until step 40, robot 8 from step 20.
+fn visible(k: usize) -> Vec<u64> {
+    let mut ids = vec![3];
+    if k < 40 {
+        ids.push(5);
+    }
+    if k >= 20 {
+        ids.push(8);
+    }
+    ids
+}
+
+/// Flies robot 0 for 60 steps on its own integrator; `order` permutes each step's lists and
+/// `label` relabels ids. Returns every step's output.
+fn fly(order: impl Fn(usize, &mut Vec<TrackedRobot>, &mut Vec<TrackedObstacle>), label: impl Fn(usize, u64) -> u64) -> Vec<StepOutput> {
+    let mut robot = RobotController::builder(0, PlannerKind::Rnn).build().unwrap();
+    let vehicle = VehicleModel::default();
+    let mut state = State::from([-3.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let mut outputs = Vec::new();
+    for k in 0..60 {
+        let mut robots: Vec<TrackedRobot> = visible(k)
+            .into_iter()
+            .map(|id| {
+                let mut r = neighbour(id, k);
+                r.id = label(k, id);
+                r
+            })
+            .collect();
+        let t = k as f64 * 0.05;
+        let mut obstacles = vec![
+            TrackedObstacle::new(1, [0.5, 3.0 - 0.7 * t, 0.9], [0.0, -0.7, 0.0], [0.4, 0.4, 0.9]),
+            TrackedObstacle::new(2, [-1.0, -3.5 + 0.6 * t, 0.9], [0.0, 0.6, 0.0], [0.4, 0.4, 0.9]),
+        ];
+        order(k, &mut robots, &mut obstacles);
+        let observation = RobotObservation::new(t, EgoState::from_state(&state), [3.0, 0.0, 1.2])
+            .with_robots(robots)
+            .with_obstacles(obstacles);
+        let out = robot.step(observation).unwrap();
+        let u: Control = out.command.control;
+        state = vehicle.step(&state, &u);
+        outputs.push(out);
+    }
+    outputs
+}
+
+fn no_reorder(_: usize, _: &mut Vec<TrackedRobot>, _: &mut Vec<TrackedObstacle>) {}
+
+#[test]
+fn appearing_disappearing_and_reordered_neighbours_give_the_id_consistent_commands() {
+    let reference = fly(no_reorder, |_, id| id);
+    // Every step a different order of robots and obstacles.
+    let shuffled = fly(
+        |k, robots, obstacles| {
+            robots.reverse();
+            let n = robots.len();
+            robots.rotate_left(k % n);
+            if k % 2 == 0 {
+                obstacles.reverse();
+            }
+        },
+        |_, id| id,
+    );
+    for (k, (a, b)) in reference.iter().zip(&shuffled).enumerate() {
+        assert_eq!(a.command.control, b.command.control, "step {k}");
+        assert_eq!(a.command.plan, b.command.plan, "step {k}");
+        assert_eq!(a.prediction_ids, b.prediction_ids, "step {k}");
+        assert_eq!(a.predictions_m, b.predictions_m, "step {k}");
+    }
+    // The neighbours that are in sight are the ones predicted.
+    assert_eq!(reference[10].prediction_ids, vec![3, 5]);
+    assert_eq!(reference[30].prediction_ids, vec![3, 5, 8]);
+    assert_eq!(reference[50].prediction_ids, vec![3, 8]);
+    // The ego moved and avoided nobody into a failure.
+    assert!(reference.iter().all(|o| !o.command.solver_failed));
+    // Not vacuous: swapping the labels of two neighbours mid-episode (their histories then belong
+    // to the other one) changes what the robot predicts and does.
+    let mislabelled = fly(no_reorder, |k, id| match (k >= 30, id) {
+        (true, 3) => 5,
+        (true, 5) => 3,
+        _ => id,
+    });
+    assert_eq!(reference[29].command.control, mislabelled[29].command.control);
+    let differs = (30..40).any(|k| reference[k].predictions_m != mislabelled[k].predictions_m);
+    assert!(differs, "histories must follow ids");
+}
