@@ -1,20 +1,15 @@
-//! `swarmcast`: communication-free multi-robot motion planning — command-line front end.
+//! `swarmcast`: communication-free multi-robot motion planning — command-line front end over
+//! the `swarmcast-eval` library (argument parsing, progress display and printing only).
 
-mod bench;
+mod args;
+mod bars;
 mod commands;
-mod generate;
 #[cfg(feature = "learn")]
-mod model_selection;
-mod predict_eval;
-mod report;
-mod reproduce;
-mod select;
+mod learn;
 
 use std::process::ExitCode;
 
 use clap::Parser;
-
-use crate::commands::Cli;
 
 fn main() -> ExitCode {
     // Die quietly on a closed pipe (`swarmcast scenarios | head`) like other Unix tools, instead of
@@ -24,7 +19,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    let cli = Cli::parse();
+    let cli = args::Cli::parse();
     match commands::dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
@@ -35,7 +30,40 @@ fn main() -> ExitCode {
                 }
             }
             eprintln!("swarmcast: {err:#}");
-            ExitCode::from(commands::exit_code(&err))
+            ExitCode::from(exit_code(&err))
         }
     }
+}
+
+/// Exit code of an error: 2 for bad input (an option, a scenario, a model, a data set), 1 otherwise.
+fn exit_code(err: &anyhow::Error) -> u8 {
+    use swarmcast_eval::EvalError;
+    let bad_input = err.chain().any(|e| {
+        e.downcast_ref::<EvalError>()
+            .is_some_and(EvalError::is_bad_input)
+            || e.downcast_ref::<swarmcast_core::scenario::ScenarioError>()
+                .is_some()
+            || e.downcast_ref::<swarmcast_io::dataset::DatasetError>()
+                .is_some()
+            || e.downcast_ref::<swarmcast_lstm::ModelError>().is_some()
+            || learn_bad_input(e)
+    });
+    if bad_input {
+        2
+    } else {
+        1
+    }
+}
+
+#[cfg(feature = "learn")]
+fn learn_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
+    matches!(
+        e.downcast_ref::<swarmcast_learn::LearnError>(),
+        Some(swarmcast_learn::LearnError::Dataset(_) | swarmcast_learn::LearnError::Data(_))
+    )
+}
+
+#[cfg(not(feature = "learn"))]
+fn learn_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
+    false
 }

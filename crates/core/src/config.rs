@@ -239,10 +239,7 @@ impl MpcConfig {
         }
         if let Some(t) = self.max_solve_time_s {
             if !(t.is_finite() && t > 0.0 && t <= 60.0) {
-                return err(
-                    "max_solve_time_s",
-                    format!("must be in (0, 60] s, got {t}"),
-                );
+                return err("max_solve_time_s", format!("must be in (0, 60] s, got {t}"));
             }
         }
         if self.lbfgs_memory == 0 || self.lbfgs_memory > 100 {
@@ -339,7 +336,10 @@ impl BvcSettings {
         if !(self.right_hand_rule_rad.is_finite() && self.right_hand_rule_rad.abs() < 1.5) {
             return Err((
                 "right_hand_rule_rad".into(),
-                format!("must be in (−1.5, 1.5) rad, got {}", self.right_hand_rule_rad),
+                format!(
+                    "must be in (−1.5, 1.5) rad, got {}",
+                    self.right_hand_rule_rad
+                ),
             ));
         }
         if !(self.extra_buffer_m.is_finite() && (0.0..=1.0).contains(&self.extra_buffer_m)) {
@@ -351,7 +351,10 @@ impl BvcSettings {
         if !(self.deadlock_speed_mps.is_finite() && self.deadlock_speed_mps >= 0.0) {
             return Err((
                 "deadlock_speed_mps".into(),
-                format!("must be a finite number ≥ 0, got {}", self.deadlock_speed_mps),
+                format!(
+                    "must be a finite number ≥ 0, got {}",
+                    self.deadlock_speed_mps
+                ),
             ));
         }
         Ok(())
@@ -373,23 +376,24 @@ impl PlannerSettings {
     /// source in errors, which name the field.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, crate::scenario::ScenarioError> {
         let settings: Self = crate::scenario::parse_toml(text, file)?;
-        settings.check().map_err(|(field, reason)| crate::scenario::ScenarioError::Invalid {
-            file: file.to_string(),
-            field,
-            reason,
-        })?;
+        settings
+            .check()
+            .map_err(|(field, reason)| crate::scenario::ScenarioError::Invalid {
+                file: file.to_string(),
+                field,
+                reason,
+            })?;
         Ok(settings)
     }
 
     /// Reads a planner-settings TOML file.
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self, crate::scenario::ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| {
-            crate::scenario::ScenarioError::Io {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| crate::scenario::ScenarioError::Io {
                 file: file.clone(),
                 source,
-            }
-        })?;
+            })?;
         Self::from_toml_str(&text, &file)
     }
 

@@ -259,6 +259,17 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// The same summary with the measured times zeroed: what a seed determines (for comparing
+    /// runs on machines under different load).
+    pub fn without_timings(&self) -> Self {
+        Self {
+            step_time_ms: Percentiles::default(),
+            prediction_time_ms: Percentiles::default(),
+            solve_time_ms: Percentiles::default(),
+            ..self.clone()
+        }
+    }
+
     /// Aggregates episodes of one scenario family and one planner.
     pub fn of(scenario: &str, planner: &str, episodes: &[EpisodeMetrics]) -> Self {
         let good: Vec<&EpisodeMetrics> = episodes.iter().filter(|e| e.successful()).collect();

@@ -201,7 +201,6 @@ impl Bebop {
         let b = (f_mid * g * half + g) * self.dt;
         (next, a, b)
     }
-
 }
 
 impl Vehicle for Bebop {
@@ -215,7 +214,11 @@ impl Vehicle for Bebop {
     }
 
     #[inline]
-    fn step_with_jacobians(&self, x: &State, u: &Control) -> (State, StateJacobian, ControlJacobian) {
+    fn step_with_jacobians(
+        &self,
+        x: &State,
+        u: &Control,
+    ) -> (State, StateJacobian, ControlJacobian) {
         Bebop::step_with_jacobians(self, x, u)
     }
 
@@ -254,7 +257,11 @@ pub trait Vehicle {
     /// One step of Δt under input `u`.
     fn step(&self, x: &State, u: &Control) -> State;
     /// One step with its Jacobians `(x⁺, ∂x⁺/∂x, ∂x⁺/∂u)`.
-    fn step_with_jacobians(&self, x: &State, u: &Control) -> (State, StateJacobian, ControlJacobian);
+    fn step_with_jacobians(
+        &self,
+        x: &State,
+        u: &Control,
+    ) -> (State, StateJacobian, ControlJacobian);
     /// The input box is |u_i| ≤ `max_control()[i]` (each entry > 0).
     fn max_control(&self) -> Control;
     /// Velocity bounds |v_x|, |v_y|, |v_z| (m/s) the NMPC keeps (soft state constraints).
@@ -291,7 +298,8 @@ fn midpoint_with_jacobians(
     let mid = x + k1 * (0.5 * dt);
     let next = x + f(&mid) * dt;
     let half = 0.5 * dt;
-    let a = StateJacobian::identity() + f_x(&mid) * (StateJacobian::identity() + f_x(x) * half) * dt;
+    let a =
+        StateJacobian::identity() + f_x(&mid) * (StateJacobian::identity() + f_x(x) * half) * dt;
     let b = (f_x(&mid) * g(x) * half + g(&mid)) * dt;
     (next, a, b)
 }
@@ -382,7 +390,11 @@ impl Vehicle for PointMass {
         x + self.derivative(&mid, u) * self.dt
     }
 
-    fn step_with_jacobians(&self, x: &State, u: &Control) -> (State, StateJacobian, ControlJacobian) {
+    fn step_with_jacobians(
+        &self,
+        x: &State,
+        u: &Control,
+    ) -> (State, StateJacobian, ControlJacobian) {
         let a = self.state_jacobian();
         midpoint_with_jacobians(
             self.dt,
@@ -465,7 +477,11 @@ impl Vehicle for VehicleModel {
         }
     }
     #[inline]
-    fn step_with_jacobians(&self, x: &State, u: &Control) -> (State, StateJacobian, ControlJacobian) {
+    fn step_with_jacobians(
+        &self,
+        x: &State,
+        u: &Control,
+    ) -> (State, StateJacobian, ControlJacobian) {
         match self {
             VehicleModel::Bebop2(v) => Vehicle::step_with_jacobians(v, x, u),
             VehicleModel::PointMass(v) => v.step_with_jacobians(x, u),
@@ -538,10 +554,16 @@ impl VehicleSpec {
                 positive("max_vxy_mps", p.max_vxy_mps)?;
                 positive("max_vz_mps", p.max_vz_mps)?;
                 if !(p.drag_x.is_finite() && p.drag_x >= 0.0) {
-                    return Err(("drag_x", format!("must be a finite number ≥ 0, got {}", p.drag_x)));
+                    return Err((
+                        "drag_x",
+                        format!("must be a finite number ≥ 0, got {}", p.drag_x),
+                    ));
                 }
                 if !(p.drag_y.is_finite() && p.drag_y >= 0.0) {
-                    return Err(("drag_y", format!("must be a finite number ≥ 0, got {}", p.drag_y)));
+                    return Err((
+                        "drag_y",
+                        format!("must be a finite number ≥ 0, got {}", p.drag_y),
+                    ));
                 }
                 // tan(roll) must stay finite: the attitude settles at gain · command.
                 let settle = p.gain_roll.max(p.gain_pitch) * p.max_tilt_cmd_rad;
@@ -716,7 +738,10 @@ mod tests {
         let u = Control::new(1.0, -0.5, 0.3);
         check_jacobians(&m, x, u);
         // Hover is an equilibrium; the midpoint rule is exact for a constant acceleration without drag.
-        assert_eq!(m.step(&hover_state([1.0, 2.0, 1.5]), &Control::zeros()), hover_state([1.0, 2.0, 1.5]));
+        assert_eq!(
+            m.step(&hover_state([1.0, 2.0, 1.5]), &Control::zeros()),
+            hover_state([1.0, 2.0, 1.5])
+        );
         let free = PointMass {
             params: PointMassParams {
                 drag_per_s: 0.0,
@@ -739,15 +764,24 @@ mod tests {
         let x = sample_state();
         let u = Control::new(0.12, -0.09, 0.6);
         assert_eq!(model.step(&x, &u), bebop.step(&x, &u));
-        assert_eq!(model.step_with_jacobians(&x, &u), bebop.step_with_jacobians(&x, &u));
+        assert_eq!(
+            model.step_with_jacobians(&x, &u),
+            bebop.step_with_jacobians(&x, &u)
+        );
         check_jacobians(&model, x, u);
-        let spec: VehicleSpec = toml::from_str("type = \"point-mass\"\nmax_accel_xy_mps2 = 3.0").unwrap();
+        let spec: VehicleSpec =
+            toml::from_str("type = \"point-mass\"\nmax_accel_xy_mps2 = 3.0").unwrap();
         assert_eq!(
             VehicleModel::from_spec(&spec, 0.05).max_control(),
             Control::new(3.0, 3.0, 1.5)
         );
         assert!(toml::from_str::<VehicleSpec>("type = \"bebop2\"\ndrag = 1.0").is_err());
-        assert!(VehicleSpec::Bebop2(BebopParams { tau_vz: 0.0, ..Default::default() }).check().is_err());
+        assert!(VehicleSpec::Bebop2(BebopParams {
+            tau_vz: 0.0,
+            ..Default::default()
+        })
+        .check()
+        .is_err());
     }
 
     #[test]

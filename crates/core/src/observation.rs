@@ -293,17 +293,28 @@ mod tests {
         ]);
         assert_eq!(
             dup.validate(0),
-            Err(ObservationError::DuplicateId { kind: "robot", id: 2 })
+            Err(ObservationError::DuplicateId {
+                kind: "robot",
+                id: 2
+            })
         );
         let own = base
             .clone()
             .with_robots([TrackedRobot::new(7, [1.0; 3], [0.0; 3])]);
         assert_eq!(own.validate(7), Err(ObservationError::OwnId(7)));
-        let nan = base
-            .clone()
-            .with_obstacles([TrackedObstacle::new(1, [f64::NAN; 3], [0.0; 3], [0.4; 3])]);
-        assert!(nan.validate(0).unwrap_err().to_string().contains("obstacles[id 1]"));
-        let flat = base.with_obstacles([TrackedObstacle::new(1, [0.0; 3], [0.0; 3], [0.4, 0.0, 0.9])]);
+        let nan = base.clone().with_obstacles([TrackedObstacle::new(
+            1,
+            [f64::NAN; 3],
+            [0.0; 3],
+            [0.4; 3],
+        )]);
+        assert!(nan
+            .validate(0)
+            .unwrap_err()
+            .to_string()
+            .contains("obstacles[id 1]"));
+        let flat =
+            base.with_obstacles([TrackedObstacle::new(1, [0.0; 3], [0.0; 3], [0.4, 0.0, 0.9])]);
         assert_eq!(flat.validate(0), Err(ObservationError::SemiAxes(1)));
     }
 

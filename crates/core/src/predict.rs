@@ -251,13 +251,23 @@ mod tests {
         for step in 0..5u64 {
             memory.record(step, [(9, at(step as f64))], []);
         }
-        let xs: Vec<f64> = (0..3).rev().map(|b| memory.robot(b, 0).position[0]).collect();
+        let xs: Vec<f64> = (0..3)
+            .rev()
+            .map(|b| memory.robot(b, 0).position[0])
+            .collect();
         assert_eq!(xs, vec![2.0, 3.0, 4.0]);
-        assert_eq!(memory.robot(10, 0).position[0], 2.0, "padding repeats the oldest sample");
+        assert_eq!(
+            memory.robot(10, 0).position[0],
+            2.0,
+            "padding repeats the oldest sample"
+        );
     }
 
     fn history(memory: &ObservationMemory, j: usize) -> Vec<f64> {
-        (0..4).rev().map(|b| memory.robot(b, j).position[0]).collect()
+        (0..4)
+            .rev()
+            .map(|b| memory.robot(b, j).position[0])
+            .collect()
     }
 
     #[test]

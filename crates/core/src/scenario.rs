@@ -471,7 +471,34 @@ const RANDOM_Z_M: (f64, f64) = (0.8, 2.2);
 /// Minimum distance between random starts (and between random goals) (m): 2r plus a margin.
 const RANDOM_MIN_SEPARATION_M: f64 = 1.2;
 
+/// Most robots `random-goals` places in its 8 × 8 × 1.4 m region (at ≥ 0.85 m spacing).
+pub const MAX_RANDOM_ROBOTS: usize = 50;
+/// Most obstacles `random-goals` places in the default world.
+pub const MAX_RANDOM_OBSTACLES: usize = 30;
+
 impl Generator {
+    /// Checks the counts of a `random-goals` world; on error names the flag and why.
+    pub fn check_random_goals(
+        robots: usize,
+        obstacles: usize,
+    ) -> Result<(), (&'static str, String)> {
+        if robots == 0 || robots > MAX_RANDOM_ROBOTS {
+            return Err((
+                "--robots",
+                format!("random-goals places 1..={MAX_RANDOM_ROBOTS} robots in its region, got {robots}"),
+            ));
+        }
+        if obstacles > MAX_RANDOM_OBSTACLES {
+            return Err((
+                "--obstacles",
+                format!(
+                    "random-goals places 0..={MAX_RANDOM_OBSTACLES} obstacles, got {obstacles}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Looks up a built-in name (see [`BUILTIN_SCENARIOS`]).
     pub fn from_name(name: &str) -> Result<Self, ScenarioError> {
         Ok(match name {

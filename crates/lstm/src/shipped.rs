@@ -144,9 +144,10 @@ impl ModelSource {
     pub fn label(&self) -> String {
         match self {
             ModelSource::Shipped(m) => m.name().to_string(),
-            ModelSource::Dir(dir) => dir
-                .file_name()
-                .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned()),
+            ModelSource::Dir(dir) => dir.file_name().map_or_else(
+                || dir.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            ),
         }
     }
 }
@@ -206,7 +207,9 @@ mod tests {
             ModelSource::parse("models/query-only"),
             ModelSource::Dir("models/query-only".into())
         );
-        let err = ModelSource::parse("/nonexistent/model").predictor().unwrap_err();
+        let err = ModelSource::parse("/nonexistent/model")
+            .predictor()
+            .unwrap_err();
         assert!(err.to_string().contains("/nonexistent/model"), "{err}");
     }
 }

@@ -253,7 +253,11 @@ fn state_cost(
 /// 1 / u_max² per input (the input cost is on u / u_max).
 fn input_scale(cfg: &MpcConfig) -> [f64; 3] {
     let m = cfg.model.max_control();
-    [1.0 / (m[0] * m[0]), 1.0 / (m[1] * m[1]), 1.0 / (m[2] * m[2])]
+    [
+        1.0 / (m[0] * m[0]),
+        1.0 / (m[1] * m[1]),
+        1.0 / (m[2] * m[2]),
+    ]
 }
 
 /// The cost J(u).

@@ -311,7 +311,10 @@ impl RobotBuilder {
             ));
         }
         if !(c.dt_s.is_finite() && c.dt_s > 0.0 && c.dt_s <= 1.0) {
-            return Err(invalid("dt_s", format!("must be in (0, 1] s, got {}", c.dt_s)));
+            return Err(invalid(
+                "dt_s",
+                format!("must be in (0, 1] s, got {}", c.dt_s),
+            ));
         }
         if !(c.robot_radius_m.is_finite() && c.robot_radius_m > 0.0) {
             return Err(invalid(
@@ -331,8 +334,12 @@ impl RobotBuilder {
         c.vehicle
             .check()
             .map_err(|(f, r)| invalid(format!("vehicle.{f}"), r))?;
-        c.mpc.check().map_err(|(f, r)| invalid(format!("mpc.{f}"), r))?;
-        c.bvc.check().map_err(|(f, r)| invalid(format!("bvc.{f}"), r))?;
+        c.mpc
+            .check()
+            .map_err(|(f, r)| invalid(format!("mpc.{f}"), r))?;
+        c.bvc
+            .check()
+            .map_err(|(f, r)| invalid(format!("bvc.{f}"), r))?;
         if c.latency_compensation_steps > 100 {
             return Err(invalid(
                 "latency_compensation_steps",
@@ -561,7 +568,10 @@ impl RobotController {
         );
         self.last_time_s = Some(obs.time_s);
         self.step = step;
-        let ego_index = self.memory.index_of(id).expect("the robot itself was recorded");
+        let ego_index = self
+            .memory
+            .index_of(id)
+            .expect("the robot itself was recorded");
         let input = PlanInput {
             observation: obs,
             state: obs.own.to_state(),
@@ -598,23 +608,34 @@ mod tests {
         assert!(err(RobotController::builder(0, PlannerKind::Centralized)).contains("planner"));
         assert!(err(RobotController::builder(0, PlannerKind::Rnn).dt_s(0.1)).contains("model.dt_s"));
         let long = MpcConfig::default().with_horizon(30);
-        assert!(err(RobotController::builder(0, PlannerKind::Rnn).mpc(long)).contains("model.horizon"));
+        assert!(
+            err(RobotController::builder(0, PlannerKind::Rnn).mpc(long)).contains("model.horizon")
+        );
         let bad = MpcConfig {
             tolerance: f64::NAN,
             ..MpcConfig::default()
         };
-        assert!(err(RobotController::builder(0, PlannerKind::Cvm).mpc(bad)).contains("mpc.tolerance"));
-        assert!(RobotController::builder(0, PlannerKind::Rnn).build().is_ok());
+        assert!(
+            err(RobotController::builder(0, PlannerKind::Cvm).mpc(bad)).contains("mpc.tolerance")
+        );
+        assert!(RobotController::builder(0, PlannerKind::Rnn)
+            .build()
+            .is_ok());
         let text = "planner = \"bvc\"\n[mpc]\nhorizon = 15\n";
         let config: RobotConfig = toml::from_str(text).unwrap();
         let robot = RobotController::from_config(3, &config).unwrap();
-        assert_eq!((robot.id(), robot.kind(), robot.name()), (3, PlannerKind::Bvc, "bvc".into()));
+        assert_eq!(
+            (robot.id(), robot.kind(), robot.name()),
+            (3, PlannerKind::Bvc, "bvc".into())
+        );
         assert!(toml::from_str::<RobotConfig>("planer = \"bvc\"").is_err());
     }
 
     #[test]
     fn observations_must_move_forward_in_time() {
-        let mut robot = RobotController::builder(0, PlannerKind::GoToGoal).build().unwrap();
+        let mut robot = RobotController::builder(0, PlannerKind::GoToGoal)
+            .build()
+            .unwrap();
         let at = |t: f64| {
             RobotObservation::new(
                 t,

@@ -72,10 +72,9 @@ fn observe(view: &TeamView<'_>, ego: usize, obs: &mut RobotObservation) {
     );
     obs.obstacles.clear();
     obs.obstacles.extend(
-        view.obstacles
-            .iter()
-            .enumerate()
-            .map(|(o, ob)| TrackedObstacle::new(o as BodyId, ob.position, ob.velocity, ob.semi_axes)),
+        view.obstacles.iter().enumerate().map(|(o, ob)| {
+            TrackedObstacle::new(o as BodyId, ob.position, ob.velocity, ob.semi_axes)
+        }),
     );
 }
 
@@ -95,7 +94,10 @@ impl TeamPlanner for Decentralized {
         let run = |(ego, (((robot, obs), output), command)): (
             usize,
             (
-                ((&mut RobotController, &mut RobotObservation), &mut StepOutput),
+                (
+                    (&mut RobotController, &mut RobotObservation),
+                    &mut StepOutput,
+                ),
                 &mut RobotCommand,
             ),
         )| {

@@ -194,7 +194,9 @@ goal_m = [3.0, 4.5, 1.2]
 
 #[test]
 fn latency_compensation_replays_the_ideal_flight_delay_steps_later() {
-    let cvm = |scenario: &Scenario, latency: usize| team(PlannerKind::Cvm, scenario, latency).sequential();
+    let cvm = |scenario: &Scenario, latency: usize| {
+        team(PlannerKind::Cvm, scenario, latency).sequential()
+    };
     let (ideal_world, delayed) = (solo_pair(0), solo_pair(4));
     let ideal = Simulation::new(&ideal_world, 3).run(&mut cvm(&ideal_world, 0));
     let compensated = Simulation::new(&delayed, 3).run(&mut cvm(&delayed, 4));

@@ -13,7 +13,11 @@ fn neighbour(id: u64, k: usize) -> TrackedRobot {
         8 => ([4.0, 0.3, 1.1], [-0.9, 0.0, 0.05]),
         _ => unreachable!(),
     };
-    TrackedRobot::new(id, [p0[0] + v[0] * t, p0[1] + v[1] * t, p0[2] + v[2] * t], v)
+    TrackedRobot::new(
+        id,
+        [p0[0] + v[0] * t, p0[1] + v[1] * t, p0[2] + v[2] * t],
+        v,
+    )
 }
 
 /// Who is in sight at step k: robot 3 always, robot 5 until step 40, robot 8 from step 20.
@@ -30,8 +34,13 @@ fn visible(k: usize) -> Vec<u64> {
 
 /// Flies robot 0 for 60 steps on its own integrator; `order` permutes each step's lists and
 /// `label` relabels ids. Returns every step's output.
-fn fly(order: impl Fn(usize, &mut Vec<TrackedRobot>, &mut Vec<TrackedObstacle>), label: impl Fn(usize, u64) -> u64) -> Vec<StepOutput> {
-    let mut robot = RobotController::builder(0, PlannerKind::Rnn).build().unwrap();
+fn fly(
+    order: impl Fn(usize, &mut Vec<TrackedRobot>, &mut Vec<TrackedObstacle>),
+    label: impl Fn(usize, u64) -> u64,
+) -> Vec<StepOutput> {
+    let mut robot = RobotController::builder(0, PlannerKind::Rnn)
+        .build()
+        .unwrap();
     let vehicle = VehicleModel::default();
     let mut state = State::from([-3.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0]);
     let mut outputs = Vec::new();
@@ -46,8 +55,18 @@ fn fly(order: impl Fn(usize, &mut Vec<TrackedRobot>, &mut Vec<TrackedObstacle>),
             .collect();
         let t = k as f64 * 0.05;
         let mut obstacles = vec![
-            TrackedObstacle::new(1, [0.5, 3.0 - 0.7 * t, 0.9], [0.0, -0.7, 0.0], [0.4, 0.4, 0.9]),
-            TrackedObstacle::new(2, [-1.0, -3.5 + 0.6 * t, 0.9], [0.0, 0.6, 0.0], [0.4, 0.4, 0.9]),
+            TrackedObstacle::new(
+                1,
+                [0.5, 3.0 - 0.7 * t, 0.9],
+                [0.0, -0.7, 0.0],
+                [0.4, 0.4, 0.9],
+            ),
+            TrackedObstacle::new(
+                2,
+                [-1.0, -3.5 + 0.6 * t, 0.9],
+                [0.0, 0.6, 0.0],
+                [0.4, 0.4, 0.9],
+            ),
         ];
         order(k, &mut robots, &mut obstacles);
         let observation = RobotObservation::new(t, EgoState::from_state(&state), [3.0, 0.0, 1.2])
@@ -97,7 +116,10 @@ fn appearing_disappearing_and_reordered_neighbours_give_the_id_consistent_comman
         (true, 5) => 3,
         _ => id,
     });
-    assert_eq!(reference[29].command.control, mislabelled[29].command.control);
+    assert_eq!(
+        reference[29].command.control,
+        mislabelled[29].command.control
+    );
     let differs = (30..40).any(|k| reference[k].predictions_m != mislabelled[k].predictions_m);
     assert!(differs, "histories must follow ids");
 }

@@ -1,41 +1,20 @@
-//! `swarmcast eval-prediction`: position error along the horizon (the paper's Fig. 4) of the CVM,
-//! the learned models and the privileged open-loop MPC on demonstration test sets.
+//! Prediction evaluation (the paper's Fig. 4): position error along the horizon of the CVM, the
+//! learned models and the privileged open-loop MPC on demonstration test sets.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
-use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::sim::{AgentObservation, ObstacleObservation};
 use swarmcast_core::world::Vec3;
 use swarmcast_io::dataset::DemoLog;
 use swarmcast_io::windows::windows;
-use swarmcast_lstm::LstmPredictor;
+use swarmcast_lstm::{LstmPredictor, ModelSource};
 use swarmcast_mpc::MpcConfig;
 use swarmcast_planners::{ConstantVelocityPredictor, OpenLoopMpcPredictor};
 
-use crate::select::UsageError;
-
-#[derive(Args, Debug)]
-pub struct EvalPredictionArgs {
-    /// Test data sets (.npz from `swarmcast generate`).
-    #[arg(long, num_args = 1.., required = true)]
-    pub(crate) data: Vec<PathBuf>,
-    /// Model folders (model.safetensors + config.json).
-    #[arg(long, num_args = 0..)]
-    pub(crate) model: Vec<PathBuf>,
-    /// Use every S-th time step of a data set (every robot is a query at each used step).
-    #[arg(long, default_value_t = 10)]
-    pub(crate) stride: usize,
-    /// Skip the open-loop MPC baseline (the slowest).
-    #[arg(long)]
-    pub(crate) no_mpc: bool,
-    /// Output folder.
-    #[arg(long)]
-    pub(crate) out: PathBuf,
-}
+use crate::error::{bad_option, Result};
+use crate::progress::{Progress, Task};
 
 /// One curve of Fig. 4.
 #[derive(Clone, Debug, Serialize)]
@@ -112,7 +91,7 @@ fn evaluate_dataset(
     methods: &mut [Method],
     stride: usize,
     horizon: usize,
-    bar: &ProgressBar,
+    task: &dyn Task,
 ) -> Vec<PredictionCurve> {
     let t_o = 20;
     let all = windows(log, t_o, horizon);
@@ -171,7 +150,7 @@ fn evaluate_dataset(
             }
         }
         samples += queries.len();
-        bar.inc(1);
+        task.inc(1);
     }
     methods
         .iter()
@@ -195,55 +174,61 @@ fn evaluate_dataset(
         .collect()
 }
 
-/// Runs the evaluation and writes `prediction.json` and `prediction.png`.
-pub fn eval_prediction(a: EvalPredictionArgs) -> Result<()> {
-    eval_prediction_curves(&a.data, &a.model, a.stride, a.no_mpc, &a.out)?;
-    println!(
-        "wrote {0}/prediction.json and {0}/prediction.png",
-        a.out.display()
-    );
-    Ok(())
-}
-
 /// Evaluates CVM, every model in `models` and (unless `no_mpc`) the open-loop MPC on every data
-/// set, prints the errors at 0.25/0.5/0.75/1 s and writes `out/prediction.{json,png}`.
-pub fn eval_prediction_curves(
+/// set (every robot a query at every `stride`-th step) and writes `out/prediction.{json,png}`.
+pub fn eval_prediction(
     data: &[PathBuf],
-    model_dirs: &[PathBuf],
+    models: &[ModelSource],
     stride: usize,
     no_mpc: bool,
     out: &Path,
+    progress: &dyn Progress,
 ) -> Result<Vec<PredictionCurve>> {
-    let (curves, dt) = prediction_curves(data, model_dirs, stride, no_mpc)?;
+    let (curves, dt) = prediction_curves(data, models, stride, no_mpc, progress)?;
     swarmcast_io::json::write_json(&out.join("prediction.json"), &curves)?;
     write_plot(&out.join("prediction.png"), &curves, dt)?;
     Ok(curves)
 }
 
-/// The curves of [`eval_prediction_curves`] without writing anything, and the data's sampling
-/// time (s).
+/// One line per curve: the errors at 0.25 / 0.5 / 0.75 / 1 s.
+pub fn curve_line(c: &PredictionCurve) -> String {
+    let at = |k: usize| c.error_m.get(k).copied().unwrap_or(f64::NAN);
+    format!(
+        "{:<12} {:<16} {:>6} samples  error at 0.25/0.5/0.75/1.0 s: {:.3} / {:.3} / {:.3} / {:.3} m",
+        c.dataset,
+        c.method,
+        c.samples,
+        at(4),
+        at(9),
+        at(14),
+        at(19)
+    )
+}
+
+/// The curves of [`eval_prediction`] without writing anything, and the data's sampling time (s).
+/// Every model and data set is read before the first evaluation, so bad input fails fast.
 pub fn prediction_curves(
     data: &[PathBuf],
-    model_dirs: &[PathBuf],
+    model_sources: &[ModelSource],
     stride: usize,
     no_mpc: bool,
+    progress: &dyn Progress,
 ) -> Result<(Vec<PredictionCurve>, f64)> {
     if stride == 0 {
-        return Err(UsageError("--stride: must be at least 1".into()).into());
+        return Err(bad_option("--stride", "must be at least 1"));
     }
     let horizon = 20;
     let mut models = Vec::new();
-    for dir in model_dirs {
-        let p = LstmPredictor::load_dir(dir)?;
-        let name = dir
-            .file_name()
-            .map_or_else(|| p.name(), |n| n.to_string_lossy().into_owned());
-        models.push((name, p));
+    for source in model_sources {
+        models.push((source.label(), source.predictor()?));
     }
+    let logs = data
+        .iter()
+        .map(|path| DemoLog::read(path).map(|log| (path, log)))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut curves = Vec::new();
     let mut dt = 0.05;
-    for path in data {
-        let log = DemoLog::read(path)?;
+    for (path, log) in &logs {
         dt = log.dt_s;
         let name = path
             .file_stem()
@@ -254,7 +239,7 @@ pub fn prediction_curves(
         }
         if !no_mpc {
             let cfg = MpcConfig {
-                model: swarmcast_core::model::Bebop::with_dt(log.dt_s),
+                model: swarmcast_core::model::VehicleModel::bebop(log.dt_s),
                 robot_radius_m: log.robot_radius_m,
                 ..MpcConfig::default()
             };
@@ -264,29 +249,19 @@ pub fn prediction_curves(
                 log.obstacles(),
             ))));
         }
-        let steps = (log.frames() / stride) as u64;
-        let bar = ProgressBar::new(steps).with_style(
-            ProgressStyle::with_template(
-                "{prefix} [{bar:40}] {pos}/{len} steps  {elapsed}, ETA {eta}",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_prefix(name.clone());
-        let result = evaluate_dataset(&name, &log, &mut methods, stride, horizon, &bar);
-        bar.finish_and_clear();
+        let task = progress.task(&name, (log.frames() / stride) as u64);
+        let result = evaluate_dataset(&name, log, &mut methods, stride, horizon, task.as_ref());
+        drop(task);
         for c in &result {
-            println!(
-                "{:<12} {:<16} {:>6} samples  error at 0.25/0.5/0.75/1.0 s: {:.3} / {:.3} / {:.3} / {:.3} m",
-                c.dataset, c.method, c.samples, c.error_m[4], c.error_m[9], c.error_m[14], c.error_m[19]
-            );
+            progress.note(&curve_line(c));
         }
         curves.extend(result);
     }
     Ok((curves, dt))
 }
 
-fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()> {
+/// Fig. 4 as a PNG: one panel per data set, one curve per method, 30 % of the std as a band.
+pub fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()> {
     let series: Vec<swarmcast_io::plot::Curve> = curves
         .iter()
         .map(|c| swarmcast_io::plot::Curve {

@@ -1,4 +1,4 @@
-//! `swarmcast select-average`: choose a predictor for both things it is for — predicting well and
+//! Model selection (`swarmcast select-average`): choose a predictor for both things it is for — predicting well and
 //! letting the planner fly well — among weight averages of two models of one training run.
 //!
 //! Every candidate w·B + (1 − w)·A is scored on validation data (mean position error at the end
@@ -10,14 +10,16 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use anyhow::Result;
-use clap::Args;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use swarmcast_core::metrics::Summary;
+use swarmcast_lstm::ModelSource;
 
-use crate::commands::run_evaluation;
-use crate::predict_eval::prediction_curves;
-use crate::select::{PlannerChoice, ScenarioSource, UsageError, TABLE_ONE_SCENARIOS};
+use crate::error::{bad_option, Result};
+use crate::evaluate::evaluate;
+use crate::prediction::{prediction_curves, PredictionCurve};
+use crate::progress::Progress;
+use crate::scenarios::{ScenarioSource, TABLE_ONE};
+use crate::team::TeamSpec;
 
 /// Weights of model B tried by default.
 pub const DEFAULT_WEIGHTS: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
@@ -26,36 +28,43 @@ pub const DEFAULT_MAX_SLOWDOWN: f64 = 0.03;
 /// Default stride over the validation data (every S-th step).
 pub const DEFAULT_STRIDE: usize = 10;
 
-#[derive(Args, Debug, Clone)]
-pub struct SelectAverageArgs {
+/// What `select-average` compares.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SelectOptions {
     /// The two models A and B (weight 0 and weight 1), e.g. two stages of one training run.
-    #[arg(long, num_args = 2, required = true)]
-    pub(crate) model: Vec<PathBuf>,
+    pub models: [PathBuf; 2],
     /// Weights of B to try.
-    #[arg(long, num_args = 1.., default_values_t = DEFAULT_WEIGHTS)]
-    pub(crate) weights: Vec<f64>,
+    pub weights: Vec<f64>,
     /// Validation data sets (.npz) for the prediction error.
-    #[arg(long, num_args = 1.., required = true)]
-    pub(crate) valid: Vec<PathBuf>,
-    /// Scenarios of the closed-loop runs (default: the four of Table I).
-    #[arg(long, num_args = 1..)]
-    pub(crate) scenario: Vec<String>,
+    pub valid: Vec<PathBuf>,
+    /// Scenarios of the closed-loop runs (empty: the four of Table I).
+    pub scenarios: Vec<String>,
     /// Instances per scenario.
-    #[arg(long, default_value_t = 50)]
-    pub(crate) instances: u64,
+    pub instances: u64,
     /// Seed of the validation instances (keep it apart from the seeds of reported results).
-    #[arg(long, default_value_t = 1)]
-    pub(crate) seed: u64,
-    /// Largest accepted slowdown of the RNN-MPC team against the centralized planner (fraction of
-    /// its mean duration): the 5 % target less a margin for instance-to-instance variation.
-    #[arg(long, default_value_t = DEFAULT_MAX_SLOWDOWN)]
-    pub(crate) max_slowdown: f64,
+    pub seed: u64,
+    /// Largest accepted slowdown of the RNN-MPC team against the centralized planner (fraction
+    /// of its mean duration).
+    pub max_slowdown: f64,
     /// Use every S-th step of the validation data.
-    #[arg(long, default_value_t = DEFAULT_STRIDE)]
-    pub(crate) stride: usize,
-    /// Output folder: the chosen model (model.safetensors, config.json), selection.{md,json}.
-    #[arg(long)]
-    pub(crate) out: PathBuf,
+    pub stride: usize,
+}
+
+impl SelectOptions {
+    /// The defaults for models `a` and `b` and validation data `valid`.
+    pub fn new(models: [PathBuf; 2], valid: Vec<PathBuf>) -> Self {
+        Self {
+            models,
+            weights: DEFAULT_WEIGHTS.to_vec(),
+            valid,
+            scenarios: Vec::new(),
+            instances: 50,
+            seed: 1,
+            max_slowdown: DEFAULT_MAX_SLOWDOWN,
+            stride: DEFAULT_STRIDE,
+        }
+    }
 }
 
 /// One candidate's scores.
@@ -93,63 +102,79 @@ pub struct Selection {
     pub met_limit: bool,
 }
 
-/// Runs the selection and writes the chosen model and `selection.{md,json}` into `args.out`.
-pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
+/// Runs the selection and writes the chosen model and `selection.{md,json}` into `out`.
+pub fn select_average(
+    args: &SelectOptions,
+    out: &std::path::Path,
+    progress: &dyn Progress,
+) -> Result<Selection> {
     if args.weights.is_empty() || args.weights.iter().any(|w| !(0.0..=1.0).contains(w)) {
-        return Err(UsageError("--weights: give weights in [0, 1]".into()).into());
+        return Err(bad_option("--weights", "give weights in [0, 1]"));
     }
-    if !(args.max_slowdown >= 0.0) {
-        return Err(UsageError("--max-slowdown: must be ≥ 0".into()).into());
+    if !(args.max_slowdown.is_finite() && args.max_slowdown >= 0.0) {
+        return Err(bad_option("--max-slowdown", "must be a finite number ≥ 0"));
     }
-    let names: Vec<String> = if args.scenario.is_empty() {
-        TABLE_ONE_SCENARIOS.iter().map(|s| s.to_string()).collect()
+    let sources: Vec<ScenarioSource> = if args.scenarios.is_empty() {
+        TABLE_ONE
+            .iter()
+            .map(|g| ScenarioSource::builtin(*g))
+            .collect()
     } else {
-        args.scenario.clone()
+        args.scenarios
+            .iter()
+            .map(|s| ScenarioSource::resolve(s, None, None))
+            .collect::<Result<_>>()?
     };
-    let sources: Vec<ScenarioSource> = names
-        .iter()
-        .map(|s| ScenarioSource::resolve(s, None, None))
-        .collect::<Result<_, _>>()?;
-    let work = tempfile::tempdir().map_err(|e| anyhow::anyhow!("temporary folder: {e}"))?;
+    let work = tempfile::tempdir().map_err(|e| {
+        swarmcast_io::OutputError::io(std::path::Path::new("(temporary folder)"), e)
+    })?;
     let dirs: Vec<PathBuf> = args
         .weights
         .iter()
         .map(|w| work.path().join(format!("w{w}")))
         .collect();
     for (&w, dir) in args.weights.iter().zip(&dirs) {
-        swarmcast_learn::average::average_models(&args.model, &[1.0 - w, w], None, dir)?;
+        swarmcast_learn::average::average_models(&args.models, &[1.0 - w, w], None, dir)?;
     }
-    eprintln!(
+    progress.note(&format!(
         "select-average: prediction error of {} candidates",
         dirs.len()
-    );
+    ));
     // One pass over the data for all candidates (CVM is evaluated once), before the closed-loop
     // runs so that bad models or data fail fast.
-    let (curves, _) = prediction_curves(&args.valid, &dirs, args.stride, true)?;
-    eprintln!(
+    let sources_of_models: Vec<ModelSource> = dirs.iter().cloned().map(ModelSource::Dir).collect();
+    let (curves, _) =
+        prediction_curves(&args.valid, &sources_of_models, args.stride, true, progress)?;
+    progress.note(&format!(
         "select-average: centralized baseline, {} scenarios × {} instances (seed {})",
         sources.len(),
         args.instances,
         args.seed
-    );
-    let (centralized, _) = run_evaluation(
+    ));
+    let centralized = evaluate(
         &sources,
-        &[PlannerChoice::CENTRALIZED],
+        &[TeamSpec::CENTRALIZED],
         args.instances,
         args.seed,
-    )?;
+        progress,
+    )?
+    .summaries;
     let mut candidates = Vec::new();
-    for (&w, dir) in args.weights.iter().zip(&dirs) {
-        eprintln!("select-average: weight {w}: closed loop");
+    for (&w, model) in args.weights.iter().zip(&sources_of_models) {
+        progress.note(&format!("select-average: weight {w}: closed loop"));
         let label = format!("w{w}");
         let errors = end_of_horizon_errors(&curves, &label);
-        let rnn = PlannerChoice::parse_with_model("rnn", None, Some(dir))?;
-        let (flown, _) = run_evaluation(&sources, &[rnn], args.instances, args.seed)?;
+        let rnn = TeamSpec::parse_with_model("rnn", None, Some(model))?;
+        let flown = evaluate(&sources, &[rnn], args.instances, args.seed, progress)?.summaries;
         candidates.push(score(w, errors, &flown, &centralized, args.max_slowdown));
     }
     let (chosen, met_limit) = choose(&candidates);
     let selection = Selection {
-        models: args.model.iter().map(|m| m.display().to_string()).collect(),
+        models: args
+            .models
+            .iter()
+            .map(|m| m.display().to_string())
+            .collect(),
         seed: args.seed,
         instances: args.instances,
         max_slowdown: args.max_slowdown,
@@ -157,12 +182,13 @@ pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
         met_limit,
         candidates,
     };
-    let record = serde_json::to_value(&selection)?;
+    let record = serde_json::to_value(&selection);
     let w = selection.chosen_weight;
-    swarmcast_learn::average::average_models(&args.model, &[1.0 - w, w], Some(&record), &args.out)?;
-    swarmcast_io::json::write_json(&args.out.join("selection.json"), &selection)?;
+    let record = record.map_err(|e| bad_option("(selection record)", e))?;
+    swarmcast_learn::average::average_models(&args.models, &[1.0 - w, w], Some(&record), out)?;
+    swarmcast_io::json::write_json(&out.join("selection.json"), &selection)?;
     swarmcast_io::atomic::write_bytes_atomic(
-        &args.out.join("selection.md"),
+        &out.join("selection.md"),
         selection_table(&selection).as_bytes(),
     )?;
     Ok(selection)
@@ -170,10 +196,7 @@ pub fn select_average(args: &SelectAverageArgs) -> Result<Selection> {
 
 /// Mean of the last-step error over the data sets, weighted by their samples, of the method
 /// `label` and of CVM.
-fn end_of_horizon_errors(
-    curves: &[crate::predict_eval::PredictionCurve],
-    label: &str,
-) -> (f64, f64) {
+fn end_of_horizon_errors(curves: &[PredictionCurve], label: &str) -> (f64, f64) {
     let mean = |method: &str| {
         let (sum, n) =
             curves

@@ -1,61 +1,86 @@
-//! `swarmcast bench`: measured speeds, written to DIR/bench.json.
+//! Benchmarks (`swarmcast bench`): prediction, NMPC, planner and simulation speed, written to
+//! `DIR/bench.json`. Single-threaded, on fixed instances, so that runs compare as ratios.
 
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::Result;
 use serde::Serialize;
 use swarmcast_core::metrics::Percentiles;
 use swarmcast_core::scenario::Generator;
 use swarmcast_core::sim::Simulation;
 use swarmcast_io::json::write_json;
+use swarmcast_lstm::ModelSource;
 
-use crate::select::PlannerChoice;
+use crate::error::Result;
+use crate::progress::Progress;
+use crate::team::TeamSpec;
 
 /// Simulation speed of 6 robots and 10 moving obstacles under `go-to-goal`, single-threaded.
-#[derive(Serialize)]
-struct SimSpeed {
-    robots: usize,
-    obstacles: usize,
-    planner: String,
-    steps: usize,
-    wall_s: f64,
-    steps_per_s: f64,
-    real_time_factor: f64,
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct SimSpeed {
+    /// Robots.
+    pub robots: usize,
+    /// Moving obstacles.
+    pub obstacles: usize,
+    /// Planner (the go-to-goal baseline: the loop without solver cost).
+    pub planner: String,
+    /// Steps simulated.
+    pub steps: usize,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// Steps per second.
+    pub steps_per_s: f64,
+    /// Simulated time over wall time.
+    pub real_time_factor: f64,
 }
 
 /// Optimality of the default NMPC against long high-accuracy solves.
-#[derive(Serialize)]
-struct ReferenceSummary {
-    instances: usize,
-    neighbours: usize,
-    obstacles: usize,
-    median_relative_cost_gap: f64,
-    share_within_1e3: f64,
-    max_relative_cost_gap: f64,
-    max_violation: f64,
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ReferenceSummary {
+    /// Problems checked.
+    pub instances: usize,
+    /// Other robots per problem.
+    pub neighbours: usize,
+    /// Obstacles per problem.
+    pub obstacles: usize,
+    /// Median of (J_default − J_reference) / |J_reference|.
+    pub median_relative_cost_gap: f64,
+    /// Share of problems within 1e-3 of the reference.
+    pub share_within_1e3: f64,
+    /// Largest relative gap.
+    pub max_relative_cost_gap: f64,
+    /// Largest collision-constraint violation of a default solve (normalised).
+    pub max_violation: f64,
 }
 
 /// Soft (slack penalty) versus hard (ALM) collision constraints, centralized, asymmetric swap.
-#[derive(Serialize)]
-struct ModeComparison {
-    mode: &'static str,
-    instances: usize,
-    mpc_solve_ms: Percentiles,
-    solver_failures: usize,
-    collision_instances: usize,
-    min_separation_m: f64,
-    mean_duration_s: f64,
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ModeComparison {
+    /// `slack-penalty` or `alm`.
+    pub mode: &'static str,
+    /// Episodes.
+    pub instances: usize,
+    /// Planning time per robot-step (ms).
+    pub mpc_solve_ms: Percentiles,
+    /// Robot-steps with a solver failure.
+    pub solver_failures: usize,
+    /// Episodes with a collision.
+    pub collision_instances: usize,
+    /// Smallest robot–robot distance (m).
+    pub min_separation_m: f64,
+    /// Mean per-robot duration (s).
+    pub mean_duration_s: f64,
 }
 
 /// One robot's learned prediction of its neighbours (fast f32 path), single-threaded.
-#[derive(Serialize)]
-struct PredictTimes {
-    model: String,
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PredictTimes {
+    /// The model timed.
+    pub model: String,
     /// 6-robot team, no obstacles: 5 neighbours.
-    five_neighbours: Percentiles,
+    pub five_neighbours: Percentiles,
     /// 20 robots and 10 obstacles: 19 neighbours.
-    nineteen_neighbours_ten_obstacles: Percentiles,
+    pub nineteen_neighbours_ten_obstacles: Percentiles,
 }
 
 /// Times `calls` predictions of all neighbours of robot 0 after 20 observed steps of a
@@ -69,8 +94,7 @@ fn time_prediction(
     use swarmcast_core::predict::{ObservationMemory, Predictor};
     let mut scenario = Generator::RandomGoals { robots, obstacles }.generate(0, 0);
     scenario.time_limit_s = 1.0;
-    let mut team = PlannerChoice::parse("go-to-goal")
-        .expect("known")
+    let mut team = TeamSpec::uniform(swarmcast_planners::PlannerKind::GoToGoal)
         .build(&scenario, false)
         .expect("fits");
     let log = Simulation::new(&scenario, 0).run(team.as_mut());
@@ -98,30 +122,38 @@ fn time_prediction(
     Percentiles::of(&times)
 }
 
-#[derive(Serialize)]
-struct Bench {
+/// Everything `bench` measured.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Bench {
     /// Learned prediction (absent when no model is found).
-    predict_ms: Option<PredictTimes>,
-    machine: String,
+    pub predict_ms: Option<PredictTimes>,
+    /// CPU and core count.
+    pub machine: String,
     /// One robot's NMPC solve among 6 robots in `asymmetric-swap` (centralized, closed loop).
-    mpc_solve_ms: Percentiles,
+    pub mpc_solve_ms: Percentiles,
     /// One robot's NMPC solve with 9 other robots and 10 obstacles in `random-goals`.
-    mpc_solve_ms_random_goals: Percentiles,
+    pub mpc_solve_ms_random_goals: Percentiles,
     /// The whole centralized step of 6 robots in `asymmetric-swap`.
-    centralized_step_ms: Percentiles,
+    pub centralized_step_ms: Percentiles,
     /// One decentralized CVM robot's whole step (prediction of 5 neighbours + NMPC), `asymmetric-swap`.
-    decentralized_step_ms: Percentiles,
+    pub decentralized_step_ms: Percentiles,
     /// One decentralized RNN-MPC robot's step and its parts, `asymmetric-swap` (absent without
     /// a model).
-    decentralized_rnn_step_ms: Option<StepParts>,
+    pub decentralized_rnn_step_ms: Option<StepParts>,
     /// Solver failures over the measured episodes (robot-steps).
-    solver_failures: usize,
-    mpc_reference: ReferenceSummary,
-    constraint_modes: Vec<ModeComparison>,
-    simulation: SimSpeed,
+    pub solver_failures: usize,
+    /// The default NMPC against long high-accuracy solves.
+    pub mpc_reference: ReferenceSummary,
+    /// Soft and hard collision constraints compared.
+    pub constraint_modes: Vec<ModeComparison>,
+    /// Simulation speed.
+    pub simulation: SimSpeed,
 }
 
-fn compare_modes(scenarios: &[swarmcast_core::scenario::Scenario]) -> Vec<ModeComparison> {
+fn compare_modes(
+    scenarios: &[swarmcast_core::scenario::Scenario],
+    progress: &dyn Progress,
+) -> Vec<ModeComparison> {
     use swarmcast_core::metrics::{EpisodeMetrics, Summary};
     use swarmcast_mpc::ConstraintMode;
     [("slack-penalty", ConstraintMode::SlackPenalty), ("alm", ConstraintMode::alm())]
@@ -132,7 +164,7 @@ fn compare_modes(scenarios: &[swarmcast_core::scenario::Scenario]) -> Vec<ModeCo
             for (k, scenario) in scenarios.iter().enumerate() {
                 let cfg = swarmcast_mpc::MpcConfig {
                     constraint_mode: mode,
-                    ..crate::select::mpc_config(scenario)
+                    ..scenario.mpc_config()
                 };
                 let mut planner = swarmcast_planners::Centralized::new(cfg, scenario.robots.len(), scenario.obstacles.len());
                 let log = Simulation::new(scenario, k as u64).run(&mut planner);
@@ -149,18 +181,17 @@ fn compare_modes(scenarios: &[swarmcast_core::scenario::Scenario]) -> Vec<ModeCo
                 min_separation_m: summary.min_separation_m,
                 mean_duration_s: summary.duration_s.map_or(f64::NAN, |d| d.mean),
             };
-            println!(
+            progress.note(&format!(
                 "constraints {name:>13}: solve p50 {:.3} / p99 {:.3} / max {:.3} ms, failures {}, collision instances {}, min separation {:.3} m, mean duration {:.2} s",
                 row.mpc_solve_ms.p50, row.mpc_solve_ms.p99, row.mpc_solve_ms.max, row.solver_failures, row.collision_instances, row.min_separation_m, row.mean_duration_s
-            );
+            ));
             row
         })
         .collect()
 }
 
-/// Closed-loop episodes on one thread: per robot-step planning times and per-step totals (ms).
-/// Planning times (ms) of closed-loop episodes.
-pub(crate) struct PlannerTimings {
+/// Planning times (ms) of closed-loop episodes on one thread.
+pub struct PlannerTimings {
     /// Each robot's whole step (prediction + NMPC).
     pub per_robot: Vec<f64>,
     /// The part of each robot's step spent predicting its neighbours (same order).
@@ -172,8 +203,8 @@ pub(crate) struct PlannerTimings {
 }
 
 /// Runs `planner` on each scenario single-threaded and collects its planning times.
-pub(crate) fn planner_timings(
-    planner: &PlannerChoice,
+pub fn planner_timings(
+    planner: &TeamSpec,
     scenarios: &[swarmcast_core::scenario::Scenario],
 ) -> PlannerTimings {
     let mut t = PlannerTimings {
@@ -201,14 +232,18 @@ pub(crate) fn planner_timings(
 }
 
 /// A decentralized robot's step split into its parts (ms).
-#[derive(Serialize)]
-struct StepParts {
-    planner: String,
-    robot_steps: usize,
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct StepParts {
+    /// Planner name.
+    pub planner: String,
+    /// Robot-steps measured.
+    pub robot_steps: usize,
     /// Prediction + NMPC.
-    step: Percentiles,
-    prediction: Percentiles,
-    nmpc: Percentiles,
+    pub step: Percentiles,
+    /// Prediction (ms).
+    pub prediction: Percentiles,
+    /// NMPC and the rest (ms).
+    pub nmpc: Percentiles,
 }
 
 impl StepParts {
@@ -228,8 +263,8 @@ impl StepParts {
         }
     }
 
-    fn print(&self) {
-        println!(
+    fn line(&self) -> String {
+        format!(
             "decentralized {} robot step, 6 robots (asymmetric-swap, {} robot-steps): whole p50 {:.3} / p99 {:.3} / max {:.3} ms; prediction p50 {:.3}; NMPC p50 {:.3} ms",
             self.planner,
             self.robot_steps,
@@ -238,7 +273,7 @@ impl StepParts {
             self.step.max,
             self.prediction.p50,
             self.nmpc.p50
-        );
+        )
     }
 }
 
@@ -257,27 +292,34 @@ fn machine() -> String {
     )
 }
 
-/// Runs the benchmarks and writes `out/bench.json`; `model` is the learned predictor to time.
-pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Result<()> {
-    let predict_ms = match swarmcast_lstm::LstmPredictor::load_dir(model) {
+/// Runs the benchmarks and writes `out/bench.json`; `model` is the learned predictor to time,
+/// `steps` the simulated steps of the simulation-speed run.
+pub fn bench(
+    out: &Path,
+    steps: usize,
+    model: &ModelSource,
+    predict_only: bool,
+    progress: &dyn Progress,
+) -> Result<Bench> {
+    let predict_ms = match model.predictor() {
         Ok(p) => {
             let times = PredictTimes {
-                model: model.display().to_string(),
+                model: model.to_string(),
                 five_neighbours: time_prediction(&p, 6, 0, 2000),
                 nineteen_neighbours_ten_obstacles: time_prediction(&p, 20, 10, 500),
             };
-            println!(
+            progress.note(&format!(
                 "prediction ({}): 5 neighbours p50 {:.3} / p99 {:.3} ms; 19 neighbours + 10 obstacles p50 {:.3} / p99 {:.3} ms",
                 times.model,
                 times.five_neighbours.p50,
                 times.five_neighbours.p99,
                 times.nineteen_neighbours_ten_obstacles.p50,
                 times.nineteen_neighbours_ten_obstacles.p99
-            );
+            ));
             Some(times)
         }
         Err(e) => {
-            println!("prediction: skipped ({e})");
+            progress.note(&format!("prediction: skipped ({e})"));
             None
         }
     };
@@ -287,15 +329,20 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
         .collect();
     let decentralized_rnn_step_ms = match predict_ms {
         Some(_) => {
-            let rnn = PlannerChoice::parse_with_model("rnn", None, Some(model))?;
+            let rnn = TeamSpec::parse_with_model("rnn", None, Some(model))?;
             let parts = StepParts::of(rnn.name(), &planner_timings(&rnn, &swaps));
-            parts.print();
+            progress.note(&parts.line());
             Some(parts)
         }
         None => None,
     };
     if predict_only {
-        return Ok(());
+        return Ok(Bench {
+            predict_ms,
+            machine: machine(),
+            decentralized_rnn_step_ms,
+            ..Bench::default()
+        });
     }
     let mut scenario = Generator::RandomGoals {
         robots: 6,
@@ -303,7 +350,7 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
     }
     .generate(0, 0);
     scenario.time_limit_s = steps as f64 * scenario.dt_s;
-    let planner = PlannerChoice::parse("go-to-goal").expect("known planner");
+    let planner = TeamSpec::uniform(swarmcast_planners::PlannerKind::GoToGoal);
     let mut team = planner.build(&scenario, false).expect("fits");
     let start = Instant::now();
     let log = Simulation::new(&scenario, 0).run(team.as_mut());
@@ -318,35 +365,35 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
         steps_per_s: done as f64 / wall_s,
         real_time_factor: done as f64 * scenario.dt_s / wall_s,
     };
-    println!(
+    progress.note(&format!(
         "simulation: {} steps of 6 robots + 10 obstacles ({}) in {:.3} s → {:.0} steps/s ({:.0}× real time)",
         done, simulation.planner, wall_s, simulation.steps_per_s, simulation.real_time_factor
-    );
+    ));
 
     // NMPC: closed-loop centralized episodes, single-threaded.
-    let centralized = planner_timings(&PlannerChoice::CENTRALIZED, &swaps);
+    let centralized = planner_timings(&TeamSpec::CENTRALIZED, &swaps);
     let mut crowd = Generator::RandomGoals {
         robots: 10,
         obstacles: 10,
     }
     .generate(0, 0);
     crowd.time_limit_s = 20.0;
-    let crowd = planner_timings(&PlannerChoice::CENTRALIZED, &[crowd]);
+    let crowd = planner_timings(&TeamSpec::CENTRALIZED, &[crowd]);
     let mpc_solve_ms = Percentiles::of(&centralized.per_robot);
     let mpc_solve_ms_random_goals = Percentiles::of(&crowd.per_robot);
     let centralized_step_ms = Percentiles::of(&centralized.per_step);
-    println!(
+    progress.note(&format!(
         "mpc solve, 6 robots (asymmetric-swap, {} robot-steps): p50 {:.3} / p99 {:.3} / max {:.3} ms",
         centralized.per_robot.len(), mpc_solve_ms.p50, mpc_solve_ms.p99, mpc_solve_ms.max
-    );
-    println!(
+    ));
+    progress.note(&format!(
         "mpc solve, 10 robots + 10 obstacles (random-goals, {} robot-steps): p50 {:.3} / p99 {:.3} / max {:.3} ms",
         crowd.per_robot.len(), mpc_solve_ms_random_goals.p50, mpc_solve_ms_random_goals.p99, mpc_solve_ms_random_goals.max
-    );
-    println!(
+    ));
+    progress.note(&format!(
         "centralized step, 6 robots: p50 {:.3} / p99 {:.3} / max {:.3} ms",
         centralized_step_ms.p50, centralized_step_ms.p99, centralized_step_ms.max
-    );
+    ));
     let gaps = swarmcast_mpc::reference::reference_check(
         &swarmcast_mpc::MpcConfig::default(),
         20,
@@ -368,22 +415,22 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
             .map(|g| g.max_violation)
             .fold(f64::NEG_INFINITY, f64::max),
     };
-    println!(
+    progress.note(&format!(
         "mpc vs reference ({} instances): median relative cost gap {:.2e}, {:.0}% within 1e-3, max {:.2e}, max violation {:.3}",
         mpc_reference.instances,
         mpc_reference.median_relative_cost_gap,
         100.0 * mpc_reference.share_within_1e3,
         mpc_reference.max_relative_cost_gap,
         mpc_reference.max_violation
-    );
-    let cvm = PlannerChoice::parse("cvm").expect("known planner");
+    ));
+    let cvm = TeamSpec::uniform(swarmcast_planners::PlannerKind::Cvm);
     let cvm_timings = planner_timings(&cvm, &swaps);
     let decentralized_step_ms = Percentiles::of(&cvm_timings.per_robot);
-    println!(
+    progress.note(&format!(
         "decentralized CVM robot step (prediction + NMPC), 6 robots: p50 {:.3} / p99 {:.3} / max {:.3} ms",
         decentralized_step_ms.p50, decentralized_step_ms.p99, decentralized_step_ms.max
-    );
-    let constraint_modes = compare_modes(&swaps);
+    ));
+    let constraint_modes = compare_modes(&swaps, progress);
     let bench = Bench {
         predict_ms,
         machine: machine(),
@@ -398,6 +445,5 @@ pub fn bench(out: &Path, steps: usize, model: &Path, predict_only: bool) -> Resu
         simulation,
     };
     write_json(&out.join("bench.json"), &bench)?;
-    println!("wrote {}/bench.json", out.display());
-    Ok(())
+    Ok(bench)
 }

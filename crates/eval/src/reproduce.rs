@@ -1,49 +1,60 @@
-//! `swarmcast reproduce`: the paper's evaluation in one command, written to `DIR/report.md` with
+//! The paper's evaluation in one call (`swarmcast reproduce`), written to `DIR/report.md` with
 //! every table and figure beside the paper's numbers.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::Result;
-use clap::Args;
+use serde::{Deserialize, Serialize};
 use swarmcast_core::metrics::{EpisodeMetrics, Percentiles, Summary};
 use swarmcast_core::scenario::{Generator, PlantSpec};
-use swarmcast_core::sim::Simulation;
+use swarmcast_lstm::{ModelSource, ShippedModel};
+use swarmcast_planners::PlannerKind;
 
-use crate::commands::{episode_seed, run_evaluation, write_episode_outputs};
-use crate::generate::{GenerateArgs, PRESETS};
-use crate::predict_eval::{eval_prediction_curves, PredictionCurve};
-use crate::select::{PlannerChoice, ScenarioSource, DEFAULT_MODEL_DIR, TABLE_ONE_SCENARIOS};
+use crate::episode::{run_episode, write_episode_outputs};
+use crate::error::Result;
+use crate::evaluate::evaluate;
+use crate::generate::{generate, GenerateOptions, PRESETS};
+use crate::prediction::{eval_prediction, PredictionCurve};
+use crate::progress::Progress;
+use crate::scenarios::{ScenarioSource, TABLE_ONE};
+use crate::team::TeamSpec;
 
-#[derive(Args, Debug)]
-pub struct ReproduceArgs {
-    /// Output folder (report.md, figures, JSON).
-    #[arg(long)]
-    out: PathBuf,
-    /// A reduced run (4 instances per table cell, short test sets) that finishes in a few minutes;
-    /// with --retrain a smoke test of the training pipeline (tiny data, 2 epochs per stage).
-    #[arg(long)]
-    quick: bool,
-    /// Also generate the training data and train both models (hours; minutes with --quick), instead of using the shipped ones.
-    #[arg(long)]
-    retrain: bool,
-    /// Interaction model folder (default models/interaction).
-    #[arg(long)]
-    model: Option<PathBuf>,
-    /// Query-only model folder (default models/query-only).
-    #[arg(long)]
-    query_model: Option<PathBuf>,
-    /// Interaction model trained on demonstrations flown with the non-ideal plant (default
-    /// models/interaction-d4); its rows are left out when the folder does not exist.
-    #[arg(long)]
-    plant_model: Option<PathBuf>,
-    /// Instances per table cell (default 50, or 4 with --quick).
-    #[arg(long)]
-    instances: Option<u64>,
+/// What to reproduce.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReproduceOptions {
+    /// A reduced run (4 instances per table cell, short test sets) that finishes in a few
+    /// minutes; with `retrain` a smoke test of the training pipeline (tiny data, 2 epochs per stage).
+    pub quick: bool,
+    /// Also generate the training data and train both models (hours; minutes with `quick`),
+    /// instead of using the shipped ones.
+    pub retrain: bool,
+    /// Interaction model (default: the shipped one).
+    pub model: ModelSource,
+    /// Query-only model (default: the shipped one).
+    pub query_model: ModelSource,
+    /// Interaction model trained on demonstrations flown with the non-ideal plant (default: the
+    /// shipped `interaction-d4`); `None` leaves its rows out.
+    pub plant_model: Option<ModelSource>,
+    /// Instances per table cell (default 50, or 4 with `quick`).
+    pub instances: Option<u64>,
     /// Seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub seed: u64,
+}
+
+impl Default for ReproduceOptions {
+    fn default() -> Self {
+        Self {
+            quick: false,
+            retrain: false,
+            model: ModelSource::Shipped(ShippedModel::Interaction),
+            query_model: ModelSource::Shipped(ShippedModel::QueryOnly),
+            plant_model: Some(ModelSource::Shipped(ShippedModel::InteractionPlant)),
+            instances: None,
+            seed: 0,
+        }
+    }
 }
 
 /// The paper's Table I: (scenario, planner, collision instances, length mean, length std,
@@ -239,35 +250,29 @@ fn prediction_table(curves: &[PredictionCurve]) -> String {
     t
 }
 
-/// Runs everything and writes the report.
-pub fn reproduce(a: ReproduceArgs) -> Result<()> {
+/// Runs everything, writes `out/report.md` (with the tables as JSON and the figures beside it)
+/// and returns the report's Markdown.
+pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> Result<String> {
     let start = Instant::now();
     let instances = a.instances.unwrap_or(if a.quick { 4 } else { 50 });
-    let data_dir = a.out.join("data");
+    let data_dir = out.join("data");
     let (model_dir, query_dir, selection) = if a.retrain {
-        retrain(&a.out, a.seed, instances, a.quick)?
+        let (m, q, s) = retrain(out, a.seed, instances, a.quick, progress)?;
+        (ModelSource::Dir(m), ModelSource::Dir(q), s)
     } else {
-        (
-            a.model
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(DEFAULT_MODEL_DIR)),
-            a.query_model
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("models/query-only")),
-            None,
-        )
+        (a.model.clone(), a.query_model.clone(), None)
     };
-    let rnn = PlannerChoice::parse_with_model("rnn", None, Some(&model_dir))?;
+    let rnn = TeamSpec::parse_with_model("rnn", None, Some(&model_dir))?;
     let mut report = String::new();
     let _ = writeln!(
         report,
-        "# swarmcast reproduction report\n\nCommand: `swarmcast reproduce --out {}{}{}` (seed {}, {} instances per cell). Model: `{}`{}. Every number below was measured by this run; the paper's numbers are beside ours.\n",
-        a.out.display(),
+        "# swarmcast reproduction report\n\nCommand: `swarmcast reproduce --out {}{}{}` (seed {}, {} instances per cell; NMPC on iteration caps only, so the numbers do not depend on machine load). Model: `{}`{}. Every number below was measured by this run; the paper's numbers are beside ours.\n",
+        out.display(),
         if a.quick { " --quick" } else { "" },
         if a.retrain { " --retrain" } else { "" },
         a.seed,
         instances,
-        model_dir.display(),
+        model_dir,
         provenance(&model_dir)
     );
     if let Some(table) = &selection {
@@ -278,26 +283,29 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     }
 
     // Table I.
-    eprintln!("Table I: 4 scenarios × 4 planners × {instances} instances");
-    let scenarios: Vec<ScenarioSource> = TABLE_ONE_SCENARIOS
+    progress.note(&format!(
+        "Table I: 4 scenarios × 4 planners × {instances} instances"
+    ));
+    let scenarios: Vec<ScenarioSource> = TABLE_ONE
         .iter()
-        .map(|s| ScenarioSource::resolve(s, None, None))
-        .collect::<Result<_, _>>()?;
+        .map(|g| ScenarioSource::builtin(*g))
+        .collect();
     let planners = vec![
-        PlannerChoice::CENTRALIZED,
-        PlannerChoice::parse("bvc")?,
-        PlannerChoice::parse("cvm")?,
+        TeamSpec::CENTRALIZED,
+        TeamSpec::uniform(PlannerKind::Bvc),
+        TeamSpec::uniform(PlannerKind::Cvm),
         rnn.clone(),
     ];
-    let (table1, episodes1) = run_evaluation(&scenarios, &planners, instances, a.seed)?;
-    swarmcast_io::json::write_json(&a.out.join("table1.json"), &table1)?;
+    let evaluation1 = evaluate(&scenarios, &planners, instances, a.seed, progress)?;
+    let (table1, episodes1) = (evaluation1.summaries, evaluation1.episodes);
+    swarmcast_io::json::write_json(&out.join("table1.json"), &table1)?;
     let _ = writeln!(
         report,
         "## Table I — planners on the four scenarios\n\nPer robot over the successful instances (no collision, no time-out); collision instances are out of the instances run.\n\n{}",
         table_one(&table1)
     );
     let _ = writeln!(report, "RNN versus centralized mean duration:\n");
-    for s in TABLE_ONE_SCENARIOS {
+    for s in TABLE_ONE.map(|g| g.name()) {
         let find = |p: &str| {
             table1
                 .iter()
@@ -310,18 +318,14 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     }
 
     // Table II.
-    eprintln!("Table II: symmetric swap with 0–4 BVC robots × {instances} instances");
-    let mixes: Vec<PlannerChoice> = (0..=4)
-        .map(|k| {
-            let mut c = rnn.clone();
-            if k > 0 {
-                c.mix = Some((crate::select::PlannerKind::Bvc, k));
-            }
-            c
-        })
+    progress.note(&format!(
+        "Table II: symmetric swap with 0–4 BVC robots × {instances} instances"
+    ));
+    let mixes: Vec<TeamSpec> = (0..=4)
+        .map(|k| rnn.clone().with_mix(PlannerKind::Bvc, k))
         .collect();
-    let (table2, _) = run_evaluation(&scenarios[..1], &mixes, instances, a.seed)?;
-    swarmcast_io::json::write_json(&a.out.join("table2.json"), &table2)?;
+    let table2 = evaluate(&scenarios[..1], &mixes, instances, a.seed, progress)?.summaries;
+    swarmcast_io::json::write_json(&out.join("table2.json"), &table2)?;
     let t2 = table_two(&table2.iter().collect::<Vec<_>>());
     let _ = writeln!(
         report,
@@ -333,50 +337,53 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         velocity_noise_std_mps: 0.05,
         command_delay_steps: 4,
     };
-    eprintln!("Table I with a non-ideal plant: 4 scenarios × 3–4 planners × {instances} instances");
+    progress.note(&format!(
+        "Table I with a non-ideal plant: 4 scenarios × 3–4 planners × {instances} instances"
+    ));
     let plant_scenarios: Vec<ScenarioSource> = scenarios
         .iter()
         .cloned()
-        .map(|s| s.with_plant(Some(plant)))
+        .map(|s| s.with_plant(plant))
         .collect();
-    let (plant_rows, _) = run_evaluation(
+    let plant_rows = evaluate(
         &plant_scenarios,
         &[
-            PlannerChoice::CENTRALIZED,
-            PlannerChoice::parse("cvm")?,
+            TeamSpec::CENTRALIZED,
+            TeamSpec::uniform(PlannerKind::Cvm),
             rnn.clone(),
         ],
         instances,
         a.seed,
-    )?;
-    let plant_dir = a
-        .plant_model
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("models/interaction-d4"));
-    let (matched_rows, matched_mixes) = if plant_dir.join("model.safetensors").exists() {
-        let matched = PlannerChoice::parse_with_model("rnn", None, Some(&plant_dir))?;
-        let rows = run_evaluation(
-            &plant_scenarios,
-            std::slice::from_ref(&matched),
-            instances,
-            a.seed,
-        )?
-        .0;
-        // Table II with the same plant: the plant-matched team with 1–4 BVC robots.
-        let mixes: Vec<PlannerChoice> = (1..=4)
-            .map(|k| {
-                let mut c = matched.clone();
-                c.mix = Some((crate::select::PlannerKind::Bvc, k));
-                c
-            })
-            .collect();
-        let mixed = run_evaluation(&plant_scenarios[..1], &mixes, instances, a.seed)?.0;
-        (rows, mixed)
-    } else {
-        (Vec::new(), Vec::new())
+        progress,
+    )?
+    .summaries;
+    let (matched_rows, matched_mixes) = match &a.plant_model {
+        Some(plant_model) => {
+            let matched = TeamSpec::parse_with_model("rnn", None, Some(plant_model))?;
+            let rows = evaluate(
+                &plant_scenarios,
+                std::slice::from_ref(&matched),
+                instances,
+                a.seed,
+                progress,
+            )?
+            .summaries;
+            // Table II with the same plant: the plant-matched team with 1–4 BVC robots.
+            let mixes: Vec<TeamSpec> = (1..=4)
+                .map(|k| matched.clone().with_mix(PlannerKind::Bvc, k))
+                .collect();
+            let mixed =
+                evaluate(&plant_scenarios[..1], &mixes, instances, a.seed, progress)?.summaries;
+            (rows, mixed)
+        }
+        None => (Vec::new(), Vec::new()),
     };
+    let plant_label = a
+        .plant_model
+        .as_ref()
+        .map_or_else(|| "(none)".to_string(), |m| m.to_string());
     swarmcast_io::json::write_json(
-        &a.out.join("table1_plant.json"),
+        &out.join("table1_plant.json"),
         &serde_json::json!({
             "ideal_plant_model": &plant_rows,
             "plant_matched_model": &matched_rows,
@@ -386,7 +393,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     let _ = writeln!(
         report,
         "\n## Table I with a non-ideal plant\n\nEvery robot's commands act 4 steps (200 ms) late and its velocity takes a random change of 0.05 m/s (std per axis and step); the planners still plan with the ideal model. \"RNN (plant-matched)\" is `{}`, trained on demonstrations flown with this plant.\n\n{}",
-        plant_dir.display(),
+        plant_label,
         plant_table(&plant_rows, &matched_rows)
     );
     if let Some(zero) = matched_rows.first() {
@@ -432,7 +439,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     let swaps: Vec<_> = (0..instances.min(10))
         .map(|k| Generator::AsymmetricSwap.generate(k, a.seed))
         .collect();
-    let steps = crate::bench::planner_timings(&PlannerChoice::CENTRALIZED, &swaps).per_step;
+    let steps = crate::bench::planner_timings(&TeamSpec::CENTRALIZED, &swaps).per_step;
     let _ = writeln!(
         timing,
         "| centralized | whole step of 6 robots (single thread) | {} | 43.9 ms |",
@@ -444,18 +451,17 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     );
 
     // Fig. 5: trajectories of one asymmetric-swap instance.
-    let scenario = Generator::AsymmetricSwap.generate(0, a.seed);
+    let swap = ScenarioSource::builtin(Generator::AsymmetricSwap);
     let mut figures = String::new();
     for planner in [
-        PlannerChoice::CENTRALIZED,
-        PlannerChoice::parse("cvm")?,
+        TeamSpec::CENTRALIZED,
+        TeamSpec::uniform(PlannerKind::Cvm),
         rnn.clone(),
     ] {
-        let mut team = planner.build(&scenario, true)?;
-        let log = Simulation::new(&scenario, episode_seed(a.seed, 0)).run(team.as_mut());
-        let metrics = EpisodeMetrics::from_log(&log);
-        let dir = a.out.join(format!("fig5-{}", planner.name()));
-        write_episode_outputs(&dir, &log, &metrics, &scenario.world, false)?;
+        let episode = run_episode(&swap, &planner, 0, a.seed, true)?;
+        let metrics = &episode.metrics;
+        let dir = out.join(format!("fig5-{}", planner.name()));
+        write_episode_outputs(&dir, &episode, false)?;
         let _ = writeln!(
             figures,
             "- `{}`: ![{}]({}/trajectories.png) collision {}, last arrival {:.2} s",
@@ -478,13 +484,10 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
     );
 
     // Fig. 4: prediction error along the horizon.
-    let test_sets = prediction_sets(&data_dir, a.quick, a.retrain, a.seed)?;
-    let mut models = vec![model_dir.clone()];
-    if query_dir.join("config.json").exists() {
-        models.push(query_dir.clone());
-    }
+    let test_sets = prediction_sets(&data_dir, a.quick, a.retrain, a.seed, progress)?;
+    let models = vec![model_dir.clone(), query_dir.clone()];
     let stride = if a.quick { 20 } else { 10 };
-    let curves = eval_prediction_curves(&test_sets, &models, stride, false, &a.out)?;
+    let curves = eval_prediction(&test_sets, &models, stride, false, out, progress)?;
     let _ = writeln!(
         report,
         "\n## Fig. 4 — prediction error along the horizon\n\nMean 3-D position error (m); every robot is a query at every {stride}th step of each test set. ![prediction](prediction.png)\n\n{}",
@@ -495,18 +498,17 @@ pub fn reproduce(a: ReproduceArgs) -> Result<()> {
         "\nTotal wall time: {:.0} s.",
         start.elapsed().as_secs_f64()
     );
-    swarmcast_io::atomic::write_bytes_atomic(&a.out.join("report.md"), report.as_bytes())?;
-    println!("{report}");
-    println!("wrote {}/report.md", a.out.display());
-    Ok(())
+    swarmcast_io::atomic::write_bytes_atomic(&out.join("report.md"), report.as_bytes())?;
+    Ok(report)
 }
 
 /// " (w₁ × A + w₂ × B)" for a model made by weight averaging (its config's training record), else
 /// nothing.
-fn provenance(model_dir: &Path) -> String {
-    let Ok(cfg) = swarmcast_lstm::ModelConfig::read(&model_dir.join("config.json")) else {
+fn provenance(model: &ModelSource) -> String {
+    let Ok(network) = model.network() else {
         return String::new();
     };
+    let cfg = &network.config;
     let Some(parts) = cfg.training["averaged"].as_array() else {
         return String::new();
     };
@@ -525,29 +527,29 @@ fn provenance(model_dir: &Path) -> String {
 
 /// The five test sets of Fig. 4 generated into `dir`: 600 steps of each preset with --quick, else
 /// the full presets when retraining and 4,000 steps otherwise.
-fn prediction_sets(dir: &Path, quick: bool, retrain: bool, seed: u64) -> Result<Vec<PathBuf>> {
+fn prediction_sets(
+    dir: &Path,
+    quick: bool,
+    retrain: bool,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<Vec<PathBuf>> {
     let mut sets = Vec::new();
-    for (name, _, _, full) in PRESETS.iter().filter(|p| p.0.starts_with("test-")) {
-        let path = dir.join(format!("{name}.npz"));
+    for preset in PRESETS.iter().filter(|p| p.name.starts_with("test-")) {
+        let path = dir.join(format!("{}.npz", preset.name));
         if !path.exists() {
             let steps = if quick {
                 600
             } else if retrain {
-                *full
+                preset.steps
             } else {
                 4000
             };
-            crate::generate::generate(GenerateArgs {
-                preset: Some(name.to_string()),
-                robots: None,
-                obstacles: None,
-                steps: Some(steps),
+            let options = GenerateOptions {
                 segment_steps: steps.min(5000).div_ceil(2).max(300),
-                seed,
-                shard: None,
-                out: path.clone(),
-                plant: Default::default(),
-            })?;
+                ..GenerateOptions::preset(preset.name, Some(steps), seed)
+            };
+            generate(&options, &path, progress)?;
         }
         sets.push(path);
     }
@@ -565,22 +567,20 @@ fn retrain(
     seed: u64,
     instances: u64,
     quick: bool,
+    progress: &dyn Progress,
 ) -> Result<(PathBuf, PathBuf, Option<String>)> {
+    use swarmcast_learn::train::{train, TrainOptions};
+    use swarmcast_lstm::ModelKind;
+
     let data = out.join("data");
     for preset in ["train", "valid", "train-free", "valid-free"] {
         let path = data.join(format!("{preset}.npz"));
         if !path.exists() {
-            crate::generate::generate(GenerateArgs {
-                preset: Some(preset.to_string()),
-                robots: None,
-                obstacles: None,
-                steps: quick.then_some(2_000),
+            let options = GenerateOptions {
                 segment_steps: if quick { 1_000 } else { 5_000 },
-                seed,
-                shard: None,
-                out: path,
-                plant: Default::default(),
-            })?;
+                ..GenerateOptions::preset(preset, quick.then_some(2_000), seed)
+            };
+            generate(&options, &path, progress)?;
         }
     }
     let (epochs, windows_per_epoch, valid_windows) = if quick {
@@ -592,60 +592,64 @@ fn retrain(
     let train_sets = vec![data.join("train.npz"), data.join("train-free.npz")];
     let valid_sets = vec![data.join("valid.npz"), data.join("valid-free.npz")];
     let models = out.join("models");
-    let stage = |kind: &str, dir: &Path, lr: f64, seed: u64, init: Option<PathBuf>| {
-        crate::commands::train(crate::commands::TrainArgs {
-            data: train_sets.clone(),
-            valid: valid_sets.clone(),
-            model: kind.to_string(),
-            out: dir.to_path_buf(),
-            l2: 0.0,
-            lr,
-            epochs,
+    let stage = |kind: ModelKind, dir: &Path, lr: f64, seed: u64, init: Option<PathBuf>| {
+        progress.note(&format!("training {}", dir.display()));
+        let options = TrainOptions {
+            max_epochs: epochs,
             patience: 4,
             batch: 512,
+            l2: 0.0,
+            learning_rate: lr,
             windows_per_epoch,
             valid_windows,
             seed,
             resume: true,
             init_from: init,
-        })
+            ..TrainOptions::paper(
+                train_sets.clone(),
+                valid_sets.clone(),
+                kind,
+                dir.to_path_buf(),
+            )
+        };
+        train(&options).map(|_| ())
     };
     let query_dir = models.join("query-only");
-    stage("query-only", &query_dir, 1e-3, seed, None)?;
+    stage(ModelKind::QueryOnly, &query_dir, 1e-3, seed, None)?;
     let first = models.join("interaction-stage1");
     let second = models.join("interaction-stage2");
-    stage("interaction", &first, 1e-3, seed, None)?;
+    stage(ModelKind::Interaction, &first, 1e-3, seed, None)?;
     stage(
-        "interaction",
+        ModelKind::Interaction,
         &second,
         1e-4,
         seed.wrapping_add(1),
         Some(first.join("model.safetensors")),
     )?;
     let chosen = models.join("interaction");
-    let selection =
-        crate::model_selection::select_average(&crate::model_selection::SelectAverageArgs {
-            model: vec![first, second],
-            weights: crate::model_selection::DEFAULT_WEIGHTS.to_vec(),
-            valid: valid_sets,
-            scenario: Vec::new(),
-            instances,
-            seed: seed.wrapping_add(1),
-            max_slowdown: crate::model_selection::DEFAULT_MAX_SLOWDOWN,
-            stride: crate::model_selection::DEFAULT_STRIDE,
-            out: chosen.clone(),
-        })?;
+    let options = crate::selection::SelectOptions {
+        instances,
+        seed: seed.wrapping_add(1),
+        ..crate::selection::SelectOptions::new([first, second], valid_sets)
+    };
+    let selection = crate::selection::select_average(&options, &chosen, progress)?;
     Ok((
         chosen,
         query_dir,
-        Some(crate::model_selection::selection_table(&selection)),
+        Some(crate::selection::selection_table(&selection)),
     ))
 }
 
 #[cfg(not(feature = "learn"))]
-fn retrain(_: &Path, _: u64, _: u64, _: bool) -> Result<(PathBuf, PathBuf, Option<String>)> {
-    Err(crate::select::UsageError(
-        "--retrain needs the `learn` feature (build with default features)".into(),
-    )
-    .into())
+fn retrain(
+    _: &Path,
+    _: u64,
+    _: u64,
+    _: bool,
+    _: &dyn Progress,
+) -> Result<(PathBuf, PathBuf, Option<String>)> {
+    Err(crate::error::bad_option(
+        "--retrain",
+        "needs the `learn` feature (build with default features)",
+    ))
 }

@@ -1,0 +1,424 @@
+//! The command line: a near-literal record of the flags (clap), and their translation into the
+//! library's option types. No experiment logic lives here.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use swarmcast_core::config::PlannerSettings;
+use swarmcast_core::scenario::PlantSpec;
+use swarmcast_eval::error::{bad_option, Result};
+use swarmcast_eval::Overrides;
+use swarmcast_lstm::ModelSource;
+
+/// Communication-free multi-robot motion planning for quadrotors among moving obstacles.
+#[derive(Parser, Debug)]
+#[command(name = "swarmcast", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Runs the RNN-MPC planner on the shipped model on a 6-robot asymmetric swap; writes metrics, figure and replay.
+    Demo(DemoArgs),
+    /// Lists the built-in scenarios and planners.
+    Scenarios,
+    /// Runs one episode → DIR/episode.npz, DIR/metrics.json, DIR/trajectories.png.
+    Run(RunArgs),
+    /// Runs many episodes → DIR/summary.json, DIR/summary.md (Table I layout).
+    Evaluate(EvaluateArgs),
+    /// Measures NMPC, planner and simulation speed → DIR/bench.json.
+    Bench(BenchArgs),
+    /// Generates demonstration data with the centralized planner → FILE.npz.
+    Generate(GenerateArgs),
+    /// Joins data-set shards → FILE.npz.
+    Merge(MergeArgs),
+    /// Position error along the horizon of CVM, learned models and open-loop MPC → DIR/prediction.{json,png}.
+    EvalPrediction(EvalPredictionArgs),
+    /// The paper's evaluation end to end → DIR/report.md (Tables I and II, Figs. 4 and 5, timing).
+    Reproduce(ReproduceArgs),
+    /// Trains the interaction-aware LSTM or the query-only baseline → DIR/{model.safetensors, config.json}.
+    #[cfg(feature = "learn")]
+    Train(TrainArgs),
+    /// Weighted average of trained models of one architecture and scaler → DIR/{model.safetensors, config.json}.
+    #[cfg(feature = "learn")]
+    Average(AverageArgs),
+    /// Chooses among weight averages of two models by validation prediction error and closed-loop runs → DIR/{model.safetensors, config.json, selection.md}.
+    #[cfg(feature = "learn")]
+    SelectAverage(SelectAverageArgs),
+}
+
+/// `--model`: a shipped model name (`interaction`, `query-only`, `interaction-d4`) or a folder.
+fn model_source(text: &str) -> std::result::Result<ModelSource, String> {
+    Ok(ModelSource::parse(text))
+}
+
+/// Flags shared by `run` and `evaluate`: counts, plant, planner settings, compensation.
+#[derive(Args, Debug, Clone)]
+pub struct ScenarioArgs {
+    /// Robots for `random-goals` (default 10).
+    #[arg(long)]
+    pub robots: Option<usize>,
+    /// Obstacles for `random-goals` (default 10).
+    #[arg(long)]
+    pub obstacles: Option<usize>,
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// Planner settings (TOML with `[mpc]` and `[bvc]` tables) replacing the scenario's `[planner]` table.
+    #[arg(long, value_name = "FILE")]
+    pub planner_config: Option<PathBuf>,
+    /// A wall-clock cap per NMPC solve (ms), as in real-time use; without it solves stop on their
+    /// iteration cap only and results do not depend on machine load.
+    #[arg(long, value_name = "MS")]
+    pub solve_time_cap_ms: Option<f64>,
+    /// The cvm and rnn robots plan from their own state predicted through their commands still in
+    /// flight (with --command-delay), neighbours and obstacles predicted as far ahead.
+    #[arg(long)]
+    pub compensate_latency: bool,
+}
+
+impl ScenarioArgs {
+    /// The overrides these flags ask for.
+    pub fn overrides(&self) -> Result<Overrides> {
+        let planner = match &self.planner_config {
+            Some(path) => Some(PlannerSettings::from_toml_file(path)?),
+            None => None,
+        };
+        let solve_time_cap_s = match self.solve_time_cap_ms {
+            Some(ms) if ms.is_finite() && ms > 0.0 && ms <= 60_000.0 => Some(ms / 1e3),
+            Some(ms) => {
+                return Err(bad_option(
+                    "--solve-time-cap-ms",
+                    format!("must be in (0, 60000] ms, got {ms}"),
+                ))
+            }
+            None => None,
+        };
+        Ok(Overrides {
+            plant: self.plant.plant()?,
+            planner,
+            solve_time_cap_s,
+        })
+    }
+}
+
+/// `--velocity-noise` / `--command-delay`: a plant that differs from the planners' model.
+#[derive(Args, Debug, Clone, Copy, Default)]
+pub struct PlantArgs {
+    /// Plant disturbance: std (m/s) of a random velocity change per axis and step, replacing the
+    /// scenario's `plant.velocity_noise_std_mps` (default: the scenario's, 0 for built-ins).
+    #[arg(long, allow_negative_numbers = true)]
+    pub velocity_noise: Option<f64>,
+    /// Plant latency: steps between a command and its effect, replacing the scenario's
+    /// `plant.command_delay_steps`.
+    #[arg(long)]
+    pub command_delay: Option<usize>,
+}
+
+impl PlantArgs {
+    /// The plant override (`None` when neither flag is given).
+    pub fn plant(&self) -> Result<Option<PlantSpec>> {
+        if self.velocity_noise.is_none() && self.command_delay.is_none() {
+            return Ok(None);
+        }
+        let plant = PlantSpec {
+            velocity_noise_std_mps: self.velocity_noise.unwrap_or(0.0),
+            command_delay_steps: self.command_delay.unwrap_or(0),
+        };
+        plant.check().map_err(|(field, reason)| {
+            let flag = match field {
+                "velocity_noise_std_mps" => "--velocity-noise",
+                _ => "--command-delay",
+            };
+            bad_option(flag, reason)
+        })?;
+        Ok(Some(plant))
+    }
+}
+
+/// `swarmcast demo`.
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// Instance of the asymmetric swap.
+    #[arg(long, default_value_t = 0)]
+    pub instance: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Model: a shipped name or a folder (default: the shipped interaction model).
+    #[arg(long, value_parser = model_source)]
+    pub model: Option<ModelSource>,
+}
+
+/// `swarmcast run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Built-in scenario name or a scenario .toml file.
+    #[arg(long)]
+    pub scenario: String,
+    /// Planner name (see `swarmcast scenarios`); `cvm+bvc:2` mixes in 2 BVC robots.
+    #[arg(long)]
+    pub planner: String,
+    /// Mixed team: FAMILY:COUNT robots of another decentralized planner (e.g. `bvc:2`).
+    #[arg(long)]
+    pub mix: Option<String>,
+    /// Model of the rnn planner: a shipped name or a folder (default: the shipped interaction model).
+    #[arg(long, value_parser = model_source)]
+    pub model: Option<ModelSource>,
+    /// Instance index of a built-in scenario.
+    #[arg(long, default_value_t = 0)]
+    pub instance: u64,
+    /// Seed of the scenario generator and of the episode's randomness.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write an animated replay (replay.gif).
+    #[arg(long)]
+    pub gif: bool,
+    #[command(flatten)]
+    pub counts: ScenarioArgs,
+}
+
+/// `swarmcast evaluate`.
+#[derive(Args, Debug)]
+pub struct EvaluateArgs {
+    /// Scenario names or files (repeat the flag or give several).
+    #[arg(long, num_args = 1.., required = true)]
+    pub scenario: Vec<String>,
+    /// Planner names (repeat the flag or give several); `cvm+bvc:2` mixes in 2 BVC robots.
+    #[arg(long, num_args = 1.., required = true)]
+    pub planner: Vec<String>,
+    /// Mixed teams for every planner: FAMILY:COUNT robots of another decentralized planner.
+    #[arg(long)]
+    pub mix: Option<String>,
+    /// Model of the rnn planner: a shipped name or a folder (default: the shipped interaction model).
+    #[arg(long, value_parser = model_source)]
+    pub model: Option<ModelSource>,
+    /// Instances per scenario.
+    #[arg(long, default_value_t = 50)]
+    pub instances: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub counts: ScenarioArgs,
+}
+
+/// `swarmcast bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Simulated steps for the simulation-speed measurement.
+    #[arg(long, default_value_t = 20000)]
+    pub steps: usize,
+    /// Model whose prediction is timed: a shipped name or a folder.
+    #[arg(long, value_parser = model_source, default_value = "interaction")]
+    pub model: ModelSource,
+    /// Only time the learned prediction.
+    #[arg(long)]
+    pub predict_only: bool,
+}
+
+/// `swarmcast generate`.
+#[derive(Args, Debug)]
+pub struct GenerateArgs {
+    /// A preset (train, valid, train-free, valid-free, test-4, test-10, test-10-10, test-20, test-20-10) sets robots, obstacles and
+    /// steps; explicit flags override it.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Robots.
+    #[arg(long)]
+    pub robots: Option<usize>,
+    /// Moving obstacles.
+    #[arg(long)]
+    pub obstacles: Option<usize>,
+    /// Simulated steps in all (split into independent segments).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Steps per independent segment (episode).
+    #[arg(long, default_value_t = 5000)]
+    pub segment_steps: usize,
+    /// Seed (a preset mixes its name in, so presets differ under one seed).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Generate only shard I of N (segments k with k mod N = I), e.g. `--shard 0/4`.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Output .npz.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Demonstrations flown with a non-ideal plant (default: the ideal one).
+    #[command(flatten)]
+    pub plant: PlantArgs,
+}
+
+/// `swarmcast merge`.
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// Shard files to join.
+    #[arg(required = true, num_args = 1..)]
+    pub inputs: Vec<PathBuf>,
+    /// Output .npz.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `swarmcast eval-prediction`.
+#[derive(Args, Debug)]
+pub struct EvalPredictionArgs {
+    /// Test data sets (.npz from `swarmcast generate`).
+    #[arg(long, num_args = 1.., required = true)]
+    pub data: Vec<PathBuf>,
+    /// Models: shipped names or folders (default: the shipped interaction and query-only models).
+    #[arg(long, num_args = 1.., value_parser = model_source)]
+    pub model: Vec<ModelSource>,
+    /// Use every S-th time step of a data set (every robot is a query at each used step).
+    #[arg(long, default_value_t = 10)]
+    pub stride: usize,
+    /// Skip the open-loop MPC baseline (the slowest).
+    #[arg(long)]
+    pub no_mpc: bool,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `swarmcast reproduce`.
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Output folder (report.md, figures, JSON).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A reduced run (4 instances per table cell, short test sets) that finishes in a few minutes;
+    /// with --retrain a smoke test of the training pipeline (tiny data, 2 epochs per stage).
+    #[arg(long)]
+    pub quick: bool,
+    /// Also generate the training data and train both models (hours; minutes with --quick), instead of using the shipped ones.
+    #[arg(long)]
+    pub retrain: bool,
+    /// Interaction model: a shipped name or a folder (default: the shipped one).
+    #[arg(long, value_parser = model_source)]
+    pub model: Option<ModelSource>,
+    /// Query-only model (default: the shipped one).
+    #[arg(long, value_parser = model_source)]
+    pub query_model: Option<ModelSource>,
+    /// Interaction model trained with the non-ideal plant (default: the shipped interaction-d4).
+    #[arg(long, value_parser = model_source)]
+    pub plant_model: Option<ModelSource>,
+    /// Instances per table cell (default 50, or 4 with --quick).
+    #[arg(long)]
+    pub instances: Option<u64>,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// `swarmcast train`.
+#[cfg(feature = "learn")]
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Training data sets (.npz from `swarmcast generate`).
+    #[arg(long, num_args = 1.., required = true)]
+    pub data: Vec<PathBuf>,
+    /// Validation data sets.
+    #[arg(long, num_args = 1.., required = true)]
+    pub valid: Vec<PathBuf>,
+    /// `interaction` (the paper's model) or `query-only` (the paper's simple RNN).
+    #[arg(long, default_value = "interaction")]
+    pub model: String,
+    /// Output folder, e.g. models/interaction.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// L2 factor λ on the weight matrices (the paper states 0.01; the original code applied none).
+    #[arg(long, default_value_t = 0.0)]
+    pub l2: f64,
+    /// Adam learning rate (e.g. 1e-4 for a second, fine-tuning stage with `--init-from`).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Epoch cap.
+    #[arg(long, default_value_t = 50)]
+    pub epochs: usize,
+    /// Early-stopping patience.
+    #[arg(long, default_value_t = 4)]
+    pub patience: usize,
+    /// Batch size.
+    #[arg(long, default_value_t = 512)]
+    pub batch: usize,
+    /// Random windows per epoch.
+    #[arg(long, default_value_t = 20_480)]
+    pub windows_per_epoch: usize,
+    /// Validation windows.
+    #[arg(long, default_value_t = 4_096)]
+    pub valid_windows: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Continue from DIR/checkpoint.* after an interruption.
+    #[arg(long)]
+    pub resume: bool,
+    /// Start from the weights of another model file (fine-tuning) instead of a random initialisation.
+    #[arg(long)]
+    pub init_from: Option<PathBuf>,
+}
+
+/// `swarmcast average`.
+#[cfg(feature = "learn")]
+#[derive(Args, Debug)]
+pub struct AverageArgs {
+    /// Model folders (model.safetensors + config.json), at least two, e.g. two stages of one run.
+    #[arg(long, num_args = 2.., required = true)]
+    pub model: Vec<PathBuf>,
+    /// One weight per model, ≥ 0, summing to 1 (default: equal weights).
+    #[arg(long, num_args = 1..)]
+    pub weight: Vec<f64>,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `swarmcast select-average`.
+#[cfg(feature = "learn")]
+#[derive(Args, Debug)]
+pub struct SelectAverageArgs {
+    /// The two models A and B (weight 0 and weight 1), e.g. two stages of one training run.
+    #[arg(long, num_args = 2, required = true)]
+    pub model: Vec<PathBuf>,
+    /// Weights of B to try.
+    #[arg(long, num_args = 1.., default_values_t = swarmcast_eval::selection::DEFAULT_WEIGHTS)]
+    pub weights: Vec<f64>,
+    /// Validation data sets (.npz) for the prediction error.
+    #[arg(long, num_args = 1.., required = true)]
+    pub valid: Vec<PathBuf>,
+    /// Scenarios of the closed-loop runs (default: the four of Table I).
+    #[arg(long, num_args = 1..)]
+    pub scenario: Vec<String>,
+    /// Instances per scenario.
+    #[arg(long, default_value_t = 50)]
+    pub instances: u64,
+    /// Seed of the validation instances (keep it apart from the seeds of reported results).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Largest accepted slowdown of the RNN-MPC team against the centralized planner (fraction of
+    /// its mean duration): the 5 % target less a margin for instance-to-instance variation.
+    #[arg(long, default_value_t = swarmcast_eval::selection::DEFAULT_MAX_SLOWDOWN)]
+    pub max_slowdown: f64,
+    /// Use every S-th step of the validation data.
+    #[arg(long, default_value_t = swarmcast_eval::selection::DEFAULT_STRIDE)]
+    pub stride: usize,
+    /// Output folder: the chosen model (model.safetensors, config.json), selection.{md,json}.
+    #[arg(long)]
+    pub out: PathBuf,
+}

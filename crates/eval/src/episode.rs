@@ -1,0 +1,61 @@
+//! One episode: run, measure, write.
+
+use std::path::Path;
+
+use swarmcast_core::metrics::EpisodeMetrics;
+use swarmcast_core::rng::mix64;
+use swarmcast_core::sim::{EpisodeLog, Simulation};
+use swarmcast_core::world::WorldBox;
+use swarmcast_io::{json::write_json, npz::write_episode_npz, plot};
+
+use crate::error::Result;
+use crate::scenarios::ScenarioSource;
+use crate::team::TeamSpec;
+
+/// Episode seed of instance `k` under the user seed: distinct per instance, reproducible.
+pub fn episode_seed(seed: u64, k: u64) -> u64 {
+    mix64(seed ^ mix64(k))
+}
+
+/// An episode's log and metrics.
+#[derive(Clone, Debug)]
+pub struct Episode {
+    /// Everything it produced.
+    pub log: EpisodeLog,
+    /// Its Table I metrics.
+    pub metrics: EpisodeMetrics,
+    /// The world it was flown in.
+    pub world: WorldBox,
+}
+
+/// Runs instance `instance` of `source` under `seed` with `team` (robots planning in parallel
+/// within each step when `parallel`).
+pub fn run_episode(
+    source: &ScenarioSource,
+    team: &TeamSpec,
+    instance: u64,
+    seed: u64,
+    parallel: bool,
+) -> Result<Episode> {
+    let scenario = source.instance(instance, seed);
+    let mut planner = team.build(&scenario, parallel)?;
+    let log = Simulation::new(&scenario, episode_seed(seed, instance)).run(planner.as_mut());
+    let metrics = EpisodeMetrics::from_log(&log);
+    Ok(Episode {
+        log,
+        metrics,
+        world: scenario.world,
+    })
+}
+
+/// Writes `DIR/episode.npz`, `DIR/metrics.json`, `DIR/trajectories.png` (and `DIR/replay.gif`
+/// with `gif`), each to a temporary name first.
+pub fn write_episode_outputs(out: &Path, episode: &Episode, gif: bool) -> Result<()> {
+    write_episode_npz(&out.join("episode.npz"), &episode.log)?;
+    write_json(&out.join("metrics.json"), &episode.metrics)?;
+    plot::write_trajectory_png(&out.join("trajectories.png"), &episode.log, &episode.world)?;
+    if gif {
+        plot::write_replay_gif(&out.join("replay.gif"), &episode.log, &episode.world, 4)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,61 @@
+//! One error type for the experiments, that says whether the input was at fault.
+
+use swarmcast_core::scenario::ScenarioError;
+use swarmcast_io::dataset::DatasetError;
+use swarmcast_io::OutputError;
+use swarmcast_lstm::ModelError;
+use swarmcast_planners::BuildError;
+
+/// Why an experiment could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// An option is out of range or inconsistent (the option is named).
+    #[error("{0}")]
+    BadOption(String),
+    /// A scenario or planner-settings file (or generator) is unusable.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// A model folder is unusable.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A data set is unusable.
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    /// A robot could not be built from its settings.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// An output could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// Training failed.
+    #[cfg(feature = "learn")]
+    #[error(transparent)]
+    Learn(#[from] swarmcast_learn::LearnError),
+}
+
+impl EvalError {
+    /// True when the input (an option, a file, a model, a data set) is at fault, not the machine.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            EvalError::BadOption(_)
+            | EvalError::Scenario(_)
+            | EvalError::Model(_)
+            | EvalError::Dataset(_)
+            | EvalError::Build(_) => true,
+            EvalError::Output(_) => false,
+            #[cfg(feature = "learn")]
+            EvalError::Learn(e) => matches!(
+                e,
+                swarmcast_learn::LearnError::Dataset(_) | swarmcast_learn::LearnError::Data(_)
+            ),
+        }
+    }
+}
+
+/// Results of this crate.
+pub type Result<T, E = EvalError> = std::result::Result<T, E>;
+
+/// A [`EvalError::BadOption`] naming `option`.
+pub fn bad_option(option: &str, reason: impl std::fmt::Display) -> EvalError {
+    EvalError::BadOption(format!("{option}: {reason}"))
+}

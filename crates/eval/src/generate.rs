@@ -1,0 +1,295 @@
+//! Demonstration data: the centralized planner flying the `random-goals` world (goals re-drawn
+//! on reach), logged as `.npz` data sets, and the joining of data-set shards.
+
+use std::path::Path;
+
+use ndarray::{Array1, Array2, Array3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use swarmcast_core::rng::{label_hash, mix64};
+use swarmcast_core::scenario::{Generator, PlantSpec};
+use swarmcast_core::sim::{EpisodeLog, Simulation};
+use swarmcast_io::dataset::DemoLog;
+use swarmcast_planners::Centralized;
+
+use crate::error::{bad_option, Result};
+use crate::progress::Progress;
+
+/// A data-set preset of the paper: name, robots, obstacles, steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Preset {
+    /// Name (`train`, `test-20-10`, …).
+    pub name: &'static str,
+    /// Robots.
+    pub robots: usize,
+    /// Moving obstacles.
+    pub obstacles: usize,
+    /// Simulated steps.
+    pub steps: usize,
+}
+
+const fn preset(name: &'static str, robots: usize, obstacles: usize, steps: usize) -> Preset {
+    Preset {
+        name,
+        robots,
+        obstacles,
+        steps,
+    }
+}
+
+/// The training and validation sets and the five test sets of Fig. 4.
+pub const PRESETS: [Preset; 9] = [
+    preset("train", 10, 10, 100_000),
+    preset("valid", 10, 10, 20_000),
+    // Obstacle-free companions: one model serves any obstacle count only if it saw both.
+    preset("train-free", 10, 0, 50_000),
+    preset("valid-free", 10, 0, 10_000),
+    preset("test-4", 4, 0, 20_000),
+    preset("test-10", 10, 0, 20_000),
+    preset("test-10-10", 10, 10, 20_000),
+    preset("test-20", 20, 0, 20_000),
+    preset("test-20-10", 20, 10, 20_000),
+];
+
+/// Largest data set (steps).
+pub const MAX_STEPS: usize = 100_000_000;
+
+/// What to generate. A preset sets robots, obstacles and steps; explicit fields override it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GenerateOptions {
+    /// A preset name (see [`PRESETS`]).
+    pub preset: Option<String>,
+    /// Robots (default 10).
+    pub robots: Option<usize>,
+    /// Moving obstacles (default 10).
+    pub obstacles: Option<usize>,
+    /// Simulated steps in all, split into independent segments (default 100,000).
+    pub steps: Option<usize>,
+    /// Steps per independent segment (episode).
+    pub segment_steps: usize,
+    /// Seed (a preset mixes its name in, so presets differ under one seed).
+    pub seed: u64,
+    /// Only shard (I, N): segments k with k mod N = I.
+    pub shard: Option<(usize, usize)>,
+    /// Demonstrations flown with a non-ideal plant (default: the ideal one).
+    pub plant: Option<PlantSpec>,
+}
+
+impl Default for GenerateOptions {
+    fn default() -> Self {
+        Self {
+            preset: None,
+            robots: None,
+            obstacles: None,
+            steps: None,
+            segment_steps: 5000,
+            seed: 0,
+            shard: None,
+            plant: None,
+        }
+    }
+}
+
+impl GenerateOptions {
+    /// The options of preset `name` (the full number of steps unless `steps` is given).
+    pub fn preset(name: &str, steps: Option<usize>, seed: u64) -> Self {
+        Self {
+            preset: Some(name.to_string()),
+            steps,
+            seed,
+            ..Self::default()
+        }
+    }
+}
+
+/// Parses `I/N` (0 ≤ I < N).
+pub fn parse_shard(text: &str) -> Result<(usize, usize)> {
+    let bad = || {
+        bad_option(
+            "--shard",
+            format!("expected I/N with 0 ≤ I < N, got `{text}`"),
+        )
+    };
+    let (i, n) = text.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (i.parse().map_err(|_| bad())?, n.parse().map_err(|_| bad())?);
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// Turns one segment's episode log into a [`DemoLog`] (float32 arrays).
+fn to_demo(log: &EpisodeLog, segment: i64, semi_axes: &[[f64; 3]], seed: u64) -> DemoLog {
+    let f = log.frames.len();
+    let n = log.frames[0].states.len();
+    let m = semi_axes.len();
+    let mut position = Array3::<f32>::zeros((f, n, 3));
+    let mut velocity = Array3::<f32>::zeros((f, n, 3));
+    let mut goal = Array3::<f32>::zeros((f, n, 3));
+    let mut obstacle_position = Array3::<f32>::zeros((f, m, 3));
+    let mut obstacle_velocity = Array3::<f32>::zeros((f, m, 3));
+    for (k, frame) in log.frames.iter().enumerate() {
+        for (i, s) in frame.states.iter().enumerate() {
+            for d in 0..3 {
+                position[[k, i, d]] = s[d] as f32;
+                velocity[[k, i, d]] = s[3 + d] as f32;
+                goal[[k, i, d]] = frame.goals[i][d] as f32;
+            }
+        }
+        for (o, obstacle) in frame.obstacles.iter().enumerate() {
+            for d in 0..3 {
+                obstacle_position[[k, o, d]] = obstacle.position[d] as f32;
+                obstacle_velocity[[k, o, d]] = obstacle.velocity[d] as f32;
+            }
+        }
+    }
+    let mut axes = Array2::<f32>::zeros((m, 3));
+    for (o, a) in semi_axes.iter().enumerate() {
+        for d in 0..3 {
+            axes[[o, d]] = a[d] as f32;
+        }
+    }
+    let failures = log
+        .commands
+        .iter()
+        .flatten()
+        .filter(|c| c.solver_failed)
+        .count() as i64;
+    DemoLog {
+        position,
+        velocity,
+        goal,
+        obstacle_position,
+        obstacle_velocity,
+        obstacle_semi_axes: axes,
+        segment: Array1::from_elem(f, segment),
+        dt_s: log.dt_s,
+        robot_radius_m: log.robot_radius_m,
+        seed,
+        segment_ids: Array1::from_elem(1, segment),
+        segment_solver_failures: Array1::from_elem(1, failures),
+        segment_collision_events: Array1::from_elem(1, log.collisions.len() as i64),
+    }
+}
+
+/// Generates the data set `options` describe and writes it to `out` (temp file, then rename).
+pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) -> Result<DemoLog> {
+    let preset = match &options.preset {
+        None => None,
+        Some(name) => Some(*PRESETS.iter().find(|p| p.name == name).ok_or_else(|| {
+            bad_option(
+                "--preset",
+                format!(
+                    "unknown preset `{name}` (known: {})",
+                    PRESETS
+                        .iter()
+                        .map(|p| p.name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })?),
+    };
+    let robots = options.robots.or(preset.map(|p| p.robots)).unwrap_or(10);
+    let obstacles = options
+        .obstacles
+        .or(preset.map(|p| p.obstacles))
+        .unwrap_or(10);
+    let steps = options.steps.or(preset.map(|p| p.steps)).unwrap_or(100_000);
+    Generator::check_random_goals(robots, obstacles)
+        .map_err(|(flag, reason)| bad_option(flag, reason))?;
+    if steps == 0 || steps > MAX_STEPS {
+        return Err(bad_option(
+            "--steps",
+            format!("must be in 1..={MAX_STEPS}, got {steps}"),
+        ));
+    }
+    if options.segment_steps == 0 || options.segment_steps > MAX_STEPS {
+        return Err(bad_option(
+            "--segment-steps",
+            format!("must be in 1..={MAX_STEPS}, got {}", options.segment_steps),
+        ));
+    }
+    if let Some(plant) = options.plant {
+        plant
+            .check()
+            .map_err(|(field, reason)| bad_option(&format!("plant.{field}"), reason))?;
+    }
+    let seed = match preset {
+        Some(p) => mix64(options.seed ^ label_hash(p.name)),
+        None => options.seed,
+    };
+    let (shard, shards) = options.shard.unwrap_or((0, 1));
+    if shards == 0 || shard >= shards {
+        return Err(bad_option(
+            "--shard",
+            format!("need 0 ≤ I < N, got {shard}/{shards}"),
+        ));
+    }
+    let segment_steps = options.segment_steps;
+    let segments = steps.div_ceil(segment_steps);
+    let mine: Vec<usize> = (0..segments).filter(|k| k % shards == shard).collect();
+    let my_steps: usize = mine
+        .iter()
+        .map(|&k| segment_steps.min(steps - k * segment_steps))
+        .sum();
+    progress.note(&format!(
+        "generate: {robots} robots, {obstacles} obstacles, {steps} steps in {segments} segments of ≤ {segment_steps} (shard {shard}/{shards}: {} segments, {my_steps} steps), seed {seed}",
+        mine.len()
+    ));
+    let task = progress.task("generate", my_steps as u64);
+    let parts: Vec<DemoLog> = mine
+        .par_iter()
+        .map(|&k| {
+            let mut scenario =
+                Generator::RandomGoals { robots, obstacles }.generate(k as u64, seed);
+            let seg_steps = segment_steps.min(steps - k * segment_steps);
+            scenario.time_limit_s = seg_steps as f64 * scenario.dt_s;
+            if let Some(plant) = options.plant {
+                scenario.plant = plant;
+            }
+            // Iteration caps only (the settings' default): the data must not depend on load.
+            let mut planner = Centralized::new(scenario.mpc_config(), robots, obstacles);
+            let mut sim = Simulation::new(&scenario, mix64(seed ^ mix64(k as u64 + 1)));
+            while !sim.finished() {
+                sim.step(&mut planner);
+                task.inc(1);
+            }
+            let semi_axes: Vec<[f64; 3]> =
+                scenario.obstacles.iter().map(|o| o.semi_axes_m).collect();
+            to_demo(&sim.into_log(), k as i64, &semi_axes, seed)
+        })
+        .collect();
+    drop(task);
+    let names: Vec<String> = mine.iter().map(|k| format!("segment {k}")).collect();
+    let merged = DemoLog::merge(parts, &names)?;
+    merged.write(out)?;
+    Ok(merged)
+}
+
+/// One line on a data set.
+pub fn describe(log: &DemoLog, out: &Path) -> String {
+    format!(
+        "wrote {}: {} frames, {} robots, {} obstacles, {} segments; solver failures {} robot-steps, collision events {}",
+        out.display(),
+        log.frames(),
+        log.robots(),
+        log.obstacles(),
+        log.segment_ids.len(),
+        log.segment_solver_failures.sum(),
+        log.segment_collision_events.sum()
+    )
+}
+
+/// Joins data-set shards into one data set written to `out`.
+pub fn merge(inputs: &[std::path::PathBuf], out: &Path) -> Result<DemoLog> {
+    let names: Vec<String> = inputs.iter().map(|p| p.display().to_string()).collect();
+    let parts = inputs
+        .iter()
+        .map(|p| DemoLog::read(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let merged = DemoLog::merge(parts, &names)?;
+    merged.write(out)?;
+    Ok(merged)
+}

@@ -1,0 +1,178 @@
+//! Where scenarios come from: a built-in family (instance k of seed s is reproducible) or one
+//! file, with optional overrides of the plant, the planner settings and the solver's wall-clock
+//! cap.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use swarmcast_core::config::PlannerSettings;
+use swarmcast_core::scenario::{Generator, PlantSpec, Scenario, ScenarioError};
+
+use crate::error::{bad_option, Result};
+
+/// The four planning scenarios of the paper's Table I.
+pub const TABLE_ONE: [Generator; 4] = [
+    Generator::SymmetricSwap,
+    Generator::AsymmetricSwap,
+    Generator::PairwiseSwap,
+    Generator::RandomMoving,
+];
+
+/// Overrides applied to every instance of a source.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Overrides {
+    /// Another plant instead of the scenario's own.
+    pub plant: Option<PlantSpec>,
+    /// Other planner settings instead of the scenario's `[planner]` table.
+    pub planner: Option<PlannerSettings>,
+    /// A wall-clock cap per NMPC solve (s), for real-time-like runs; `None` keeps the settings'
+    /// own (no cap by default: deterministic results).
+    pub solve_time_cap_s: Option<f64>,
+}
+
+/// A built-in family or a file, with overrides.
+#[derive(Clone, Debug)]
+pub struct ScenarioSource {
+    origin: Origin,
+    overrides: Overrides,
+}
+
+#[derive(Clone, Debug)]
+enum Origin {
+    Builtin(Generator),
+    File(Box<Scenario>),
+}
+
+impl ScenarioSource {
+    /// A built-in family.
+    pub fn builtin(generator: Generator) -> Self {
+        Self {
+            origin: Origin::Builtin(generator),
+            overrides: Overrides::default(),
+        }
+    }
+
+    /// One scenario (the same for every instance).
+    pub fn scenario(scenario: Scenario) -> Self {
+        Self {
+            origin: Origin::File(Box::new(scenario)),
+            overrides: Overrides::default(),
+        }
+    }
+
+    /// Resolves a scenario argument: a path ending in `.toml` (or an existing file) is read;
+    /// anything else must be a built-in name. `robots` / `obstacles` set the counts of
+    /// `random-goals` and are refused for any other scenario.
+    pub fn resolve(arg: &str, robots: Option<usize>, obstacles: Option<usize>) -> Result<Self> {
+        let source = if arg.ends_with(".toml") || Path::new(arg).is_file() {
+            Self::scenario(Scenario::from_toml_file(Path::new(arg))?)
+        } else {
+            Self::builtin(Generator::from_name(arg)?)
+        };
+        source.with_counts(robots, obstacles)
+    }
+
+    /// Sets the robot and obstacle counts of a `random-goals` source.
+    pub fn with_counts(mut self, robots: Option<usize>, obstacles: Option<usize>) -> Result<Self> {
+        if robots.is_none() && obstacles.is_none() {
+            return Ok(self);
+        }
+        match &mut self.origin {
+            Origin::Builtin(Generator::RandomGoals {
+                robots: r,
+                obstacles: o,
+            }) => {
+                let robots = robots.unwrap_or(*r);
+                let obstacles = obstacles.unwrap_or(*o);
+                Generator::check_random_goals(robots, obstacles)
+                    .map_err(|(flag, reason)| bad_option(flag, reason))?;
+                *r = robots;
+                *o = obstacles;
+                Ok(self)
+            }
+            _ => Err(bad_option(
+                if robots.is_some() {
+                    "--robots"
+                } else {
+                    "--obstacles"
+                },
+                format!(
+                    "sets the counts of `random-goals` only, not of `{}`",
+                    self.base_label()
+                ),
+            )),
+        }
+    }
+
+    /// Applies `overrides` to every instance (fields left `None` keep the current ones).
+    pub fn with_overrides(mut self, overrides: &Overrides) -> Self {
+        if overrides.plant.is_some() {
+            self.overrides.plant = overrides.plant;
+        }
+        if overrides.planner.is_some() {
+            self.overrides.planner = overrides.planner.clone();
+        }
+        if overrides.solve_time_cap_s.is_some() {
+            self.overrides.solve_time_cap_s = overrides.solve_time_cap_s;
+        }
+        self
+    }
+
+    /// Every instance with this plant instead of the scenario's own.
+    pub fn with_plant(mut self, plant: PlantSpec) -> Self {
+        self.overrides.plant = Some(plant);
+        self
+    }
+
+    /// The overrides in force.
+    pub fn overrides(&self) -> &Overrides {
+        &self.overrides
+    }
+
+    fn base_label(&self) -> String {
+        match &self.origin {
+            Origin::Builtin(g) => g.name().to_string(),
+            Origin::File(s) => s.name.clone(),
+        }
+    }
+
+    /// Label for tables (a plant override is named: `symmetric-swap (noise 0.05 m/s, delay 2)`).
+    pub fn label(&self) -> String {
+        let base = self.base_label();
+        match self.overrides.plant {
+            Some(p) if !p.is_ideal() => format!(
+                "{base} (noise {} m/s, delay {})",
+                p.velocity_noise_std_mps, p.command_delay_steps
+            ),
+            _ => base,
+        }
+    }
+
+    /// Instance `k` under `seed`, with the overrides applied.
+    pub fn instance(&self, k: u64, seed: u64) -> Scenario {
+        let mut scenario = match &self.origin {
+            Origin::Builtin(g) => g.generate(k, seed),
+            Origin::File(s) => (**s).clone(),
+        };
+        if let Some(plant) = self.overrides.plant {
+            scenario.plant = plant;
+        }
+        if let Some(planner) = &self.overrides.planner {
+            scenario.planner = planner.clone();
+        }
+        if let Some(cap) = self.overrides.solve_time_cap_s {
+            scenario.planner.mpc.max_solve_time_s = Some(cap);
+        }
+        scenario
+    }
+
+    /// Checks the overrides against the scenario format's ranges (the flag is named).
+    pub fn check(&self) -> Result<()> {
+        let scenario = self.instance(0, 0);
+        scenario.validate("(overrides)").map_err(|e| match e {
+            ScenarioError::Invalid { field, reason, .. } => bad_option(&field, reason),
+            other => other.into(),
+        })
+    }
+}
