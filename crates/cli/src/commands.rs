@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use swarmcast_core::scenario::{Generator, BUILTIN_SCENARIOS};
+use swarmcast_core::scenario::Generator;
 use swarmcast_eval::generate::{describe, GenerateOptions};
 use swarmcast_eval::tables::{episode_table, summary_markdown};
 use swarmcast_eval::{run_episode, write_episode_outputs, Episode, ScenarioSource, TeamSpec};
@@ -20,8 +20,8 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Demo(a) => demo(a),
         Command::Scenarios => {
             println!("Built-in scenarios:");
-            for (name, about) in BUILTIN_SCENARIOS {
-                println!("  {name:<16} {about}");
+            for generator in Generator::ALL {
+                println!("  {:<16} {}", generator.name(), generator.about());
             }
             println!("\nPlanners:");
             for kind in PlannerKind::ALL {

@@ -284,26 +284,6 @@ pub trait Vehicle {
     }
 }
 
-/// Explicit-midpoint step of ẋ = f(x, u) with its Jacobians from the continuous ones:
-/// `∂x⁺/∂x = I + Δt·F(x_mid)·(I + Δt/2·F(x))`, `∂x⁺/∂u = Δt·(F(x_mid)·Δt/2·G(x) + G(x_mid))`.
-#[inline]
-fn midpoint_with_jacobians(
-    dt: f64,
-    x: &State,
-    f: impl Fn(&State) -> State,
-    f_x: impl Fn(&State) -> StateJacobian,
-    g: impl Fn(&State) -> ControlJacobian,
-) -> (State, StateJacobian, ControlJacobian) {
-    let k1 = f(x);
-    let mid = x + k1 * (0.5 * dt);
-    let next = x + f(&mid) * dt;
-    let half = 0.5 * dt;
-    let a =
-        StateJacobian::identity() + f_x(&mid) * (StateJacobian::identity() + f_x(x) * half) * dt;
-    let b = (f_x(&mid) * g(x) * half + g(&mid)) * dt;
-    (next, a, b)
-}
-
 /// Parameters of the [`PointMass`] vehicle.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -360,21 +340,22 @@ impl PointMass {
         ])
     }
 
-    fn state_jacobian(&self) -> StateJacobian {
-        let mut a = StateJacobian::zeros();
-        for i in 0..3 {
-            a[(i, 3 + i)] = 1.0;
-            a[(3 + i, 3 + i)] = -self.params.drag_per_s;
-        }
-        a
-    }
-
-    fn control_jacobian() -> ControlJacobian {
+    /// The midpoint step's Jacobians in closed form. With F = ∂f/∂x (constant: p' = v,
+    /// v' = −k·v) and G = ∂f/∂u: ∂x⁺/∂x = I + Δt·F + Δt²/2·F², ∂x⁺/∂u = Δt·(Δt/2·F·G + G), i.e.
+    /// per axis ∂p⁺/∂v = Δt − kΔt²/2, ∂v⁺/∂v = 1 − kΔt + k²Δt²/2, ∂p⁺/∂a = Δt²/2,
+    /// ∂v⁺/∂a = Δt − kΔt²/2.
+    fn jacobians(&self) -> (StateJacobian, ControlJacobian) {
+        let (k, dt) = (self.params.drag_per_s, self.dt);
+        let half = 0.5 * dt * dt;
+        let mut a = StateJacobian::identity();
         let mut b = ControlJacobian::zeros();
         for i in 0..3 {
-            b[(3 + i, i)] = 1.0;
+            a[(i, 3 + i)] = dt - k * half;
+            a[(3 + i, 3 + i)] = 1.0 - k * dt + k * k * half;
+            b[(i, i)] = half;
+            b[(3 + i, i)] = dt - k * half;
         }
-        b
+        (a, b)
     }
 }
 
@@ -395,14 +376,8 @@ impl Vehicle for PointMass {
         x: &State,
         u: &Control,
     ) -> (State, StateJacobian, ControlJacobian) {
-        let a = self.state_jacobian();
-        midpoint_with_jacobians(
-            self.dt,
-            x,
-            |s| self.derivative(s, u),
-            |_| a,
-            |_| Self::control_jacobian(),
-        )
+        let (a, b) = self.jacobians();
+        (Vehicle::step(self, x, u), a, b)
     }
 
     fn max_control(&self) -> Control {

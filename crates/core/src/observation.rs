@@ -206,7 +206,6 @@ impl RobotObservation {
         if !finite(&self.goal_m) {
             return non_finite("goal_m".into());
         }
-        let mut ids: Vec<BodyId> = Vec::with_capacity(self.robots.len().max(self.obstacles.len()));
         for r in &self.robots {
             if r.id == own_id {
                 return Err(ObservationError::OwnId(own_id));
@@ -214,10 +213,8 @@ impl RobotObservation {
             if !finite(&r.position_m) || !finite(&r.velocity_mps) {
                 return non_finite(format!("robots[id {}]", r.id));
             }
-            ids.push(r.id);
         }
-        duplicates(&mut ids, "robot")?;
-        ids.clear();
+        duplicates(self.robots.iter().map(|r| r.id), "robot")?;
         for ob in &self.obstacles {
             if !finite(&ob.position_m) || !finite(&ob.velocity_mps) {
                 return non_finite(format!("obstacles[id {}]", ob.id));
@@ -225,9 +222,8 @@ impl RobotObservation {
             if !ob.semi_axes_m.iter().all(|a| a.is_finite() && *a > 0.0) {
                 return Err(ObservationError::SemiAxes(ob.id));
             }
-            ids.push(ob.id);
         }
-        duplicates(&mut ids, "obstacle")
+        duplicates(self.obstacles.iter().map(|o| o.id), "obstacle")
     }
 
     /// Sorts robots and obstacles by id: the planners' canonical order, which makes their result
@@ -238,10 +234,23 @@ impl RobotObservation {
     }
 }
 
-fn duplicates(ids: &mut [BodyId], kind: &'static str) -> Result<(), ObservationError> {
-    ids.sort_unstable();
-    match ids.windows(2).find(|w| w[0] == w[1]) {
-        Some(w) => Err(ObservationError::DuplicateId { kind, id: w[0] }),
+/// The first id that occurs twice. Sorted lists (the planners sort before checking) are checked
+/// in place; others are sorted in a copy.
+fn duplicates(
+    ids: impl Iterator<Item = BodyId> + Clone,
+    kind: &'static str,
+) -> Result<(), ObservationError> {
+    let found = |a: BodyId, b: BodyId| (a == b).then_some(a);
+    let mut pairs = ids.clone().zip(ids.clone().skip(1));
+    let repeated = if pairs.all(|(a, b)| a < b) {
+        None
+    } else {
+        let mut sorted: Vec<BodyId> = ids.collect();
+        sorted.sort_unstable();
+        sorted.windows(2).find_map(|w| found(w[0], w[1]))
+    };
+    match repeated {
+        Some(id) => Err(ObservationError::DuplicateId { kind, id }),
         None => Ok(()),
     }
 }

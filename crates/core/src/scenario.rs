@@ -444,27 +444,6 @@ pub enum Generator {
     },
 }
 
-/// Names and one-line descriptions of the built-in scenarios.
-pub const BUILTIN_SCENARIOS: [(&str, &str); 5] = [
-    (
-        "symmetric-swap",
-        "6 robots on a regular hexagon (radius 2.75–4.25 m, any rotation, height 1.0–2.0 m) swap to the opposite vertex",
-    ),
-    (
-        "asymmetric-swap",
-        "as symmetric-swap on an irregular hexagon (vertex angle ±15°, radius ×0.8–1.2) — harder",
-    ),
-    (
-        "pairwise-swap",
-        "6 robots at random starts (≥ 1.2 m apart) in 3 pairs that swap positions",
-    ),
-    ("random-moving", "6 robots from random starts to random goals"),
-    (
-        "random-goals",
-        "n robots (default 10) and m moving obstacles (default 10); each goal is re-drawn when reached",
-    ),
-];
-
 /// Region where random starts and goals are drawn: x, y ∈ [−4, 4] m, z ∈ [0.8, 2.2] m.
 const RANDOM_XY_M: f64 = 4.0;
 const RANDOM_Z_M: (f64, f64) = (0.8, 2.2);
@@ -499,19 +478,35 @@ impl Generator {
         Ok(())
     }
 
-    /// Looks up a built-in name (see [`BUILTIN_SCENARIOS`]).
+    /// Every built-in family (`random-goals` with its default 10 robots and 10 obstacles).
+    pub const ALL: [Generator; 5] = [
+        Self::SymmetricSwap,
+        Self::AsymmetricSwap,
+        Self::PairwiseSwap,
+        Self::RandomMoving,
+        Self::RandomGoals {
+            robots: 10,
+            obstacles: 10,
+        },
+    ];
+
+    /// Looks up a built-in name (see [`Generator::ALL`]).
     pub fn from_name(name: &str) -> Result<Self, ScenarioError> {
-        Ok(match name {
-            "symmetric-swap" => Self::SymmetricSwap,
-            "asymmetric-swap" => Self::AsymmetricSwap,
-            "pairwise-swap" => Self::PairwiseSwap,
-            "random-moving" => Self::RandomMoving,
-            "random-goals" => Self::RandomGoals {
-                robots: 10,
-                obstacles: 10,
-            },
-            other => return Err(ScenarioError::UnknownName(other.to_string())),
-        })
+        Self::ALL
+            .into_iter()
+            .find(|g| g.name() == name)
+            .ok_or_else(|| ScenarioError::UnknownName(name.to_string()))
+    }
+
+    /// One line on what the family is.
+    pub fn about(&self) -> &'static str {
+        match self {
+            Self::SymmetricSwap => "6 robots on a regular hexagon (radius 2.75–4.25 m, any rotation, height 1.0–2.0 m) swap to the opposite vertex",
+            Self::AsymmetricSwap => "as symmetric-swap on an irregular hexagon (vertex angle ±15°, radius ×0.8–1.2) — harder",
+            Self::PairwiseSwap => "6 robots at random starts (≥ 1.2 m apart) in 3 pairs that swap positions",
+            Self::RandomMoving => "6 robots from random starts to random goals",
+            Self::RandomGoals { .. } => "n robots (default 10, --robots) and m moving obstacles (default 10, --obstacles); each goal is re-drawn when reached",
+        }
     }
 
     /// The built-in name.

@@ -11,7 +11,9 @@
 //! max(0, 1 − d)² is exactly the quadratic slack cost of the paper's soft constraint
 //! d ≥ 1 − s, s ≥ 0, minimised over s (one slack per constraint).
 
-use swarmcast_core::model::{Control, ControlJacobian, State, StateJacobian, Vehicle, NX};
+use swarmcast_core::model::{
+    Control, ControlJacobian, State, StateJacobian, Vehicle, VehicleModel, NX,
+};
 use swarmcast_core::world::Vec3;
 
 use crate::config::{MpcConfig, Sigmoid};
@@ -146,12 +148,25 @@ fn scaled_distance(p: &Vec3, q: &Vec3, inv_s2: &Vec3) -> (f64, Vec3) {
     )
 }
 
-/// The stage cost of state `x` at stage `k` (1…N), with its gradient added into `grad` if given.
+/// Calls the generic `$f::<V>` with the concrete vehicle of `$model`, so that the hot loops are
+/// compiled once per vehicle with its step inlined (no dispatch per stage).
+macro_rules! with_vehicle {
+    ($model:expr, $f:ident($($arg:expr),*)) => {
+        match &$model {
+            VehicleModel::Bebop2(v) => $f(v, $($arg),*),
+            VehicleModel::PointMass(v) => $f(v, $($arg),*),
+        }
+    };
+}
+
+/// The stage cost of state `x` at stage `k` (1…N), with its gradient added into `grad` if given;
+/// `vmax` are the velocity bounds (m/s).
 fn state_cost(
     cfg: &MpcConfig,
     data: &ProblemData,
     k: usize,
     x: &State,
+    vmax: &Vec3,
     mut grad: Option<&mut State>,
 ) -> f64 {
     let n = cfg.horizon;
@@ -207,7 +222,6 @@ fn state_cost(
         }
     }
     // Velocity bounds.
-    let vmax = cfg.model.max_velocity_mps();
     for i in 0..3 {
         let excess = x[3 + i].abs() - vmax[i];
         if excess > 0.0 {
@@ -251,8 +265,8 @@ fn state_cost(
 }
 
 /// 1 / u_max² per input (the input cost is on u / u_max).
-fn input_scale(cfg: &MpcConfig) -> [f64; 3] {
-    let m = cfg.model.max_control();
+fn input_scale(model: &impl Vehicle) -> [f64; 3] {
+    let m = model.max_control();
     [
         1.0 / (m[0] * m[0]),
         1.0 / (m[1] * m[1]),
@@ -262,8 +276,19 @@ fn input_scale(cfg: &MpcConfig) -> [f64; 3] {
 
 /// The cost J(u).
 pub fn cost(cfg: &MpcConfig, data: &ProblemData, u: &[f64], rollout: &mut Rollout) -> f64 {
+    with_vehicle!(cfg.model, cost_with(cfg, data, u, rollout))
+}
+
+fn cost_with<V: Vehicle>(
+    model: &V,
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    rollout: &mut Rollout,
+) -> f64 {
     let n = cfg.horizon;
-    let scale = input_scale(cfg);
+    let scale = input_scale(model);
+    let vmax = model.max_velocity_mps();
     let mut total = 0.0;
     rollout.states[0] = data.x0;
     for k in 0..n {
@@ -271,8 +296,8 @@ pub fn cost(cfg: &MpcConfig, data: &ProblemData, u: &[f64], rollout: &mut Rollou
         for i in 0..3 {
             total += cfg.weights.input * uk[i] * uk[i] * scale[i];
         }
-        rollout.states[k + 1] = cfg.model.step(&rollout.states[k], &uk);
-        total += state_cost(cfg, data, k + 1, &rollout.states[k + 1], None);
+        rollout.states[k + 1] = model.step(&rollout.states[k], &uk);
+        total += state_cost(cfg, data, k + 1, &rollout.states[k + 1], &vmax, None);
     }
     total
 }
@@ -286,8 +311,23 @@ pub fn cost_and_gradient(
     grad: &mut [f64],
     rollout: &mut Rollout,
 ) -> f64 {
+    with_vehicle!(
+        cfg.model,
+        cost_and_gradient_with(cfg, data, u, grad, rollout)
+    )
+}
+
+fn cost_and_gradient_with<V: Vehicle>(
+    model: &V,
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    grad: &mut [f64],
+    rollout: &mut Rollout,
+) -> f64 {
     let n = cfg.horizon;
-    let scale = input_scale(cfg);
+    let scale = input_scale(model);
+    let vmax = model.max_velocity_mps();
     let mut total = 0.0;
     rollout.states[0] = data.x0;
     for k in 0..n {
@@ -296,7 +336,7 @@ pub fn cost_and_gradient(
             total += cfg.weights.input * uk[i] * uk[i] * scale[i];
             grad[3 * k + i] = 2.0 * cfg.weights.input * uk[i] * scale[i];
         }
-        let (next, a, b) = cfg.model.step_with_jacobians(&rollout.states[k], &uk);
+        let (next, a, b) = model.step_with_jacobians(&rollout.states[k], &uk);
         rollout.states[k + 1] = next;
         rollout.a[k] = a;
         rollout.b[k] = b;
@@ -305,7 +345,7 @@ pub fn cost_and_gradient(
     for k in (0..n).rev() {
         // λ_{k+1} += ∇ℓ_{k+1}(x_{k+1})
         let x = rollout.states[k + 1];
-        total += state_cost(cfg, data, k + 1, &x, Some(&mut lambda));
+        total += state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut lambda));
         let gu = rollout.b[k].transpose() * lambda;
         for i in 0..3 {
             grad[3 * k + i] += gu[i];
@@ -329,6 +369,7 @@ fn inverse_squares(axes: &Vec3) -> Vec3 {
 /// Rolls out `u` and calls `visit(stage k (0-based), pair index, g = 1 − d)` for every collision
 /// pair (robots first, then obstacles), then `at_stage(position)` once per stage.
 fn for_each_collision_constraint(
+    model: &impl Vehicle,
     cfg: &MpcConfig,
     data: &ProblemData,
     u: &[f64],
@@ -342,7 +383,7 @@ fn for_each_collision_constraint(
     let n_robots = data.robots.len() / n;
     rollout.states[0] = data.x0;
     for k in 0..n {
-        rollout.states[k + 1] = cfg.model.step(&rollout.states[k], &control_at(u, k));
+        rollout.states[k + 1] = model.step(&rollout.states[k], &control_at(u, k));
         let x = rollout.states[k + 1];
         let p = [x[0], x[1], x[2]];
         for j in 0..n_robots {
@@ -371,6 +412,7 @@ pub fn collision_constraints(
 ) {
     let pairs = data.robots.len() / cfg.horizon + data.obstacle_axes.len();
     for_each_collision_constraint(
+        &cfg.model,
         cfg,
         data,
         u,
@@ -392,6 +434,7 @@ pub fn max_collision_violation(
     let mut worst = f64::NEG_INFINITY;
     let mut cells = f64::NEG_INFINITY;
     for_each_collision_constraint(
+        &cfg.model,
         cfg,
         data,
         u,

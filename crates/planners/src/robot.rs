@@ -523,6 +523,8 @@ impl RobotController {
         let start = std::time::Instant::now();
         out.clear();
         let obs = &mut self.current;
+        // Sorting first makes the id checks allocation-free.
+        obs.sort_by_id();
         obs.validate(self.id)?;
         let step = match self.last_time_s {
             None => 0,
@@ -538,7 +540,6 @@ impl RobotController {
                 self.step + periods.min(1e12) as u64
             }
         };
-        obs.sort_by_id();
         let own = AgentObservation {
             position: obs.own.position_m,
             velocity: obs.own.velocity_mps,
