@@ -55,12 +55,10 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             } else {
                 a.model
             };
-            let curves = swarmcast_eval::prediction::eval_prediction(
+            // The library notes each curve as it is done.
+            swarmcast_eval::prediction::eval_prediction(
                 &a.data, &models, a.stride, a.no_mpc, &a.out, &Bars,
             )?;
-            for c in &curves {
-                println!("{}", swarmcast_eval::prediction::curve_line(c));
-            }
             println!(
                 "wrote {0}/prediction.json and {0}/prediction.png",
                 a.out.display()

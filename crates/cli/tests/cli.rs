@@ -486,3 +486,136 @@ fn compensated_cvm_pair_reaches_its_goals_under_latency() {
     assert_eq!(metrics["collision"], false);
     assert_eq!(metrics["timeout"], false);
 }
+
+#[test]
+fn planner_settings_come_from_the_scenario_or_a_file_and_bad_ones_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let tuned =
+        format!("{PAIR}[planner.mpc]\nhorizon = 10\n[planner.mpc.weights]\ngoal_terminal = 2.0\n");
+    std::fs::write(dir.path().join("tuned.toml"), &tuned).unwrap();
+    std::fs::write(dir.path().join("pair.toml"), PAIR).unwrap();
+    let run = |args: &[&str]| swarmcast(args, dir.path());
+    let duration = |dir_name: &str| {
+        let metrics: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(dir.path().join(dir_name).join("metrics.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(metrics["collision"], false);
+        metrics["robots"][0]["duration_s"].as_f64().unwrap()
+    };
+    for (scenario, out_dir) in [("tuned.toml", "ep"), ("pair.toml", "ep-default")] {
+        let out = run(&[
+            "run",
+            "--scenario",
+            scenario,
+            "--planner",
+            "cvm",
+            "--out",
+            out_dir,
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    // The table's settings took effect: a weaker goal pull over a shorter horizon flies slower.
+    let (tuned_s, default_s) = (duration("ep"), duration("ep-default"));
+    assert!(tuned_s > default_s + 0.05, "{tuned_s} vs {default_s}");
+    let bad = tuned.replace("horizon = 10", "horizon = 0");
+    std::fs::write(dir.path().join("bad.toml"), bad).unwrap();
+    let out = run(&[
+        "run",
+        "--scenario",
+        "bad.toml",
+        "--planner",
+        "cvm",
+        "--out",
+        "ep2",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("bad.toml") && stderr.contains("planner.mpc.horizon"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("ep2").exists());
+    // A separate planner file with a misspelt field.
+    std::fs::write(dir.path().join("mpc.toml"), "[mpc]\nhorizn = 15\n").unwrap();
+    let out = run(&[
+        "run",
+        "--scenario",
+        "pair.toml",
+        "--planner",
+        "cvm",
+        "--planner-config",
+        "mpc.toml",
+        "--out",
+        "ep3",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("mpc.toml") && stderr.contains("horizn"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn counts_are_refused_where_they_mean_nothing_and_shipped_models_load_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "symmetric-swap",
+            "--planner",
+            "cvm",
+            "--robots",
+            "8",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--robots"));
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "random-goals",
+            "--planner",
+            "cvm",
+            "--robots",
+            "0",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "pairwise-swap",
+            "--planner",
+            "rnn",
+            "--model",
+            "query-only",
+            "--out",
+            "ep",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let metrics: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("ep/metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(metrics["planner"], "query-only-rnn");
+}

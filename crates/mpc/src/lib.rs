@@ -15,6 +15,26 @@
 //! input cost 0.1·‖u/u_max‖² at every stage (the original's bug that counts v_z,cmd twice and never
 //! the yaw rate is not reproduced: there is no yaw here), squared logistic collision potential
 //! (λ = 10, β = 1.2 robots / 1.4 obstacles, weight 1.0, 1.2 at stage N) and slack weight 1e4.
+//!
+//! One solve, as a planner makes it each step:
+//! ```
+//! use swarmcast_core::model::hover_state;
+//! use swarmcast_mpc::{MpcConfig, Nmpc, SolveStatus};
+//!
+//! // Room for 1 other robot and 1 obstacle; the paper's N = 20 stages of 0.05 s.
+//! let mut mpc = Nmpc::new(MpcConfig::default(), 1, 1);
+//! mpc.set_state_and_goal(&hover_state([0.0, 0.0, 1.2]), [3.0, 0.0, 1.2]);
+//! // Another robot's predicted positions at stages 1…N (m), crossing ahead …
+//! mpc.add_robot((1..=20).map(|k| [1.5, -1.0 + 0.05 * k as f64, 1.2]));
+//! // … and a walking person (semi-axes in m), predicted at constant velocity.
+//! mpc.add_obstacle([0.4, 0.4, 0.9], (1..=20).map(|k| [2.0, 1.5 - 0.04 * k as f64, 0.9]));
+//! let report = mpc.solve();
+//! assert!(!report.failed());
+//! assert!(matches!(report.status, SolveStatus::Converged | SolveStatus::AcceptedUnconverged));
+//! let u = mpc.control(); // [roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)] to apply now
+//! assert!(u[1] > 0.0, "pitch forward, towards the goal");
+//! assert_eq!(mpc.plan().len(), 20); // planned positions (m), warm start of the next solve
+//! ```
 #![warn(missing_docs)]
 
 pub mod config;
