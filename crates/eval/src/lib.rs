@@ -6,11 +6,11 @@
 //!   with plant, planner-settings and wall-clock-cap overrides) and the Table I list.
 //! - [`team`]: team specifications ([`TeamSpec`]: `cvm`, `rnn`, `cvm+bvc:2`, …) and their
 //!   construction for a scenario.
-//! - [`episode`] and [`evaluate`]: one episode, and many in parallel into Table I summaries —
+//! - [`episode`] and [`mod@evaluate`]: one episode, and many in parallel into Table I summaries —
 //!   deterministic for a seed whatever the load and thread count.
 //! - [`generate`]: demonstration data sets; [`prediction`]: the Fig. 4 evaluation;
 //!   [`selection`] (feature `learn`): choosing a weight average of two models;
-//!   [`reproduce`]: the whole paper; [`bench`]: measured speeds; [`tables`]: Markdown tables.
+//!   [`reproduce`]: the whole paper; [`mod@bench`]: measured speeds; [`tables`]: Markdown tables.
 //!
 //! Long calls report through a [`Progress`] ([`NoProgress`] stays silent).
 //!

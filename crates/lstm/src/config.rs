@@ -7,6 +7,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::ModelError;
 
+/// Longest accepted history or horizon (steps).
+pub const MAX_STEPS: usize = 1000;
+/// Largest accepted layer width.
+pub const MAX_LAYER: usize = 4096;
+
 /// Which network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -145,12 +150,43 @@ impl ModelConfig {
                 });
             }
         }
-        if cfg.history == 0 || cfg.horizon == 0 || !(cfg.dt_s > 0.0) {
-            return Err(ModelError::Invalid {
-                file,
-                field: "history/horizon/dt_s".into(),
-                reason: "must be positive".into(),
-            });
+        let bad = |field: &str, reason: String| ModelError::Invalid {
+            file: file.clone(),
+            field: field.into(),
+            reason,
+        };
+        for (field, v) in [("history", cfg.history), ("horizon", cfg.horizon)] {
+            if v == 0 || v > MAX_STEPS {
+                return Err(bad(field, format!("must be in 1..={MAX_STEPS}, got {v}")));
+            }
+        }
+        if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0 && cfg.dt_s <= 1.0) {
+            return Err(bad(
+                "dt_s",
+                format!("must be in (0, 1] s, got {}", cfg.dt_s),
+            ));
+        }
+        let a = cfg.architecture;
+        for (field, v) in [
+            ("architecture.query_hidden", a.query_hidden),
+            ("architecture.others_hidden", a.others_hidden),
+            ("architecture.decoder_hidden", a.decoder_hidden),
+            ("architecture.dense", a.dense),
+        ] {
+            if v == 0 || v > MAX_LAYER {
+                return Err(bad(field, format!("must be in 1..={MAX_LAYER}, got {v}")));
+            }
+        }
+        for (field, s, n) in groups {
+            for i in 0..n {
+                let (lo, hi) = (s.min[i], s.max[i]);
+                if !(lo.is_finite() && hi.is_finite() && hi >= lo) {
+                    return Err(bad(
+                        field,
+                        format!("entry {i}: need finite min ≤ max, got [{lo}, {hi}]"),
+                    ));
+                }
+            }
         }
         Ok(cfg)
     }

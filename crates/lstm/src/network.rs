@@ -325,11 +325,19 @@ fn tensor(
     if view.shape() != shape {
         return Err(bad(format!("shape {:?}, expected {shape:?}", view.shape())));
     }
-    Ok(view
+    let values: Vec<f32> = view
         .data()
         .chunks_exact(4)
         .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect())
+        .collect();
+    // A NaN or infinite weight would silently poison every prediction.
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(bad(format!(
+            "entry {i} is {} (weights must be finite)",
+            values[i]
+        )));
+    }
+    Ok(values)
 }
 
 fn load_lstm(
@@ -451,6 +459,11 @@ impl Network {
     ) -> &'w [f32] {
         let t_o = self.config.history;
         let t_h = self.config.horizon;
+        if queries == 0 {
+            // Nobody to predict (a robot alone): nothing to compute.
+            ws.output.clear();
+            return &ws.output;
+        }
         let a = self.config.architecture;
         let (hq, he) = (a.query_hidden, a.others_hidden);
         let joint_size = self.decoder.input_weights.inputs();

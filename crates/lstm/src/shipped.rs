@@ -198,6 +198,39 @@ mod tests {
     }
 
     #[test]
+    fn non_finite_weights_and_absurd_configs_are_refused() {
+        let model = ShippedModel::Interaction;
+        let config = || ModelConfig::from_json_str(model.config_json(), "c.json").unwrap();
+        let mut bytes = model.weights().to_vec();
+        let n = bytes.len();
+        bytes[n - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
+        let err = Network::from_bytes(&bytes, "m.safetensors", config())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("m.safetensors") && err.contains("finite"),
+            "{err}"
+        );
+        for (from, to, field) in [
+            ("\"history\": 20", "\"history\": 1000000000000", "history"),
+            ("\"horizon\": 20", "\"horizon\": 0", "horizon"),
+            ("\"dt_s\": 0.05", "\"dt_s\": -1.0", "dt_s"),
+            (
+                "\"decoder_hidden\": 128",
+                "\"decoder_hidden\": 100000",
+                "decoder_hidden",
+            ),
+        ] {
+            let text = model.config_json().replace(from, to);
+            assert_ne!(text, model.config_json(), "{from} not found");
+            let err = ModelConfig::from_json_str(&text, "c.json")
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("c.json") && err.contains(field), "{err}");
+        }
+    }
+
+    #[test]
     fn sources_parse_names_and_paths() {
         assert_eq!(
             ModelSource::parse("query-only"),

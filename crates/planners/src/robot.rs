@@ -36,6 +36,7 @@ use swarmcast_core::observation::{
 use swarmcast_core::predict::ObservationMemory;
 use swarmcast_core::sim::RobotCommand;
 use swarmcast_core::world::{Vec3, WorldBox, DEFAULT_ROBOT_RADIUS_M};
+use swarmcast_lstm::config::MAX_STEPS as MAX_MODEL_STEPS;
 use swarmcast_lstm::{LstmPredictor, ModelError, ModelSource};
 use swarmcast_mpc::SolveReport;
 
@@ -43,8 +44,6 @@ use crate::{BufferedVoronoi, ConstantVelocityPredictor, GoToGoal, PlannerKind, P
 
 /// Observation history length T_O of the CVM robots and the memory's default (samples).
 pub const MEMORY_LENGTH: usize = 20;
-/// Longest accepted model history or horizon (steps).
-pub const MAX_MODEL_STEPS: usize = 1000;
 
 /// What a [`RobotPlanner`] sees at one step: the checked observation (robots and obstacles in
 /// ascending id order) and the robot's memory, which already holds it.

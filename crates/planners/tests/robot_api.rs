@@ -123,3 +123,27 @@ fn appearing_disappearing_and_reordered_neighbours_give_the_id_consistent_comman
     let differs = (30..40).any(|k| reference[k].predictions_m != mislabelled[k].predictions_m);
     assert!(differs, "histories must follow ids");
 }
+
+#[test]
+fn a_robot_alone_plans_with_every_planner() {
+    // Nobody else in sight (a single-robot scenario): nothing to predict, still a plan.
+    for kind in [
+        PlannerKind::Rnn,
+        PlannerKind::Cvm,
+        PlannerKind::Bvc,
+        PlannerKind::GoToGoal,
+    ] {
+        let mut robot = RobotController::builder(0, kind).build().unwrap();
+        let obs = RobotObservation::new(
+            0.0,
+            EgoState::new([0.0, 0.0, 1.0], [0.0; 3]),
+            [2.0, 0.0, 1.0],
+        );
+        let out = robot.step(obs).unwrap();
+        assert!(
+            out.command.control[1] > 0.0,
+            "{kind}: pitch towards the goal"
+        );
+        assert!(out.prediction_ids.is_empty());
+    }
+}
