@@ -69,6 +69,9 @@ pub struct PlantSpec {
 impl PlantSpec {
     /// Longest supported latency (steps).
     pub const MAX_COMMAND_DELAY_STEPS: usize = 100;
+    /// Largest supported velocity disturbance (std per axis and step, m/s): already far beyond
+    /// any wind a quadrotor flies in.
+    pub const MAX_VELOCITY_NOISE_STD_MPS: f64 = 1.0;
 
     /// True when the plant is exactly the planners' model.
     pub fn is_ideal(&self) -> bool {
@@ -78,10 +81,13 @@ impl PlantSpec {
     /// Checks the values; on error gives the offending field's name and why.
     pub fn check(&self) -> Result<(), (&'static str, String)> {
         let noise = self.velocity_noise_std_mps;
-        if !(noise.is_finite() && noise >= 0.0) {
+        if !(noise.is_finite() && (0.0..=Self::MAX_VELOCITY_NOISE_STD_MPS).contains(&noise)) {
             return Err((
                 "velocity_noise_std_mps",
-                format!("must be a finite number ≥ 0, got {noise}"),
+                format!(
+                    "must be in [0, {}] m/s per step, got {noise}",
+                    Self::MAX_VELOCITY_NOISE_STD_MPS
+                ),
             ));
         }
         if self.command_delay_steps > Self::MAX_COMMAND_DELAY_STEPS {
@@ -115,8 +121,10 @@ pub enum GoalMode {
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
     /// Start position (m); the robot starts hovering (zero velocity and attitude).
+    #[serde(deserialize_with = "crate::world::exact_vec3")]
     pub start_m: Vec3,
     /// Goal position (m).
+    #[serde(deserialize_with = "crate::world::exact_vec3")]
     pub goal_m: Vec3,
 }
 
@@ -125,12 +133,16 @@ pub struct RobotSpec {
 #[serde(deny_unknown_fields)]
 pub struct ObstacleSpec {
     /// Centre at time 0 (m).
+    #[serde(deserialize_with = "crate::world::exact_vec3")]
     pub position_m: Vec3,
     /// Nominal velocity (m/s).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::world::exact_vec3")]
     pub velocity_mps: Vec3,
     /// Semi-axes (a, b, c) of the upright ellipsoid (m).
-    #[serde(default = "default_semi_axes")]
+    #[serde(
+        default = "default_semi_axes",
+        deserialize_with = "crate::world::exact_vec3"
+    )]
     pub semi_axes_m: Vec3,
     /// Motion model.
     #[serde(default = "ObstacleMotion::walking")]
@@ -235,13 +247,19 @@ pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
     file: &str,
 ) -> Result<T, ScenarioError> {
     toml::from_str(text).map_err(|e| {
+        // The line number and the line itself, so that the field is named even when the
+        // message is about a value.
         let line = e
             .span()
             .map(|s| {
-                format!(
-                    "line {}: ",
-                    text[..s.start.min(text.len())].lines().count().max(1)
-                )
+                let start = s.start.min(text.len());
+                let number = text[..start].matches('\n').count() + 1;
+                let source = text.lines().nth(number - 1).unwrap_or("").trim();
+                if source.is_empty() || source.len() > 120 {
+                    format!("line {number}: ")
+                } else {
+                    format!("line {number} (`{source}`): ")
+                }
             })
             .unwrap_or_default();
         ScenarioError::Parse {
@@ -317,10 +335,40 @@ impl Scenario {
         positive("time_limit_s", self.time_limit_s)?;
         positive("robot_radius_m", self.robot_radius_m)?;
         positive("goal_tolerance_m", self.goal_tolerance_m)?;
+        if !(MIN_DT_S..=MAX_DT_S).contains(&self.dt_s) {
+            return Err(bad(
+                "dt_s".into(),
+                format!("must be in [{MIN_DT_S}, {MAX_DT_S}] s (the models are stepped explicitly), got {}", self.dt_s),
+            ));
+        }
         if self.time_limit_s < self.dt_s {
             return Err(bad(
                 "time_limit_s".into(),
                 "shorter than one step dt_s".into(),
+            ));
+        }
+        if self.time_limit_s / self.dt_s > MAX_EPISODE_STEPS as f64 {
+            return Err(bad(
+                "time_limit_s".into(),
+                format!(
+                    "{} s of {} s steps is more than the {MAX_EPISODE_STEPS} steps an episode may have",
+                    self.time_limit_s, self.dt_s
+                ),
+            ));
+        }
+        if self.robots.len() > MAX_ROBOTS {
+            return Err(bad(
+                "robots".into(),
+                format!("at most {MAX_ROBOTS} robots, got {}", self.robots.len()),
+            ));
+        }
+        if self.obstacles.len() > MAX_OBSTACLES {
+            return Err(bad(
+                "obstacles".into(),
+                format!(
+                    "at most {MAX_OBSTACLES} obstacles, got {}",
+                    self.obstacles.len()
+                ),
             ));
         }
         for i in 0..3 {
@@ -389,10 +437,14 @@ impl Scenario {
                     format!("{:?} is outside the world", obs.position_m),
                 ));
             }
-            if !obs.velocity_mps.iter().all(|v| v.is_finite()) {
+            if !obs
+                .velocity_mps
+                .iter()
+                .all(|v| v.is_finite() && v.abs() <= MAX_OBSTACLE_SPEED_MPS)
+            {
                 return Err(bad(
                     format!("obstacles[{o}].velocity_mps"),
-                    "not finite".into(),
+                    format!("each component must be a number in [−{MAX_OBSTACLE_SPEED_MPS}, {MAX_OBSTACLE_SPEED_MPS}] m/s"),
                 ));
             }
             if let ObstacleMotion::ConstantVelocity {
@@ -401,11 +453,16 @@ impl Scenario {
                 max_speed_mps,
             } = obs.motion
             {
-                if !(noise_std_mps >= 0.0 && min_speed_mps >= 0.0 && max_speed_mps >= min_speed_mps)
+                let finite = noise_std_mps.is_finite() && max_speed_mps.is_finite();
+                if !(finite
+                    && (0.0..=MAX_OBSTACLE_NOISE_STD_MPS).contains(&noise_std_mps)
+                    && min_speed_mps >= 0.0
+                    && max_speed_mps >= min_speed_mps
+                    && max_speed_mps <= MAX_OBSTACLE_SPEED_MPS)
                 {
                     return Err(bad(
                         format!("obstacles[{o}].motion"),
-                        "need noise_std_mps ≥ 0 and 0 ≤ min_speed_mps ≤ max_speed_mps".into(),
+                        format!("need 0 ≤ noise_std_mps ≤ {MAX_OBSTACLE_NOISE_STD_MPS} m/s and 0 ≤ min_speed_mps ≤ max_speed_mps ≤ {MAX_OBSTACLE_SPEED_MPS} m/s"),
                     ));
                 }
             }
@@ -444,11 +501,46 @@ pub enum Generator {
     },
 }
 
-/// Region where random starts and goals are drawn: x, y ∈ [−4, 4] m, z ∈ [0.8, 2.2] m.
-const RANDOM_XY_M: f64 = 4.0;
-const RANDOM_Z_M: (f64, f64) = (0.8, 2.2);
+/// Shortest accepted sampling time (s).
+pub const MIN_DT_S: f64 = 0.001;
+/// Longest accepted sampling time (s): the models are stepped by an explicit rule, stable well
+/// beyond it for the Bebop's 0.23 s attitude time constants.
+pub const MAX_DT_S: f64 = 0.2;
+/// Most steps an episode may have (time_limit_s / dt_s); the episode log grows with it.
+pub const MAX_EPISODE_STEPS: usize = 1_000_000;
+/// Most robots in a scenario.
+pub const MAX_ROBOTS: usize = 1000;
+/// Most obstacles in a scenario.
+pub const MAX_OBSTACLES: usize = 1000;
+/// Fastest accepted obstacle (m/s).
+pub const MAX_OBSTACLE_SPEED_MPS: f64 = 20.0;
+/// Largest accepted obstacle velocity noise (std per step, m/s).
+pub const MAX_OBSTACLE_NOISE_STD_MPS: f64 = 2.0;
+
+/// Margins between the world's walls and the region where random starts and goals are drawn
+/// (x, y, z; m): in the default world x, y ∈ [−4, 4] m, z ∈ [0.8, 2.2] m.
+const RANDOM_MARGIN_M: Vec3 = [1.0, 1.0, 0.8];
 /// Minimum distance between random starts (and between random goals) (m): 2r plus a margin.
 const RANDOM_MIN_SEPARATION_M: f64 = 1.2;
+/// Candidates drawn before `random_points` gives up.
+const RANDOM_MAX_TRIES: usize = 200_000;
+
+/// The region of `world` where random starts and goals are drawn for robots of radius `r` (m):
+/// the world less margins of 1.0, 1.0 and 0.8 m on x, y and z (exactly those in the default world
+/// and any larger one), scaled down with a smaller world but never under r + 0.05 m nor over half
+/// the world (minus 1 cm).
+pub fn random_region(world: &WorldBox, r: f64) -> WorldBox {
+    let default = WorldBox::default().size();
+    let mut region = *world;
+    for i in 0..3 {
+        let extent = world.max_m[i] - world.min_m[i];
+        let scaled = RANDOM_MARGIN_M[i] * (extent / default[i]).min(1.0);
+        let margin = scaled.max(r + 0.05).min(0.5 * extent - 0.01).max(0.0);
+        region.min_m[i] = world.min_m[i] + margin;
+        region.max_m[i] = world.max_m[i] - margin;
+    }
+    region
+}
 
 /// Most robots `random-goals` places in its 8 × 8 × 1.4 m region (at ≥ 0.85 m spacing).
 pub const MAX_RANDOM_ROBOTS: usize = 50;
@@ -623,32 +715,66 @@ fn hexagon_swap<R: Rng>(rng: &mut R, irregular: bool) -> Vec<RobotSpec> {
         .collect()
 }
 
-/// `n` random points in the random region, pairwise ≥ 1.2 m apart and outside every `(centre,
-/// semi_axes)` obstacle enlarged by the robot radius (Ω-distance ≥ 1.2).
-pub fn random_points<R: Rng>(rng: &mut R, n: usize, obstacles: &[(Vec3, Vec3)]) -> Vec<Vec3> {
+/// `n` random points in `region`, pairwise ≥ `separation` m apart (relaxed by 0.05 m every 5,000
+/// failed draws, never below 2r + 0.05 m) and outside every `(centre, semi_axes)` obstacle
+/// enlarged by the robot radius `r` (Ω-distance ≥ 1.2). `None` when they do not fit in
+/// 200,000 draws.
+pub fn try_random_points<R: Rng>(
+    rng: &mut R,
+    n: usize,
+    obstacles: &[(Vec3, Vec3)],
+    region: &WorldBox,
+    r: f64,
+    separation: f64,
+) -> Option<Vec<Vec3>> {
     let mut points: Vec<Vec3> = Vec::with_capacity(n);
-    let mut separation = RANDOM_MIN_SEPARATION_M;
+    let floor = 2.0 * r + 0.05;
+    let mut separation = separation.max(floor);
     let mut tries = 0usize;
+    let draw = |rng: &mut R, i: usize| {
+        let (lo, hi) = (region.min_m[i], region.max_m[i]);
+        if hi > lo {
+            rng.gen_range(lo..hi)
+        } else {
+            lo
+        }
+    };
     while points.len() < n {
-        let p = [
-            rng.gen_range(-RANDOM_XY_M..RANDOM_XY_M),
-            rng.gen_range(-RANDOM_XY_M..RANDOM_XY_M),
-            rng.gen_range(RANDOM_Z_M.0..RANDOM_Z_M.1),
-        ];
+        if tries >= RANDOM_MAX_TRIES {
+            return None;
+        }
+        let p = [draw(rng, 0), draw(rng, 1), draw(rng, 2)];
         let clear_of_points = points.iter().all(|q| distance(&p, q) >= separation);
         let clear_of_obstacles = obstacles
             .iter()
-            .all(|(c, axes)| obstacle_omega_distance(&p, c, axes, DEFAULT_ROBOT_RADIUS_M) >= 1.2);
+            .all(|(c, axes)| obstacle_omega_distance(&p, c, axes, r) >= 1.2);
         if clear_of_points && clear_of_obstacles {
             points.push(p);
         }
         tries += 1;
         // Crowded teams (e.g. 20 robots): relax the margin, never below 2r + 0.05 m.
         if tries % 5000 == 0 {
-            separation = (separation - 0.05).max(2.0 * DEFAULT_ROBOT_RADIUS_M + 0.05);
+            separation = (separation - 0.05).max(floor);
         }
     }
-    points
+    Some(points)
+}
+
+/// `n` random points of the default world's random region for robots of the default radius
+/// (x, y ∈ [−4, 4] m, z ∈ [0.8, 2.2] m, ≥ 1.2 m apart, clear of the obstacles): the built-in
+/// generators' placement. Panics only if they cannot fit, which the generators' checked counts
+/// rule out.
+pub fn random_points<R: Rng>(rng: &mut R, n: usize, obstacles: &[(Vec3, Vec3)]) -> Vec<Vec3> {
+    let region = random_region(&WorldBox::default(), DEFAULT_ROBOT_RADIUS_M);
+    try_random_points(
+        rng,
+        n,
+        obstacles,
+        &region,
+        DEFAULT_ROBOT_RADIUS_M,
+        RANDOM_MIN_SEPARATION_M,
+    )
+    .unwrap_or_else(|| panic!("{n} random points do not fit in the default region"))
 }
 
 /// A walking obstacle at a random place, heading in a random horizontal direction.
@@ -686,6 +812,79 @@ position_m = [0.0, 3.0, 0.9]
 velocity_mps = [0.0, -1.0, 0.0]
 motion = { type = "static" }
 "#;
+
+    #[test]
+    fn out_of_range_values_are_refused_with_their_field() {
+        for (from, to, field) in [
+            (
+                "time_limit_s = 10.0",
+                "time_limit_s = 10.0\ndt_s = 5.0",
+                "dt_s",
+            ),
+            (
+                "time_limit_s = 10.0",
+                "time_limit_s = 10.0\ndt_s = 1e-300",
+                "dt_s",
+            ),
+            ("time_limit_s = 10.0", "time_limit_s = 1e12", "time_limit_s"),
+            (
+                "goal_m = [2.0, 0.0, 1.2]",
+                "goal_m = [2.0, 0.0, 1.2, 7.0]",
+                "goal_m",
+            ),
+            ("goal_m = [2.0, 0.0, 1.2]", "goal_m = [2.0, 0.0]", "goal_m"),
+            (
+                "motion = { type = \"static\" }",
+                "motion = { type = \"constant-velocity\", noise_std_mps = inf }",
+                "obstacles[0].motion",
+            ),
+            (
+                "motion = { type = \"static\" }",
+                "motion = { type = \"constant-velocity\", max_speed_mps = inf }",
+                "obstacles[0].motion",
+            ),
+            (
+                "velocity_mps = [0.0, -1.0, 0.0]",
+                "velocity_mps = [0.0, -1e300, 0.0]",
+                "velocity_mps",
+            ),
+            (
+                "time_limit_s = 10.0",
+                "time_limit_s = 10.0\n[plant]\nvelocity_noise_std_mps = 1e200",
+                "plant.velocity_noise_std_mps",
+            ),
+        ] {
+            let text = GOOD.replace(from, to);
+            assert_ne!(text, GOOD, "{from}");
+            let err = Scenario::from_toml_str(&text, "bad.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("bad.toml") && err.contains(field),
+                "{to}: {err}"
+            );
+        }
+    }
+
+    #[test]
+    fn random_placement_terminates_and_respects_the_region() {
+        let mut rng = rng::stream(0, "t", 0);
+        let small = WorldBox {
+            min_m: [0.0, 0.0, 0.0],
+            max_m: [3.0, 3.0, 2.0],
+        };
+        let region = random_region(&small, 0.4);
+        let points = try_random_points(&mut rng, 4, &[], &region, 0.4, 1.2).unwrap();
+        assert!(points.iter().all(|p| small.contains_sphere(p, 0.4)));
+        // Far too many for the box: a clear None, not a hang.
+        assert!(try_random_points(&mut rng, 500, &[], &region, 0.4, 1.2).is_none());
+        // The default world keeps the generators' region.
+        let default = random_region(&WorldBox::default(), 0.4);
+        assert_eq!(
+            (default.min_m, default.max_m),
+            ([-4.0, -4.0, 0.8], [4.0, 4.0, 2.2])
+        );
+    }
 
     #[test]
     fn parses_a_good_file_with_defaults() {

@@ -48,7 +48,7 @@ use rayon::prelude::*;
 
 use crate::model::{Control, State, Vehicle, VehicleModel};
 use crate::rng::{self, ChaCha8Rng};
-use crate::scenario::{random_points, GoalMode, Scenario};
+use crate::scenario::{random_region, try_random_points, GoalMode, Scenario};
 use crate::world::{
     distance, obstacle_omega_distance, ObstacleMotion, ObstacleState, Vec3, WorldBox,
 };
@@ -423,26 +423,36 @@ impl Simulation {
         }
     }
 
-    /// A new random goal for robot `i`, clear of the other goals (≥ 1.2 m) and of every obstacle's
-    /// current position.
+    /// A new random goal for robot `i` in the scenario's random region (see
+    /// [`random_region`]), clear of the other goals (≥ max(1.2 m, 2r + 0.4 m)) and of every
+    /// obstacle's current position. When none is found in 1,000 candidates the goal stays.
     fn draw_goal(&mut self, i: usize) -> Vec3 {
         let keep_out: Vec<(Vec3, Vec3)> = self
             .obstacles
             .iter()
             .map(|o| (o.position, o.semi_axes))
             .collect();
-        loop {
-            let candidate = random_points(&mut self.rng, 1, &keep_out)[0];
+        let r = self.scenario.robot_radius_m;
+        let region = random_region(&self.scenario.world, r);
+        let separation = (2.0 * r + 0.4).max(1.2);
+        for _ in 0..1000 {
+            let Some(points) =
+                try_random_points(&mut self.rng, 1, &keep_out, &region, r, separation)
+            else {
+                break;
+            };
+            let candidate = points[0];
             let clear = self
                 .goals
                 .iter()
                 .enumerate()
-                .all(|(j, g)| j == i || distance(g, &candidate) >= 1.2);
+                .all(|(j, g)| j == i || distance(g, &candidate) >= separation);
             let moves = distance(&candidate, &self.goals[i]) > 1.0 || self.rng.gen_bool(0.01);
             if clear && moves {
                 return candidate;
             }
         }
+        self.goals[i]
     }
 }
 

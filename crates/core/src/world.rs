@@ -21,13 +21,24 @@ pub fn distance(a: &Vec3, b: &Vec3) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
+/// Deserialises a [`Vec3`] from exactly three numbers (a longer or shorter list is an error
+/// naming the count, not silently cut or padded).
+pub fn exact_vec3<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec3, D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!("expected 3 numbers (x, y, z), got {}", v.len()))
+    })
+}
+
 /// An axis-aligned box: the world's extent.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WorldBox {
     /// Lower corner (m).
+    #[serde(deserialize_with = "exact_vec3")]
     pub min_m: Vec3,
     /// Upper corner (m).
+    #[serde(deserialize_with = "exact_vec3")]
     pub max_m: Vec3,
 }
 
