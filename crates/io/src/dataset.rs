@@ -197,14 +197,26 @@ impl DemoLog {
             ("position", &position),
             ("velocity", &velocity),
             ("goal", &goal),
+            ("obstacle_position", &obstacle_position),
+            ("obstacle_velocity", &obstacle_velocity),
         ] {
-            if !a.iter().all(|v| v.is_finite()) {
-                return Err(bad(name, "contains non-finite values".into()));
+            if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+                return Err(bad(name, format!("non-finite value at flat index {i}")));
             }
+        }
+        if !obstacle_semi_axes.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return Err(bad("obstacle_semi_axes", "must be positive numbers".into()));
         }
         let dt_s = *dt.first().expect("0-d array");
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(bad("dt_s", format!("must be positive, got {dt_s}")));
+        }
+        let radius_m = *radius.first().expect("0-d array");
+        if !(radius_m.is_finite() && radius_m > 0.0) {
+            return Err(bad(
+                "robot_radius_m",
+                format!("must be positive, got {radius_m}"),
+            ));
         }
         Ok(Self {
             position,

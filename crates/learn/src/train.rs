@@ -57,6 +57,58 @@ pub struct TrainOptions {
 }
 
 impl TrainOptions {
+    /// Checks the settings' ranges; the error names the command-line flag.
+    pub fn check(&self) -> Result<(), LearnError> {
+        let bad = |flag: &str, reason: String| Err(LearnError::Data(format!("{flag}: {reason}")));
+        let in_range = |v: usize, lo: usize, hi: usize| (lo..=hi).contains(&v);
+        if !in_range(self.max_epochs, 1, 10_000) {
+            return bad(
+                "--epochs",
+                format!("must be in 1..=10000, got {}", self.max_epochs),
+            );
+        }
+        if !in_range(self.patience, 1, 10_000) {
+            return bad(
+                "--patience",
+                format!("must be in 1..=10000, got {}", self.patience),
+            );
+        }
+        if !in_range(self.batch, 1, 65_536) {
+            return bad(
+                "--batch",
+                format!("must be in 1..=65536, got {}", self.batch),
+            );
+        }
+        if !in_range(self.windows_per_epoch, 1, 100_000_000) {
+            return bad(
+                "--windows-per-epoch",
+                format!("must be in 1..=100000000, got {}", self.windows_per_epoch),
+            );
+        }
+        if !in_range(self.valid_windows, 1, 100_000_000) {
+            return bad(
+                "--valid-windows",
+                format!("must be in 1..=100000000, got {}", self.valid_windows),
+            );
+        }
+        if !(self.learning_rate.is_finite()
+            && self.learning_rate > 0.0
+            && self.learning_rate <= 1.0)
+        {
+            return bad(
+                "--lr",
+                format!("must be in (0, 1], got {}", self.learning_rate),
+            );
+        }
+        if !(self.l2.is_finite() && (0.0..=1e3).contains(&self.l2)) {
+            return bad("--l2", format!("must be in [0, 1000], got {}", self.l2));
+        }
+        if self.data.is_empty() || self.valid.is_empty() {
+            return bad("--data/--valid", "give at least one data set each".into());
+        }
+        Ok(())
+    }
+
     /// The paper's settings for `kind` (Adam 1e-3, batch 512, ≤ 50 epochs, patience 4).
     pub fn paper(data: Vec<PathBuf>, valid: Vec<PathBuf>, kind: ModelKind, out: PathBuf) -> Self {
         Self {
@@ -276,6 +328,7 @@ pub struct TrainReport {
 
 /// Trains and writes `out/model.safetensors` + `out/config.json` (the best epoch).
 pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
+    opts.check()?;
     let start = Instant::now();
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| LearnError::Io(format!("{}: {e}", opts.out.display())))?;

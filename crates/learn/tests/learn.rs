@@ -383,3 +383,50 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
     assert!(e.contains("b/config.json") && e.contains("scaler"), "{e}");
     assert!(!bad.exists());
 }
+
+#[test]
+fn training_options_out_of_range_are_refused_before_anything_is_written() {
+    use swarmcast_learn::train::{train, TrainOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never");
+    let base = TrainOptions::paper(
+        vec![dir.path().join("a.npz")],
+        vec![dir.path().join("b.npz")],
+        swarmcast_lstm::ModelKind::Interaction,
+        out.clone(),
+    );
+    for (options, flag) in [
+        (
+            TrainOptions {
+                batch: 0,
+                ..base.clone()
+            },
+            "--batch",
+        ),
+        (
+            TrainOptions {
+                max_epochs: 0,
+                ..base.clone()
+            },
+            "--epochs",
+        ),
+        (
+            TrainOptions {
+                learning_rate: f64::NAN,
+                ..base.clone()
+            },
+            "--lr",
+        ),
+        (
+            TrainOptions {
+                l2: -1.0,
+                ..base.clone()
+            },
+            "--l2",
+        ),
+    ] {
+        let err = train(&options).err().expect("refused").to_string();
+        assert!(err.contains(flag), "{err}");
+        assert!(!out.exists(), "nothing is written for {flag}");
+    }
+}
