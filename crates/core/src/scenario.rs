@@ -371,15 +371,9 @@ impl Scenario {
                 ),
             ));
         }
-        for i in 0..3 {
-            let (lo, hi) = (self.world.min_m[i], self.world.max_m[i]);
-            if !(lo.is_finite() && hi.is_finite() && hi - lo > 2.0 * self.robot_radius_m) {
-                return Err(bad(
-                    format!("world.max_m[{i}]"),
-                    format!("world extent [{lo}, {hi}] must be finite and wider than a robot"),
-                ));
-            }
-        }
+        self.world
+            .check(self.robot_radius_m)
+            .map_err(|(field, reason)| bad(field, reason))?;
         if self.robots.is_empty() {
             return Err(bad("robots".into(), "at least one robot is needed".into()));
         }
@@ -863,6 +857,19 @@ motion = { type = "static" }
                 err.contains("bad.toml") && err.contains(field),
                 "{to}: {err}"
             );
+        }
+    }
+
+    #[test]
+    fn the_largest_random_goals_world_is_always_placed() {
+        for k in 0..20 {
+            let g = Generator::RandomGoals {
+                robots: MAX_RANDOM_ROBOTS,
+                obstacles: MAX_RANDOM_OBSTACLES,
+            };
+            let s = g.generate(k, 3);
+            assert_eq!(s.robots.len(), MAX_RANDOM_ROBOTS);
+            s.validate("largest").unwrap();
         }
     }
 

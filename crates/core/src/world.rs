@@ -62,6 +62,21 @@ impl WorldBox {
         (0..3).all(|i| p[i] - r >= self.min_m[i] && p[i] + r <= self.max_m[i])
     }
 
+    /// Checks that the box is finite and wider than a robot of radius `r` (m) on every axis; on
+    /// error gives the field (`world.max_m[i]`) and why.
+    pub fn check(&self, r: f64) -> Result<(), (String, String)> {
+        for i in 0..3 {
+            let (lo, hi) = (self.min_m[i], self.max_m[i]);
+            if !(lo.is_finite() && hi.is_finite() && hi - lo > 2.0 * r && hi - lo <= 1e6) {
+                return Err((
+                    format!("world.max_m[{i}]"),
+                    format!("world extent [{lo}, {hi}] must be finite, at most 10⁶ m and wider than a robot"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Extent along each axis (m).
     pub fn size(&self) -> Vec3 {
         [

@@ -321,15 +321,9 @@ impl RobotBuilder {
                 format!("must be a positive number, got {}", c.robot_radius_m),
             ));
         }
-        for i in 0..3 {
-            let (lo, hi) = (c.world.min_m[i], c.world.max_m[i]);
-            if !(lo.is_finite() && hi.is_finite() && hi - lo > 2.0 * c.robot_radius_m) {
-                return Err(invalid(
-                    format!("world.max_m[{i}]"),
-                    format!("world extent [{lo}, {hi}] must be finite and wider than a robot"),
-                ));
-            }
-        }
+        c.world
+            .check(c.robot_radius_m)
+            .map_err(|(field, reason)| invalid(field, reason))?;
         c.vehicle
             .check()
             .map_err(|(f, r)| invalid(format!("vehicle.{f}"), r))?;
