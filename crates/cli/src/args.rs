@@ -78,6 +78,9 @@ pub struct ScenarioArgs {
     /// flight (with --command-delay), neighbours and obstacles predicted as far ahead.
     #[arg(long)]
     pub compensate_latency: bool,
+    /// Make this fraction of NMPC solves fail on purpose (seeded), so that the fallbacks act.
+    #[arg(long, value_name = "P")]
+    pub inject_solver_faults: Option<f64>,
 }
 
 impl ScenarioArgs {
@@ -101,6 +104,7 @@ impl ScenarioArgs {
             plant: self.plant.plant()?,
             planner,
             solve_time_cap_s,
+            solver_fault_probability: self.inject_solver_faults,
         })
     }
 }

@@ -147,6 +147,19 @@ pub struct MpcConfig {
     /// Largest constraint violation (normalised distance units) of an unconverged iterate that is
     /// still applied; beyond it the solve counts as failed and the fallback runs.
     pub accept_violation: f64,
+    /// Test harness: make a seeded fraction of solves fail on purpose, so that the fallback is
+    /// exercised in closed loop. Not part of the file format.
+    #[serde(skip)]
+    pub fault_injection: Option<FaultInjection>,
+}
+
+/// A seeded fraction of NMPC solves that fail on purpose (the fallback then acts).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaultInjection {
+    /// Probability that a solve fails, in [0, 1].
+    pub probability: f64,
+    /// Seed of the draws (mixed with the robot's index by the planners).
+    pub seed: u64,
 }
 
 impl Default for MpcConfig {
@@ -173,6 +186,7 @@ impl Default for MpcConfig {
             max_solve_time_s: None,
             lbfgs_memory: 10,
             accept_violation: 0.02,
+            fault_injection: None,
         }
     }
 }

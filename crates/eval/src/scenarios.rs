@@ -29,6 +29,9 @@ pub struct Overrides {
     /// A wall-clock cap per NMPC solve (s), for real-time-like runs; `None` keeps the settings'
     /// own (no cap by default: deterministic results).
     pub solve_time_cap_s: Option<f64>,
+    /// Fraction of NMPC solves made to fail on purpose (seeded by the scenario instance and the
+    /// robot), to exercise the fallbacks; `None` or 0: none.
+    pub solver_fault_probability: Option<f64>,
 }
 
 /// A built-in family or a file, with overrides.
@@ -116,6 +119,9 @@ impl ScenarioSource {
         if overrides.solve_time_cap_s.is_some() {
             self.overrides.solve_time_cap_s = overrides.solve_time_cap_s;
         }
+        if overrides.solver_fault_probability.is_some() {
+            self.overrides.solver_fault_probability = overrides.solver_fault_probability;
+        }
         self
     }
 
@@ -164,11 +170,25 @@ impl ScenarioSource {
         if let Some(cap) = self.overrides.solve_time_cap_s {
             scenario.planner.mpc.max_solve_time_s = Some(cap);
         }
+        if let Some(p) = self.overrides.solver_fault_probability.filter(|p| *p > 0.0) {
+            scenario.planner.mpc.fault_injection = Some(swarmcast_core::config::FaultInjection {
+                probability: p,
+                seed: swarmcast_core::rng::label_hash(&scenario.name) ^ seed,
+            });
+        }
         scenario
     }
 
     /// Checks the overrides against the scenario format's ranges (the flag is named).
     pub fn check(&self) -> Result<()> {
+        if let Some(p) = self.overrides.solver_fault_probability {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(bad_option(
+                    "--inject-solver-faults",
+                    format!("must be a fraction in [0, 1], got {p}"),
+                ));
+            }
+        }
         let scenario = self.instance(0, 0);
         scenario.validate("(overrides)").map_err(|e| match e {
             ScenarioError::Invalid { field, reason, .. } => bad_option(&field, reason),

@@ -203,6 +203,31 @@ mod tests {
     }
 
     #[test]
+    fn injected_faults_fail_a_seeded_fraction_of_solves() {
+        let run = |probability: f64, seed: u64| {
+            let cfg = MpcConfig {
+                fault_injection: Some(swarmcast_core::config::FaultInjection { probability, seed }),
+                ..MpcConfig::default()
+            };
+            let mut mpc = Nmpc::new(cfg, 0, 0);
+            let x0 = swarmcast_core::model::hover_state([0.0, 0.0, 1.0]);
+            (0..200)
+                .map(|_| {
+                    mpc.set_state_and_goal(&x0, [3.0, 0.0, 1.0]);
+                    mpc.solve().status == SolveStatus::Failed(FailureReason::Injected)
+                })
+                .collect::<Vec<bool>>()
+        };
+        let some = run(0.1, 4);
+        let count = some.iter().filter(|f| **f).count();
+        assert!((8..=35).contains(&count), "{count} of 200");
+        assert_eq!(some, run(0.1, 4), "same seed, same faults");
+        assert_ne!(some, run(0.1, 5));
+        assert!(run(1.0, 0).iter().all(|f| *f));
+        assert!(!run(0.0, 0).iter().any(|f| *f));
+    }
+
+    #[test]
     fn forced_failure_uses_shifted_plan_then_brakes() {
         let cfg = MpcConfig::default();
         let mut mpc = Nmpc::new(cfg.clone(), 0, 0);

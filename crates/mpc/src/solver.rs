@@ -37,6 +37,8 @@ pub enum FailureReason {
     Infeasible,
     /// Non-finite numbers or another solver error.
     Numerical,
+    /// Made to fail on purpose (`MpcConfig::fault_injection`).
+    Injected,
 }
 
 /// What the fallback applied after a failure.
@@ -94,6 +96,8 @@ pub struct Nmpc {
     control: Control,
     /// Constraint values g = 1 − d of the ALM mode (same layout as the multipliers).
     constraint_values: Vec<f64>,
+    /// Draws of the fault injection, if on.
+    faults: Option<(f64, swarmcast_core::rng::ChaCha8Rng)>,
 }
 
 impl Nmpc {
@@ -127,6 +131,12 @@ impl Nmpc {
             plan: vec![[0.0; 3]; n],
             control: Control::zeros(),
             constraint_values: Vec::with_capacity(n * (max_robots + max_obstacles)),
+            faults: cfg.fault_injection.map(|f| {
+                (
+                    f.probability,
+                    swarmcast_core::rng::stream(f.seed, "solver-faults", 0),
+                )
+            }),
             cfg,
         }
     }
@@ -237,7 +247,12 @@ impl Nmpc {
                 }
             }
         }
+        let injected = match &mut self.faults {
+            Some((p, rng)) => rand::Rng::gen_bool(rng, p.clamp(0.0, 1.0)),
+            None => false,
+        };
         let outcome = match self.cfg.constraint_mode {
+            _ if injected => Err(SolverError::Cost("injected fault")),
             ConstraintMode::SlackPenalty => {
                 self.data.alm_penalty = 0.0;
                 self.run_panoc(self.cfg.max_duration())
@@ -267,6 +282,7 @@ impl Nmpc {
                 };
                 (status, iterations, cost_value)
             }
+            Err(_) if injected => (SolveStatus::Failed(FailureReason::Injected), 0, f64::NAN),
             Err(_) => (SolveStatus::Failed(FailureReason::Numerical), 0, f64::NAN),
         };
         let fallback = if matches!(status, SolveStatus::Failed(_)) {

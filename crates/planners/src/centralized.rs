@@ -28,7 +28,16 @@ impl Centralized {
         let n = cfg.horizon;
         Self {
             controllers: (0..robots)
-                .map(|_| Nmpc::new(cfg.clone(), robots.saturating_sub(1), obstacles))
+                .map(|i| {
+                    let mut cfg = cfg.clone();
+                    if let Some(f) = &mut cfg.fault_injection {
+                        // Every robot draws its own faults.
+                        f.seed = swarmcast_core::rng::mix64(
+                            f.seed ^ swarmcast_core::rng::mix64(i as u64),
+                        );
+                    }
+                    Nmpc::new(cfg, robots.saturating_sub(1), obstacles)
+                })
                 .collect(),
             plans: vec![vec![[0.0; 3]; n]; robots],
             planned_this_step: vec![false; robots],

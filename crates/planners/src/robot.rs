@@ -340,12 +340,16 @@ impl RobotBuilder {
             ));
         }
         let vehicle = VehicleModel::from_spec(&c.vehicle, c.dt_s);
-        let mpc = MpcConfig {
+        let mut mpc = MpcConfig {
             model: vehicle,
             robot_radius_m: c.robot_radius_m,
             world: c.world,
             ..c.mpc.clone()
         };
+        if let Some(f) = &mut mpc.fault_injection {
+            // Every robot draws its own faults.
+            f.seed = swarmcast_core::rng::mix64(f.seed ^ swarmcast_core::rng::mix64(self.id));
+        }
         let (robots, obstacles) = self.team_hint;
         let mut memory_length = MEMORY_LENGTH;
         let planner: Box<dyn RobotPlanner> = match c.planner {
