@@ -93,3 +93,37 @@ fn one_and_two_threads_under_load_give_identical_results() {
         "{durations:?}"
     );
 }
+
+#[test]
+fn injected_solver_faults_are_counted_and_seeded() {
+    let source = ScenarioSource::builtin(Generator::SymmetricSwap).with_overrides(
+        &swarmcast_eval::Overrides {
+            solver_fault_probability: Some(0.05),
+            ..Default::default()
+        },
+    );
+    let teams = [TeamSpec::CENTRALIZED, TeamSpec::uniform(PlannerKind::Cvm)];
+    let a = evaluate(std::slice::from_ref(&source), &teams, 1, 0, &NoProgress).unwrap();
+    let b = evaluate(&[source], &teams, 1, 0, &NoProgress).unwrap();
+    assert_eq!(outcome(&a), outcome(&b));
+    for row in &a.summaries {
+        // About 5 % of some 700 robot-steps fail on purpose; the fallback keeps them safe.
+        assert!(
+            (10..=80).contains(&row.solver_failures),
+            "{}: {}",
+            row.planner,
+            row.solver_failures
+        );
+        assert_eq!(row.collision_instances, 0, "{}", row.planner);
+    }
+    let bad = ScenarioSource::builtin(Generator::SymmetricSwap).with_overrides(
+        &swarmcast_eval::Overrides {
+            solver_fault_probability: Some(1.5),
+            ..Default::default()
+        },
+    );
+    let err = evaluate(&[bad], &teams, 1, 0, &NoProgress)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("--inject-solver-faults"), "{err}");
+}
