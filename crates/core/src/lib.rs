@@ -5,7 +5,8 @@
 //! generators ([`scenario`]), the simulation loop with its information boundary ([`sim`]) and the
 //! episode metrics of the paper's Table I ([`metrics`]).
 //!
-//! Planner settings are in [`config`]; what one robot observes, keyed by body id, in
+//! Planner settings are in [`config`]; per-body Kalman filters that turn time-stamped poses into
+//! position and velocity estimates in [`estimation`]; what one robot observes, keyed by body id, in
 //! [`observation`]; its id-keyed history and the prediction seam in [`predict`].
 //!
 //! ```
@@ -28,6 +29,7 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod estimation;
 pub mod metrics;
 pub mod model;
 pub mod observation;
