@@ -81,6 +81,13 @@ pub struct ScenarioArgs {
     /// Make this fraction of NMPC solves fail on purpose (seeded), so that the fallbacks act.
     #[arg(long, value_name = "P")]
     pub inject_solver_faults: Option<f64>,
+    /// Sensing noise: std (m) of each measured position; velocities then come from a Kalman
+    /// filter per body (replaces the scenario's `sensing.position_std_m`).
+    #[arg(long, value_name = "M")]
+    pub position_noise: Option<f64>,
+    /// Sensing dropouts: probability that a body's sample is missing at a step.
+    #[arg(long, value_name = "P")]
+    pub dropout: Option<f64>,
 }
 
 impl ScenarioArgs {
@@ -100,8 +107,26 @@ impl ScenarioArgs {
             }
             None => None,
         };
+        let sensing = if self.position_noise.is_none() && self.dropout.is_none() {
+            None
+        } else {
+            let spec = swarmcast_core::scenario::SensingSpec {
+                position_std_m: self.position_noise.unwrap_or(0.0),
+                dropout_probability: self.dropout.unwrap_or(0.0),
+            };
+            spec.check().map_err(|(field, reason)| {
+                let flag = if field == "position_std_m" {
+                    "--position-noise"
+                } else {
+                    "--dropout"
+                };
+                bad_option(flag, reason)
+            })?;
+            Some(spec)
+        };
         Ok(Overrides {
             plant: self.plant.plant()?,
+            sensing,
             planner,
             solve_time_cap_s,
             solver_fault_probability: self.inject_solver_faults,

@@ -28,6 +28,10 @@
 //! semi_axes_m = [0.4, 0.4, 0.9]          # optional, default (0.4, 0.4, 0.9)
 //! motion = { type = "constant-velocity", noise_std_mps = 0.05 }   # or { type = "static" }
 //!
+//! [sensing]                # optional: motion-capture-like noise; velocities by Kalman filters
+//! position_std_m = 0.0
+//! dropout_probability = 0.0
+//!
 //! [vehicle]                # optional, default the Bebop 2 (see `model::VehicleSpec`)
 //! type = "bebop2"          # or "point-mass"
 //!
@@ -98,6 +102,44 @@ impl PlantSpec {
                     self.command_delay_steps,
                     Self::MAX_COMMAND_DELAY_STEPS
                 ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// How the robots sense each other and the obstacles. The default is perfect sensing (the true
+/// positions and velocities). With noise, every body's position is measured as by a motion-capture
+/// system (Gaussian noise per axis, optional dropouts) and the velocities come from a
+/// constant-velocity Kalman filter per body ([`crate::estimation`]); the planners and predictors
+/// see only these estimates, the metrics use the truth.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensingSpec {
+    /// Standard deviation of each measured position component (m); 0 = perfect sensing.
+    pub position_std_m: f64,
+    /// Probability that a body's sample is missing at a step (the filter predicts through it).
+    pub dropout_probability: f64,
+}
+
+impl SensingSpec {
+    /// True for perfect sensing.
+    pub fn is_perfect(&self) -> bool {
+        self.position_std_m == 0.0 && self.dropout_probability == 0.0
+    }
+
+    /// Checks the values; on error gives the offending field's name and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if !(self.position_std_m.is_finite() && (0.0..=0.5).contains(&self.position_std_m)) {
+            return Err((
+                "position_std_m",
+                format!("must be in [0, 0.5] m, got {}", self.position_std_m),
+            ));
+        }
+        if !(0.0..0.9).contains(&self.dropout_probability) {
+            return Err((
+                "dropout_probability",
+                format!("must be in [0, 0.9), got {}", self.dropout_probability),
             ));
         }
         Ok(())
@@ -197,6 +239,9 @@ pub struct Scenario {
     /// Differences between the simulated robots and the planners' model (none by default).
     #[serde(default)]
     pub plant: PlantSpec,
+    /// How the robots sense each other (perfectly by default).
+    #[serde(default)]
+    pub sensing: SensingSpec,
     /// The robots' vehicle model (the Bebop 2 by default).
     #[serde(default)]
     pub vehicle: VehicleSpec,
@@ -380,6 +425,9 @@ impl Scenario {
         self.plant
             .check()
             .map_err(|(field, reason)| bad(format!("plant.{field}"), reason))?;
+        self.sensing
+            .check()
+            .map_err(|(field, reason)| bad(format!("sensing.{field}"), reason))?;
         self.vehicle
             .check()
             .map_err(|(field, reason)| bad(format!("vehicle.{field}"), reason))?;
@@ -620,6 +668,7 @@ impl Generator {
             robots: Vec::new(),
             obstacles: Vec::new(),
             plant: PlantSpec::default(),
+            sensing: SensingSpec::default(),
             vehicle: VehicleSpec::default(),
             planner: PlannerSettings::default(),
         };

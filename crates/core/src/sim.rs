@@ -46,6 +46,7 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
+use crate::estimation::{FilterSettings, Tracker};
 use crate::model::{Control, State, Vehicle, VehicleModel};
 use crate::rng::{self, ChaCha8Rng};
 use crate::scenario::{random_region, try_random_points, GoalMode, Scenario};
@@ -181,6 +182,8 @@ pub struct Simulation {
     /// Plant disturbances draw from their own stream, so that an ideal plant leaves every other
     /// random draw of the episode as it was.
     plant_rng: ChaCha8Rng,
+    /// Sensing draws their own stream too; `None` with perfect sensing.
+    sensing: Option<Sensing>,
     /// Controls on their way to the robots (`plant.command_delay_steps` steps of latency).
     in_flight: VecDeque<Vec<Control>>,
     step: usize,
@@ -214,6 +217,17 @@ impl Simulation {
             commands: vec![RobotCommand::default(); n],
             rng: rng::stream(seed, "episode", 0),
             plant_rng: rng::stream(seed, "plant", 0),
+            sensing: (!scenario.sensing.is_perfect()).then(|| Sensing {
+                rng: rng::stream(seed, "sensing", 0),
+                robots: Tracker::new(FilterSettings {
+                    position_std_m: scenario.sensing.position_std_m.max(1e-4),
+                    ..FilterSettings::default()
+                }),
+                obstacles: Tracker::new(FilterSettings {
+                    position_std_m: scenario.sensing.position_std_m.max(1e-4),
+                    ..FilterSettings::default()
+                }),
+            }),
             in_flight: (0..scenario.plant.command_delay_steps)
                 .map(|_| vec![Control::zeros(); n])
                 .collect(),
@@ -257,8 +271,10 @@ impl Simulation {
                 && self.reached_current_goal.iter().all(|r| *r))
     }
 
-    fn observations(&self) -> (Vec<AgentObservation>, Vec<ObstacleObservation>) {
-        let robots = self
+    /// What the robots observe: the truth, or with sensing noise each body's Kalman estimate
+    /// from this step's noisy (possibly missing) position sample.
+    fn observations(&mut self) -> (Vec<AgentObservation>, Vec<ObstacleObservation>) {
+        let mut robots: Vec<AgentObservation> = self
             .states
             .iter()
             .map(|s| AgentObservation {
@@ -266,7 +282,41 @@ impl Simulation {
                 velocity: [s[3], s[4], s[5]],
             })
             .collect();
-        let obstacles = self.obstacles.iter().map(observe_obstacle).collect();
+        let mut obstacles: Vec<ObstacleObservation> =
+            self.obstacles.iter().map(observe_obstacle).collect();
+        if let Some(sensing) = &mut self.sensing {
+            let t = self.step as f64 * self.scenario.dt_s;
+            let spec = self.scenario.sensing;
+            let noise = Normal::new(0.0, spec.position_std_m).expect("validated finite std");
+            let first = self.step == 0;
+            let sample = |rng: &mut ChaCha8Rng, p: &Vec3| -> Option<Vec3> {
+                // The first sample always arrives, so that every body has an estimate.
+                if !first && rng.gen_bool(spec.dropout_probability) {
+                    return None;
+                }
+                Some(p.map(|x| x + noise.sample(rng)))
+            };
+            for (i, r) in robots.iter_mut().enumerate() {
+                if let Some(z) = sample(&mut sensing.rng, &r.position) {
+                    sensing.robots.update(i as u64, t, z);
+                }
+                let e = sensing.robots.body(i as u64).and_then(|f| f.estimate(t));
+                if let Some(e) = e {
+                    r.position = e.position_m;
+                    r.velocity = e.velocity_mps;
+                }
+            }
+            for (o, ob) in obstacles.iter_mut().enumerate() {
+                if let Some(z) = sample(&mut sensing.rng, &ob.position) {
+                    sensing.obstacles.update(o as u64, t, z);
+                }
+                let e = sensing.obstacles.body(o as u64).and_then(|f| f.estimate(t));
+                if let Some(e) = e {
+                    ob.position = e.position_m;
+                    ob.velocity = e.velocity_mps;
+                }
+            }
+        }
         (robots, obstacles)
     }
 
@@ -456,6 +506,13 @@ impl Simulation {
     }
 }
 
+/// The motion-capture stand-in of a simulation with sensing noise.
+struct Sensing {
+    rng: ChaCha8Rng,
+    robots: Tracker,
+    obstacles: Tracker,
+}
+
 fn observe_obstacle(o: &ObstacleState) -> ObstacleObservation {
     ObstacleObservation {
         position: o.position,
@@ -530,6 +587,7 @@ mod tests {
             }],
             obstacles: Vec::new(),
             plant,
+            sensing: Default::default(),
             vehicle: Default::default(),
             planner: Default::default(),
         };

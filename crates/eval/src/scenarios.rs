@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use swarmcast_core::config::PlannerSettings;
-use swarmcast_core::scenario::{Generator, PlantSpec, Scenario, ScenarioError};
+use swarmcast_core::scenario::{Generator, PlantSpec, Scenario, ScenarioError, SensingSpec};
 
 use crate::error::{bad_option, Result};
 
@@ -24,6 +24,8 @@ pub const TABLE_ONE: [Generator; 4] = [
 pub struct Overrides {
     /// Another plant instead of the scenario's own.
     pub plant: Option<PlantSpec>,
+    /// Other sensing (motion-capture noise, Kalman-filtered velocities) instead of the scenario's.
+    pub sensing: Option<SensingSpec>,
     /// Other planner settings instead of the scenario's `[planner]` table.
     pub planner: Option<PlannerSettings>,
     /// A wall-clock cap per NMPC solve (s), for real-time-like runs; `None` keeps the settings'
@@ -113,6 +115,9 @@ impl ScenarioSource {
         if overrides.plant.is_some() {
             self.overrides.plant = overrides.plant;
         }
+        if overrides.sensing.is_some() {
+            self.overrides.sensing = overrides.sensing;
+        }
         if overrides.planner.is_some() {
             self.overrides.planner = overrides.planner.clone();
         }
@@ -143,16 +148,23 @@ impl ScenarioSource {
         }
     }
 
-    /// Label for tables (a plant override is named: `symmetric-swap (noise 0.05 m/s, delay 2)`).
+    /// Label for tables (overrides are named: `symmetric-swap (noise 0.05 m/s, delay 2)`,
+    /// `… (sensing 0.02 m, dropout 0.1)`).
     pub fn label(&self) -> String {
-        let base = self.base_label();
-        match self.overrides.plant {
-            Some(p) if !p.is_ideal() => format!(
-                "{base} (noise {} m/s, delay {})",
+        let mut label = self.base_label();
+        if let Some(p) = self.overrides.plant.filter(|p| !p.is_ideal()) {
+            label = format!(
+                "{label} (noise {} m/s, delay {})",
                 p.velocity_noise_std_mps, p.command_delay_steps
-            ),
-            _ => base,
+            );
         }
+        if let Some(s) = self.overrides.sensing.filter(|s| !s.is_perfect()) {
+            label = format!(
+                "{label} (sensing {} m, dropout {})",
+                s.position_std_m, s.dropout_probability
+            );
+        }
+        label
     }
 
     /// Instance `k` under `seed`, with the overrides applied.
@@ -163,6 +175,9 @@ impl ScenarioSource {
         };
         if let Some(plant) = self.overrides.plant {
             scenario.plant = plant;
+        }
+        if let Some(sensing) = self.overrides.sensing {
+            scenario.sensing = sensing;
         }
         if let Some(planner) = &self.overrides.planner {
             scenario.planner = planner.clone();

@@ -127,3 +127,37 @@ fn injected_solver_faults_are_counted_and_seeded() {
         .to_string();
     assert!(err.contains("--inject-solver-faults"), "{err}");
 }
+
+#[test]
+fn sensing_noise_is_seeded_and_changes_what_the_robots_see() {
+    let noisy = |std: f64| {
+        ScenarioSource::builtin(Generator::AsymmetricSwap).with_overrides(
+            &swarmcast_eval::Overrides {
+                sensing: Some(swarmcast_core::scenario::SensingSpec {
+                    position_std_m: std,
+                    dropout_probability: 0.1,
+                }),
+                ..Default::default()
+            },
+        )
+    };
+    let teams = [TeamSpec::uniform(PlannerKind::Cvm)];
+    let a = evaluate(&[noisy(0.02)], &teams, 1, 0, &NoProgress).unwrap();
+    let b = evaluate(&[noisy(0.02)], &teams, 1, 0, &NoProgress).unwrap();
+    let perfect = evaluate(
+        &[ScenarioSource::builtin(Generator::AsymmetricSwap)],
+        &teams,
+        1,
+        0,
+        &NoProgress,
+    )
+    .unwrap();
+    assert_eq!(outcome(&a), outcome(&b), "same seed, same noise");
+    let (da, dp) = (
+        a.summaries[0].duration_s.unwrap().mean,
+        perfect.summaries[0].duration_s.unwrap().mean,
+    );
+    assert!(da != dp, "the noise reaches the planners");
+    assert_eq!(a.summaries[0].collision_instances, 0);
+    assert!(a.summaries[0].scenario.contains("sensing 0.02 m"));
+}

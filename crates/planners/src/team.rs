@@ -60,7 +60,11 @@ impl Decentralized {
 /// Fills `obs` with what robot `ego` observes in `view`.
 fn observe(view: &TeamView<'_>, ego: usize, obs: &mut RobotObservation) {
     obs.time_s = view.step as f64 * view.dt_s;
-    obs.own = EgoState::from_state(&view.states[ego]);
+    // The own position and velocity as sensed (the truth with perfect sensing); the attitude
+    // from the robot's own IMU, i.e. its true state.
+    let sensed = &view.robots[ego];
+    let x = &view.states[ego];
+    obs.own = EgoState::new(sensed.position, sensed.velocity).with_attitude(x[6], x[7]);
     obs.goal_m = view.goals[ego];
     obs.robots.clear();
     obs.robots.extend(
