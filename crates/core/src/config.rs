@@ -162,6 +162,17 @@ pub struct FaultInjection {
     pub seed: u64,
 }
 
+impl FaultInjection {
+    /// The same injection with a seed of robot `robot`'s own, so that every robot draws its own
+    /// faults.
+    pub fn for_robot(self, robot: u64) -> Self {
+        Self {
+            seed: crate::rng::mix64(self.seed ^ crate::rng::mix64(robot)),
+            ..self
+        }
+    }
+}
+
 impl Default for MpcConfig {
     /// The paper's N = 20, Δt = 0.05 s, r = 0.4 m and the original's weights; iteration caps only.
     fn default() -> Self {

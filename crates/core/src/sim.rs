@@ -217,17 +217,8 @@ impl Simulation {
             commands: vec![RobotCommand::default(); n],
             rng: rng::stream(seed, "episode", 0),
             plant_rng: rng::stream(seed, "plant", 0),
-            sensing: (!scenario.sensing.is_perfect()).then(|| Sensing {
-                rng: rng::stream(seed, "sensing", 0),
-                robots: Tracker::new(FilterSettings {
-                    position_std_m: scenario.sensing.position_std_m.max(1e-4),
-                    ..FilterSettings::default()
-                }),
-                obstacles: Tracker::new(FilterSettings {
-                    position_std_m: scenario.sensing.position_std_m.max(1e-4),
-                    ..FilterSettings::default()
-                }),
-            }),
+            sensing: (!scenario.sensing.is_perfect())
+                .then(|| Sensing::new(&scenario.sensing, seed)),
             in_flight: (0..scenario.plant.command_delay_steps)
                 .map(|_| vec![Control::zeros(); n])
                 .collect(),
@@ -286,35 +277,35 @@ impl Simulation {
             self.obstacles.iter().map(observe_obstacle).collect();
         if let Some(sensing) = &mut self.sensing {
             let t = self.step as f64 * self.scenario.dt_s;
-            let spec = self.scenario.sensing;
-            let noise = Normal::new(0.0, spec.position_std_m).expect("validated finite std");
             let first = self.step == 0;
-            let sample = |rng: &mut ChaCha8Rng, p: &Vec3| -> Option<Vec3> {
-                // The first sample always arrives, so that every body has an estimate.
-                if !first && rng.gen_bool(spec.dropout_probability) {
-                    return None;
-                }
-                Some(p.map(|x| x + noise.sample(rng)))
-            };
+            let dropout = self.scenario.sensing.dropout_probability;
+            let Sensing {
+                rng,
+                noise,
+                robots: robot_filters,
+                obstacles: obstacle_filters,
+            } = sensing;
             for (i, r) in robots.iter_mut().enumerate() {
-                if let Some(z) = sample(&mut sensing.rng, &r.position) {
-                    sensing.robots.update(i as u64, t, z);
-                }
-                let e = sensing.robots.body(i as u64).and_then(|f| f.estimate(t));
-                if let Some(e) = e {
-                    r.position = e.position_m;
-                    r.velocity = e.velocity_mps;
-                }
+                (r.position, r.velocity) = sense(
+                    robot_filters,
+                    rng,
+                    noise,
+                    (first, dropout),
+                    i,
+                    t,
+                    r.position,
+                );
             }
             for (o, ob) in obstacles.iter_mut().enumerate() {
-                if let Some(z) = sample(&mut sensing.rng, &ob.position) {
-                    sensing.obstacles.update(o as u64, t, z);
-                }
-                let e = sensing.obstacles.body(o as u64).and_then(|f| f.estimate(t));
-                if let Some(e) = e {
-                    ob.position = e.position_m;
-                    ob.velocity = e.velocity_mps;
-                }
+                (ob.position, ob.velocity) = sense(
+                    obstacle_filters,
+                    rng,
+                    noise,
+                    (first, dropout),
+                    o,
+                    t,
+                    ob.position,
+                );
             }
         }
         (robots, obstacles)
@@ -509,8 +500,48 @@ impl Simulation {
 /// The motion-capture stand-in of a simulation with sensing noise.
 struct Sensing {
     rng: ChaCha8Rng,
+    /// Position noise per axis.
+    noise: Normal<f64>,
     robots: Tracker,
     obstacles: Tracker,
+}
+
+impl Sensing {
+    fn new(spec: &crate::scenario::SensingSpec, seed: u64) -> Self {
+        let filter = FilterSettings {
+            position_std_m: spec.position_std_m.max(1e-4),
+            ..FilterSettings::default()
+        };
+        Self {
+            rng: rng::stream(seed, "sensing", 0),
+            noise: Normal::new(0.0, spec.position_std_m).expect("validated finite std"),
+            robots: Tracker::new(filter),
+            obstacles: Tracker::new(filter),
+        }
+    }
+}
+
+/// Measures body `index` at `position` (noise, a dropout with probability `dropout` except at the
+/// `first` step, so that every body has an estimate), folds the sample into its filter and
+/// returns the filter's (position, velocity) at `t`.
+fn sense(
+    filters: &mut Tracker,
+    rng: &mut ChaCha8Rng,
+    noise: &Normal<f64>,
+    (first, dropout): (bool, f64),
+    index: usize,
+    t: f64,
+    position: Vec3,
+) -> (Vec3, Vec3) {
+    let id = index as u64;
+    if first || !rng.gen_bool(dropout) {
+        filters.update(id, t, position.map(|x| x + noise.sample(rng)));
+    }
+    let e = filters
+        .body(id)
+        .and_then(|f| f.estimate(t))
+        .expect("the first sample always arrives");
+    (e.position_m, e.velocity_mps)
 }
 
 fn observe_obstacle(o: &ObstacleState) -> ObstacleObservation {

@@ -30,12 +30,7 @@ impl Centralized {
             controllers: (0..robots)
                 .map(|i| {
                     let mut cfg = cfg.clone();
-                    if let Some(f) = &mut cfg.fault_injection {
-                        // Every robot draws its own faults.
-                        f.seed = swarmcast_core::rng::mix64(
-                            f.seed ^ swarmcast_core::rng::mix64(i as u64),
-                        );
-                    }
+                    cfg.fault_injection = cfg.fault_injection.map(|f| f.for_robot(i as u64));
                     Nmpc::new(cfg, robots.saturating_sub(1), obstacles)
                 })
                 .collect(),

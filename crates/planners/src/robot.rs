@@ -346,10 +346,7 @@ impl RobotBuilder {
             world: c.world,
             ..c.mpc.clone()
         };
-        if let Some(f) = &mut mpc.fault_injection {
-            // Every robot draws its own faults.
-            f.seed = swarmcast_core::rng::mix64(f.seed ^ swarmcast_core::rng::mix64(self.id));
-        }
+        mpc.fault_injection = mpc.fault_injection.map(|f| f.for_robot(self.id));
         let (robots, obstacles) = self.team_hint;
         let mut memory_length = MEMORY_LENGTH;
         let planner: Box<dyn RobotPlanner> = match c.planner {
