@@ -4,6 +4,7 @@ use std::path::Path;
 
 use swarmcast_core::metrics::EpisodeMetrics;
 use swarmcast_core::rng::mix64;
+use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::{EpisodeLog, Simulation};
 use swarmcast_core::world::WorldBox;
 use swarmcast_io::{json::write_json, npz::write_episode_npz, plot};
@@ -38,8 +39,19 @@ pub fn run_episode(
     parallel: bool,
 ) -> Result<Episode> {
     let scenario = source.instance(instance, seed);
-    let mut planner = team.build(&scenario, parallel)?;
-    let log = Simulation::new(&scenario, episode_seed(seed, instance)).run(planner.as_mut());
+    run_scenario(&scenario, team, episode_seed(seed, instance), parallel)
+}
+
+/// Runs one concrete scenario with `team`, the episode's random stream seeded with
+/// `episode_seed` (what [`run_episode`] uses for instance k under seed s: [`episode_seed`]`(s, k)`).
+pub fn run_scenario(
+    scenario: &Scenario,
+    team: &TeamSpec,
+    episode_seed: u64,
+    parallel: bool,
+) -> Result<Episode> {
+    let mut planner = team.build(scenario, parallel)?;
+    let log = Simulation::new(scenario, episode_seed).run(planner.as_mut());
     let metrics = EpisodeMetrics::from_log(&log);
     Ok(Episode {
         log,

@@ -42,7 +42,7 @@ pub mod selection;
 pub mod tables;
 pub mod team;
 
-pub use episode::{episode_seed, run_episode, write_episode_outputs, Episode};
+pub use episode::{episode_seed, run_episode, run_scenario, write_episode_outputs, Episode};
 pub use error::{EvalError, Result};
 pub use evaluate::{evaluate, Evaluation};
 pub use progress::{NoProgress, Progress, Task};

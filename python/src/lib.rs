@@ -1,0 +1,35 @@
+//! # swarmcast (Python)
+//!
+//! The `swarmcast._swarmcast` extension module: thin bindings over the Rust library — scenarios
+//! ([`scenario`]), episodes and evaluations ([`run`]), the one-robot API ([`robot`]) and the
+//! learned predictor ([`predictor`]). No second implementation: every call goes to the same
+//! functions the `swarmcast` command line uses. The `swarmcast` Python package
+//! (`python/swarmcast/__init__.py`) re-exports these and adds the `Episode` record.
+#![warn(missing_docs)]
+
+mod convert;
+mod errors;
+mod predictor;
+mod robot;
+mod run;
+mod scenario;
+
+use pyo3::prelude::*;
+
+/// The extension module.
+#[pymodule]
+fn _swarmcast(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_class::<robot::PyObservation>()?;
+    m.add_class::<robot::PyCommand>()?;
+    m.add_class::<robot::PyRobot>()?;
+    m.add_class::<predictor::PyPredictor>()?;
+    m.add_function(wrap_pyfunction!(run::run_episode, m)?)?;
+    m.add_function(wrap_pyfunction!(run::evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(run::load_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(run::shipped_models, m)?)?;
+    m.add_function(wrap_pyfunction!(run::planners, m)?)?;
+    m.add_function(wrap_pyfunction!(run::scenarios, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,323 @@
+//! The one-robot API: `swarmcast.Observation` in, `swarmcast.Command` out of a
+//! `swarmcast.Robot` — swarmcast's planner inside someone else's simulator or robot.
+
+use std::sync::{Mutex, MutexGuard};
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use swarmcast_core::observation::{EgoState, RobotObservation, TrackedObstacle, TrackedRobot};
+use swarmcast_lstm::ModelSource;
+use swarmcast_planners::{PlannerKind, RobotConfig, RobotController, StepOutput};
+
+use crate::convert::{array, from_python, ids, points, points_array, to_python, vec3};
+use crate::errors::{self, value_error};
+use crate::scenario::PyScenario;
+
+/// What one robot observes at one instant: its own state and goal, and the other robots and
+/// obstacles it tracks, each by a unique id (any order). Positions in metres, velocities in m/s,
+/// attitude in radians; arrays of shape (k, 3).
+#[pyclass(
+    name = "Observation",
+    module = "swarmcast",
+    frozen,
+    skip_from_py_object
+)]
+#[derive(Clone)]
+pub struct PyObservation {
+    pub(crate) observation: RobotObservation,
+}
+
+#[pymethods]
+impl PyObservation {
+    #[new]
+    #[pyo3(signature = (time_s, position, velocity, goal, roll=0.0, pitch=0.0, robot_ids=None, robot_positions=None, robot_velocities=None, obstacle_ids=None, obstacle_positions=None, obstacle_velocities=None, obstacle_semi_axes=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        time_s: f64,
+        position: &Bound<'_, PyAny>,
+        velocity: &Bound<'_, PyAny>,
+        goal: &Bound<'_, PyAny>,
+        roll: f64,
+        pitch: f64,
+        robot_ids: Option<&Bound<'_, PyAny>>,
+        robot_positions: Option<&Bound<'_, PyAny>>,
+        robot_velocities: Option<&Bound<'_, PyAny>>,
+        obstacle_ids: Option<&Bound<'_, PyAny>>,
+        obstacle_positions: Option<&Bound<'_, PyAny>>,
+        obstacle_velocities: Option<&Bound<'_, PyAny>>,
+        obstacle_semi_axes: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let own = EgoState::new(vec3(position, "position")?, vec3(velocity, "velocity")?)
+            .with_attitude(roll, pitch);
+        let rp = points(robot_positions, "robot_positions")?;
+        let rv = same_rows(
+            points(robot_velocities, "robot_velocities")?,
+            rp.len(),
+            "robot_velocities",
+        )?;
+        let rid = ids(robot_ids, rp.len(), "robot_ids")?;
+        let op = points(obstacle_positions, "obstacle_positions")?;
+        let ov = same_rows(
+            points(obstacle_velocities, "obstacle_velocities")?,
+            op.len(),
+            "obstacle_velocities",
+        )?;
+        let oa = same_rows(
+            points(obstacle_semi_axes, "obstacle_semi_axes")?,
+            op.len(),
+            "obstacle_semi_axes",
+        )?;
+        let oid = ids(obstacle_ids, op.len(), "obstacle_ids")?;
+        let observation = RobotObservation::new(time_s, own, vec3(goal, "goal")?)
+            .with_robots((0..rp.len()).map(|j| TrackedRobot::new(rid[j], rp[j], rv[j])))
+            .with_obstacles(
+                (0..op.len()).map(|o| TrackedObstacle::new(oid[o], op[o], ov[o], oa[o])),
+            );
+        Ok(Self { observation })
+    }
+
+    /// Time of the observation (s).
+    #[getter]
+    fn time_s(&self) -> f64 {
+        self.observation.time_s
+    }
+
+    /// Ids of the other robots, in the order given.
+    #[getter]
+    fn robot_ids(&self) -> Vec<u64> {
+        self.observation.robots.iter().map(|r| r.id).collect()
+    }
+
+    /// Ids of the obstacles, in the order given.
+    #[getter]
+    fn obstacle_ids(&self) -> Vec<u64> {
+        self.observation.obstacles.iter().map(|o| o.id).collect()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Observation(time_s={}, robots={}, obstacles={})",
+            self.observation.time_s,
+            self.observation.robots.len(),
+            self.observation.obstacles.len()
+        )
+    }
+}
+
+/// `rows` when it has `count` rows; `count` zero rows when it is empty (velocities default to 0).
+fn same_rows(rows: Vec<[f64; 3]>, count: usize, what: &str) -> PyResult<Vec<[f64; 3]>> {
+    match rows.len() {
+        0 => Ok(vec![[0.0; 3]; count]),
+        n if n == count => Ok(rows),
+        n => Err(value_error(format!("{what}: {n} rows for {count} bodies"))),
+    }
+}
+
+/// One step's result: the command to apply, the plan, and the neighbours' predictions.
+#[pyclass(name = "Command", module = "swarmcast", frozen)]
+pub struct PyCommand {
+    output: StepOutput,
+}
+
+#[pymethods]
+impl PyCommand {
+    /// `[roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)]`, shape (3,).
+    #[getter]
+    fn control<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        array(
+            py,
+            &[3],
+            self.output.command.control.iter().copied().collect(),
+        )
+    }
+
+    /// Commanded roll (rad).
+    #[getter]
+    fn roll_rad(&self) -> f64 {
+        self.output.command.control[0]
+    }
+
+    /// Commanded pitch (rad).
+    #[getter]
+    fn pitch_rad(&self) -> f64 {
+        self.output.command.control[1]
+    }
+
+    /// Commanded vertical speed (m/s).
+    #[getter]
+    fn vz_mps(&self) -> f64 {
+        self.output.command.control[2]
+    }
+
+    /// Planned positions of stages 1…N (N, 3) (m); (0, 3) for planners without a horizon.
+    #[getter]
+    fn plan_m<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        points_array(py, &self.output.command.plan)
+    }
+
+    /// True when the solver failed and the planner's fallback was applied.
+    #[getter]
+    fn solver_failed(&self) -> bool {
+        self.output.command.solver_failed
+    }
+
+    /// Wall-clock planning time of the step (s), prediction included.
+    #[getter]
+    fn planning_time_s(&self) -> f64 {
+        self.output.command.planning_time_s
+    }
+
+    /// Part of `planning_time_s` spent predicting the neighbours (s).
+    #[getter]
+    fn prediction_time_s(&self) -> f64 {
+        self.output.command.prediction_time_s
+    }
+
+    /// Ids of the predicted neighbours, in ascending order (the rows of `predictions_m`).
+    #[getter]
+    fn prediction_ids(&self) -> Vec<u64> {
+        self.output.prediction_ids.clone()
+    }
+
+    /// Each neighbour's predicted positions at t + Δt … t + H·Δt, (k, H, 3) (m).
+    #[getter]
+    fn predictions_m<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let k = self.output.prediction_ids.len();
+        let h = self.output.prediction_horizon;
+        let data = self
+            .output
+            .predictions_m
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        array(py, &[k, h, 3], data)
+    }
+
+    /// The NMPC solve report (status, fallback, iterations, solve time, cost, violation) as a
+    /// dict, or None for planners without an NMPC.
+    #[getter]
+    fn solve<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        match &self.output.solve {
+            Some(report) => to_python(py, report),
+            None => Ok(py.None().into_bound(py)),
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        let c = &self.output.command.control;
+        format!(
+            "Command(roll_rad={:.4}, pitch_rad={:.4}, vz_mps={:.4}, solver_failed={})",
+            c[0], c[1], c[2], self.output.command.solver_failed
+        )
+    }
+}
+
+/// One robot's planner with its memory (swarmcast's one-robot API): give it one `Observation`
+/// per control period Δt, apply the `Command` it returns. `planner` is `rnn` (default), `cvm`,
+/// `bvc` or `go-to-goal`; `model` a shipped model name or a model folder (rnn); `config` a dict,
+/// TOML text or `.toml` path with the robot-config fields (`dt_s`, `robot_radius_m`, `world`,
+/// `vehicle`, `mpc`, `bvc`, `latency_compensation_steps`, …); `scenario` takes Δt, radius,
+/// world, vehicle and planner settings from a scenario (as the simulator's robots do).
+#[pyclass(name = "Robot", module = "swarmcast")]
+pub struct PyRobot {
+    // A mutex makes the class shareable between Python threads (PyO3 requires `Sync`); one
+    // robot still plans one step at a time.
+    controller: Mutex<RobotController>,
+}
+
+fn robot_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<RobotConfig> {
+    let Some(config) = config.filter(|c| !c.is_none()) else {
+        return Ok(RobotConfig::default());
+    };
+    if config.is_instance_of::<PyDict>() {
+        return from_python(config, "robot config");
+    }
+    let text: String = config
+        .extract()
+        .map_err(|_| value_error("config: expected a dict, TOML text or a .toml path"))?;
+    let (text, file) = if text.trim_end().ends_with(".toml") && !text.contains('\n') {
+        let body = std::fs::read_to_string(&text).map_err(|e| {
+            pyo3::exceptions::PyOSError::new_err(format!("{text}: cannot read: {e}"))
+        })?;
+        (body, text)
+    } else {
+        (text, "<string>".to_string())
+    };
+    toml::from_str(&text).map_err(|e| value_error(format!("{file}: {}", e.message())))
+}
+
+impl PyRobot {
+    fn controller(&self) -> MutexGuard<'_, RobotController> {
+        // A panic while planning cannot leave the controller half-updated in a way that matters
+        // more than the panic itself; keep serving.
+        self.controller.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+#[pymethods]
+impl PyRobot {
+    #[new]
+    #[pyo3(signature = (id, planner=None, model=None, config=None, scenario=None))]
+    fn new(
+        id: u64,
+        planner: Option<&str>,
+        model: Option<&str>,
+        config: Option<&Bound<'_, PyAny>>,
+        scenario: Option<&PyScenario>,
+    ) -> PyResult<Self> {
+        let mut config = robot_config(config)?;
+        if let Some(name) = planner {
+            config.planner = name
+                .parse::<PlannerKind>()
+                .map_err(|e| value_error(e.to_string()))?;
+        }
+        if let Some(model) = model {
+            config.model = ModelSource::parse(model);
+        }
+        let mut builder = RobotController::builder(id, config.planner).config(config);
+        if let Some(s) = scenario {
+            builder = builder.scenario(&s.scenario);
+        }
+        let controller = builder.build().map_err(errors::build)?;
+        Ok(Self {
+            controller: Mutex::new(controller),
+        })
+    }
+
+    /// Plans one step (the GIL is released while it plans). Raises `ValueError` for an
+    /// observation it cannot use (non-finite values, duplicate ids, time not increasing).
+    fn step(&self, py: Python<'_>, observation: &PyObservation) -> PyResult<PyCommand> {
+        let observation = observation.observation.clone();
+        let output = py
+            .detach(|| self.controller().step(observation))
+            .map_err(errors::observation)?;
+        Ok(PyCommand { output })
+    }
+
+    /// The robot's id.
+    #[getter]
+    fn id(&self) -> u64 {
+        self.controller().id()
+    }
+
+    /// Planner name (`rnn`, `cvm`, …).
+    #[getter]
+    fn planner(&self) -> String {
+        self.controller().name()
+    }
+
+    /// Control period Δt (s).
+    #[getter]
+    fn dt_s(&self) -> f64 {
+        self.controller().dt_s()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Robot(id={}, planner={:?})",
+            self.controller().id(),
+            self.controller().name()
+        )
+    }
+}
