@@ -1,0 +1,190 @@
+"""Type stubs of the `swarmcast._swarmcast` extension (re-exported by `swarmcast`)."""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = npt.ArrayLike
+PathLike = Union[str, "os.PathLike[str]"]
+
+__version__: str
+
+class Scenario:
+    """A scenario: starts and goals, obstacles, world, timing, plant, sensing, planner settings."""
+
+    def __init__(
+        self,
+        starts: ArrayLike,
+        goals: ArrayLike,
+        obstacle_positions: Optional[ArrayLike] = None,
+        obstacle_velocities: Optional[ArrayLike] = None,
+        obstacle_semi_axes: Optional[ArrayLike] = None,
+        name: str = "custom",
+        **fields: Any,
+    ) -> None:
+        """From arrays (n, 3) / (m, 3); other scenario fields as keywords with their TOML values."""
+    @staticmethod
+    def from_toml(source: Union[str, os.PathLike[str]]) -> Scenario:
+        """From a `.toml` path (str or pathlib.Path) or from TOML text (named `<string>`)."""
+    @staticmethod
+    def builtin(
+        name: str,
+        instance: int = 0,
+        seed: int = 0,
+        robots: Optional[int] = None,
+        obstacles: Optional[int] = None,
+    ) -> Scenario:
+        """Instance `instance` of a built-in family under `seed`; counts for `random-goals`."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def instance(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def robots(self) -> int: ...
+    @property
+    def obstacles(self) -> int: ...
+    @property
+    def dt_s(self) -> float: ...
+    @property
+    def time_limit_s(self) -> float: ...
+    @property
+    def robot_radius_m(self) -> float: ...
+    @property
+    def starts(self) -> np.ndarray:
+        """(n, 3) m."""
+    @property
+    def goals(self) -> np.ndarray:
+        """(n, 3) m."""
+    @property
+    def obstacle_positions(self) -> np.ndarray:
+        """(m, 3) m, at time 0."""
+    def to_toml(self) -> str: ...
+
+class Observation:
+    """What one robot observes at one instant, every other body by a unique id."""
+
+    def __init__(
+        self,
+        time_s: float,
+        position: ArrayLike,
+        velocity: ArrayLike,
+        goal: ArrayLike,
+        roll: float = 0.0,
+        pitch: float = 0.0,
+        robot_ids: Optional[Sequence[int]] = None,
+        robot_positions: Optional[ArrayLike] = None,
+        robot_velocities: Optional[ArrayLike] = None,
+        obstacle_ids: Optional[Sequence[int]] = None,
+        obstacle_positions: Optional[ArrayLike] = None,
+        obstacle_velocities: Optional[ArrayLike] = None,
+        obstacle_semi_axes: Optional[ArrayLike] = None,
+    ) -> None: ...
+    @property
+    def time_s(self) -> float: ...
+    @property
+    def robot_ids(self) -> List[int]: ...
+    @property
+    def obstacle_ids(self) -> List[int]: ...
+
+class Command:
+    """One planning step's result."""
+
+    @property
+    def control(self) -> np.ndarray:
+        """(3,): roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)."""
+    @property
+    def roll_rad(self) -> float: ...
+    @property
+    def pitch_rad(self) -> float: ...
+    @property
+    def vz_mps(self) -> float: ...
+    @property
+    def plan_m(self) -> np.ndarray:
+        """(N, 3) planned positions of stages 1..N."""
+    @property
+    def solver_failed(self) -> bool: ...
+    @property
+    def planning_time_s(self) -> float: ...
+    @property
+    def prediction_time_s(self) -> float: ...
+    @property
+    def prediction_ids(self) -> List[int]: ...
+    @property
+    def predictions_m(self) -> np.ndarray:
+        """(k, H, 3) predicted neighbour positions, rows in `prediction_ids` order."""
+    @property
+    def solve(self) -> Optional[Dict[str, Any]]: ...
+
+class Robot:
+    """One robot's planner with its memory (the one-robot API)."""
+
+    def __init__(
+        self,
+        id: int,
+        planner: Optional[str] = None,
+        model: Optional[str] = None,
+        config: Union[None, Mapping[str, Any], str] = None,
+        scenario: Optional[Scenario] = None,
+    ) -> None: ...
+    def step(self, observation: Observation) -> Command:
+        """Plans one step (GIL released); ValueError for an unusable observation."""
+    @property
+    def id(self) -> int: ...
+    @property
+    def planner(self) -> str: ...
+    @property
+    def dt_s(self) -> float: ...
+
+class Predictor:
+    """The learned (`interaction`, `query-only`, a model folder) or `cvm` predictor."""
+
+    def __init__(self, model: str = "interaction", horizon: Optional[int] = None) -> None: ...
+    @property
+    def history(self) -> int: ...
+    @property
+    def horizon(self) -> int: ...
+    @property
+    def dt_s(self) -> float: ...
+    @property
+    def kind(self) -> str: ...
+    def predict(
+        self,
+        robot_positions: ArrayLike,
+        robot_velocities: ArrayLike,
+        obstacle_positions: Optional[ArrayLike] = None,
+        obstacle_velocities: Optional[ArrayLike] = None,
+        obstacle_semi_axes: Optional[ArrayLike] = None,
+        queries: Optional[Sequence[int]] = None,
+    ) -> np.ndarray:
+        """History (T, n, 3) in, predicted positions (len(queries), H, 3) out (m)."""
+
+def _run(
+    scenario: Scenario,
+    planner: str = "rnn",
+    model: Optional[str] = None,
+    seed: Optional[int] = None,
+    plant: Optional[Dict[str, Any]] = None,
+    sensing: Optional[Dict[str, Any]] = None,
+    out: Optional[str] = None,
+) -> Tuple[Dict[str, np.ndarray], Dict[str, Any]]: ...
+def evaluate(
+    scenarios: Sequence[Union[str, Scenario]],
+    planners: Sequence[str],
+    instances: int = 10,
+    seed: int = 0,
+    model: Optional[str] = None,
+    plant: Optional[Mapping[str, Any]] = None,
+    sensing: Optional[Mapping[str, Any]] = None,
+) -> List[Dict[str, Any]]:
+    """Table I summary rows, one per (scenario, planner) pair (GIL released)."""
+def load_dataset(path: PathLike) -> Dict[str, Any]:
+    """The arrays of a `swarmcast generate` data set, by their file names."""
+def shipped_models() -> List[str]: ...
+def planners() -> List[Tuple[str, str]]: ...
+def scenarios() -> List[Tuple[str, str]]: ...

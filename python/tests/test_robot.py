@@ -1,0 +1,131 @@
+"""The one-robot API and the predictor from Python reproduce the in-process planners."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import swarmcast as sc
+
+
+def observation(episode, k, i):
+    """What robot i observed at frame k of a perfectly sensed episode (ids = indices)."""
+    a = episode.arrays
+    n = a["robot_position_m"].shape[1]
+    m = a["obstacle_position_m"].shape[1]
+    others = [j for j in range(n) if j != i]
+    return sc.Observation(
+        k * float(a["dt_s"]),
+        a["robot_position_m"][k, i],
+        a["robot_velocity_mps"][k, i],
+        a["goal_m"][k, i],
+        roll=a["robot_attitude_rad"][k, i, 0],
+        pitch=a["robot_attitude_rad"][k, i, 1],
+        robot_ids=others,
+        robot_positions=a["robot_position_m"][k, others],
+        robot_velocities=a["robot_velocity_mps"][k, others],
+        obstacle_ids=list(range(m)),
+        obstacle_positions=a["obstacle_position_m"][k],
+        obstacle_velocities=a["obstacle_velocity_mps"][k],
+        obstacle_semi_axes=a["obstacle_semi_axes_m"][k],
+    )
+
+
+@pytest.mark.parametrize("planner,scenario", [("cvm", "random-moving"), ("rnn", "asymmetric-swap")])
+def test_robot_step_over_an_episode_reproduces_the_in_process_commands(planner, scenario):
+    scenario = sc.Scenario.builtin(scenario, instance=2, seed=0)
+    episode = sc.run(scenario, planner)
+    controls = episode.controls
+    n = scenario.robots
+    robots = [sc.Robot(i, planner, scenario=scenario) for i in range(n)]
+    steps = min(len(controls), 120)
+    for k in range(steps):
+        for i, robot in enumerate(robots):
+            command = robot.step(observation(episode, k, i))
+            np.testing.assert_array_equal(command.control, controls[k, i], err_msg=f"step {k} robot {i}")
+            assert command.solver_failed == bool(episode.arrays["solver_failed"][k, i])
+    # Not vacuous: the robots were manoeuvring, not hovering.
+    assert np.abs(controls[:steps]).max() > 0.05
+
+
+def test_the_predictor_equals_the_robots_own_rust_predictions():
+    scenario = sc.Scenario.builtin("asymmetric-swap", instance=0, seed=0)
+    episode = sc.run(scenario, "rnn")
+    robot = sc.Robot(0, "rnn", scenario=scenario)
+    predictor = sc.Predictor("interaction")
+    assert (predictor.history, predictor.horizon, predictor.dt_s) == (20, 20, 0.05)
+    for k in range(45):
+        command = robot.step(observation(episode, k, 0))
+    first = max(0, 45 - predictor.history)
+    positions = episode.positions_m[first:45]
+    velocities = episode.velocities_mps[first:45]
+    queries = command.prediction_ids
+    assert queries == list(range(1, scenario.robots))
+    predicted = predictor.predict(positions, velocities, queries=queries)
+    assert predicted.shape == (len(queries), 20, 3)
+    np.testing.assert_array_equal(predicted, command.predictions_m)
+    # Longer history than the model reads: only the last T_O frames count.
+    np.testing.assert_array_equal(
+        predictor.predict(episode.positions_m[:45], episode.velocities_mps[:45], queries=queries),
+        predicted,
+    )
+    # Not the constant-velocity line.
+    cvm = sc.Predictor("cvm").predict(positions, velocities, queries=queries)
+    assert np.abs(cvm - predicted).max() > 0.01
+
+
+def test_the_query_only_model_ignores_the_others():
+    rng = np.random.default_rng(0)
+    positions = rng.uniform(-3, 3, (20, 4, 3))
+    velocities = rng.uniform(-1, 1, (20, 4, 3))
+    query_only = sc.Predictor("query-only")
+    alone = query_only.predict(positions[:, :1], velocities[:, :1])
+    crowd = query_only.predict(positions, velocities, queries=[0])
+    np.testing.assert_allclose(alone - positions[-1, 0], crowd - positions[-1, 0], atol=1e-12)
+    interaction = sc.Predictor("interaction")
+    assert np.abs(
+        interaction.predict(positions[:, :1], velocities[:, :1])
+        - interaction.predict(positions, velocities, queries=[0])
+    ).max() > 1e-4
+
+
+def test_the_gil_is_released_during_a_long_evaluate():
+    ticks = 0
+    stop = threading.Event()
+
+    def count():
+        nonlocal ticks
+        while not stop.is_set():
+            ticks += 1
+
+    thread = threading.Thread(target=count)
+    thread.start()
+    try:
+        time.sleep(0.05)
+        before = ticks
+        started = time.perf_counter()
+        rows = sc.evaluate(["symmetric-swap"], ["cvm"], instances=4, seed=0)
+        elapsed = time.perf_counter() - started
+        during = ticks - before
+    finally:
+        stop.set()
+        thread.join()
+    assert rows[0]["instances"] == 4 and rows[0]["collision_instances"] == 0
+    assert elapsed > 0.2, elapsed
+    # Holding the GIL would let the counter run only at Python's 5 ms switch points.
+    assert during > 10_000, (during, elapsed)
+
+
+def test_evaluate_returns_table_one_rows_and_is_deterministic():
+    a = sc.evaluate(["pairwise-swap", sc.Scenario.builtin("symmetric-swap")], ["cvm", "go-to-goal"],
+                    instances=2, seed=5)
+    b = sc.evaluate(["pairwise-swap", sc.Scenario.builtin("symmetric-swap")], ["cvm", "go-to-goal"],
+                    instances=2, seed=5)
+    assert [(r["scenario"], r["planner"]) for r in a] == [
+        ("pairwise-swap", "cvm"), ("pairwise-swap", "go-to-goal"),
+        ("symmetric-swap#0", "cvm"), ("symmetric-swap#0", "go-to-goal"),
+    ]
+    strip = lambda rows: [{k: v for k, v in r.items() if not k.endswith("time_ms")} for r in rows]
+    assert strip(a) == strip(b)
+    assert a[0]["duration_s"]["mean"] > 3.0
