@@ -31,5 +31,6 @@ fn _swarmcast(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run::shipped_models, m)?)?;
     m.add_function(wrap_pyfunction!(run::planners, m)?)?;
     m.add_function(wrap_pyfunction!(run::scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::time_steps_in_rust, m)?)?;
     Ok(())
 }

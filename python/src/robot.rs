@@ -321,3 +321,29 @@ impl PyRobot {
         )
     }
 }
+
+/// Benchmark aid: steps `robot` through `observations` entirely in Rust and returns the
+/// wall-clock seconds of the loop alone (the observations are copied out of Python first), so
+/// that `Robot.step`'s Python-side overhead can be measured against the same steps in Rust.
+#[pyfunction]
+#[pyo3(name = "_time_steps_in_rust")]
+pub fn time_steps_in_rust(
+    py: Python<'_>,
+    robot: &PyRobot,
+    observations: Vec<PyRef<'_, PyObservation>>,
+) -> PyResult<f64> {
+    let observations: Vec<RobotObservation> =
+        observations.iter().map(|o| o.observation.clone()).collect();
+    py.detach(|| {
+        let mut controller = robot.controller();
+        let mut out = StepOutput::default();
+        let start = std::time::Instant::now();
+        for o in &observations {
+            // `step` (not `step_into`): the same work per call as `Robot.step`.
+            out = controller.step(o.clone())?;
+        }
+        std::hint::black_box(&out);
+        Ok(start.elapsed().as_secs_f64())
+    })
+    .map_err(errors::observation)
+}
