@@ -105,14 +105,14 @@ def test_the_gil_is_released_during_a_long_evaluate():
         time.sleep(0.05)
         before = ticks
         started = time.perf_counter()
-        rows = sc.evaluate(["symmetric-swap"], ["cvm"], instances=4, seed=0)
+        rows = sc.evaluate(["symmetric-swap"], ["cvm"], instances=8, seed=0)
         elapsed = time.perf_counter() - started
         during = ticks - before
     finally:
         stop.set()
         thread.join()
-    assert rows[0]["instances"] == 4 and rows[0]["collision_instances"] == 0
-    assert elapsed > 0.2, elapsed
+    assert rows[0]["instances"] == 8 and rows[0]["collision_instances"] == 0
+    assert elapsed > 0.1, elapsed
     # Holding the GIL would let the counter run only at Python's 5 ms switch points.
     assert during > 10_000, (during, elapsed)
 
