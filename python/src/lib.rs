@@ -1,8 +1,8 @@
 //! # swarmcast (Python)
 //!
 //! The `swarmcast._swarmcast` extension module: thin bindings over the Rust library — scenarios
-//! ([`scenario`]), episodes and evaluations ([`run`]), the one-robot API ([`robot`]) and the
-//! learned predictor ([`predictor`]). No second implementation: every call goes to the same
+//! (module `scenario`), episodes and evaluations (`run`), the one-robot API (`robot`) and the
+//! learned predictor (`predictor`). No second implementation: every call goes to the same
 //! functions the `swarmcast` command line uses. The `swarmcast` Python package
 //! (`python/swarmcast/__init__.py`) re-exports these and adds the `Episode` record.
 #![warn(missing_docs)]
