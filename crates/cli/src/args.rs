@@ -49,6 +49,15 @@ pub enum Command {
     /// Chooses among weight averages of two models by validation prediction error and closed-loop runs → DIR/{model.safetensors, config.json, selection.md}.
     #[cfg(feature = "learn")]
     SelectAverage(SelectAverageArgs),
+    /// The flying space as a process: plant, obstacles, motion capture over zenoh → DIR/{metrics.json, episode.npz, runtime.json}.
+    #[cfg(feature = "runtime")]
+    Arena(crate::runtime::ArenaArgs),
+    /// One robot's planner as a process: motion capture in, Bebop commands out (zenoh, ROS 2 messages).
+    #[cfg(feature = "runtime")]
+    Robot(crate::runtime::RobotArgs),
+    /// The arena and one process per robot on loopback → DIR/{metrics.json, episode.npz, runtime.json}.
+    #[cfg(feature = "runtime")]
+    Launch(crate::runtime::LaunchArgs),
 }
 
 /// `--model`: a shipped model name (`interaction`, `query-only`, `interaction-d4`) or a folder.
@@ -88,6 +97,10 @@ pub struct ScenarioArgs {
     /// Sensing dropouts: probability that a body's sample is missing at a step.
     #[arg(long, value_name = "P")]
     pub dropout: Option<f64>,
+    /// Velocities from the Kalman filter even without position noise, as the robot runtime's
+    /// processes see them (poses only from motion capture).
+    #[arg(long)]
+    pub filter_velocities: bool,
 }
 
 impl ScenarioArgs {
@@ -107,23 +120,25 @@ impl ScenarioArgs {
             }
             None => None,
         };
-        let sensing = if self.position_noise.is_none() && self.dropout.is_none() {
-            None
-        } else {
-            let spec = swarmcast_core::scenario::SensingSpec {
-                position_std_m: self.position_noise.unwrap_or(0.0),
-                dropout_probability: self.dropout.unwrap_or(0.0),
-            };
-            spec.check().map_err(|(field, reason)| {
-                let flag = if field == "position_std_m" {
-                    "--position-noise"
-                } else {
-                    "--dropout"
+        let sensing =
+            if self.position_noise.is_none() && self.dropout.is_none() && !self.filter_velocities {
+                None
+            } else {
+                let spec = swarmcast_core::scenario::SensingSpec {
+                    position_std_m: self.position_noise.unwrap_or(0.0),
+                    dropout_probability: self.dropout.unwrap_or(0.0),
+                    filter_velocities: self.filter_velocities,
                 };
-                bad_option(flag, reason)
-            })?;
-            Some(spec)
-        };
+                spec.check().map_err(|(field, reason)| {
+                    let flag = if field == "position_std_m" {
+                        "--position-noise"
+                    } else {
+                        "--dropout"
+                    };
+                    bad_option(flag, reason)
+                })?;
+                Some(spec)
+            };
         Ok(Overrides {
             plant: self.plant.plant()?,
             sensing,

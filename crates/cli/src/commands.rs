@@ -87,6 +87,12 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Average(a) => crate::learn::average(a),
         #[cfg(feature = "learn")]
         Command::SelectAverage(a) => crate::learn::select_average(a),
+        #[cfg(feature = "runtime")]
+        Command::Arena(a) => crate::runtime::arena(a),
+        #[cfg(feature = "runtime")]
+        Command::Robot(a) => crate::runtime::robot(a),
+        #[cfg(feature = "runtime")]
+        Command::Launch(a) => crate::runtime::launch(a),
     }
 }
 

@@ -6,6 +6,8 @@ mod bars;
 mod commands;
 #[cfg(feature = "learn")]
 mod learn;
+#[cfg(feature = "runtime")]
+mod runtime;
 
 use std::process::ExitCode;
 
@@ -47,6 +49,7 @@ fn exit_code(err: &anyhow::Error) -> u8 {
                 .is_some()
             || e.downcast_ref::<swarmcast_lstm::ModelError>().is_some()
             || learn_bad_input(e)
+            || runtime_bad_input(e)
     });
     if bad_input {
         2
@@ -65,5 +68,18 @@ fn learn_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
 
 #[cfg(not(feature = "learn"))]
 fn learn_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
+    false
+}
+
+#[cfg(feature = "runtime")]
+fn runtime_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
+    matches!(
+        e.downcast_ref::<swarmcast_runtime::RuntimeError>(),
+        Some(swarmcast_runtime::RuntimeError::Invalid { .. })
+    )
+}
+
+#[cfg(not(feature = "runtime"))]
+fn runtime_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
     false
 }

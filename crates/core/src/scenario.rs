@@ -120,12 +120,24 @@ pub struct SensingSpec {
     pub position_std_m: f64,
     /// Probability that a body's sample is missing at a step (the filter predicts through it).
     pub dropout_probability: f64,
+    /// Velocities from the Kalman filter even when the positions are exact: what the robot
+    /// runtime's processes do, since motion capture gives poses only (`swarmcast arena` sets it).
+    pub filter_velocities: bool,
 }
 
 impl SensingSpec {
-    /// True for perfect sensing.
+    /// True for perfect sensing (the true states, no filter).
     pub fn is_perfect(&self) -> bool {
-        self.position_std_m == 0.0 && self.dropout_probability == 0.0
+        self.position_std_m == 0.0 && self.dropout_probability == 0.0 && !self.filter_velocities
+    }
+
+    /// The Kalman filter every body's samples go through: the default filter with this
+    /// measurement noise (at least 0.1 mm, so that exact positions still give a proper filter).
+    pub fn filter_settings(&self) -> crate::estimation::FilterSettings {
+        crate::estimation::FilterSettings {
+            position_std_m: self.position_std_m.max(1e-4),
+            ..crate::estimation::FilterSettings::default()
+        }
     }
 
     /// Checks the values; on error gives the offending field's name and why.

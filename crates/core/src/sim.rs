@@ -46,7 +46,7 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
-use crate::estimation::{FilterSettings, Tracker};
+use crate::estimation::Tracker;
 use crate::model::{Control, State, Vehicle, VehicleModel};
 use crate::rng::{self, ChaCha8Rng};
 use crate::scenario::{random_region, try_random_points, GoalMode, Scenario};
@@ -94,6 +94,19 @@ pub struct TeamView<'a> {
     pub obstacles: &'a [ObstacleObservation],
     /// The commands (and plans) every robot published at the previous step; empty at step 0.
     pub published: &'a [RobotCommand],
+    /// With sensing on, this step's motion-capture samples — the measured positions the
+    /// filters behind `robots` and `obstacles` were fed (`None`: a dropout); empty otherwise.
+    /// What a motion-capture system would publish (the robot runtime's arena sends them).
+    pub samples: Samples<'a>,
+}
+
+/// One step's motion-capture samples (m), by robot and obstacle index.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Samples<'a> {
+    /// Robots' measured positions.
+    pub robots: &'a [Option<Vec3>],
+    /// Obstacles' measured centres.
+    pub obstacles: &'a [Option<Vec3>],
 }
 
 /// A planner for the whole team. Implement it directly only for planners that communicate.
@@ -284,10 +297,13 @@ impl Simulation {
                 noise,
                 robots: robot_filters,
                 obstacles: obstacle_filters,
+                robot_samples,
+                obstacle_samples,
             } = sensing;
             for (i, r) in robots.iter_mut().enumerate() {
                 (r.position, r.velocity) = sense(
                     robot_filters,
+                    robot_samples,
                     rng,
                     noise,
                     (first, dropout),
@@ -299,6 +315,7 @@ impl Simulation {
             for (o, ob) in obstacles.iter_mut().enumerate() {
                 (ob.position, ob.velocity) = sense(
                     obstacle_filters,
+                    obstacle_samples,
                     rng,
                     noise,
                     (first, dropout),
@@ -330,6 +347,13 @@ impl Simulation {
             robots: &robots,
             obstacles: &obstacles,
             published: &published,
+            samples: self
+                .sensing
+                .as_ref()
+                .map_or_else(Samples::default, |s| Samples {
+                    robots: &s.robot_samples,
+                    obstacles: &s.obstacle_samples,
+                }),
         };
         // 2. plan
         planner.plan_team(&view, &mut self.commands);
@@ -504,28 +528,32 @@ struct Sensing {
     noise: Normal<f64>,
     robots: Tracker,
     obstacles: Tracker,
+    /// This step's samples (what the filters were fed), by robot and obstacle.
+    robot_samples: Vec<Option<Vec3>>,
+    obstacle_samples: Vec<Option<Vec3>>,
 }
 
 impl Sensing {
     fn new(spec: &crate::scenario::SensingSpec, seed: u64) -> Self {
-        let filter = FilterSettings {
-            position_std_m: spec.position_std_m.max(1e-4),
-            ..FilterSettings::default()
-        };
+        let filter = spec.filter_settings();
         Self {
             rng: rng::stream(seed, "sensing", 0),
             noise: Normal::new(0.0, spec.position_std_m).expect("validated finite std"),
             robots: Tracker::new(filter),
             obstacles: Tracker::new(filter),
+            robot_samples: Vec::new(),
+            obstacle_samples: Vec::new(),
         }
     }
 }
 
 /// Measures body `index` at `position` (noise, a dropout with probability `dropout` except at the
-/// `first` step, so that every body has an estimate), folds the sample into its filter and
-/// returns the filter's (position, velocity) at `t`.
+/// `first` step, so that every body has an estimate), folds the sample into its filter (and
+/// `samples[index]`) and returns the filter's (position, velocity) at `t`.
+#[allow(clippy::too_many_arguments)]
 fn sense(
     filters: &mut Tracker,
+    samples: &mut Vec<Option<Vec3>>,
     rng: &mut ChaCha8Rng,
     noise: &Normal<f64>,
     (first, dropout): (bool, f64),
@@ -534,8 +562,14 @@ fn sense(
     position: Vec3,
 ) -> (Vec3, Vec3) {
     let id = index as u64;
+    if samples.len() <= index {
+        samples.resize(index + 1, None);
+    }
+    samples[index] = None;
     if first || !rng.gen_bool(dropout) {
-        filters.update(id, t, position.map(|x| x + noise.sample(rng)));
+        let sample = position.map(|x| x + noise.sample(rng));
+        filters.update(id, t, sample);
+        samples[index] = Some(sample);
     }
     let e = filters
         .body(id)

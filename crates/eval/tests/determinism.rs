@@ -136,6 +136,7 @@ fn sensing_noise_is_seeded_and_changes_what_the_robots_see() {
                 sensing: Some(swarmcast_core::scenario::SensingSpec {
                     position_std_m: std,
                     dropout_probability: 0.1,
+                    ..Default::default()
                 }),
                 ..Default::default()
             },

@@ -1,0 +1,293 @@
+//! `swarmcast arena`, `robot` and `launch`: flags → `swarmcast-runtime` calls.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use swarmcast_eval::tables::episode_table;
+use swarmcast_eval::{write_episode_outputs, ScenarioSource};
+use swarmcast_io::json::write_json;
+use swarmcast_lstm::ModelSource;
+use swarmcast_planners::PlannerKind;
+use swarmcast_runtime::bebop::DriverSettings;
+use swarmcast_runtime::{ArenaOptions, Endpoints, LaunchOptions, RobotOptions, RuntimeError};
+
+/// Network flags shared by the arena and the robots.
+#[derive(Args, Debug, Clone)]
+pub struct NetArgs {
+    /// zenoh endpoints to listen on (default `tcp/127.0.0.1:0`).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// zenoh endpoints to connect to, e.g. the arena's or a router's `tcp/HOST:7447`.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// A zenoh configuration file (JSON5) to start from; multicast scouting stays off.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// ROS domain id.
+    #[arg(long, default_value_t = 0)]
+    pub domain_id: u32,
+    /// The drones' maximum tilt setting (degrees) that `cmd_vel` fractions refer to.
+    #[arg(long, default_value_t = 12.0)]
+    pub max_tilt_deg: f64,
+    /// The drones' maximum vertical speed setting (m/s).
+    #[arg(long, default_value_t = 1.0)]
+    pub max_vertical_speed: f64,
+}
+
+impl NetArgs {
+    fn endpoints(&self) -> Endpoints {
+        Endpoints {
+            listen: self.listen.clone(),
+            connect: self.connect.clone(),
+            config_file: self.zenoh_config.clone(),
+            domain_id: self.domain_id,
+        }
+    }
+
+    fn driver(&self) -> DriverSettings {
+        DriverSettings {
+            max_tilt_rad: self.max_tilt_deg.to_radians(),
+            max_vertical_speed_mps: self.max_vertical_speed,
+        }
+    }
+}
+
+/// Which scenario instance.
+#[derive(Args, Debug, Clone)]
+pub struct InstanceArgs {
+    /// Built-in scenario name or a scenario .toml file.
+    #[arg(long)]
+    pub scenario: String,
+    /// Instance index of a built-in scenario.
+    #[arg(long, default_value_t = 0)]
+    pub instance: u64,
+    /// Seed of the scenario generator and of the episode's randomness.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Motion-capture position noise (m, std per axis), replacing the scenario's.
+    #[arg(long, value_name = "M")]
+    pub position_noise: Option<f64>,
+    /// Motion-capture sample loss probability, replacing the scenario's.
+    #[arg(long, value_name = "P")]
+    pub dropout: Option<f64>,
+}
+
+impl InstanceArgs {
+    fn scenario(&self) -> Result<swarmcast_core::scenario::Scenario> {
+        let source = ScenarioSource::resolve(&self.scenario, None, None)?;
+        let mut s = source.instance(self.instance, self.seed);
+        if let Some(std) = self.position_noise {
+            s.sensing.position_std_m = std;
+        }
+        if let Some(p) = self.dropout {
+            s.sensing.dropout_probability = p;
+        }
+        s.sensing
+            .check()
+            .map_err(|(field, reason)| RuntimeError::Invalid {
+                field: if field == "position_std_m" {
+                    "--position-noise".into()
+                } else {
+                    "--dropout".into()
+                },
+                reason,
+            })?;
+        Ok(s)
+    }
+}
+
+/// `swarmcast arena`.
+#[derive(Args, Debug)]
+pub struct ArenaArgs {
+    #[command(flatten)]
+    pub instance: InstanceArgs,
+    #[command(flatten)]
+    pub net: NetArgs,
+    /// Wait for every robot's command each step (deterministic) instead of running at 1/Δt.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Lockstep: seconds to wait for a robot's command before it counts as missing.
+    #[arg(long, default_value_t = 2.0)]
+    pub command_timeout: f64,
+    /// Seconds to wait for the robots to report ready before step 0.
+    #[arg(long, default_value_t = 30.0)]
+    pub startup_timeout: f64,
+    /// Motion-capture latency in steps.
+    #[arg(long, default_value_t = 0)]
+    pub mocap_delay_steps: usize,
+    /// The planner name for the log (what the robots fly).
+    #[arg(long, default_value = "remote")]
+    pub planner_label: String,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `swarmcast robot`.
+#[derive(Args, Debug)]
+pub struct RobotArgs {
+    #[command(flatten)]
+    pub instance: InstanceArgs,
+    #[command(flatten)]
+    pub net: NetArgs,
+    /// The robot's index in the scenario (its name is robot_<INDEX>).
+    #[arg(long)]
+    pub index: usize,
+    /// Planner: rnn, cvm, bvc or go-to-goal.
+    #[arg(long, default_value = "rnn")]
+    pub planner: String,
+    /// Model of the rnn planner: a shipped name or a folder.
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Snap times to the Δt grid (use with `arena --lockstep`).
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Exit after this many seconds without /clock once flying.
+    #[arg(long, default_value_t = 5.0)]
+    pub idle_timeout: f64,
+    /// Do not publish the plan and predictions.
+    #[arg(long)]
+    pub no_plans: bool,
+}
+
+/// `swarmcast launch`.
+#[derive(Args, Debug)]
+pub struct LaunchArgs {
+    /// Built-in scenario name or a scenario .toml file.
+    #[arg(long)]
+    pub scenario: String,
+    /// Planner of every robot: rnn, cvm, bvc or go-to-goal.
+    #[arg(long, default_value = "rnn")]
+    pub planner: String,
+    /// Model of the rnn planner.
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Instance index of a built-in scenario.
+    #[arg(long, default_value_t = 0)]
+    pub instance: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Deterministic lockstep instead of real time.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Kill robot I after S seconds (a fault): `I@S`.
+    #[arg(long, value_name = "I@S")]
+    pub kill: Option<String>,
+    /// Restart the killed robot after this many seconds.
+    #[arg(long, value_name = "S")]
+    pub restart_after: Option<f64>,
+    /// Give up (and stop every process) after this many seconds.
+    #[arg(long, default_value_t = 600.0)]
+    pub timeout: f64,
+    /// The drones' maximum tilt setting (degrees).
+    #[arg(long, default_value_t = 12.0)]
+    pub max_tilt_deg: f64,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn arena(a: ArenaArgs) -> Result<()> {
+    let scenario = a.instance.scenario()?;
+    let mut options = ArenaOptions::new(scenario, a.net.endpoints());
+    options.instance = a.instance.instance;
+    options.seed = a.instance.seed;
+    options.lockstep = a.lockstep;
+    options.command_timeout_s = a.command_timeout;
+    options.startup_timeout_s = a.startup_timeout;
+    options.mocap_delay_steps = a.mocap_delay_steps;
+    options.driver = a.net.driver();
+    options.planner_label = a.planner_label;
+    let run = swarmcast_runtime::run_arena(options)?;
+    write_episode_outputs(&a.out, &run.episode, false)?;
+    write_json(&a.out.join("runtime.json"), &run.runtime)?;
+    print!("{}", episode_table(&run.episode.metrics));
+    println!(
+        "runtime ({}): {:.1} s wall for {} steps",
+        run.runtime.mode, run.runtime.wall_s, run.runtime.steps
+    );
+    for r in &run.runtime.robots {
+        println!(
+            "  {:<9} commands {:>5}  on time {:>5}  late {:>4}  missing {:>4}  latency p50 {:.2} / p99 {:.2} / max {:.2} ms",
+            r.name, r.commands_received, r.commands_on_time, r.deadline_misses, r.missing, r.latency_ms.p50, r.latency_ms.p99, r.latency_max_ms
+        );
+    }
+    println!(
+        "wrote {}/{{episode.npz, metrics.json, trajectories.png, runtime.json}}",
+        a.out.display()
+    );
+    Ok(())
+}
+
+pub fn robot(a: RobotArgs) -> Result<()> {
+    let planner: PlannerKind =
+        a.planner
+            .parse()
+            .map_err(
+                |e: swarmcast_planners::UnknownPlanner| RuntimeError::Invalid {
+                    field: "--planner".into(),
+                    reason: e.to_string(),
+                },
+            )?;
+    let options = RobotOptions {
+        index: a.index,
+        scenario: a.instance.scenario()?,
+        planner,
+        model: a
+            .model
+            .as_deref()
+            .map_or_else(ModelSource::default, ModelSource::parse),
+        endpoints: a.net.endpoints(),
+        lockstep: a.lockstep,
+        idle_timeout_s: a.idle_timeout,
+        startup_timeout_s: 60.0,
+        driver: a.net.driver(),
+        publish_plans: !a.no_plans,
+    };
+    let report = swarmcast_runtime::run_robot(options)?;
+    eprintln!(
+        "{}: {} steps, {} solver failures; {}",
+        report.name, report.steps, report.solver_failures, report.stopped
+    );
+    Ok(())
+}
+
+pub fn launch(a: LaunchArgs) -> Result<()> {
+    let source = ScenarioSource::resolve(&a.scenario, None, None)?;
+    let robots = source.instance(a.instance, a.seed).robots.len();
+    let kill = match &a.kill {
+        None => None,
+        Some(text) => {
+            let parsed = text
+                .split_once('@')
+                .and_then(|(i, s)| Some((i.parse::<usize>().ok()?, s.parse::<f64>().ok()?)))
+                .filter(|(i, s)| *i < robots && s.is_finite() && *s >= 0.0);
+            Some(parsed.ok_or_else(|| RuntimeError::Invalid {
+                field: "--kill".into(),
+                reason: format!("expected ROBOT@SECONDS with ROBOT < {robots}, got `{text}`"),
+            })?)
+        }
+    };
+    let options = LaunchOptions {
+        exe: swarmcast_runtime::launch::current_exe()?,
+        scenario: a.scenario,
+        instance: a.instance,
+        seed: a.seed,
+        robots,
+        planner: a.planner,
+        model: a.model,
+        lockstep: a.lockstep,
+        out: a.out,
+        common_args: vec!["--max-tilt-deg".into(), a.max_tilt_deg.to_string()],
+        kill,
+        restart_after_s: a.restart_after,
+        timeout_s: a.timeout,
+    };
+    let code = swarmcast_runtime::launch(&options)?;
+    if code != 0 {
+        anyhow::bail!("the arena exited with status {code}");
+    }
+    Ok(())
+}

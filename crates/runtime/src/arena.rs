@@ -1,0 +1,480 @@
+//! The arena: the flying space as a process. It integrates each robot's Bebop 2 model from the
+//! commands it receives, moves the obstacles, publishes motion capture (with the scenario's pose
+//! noise and dropouts, and an optional delay), and logs the episode exactly as `swarmcast run`
+//! does — it *is* the simulator, with the planners replaced by the network.
+//!
+//! Each step k (t = k·Δt): publish every body's pose sample, each robot's attitude and goal,
+//! then `/clock` = t; then collect `cmd_vel`:
+//! - **lockstep**: wait for every responsive robot's command answering step k (its attachment's
+//!   source timestamp is t), at most `command_timeout_s`; a robot that misses it is counted and
+//!   marked unresponsive (later steps do not wait for it until it answers again);
+//! - **real time**: steps are Δt of wall-clock time apart; the command answering step k is used
+//!   if it arrives before step k + 1 starts, otherwise the previous step's command (a deadline
+//!   miss), otherwise none.
+//!
+//! A robot without a command for the step **hovers**: zero roll, pitch and vertical speed
+//! commanded (counted as `missing`).
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use swarmcast_core::metrics::{EpisodeMetrics, Percentiles};
+use swarmcast_core::model::Control;
+use swarmcast_core::scenario::Scenario;
+use swarmcast_core::sim::{RobotCommand, Simulation, TeamPlanner, TeamView};
+use swarmcast_core::world::Vec3;
+use swarmcast_eval::{episode_seed, Episode};
+
+use crate::bebop::DriverSettings;
+use crate::ros::msg::{
+    Clock, Header, Point, Pose, PoseStamped, Quaternion, RosString, Time, Twist, Vector3,
+    Vector3Stamped,
+};
+use crate::topics;
+use crate::transport::{Endpoints, Node, Publisher, Result, RuntimeError, Subscriber};
+
+/// How the arena runs.
+#[derive(Clone, Debug)]
+pub struct ArenaOptions {
+    /// The scenario instance to fly.
+    pub scenario: Scenario,
+    /// Its instance index and seed (the episode's random stream, as `swarmcast run`).
+    pub instance: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Network endpoints.
+    pub endpoints: Endpoints,
+    /// Wait for every robot's command each step (deterministic) instead of real time.
+    pub lockstep: bool,
+    /// Lockstep: how long to wait for a robot's command before counting it missing (s).
+    pub command_timeout_s: f64,
+    /// How long to wait for the robots to report ready before step 0 (s).
+    pub startup_timeout_s: f64,
+    /// Steps between a pose sample and its publication (motion-capture latency).
+    pub mocap_delay_steps: usize,
+    /// The drones' driver settings (`cmd_vel` fractions are of these).
+    pub driver: DriverSettings,
+    /// The planner name written into the log and metrics (what the robots fly).
+    pub planner_label: String,
+}
+
+impl ArenaOptions {
+    /// Defaults around `scenario`: lockstep off, 2 s command timeout, 30 s startup, no delay.
+    pub fn new(scenario: Scenario, endpoints: Endpoints) -> Self {
+        Self {
+            scenario,
+            instance: 0,
+            seed: 0,
+            endpoints,
+            lockstep: false,
+            command_timeout_s: 2.0,
+            startup_timeout_s: 30.0,
+            mocap_delay_steps: 0,
+            driver: DriverSettings::default(),
+            planner_label: "remote".into(),
+        }
+    }
+}
+
+/// Per-robot counts of one arena run (`runtime.json`).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RobotRuntime {
+    /// Robot name.
+    pub name: String,
+    /// `cmd_vel` samples received.
+    pub commands_received: usize,
+    /// Steps flown on the command answering that step.
+    pub commands_on_time: usize,
+    /// Steps flown on the previous step's command (real time: it came too late).
+    pub deadline_misses: usize,
+    /// Steps with no usable command: the robot hovered.
+    pub missing: usize,
+    /// Motion capture published → command received (ms), commands answering their step.
+    pub latency_ms: Percentiles,
+    /// Largest latency (ms).
+    pub latency_max_ms: f64,
+    #[serde(skip)]
+    latencies: Vec<f64>,
+}
+
+/// What an arena run produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct RuntimeReport {
+    /// `lockstep` or `real-time`.
+    pub mode: String,
+    /// Steps flown.
+    pub steps: usize,
+    /// Wall-clock duration (s).
+    pub wall_s: f64,
+    /// Per robot.
+    pub robots: Vec<RobotRuntime>,
+}
+
+/// The episode and the runtime counts.
+pub struct ArenaRun {
+    /// The episode, as `swarmcast run` would log it.
+    pub episode: Episode,
+    /// Network-side counts.
+    pub runtime: RuntimeReport,
+}
+
+fn time_ns(t: f64) -> i64 {
+    (t * 1e9).round() as i64
+}
+
+fn header(t: f64) -> Header {
+    Header {
+        stamp: Time::from_seconds(t),
+        frame_id: "world".to_string(),
+    }
+}
+
+fn pose(t: f64, p: Vec3, orientation: Quaternion) -> PoseStamped {
+    PoseStamped {
+        header: header(t),
+        pose: Pose {
+            position: Point {
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            },
+            orientation,
+        },
+    }
+}
+
+/// A pose sample waiting out the motion-capture delay.
+struct Pending {
+    step: usize,
+    body: usize,
+    message: PoseStamped,
+}
+
+/// The team planner that is the network: publish what motion capture sees, collect commands.
+struct RemoteTeam {
+    options: ArenaOptions,
+    node_mocap: Vec<Publisher<PoseStamped>>,
+    attitude: Vec<Publisher<Vector3Stamped>>,
+    goal: Vec<Publisher<PoseStamped>>,
+    clock: Publisher<Clock>,
+    status: Publisher<RosString>,
+    commands: Subscriber<Twist>,
+    robot_status: Subscriber<RosString>,
+    /// Latest command per robot: (source timestamp ns, twist).
+    latest: Vec<Option<(i64, Twist)>>,
+    responsive: Vec<bool>,
+    pending: VecDeque<Pending>,
+    stats: Vec<RobotRuntime>,
+    started: Option<Instant>,
+    n: usize,
+}
+
+impl RemoteTeam {
+    fn take_command(
+        &mut self,
+        received: crate::transport::Received<Twist>,
+        published_at: Instant,
+        t_ns: i64,
+    ) {
+        let Some(i) = received
+            .topic
+            .split('/')
+            .next()
+            .and_then(topics::robot_index)
+        else {
+            return;
+        };
+        if i >= self.n {
+            return;
+        }
+        let stamp = received
+            .attachment
+            .map_or(i64::MIN, |a| a.source_timestamp_ns);
+        self.stats[i].commands_received += 1;
+        if stamp == t_ns {
+            let ms = received
+                .received_at
+                .saturating_duration_since(published_at)
+                .as_secs_f64()
+                * 1e3;
+            self.stats[i].latencies.push(ms);
+            self.responsive[i] = true;
+        }
+        if self.latest[i].is_none_or(|(s, _)| stamp >= s) {
+            self.latest[i] = Some((stamp, received.message));
+        }
+    }
+
+    fn drain_status(&mut self) {
+        while let Some(s) = self.robot_status.try_recv() {
+            if let Some(i) = s.topic.split('/').next().and_then(topics::robot_index) {
+                if i < self.n && s.message.data.contains("\"ready\"") {
+                    self.responsive[i] = true;
+                }
+            }
+        }
+    }
+
+    fn wait_for_robots(&mut self) {
+        let deadline = Instant::now() + Duration::from_secs_f64(self.options.startup_timeout_s);
+        let mut announced = Instant::now() - Duration::from_secs(1);
+        while Instant::now() < deadline && self.responsive.iter().any(|r| !r) {
+            if announced.elapsed() >= Duration::from_millis(200) {
+                let _ = self.status.put(
+                    &RosString {
+                        data: r#"{"state": "waiting"}"#.into(),
+                    },
+                    0,
+                );
+                announced = Instant::now();
+            }
+            if let Some(s) = self.robot_status.recv_timeout(Duration::from_millis(100)) {
+                if let Some(i) = s.topic.split('/').next().and_then(topics::robot_index) {
+                    if i < self.n {
+                        self.responsive[i] = true;
+                    }
+                }
+            }
+        }
+    }
+
+    fn publish_step(&mut self, view: &TeamView<'_>) -> Result<()> {
+        let t = view.step as f64 * view.dt_s;
+        let t_ns = time_ns(t);
+        for i in 0..self.n {
+            let x = &view.states[i];
+            if let Some(Some(p)) = view.samples.robots.get(i) {
+                self.pending.push_back(Pending {
+                    step: view.step,
+                    body: i,
+                    message: pose(t, *p, Quaternion::from_roll_pitch(x[6], x[7])),
+                });
+            }
+            self.attitude[i].put(
+                &Vector3Stamped {
+                    header: header(t),
+                    vector: Vector3 {
+                        x: x[6],
+                        y: x[7],
+                        z: 0.0,
+                    },
+                },
+                t_ns,
+            )?;
+            self.goal[i].put(&pose(t, view.goals[i], Quaternion::default()), t_ns)?;
+        }
+        for (o, sample) in view.samples.obstacles.iter().enumerate() {
+            if let Some(p) = sample {
+                self.pending.push_back(Pending {
+                    step: view.step,
+                    body: self.n + o,
+                    message: pose(t, *p, Quaternion::default()),
+                });
+            }
+        }
+        while self
+            .pending
+            .front()
+            .is_some_and(|p| p.step + self.options.mocap_delay_steps <= view.step)
+        {
+            let p = self.pending.pop_front().expect("checked");
+            let stamp = time_ns(p.message.header.stamp.seconds());
+            self.node_mocap[p.body].put(&p.message, stamp)?;
+        }
+        self.clock.put(
+            &Clock {
+                clock: Time::from_seconds(t),
+            },
+            t_ns,
+        )
+    }
+
+    fn collect(&mut self, view: &TeamView<'_>, published_at: Instant) {
+        let dt = view.dt_s;
+        let t_ns = time_ns(view.step as f64 * dt);
+        let deadline = if self.options.lockstep {
+            published_at + Duration::from_secs_f64(self.options.command_timeout_s)
+        } else {
+            let start = *self.started.get_or_insert(published_at);
+            start + Duration::from_secs_f64((view.step + 1) as f64 * dt)
+        };
+        loop {
+            self.drain_status();
+            let answered = |s: &Self| {
+                (0..s.n).all(|i| !s.responsive[i] || s.latest[i].is_some_and(|(st, _)| st == t_ns))
+            };
+            if self.options.lockstep && answered(self) {
+                break;
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                break;
+            }
+            if let Some(r) = self.commands.recv_timeout(deadline - now) {
+                self.take_command(r, published_at, t_ns);
+            }
+        }
+        // Whatever else arrived in time.
+        while let Some(r) = self.commands.try_recv() {
+            self.take_command(r, published_at, t_ns);
+        }
+    }
+}
+
+impl TeamPlanner for RemoteTeam {
+    fn name(&self) -> String {
+        self.options.planner_label.clone()
+    }
+
+    fn communicates(&self) -> bool {
+        false
+    }
+
+    fn plan_team(&mut self, view: &TeamView<'_>, out: &mut [RobotCommand]) {
+        if view.step == 0 {
+            self.wait_for_robots();
+        }
+        let published_at = Instant::now();
+        if let Err(e) = self.publish_step(view) {
+            eprintln!("arena: publishing step {} failed: {e}", view.step);
+        }
+        self.collect(view, published_at);
+        let t_ns = time_ns(view.step as f64 * view.dt_s);
+        let previous_ns = time_ns(view.step.saturating_sub(1) as f64 * view.dt_s);
+        for (i, command) in out.iter_mut().enumerate() {
+            command.plan.clear();
+            command.prediction_time_s = 0.0;
+            command.planning_time_s = 0.0;
+            command.solver_failed = false;
+            let stats = &mut self.stats[i];
+            match self.latest[i] {
+                Some((stamp, twist)) if stamp == t_ns => {
+                    stats.commands_on_time += 1;
+                    command.control = self.options.driver.to_control(&twist);
+                }
+                Some((stamp, twist))
+                    if !self.options.lockstep && stamp == previous_ns && view.step > 0 =>
+                {
+                    stats.deadline_misses += 1;
+                    command.control = self.options.driver.to_control(&twist);
+                }
+                _ => {
+                    stats.missing += 1;
+                    command.control = Control::zeros();
+                    if self.options.lockstep {
+                        self.responsive[i] = false;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Runs the arena until the episode ends.
+pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
+    let mut scenario = options.scenario.clone();
+    // Motion capture gives poses only: the robots filter velocities, and so does the episode's
+    // own sensing (the same filter, the same samples), which is what the arena publishes.
+    scenario.sensing.filter_velocities = true;
+    scenario
+        .validate("arena scenario")
+        .map_err(|e| RuntimeError::Other(e.to_string()))?;
+    if !(options.command_timeout_s > 0.0 && options.command_timeout_s <= 60.0) {
+        return Err(RuntimeError::Invalid {
+            field: "--command-timeout".into(),
+            reason: format!("must be in (0, 60] s, got {}", options.command_timeout_s),
+        });
+    }
+    if options.mocap_delay_steps > 100 {
+        return Err(RuntimeError::Invalid {
+            field: "--mocap-delay-steps".into(),
+            reason: format!("must be at most 100, got {}", options.mocap_delay_steps),
+        });
+    }
+    options
+        .driver
+        .check()
+        .map_err(|(field, reason)| RuntimeError::Invalid {
+            field: field.into(),
+            reason,
+        })?;
+    let n = scenario.robots.len();
+    let m = scenario.obstacles.len();
+    let session = options.endpoints.open()?;
+    let mut node = Node::new(session, options.endpoints.domain_id, "swarmcast_arena")?;
+    let mut node_mocap = Vec::with_capacity(n + m);
+    for i in 0..n {
+        node_mocap.push(node.publisher(&topics::mocap(&topics::robot_name(i)))?);
+    }
+    for o in 0..m {
+        node_mocap.push(node.publisher(&topics::mocap(&topics::person_name(o)))?);
+    }
+    let mut attitude = Vec::with_capacity(n);
+    let mut goal = Vec::with_capacity(n);
+    for i in 0..n {
+        attitude.push(node.publisher(&topics::attitude(&topics::robot_name(i)))?);
+        goal.push(node.publisher(&topics::goal(&topics::robot_name(i)))?);
+    }
+    let mut team = RemoteTeam {
+        clock: node.publisher(topics::CLOCK)?,
+        status: node.publisher(topics::ARENA_STATUS)?,
+        commands: node.subscriber("/*/cmd_vel")?,
+        robot_status: node.subscriber(topics::STATUS_ALL)?,
+        node_mocap,
+        attitude,
+        goal,
+        latest: vec![None; n],
+        responsive: vec![false; n],
+        pending: VecDeque::new(),
+        stats: (0..n)
+            .map(|i| RobotRuntime {
+                name: topics::robot_name(i),
+                ..RobotRuntime::default()
+            })
+            .collect(),
+        started: None,
+        n,
+        options,
+    };
+    let started = Instant::now();
+    let seed = episode_seed(team.options.seed, team.options.instance);
+    let log = Simulation::new(&scenario, seed).run(&mut team);
+    for _ in 0..5 {
+        let _ = team.status.put(
+            &RosString {
+                data: format!(
+                    r#"{{"state": "finished", "steps": {}}}"#,
+                    log.commands.len()
+                ),
+            },
+            0,
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let metrics = EpisodeMetrics::from_log(&log);
+    let mut robots = std::mem::take(&mut team.stats);
+    for r in &mut robots {
+        r.latency_ms = Percentiles::of(&r.latencies);
+        r.latency_max_ms = r.latencies.iter().copied().fold(0.0, f64::max);
+    }
+    let runtime = RuntimeReport {
+        mode: if team.options.lockstep {
+            "lockstep"
+        } else {
+            "real-time"
+        }
+        .into(),
+        steps: log.commands.len(),
+        wall_s: started.elapsed().as_secs_f64(),
+        robots,
+    };
+    Ok(ArenaRun {
+        episode: Episode {
+            log,
+            metrics,
+            world: scenario.world,
+        },
+        runtime,
+    })
+}

@@ -1,0 +1,27 @@
+//! # swarmcast-runtime
+//!
+//! The decentralized planner as a distributed system: every robot a separate process that only
+//! observes (motion capture in, a Bebop 2 command out), talking over zenoh in the layout of ROS 2's
+//! `rmw_zenoh`, so that ROS 2 tools and nodes see the same topics. See `docs/robots.md`.
+//! - [`ros`]: the ROS 2 messages, type hashes, key expressions and liveliness tokens;
+//! - [`transport`]: zenoh sessions (peer mode, multicast scouting off, explicit endpoints) and
+//!   typed publishers / subscribers;
+//! - [`bebop`]: the Bebop driver's `cmd_vel` convention;
+//! - [`topics`]: the topic names;
+//! - [`arena`]: the flying space as a process (plant, obstacles, motion capture, logging);
+//! - [`robot`]: one robot's planner as a process (Kalman filters, the one-robot API);
+//! - [`launch`]: the arena and one process per robot on loopback, for one command.
+#![warn(missing_docs)]
+
+pub mod arena;
+pub mod bebop;
+pub mod launch;
+pub mod robot;
+pub mod ros;
+pub mod topics;
+pub mod transport;
+
+pub use arena::{run_arena, ArenaOptions, ArenaRun, RuntimeReport};
+pub use launch::{launch, LaunchOptions};
+pub use robot::{run_robot, RobotOptions, RobotReport};
+pub use transport::{Endpoints, RuntimeError};

@@ -1,0 +1,283 @@
+//! One robot's planner as a process: it subscribes to motion capture only (every body's pose),
+//! its own attitude and goal, and `/clock`; runs a Kalman filter per tracked body; plans through
+//! the one-robot API; and publishes its Bebop command, its plan, its predictions of the others
+//! and a status line. No other robot's plan ever reaches it.
+//!
+//! It plans once per `/clock` message, after folding every pose sample that arrived before it.
+//! With `lockstep`, sample and clock times are snapped to the Δt grid (k·Δt), exactly the times
+//! the in-process simulator uses, so a lockstep run repeats the in-process one.
+//!
+//! Faults: when `/clock` stops for `idle_timeout_s` (the arena stopped) or the arena reports
+//! `finished`, the robot publishes one hover command and exits cleanly.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use swarmcast_core::estimation::Tracker;
+use swarmcast_core::observation::{EgoState, RobotObservation, TrackedObstacle, TrackedRobot};
+use swarmcast_core::scenario::Scenario;
+use swarmcast_core::world::Vec3;
+use swarmcast_lstm::ModelSource;
+use swarmcast_planners::{PlannerKind, RobotController};
+
+use crate::bebop::DriverSettings;
+use crate::ros::msg::{Clock, Path, PoseStamped, Quaternion, RosString, Twist, Vector3Stamped};
+use crate::topics;
+use crate::transport::{Endpoints, Node, Publisher, Result, RuntimeError};
+
+/// How a robot process runs.
+#[derive(Clone, Debug)]
+pub struct RobotOptions {
+    /// Its index in the scenario (its name is `robot_<index>`).
+    pub index: usize,
+    /// The scenario (Δt, radius, world, vehicle, planner settings, obstacle shapes, first goal).
+    pub scenario: Scenario,
+    /// Planner family (`cvm`, `rnn`, `bvc`, `go-to-goal`).
+    pub planner: PlannerKind,
+    /// The learned model (rnn).
+    pub model: ModelSource,
+    /// Network endpoints.
+    pub endpoints: Endpoints,
+    /// Snap times to the Δt grid (for deterministic lockstep runs).
+    pub lockstep: bool,
+    /// Exit after this long without `/clock` once flying (s).
+    pub idle_timeout_s: f64,
+    /// Give up when no `/clock` arrives this long after start (s).
+    pub startup_timeout_s: f64,
+    /// The drone's driver settings.
+    pub driver: DriverSettings,
+    /// Publish the plan and the predictions (for RViz).
+    pub publish_plans: bool,
+}
+
+/// What a robot process did.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RobotReport {
+    /// Its name.
+    pub name: String,
+    /// Steps planned.
+    pub steps: usize,
+    /// Steps whose solver failed (fallback flown).
+    pub solver_failures: usize,
+    /// Observations the controller refused (a hover command was sent).
+    pub refused: usize,
+    /// Why it stopped.
+    pub stopped: String,
+}
+
+fn position(p: &PoseStamped) -> Vec3 {
+    [p.pose.position.x, p.pose.position.y, p.pose.position.z]
+}
+
+fn path(t: f64, points: &[Vec3]) -> Path {
+    let header = crate::ros::msg::Header {
+        stamp: crate::ros::msg::Time::from_seconds(t),
+        frame_id: "world".into(),
+    };
+    Path {
+        header: header.clone(),
+        poses: points
+            .iter()
+            .map(|p| PoseStamped {
+                header: header.clone(),
+                pose: crate::ros::msg::Pose {
+                    position: crate::ros::msg::Point {
+                        x: p[0],
+                        y: p[1],
+                        z: p[2],
+                    },
+                    orientation: Quaternion::default(),
+                },
+            })
+            .collect(),
+    }
+}
+
+/// Runs one robot until the arena stops.
+pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
+    let s = &options.scenario;
+    let n = s.robots.len();
+    if options.index >= n {
+        return Err(RuntimeError::Invalid {
+            field: "--name".into(),
+            reason: format!("robot {} of a {n}-robot scenario", options.index),
+        });
+    }
+    if options.planner.communicates() {
+        return Err(RuntimeError::Invalid {
+            field: "--planner".into(),
+            reason:
+                "the centralized planner needs the others' plans; a robot process only observes"
+                    .into(),
+        });
+    }
+    let name = topics::robot_name(options.index);
+    let mut controller = RobotController::builder(options.index as u64, options.planner)
+        .scenario(s)
+        .model(options.model.clone())
+        .build()
+        .map_err(|e| RuntimeError::Other(e.to_string()))?;
+    let dt = s.dt_s;
+    let mut sensing = s.sensing;
+    sensing.filter_velocities = true;
+    let mut robots = Tracker::new(sensing.filter_settings());
+    let mut obstacles = Tracker::new(sensing.filter_settings());
+    let semi_axes: Vec<Vec3> = s.obstacles.iter().map(|o| o.semi_axes_m).collect();
+
+    let session = options.endpoints.open()?;
+    let mut node = Node::new(
+        session,
+        options.endpoints.domain_id,
+        &format!("swarmcast_{name}"),
+    )?;
+    let mocap = node.subscriber::<PoseStamped>(topics::MOCAP_ALL)?;
+    let clock = node.subscriber::<Clock>(topics::CLOCK)?;
+    let attitude = node.subscriber::<Vector3Stamped>(&topics::attitude(&name))?;
+    let goal_topic = node.subscriber::<PoseStamped>(&topics::goal(&name))?;
+    let arena = node.subscriber::<RosString>(topics::ARENA_STATUS)?;
+    let mut cmd: Publisher<Twist> = node.publisher(&topics::cmd_vel(&name))?;
+    let mut plan: Publisher<Path> = node.publisher(&topics::plan(&name))?;
+    let mut status: Publisher<RosString> = node.publisher(&topics::status(&name))?;
+    let mut predictions: HashMap<u64, Publisher<Path>> = HashMap::new();
+
+    let snap = |t: f64| {
+        if options.lockstep {
+            (t / dt).round() * dt
+        } else {
+            t
+        }
+    };
+    let mut report = RobotReport {
+        name: name.clone(),
+        ..RobotReport::default()
+    };
+    let mut own_attitude = (0.0, 0.0);
+    let mut goal = s.robots[options.index].goal_m;
+    let started = Instant::now();
+    let mut last_clock: Option<Instant> = None;
+    let mut last_ready = Instant::now() - Duration::from_secs(1);
+    loop {
+        // Until the first clock (and after a restart), say we are ready.
+        if last_clock.is_none() && last_ready.elapsed() > Duration::from_millis(100) {
+            status.put(
+                &RosString {
+                    data: format!(r#"{{"state": "ready", "robot": "{name}"}}"#),
+                },
+                0,
+            )?;
+            last_ready = Instant::now();
+        }
+        // Drain it all: a full channel would stall every other subscription of the session.
+        let mut finished = false;
+        while let Some(a) = arena.try_recv() {
+            finished |= a.message.data.contains("\"finished\"");
+        }
+        if finished {
+            report.stopped = "the arena finished".into();
+            break;
+        }
+        let Some(tick) = clock.recv_timeout(Duration::from_millis(50)) else {
+            let idle = match last_clock {
+                Some(t) => t.elapsed().as_secs_f64() > options.idle_timeout_s,
+                None => started.elapsed().as_secs_f64() > options.startup_timeout_s,
+            };
+            if idle {
+                report.stopped = if last_clock.is_some() {
+                    "no /clock: the arena stopped".into()
+                } else {
+                    "no /clock since start".into()
+                };
+                break;
+            }
+            continue;
+        };
+        last_clock = Some(Instant::now());
+        // Everything published before this clock is already waiting in the channels.
+        while let Some(sample) = mocap.try_recv() {
+            let Some(body) = topics::mocap_body(&sample.topic) else {
+                continue;
+            };
+            let t = snap(sample.message.header.stamp.seconds());
+            if let Some(j) = topics::robot_index(body).filter(|j| *j < n) {
+                robots.update(j as u64, t, position(&sample.message));
+            } else if let Some(o) = topics::person_index(body).filter(|o| *o < semi_axes.len()) {
+                obstacles.update(o as u64, t, position(&sample.message));
+            }
+        }
+        while let Some(a) = attitude.try_recv() {
+            own_attitude = (a.message.vector.x, a.message.vector.y);
+        }
+        while let Some(g) = goal_topic.try_recv() {
+            goal = position(&g.message);
+        }
+        let t = snap(tick.message.clock.seconds());
+        let t_ns = tick
+            .attachment
+            .map_or_else(|| (t * 1e9).round() as i64, |a| a.source_timestamp_ns);
+        let own_id = options.index as u64;
+        let Some(own) = robots.body(own_id).and_then(|f| f.estimate(t)) else {
+            // Not yet seen by motion capture: hold.
+            cmd.put(&Twist::default(), t_ns)?;
+            continue;
+        };
+        let mut observation = RobotObservation::new(
+            t,
+            EgoState::new(own.position_m, own.velocity_mps)
+                .with_attitude(own_attitude.0, own_attitude.1),
+            goal,
+        );
+        observation
+            .robots
+            .extend((0..n as u64).filter(|j| *j != own_id).filter_map(|j| {
+                robots
+                    .body(j)
+                    .and_then(|f| f.estimate(t))
+                    .map(|e| TrackedRobot::new(j, e.position_m, e.velocity_mps))
+            }));
+        observation
+            .obstacles
+            .extend((0..semi_axes.len() as u64).filter_map(|o| {
+                obstacles.body(o).and_then(|f| f.estimate(t)).map(|e| {
+                    TrackedObstacle::new(o, e.position_m, e.velocity_mps, semi_axes[o as usize])
+                })
+            }));
+        match controller.step(observation) {
+            Ok(out) => {
+                cmd.put(&options.driver.to_twist(&out.command.control), t_ns)?;
+                report.steps += 1;
+                report.solver_failures += out.command.solver_failed as usize;
+                if options.publish_plans {
+                    plan.put(&path(t, &out.command.plan), t_ns)?;
+                    for (id, predicted) in out.predictions() {
+                        if !predictions.contains_key(&id) {
+                            let topic = topics::prediction(&name, &topics::robot_name(id as usize));
+                            predictions.insert(id, node.publisher(&topic)?);
+                        }
+                        if let Some(p) = predictions.get_mut(&id) {
+                            p.put(&path(t, predicted), t_ns)?;
+                        }
+                    }
+                }
+                status.put(
+                    &RosString {
+                        data: format!(
+                            r#"{{"state": "flying", "robot": "{name}", "t_s": {t}, "solver_failed": {}, "planning_ms": {:.3}}}"#,
+                            out.command.solver_failed,
+                            out.command.planning_time_s * 1e3
+                        ),
+                    },
+                    t_ns,
+                )?;
+            }
+            Err(e) => {
+                report.refused += 1;
+                cmd.put(&Twist::default(), t_ns)?;
+                eprintln!("{name}: observation refused at t = {t:.2} s: {e}");
+            }
+        }
+    }
+    // Leave the drone hovering.
+    let _ = cmd.put(&Twist::default(), 0);
+    Ok(report)
+}

@@ -1,0 +1,219 @@
+//! ROS 2 type hashes (RIHS01, REP-2011) of the messages in [`super::msg`], computed from their
+//! type descriptions the way `rosidl_generator_type_description` does: the description and every
+//! referenced description (sorted by name), default values left out, as JSON with `", "` and
+//! `": "` separators, hashed with SHA-256. `rmw_zenoh` puts the hash in every key expression,
+//! so a ROS 2 node only matches topics whose hash equals its own.
+
+use std::fmt::Write;
+
+use sha2::{Digest, Sha256};
+
+/// One field of a type description.
+struct Field {
+    name: &'static str,
+    /// `type_description_interfaces/msg/FieldType` id: 1 nested, 6 int32, 7 uint32, 11 double,
+    /// 17 string, 145 unbounded sequence of a nested type.
+    type_id: u8,
+    nested: &'static str,
+}
+
+const fn f(name: &'static str, type_id: u8, nested: &'static str) -> Field {
+    Field {
+        name,
+        type_id,
+        nested,
+    }
+}
+
+const DOUBLE: u8 = 11;
+const NESTED: u8 = 1;
+
+/// The individual type descriptions of every message used and everything they contain.
+const TYPES: &[(&str, &[Field])] = &[
+    (
+        "builtin_interfaces/msg/Time",
+        &[f("sec", 6, ""), f("nanosec", 7, "")],
+    ),
+    (
+        "std_msgs/msg/Header",
+        &[
+            f("stamp", NESTED, "builtin_interfaces/msg/Time"),
+            f("frame_id", 17, ""),
+        ],
+    ),
+    ("std_msgs/msg/String", &[f("data", 17, "")]),
+    (
+        "geometry_msgs/msg/Point",
+        &[f("x", DOUBLE, ""), f("y", DOUBLE, ""), f("z", DOUBLE, "")],
+    ),
+    (
+        "geometry_msgs/msg/Vector3",
+        &[f("x", DOUBLE, ""), f("y", DOUBLE, ""), f("z", DOUBLE, "")],
+    ),
+    (
+        "geometry_msgs/msg/Quaternion",
+        &[
+            f("x", DOUBLE, ""),
+            f("y", DOUBLE, ""),
+            f("z", DOUBLE, ""),
+            f("w", DOUBLE, ""),
+        ],
+    ),
+    (
+        "geometry_msgs/msg/Pose",
+        &[
+            f("position", NESTED, "geometry_msgs/msg/Point"),
+            f("orientation", NESTED, "geometry_msgs/msg/Quaternion"),
+        ],
+    ),
+    (
+        "geometry_msgs/msg/PoseStamped",
+        &[
+            f("header", NESTED, "std_msgs/msg/Header"),
+            f("pose", NESTED, "geometry_msgs/msg/Pose"),
+        ],
+    ),
+    (
+        "geometry_msgs/msg/Vector3Stamped",
+        &[
+            f("header", NESTED, "std_msgs/msg/Header"),
+            f("vector", NESTED, "geometry_msgs/msg/Vector3"),
+        ],
+    ),
+    (
+        "geometry_msgs/msg/Twist",
+        &[
+            f("linear", NESTED, "geometry_msgs/msg/Vector3"),
+            f("angular", NESTED, "geometry_msgs/msg/Vector3"),
+        ],
+    ),
+    (
+        "nav_msgs/msg/Path",
+        &[
+            f("header", NESTED, "std_msgs/msg/Header"),
+            f("poses", 145, "geometry_msgs/msg/PoseStamped"),
+        ],
+    ),
+    (
+        "rosgraph_msgs/msg/Clock",
+        &[f("clock", NESTED, "builtin_interfaces/msg/Time")],
+    ),
+];
+
+fn fields(type_name: &str) -> &'static [Field] {
+    TYPES
+        .iter()
+        .find(|(name, _)| *name == type_name)
+        .map(|(_, fields)| *fields)
+        .unwrap_or_else(|| panic!("no type description for {type_name}"))
+}
+
+fn write_description(json: &mut String, type_name: &str) {
+    write!(json, "{{\"type_name\": \"{type_name}\", \"fields\": [").expect("string");
+    for (i, field) in fields(type_name).iter().enumerate() {
+        if i > 0 {
+            json.push_str(", ");
+        }
+        write!(
+            json,
+            "{{\"name\": \"{}\", \"type\": {{\"type_id\": {}, \"capacity\": 0, \"string_capacity\": 0, \"nested_type_name\": \"{}\"}}}}",
+            field.name, field.type_id, field.nested
+        )
+        .expect("string");
+    }
+    json.push_str("]}");
+}
+
+/// Every type `type_name` refers to, directly or not, sorted by name.
+fn references(type_name: &str) -> Vec<&'static str> {
+    let mut found: Vec<&'static str> = Vec::new();
+    let mut queue: Vec<&'static str> = fields(type_name)
+        .iter()
+        .filter(|f| !f.nested.is_empty())
+        .map(|f| f.nested)
+        .collect();
+    while let Some(t) = queue.pop() {
+        if !found.contains(&t) {
+            found.push(t);
+            queue.extend(
+                fields(t)
+                    .iter()
+                    .filter(|f| !f.nested.is_empty())
+                    .map(|f| f.nested),
+            );
+        }
+    }
+    found.sort_unstable();
+    found
+}
+
+/// The RIHS01 hash of `type_name` (e.g. `geometry_msgs/msg/Twist`): `RIHS01_<64 hex digits>`.
+/// Panics for a type not described here (a programming error).
+pub fn type_hash(type_name: &str) -> String {
+    let mut json = String::from("{\"type_description\": ");
+    write_description(&mut json, type_name);
+    json.push_str(", \"referenced_type_descriptions\": [");
+    for (i, r) in references(type_name).iter().enumerate() {
+        if i > 0 {
+            json.push_str(", ");
+        }
+        write_description(&mut json, r);
+    }
+    json.push_str("]}");
+    let digest = Sha256::digest(json.as_bytes());
+    let mut out = String::from("RIHS01_");
+    for byte in digest {
+        write!(out, "{byte:02x}").expect("string");
+    }
+    out
+}
+
+/// The DDS-style name `rmw_zenoh` uses in keys: `geometry_msgs/msg/Twist` →
+/// `geometry_msgs::msg::dds_::Twist_`.
+pub fn dds_type_name(type_name: &str) -> String {
+    let mut parts: Vec<&str> = type_name.split('/').collect();
+    let last = parts.pop().unwrap_or_default();
+    format!("{}::dds_::{last}_", parts.join("::"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Hashes as ROS 2 (Jazzy and later) reports them, e.g. by `ros2 topic info -v`.
+    #[test]
+    fn the_hashes_equal_the_published_ros_2_hashes() {
+        for (name, published) in [
+            (
+                "geometry_msgs/msg/Twist",
+                "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a",
+            ),
+            (
+                "geometry_msgs/msg/PoseStamped",
+                "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8",
+            ),
+            (
+                "nav_msgs/msg/Path",
+                "RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b",
+            ),
+            (
+                "std_msgs/msg/String",
+                "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+            ),
+        ] {
+            assert_eq!(type_hash(name), published, "{name}");
+        }
+    }
+
+    #[test]
+    fn dds_names_are_mangled_as_rmw_zenoh_does() {
+        assert_eq!(
+            dds_type_name("geometry_msgs/msg/Twist"),
+            "geometry_msgs::msg::dds_::Twist_"
+        );
+        assert_eq!(
+            dds_type_name("nav_msgs/msg/Path"),
+            "nav_msgs::msg::dds_::Path_"
+        );
+    }
+}

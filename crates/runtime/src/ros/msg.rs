@@ -1,0 +1,289 @@
+//! The standard ROS 2 messages the runtime speaks, as serde structs in their CDR field order,
+//! with their type names. Encoding: CDR little-endian behind the 4-byte encapsulation header
+//! `00 01 00 00`, as `rmw_zenoh` sends them ([`encode`], [`decode`]).
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+/// A ROS 2 message type.
+pub trait Message: Serialize + DeserializeOwned {
+    /// Its ROS name, e.g. `geometry_msgs/msg/Twist`.
+    const TYPE_NAME: &'static str;
+}
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Time {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds within the second.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// `t` seconds (≥ 0), rounded to the nanosecond.
+    pub fn from_seconds(t: f64) -> Self {
+        let ns = (t.max(0.0) * 1e9).round() as i64;
+        Self {
+            sec: (ns / 1_000_000_000) as i32,
+            nanosec: (ns % 1_000_000_000) as u32,
+        }
+    }
+
+    /// In seconds.
+    pub fn seconds(&self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+
+    /// In nanoseconds.
+    pub fn nanoseconds(&self) -> i64 {
+        self.sec as i64 * 1_000_000_000 + self.nanosec as i64
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// Time of the data.
+    pub stamp: Time,
+    /// Frame of the data (`world` here).
+    pub frame_id: String,
+}
+
+/// `geometry_msgs/msg/Point` (m).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Quaternion`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+impl Default for Quaternion {
+    fn default() -> Self {
+        Self {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
+    }
+}
+
+impl Quaternion {
+    /// The rotation by `roll` about x, then `pitch` about y (rad), yaw 0 (ZYX convention).
+    pub fn from_roll_pitch(roll: f64, pitch: f64) -> Self {
+        let (sr, cr) = (roll / 2.0).sin_cos();
+        let (sp, cp) = (pitch / 2.0).sin_cos();
+        Self {
+            x: sr * cp,
+            y: cr * sp,
+            z: -sr * sp,
+            w: cr * cp,
+        }
+    }
+
+    /// (roll, pitch) of this rotation (rad, ZYX convention).
+    pub fn roll_pitch(&self) -> (f64, f64) {
+        let Self { x, y, z, w } = *self;
+        let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
+        let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
+        (roll, pitch)
+    }
+}
+
+/// `geometry_msgs/msg/Pose`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// Position (m).
+    pub position: Point,
+    /// Orientation.
+    pub orientation: Quaternion,
+}
+
+/// `geometry_msgs/msg/PoseStamped`: one motion-capture sample of a body.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseStamped {
+    /// When and in which frame.
+    pub header: Header,
+    /// The pose.
+    pub pose: Pose,
+}
+
+impl Message for PoseStamped {
+    const TYPE_NAME: &'static str = "geometry_msgs/msg/PoseStamped";
+}
+
+/// `geometry_msgs/msg/Vector3Stamped`: here a robot's attitude (roll, pitch, yaw in rad in x,
+/// y, z), as the Bebop driver reports it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3Stamped {
+    /// When and in which frame.
+    pub header: Header,
+    /// The vector.
+    pub vector: Vector3,
+}
+
+impl Message for Vector3Stamped {
+    const TYPE_NAME: &'static str = "geometry_msgs/msg/Vector3Stamped";
+}
+
+/// `geometry_msgs/msg/Twist`: a Bebop command in the driver's convention (see `bebop`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Twist {
+    /// Linear part.
+    pub linear: Vector3,
+    /// Angular part.
+    pub angular: Vector3,
+}
+
+impl Message for Twist {
+    const TYPE_NAME: &'static str = "geometry_msgs/msg/Twist";
+}
+
+/// `nav_msgs/msg/Path`: a plan or a prediction, for RViz.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Path {
+    /// When and in which frame.
+    pub header: Header,
+    /// The poses.
+    pub poses: Vec<PoseStamped>,
+}
+
+impl Message for Path {
+    const TYPE_NAME: &'static str = "nav_msgs/msg/Path";
+}
+
+/// `std_msgs/msg/String`: here a robot's status line (JSON).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RosString {
+    /// The text.
+    pub data: String,
+}
+
+impl Message for RosString {
+    const TYPE_NAME: &'static str = "std_msgs/msg/String";
+}
+
+/// `rosgraph_msgs/msg/Clock`: the arena's simulated time, one per step (ROS's `/clock`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    /// The time.
+    pub clock: Time,
+}
+
+impl Message for Clock {
+    const TYPE_NAME: &'static str = "rosgraph_msgs/msg/Clock";
+}
+
+/// The CDR little-endian encapsulation header (`CDR_LE`).
+pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+
+/// Why a payload could not be decoded.
+#[derive(Debug, thiserror::Error)]
+pub enum DecodeError {
+    /// Not a little-endian CDR payload.
+    #[error("not a CDR little-endian payload (header {0:02x?})")]
+    Header(Vec<u8>),
+    /// The body does not hold the message.
+    #[error("malformed {type_name}: {reason}")]
+    Body {
+        /// The expected type.
+        type_name: &'static str,
+        /// What went wrong.
+        reason: String,
+    },
+}
+
+/// `message` as a ROS 2 CDR payload.
+pub fn encode<M: Message>(message: &M) -> Vec<u8> {
+    let body = cdr_encoding::to_vec::<M, byteorder::LittleEndian>(message)
+        .expect("these message types always serialize");
+    let mut out = Vec::with_capacity(4 + body.len());
+    out.extend_from_slice(&CDR_LE_HEADER);
+    out.extend_from_slice(&body);
+    out
+}
+
+/// Decodes a ROS 2 CDR payload (little-endian) of type `M`.
+pub fn decode<M: Message>(payload: &[u8]) -> Result<M, DecodeError> {
+    if payload.len() < 4 || payload[..2] != CDR_LE_HEADER[..2] {
+        return Err(DecodeError::Header(
+            payload[..payload.len().min(4)].to_vec(),
+        ));
+    }
+    cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(&payload[4..])
+        .map(|(m, _)| m)
+        .map_err(|e| DecodeError::Body {
+            type_name: M::TYPE_NAME,
+            reason: e.to_string(),
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_twist_encodes_as_six_little_endian_doubles() {
+        let t = Twist {
+            linear: Vector3 {
+                x: 1.0,
+                y: -0.5,
+                z: 0.25,
+            },
+            angular: Vector3::default(),
+        };
+        let bytes = encode(&t);
+        assert_eq!(bytes.len(), 4 + 48);
+        assert_eq!(&bytes[4..12], &1.0f64.to_le_bytes());
+        assert_eq!(&bytes[12..20], &(-0.5f64).to_le_bytes());
+        assert_eq!(decode::<Twist>(&bytes).unwrap(), t);
+        assert!(decode::<Twist>(&bytes[..20]).is_err());
+        assert!(decode::<Twist>(&[1, 0, 0, 0]).is_err());
+    }
+
+    #[test]
+    fn roll_and_pitch_survive_the_quaternion() {
+        for (r, p) in [(0.0, 0.0), (0.2, -0.1), (-0.21, 0.2)] {
+            let (r2, p2) = Quaternion::from_roll_pitch(r, p).roll_pitch();
+            assert!(
+                (r - r2).abs() < 1e-12 && (p - p2).abs() < 1e-12,
+                "{r} {p} -> {r2} {p2}"
+            );
+        }
+    }
+
+    #[test]
+    fn time_round_trips_to_the_nanosecond() {
+        let t = Time::from_seconds(12.345_678_9);
+        assert_eq!((t.sec, t.nanosec), (12, 345_678_900));
+        assert!((t.seconds() - 12.345_678_9).abs() < 1e-9);
+    }
+}
