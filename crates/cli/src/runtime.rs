@@ -65,6 +65,12 @@ pub struct InstanceArgs {
     /// Seed of the scenario generator and of the episode's randomness.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Robots for `random-goals`.
+    #[arg(long)]
+    pub robots: Option<usize>,
+    /// Obstacles for `random-goals`.
+    #[arg(long)]
+    pub obstacles: Option<usize>,
     /// Motion-capture position noise (m, std per axis), replacing the scenario's.
     #[arg(long, value_name = "M")]
     pub position_noise: Option<f64>,
@@ -75,7 +81,7 @@ pub struct InstanceArgs {
 
 impl InstanceArgs {
     fn scenario(&self) -> Result<swarmcast_core::scenario::Scenario> {
-        let source = ScenarioSource::resolve(&self.scenario, None, None)?;
+        let source = ScenarioSource::resolve(&self.scenario, self.robots, self.obstacles)?;
         let mut s = source.instance(self.instance, self.seed);
         if let Some(std) = self.position_noise {
             s.sensing.position_std_m = std;
@@ -169,6 +175,12 @@ pub struct LaunchArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Robots for `random-goals`.
+    #[arg(long)]
+    pub robots: Option<usize>,
+    /// Obstacles for `random-goals`.
+    #[arg(long)]
+    pub obstacles: Option<usize>,
     /// Deterministic lockstep instead of real time.
     #[arg(long)]
     pub lockstep: bool,
@@ -255,8 +267,14 @@ pub fn robot(a: RobotArgs) -> Result<()> {
 }
 
 pub fn launch(a: LaunchArgs) -> Result<()> {
-    let source = ScenarioSource::resolve(&a.scenario, None, None)?;
+    let source = ScenarioSource::resolve(&a.scenario, a.robots, a.obstacles)?;
     let robots = source.instance(a.instance, a.seed).robots.len();
+    let mut common_args = vec!["--max-tilt-deg".to_string(), a.max_tilt_deg.to_string()];
+    for (flag, value) in [("--robots", a.robots), ("--obstacles", a.obstacles)] {
+        if let Some(v) = value {
+            common_args.extend([flag.to_string(), v.to_string()]);
+        }
+    }
     let kill = match &a.kill {
         None => None,
         Some(text) => {
@@ -280,7 +298,7 @@ pub fn launch(a: LaunchArgs) -> Result<()> {
         model: a.model,
         lockstep: a.lockstep,
         out: a.out,
-        common_args: vec!["--max-tilt-deg".into(), a.max_tilt_deg.to_string()],
+        common_args,
         kill,
         restart_after_s: a.restart_after,
         timeout_s: a.timeout,

@@ -119,6 +119,9 @@ pub struct ArenaRun {
     pub runtime: RuntimeReport,
 }
 
+/// The arena gives up when no robot has answered for this long (s).
+pub const ABANDON_AFTER_S: f64 = 15.0;
+
 fn time_ns(t: f64) -> i64 {
     (t * 1e9).round() as i64
 }
@@ -167,6 +170,8 @@ struct RemoteTeam {
     pending: VecDeque<Pending>,
     stats: Vec<RobotRuntime>,
     started: Option<Instant>,
+    /// When any robot last answered its step.
+    last_answer: Instant,
     n: usize,
 }
 
@@ -200,6 +205,7 @@ impl RemoteTeam {
                 * 1e3;
             self.stats[i].latencies.push(ms);
             self.responsive[i] = true;
+            self.last_answer = received.received_at;
         }
         if self.latest[i].is_none_or(|(s, _)| stamp >= s) {
             self.latest[i] = Some((stamp, received.message));
@@ -399,6 +405,15 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
             field: field.into(),
             reason,
         })?;
+    if !matches!(
+        scenario.vehicle,
+        swarmcast_core::model::VehicleSpec::Bebop2(_)
+    ) {
+        return Err(RuntimeError::Invalid {
+            field: "--scenario".into(),
+            reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
+        });
+    }
     let n = scenario.robots.len();
     let m = scenario.obstacles.len();
     let session = options.endpoints.open()?;
@@ -434,12 +449,24 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
             })
             .collect(),
         started: None,
+        last_answer: Instant::now(),
         n,
         options,
     };
     let started = Instant::now();
     let seed = episode_seed(team.options.seed, team.options.instance);
-    let log = Simulation::new(&scenario, seed).run(&mut team);
+    let mut simulation = Simulation::new(&scenario, seed);
+    let mut abandoned = false;
+    while !simulation.finished() {
+        simulation.step(&mut team);
+        // No robot at all for this long: stop rather than fly an empty arena to the time limit.
+        if team.last_answer.elapsed() > Duration::from_secs_f64(ABANDON_AFTER_S) {
+            abandoned = true;
+            break;
+        }
+    }
+    let mut log = simulation.into_log();
+    log.planner = team.options.planner_label.clone();
     for _ in 0..5 {
         let _ = team.status.put(
             &RosString {
@@ -457,6 +484,12 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
     for r in &mut robots {
         r.latency_ms = Percentiles::of(&r.latencies);
         r.latency_max_ms = r.latencies.iter().copied().fold(0.0, f64::max);
+    }
+    if abandoned {
+        return Err(RuntimeError::Other(format!(
+            "arena: no robot answered for {ABANDON_AFTER_S} s (step {}); stopped",
+            log.commands.len()
+        )));
     }
     let runtime = RuntimeReport {
         mode: if team.options.lockstep {

@@ -112,6 +112,12 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
                     .into(),
         });
     }
+    if !matches!(s.vehicle, swarmcast_core::model::VehicleSpec::Bebop2(_)) {
+        return Err(RuntimeError::Invalid {
+            field: "--scenario".into(),
+            reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
+        });
+    }
     let name = topics::robot_name(options.index);
     let mut controller = RobotController::builder(options.index as u64, options.planner)
         .scenario(s)

@@ -1,0 +1,234 @@
+//! The robot runtime end to end on loopback: `swarmcast launch` starts the arena and one process
+//! per robot. Every test stops all its processes, also when it fails: the launch process is
+//! killed on drop, and it kills its own children on any exit; robots exit when the arena stops.
+#![cfg(feature = "runtime")]
+
+use std::fs::File;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use ndarray::ArrayD;
+use ndarray_npy::NpzReader;
+
+/// A child process killed (and reaped) when dropped.
+struct Guard(Child);
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn swarmcast(args: &[&str], timeout: Duration) -> (bool, String) {
+    let child = Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("swarmcast starts");
+    let mut guard = Guard(child);
+    let started = Instant::now();
+    loop {
+        if let Some(status) = guard.0.try_wait().expect("wait") {
+            let mut out = String::new();
+            use std::io::Read;
+            if let Some(mut o) = guard.0.stdout.take() {
+                let _ = o.read_to_string(&mut out);
+            }
+            if let Some(mut e) = guard.0.stderr.take() {
+                let _ = e.read_to_string(&mut out);
+            }
+            return (status.success(), out);
+        }
+        assert!(
+            started.elapsed() < timeout,
+            "swarmcast {args:?} ran past {timeout:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn arrays(path: &Path) -> Vec<(String, ArrayD<f64>)> {
+    let mut npz = NpzReader::new(File::open(path).expect("npz")).expect("npz");
+    let names = npz.names().expect("names");
+    names
+        .into_iter()
+        .filter_map(|name| {
+            let a: ArrayD<f64> = npz.by_name(&name).ok()?;
+            Some((name, a))
+        })
+        .collect()
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_reader(File::open(path).expect("json")).expect("json")
+}
+
+/// 0.25 rad: a power of two, so that the Bebop convention's scaling to [−1, 1] and back is exact.
+const EXACT_TILT_DEG: &str = "14.323944878270581";
+
+#[test]
+fn a_lockstep_distributed_swap_is_the_in_process_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (distributed, in_process) = (dir.path().join("d"), dir.path().join("p"));
+    let (ok, out) = swarmcast(
+        &[
+            "launch",
+            "--scenario",
+            "asymmetric-swap",
+            "--planner",
+            "rnn",
+            "--lockstep",
+            "--max-tilt-deg",
+            EXACT_TILT_DEG,
+            "--timeout",
+            "240",
+            "--out",
+            distributed.to_str().unwrap(),
+        ],
+        Duration::from_secs(300),
+    );
+    assert!(ok, "{out}");
+    let (ok, out) = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "asymmetric-swap",
+            "--planner",
+            "rnn",
+            "--filter-velocities",
+            "--out",
+            in_process.to_str().unwrap(),
+        ],
+        Duration::from_secs(300),
+    );
+    assert!(ok, "{out}");
+    let ours = arrays(&distributed.join("episode.npz"));
+    let theirs = arrays(&in_process.join("episode.npz"));
+    let mut compared = 0;
+    for (name, a) in &ours {
+        // Timings are measured, and the arena does not see the robots' plans.
+        if name == "planning_time_s" || name == "plan_m" {
+            continue;
+        }
+        let b = &theirs
+            .iter()
+            .find(|(n, _)| n == name)
+            .expect("same arrays")
+            .1;
+        assert_eq!(a, b, "{name} differs");
+        compared += 1;
+    }
+    assert!(compared >= 10, "{compared} arrays compared");
+    let (m, n) = (
+        json(&distributed.join("metrics.json")),
+        json(&in_process.join("metrics.json")),
+    );
+    for key in [
+        "collision",
+        "timeout",
+        "steps",
+        "min_separation_m",
+        "robots",
+        "planner",
+    ] {
+        assert_eq!(m[key], n[key], "{key}");
+    }
+    let runtime = json(&distributed.join("runtime.json"));
+    let steps = m["steps"].as_u64().unwrap();
+    for robot in runtime["robots"].as_array().unwrap() {
+        assert_eq!(robot["commands_on_time"].as_u64(), Some(steps), "{robot}");
+        assert_eq!(robot["missing"].as_u64(), Some(0), "{robot}");
+    }
+}
+
+#[test]
+fn four_robot_processes_fly_the_lab_swap_in_real_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("rt");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/lab-four.toml"
+    );
+    let (ok, out) = swarmcast(
+        &[
+            "launch",
+            "--scenario",
+            scenario,
+            "--planner",
+            "cvm",
+            "--timeout",
+            "120",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        Duration::from_secs(180),
+    );
+    assert!(ok, "{out}");
+    let m = json(&out_dir.join("metrics.json"));
+    assert_eq!(m["collision"], false, "{m}");
+    assert_eq!(m["timeout"], false, "every goal reached: {m}");
+    let runtime = json(&out_dir.join("runtime.json"));
+    assert_eq!(runtime["mode"], "real-time");
+    let steps = m["steps"].as_u64().unwrap() as f64;
+    for robot in runtime["robots"].as_array().unwrap() {
+        // On a loaded 2-core machine a few commands may come late; nearly all are on time.
+        assert!(
+            robot["commands_on_time"].as_f64().unwrap() >= 0.9 * steps,
+            "{robot}"
+        );
+    }
+}
+
+#[test]
+fn a_killed_robot_process_hovers_and_the_others_avoid_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("kill");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/lab-four.toml"
+    );
+    let (ok, out) = swarmcast(
+        &[
+            "launch",
+            "--scenario",
+            scenario,
+            "--planner",
+            "cvm",
+            "--kill",
+            "1@2",
+            "--timeout",
+            "120",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        Duration::from_secs(180),
+    );
+    assert!(ok, "the arena keeps going: {out}");
+    let runtime = json(&out_dir.join("runtime.json"));
+    let robots = runtime["robots"].as_array().unwrap();
+    let steps = runtime["steps"].as_u64().unwrap();
+    assert!(
+        robots[1]["missing"].as_u64().unwrap() > steps / 2,
+        "robot_1's missing commands counted: {}",
+        robots[1]
+    );
+    for (i, r) in robots.iter().enumerate().filter(|(i, _)| *i != 1) {
+        assert_eq!(r["missing"].as_u64(), Some(0), "robot_{i}: {r}");
+    }
+    let m = json(&out_dir.join("metrics.json"));
+    assert_eq!(
+        m["robot_robot_collisions"], 0,
+        "nobody hits the hovering robot: {m}"
+    );
+    // The live robots reach their goals; the dead one cannot.
+    let reached: Vec<bool> = m["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["reached"].as_bool().unwrap_or(false))
+        .collect();
+    assert_eq!(reached, vec![true, false, true, true], "{m}");
+}
