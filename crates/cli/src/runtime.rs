@@ -222,8 +222,8 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
     );
     for r in &run.runtime.robots {
         println!(
-            "  {:<9} commands {:>5}  on time {:>5}  late {:>4}  missing {:>4}  latency p50 {:.2} / p99 {:.2} / max {:.2} ms",
-            r.name, r.commands_received, r.commands_on_time, r.deadline_misses, r.missing, r.latency_ms.p50, r.latency_ms.p99, r.latency_max_ms
+            "  {:<9} commands {:>5}  on time {:>5}  late {:>4}  missing {:>4}  latency p50 {:.2} / p99 {:.2} / max {:.2} ms  cpu {:.2} s",
+            r.name, r.commands_received, r.commands_on_time, r.deadline_misses, r.missing, r.latency_ms.p50, r.latency_ms.p99, r.latency_max_ms, r.cpu_s
         );
     }
     println!(

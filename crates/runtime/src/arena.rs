@@ -94,6 +94,8 @@ pub struct RobotRuntime {
     pub latency_ms: Percentiles,
     /// Largest latency (ms).
     pub latency_max_ms: f64,
+    /// CPU time the robot process reported at its last step (s).
+    pub cpu_s: f64,
     #[serde(skip)]
     latencies: Vec<f64>,
 }
@@ -217,6 +219,14 @@ impl RemoteTeam {
             if let Some(i) = s.topic.split('/').next().and_then(topics::robot_index) {
                 if i < self.n && s.message.data.contains("\"ready\"") {
                     self.responsive[i] = true;
+                }
+                if let Some(cpu) = serde_json::from_str::<serde_json::Value>(&s.message.data)
+                    .ok()
+                    .and_then(|v| v["cpu_s"].as_f64())
+                {
+                    if i < self.n {
+                        self.stats[i].cpu_s = cpu;
+                    }
                 }
             }
         }

@@ -94,6 +94,27 @@ fn path(t: f64, points: &[Vec3]) -> Path {
     }
 }
 
+/// CPU time this process has used (s): user + system, from `/proc/self/stat` (Linux; 0 elsewhere).
+pub fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the command name (which may hold spaces) start after the last ')'.
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+        return 0.0;
+    };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 of the whole line, 12 and 13 after the name.
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // Linux reports them in clock ticks of 1/100 s (USER_HZ).
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 /// Runs one robot until the arena stops.
 pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
     let s = &options.scenario;
@@ -268,9 +289,10 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
                 status.put(
                     &RosString {
                         data: format!(
-                            r#"{{"state": "flying", "robot": "{name}", "t_s": {t}, "solver_failed": {}, "planning_ms": {:.3}}}"#,
+                            r#"{{"state": "flying", "robot": "{name}", "t_s": {t}, "solver_failed": {}, "planning_ms": {:.3}, "cpu_s": {:.3}}}"#,
                             out.command.solver_failed,
-                            out.command.planning_time_s * 1e3
+                            out.command.planning_time_s * 1e3,
+                            cpu_seconds()
                         ),
                     },
                     t_ns,
