@@ -172,7 +172,7 @@ struct RemoteTeam {
     pending: VecDeque<Pending>,
     stats: Vec<RobotRuntime>,
     started: Option<Instant>,
-    /// When any robot last answered its step.
+    /// When any robot's command last arrived.
     last_answer: Instant,
     n: usize,
 }
@@ -199,6 +199,7 @@ impl RemoteTeam {
             .attachment
             .map_or(i64::MIN, |a| a.source_timestamp_ns);
         self.stats[i].commands_received += 1;
+        self.last_answer = received.received_at;
         if stamp == t_ns {
             let ms = received
                 .received_at
@@ -207,7 +208,6 @@ impl RemoteTeam {
                 * 1e3;
             self.stats[i].latencies.push(ms);
             self.responsive[i] = true;
-            self.last_answer = received.received_at;
         }
         if self.latest[i].is_none_or(|(s, _)| stamp >= s) {
             self.latest[i] = Some((stamp, received.message));

@@ -62,6 +62,8 @@ pub struct RobotReport {
     pub solver_failures: usize,
     /// Observations the controller refused (a hover command was sent).
     pub refused: usize,
+    /// Clock ticks skipped because a newer one was already waiting (running late).
+    pub skipped: usize,
     /// Why it stopped.
     pub stopped: String,
 }
@@ -204,7 +206,7 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             report.stopped = "the arena finished".into();
             break;
         }
-        let Some(tick) = clock.recv_timeout(Duration::from_millis(50)) else {
+        let Some(mut tick) = clock.recv_timeout(Duration::from_millis(50)) else {
             let idle = match last_clock {
                 Some(t) => t.elapsed().as_secs_f64() > options.idle_timeout_s,
                 None => started.elapsed().as_secs_f64() > options.startup_timeout_s,
@@ -220,6 +222,11 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             continue;
         };
         last_clock = Some(Instant::now());
+        // Running late (real time on a loaded machine): plan for the newest tick only.
+        while let Some(newer) = clock.try_recv() {
+            tick = newer;
+            report.skipped += 1;
+        }
         // Everything published before this clock is already waiting in the channels.
         while let Some(sample) = mocap.try_recv() {
             let Some(body) = topics::mocap_body(&sample.topic) else {
