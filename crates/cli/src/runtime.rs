@@ -260,8 +260,8 @@ pub fn robot(a: RobotArgs) -> Result<()> {
     };
     let report = swarmcast_runtime::run_robot(options)?;
     eprintln!(
-        "{}: {} steps, {} solver failures; {}",
-        report.name, report.steps, report.solver_failures, report.stopped
+        "{}: {} steps, {} clock ticks skipped (late), {} solver failures; {}",
+        report.name, report.steps, report.skipped, report.solver_failures, report.stopped
     );
     Ok(())
 }

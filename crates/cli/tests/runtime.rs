@@ -232,3 +232,46 @@ fn a_killed_robot_process_hovers_and_the_others_avoid_it() {
         .collect();
     assert_eq!(reached, vec![true, false, true, true], "{m}");
 }
+
+#[test]
+fn a_restarted_robot_process_rejoins_and_everyone_arrives() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("restart");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/lab-four.toml"
+    );
+    let (ok, out) = swarmcast(
+        &[
+            "launch",
+            "--scenario",
+            scenario,
+            "--planner",
+            "cvm",
+            "--kill",
+            "1@2",
+            "--restart-after",
+            "1.5",
+            "--timeout",
+            "120",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        Duration::from_secs(180),
+    );
+    assert!(ok, "{out}");
+    let runtime = json(&out_dir.join("runtime.json"));
+    let robot_1 = &runtime["robots"][1];
+    let missing = robot_1["missing"].as_u64().unwrap();
+    assert!(missing >= 10, "the gap is counted: {robot_1}");
+    assert!(
+        robot_1["commands_on_time"].as_u64().unwrap() > 60,
+        "and it flew again: {robot_1}"
+    );
+    let m = json(&out_dir.join("metrics.json"));
+    assert_eq!(m["robot_robot_collisions"], 0, "{m}");
+    assert_eq!(
+        m["timeout"], false,
+        "every robot, the restarted one too, reached its goal: {m}"
+    );
+}
