@@ -160,27 +160,14 @@ pub struct RobotArgs {
 /// `swarmcast launch`.
 #[derive(Args, Debug)]
 pub struct LaunchArgs {
-    /// Built-in scenario name or a scenario .toml file.
-    #[arg(long)]
-    pub scenario: String,
+    #[command(flatten)]
+    pub instance: InstanceArgs,
     /// Planner of every robot: rnn, cvm, bvc or go-to-goal.
     #[arg(long, default_value = "rnn")]
     pub planner: String,
     /// Model of the rnn planner.
     #[arg(long)]
     pub model: Option<String>,
-    /// Instance index of a built-in scenario.
-    #[arg(long, default_value_t = 0)]
-    pub instance: u64,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Robots for `random-goals`.
-    #[arg(long)]
-    pub robots: Option<usize>,
-    /// Obstacles for `random-goals`.
-    #[arg(long)]
-    pub obstacles: Option<usize>,
     /// Deterministic lockstep instead of real time.
     #[arg(long)]
     pub lockstep: bool,
@@ -267,12 +254,17 @@ pub fn robot(a: RobotArgs) -> Result<()> {
 }
 
 pub fn launch(a: LaunchArgs) -> Result<()> {
-    let source = ScenarioSource::resolve(&a.scenario, a.robots, a.obstacles)?;
-    let robots = source.instance(a.instance, a.seed).robots.len();
+    let robots = a.instance.scenario()?.robots.len();
+    let i = &a.instance;
     let mut common_args = vec!["--max-tilt-deg".to_string(), a.max_tilt_deg.to_string()];
-    for (flag, value) in [("--robots", a.robots), ("--obstacles", a.obstacles)] {
+    for (flag, value) in [
+        ("--robots", i.robots.map(|v| v.to_string())),
+        ("--obstacles", i.obstacles.map(|v| v.to_string())),
+        ("--position-noise", i.position_noise.map(|v| v.to_string())),
+        ("--dropout", i.dropout.map(|v| v.to_string())),
+    ] {
         if let Some(v) = value {
-            common_args.extend([flag.to_string(), v.to_string()]);
+            common_args.extend([flag.to_string(), v]);
         }
     }
     let kill = match &a.kill {
@@ -290,9 +282,9 @@ pub fn launch(a: LaunchArgs) -> Result<()> {
     };
     let options = LaunchOptions {
         exe: swarmcast_runtime::launch::current_exe()?,
-        scenario: a.scenario,
-        instance: a.instance,
-        seed: a.seed,
+        scenario: a.instance.scenario.clone(),
+        instance: a.instance.instance,
+        seed: a.instance.seed,
         robots,
         planner: a.planner,
         model: a.model,

@@ -66,6 +66,32 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_reader(File::open(path).expect("json")).expect("json")
 }
 
+/// `swarmcast launch` of the four-robot lab swap with cvm robots and `extra` flags, into `out`;
+/// returns (runtime.json, metrics.json).
+fn launch_lab(out: &Path, extra: &[&str]) -> (serde_json::Value, serde_json::Value) {
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/lab-four.toml"
+    );
+    let mut args = vec![
+        "launch",
+        "--scenario",
+        scenario,
+        "--planner",
+        "cvm",
+        "--timeout",
+        "120",
+    ];
+    args.extend_from_slice(extra);
+    args.extend(["--out", out.to_str().unwrap()]);
+    let (ok, log) = swarmcast(&args, Duration::from_secs(180));
+    assert!(ok, "the arena finishes the episode: {log}");
+    (
+        json(&out.join("runtime.json")),
+        json(&out.join("metrics.json")),
+    )
+}
+
 /// 0.25 rad: a power of two, so that the Bebop convention's scaling to [−1, 1] and back is exact.
 const EXACT_TILT_DEG: &str = "14.323944878270581";
 
@@ -147,30 +173,9 @@ fn a_lockstep_distributed_swap_is_the_in_process_run() {
 #[test]
 fn four_robot_processes_fly_the_lab_swap_in_real_time() {
     let dir = tempfile::tempdir().unwrap();
-    let out_dir = dir.path().join("rt");
-    let scenario = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/scenarios/lab-four.toml"
-    );
-    let (ok, out) = swarmcast(
-        &[
-            "launch",
-            "--scenario",
-            scenario,
-            "--planner",
-            "cvm",
-            "--timeout",
-            "120",
-            "--out",
-            out_dir.to_str().unwrap(),
-        ],
-        Duration::from_secs(180),
-    );
-    assert!(ok, "{out}");
-    let m = json(&out_dir.join("metrics.json"));
+    let (runtime, m) = launch_lab(&dir.path().join("rt"), &[]);
     assert_eq!(m["collision"], false, "{m}");
     assert_eq!(m["timeout"], false, "every goal reached: {m}");
-    let runtime = json(&out_dir.join("runtime.json"));
     assert_eq!(runtime["mode"], "real-time");
     let steps = m["steps"].as_u64().unwrap() as f64;
     for robot in runtime["robots"].as_array().unwrap() {
@@ -185,29 +190,7 @@ fn four_robot_processes_fly_the_lab_swap_in_real_time() {
 #[test]
 fn a_killed_robot_process_hovers_and_the_others_avoid_it() {
     let dir = tempfile::tempdir().unwrap();
-    let out_dir = dir.path().join("kill");
-    let scenario = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/scenarios/lab-four.toml"
-    );
-    let (ok, out) = swarmcast(
-        &[
-            "launch",
-            "--scenario",
-            scenario,
-            "--planner",
-            "cvm",
-            "--kill",
-            "1@2",
-            "--timeout",
-            "120",
-            "--out",
-            out_dir.to_str().unwrap(),
-        ],
-        Duration::from_secs(180),
-    );
-    assert!(ok, "the arena keeps going: {out}");
-    let runtime = json(&out_dir.join("runtime.json"));
+    let (runtime, m) = launch_lab(&dir.path().join("kill"), &["--kill", "1@2"]);
     let robots = runtime["robots"].as_array().unwrap();
     let steps = runtime["steps"].as_u64().unwrap();
     assert!(
@@ -218,7 +201,6 @@ fn a_killed_robot_process_hovers_and_the_others_avoid_it() {
     for (i, r) in robots.iter().enumerate().filter(|(i, _)| *i != 1) {
         assert_eq!(r["missing"].as_u64(), Some(0), "robot_{i}: {r}");
     }
-    let m = json(&out_dir.join("metrics.json"));
     assert_eq!(
         m["robot_robot_collisions"], 0,
         "nobody hits the hovering robot: {m}"
@@ -236,31 +218,10 @@ fn a_killed_robot_process_hovers_and_the_others_avoid_it() {
 #[test]
 fn a_restarted_robot_process_rejoins_and_everyone_arrives() {
     let dir = tempfile::tempdir().unwrap();
-    let out_dir = dir.path().join("restart");
-    let scenario = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/scenarios/lab-four.toml"
+    let (runtime, m) = launch_lab(
+        &dir.path().join("restart"),
+        &["--kill", "1@2", "--restart-after", "1.5"],
     );
-    let (ok, out) = swarmcast(
-        &[
-            "launch",
-            "--scenario",
-            scenario,
-            "--planner",
-            "cvm",
-            "--kill",
-            "1@2",
-            "--restart-after",
-            "1.5",
-            "--timeout",
-            "120",
-            "--out",
-            out_dir.to_str().unwrap(),
-        ],
-        Duration::from_secs(180),
-    );
-    assert!(ok, "{out}");
-    let runtime = json(&out_dir.join("runtime.json"));
     let robot_1 = &runtime["robots"][1];
     let missing = robot_1["missing"].as_u64().unwrap();
     assert!(missing >= 10, "the gap is counted: {robot_1}");
@@ -268,7 +229,6 @@ fn a_restarted_robot_process_rejoins_and_everyone_arrives() {
         robot_1["commands_on_time"].as_u64().unwrap() > 60,
         "and it flew again: {robot_1}"
     );
-    let m = json(&out_dir.join("metrics.json"));
     assert_eq!(m["robot_robot_collisions"], 0, "{m}");
     assert_eq!(
         m["timeout"], false,
