@@ -137,9 +137,12 @@ pub struct RobotArgs {
     pub instance: InstanceArgs,
     #[command(flatten)]
     pub net: NetArgs,
-    /// The robot's index in the scenario (its name is robot_<INDEX>).
+    /// The robot's name, `robot_<INDEX>` (INDEX: its place in the scenario's robot list).
+    #[arg(long, required_unless_present = "index", conflicts_with = "index")]
+    pub name: Option<String>,
+    /// The robot's index in the scenario (the same as `--name robot_<INDEX>`).
     #[arg(long)]
-    pub index: usize,
+    pub index: Option<usize>,
     /// Planner: rnn, cvm, bvc or go-to-goal.
     #[arg(long, default_value = "rnn")]
     pub planner: String,
@@ -230,8 +233,18 @@ pub fn robot(a: RobotArgs) -> Result<()> {
                     reason: e.to_string(),
                 },
             )?;
+    let index = match (&a.name, a.index) {
+        (_, Some(i)) => i,
+        (Some(name), None) => {
+            swarmcast_runtime::topics::robot_index(name).ok_or_else(|| RuntimeError::Invalid {
+                field: "--name".into(),
+                reason: format!("expected robot_<INDEX>, got `{name}`"),
+            })?
+        }
+        (None, None) => unreachable!("clap requires one"),
+    };
     let options = RobotOptions {
-        index: a.index,
+        index,
         scenario: a.instance.scenario()?,
         planner,
         model: a

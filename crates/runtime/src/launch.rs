@@ -75,8 +75,8 @@ fn robot_command(o: &LaunchOptions, endpoint: &str, i: usize) -> Command {
             &o.seed.to_string(),
         ])
         .args([
-            "--index",
-            &i.to_string(),
+            "--name",
+            &crate::topics::robot_name(i),
             "--planner",
             &o.planner,
             "--connect",
