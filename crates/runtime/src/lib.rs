@@ -10,7 +10,7 @@
 //! - [`topics`]: the topic names;
 //! - [`arena`]: the flying space as a process (plant, obstacles, motion capture, logging);
 //! - [`robot`]: one robot's planner as a process (Kalman filters, the one-robot API);
-//! - [`launch`]: the arena and one process per robot on loopback, for one command.
+//! - [`mod@launch`]: the arena and one process per robot on loopback, for one command.
 #![warn(missing_docs)]
 
 pub mod arena;
