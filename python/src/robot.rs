@@ -214,7 +214,8 @@ impl PyCommand {
 }
 
 /// One robot's planner with its memory (swarmcast's one-robot API): give it one `Observation`
-/// per control period Δt, apply the `Command` it returns. `planner` is `rnn` (default), `cvm`,
+/// per control period Δt, apply the `Command` it returns. `id` (default 0) is the robot's own body
+/// id; no neighbour in an observation may carry it. `planner` is `rnn` (default), `cvm`,
 /// `bvc` or `go-to-goal`; `model` a shipped model name or a model folder (rnn); `config` a dict,
 /// TOML text or `.toml` path with the robot-config fields (`dt_s`, `robot_radius_m`, `world`,
 /// `vehicle`, `mpc`, `bvc`, `latency_compensation_steps`, …); `scenario` takes Δt, radius,
@@ -258,7 +259,7 @@ impl PyRobot {
 #[pymethods]
 impl PyRobot {
     #[new]
-    #[pyo3(signature = (id, planner=None, model=None, config=None, scenario=None))]
+    #[pyo3(signature = (id=0, planner=None, model=None, config=None, scenario=None))]
     fn new(
         id: u64,
         planner: Option<&str>,
@@ -314,10 +315,12 @@ impl PyRobot {
     }
 
     fn __repr__(&self) -> String {
+        // One guard: a second lock in the same expression would wait for the first forever.
+        let controller = self.controller();
         format!(
             "Robot(id={}, planner={:?})",
-            self.controller().id(),
-            self.controller().name()
+            controller.id(),
+            controller.name()
         )
     }
 }

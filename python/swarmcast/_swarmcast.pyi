@@ -126,7 +126,7 @@ class Robot:
 
     def __init__(
         self,
-        id: int,
+        id: int = 0,
         planner: Optional[str] = None,
         model: Optional[str] = None,
         config: Union[None, Mapping[str, Any], str] = None,

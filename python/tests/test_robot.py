@@ -129,3 +129,11 @@ def test_evaluate_returns_table_one_rows_and_is_deterministic():
     strip = lambda rows: [{k: v for k, v in r.items() if not k.endswith("time_ms")} for r in rows]
     assert strip(a) == strip(b)
     assert a[0]["duration_s"]["mean"] > 3.0
+
+
+def test_a_robot_describes_itself_with_its_defaults():
+    robot = sc.Robot(planner="cvm")
+    assert (robot.id, robot.planner, robot.dt_s) == (0, "cvm", 0.05)
+    assert repr(robot) == 'Robot(id=0, planner="cvm")'
+    assert "Command(" in repr(robot.step(sc.Observation(0.0, [0, 0, 1], [0, 0, 0], [1, 0, 1])))
+
