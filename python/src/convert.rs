@@ -11,6 +11,12 @@ use swarmcast_core::world::Vec3;
 
 use crate::errors::value_error;
 
+/// True when a string argument names a TOML file rather than holding TOML text: one line ending
+/// in `.toml`.
+pub fn is_toml_path(text: &str) -> bool {
+    text.trim_end().ends_with(".toml") && !text.contains('\n')
+}
+
 /// A numpy array of `shape` holding `data` (row-major).
 pub fn array<'py, T: Element>(
     py: Python<'py>,

@@ -9,7 +9,9 @@ use swarmcast_core::observation::{EgoState, RobotObservation, TrackedObstacle, T
 use swarmcast_lstm::ModelSource;
 use swarmcast_planners::{PlannerKind, RobotConfig, RobotController, StepOutput};
 
-use crate::convert::{array, from_python, ids, points, points_array, to_python, vec3};
+use crate::convert::{
+    array, from_python, ids, is_toml_path, points, points_array, to_python, vec3,
+};
 use crate::errors::{self, value_error};
 use crate::scenario::PyScenario;
 
@@ -237,7 +239,7 @@ fn robot_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<RobotConfig> {
     let text: String = config
         .extract()
         .map_err(|_| value_error("config: expected a dict, TOML text or a .toml path"))?;
-    let (text, file) = if text.trim_end().ends_with(".toml") && !text.contains('\n') {
+    let (text, file) = if is_toml_path(&text) {
         let body = std::fs::read_to_string(&text).map_err(|e| {
             pyo3::exceptions::PyOSError::new_err(format!("{text}: cannot read: {e}"))
         })?;

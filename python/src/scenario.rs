@@ -8,7 +8,7 @@ use pyo3::types::PyDict;
 use swarmcast_core::scenario::{Generator, Scenario};
 use swarmcast_eval::ScenarioSource;
 
-use crate::convert::{array, from_python, points};
+use crate::convert::{array, from_python, is_toml_path, points};
 use crate::errors::{self, value_error};
 
 /// A scenario: robots' starts and goals, obstacles, world, timing, plant, sensing and planner
@@ -113,7 +113,7 @@ impl PyScenario {
     #[staticmethod]
     fn from_toml(source: &Bound<'_, PyAny>) -> PyResult<Self> {
         let scenario = match source.extract::<String>() {
-            Ok(text) if !(text.trim_end().ends_with(".toml") && !text.contains('\n')) => {
+            Ok(text) if !is_toml_path(&text) => {
                 Scenario::from_toml_str(&text, "<string>").map_err(errors::scenario)?
             }
             _ => {

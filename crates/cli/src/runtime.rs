@@ -27,12 +27,28 @@ pub struct NetArgs {
     /// ROS domain id.
     #[arg(long, default_value_t = 0)]
     pub domain_id: u32,
+    #[command(flatten)]
+    pub driver: DriverArgs,
+}
+
+/// The drones' driver settings that `cmd_vel` fractions refer to.
+#[derive(Args, Debug, Clone)]
+pub struct DriverArgs {
     /// The drones' maximum tilt setting (degrees) that `cmd_vel` fractions refer to.
     #[arg(long, default_value_t = 12.0)]
     pub max_tilt_deg: f64,
     /// The drones' maximum vertical speed setting (m/s).
     #[arg(long, default_value_t = 1.0)]
     pub max_vertical_speed: f64,
+}
+
+impl DriverArgs {
+    fn settings(&self) -> DriverSettings {
+        DriverSettings {
+            max_tilt_rad: self.max_tilt_deg.to_radians(),
+            max_vertical_speed_mps: self.max_vertical_speed,
+        }
+    }
 }
 
 impl NetArgs {
@@ -42,13 +58,6 @@ impl NetArgs {
             connect: self.connect.clone(),
             config_file: self.zenoh_config.clone(),
             domain_id: self.domain_id,
-        }
-    }
-
-    fn driver(&self) -> DriverSettings {
-        DriverSettings {
-            max_tilt_rad: self.max_tilt_deg.to_radians(),
-            max_vertical_speed_mps: self.max_vertical_speed,
         }
     }
 }
@@ -183,9 +192,8 @@ pub struct LaunchArgs {
     /// Give up (and stop every process) after this many seconds.
     #[arg(long, default_value_t = 600.0)]
     pub timeout: f64,
-    /// The drones' maximum tilt setting (degrees).
-    #[arg(long, default_value_t = 12.0)]
-    pub max_tilt_deg: f64,
+    #[command(flatten)]
+    pub driver: DriverArgs,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -200,7 +208,7 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
     options.command_timeout_s = a.command_timeout;
     options.startup_timeout_s = a.startup_timeout;
     options.mocap_delay_steps = a.mocap_delay_steps;
-    options.driver = a.net.driver();
+    options.driver = a.net.driver.settings();
     options.planner_label = a.planner_label;
     let run = swarmcast_runtime::run_arena(options)?;
     write_episode_outputs(&a.out, &run.episode, false)?;
@@ -255,7 +263,7 @@ pub fn robot(a: RobotArgs) -> Result<()> {
         lockstep: a.lockstep,
         idle_timeout_s: a.idle_timeout,
         startup_timeout_s: 60.0,
-        driver: a.net.driver(),
+        driver: a.net.driver.settings(),
         publish_plans: !a.no_plans,
     };
     let report = swarmcast_runtime::run_robot(options)?;
@@ -269,7 +277,12 @@ pub fn robot(a: RobotArgs) -> Result<()> {
 pub fn launch(a: LaunchArgs) -> Result<()> {
     let robots = a.instance.scenario()?.robots.len();
     let i = &a.instance;
-    let mut common_args = vec!["--max-tilt-deg".to_string(), a.max_tilt_deg.to_string()];
+    let mut common_args = vec![
+        "--max-tilt-deg".to_string(),
+        a.driver.max_tilt_deg.to_string(),
+        "--max-vertical-speed".to_string(),
+        a.driver.max_vertical_speed.to_string(),
+    ];
     for (flag, value) in [
         ("--robots", i.robots.map(|v| v.to_string())),
         ("--obstacles", i.obstacles.map(|v| v.to_string())),

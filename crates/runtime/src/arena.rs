@@ -184,12 +184,7 @@ impl RemoteTeam {
         published_at: Instant,
         t_ns: i64,
     ) {
-        let Some(i) = received
-            .topic
-            .split('/')
-            .next()
-            .and_then(topics::robot_index)
-        else {
+        let Some(i) = topics::robot_of_topic(&received.topic) else {
             return;
         };
         if i >= self.n {
@@ -216,7 +211,7 @@ impl RemoteTeam {
 
     fn drain_status(&mut self) {
         while let Some(s) = self.robot_status.try_recv() {
-            if let Some(i) = s.topic.split('/').next().and_then(topics::robot_index) {
+            if let Some(i) = topics::robot_of_topic(&s.topic) {
                 if i < self.n && s.message.data.contains("\"ready\"") {
                     self.responsive[i] = true;
                 }
@@ -246,7 +241,7 @@ impl RemoteTeam {
                 announced = Instant::now();
             }
             if let Some(s) = self.robot_status.recv_timeout(Duration::from_millis(100)) {
-                if let Some(i) = s.topic.split('/').next().and_then(topics::robot_index) {
+                if let Some(i) = topics::robot_of_topic(&s.topic) {
                     if i < self.n {
                         self.responsive[i] = true;
                     }

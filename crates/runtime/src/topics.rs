@@ -66,6 +66,15 @@ pub fn robot_index(name: &str) -> Option<usize> {
     name.strip_prefix("robot_")?.parse().ok()
 }
 
+/// The robot a per-robot topic belongs to: `robot_<i>/cmd_vel` → i.
+pub fn robot_of_topic(topic: &str) -> Option<usize> {
+    topic
+        .trim_start_matches('/')
+        .split('/')
+        .next()
+        .and_then(robot_index)
+}
+
 /// `person_<o>` → o.
 pub fn person_index(name: &str) -> Option<usize> {
     name.strip_prefix("person_")?.parse().ok()
