@@ -415,9 +415,9 @@ impl PlannerSettings {
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self, crate::scenario::ScenarioError> {
         let file = path.display().to_string();
         let text =
-            std::fs::read_to_string(path).map_err(|source| crate::scenario::ScenarioError::Io {
+            std::fs::read_to_string(path).map_err(|reason| crate::scenario::ScenarioError::Io {
                 file: file.clone(),
-                source,
+                reason,
             })?;
         Self::from_toml_str(&text, &file)
     }

@@ -266,12 +266,13 @@ pub struct Scenario {
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
+    // The reason is part of the message, not a `source`: error chains would print it twice.
+    #[error("{file}: cannot read: {reason}")]
     Io {
         /// File path.
         file: String,
         /// Underlying error.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// The TOML is malformed or does not match the schema.
     #[error("{file}: {message}")]
@@ -353,9 +354,9 @@ impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn from_toml_file(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = std::fs::read_to_string(path).map_err(|reason| ScenarioError::Io {
             file: file.clone(),
-            source,
+            reason,
         })?;
         Self::from_toml_str(&text, &file)
     }
