@@ -386,7 +386,8 @@ impl BvcSettings {
     }
 }
 
-/// The `[planner]` table of a scenario (or a planner file of its own): NMPC and BVC settings.
+/// The `[planner]` table of a scenario (or a planner file of its own): NMPC, BVC and
+/// neighbourhood settings.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerSettings {
@@ -394,6 +395,8 @@ pub struct PlannerSettings {
     pub mpc: MpcConfig,
     /// The buffered Voronoi cells.
     pub bvc: BvcSettings,
+    /// Which robots and obstacles each decentralized robot plans against and predicts from.
+    pub neighbourhood: crate::neighbourhood::Neighbourhood,
 }
 
 impl PlannerSettings {
@@ -425,7 +428,10 @@ impl PlannerSettings {
     /// Checks both tables; the field is named with its table (`mpc.horizon`).
     pub fn check(&self) -> Result<(), (String, String)> {
         self.mpc.check().map_err(|(f, r)| (format!("mpc.{f}"), r))?;
-        self.bvc.check().map_err(|(f, r)| (format!("bvc.{f}"), r))
+        self.bvc.check().map_err(|(f, r)| (format!("bvc.{f}"), r))?;
+        self.neighbourhood
+            .check()
+            .map_err(|(f, r)| (format!("neighbourhood.{f}"), r))
     }
 }
 

@@ -32,6 +32,7 @@ pub mod config;
 pub mod estimation;
 pub mod metrics;
 pub mod model;
+pub mod neighbourhood;
 pub mod observation;
 pub mod predict;
 pub mod rng;

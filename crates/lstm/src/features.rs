@@ -35,7 +35,27 @@ pub fn write_features<H: History + ?Sized>(
     others_out: &mut [f32],
     obstacles_out: &mut [f32],
 ) {
-    let n = history.robots();
+    write_query_features(history, query, t_o, scaler, query_out);
+    write_neighbour_features(
+        history,
+        query,
+        (0..history.robots()).filter(|&j| j != query),
+        0..history.obstacles(),
+        t_o,
+        scaler,
+        others_out,
+        obstacles_out,
+    );
+}
+
+/// The query's own part: its scaled velocities, oldest first (T_O·3 values).
+pub fn write_query_features<H: History + ?Sized>(
+    history: &H,
+    query: usize,
+    t_o: usize,
+    scaler: &Scaler,
+    query_out: &mut [f32],
+) {
     for s in 0..t_o {
         let back = t_o - 1 - s;
         let (_, v) = history.robot(back, query);
@@ -43,8 +63,22 @@ pub fn write_features<H: History + ?Sized>(
             query_out[s * 3 + d] = scaler.query.scale(d, v[d]);
         }
     }
-    let mut slot = 0;
-    for j in (0..n).filter(|&j| j != query) {
+}
+
+/// The environment part for the robots `others` and obstacles `obstacles` around `query` (a
+/// neighbourhood, or everyone): T_O·6 values per robot, 6 per obstacle, in the given order.
+#[allow(clippy::too_many_arguments)]
+pub fn write_neighbour_features<H: History + ?Sized>(
+    history: &H,
+    query: usize,
+    others: impl IntoIterator<Item = usize>,
+    obstacles: impl IntoIterator<Item = usize>,
+    t_o: usize,
+    scaler: &Scaler,
+    others_out: &mut [f32],
+    obstacles_out: &mut [f32],
+) {
+    for (slot, j) in others.into_iter().enumerate() {
         for s in 0..t_o {
             let back = t_o - 1 - s;
             let (pq, vq) = history.robot(back, query);
@@ -55,14 +89,13 @@ pub fn write_features<H: History + ?Sized>(
                 others_out[base + 3 + d] = scaler.others.scale(3 + d, vj[d] - vq[d]);
             }
         }
-        slot += 1;
     }
     let (pq, vq) = history.robot(0, query);
-    for o in 0..history.obstacles() {
+    for (slot, o) in obstacles.into_iter().enumerate() {
         let (po, vo) = history.obstacle(o);
         for d in 0..3 {
-            obstacles_out[o * 6 + d] = scaler.obstacles.scale(d, po[d] - pq[d]);
-            obstacles_out[o * 6 + 3 + d] = scaler.obstacles.scale(3 + d, vo[d] - vq[d]);
+            obstacles_out[slot * 6 + d] = scaler.obstacles.scale(d, po[d] - pq[d]);
+            obstacles_out[slot * 6 + 3 + d] = scaler.obstacles.scale(3 + d, vo[d] - vq[d]);
         }
     }
 }

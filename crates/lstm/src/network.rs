@@ -94,6 +94,9 @@ pub struct Workspace {
     joint: Vec<f32>,
     projection: Vec<f32>,
     dense: Vec<f32>,
+    /// Row offsets of each sample's other robots and obstacles ([`Network::forward`]).
+    others_at: Vec<usize>,
+    obstacles_at: Vec<usize>,
     /// Output: scaled velocities (Q × T_H × 3).
     pub output: Vec<f32>,
 }
@@ -457,6 +460,40 @@ impl Network {
         n_obstacles: usize,
         obstacles: &[f32],
     ) -> &'w [f32] {
+        let mut others_at = std::mem::take(&mut ws.others_at);
+        let mut obstacles_at = std::mem::take(&mut ws.obstacles_at);
+        others_at.clear();
+        others_at.extend((0..=queries).map(|q| q * n_others));
+        obstacles_at.clear();
+        obstacles_at.extend((0..=queries).map(|q| q * n_obstacles));
+        self.forward_ragged(
+            ws,
+            queries,
+            query_seq,
+            &others_at,
+            others_seq,
+            &obstacles_at,
+            obstacles,
+        );
+        ws.others_at = others_at;
+        ws.obstacles_at = obstacles_at;
+        &ws.output[..queries * self.config.horizon * 3]
+    }
+
+    /// [`Network::forward`] with a neighbourhood of its own per sample: sample q's other robots
+    /// are rows `others_at[q]..others_at[q + 1]` of `others_seq` (T_O·6 values each) and its
+    /// obstacles rows `obstacles_at[q]..obstacles_at[q + 1]` of `obstacles` (6 each); both offset
+    /// lists have `queries + 1` entries, starting at 0.
+    pub fn forward_ragged<'w>(
+        &self,
+        ws: &'w mut Workspace,
+        queries: usize,
+        query_seq: &[f32],
+        others_at: &[usize],
+        others_seq: &[f32],
+        obstacles_at: &[usize],
+        obstacles: &[f32],
+    ) -> &'w [f32] {
         let t_o = self.config.history;
         let t_h = self.config.horizon;
         if queries == 0 {
@@ -464,6 +501,8 @@ impl Network {
             ws.output.clear();
             return &ws.output;
         }
+        debug_assert_eq!(others_at.len(), queries + 1);
+        debug_assert_eq!(obstacles_at.len(), queries + 1);
         let a = self.config.architecture;
         let (hq, he) = (a.query_hidden, a.others_hidden);
         let joint_size = self.decoder.input_weights.inputs();
@@ -475,26 +514,29 @@ impl Network {
         // Environment encoder: shared LSTM over each other robot, shared Dense over each obstacle,
         // max-pooled together (zero when there is nothing to pool).
         if let (Some(others), Some(obstacle_layer)) = (&self.others, &self.obstacles) {
-            let rows = queries * n_others;
+            let rows = others_at[queries];
             let mut codes = std::mem::take(&mut ws.others_code);
             grow(&mut codes, rows * he);
-            others.run_last(ws, rows, t_o, others_seq, &mut codes, he);
+            if rows > 0 {
+                others.run_last(ws, rows, t_o, others_seq, &mut codes, he);
+            }
             ws.others_code = codes;
-            let orows = queries * n_obstacles;
+            let orows = obstacles_at[queries];
             grow(&mut ws.obstacle_code, orows * he);
-            obstacle_layer.apply(orows, obstacles, &mut ws.obstacle_code, he, true);
+            if orows > 0 {
+                obstacle_layer.apply(orows, obstacles, &mut ws.obstacle_code, he, true);
+            }
             for q in 0..queries {
                 let pooled = &mut joint[q * joint_size + hq..(q + 1) * joint_size];
-                if n_others + n_obstacles == 0 {
+                let (r0, r1) = (others_at[q], others_at[q + 1]);
+                let (o0, o1) = (obstacles_at[q], obstacles_at[q + 1]);
+                if r1 == r0 && o1 == o0 {
                     pooled.fill(0.0);
                     continue;
                 }
                 pooled.fill(f32::NEG_INFINITY);
-                let robot_codes =
-                    ws.others_code[q * n_others * he..(q + 1) * n_others * he].chunks_exact(he);
-                let obstacle_codes = ws.obstacle_code
-                    [q * n_obstacles * he..(q + 1) * n_obstacles * he]
-                    .chunks_exact(he);
+                let robot_codes = ws.others_code[r0 * he..r1 * he].chunks_exact(he);
+                let obstacle_codes = ws.obstacle_code[o0 * he..o1 * he].chunks_exact(he);
                 for code in robot_codes.chain(obstacle_codes) {
                     for (p, v) in pooled.iter_mut().zip(code) {
                         *p = p.max(*v);

@@ -4,15 +4,20 @@
 
 use std::path::Path;
 
+use swarmcast_core::neighbourhood::{BodyKind, Candidate, Neighbourhood, Selector};
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::Vec3;
 
 use crate::config::ModelKind;
-use crate::features::{write_features, History, MemoryHistory};
+use crate::features::{write_neighbour_features, write_query_features, History, MemoryHistory};
 use crate::network::{Network, Workspace};
 use crate::ModelError;
 
 /// An LSTM predictor (interaction-aware or query-only) with its buffers.
+///
+/// Each predicted robot's environment encoder takes the robots and obstacles of its own
+/// [`Neighbourhood`] (everyone unless [`LstmPredictor::with_neighbourhood`] says otherwise), so
+/// that a prediction's cost is bounded whatever the team's size.
 #[derive(Clone, Debug)]
 pub struct LstmPredictor {
     network: Network,
@@ -21,6 +26,12 @@ pub struct LstmPredictor {
     others_buf: Vec<f32>,
     obstacles_buf: Vec<f32>,
     label: String,
+    neighbourhood: Neighbourhood,
+    selector: Selector,
+    chosen_robots: Vec<usize>,
+    chosen_obstacles: Vec<usize>,
+    others_at: Vec<usize>,
+    obstacles_at: Vec<usize>,
 }
 
 impl LstmPredictor {
@@ -38,7 +49,24 @@ impl LstmPredictor {
             others_buf: Vec::new(),
             obstacles_buf: Vec::new(),
             label,
+            neighbourhood: Neighbourhood::everyone(),
+            selector: Selector::default(),
+            chosen_robots: Vec::new(),
+            chosen_obstacles: Vec::new(),
+            others_at: Vec::new(),
+            obstacles_at: Vec::new(),
         }
+    }
+
+    /// The same predictor, each predicted robot encoding only its own `neighbourhood`.
+    pub fn with_neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
+        self.neighbourhood = neighbourhood;
+        self
+    }
+
+    /// The neighbourhood each predicted robot's encoder takes.
+    pub fn neighbourhood(&self) -> &Neighbourhood {
+        &self.neighbourhood
     }
 
     /// Loads `DIR/model.safetensors` and `DIR/config.json`.
@@ -61,48 +89,90 @@ impl LstmPredictor {
     ) {
         let cfg = &self.network.config;
         let (t_o, t_h) = (cfg.history, cfg.horizon);
-        let n = history.robots();
-        let m = if cfg.kind == ModelKind::Interaction {
-            history.obstacles()
-        } else {
-            0
-        };
-        let k = if cfg.kind == ModelKind::Interaction {
-            n.saturating_sub(1)
-        } else {
-            0
-        };
+        let interaction = cfg.kind == ModelKind::Interaction;
+        // The reach rule of a neighbourhood looks as far ahead as the model predicts.
+        let horizon_s = t_h as f64 * cfg.dt_s;
         let q_count = queries.len();
         self.query_buf.resize(q_count * t_o * 3, 0.0);
-        self.others_buf.resize(q_count * k * t_o * 6, 0.0);
-        self.obstacles_buf.resize(q_count * m * 6, 0.0);
+        self.others_buf.clear();
+        self.obstacles_buf.clear();
+        self.others_at.clear();
+        self.others_at.push(0);
+        self.obstacles_at.clear();
+        self.obstacles_at.push(0);
         for (qi, &q) in queries.iter().enumerate() {
-            if cfg.kind == ModelKind::Interaction {
-                write_features(
+            write_query_features(
+                history,
+                q,
+                t_o,
+                &cfg.scaler,
+                &mut self.query_buf[qi * t_o * 3..(qi + 1) * t_o * 3],
+            );
+            if interaction {
+                let (pq, vq) = history.robot(0, q);
+                let (centre, centre_velocity) = (f64x3(&pq), f64x3(&vq));
+                self.selector.select(
+                    &self.neighbourhood,
+                    BodyKind::Robot,
+                    centre,
+                    centre_velocity,
+                    horizon_s,
+                    (0..history.robots()).filter(|&j| j != q).map(|j| {
+                        let (p, v) = history.robot(0, j);
+                        Candidate {
+                            index: j,
+                            position_m: f64x3(&p),
+                            velocity_mps: f64x3(&v),
+                        }
+                    }),
+                    &mut self.chosen_robots,
+                );
+                self.selector.select(
+                    &self.neighbourhood,
+                    BodyKind::Obstacle,
+                    centre,
+                    centre_velocity,
+                    horizon_s,
+                    (0..history.obstacles()).map(|o| {
+                        let (p, v) = history.obstacle(o);
+                        Candidate {
+                            index: o,
+                            position_m: f64x3(&p),
+                            velocity_mps: f64x3(&v),
+                        }
+                    }),
+                    &mut self.chosen_obstacles,
+                );
+                let (r0, o0) = (self.others_buf.len(), self.obstacles_buf.len());
+                self.others_buf
+                    .resize(r0 + self.chosen_robots.len() * t_o * 6, 0.0);
+                self.obstacles_buf
+                    .resize(o0 + self.chosen_obstacles.len() * 6, 0.0);
+                write_neighbour_features(
                     history,
                     q,
+                    self.chosen_robots.iter().copied(),
+                    self.chosen_obstacles.iter().copied(),
                     t_o,
                     &cfg.scaler,
-                    &mut self.query_buf[qi * t_o * 3..(qi + 1) * t_o * 3],
-                    &mut self.others_buf[qi * k * t_o * 6..(qi + 1) * k * t_o * 6],
-                    &mut self.obstacles_buf[qi * m * 6..(qi + 1) * m * 6],
+                    &mut self.others_buf[r0..],
+                    &mut self.obstacles_buf[o0..],
                 );
-            } else {
-                for s in 0..t_o {
-                    let (_, v) = history.robot(t_o - 1 - s, q);
-                    for d in 0..3 {
-                        self.query_buf[(qi * t_o + s) * 3 + d] = cfg.scaler.query.scale(d, v[d]);
-                    }
-                }
             }
+            let last = self.others_at[qi];
+            self.others_at
+                .push(last + self.chosen_robots.len() * interaction as usize);
+            let last = self.obstacles_at[qi];
+            self.obstacles_at
+                .push(last + self.chosen_obstacles.len() * interaction as usize);
         }
-        let scaled = self.network.forward(
+        let scaled = self.network.forward_ragged(
             &mut self.workspace,
             q_count,
             &self.query_buf,
-            k,
+            &self.others_at,
             &self.others_buf,
-            m,
+            &self.obstacles_at,
             &self.obstacles_buf,
         );
         out.clear();
@@ -114,6 +184,10 @@ impl LstmPredictor {
         );
         debug_assert_eq!(out.len(), q_count * t_h * 3);
     }
+}
+
+fn f64x3(v: &[f32; 3]) -> Vec3 {
+    [v[0] as f64, v[1] as f64, v[2] as f64]
 }
 
 impl Predictor for LstmPredictor {

@@ -22,6 +22,7 @@ mod centralized;
 mod cvm;
 mod go_to_goal;
 mod kind;
+mod neighbours;
 mod open_loop;
 pub mod prediction;
 mod predictive;

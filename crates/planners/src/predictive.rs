@@ -2,6 +2,8 @@
 //! reaches it: its only input is its own [`PlanInput`].
 
 use swarmcast_core::model::Vehicle;
+use swarmcast_core::neighbourhood::{Neighbourhood, Selector};
+use swarmcast_core::observation::ObstacleObservation;
 use swarmcast_core::predict::Predictor;
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{MpcConfig, Nmpc};
@@ -14,8 +16,9 @@ pub fn latency_compensated_name(base: &str) -> String {
     format!("{base} (latency-compensated)")
 }
 
-/// Decentralized predictive NMPC: predict every other robot with `P`, then plan against the
-/// predictions (and constant-velocity obstacle predictions).
+/// Decentralized predictive NMPC: predict the other robots of its [`Neighbourhood`] with `P`,
+/// then plan against the predictions (and constant-velocity predictions of the obstacles of its
+/// neighbourhood).
 ///
 /// **Latency compensation.** With the robot's own commands still in flight
 /// ([`PlanInput::commands_in_flight`], non-empty only when the controller compensates), it plans
@@ -24,7 +27,11 @@ pub fn latency_compensated_name(base: &str) -> String {
 pub struct PredictiveMpc<P: Predictor> {
     predictor: P,
     mpc: Nmpc,
+    neighbourhood: Neighbourhood,
+    selector: Selector,
     queries: Vec<usize>,
+    near_obstacles: Vec<usize>,
+    obstacles: Vec<ObstacleObservation>,
     predictions: Vec<Vec3>,
 }
 
@@ -36,9 +43,20 @@ impl<P: Predictor> PredictiveMpc<P> {
         Self {
             predictor,
             mpc: Nmpc::new(cfg, robots.saturating_sub(1), obstacles),
+            neighbourhood: Neighbourhood::everyone(),
+            selector: Selector::default(),
             queries: Vec::with_capacity(robots),
+            near_obstacles: Vec::with_capacity(obstacles),
+            obstacles: Vec::with_capacity(obstacles),
             predictions: Vec::with_capacity(robots * horizon),
         }
+    }
+
+    /// The same robot, predicting and planning against only its `neighbourhood` (everyone by
+    /// default).
+    pub fn with_neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
+        self.neighbourhood = neighbourhood;
+        self
     }
 }
 
@@ -52,9 +70,19 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
         let horizon = self.mpc.config().horizon;
         let ahead = input.commands_in_flight.len();
         let span = ahead + horizon;
-        self.queries.clear();
-        self.queries
-            .extend((0..memory.robots()).filter(|&j| j != input.ego_index));
+        let horizon_s = (ahead + horizon) as f64 * input.dt_s;
+        crate::neighbours::select_neighbours(
+            &mut self.selector,
+            &self.neighbourhood,
+            memory,
+            input.ego_index,
+            horizon_s,
+            &mut self.queries,
+            &mut self.near_obstacles,
+        );
+        self.obstacles.clear();
+        self.obstacles
+            .extend(self.near_obstacles.iter().map(|&o| memory.obstacles()[o]));
         self.predictions.clear();
         self.predictions.resize(self.queries.len() * span, [0.0; 3]);
         let start = std::time::Instant::now();
@@ -84,7 +112,7 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
             out.prediction_ids.push(memory.robot_id(j));
             out.predictions_m.extend_from_slice(stages);
         }
-        add_cvm_obstacles_ahead(&mut self.mpc, memory.obstacles(), input.dt_s, ahead);
+        add_cvm_obstacles_ahead(&mut self.mpc, &self.obstacles, input.dt_s, ahead);
         let report = self.mpc.solve();
         fill_command(&self.mpc, &report, &mut out.command);
         out.solve = Some(report);

@@ -30,6 +30,7 @@
 use serde::{Deserialize, Serialize};
 use swarmcast_core::config::{BvcSettings, MpcConfig};
 use swarmcast_core::model::{Control, State, Vehicle, VehicleModel, VehicleSpec};
+use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::observation::{
     AgentObservation, BodyId, ObservationError, ObstacleObservation, RobotObservation,
 };
@@ -142,6 +143,9 @@ impl StepOutput {
 /// max_solve_time_s = 0.02      # a wall-clock cap for real-time use
 /// [bvc]
 /// extra_buffer_m = 0.02
+/// [neighbourhood]               # who it predicts and plans against
+/// radius_m = 12.0
+/// max_robots = 8
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -162,6 +166,9 @@ pub struct RobotConfig {
     pub mpc: MpcConfig,
     /// Buffered-Voronoi-cell settings (`bvc` planner).
     pub bvc: BvcSettings,
+    /// The robots and obstacles it predicts and plans against (cvm, rnn, bvc), and those its
+    /// learned predictor encodes around each predicted robot (rnn).
+    pub neighbourhood: Neighbourhood,
     /// Steps of command latency to compensate (cvm and rnn): plan from the own state predicted
     /// through the commands still in flight. 0 = off.
     pub latency_compensation_steps: usize,
@@ -178,6 +185,7 @@ impl Default for RobotConfig {
             world: WorldBox::default(),
             mpc: MpcConfig::default(),
             bvc: BvcSettings::default(),
+            neighbourhood: Neighbourhood::default(),
             latency_compensation_steps: 0,
         }
     }
@@ -247,6 +255,12 @@ impl RobotBuilder {
         self
     }
 
+    /// Neighbourhood settings.
+    pub fn neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
+        self.config.neighbourhood = neighbourhood;
+        self
+    }
+
     /// Vehicle model.
     pub fn vehicle(mut self, vehicle: VehicleSpec) -> Self {
         self.config.vehicle = vehicle;
@@ -287,6 +301,7 @@ impl RobotBuilder {
         c.vehicle = scenario.vehicle;
         c.mpc = scenario.planner.mpc.clone();
         c.bvc = scenario.planner.bvc;
+        c.neighbourhood = scenario.planner.neighbourhood;
         self.team_hint = (
             scenario.robots.len().saturating_sub(1),
             scenario.obstacles.len(),
@@ -333,6 +348,9 @@ impl RobotBuilder {
         c.bvc
             .check()
             .map_err(|(f, r)| invalid(format!("bvc.{f}"), r))?;
+        c.neighbourhood
+            .check()
+            .map_err(|(f, r)| invalid(format!("neighbourhood.{f}"), r))?;
         if c.latency_compensation_steps > 100 {
             return Err(invalid(
                 "latency_compensation_steps",
@@ -347,15 +365,18 @@ impl RobotBuilder {
             ..c.mpc.clone()
         };
         mpc.fault_injection = mpc.fault_injection.map(|f| f.for_robot(self.id));
-        let (robots, obstacles) = self.team_hint;
+        // Room for the neighbourhood, not the whole team.
+        let (robots, obstacles) = (
+            self.team_hint.0.min(c.neighbourhood.max_robots),
+            self.team_hint.1.min(c.neighbourhood.max_obstacles),
+        );
+        let near = c.neighbourhood;
         let mut memory_length = MEMORY_LENGTH;
         let planner: Box<dyn RobotPlanner> = match c.planner {
-            PlannerKind::Cvm => Box::new(PredictiveMpc::new(
-                ConstantVelocityPredictor,
-                mpc,
-                robots + 1,
-                obstacles,
-            )),
+            PlannerKind::Cvm => Box::new(
+                PredictiveMpc::new(ConstantVelocityPredictor, mpc, robots + 1, obstacles)
+                    .with_neighbourhood(near),
+            ),
             PlannerKind::Rnn => {
                 let predictor = match self.predictor {
                     Some(p) => p,
@@ -364,9 +385,19 @@ impl RobotBuilder {
                 let model = &predictor.network().config;
                 check_model(model, c.dt_s, mpc.horizon)?;
                 memory_length = model.history;
-                Box::new(PredictiveMpc::new(predictor, mpc, robots + 1, obstacles))
+                Box::new(
+                    PredictiveMpc::new(
+                        predictor.with_neighbourhood(near),
+                        mpc,
+                        robots + 1,
+                        obstacles,
+                    )
+                    .with_neighbourhood(near),
+                )
             }
-            PlannerKind::Bvc => Box::new(BufferedVoronoi::new(mpc, c.bvc, robots + 1, obstacles)),
+            PlannerKind::Bvc => Box::new(
+                BufferedVoronoi::new(mpc, c.bvc, robots + 1, obstacles).with_neighbourhood(near),
+            ),
             PlannerKind::GoToGoal => Box::new(GoToGoal::new(vehicle)),
             PlannerKind::Centralized => unreachable!("refused above"),
         };
