@@ -6,7 +6,7 @@ use std::path::Path;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use swarmcast_core::scenario::{Generator, Scenario};
-use swarmcast_eval::ScenarioSource;
+use swarmcast_eval::{ScenarioSource, Size};
 
 use crate::convert::{array, from_python, is_toml_path, points};
 use crate::errors::{self, value_error};
@@ -132,19 +132,25 @@ impl PyScenario {
 
     /// Instance `instance` of a built-in family drawn under `seed` — the scenario that
     /// `swarmcast run --scenario NAME --instance K --seed S` flies. `robots` and `obstacles`
-    /// set the counts of `random-goals`.
+    /// set the counts of `random-goals` (`robots` also of `circle` and `city-block`),
+    /// `world_size` the side of the `random-goals` world (m).
     #[staticmethod]
-    #[pyo3(signature = (name, instance=0, seed=0, robots=None, obstacles=None))]
+    #[pyo3(signature = (name, instance=0, seed=0, robots=None, obstacles=None, world_size=None))]
     fn builtin(
         name: &str,
         instance: u64,
         seed: u64,
         robots: Option<usize>,
         obstacles: Option<usize>,
+        world_size: Option<u32>,
     ) -> PyResult<Self> {
         let generator = Generator::from_name(name).map_err(errors::scenario)?;
         let source = ScenarioSource::builtin(generator)
-            .with_counts(robots, obstacles)
+            .with_size(Size {
+                robots,
+                obstacles,
+                world_m: world_size,
+            })
             .map_err(errors::eval)?;
         Ok(Self {
             scenario: source.instance(instance, seed),

@@ -37,8 +37,10 @@ class Scenario:
         seed: int = 0,
         robots: Optional[int] = None,
         obstacles: Optional[int] = None,
+        world_size: Optional[int] = None,
     ) -> Scenario:
-        """Instance `instance` of a built-in family under `seed`; counts for `random-goals`."""
+        """Instance `instance` of a built-in family under `seed`; robot counts for `random-goals`,
+        `circle` and `city-block`, obstacle count and world side (m) for `random-goals`."""
     @property
     def name(self) -> str: ...
     @property

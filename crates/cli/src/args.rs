@@ -7,7 +7,7 @@ use clap::{Args, Parser, Subcommand};
 use swarmcast_core::config::PlannerSettings;
 use swarmcast_core::scenario::PlantSpec;
 use swarmcast_eval::error::{bad_option, Result};
-use swarmcast_eval::Overrides;
+use swarmcast_eval::{Overrides, Size};
 use swarmcast_lstm::ModelSource;
 
 /// Communication-free multi-robot motion planning for quadrotors among moving obstacles.
@@ -68,12 +68,15 @@ fn model_source(text: &str) -> std::result::Result<ModelSource, String> {
 /// Flags shared by `run` and `evaluate`: counts, plant, planner settings, compensation.
 #[derive(Args, Debug, Clone)]
 pub struct ScenarioArgs {
-    /// Robots for `random-goals` (default 10).
+    /// Robots for `random-goals` (default 10), `circle` (24) and `city-block` (32).
     #[arg(long)]
     pub robots: Option<usize>,
     /// Obstacles for `random-goals` (default 10).
     #[arg(long)]
     pub obstacles: Option<usize>,
+    /// Side of the square `random-goals` world (m, default 10).
+    #[arg(long, value_name = "M")]
+    pub world_size: Option<u32>,
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Planner settings (TOML with `[mpc]` and `[bvc]` tables) replacing the scenario's `[planner]` table.
@@ -104,6 +107,15 @@ pub struct ScenarioArgs {
 }
 
 impl ScenarioArgs {
+    /// The size of a built-in family these flags ask for.
+    pub fn size(&self) -> Size {
+        Size {
+            robots: self.robots,
+            obstacles: self.obstacles,
+            world_m: self.world_size,
+        }
+    }
+
     /// The overrides these flags ask for.
     pub fn overrides(&self) -> Result<Overrides> {
         let planner = match &self.planner_config {

@@ -108,7 +108,7 @@ fn print_episode(out: &Path, episode: &Episode, gif: bool) -> Result<()> {
 }
 
 fn run(a: RunArgs) -> Result<()> {
-    let source = ScenarioSource::resolve(&a.scenario, a.counts.robots, a.counts.obstacles)?
+    let source = ScenarioSource::resolve(&a.scenario, a.counts.size())?
         .with_overrides(&a.counts.overrides()?);
     source.check()?;
     let team = TeamSpec::parse_with_model(&a.planner, a.mix.as_deref(), a.model.as_ref())?
@@ -138,7 +138,7 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
         .scenario
         .iter()
         .map(|s| {
-            ScenarioSource::resolve(s, a.counts.robots, a.counts.obstacles)
+            ScenarioSource::resolve(s, a.counts.size())
                 .map(|source| source.with_overrides(&overrides))
         })
         .collect::<Result<Vec<_>, _>>()?;

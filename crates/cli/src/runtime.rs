@@ -90,7 +90,14 @@ pub struct InstanceArgs {
 
 impl InstanceArgs {
     fn scenario(&self) -> Result<swarmcast_core::scenario::Scenario> {
-        let source = ScenarioSource::resolve(&self.scenario, self.robots, self.obstacles)?;
+        let source = ScenarioSource::resolve(
+            &self.scenario,
+            swarmcast_eval::Size {
+                robots: self.robots,
+                obstacles: self.obstacles,
+                world_m: None,
+            },
+        )?;
         let mut s = source.instance(self.instance, self.seed);
         if let Some(std) = self.position_noise {
             s.sensing.position_std_m = std;

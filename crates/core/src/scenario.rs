@@ -547,12 +547,26 @@ pub enum Generator {
     PairwiseSwap,
     /// 6 robots from random starts to random goals.
     RandomMoving,
-    /// `robots` robots and `obstacles` moving obstacles; goals re-drawn on reach.
+    /// `robots` robots and `obstacles` moving obstacles in a `world_m` × `world_m` × 3 m world;
+    /// goals re-drawn on reach.
     RandomGoals {
         /// Number of robots.
         robots: usize,
         /// Number of moving obstacles.
         obstacles: usize,
+        /// Side of the square world (m); 10 is the paper's.
+        world_m: u32,
+    },
+    /// `robots` robots on a horizontal circle, 1.5 m apart along it, fly to the antipodal point.
+    Circle {
+        /// Number of robots.
+        robots: usize,
+    },
+    /// Two crossing flows on a grid of streets: half the robots fly east along the east–west
+    /// streets, half north along the north–south ones, queued 2 m apart, through every crossing.
+    CityBlock {
+        /// Number of robots.
+        robots: usize,
     },
 }
 
@@ -597,36 +611,90 @@ pub fn random_region(world: &WorldBox, r: f64) -> WorldBox {
     region
 }
 
-/// Most robots `random-goals` places in its 8 × 8 × 1.4 m region (at ≥ 0.85 m spacing).
+/// Most robots `random-goals` places in the default world's 8 × 8 × 1.4 m region (at ≥ 0.85 m
+/// spacing); a larger world holds as many per square metre of its region, up to
+/// [`MAX_RANDOM_ROBOTS_ANY_WORLD`].
 pub const MAX_RANDOM_ROBOTS: usize = 50;
-/// Most obstacles `random-goals` places in the default world.
+/// Most robots `random-goals` places in any world.
+pub const MAX_RANDOM_ROBOTS_ANY_WORLD: usize = 400;
+/// Most obstacles `random-goals` places in the default world (30 per 100 m² in a larger one).
 pub const MAX_RANDOM_OBSTACLES: usize = 30;
+/// Sides of the square `random-goals` worlds (m).
+pub const RANDOM_WORLD_RANGE_M: std::ops::RangeInclusive<u32> = 6..=100;
+/// Most robots of `circle` and `city-block`.
+pub const MAX_FORMATION_ROBOTS: usize = 400;
+
+/// The square world of side `side_m` (m), 3 m high, centred on the origin.
+pub fn square_world(side_m: f64) -> WorldBox {
+    WorldBox {
+        min_m: [-0.5 * side_m, -0.5 * side_m, 0.0],
+        max_m: [0.5 * side_m, 0.5 * side_m, 3.0],
+    }
+}
 
 impl Generator {
+    /// Most robots and obstacles `random-goals` places in a world of side `world_m` (m).
+    pub fn random_goals_capacity(world_m: u32) -> (usize, usize) {
+        let region = random_region(&square_world(world_m as f64), DEFAULT_ROBOT_RADIUS_M);
+        let area = (region.max_m[0] - region.min_m[0]) * (region.max_m[1] - region.min_m[1]);
+        let robots = (MAX_RANDOM_ROBOTS as f64 * area / 64.0).floor() as usize;
+        let obstacles = (MAX_RANDOM_OBSTACLES as f64 * (world_m as f64).powi(2) / 100.0) as usize;
+        (
+            robots.min(MAX_RANDOM_ROBOTS_ANY_WORLD),
+            obstacles.min(MAX_OBSTACLES),
+        )
+    }
+
     /// Checks the counts of a `random-goals` world; on error names the flag and why.
     pub fn check_random_goals(
         robots: usize,
         obstacles: usize,
+        world_m: u32,
     ) -> Result<(), (&'static str, String)> {
-        if robots == 0 || robots > MAX_RANDOM_ROBOTS {
+        if !RANDOM_WORLD_RANGE_M.contains(&world_m) {
             return Err((
-                "--robots",
-                format!("random-goals places 1..={MAX_RANDOM_ROBOTS} robots in its region, got {robots}"),
+                "--world-size",
+                format!(
+                    "random-goals worlds are {}..={} m wide, got {world_m}",
+                    RANDOM_WORLD_RANGE_M.start(),
+                    RANDOM_WORLD_RANGE_M.end()
+                ),
             ));
         }
-        if obstacles > MAX_RANDOM_OBSTACLES {
+        let (max_robots, max_obstacles) = Self::random_goals_capacity(world_m);
+        if robots == 0 || robots > max_robots {
+            return Err((
+                "--robots",
+                format!("random-goals places 1..={max_robots} robots in a {world_m} m world, got {robots}"),
+            ));
+        }
+        if obstacles > max_obstacles {
             return Err((
                 "--obstacles",
                 format!(
-                    "random-goals places 0..={MAX_RANDOM_OBSTACLES} obstacles, got {obstacles}"
+                    "random-goals places 0..={max_obstacles} obstacles in a {world_m} m world, got {obstacles}"
                 ),
             ));
         }
         Ok(())
     }
 
-    /// Every built-in family (`random-goals` with its default 10 robots and 10 obstacles).
-    pub const ALL: [Generator; 5] = [
+    /// Checks the robot count of `circle` and `city-block`.
+    pub fn check_formation(robots: usize) -> Result<(), (&'static str, String)> {
+        if !(2..=MAX_FORMATION_ROBOTS).contains(&robots) {
+            return Err((
+                "--robots",
+                format!(
+                    "circle and city-block fly 2..={MAX_FORMATION_ROBOTS} robots, got {robots}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Every built-in family (`random-goals` with its default 10 robots and 10 obstacles in the
+    /// 10 m world, `circle` with 24 robots, `city-block` with 32).
+    pub const ALL: [Generator; 7] = [
         Self::SymmetricSwap,
         Self::AsymmetricSwap,
         Self::PairwiseSwap,
@@ -634,7 +702,10 @@ impl Generator {
         Self::RandomGoals {
             robots: 10,
             obstacles: 10,
+            world_m: 10,
         },
+        Self::Circle { robots: 24 },
+        Self::CityBlock { robots: 32 },
     ];
 
     /// Looks up a built-in name (see [`Generator::ALL`]).
@@ -652,7 +723,9 @@ impl Generator {
             Self::AsymmetricSwap => "as symmetric-swap on an irregular hexagon (vertex angle ±15°, radius ×0.8–1.2) — harder",
             Self::PairwiseSwap => "6 robots at random starts (≥ 1.2 m apart) in 3 pairs that swap positions",
             Self::RandomMoving => "6 robots from random starts to random goals",
-            Self::RandomGoals { .. } => "n robots (default 10, --robots) and m moving obstacles (default 10, --obstacles); each goal is re-drawn when reached",
+            Self::RandomGoals { .. } => "n robots (default 10, --robots) and m moving obstacles (default 10, --obstacles) in a square world (default 10 m, --world-size); each goal is re-drawn when reached",
+            Self::Circle { .. } => "n robots (default 24, --robots) on a horizontal circle 1.5 m apart fly to the antipodal point",
+            Self::CityBlock { .. } => "two crossing flows on a street grid (8 m blocks): n robots (default 32, --robots), half eastbound, half northbound, queued 2 m apart",
         }
     }
 
@@ -664,6 +737,8 @@ impl Generator {
             Self::PairwiseSwap => "pairwise-swap",
             Self::RandomMoving => "random-moving",
             Self::RandomGoals { .. } => "random-goals",
+            Self::Circle { .. } => "circle",
+            Self::CityBlock { .. } => "city-block",
         }
     }
 
@@ -714,8 +789,12 @@ impl Generator {
                     .collect();
                 Scenario { robots, ..base }
             }
-            Self::RandomGoals { robots, obstacles } => {
-                let world = base.world;
+            Self::RandomGoals {
+                robots,
+                obstacles,
+                world_m,
+            } => {
+                let world = square_world(world_m as f64);
                 let obstacle_specs: Vec<ObstacleSpec> = (0..obstacles)
                     .map(|_| random_walker(&mut rng, &world))
                     .collect();
@@ -723,8 +802,8 @@ impl Generator {
                     .iter()
                     .map(|o| (o.position_m, o.semi_axes_m))
                     .collect();
-                let starts = random_points(&mut rng, robots, &keep_out);
-                let goals = random_points(&mut rng, robots, &keep_out);
+                let starts = random_points_in(&mut rng, &world, robots, &keep_out);
+                let goals = random_points_in(&mut rng, &world, robots, &keep_out);
                 let robots = starts
                     .into_iter()
                     .zip(goals)
@@ -733,8 +812,27 @@ impl Generator {
                 Scenario {
                     goal_mode: GoalMode::RedrawOnReach,
                     time_limit_s: 60.0,
+                    world,
                     robots,
                     obstacles: obstacle_specs,
+                    ..base
+                }
+            }
+            Self::Circle { robots } => {
+                let (robots, world, longest_m) = circle_swap(&mut rng, robots);
+                Scenario {
+                    time_limit_s: 30.0 + 1.5 * longest_m,
+                    world,
+                    robots,
+                    ..base
+                }
+            }
+            Self::CityBlock { robots } => {
+                let (robots, world, longest_m) = city_block(&mut rng, robots);
+                Scenario {
+                    time_limit_s: 30.0 + 1.5 * longest_m,
+                    world,
+                    robots,
                     ..base
                 }
             }
@@ -771,6 +869,83 @@ fn hexagon_swap<R: Rng>(rng: &mut R, irregular: bool) -> Vec<RobotSpec> {
         .collect()
 }
 
+/// `robots` robots evenly spaced (1.5 m of arc, radius at least 3 m) on a horizontal circle at a
+/// random rotation and height (1.2–1.8 m), each flying to the antipodal point; the world is the
+/// circle's square plus 2 m on each side. Returns the robots, the world and the longest flight
+/// (m).
+fn circle_swap<R: Rng>(rng: &mut R, robots: usize) -> (Vec<RobotSpec>, WorldBox, f64) {
+    let n = robots.max(2);
+    let radius = (1.5 * n as f64 / std::f64::consts::TAU).max(3.0);
+    let rotation: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+    let height: f64 = rng.gen_range(1.2..1.8);
+    let at = |k: usize| {
+        let angle = rotation + std::f64::consts::TAU * k as f64 / n as f64;
+        [radius * angle.cos(), radius * angle.sin(), height]
+    };
+    let specs = (0..n)
+        .map(|k| RobotSpec {
+            start_m: at(k),
+            // The antipodal point (for odd n, the vertex nearest to it).
+            goal_m: at((k + n / 2) % n),
+        })
+        .collect();
+    (specs, square_world(2.0 * radius + 4.0), 2.0 * radius)
+}
+
+/// Block length of `city-block` (m) and the spacing of its queues (m).
+const CITY_BLOCK_M: f64 = 8.0;
+const CITY_QUEUE_SPACING_M: f64 = 2.0;
+
+/// The crossing flows of `city-block`: `s` = max(1, round(√(n/8))) streets each way, 8 m apart;
+/// robots queue 2 m apart outside the grid on their street (eastbound from the west,
+/// northbound from the south) at 1.5 ± 0.1 m height, and fly to the mirrored place beyond the
+/// grid on the far side. Returns the robots, the world and the longest flight (m).
+fn city_block<R: Rng>(rng: &mut R, robots: usize) -> (Vec<RobotSpec>, WorldBox, f64) {
+    let n = robots.max(2);
+    let streets = ((n as f64 / 8.0).sqrt().round() as usize).max(1);
+    let per_street = n.div_ceil(2 * streets);
+    let grid_half = 0.5 * (streets - 1) as f64 * CITY_BLOCK_M;
+    // The queues start 3 m outside the grid, the first robot nearest to it.
+    let side = 2.0 * (grid_half + 3.0 + CITY_QUEUE_SPACING_M * (per_street - 1) as f64 + 1.5);
+    let street = |k: usize| -grid_half + k as f64 * CITY_BLOCK_M;
+    let mut specs = Vec::with_capacity(n);
+    'fill: for i in 0..per_street {
+        for k in 0..streets {
+            for east in [true, false] {
+                if specs.len() == n {
+                    break 'fill;
+                }
+                let out = grid_half + 3.0 + CITY_QUEUE_SPACING_M * i as f64;
+                let z = 1.5 + rng.gen_range(-0.1..0.1);
+                let lane = street(k);
+                let (start_m, goal_m) = if east {
+                    // The queue's first robot arrives first: its goal is the farthest.
+                    (
+                        [-out, lane, z],
+                        [
+                            grid_half + 3.0 + CITY_QUEUE_SPACING_M * (per_street - 1 - i) as f64,
+                            lane,
+                            z,
+                        ],
+                    )
+                } else {
+                    (
+                        [lane, -out, z],
+                        [
+                            lane,
+                            grid_half + 3.0 + CITY_QUEUE_SPACING_M * (per_street - 1 - i) as f64,
+                            z,
+                        ],
+                    )
+                };
+                specs.push(RobotSpec { start_m, goal_m });
+            }
+        }
+    }
+    let longest = 2.0 * (grid_half + 3.0 + CITY_QUEUE_SPACING_M * (per_street - 1) as f64);
+    (specs, square_world(side), longest)
+}
+
 /// `n` random points in `region`, pairwise ≥ `separation` m apart (relaxed by 0.05 m every 5,000
 /// failed draws, never below 2r + 0.05 m) and outside every `(centre, semi_axes)` obstacle
 /// enlarged by the robot radius `r` (Ω-distance ≥ 1.2). `None` when they do not fit in
@@ -787,6 +962,8 @@ pub fn try_random_points<R: Rng>(
     let floor = 2.0 * r + 0.05;
     let mut separation = separation.max(floor);
     let mut tries = 0usize;
+    // Enough candidates for large teams; each costs one distance check per placed point.
+    let max_tries = RANDOM_MAX_TRIES.max(4000 * n);
     let draw = |rng: &mut R, i: usize| {
         let (lo, hi) = (region.min_m[i], region.max_m[i]);
         if hi > lo {
@@ -796,7 +973,7 @@ pub fn try_random_points<R: Rng>(
         }
     };
     while points.len() < n {
-        if tries >= RANDOM_MAX_TRIES {
+        if tries >= max_tries {
             return None;
         }
         let p = [draw(rng, 0), draw(rng, 1), draw(rng, 2)];
@@ -831,6 +1008,26 @@ pub fn random_points<R: Rng>(rng: &mut R, n: usize, obstacles: &[(Vec3, Vec3)]) 
         RANDOM_MIN_SEPARATION_M,
     )
     .unwrap_or_else(|| panic!("{n} random points do not fit in the default region"))
+}
+
+/// `n` random points of `world`'s random region (see [`random_points`]), for the checked counts
+/// of `random-goals`.
+fn random_points_in<R: Rng>(
+    rng: &mut R,
+    world: &WorldBox,
+    n: usize,
+    obstacles: &[(Vec3, Vec3)],
+) -> Vec<Vec3> {
+    let region = random_region(world, DEFAULT_ROBOT_RADIUS_M);
+    try_random_points(
+        rng,
+        n,
+        obstacles,
+        &region,
+        DEFAULT_ROBOT_RADIUS_M,
+        RANDOM_MIN_SEPARATION_M,
+    )
+    .unwrap_or_else(|| panic!("{n} random points do not fit in the checked region"))
 }
 
 /// A walking obstacle at a random place, heading in a random horizontal direction.
@@ -924,14 +1121,52 @@ motion = { type = "static" }
 
     #[test]
     fn the_largest_random_goals_world_is_always_placed() {
-        for k in 0..20 {
-            let g = Generator::RandomGoals {
-                robots: MAX_RANDOM_ROBOTS,
-                obstacles: MAX_RANDOM_OBSTACLES,
-            };
-            let s = g.generate(k, 3);
-            assert_eq!(s.robots.len(), MAX_RANDOM_ROBOTS);
-            s.validate("largest").unwrap();
+        assert_eq!(
+            Generator::random_goals_capacity(10),
+            (MAX_RANDOM_ROBOTS, MAX_RANDOM_OBSTACLES)
+        );
+        for (world_m, instances) in [(10, 20), (20, 3), (40, 2)] {
+            let (robots, obstacles) = Generator::random_goals_capacity(world_m);
+            for k in 0..instances {
+                let g = Generator::RandomGoals {
+                    robots,
+                    obstacles,
+                    world_m,
+                };
+                let s = g.generate(k, 3);
+                assert_eq!(s.robots.len(), robots);
+                s.validate("largest").unwrap();
+            }
+        }
+        assert!(Generator::check_random_goals(51, 0, 10).is_err());
+        assert!(Generator::check_random_goals(200, 40, 20).is_ok());
+        assert_eq!(
+            Generator::check_random_goals(10, 0, 5).unwrap_err().0,
+            "--world-size"
+        );
+    }
+
+    #[test]
+    fn formations_fit_their_worlds() {
+        for robots in [2, 7, 24, 100, MAX_FORMATION_ROBOTS] {
+            for g in [
+                Generator::Circle { robots },
+                Generator::CityBlock { robots },
+            ] {
+                let s = g.generate(0, 1);
+                assert_eq!(s.robots.len(), robots, "{}", g.name());
+                s.validate(g.name())
+                    .unwrap_or_else(|e| panic!("{robots}: {e}"));
+                let min_gap = (0..robots)
+                    .flat_map(|i| (0..i).map(move |j| (i, j)))
+                    .map(|(i, j)| distance(&s.robots[i].start_m, &s.robots[j].start_m))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    min_gap >= 1.4,
+                    "{} {robots}: starts {min_gap} m apart",
+                    g.name()
+                );
+            }
         }
     }
 
@@ -1049,11 +1284,20 @@ motion = { type = "static" }
             Generator::RandomGoals {
                 robots: 10,
                 obstacles: 10,
+                world_m: 10,
             },
             Generator::RandomGoals {
                 robots: 20,
                 obstacles: 10,
+                world_m: 10,
             },
+            Generator::RandomGoals {
+                robots: 60,
+                obstacles: 20,
+                world_m: 24,
+            },
+            Generator::Circle { robots: 12 },
+            Generator::CityBlock { robots: 20 },
         ]
     }
 

@@ -92,7 +92,12 @@ fn time_prediction(
     calls: usize,
 ) -> Percentiles {
     use swarmcast_core::predict::{ObservationMemory, Predictor};
-    let mut scenario = Generator::RandomGoals { robots, obstacles }.generate(0, 0);
+    let mut scenario = Generator::RandomGoals {
+        robots,
+        obstacles,
+        world_m: 10,
+    }
+    .generate(0, 0);
     scenario.time_limit_s = 1.0;
     let mut team = TeamSpec::uniform(swarmcast_planners::PlannerKind::GoToGoal)
         .build(&scenario, false)
@@ -347,6 +352,7 @@ pub fn bench(
     let mut scenario = Generator::RandomGoals {
         robots: 6,
         obstacles: 10,
+        world_m: 10,
     }
     .generate(0, 0);
     scenario.time_limit_s = steps as f64 * scenario.dt_s;
@@ -375,6 +381,7 @@ pub fn bench(
     let mut crowd = Generator::RandomGoals {
         robots: 10,
         obstacles: 10,
+        world_m: 10,
     }
     .generate(0, 0);
     crowd.time_limit_s = 20.0;

@@ -197,7 +197,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
         .or(preset.map(|p| p.obstacles))
         .unwrap_or(10);
     let steps = options.steps.or(preset.map(|p| p.steps)).unwrap_or(100_000);
-    Generator::check_random_goals(robots, obstacles)
+    Generator::check_random_goals(robots, obstacles, 10)
         .map_err(|(flag, reason)| bad_option(flag, reason))?;
     if steps == 0 || steps > MAX_STEPS {
         return Err(bad_option(
@@ -242,8 +242,12 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
     let parts: Vec<DemoLog> = mine
         .par_iter()
         .map(|&k| {
-            let mut scenario =
-                Generator::RandomGoals { robots, obstacles }.generate(k as u64, seed);
+            let mut scenario = Generator::RandomGoals {
+                robots,
+                obstacles,
+                world_m: 10,
+            }
+            .generate(k as u64, seed);
             let seg_steps = segment_steps.min(steps - k * segment_steps);
             scenario.time_limit_s = seg_steps as f64 * scenario.dt_s;
             if let Some(plant) = options.plant {

@@ -46,5 +46,5 @@ pub use episode::{episode_seed, run_episode, run_scenario, write_episode_outputs
 pub use error::{EvalError, Result};
 pub use evaluate::{evaluate, Evaluation};
 pub use progress::{NoProgress, Progress, Task};
-pub use scenarios::{Overrides, ScenarioSource, TABLE_ONE};
+pub use scenarios::{Overrides, ScenarioSource, Size, TABLE_ONE};
 pub use team::TeamSpec;

@@ -36,6 +36,18 @@ pub struct Overrides {
     pub solver_fault_probability: Option<f64>,
 }
 
+/// The size settings of a built-in family (`--robots`, `--obstacles`, `--world-size`); `None`
+/// keeps the family's default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Size {
+    /// Robots (`random-goals`, `circle`, `city-block`).
+    pub robots: Option<usize>,
+    /// Moving obstacles (`random-goals`).
+    pub obstacles: Option<usize>,
+    /// Side of the square world (m, `random-goals`).
+    pub world_m: Option<u32>,
+}
+
 /// A built-in family or a file, with overrides.
 #[derive(Clone, Debug)]
 pub struct ScenarioSource {
@@ -67,47 +79,62 @@ impl ScenarioSource {
     }
 
     /// Resolves a scenario argument: a path ending in `.toml` (or an existing file) is read;
-    /// anything else must be a built-in name. `robots` / `obstacles` set the counts of
-    /// `random-goals` and are refused for any other scenario.
-    pub fn resolve(arg: &str, robots: Option<usize>, obstacles: Option<usize>) -> Result<Self> {
+    /// anything else must be a built-in name. `size` sets the counts (and world) of the families
+    /// that have them and is refused for any other scenario.
+    pub fn resolve(arg: &str, size: Size) -> Result<Self> {
         let source = if arg.ends_with(".toml") || Path::new(arg).is_file() {
             Self::scenario(Scenario::from_toml_file(Path::new(arg))?)
         } else {
             Self::builtin(Generator::from_name(arg)?)
         };
-        source.with_counts(robots, obstacles)
+        source.with_size(size)
     }
 
-    /// Sets the robot and obstacle counts of a `random-goals` source.
-    pub fn with_counts(mut self, robots: Option<usize>, obstacles: Option<usize>) -> Result<Self> {
-        if robots.is_none() && obstacles.is_none() {
+    /// Sets the robot count of `random-goals`, `circle` and `city-block`, and the obstacle count
+    /// and world size of `random-goals`, each checked against what the family can place.
+    pub fn with_size(mut self, size: Size) -> Result<Self> {
+        if size == Size::default() {
             return Ok(self);
         }
+        let label = self.base_label();
+        let refuse = |flag: &str| Err(bad_option(flag, format!("is not a setting of `{label}`")));
         match &mut self.origin {
             Origin::Builtin(Generator::RandomGoals {
-                robots: r,
-                obstacles: o,
+                robots,
+                obstacles,
+                world_m,
             }) => {
-                let robots = robots.unwrap_or(*r);
-                let obstacles = obstacles.unwrap_or(*o);
-                Generator::check_random_goals(robots, obstacles)
+                let r = size.robots.unwrap_or(*robots);
+                let o = size.obstacles.unwrap_or(*obstacles);
+                let w = size.world_m.unwrap_or(*world_m);
+                Generator::check_random_goals(r, o, w)
                     .map_err(|(flag, reason)| bad_option(flag, reason))?;
-                *r = robots;
-                *o = obstacles;
-                Ok(self)
+                (*robots, *obstacles, *world_m) = (r, o, w);
             }
-            _ => Err(bad_option(
-                if robots.is_some() {
+            Origin::Builtin(Generator::Circle { robots } | Generator::CityBlock { robots }) => {
+                if size.obstacles.is_some() {
+                    return refuse("--obstacles");
+                }
+                if size.world_m.is_some() {
+                    return refuse("--world-size");
+                }
+                if let Some(r) = size.robots {
+                    Generator::check_formation(r)
+                        .map_err(|(flag, reason)| bad_option(flag, reason))?;
+                    *robots = r;
+                }
+            }
+            _ => {
+                return refuse(if size.robots.is_some() {
                     "--robots"
-                } else {
+                } else if size.obstacles.is_some() {
                     "--obstacles"
-                },
-                format!(
-                    "sets the counts of `random-goals` only, not of `{}`",
-                    self.base_label()
-                ),
-            )),
+                } else {
+                    "--world-size"
+                })
+            }
         }
+        Ok(self)
     }
 
     /// Applies `overrides` to every instance (fields left `None` keep the current ones).

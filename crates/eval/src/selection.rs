@@ -122,7 +122,7 @@ pub fn select_average(
     } else {
         args.scenarios
             .iter()
-            .map(|s| ScenarioSource::resolve(s, None, None))
+            .map(|s| ScenarioSource::resolve(s, crate::Size::default()))
             .collect::<Result<_>>()?
     };
     let work = tempfile::tempdir().map_err(|e| {

@@ -61,6 +61,7 @@ fn same_seed_gives_bit_identical_episodes() {
     let scenario = Generator::RandomGoals {
         robots: 6,
         obstacles: 10,
+        world_m: 10,
     }
     .generate(3, 11);
     let mut short = scenario.clone();
