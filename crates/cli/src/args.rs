@@ -79,7 +79,8 @@ pub struct ScenarioArgs {
     pub world_size: Option<u32>,
     #[command(flatten)]
     pub plant: PlantArgs,
-    /// Planner settings (TOML with `[mpc]` and `[bvc]` tables) replacing the scenario's `[planner]` table.
+    /// Planner settings (TOML with `[mpc]`, `[bvc]` and `[neighbourhood]` tables) replacing the
+    /// scenario's `[planner]` table.
     #[arg(long, value_name = "FILE")]
     pub planner_config: Option<PathBuf>,
     /// A wall-clock cap per NMPC solve (ms), as in real-time use; without it solves stop on their
@@ -286,6 +287,32 @@ pub struct BenchArgs {
     /// Only time the learned prediction.
     #[arg(long)]
     pub predict_only: bool,
+    /// The scale benchmark instead: one random-goals episode per team size and planner at equal
+    /// density, the team planned on every core → DIR/scale.{json,md,png}.
+    #[arg(long)]
+    pub scale: bool,
+    /// Team sizes of --scale.
+    #[arg(long, value_delimiter = ',', default_value = "10,20,50,100,200")]
+    pub robots: Vec<usize>,
+    /// Planners of --scale.
+    #[arg(long, value_delimiter = ',', default_value = "cvm,rnn")]
+    pub planners: Vec<String>,
+    /// Simulated seconds per --scale episode.
+    #[arg(long, default_value_t = 10.0)]
+    pub duration: f64,
+    /// Robots (and, times --obstacles-per-robot, moving obstacles) per square metre in --scale.
+    #[arg(long, default_value_t = 0.1)]
+    pub density: f64,
+    /// Moving obstacles per robot in --scale.
+    #[arg(long, default_value_t = 1.0)]
+    pub obstacles_per_robot: f64,
+    /// Scenario seed of --scale.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Planner settings for --scale (TOML with `[mpc]`, `[bvc]`, `[neighbourhood]`), e.g.
+    /// another neighbourhood.
+    #[arg(long, value_name = "FILE")]
+    pub planner_config: Option<PathBuf>,
 }
 
 /// `swarmcast generate`.
@@ -347,6 +374,13 @@ pub struct EvalPredictionArgs {
     /// Skip the open-loop MPC baseline (the slowest).
     #[arg(long)]
     pub no_mpc: bool,
+    /// Also evaluate each model encoding only the K nearest robots of each query (within
+    /// --radius, and its 10 nearest obstacles; the robots' default is 6).
+    #[arg(long, value_delimiter = ',')]
+    pub neighbours: Vec<usize>,
+    /// Radius of the --neighbours neighbourhoods (m).
+    #[arg(long, default_value_t = 12.0)]
+    pub radius: f64,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,

@@ -1,6 +1,7 @@
 //! Each subcommand: flags → library options → library call → printed result.
 
 use std::path::Path;
+use swarmcast_core::config::PlannerSettings;
 
 use anyhow::{Context, Result};
 use swarmcast_core::scenario::Generator;
@@ -35,6 +36,25 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         }
         Command::Run(a) => run(a),
         Command::Evaluate(a) => evaluate(a),
+        Command::Bench(a) if a.scale => {
+            let options = swarmcast_eval::scale::ScaleOptions {
+                robots: a.robots.clone(),
+                planners: a.planners.clone(),
+                model: a.model.clone(),
+                duration_s: a.duration,
+                density_per_m2: a.density,
+                obstacles_per_robot: a.obstacles_per_robot,
+                seed: a.seed,
+                planner: match &a.planner_config {
+                    Some(path) => Some(PlannerSettings::from_toml_file(path)?),
+                    None => None,
+                },
+            };
+            let rows = swarmcast_eval::scale::scale(&a.out, &options, &Bars)?;
+            print!("{}", swarmcast_eval::scale::table(&rows));
+            println!("wrote {}/scale.{{json,md,png}}", a.out.display());
+            Ok(())
+        }
         Command::Bench(a) => {
             swarmcast_eval::bench::bench(&a.out, a.steps, &a.model, a.predict_only, &Bars)?;
             println!("wrote {}/bench.json", a.out.display());
@@ -56,8 +76,23 @@ pub fn dispatch(cli: Cli) -> Result<()> {
                 a.model
             };
             // The library notes each curve as it is done.
+            let neighbourhoods: Vec<_> = a
+                .neighbours
+                .iter()
+                .map(|&k| swarmcast_core::neighbourhood::Neighbourhood {
+                    radius_m: a.radius,
+                    encoded_robots: k,
+                    ..Default::default()
+                })
+                .collect();
             swarmcast_eval::prediction::eval_prediction(
-                &a.data, &models, a.stride, a.no_mpc, &a.out, &Bars,
+                &a.data,
+                &models,
+                &neighbourhoods,
+                a.stride,
+                a.no_mpc,
+                &a.out,
+                &Bars,
             )?;
             println!(
                 "wrote {0}/prediction.json and {0}/prediction.png",

@@ -2,12 +2,19 @@
 //! predictor encodes around each neighbour it predicts — as a real robot with a bounded sensing
 //! range has them, and so that a robot's step costs the same in a team of 10 or of 200.
 //!
-//! A body is a candidate when it is within [`Neighbourhood::radius_m`] of the centre. Of the
-//! candidates, the `max_robots` (or `max_obstacles`) nearest are kept, and beyond that count
-//! every body that could reach the centre within the horizon: closer than
-//! [`Neighbourhood::contact_m`] plus the distance their current closing speed covers in the
-//! horizon. Those can matter for a collision; the count only bounds the others. (A body that
-//! turns towards the robot enters the reach set at the next step, a control period later.) The selection is
+//! A body is a candidate when it is within [`Neighbourhood::radius_m`] of the centre.
+//! - **Planned against** (the robot's own neighbourhood): the `max_robots` (or `max_obstacles`)
+//!   nearest candidates, and beyond that count every body that could reach the robot within the
+//!   horizon: closer than [`Neighbourhood::contact_m`] plus the distance their current closing
+//!   speed covers in the horizon. Those can matter for a collision; the count only bounds the
+//!   others. (A body that turns towards the robot enters the reach set at the next step, a
+//!   control period later.)
+//! - **Encoded** (around each robot the learned predictor predicts): the `encoded_robots` (or
+//!   `encoded_obstacles`) nearest candidates, a hard bound — they shape a prediction, they are
+//!   not constraints.
+//!
+//! A predicted robot costs a decoder run (about four encoder rows), an encoded robot one encoder
+//! row, an encoded obstacle a dense layer (almost nothing); hence the defaults. The selection is
 //! deterministic (ties broken by index) and returns indices in ascending order, so a
 //! neighbourhood that holds everyone gives exactly the full team's computation.
 
@@ -22,23 +29,33 @@ use crate::world::Vec3;
 pub struct Neighbourhood {
     /// Bodies farther than this from the centre (centre to centre, m) are ignored.
     pub radius_m: f64,
-    /// Most other robots kept by distance (reachable ones are kept beyond it).
+    /// Most other robots predicted and planned against, by distance (reachable ones are kept
+    /// beyond it).
     pub max_robots: usize,
-    /// Most obstacles kept by distance (reachable ones are kept beyond it).
+    /// Most obstacles planned against, by distance (reachable ones are kept beyond it).
     pub max_obstacles: usize,
     /// A body closer than this plus what their closing speed covers in the horizon is always
-    /// kept (m).
+    /// planned against (m).
     pub contact_m: f64,
+    /// Most other robots the learned predictor encodes around each robot it predicts (nearest
+    /// to that robot).
+    pub encoded_robots: usize,
+    /// Most obstacles it encodes around each robot it predicts.
+    pub encoded_obstacles: usize,
 }
 
 impl Default for Neighbourhood {
-    /// 12 m, 8 robots, 8 obstacles, 2 m (chosen by measurement: `docs/benchmarks.md`, scale).
+    /// 12 m; 5 robots and 10 obstacles planned against (reachable ones beyond), 2 m contact;
+    /// 6 robots and 10 obstacles encoded per prediction (chosen by measurement:
+    /// `docs/benchmarks.md`, scale). A 6-robot team is whole in it.
     fn default() -> Self {
         Self {
             radius_m: 12.0,
-            max_robots: 8,
-            max_obstacles: 8,
+            max_robots: 5,
+            max_obstacles: 10,
             contact_m: 2.0,
+            encoded_robots: 6,
+            encoded_obstacles: 10,
         }
     }
 }
@@ -56,14 +73,22 @@ impl Neighbourhood {
             max_robots: MAX_NEIGHBOURS,
             max_obstacles: MAX_NEIGHBOURS,
             contact_m: 0.0,
+            encoded_robots: MAX_NEIGHBOURS,
+            encoded_obstacles: MAX_NEIGHBOURS,
         }
     }
 
     /// True when nothing is ever left out.
     pub fn is_everyone(&self) -> bool {
         self.radius_m == f64::INFINITY
-            && self.max_robots >= MAX_NEIGHBOURS
-            && self.max_obstacles >= MAX_NEIGHBOURS
+            && [
+                self.max_robots,
+                self.max_obstacles,
+                self.encoded_robots,
+                self.encoded_obstacles,
+            ]
+            .iter()
+            .all(|&n| n >= MAX_NEIGHBOURS)
     }
 
     /// Checks the values; on error gives the offending field's name and why.
@@ -77,6 +102,8 @@ impl Neighbourhood {
         for (field, value) in [
             ("max_robots", self.max_robots),
             ("max_obstacles", self.max_obstacles),
+            ("encoded_robots", self.encoded_robots),
+            ("encoded_obstacles", self.encoded_obstacles),
         ] {
             if value > MAX_NEIGHBOURS {
                 return Err((
@@ -112,13 +139,17 @@ pub struct Selector {
     scored: Vec<(f64, usize)>,
 }
 
-/// Which count of the [`Neighbourhood`] applies.
+/// Which selection of the [`Neighbourhood`] is made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BodyKind {
-    /// Other robots (`max_robots`).
-    Robot,
-    /// Obstacles (`max_obstacles`).
-    Obstacle,
+pub enum Role {
+    /// Robots a robot predicts and plans against (`max_robots`, reachable ones beyond).
+    PlannedRobots,
+    /// Obstacles it plans against (`max_obstacles`, reachable ones beyond).
+    PlannedObstacles,
+    /// Robots encoded around a predicted robot (`encoded_robots`, a hard bound).
+    EncodedRobots,
+    /// Obstacles encoded around a predicted robot (`encoded_obstacles`, a hard bound).
+    EncodedObstacles,
 }
 
 impl Selector {
@@ -128,7 +159,7 @@ impl Selector {
     pub fn select(
         &mut self,
         settings: &Neighbourhood,
-        kind: BodyKind,
+        role: Role,
         centre_m: Vec3,
         centre_velocity_mps: Vec3,
         horizon_s: f64,
@@ -136,9 +167,11 @@ impl Selector {
         out: &mut Vec<usize>,
     ) {
         out.clear();
-        let max = match kind {
-            BodyKind::Robot => settings.max_robots,
-            BodyKind::Obstacle => settings.max_obstacles,
+        let (max, keep_reachable) = match role {
+            Role::PlannedRobots => (settings.max_robots, true),
+            Role::PlannedObstacles => (settings.max_obstacles, true),
+            Role::EncodedRobots => (settings.encoded_robots, false),
+            Role::EncodedObstacles => (settings.encoded_obstacles, false),
         };
         if settings.is_everyone() {
             out.extend(candidates.into_iter().map(|c| c.index));
@@ -163,7 +196,11 @@ impl Selector {
                 0.0
             };
             let reach = settings.contact_m + closing.max(0.0) * horizon_s;
-            let score = if d <= reach { d - 1e6 } else { d };
+            let score = if keep_reachable && d <= reach {
+                d - 1e6
+            } else {
+                d
+            };
             self.scored.push((score, c.index));
         }
         let reachable = self.scored.iter().filter(|(s, _)| *s < 0.0).count();
@@ -211,7 +248,7 @@ mod tests {
         let mut out = Vec::new();
         Selector::default().select(
             settings,
-            BodyKind::Robot,
+            Role::PlannedRobots,
             [0.0; 3],
             [centre_vx, 0.0, 0.0],
             1.0,
@@ -226,8 +263,8 @@ mod tests {
         let settings = Neighbourhood {
             radius_m: 6.5,
             max_robots: 3,
-            max_obstacles: 3,
             contact_m: 0.0,
+            ..Neighbourhood::default()
         };
         // Bodies at 0..10 m; reversed input order changes nothing.
         let mut bodies = line(10, 0.0);
@@ -245,8 +282,9 @@ mod tests {
         let settings = Neighbourhood {
             radius_m: 20.0,
             max_robots: 2,
-            max_obstacles: 2,
             contact_m: 1.0,
+            encoded_robots: 2,
+            ..Neighbourhood::default()
         };
         // Standing still: reach 1 m, only the two nearest.
         assert_eq!(select(&settings, 0.0, &line(10, 0.0)), vec![0, 1]);
@@ -257,6 +295,18 @@ mod tests {
             select(&settings, 2.0, &line(10, -2.0)),
             (0..=5).collect::<Vec<_>>()
         );
+        // Encoded neighbours are a hard bound.
+        let mut out = Vec::new();
+        Selector::default().select(
+            &settings,
+            Role::EncodedRobots,
+            [0.0; 3],
+            [2.0, 0.0, 0.0],
+            1.0,
+            line(10, -2.0),
+            &mut out,
+        );
+        assert_eq!(out, vec![0, 1]);
     }
 
     #[test]

@@ -240,6 +240,11 @@ pub struct Scenario {
     /// Fixed goals or re-drawn goals.
     #[serde(default)]
     pub goal_mode: GoalMode,
+    /// Re-drawn goals lie in the horizontal square of this side (m) centred on the goal just
+    /// reached (within the random region), so that goals are as far apart in a large world as in
+    /// the default one; absent: anywhere in the random region.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_redraw_side_m: Option<f64>,
     /// World box.
     #[serde(default)]
     pub world: WorldBox,
@@ -393,6 +398,14 @@ impl Scenario {
         positive("time_limit_s", self.time_limit_s)?;
         positive("robot_radius_m", self.robot_radius_m)?;
         positive("goal_tolerance_m", self.goal_tolerance_m)?;
+        if let Some(side) = self.goal_redraw_side_m {
+            if !(side.is_finite() && (2.0..=1000.0).contains(&side)) {
+                return Err(bad(
+                    "goal_redraw_side_m".into(),
+                    format!("must be in [2, 1000] m, got {side}"),
+                ));
+            }
+        }
         if !(MIN_DT_S..=MAX_DT_S).contains(&self.dt_s) {
             return Err(bad(
                 "dt_s".into(),
@@ -752,6 +765,7 @@ impl Generator {
             robot_radius_m: default_radius(),
             goal_tolerance_m: default_tolerance(),
             goal_mode: GoalMode::Fixed,
+            goal_redraw_side_m: None,
             world: WorldBox::default(),
             robots: Vec::new(),
             obstacles: Vec::new(),
@@ -944,6 +958,61 @@ fn city_block<R: Rng>(rng: &mut R, robots: usize) -> (Vec<RobotSpec>, WorldBox, 
     }
     let longest = 2.0 * (grid_half + 3.0 + CITY_QUEUE_SPACING_M * (per_street - 1) as f64);
     (specs, square_world(side), longest)
+}
+
+/// The part of `region` within the horizontal square of side `side_m` (m) centred on `centre`
+/// (the whole height of the region). Never empty for a centre inside the region.
+pub fn local_region(region: &WorldBox, centre: &Vec3, side_m: f64) -> WorldBox {
+    let mut local = *region;
+    for i in 0..2 {
+        local.min_m[i] = region.min_m[i].max(centre[i] - 0.5 * side_m);
+        local.max_m[i] = region.max_m[i].min(centre[i] + 0.5 * side_m);
+        if local.min_m[i] > local.max_m[i] {
+            // A centre outside the region: the nearest edge.
+            let edge = centre[i].clamp(region.min_m[i], region.max_m[i]);
+            (local.min_m[i], local.max_m[i]) = (edge, edge);
+        }
+    }
+    local
+}
+
+impl Scenario {
+    /// Draws every robot's goal again within the horizontal square of side `side_m` (m) around
+    /// its start (within the random region, ≥ 1.2 m from the other goals and clear of the
+    /// obstacles, a goal that finds no place in it keeps the old one), and sets
+    /// `goal_redraw_side_m` so later goals are drawn alike: goals as far apart in a large world
+    /// as in the default one. Seeded by `seed`.
+    pub fn with_local_goals(mut self, side_m: f64, seed: u64) -> Self {
+        let mut rng = rng::stream(seed, "local-goals", self.robots.len() as u64);
+        let r = self.robot_radius_m;
+        let region = random_region(&self.world, r);
+        let keep_out: Vec<(Vec3, Vec3)> = self
+            .obstacles
+            .iter()
+            .map(|o| (o.position_m, o.semi_axes_m))
+            .collect();
+        for i in 0..self.robots.len() {
+            let local = local_region(&region, &self.robots[i].start_m, side_m);
+            for _ in 0..1000 {
+                let Some(p) = try_random_points(&mut rng, 1, &keep_out, &local, r, 1.2) else {
+                    break;
+                };
+                let p = p[0];
+                let clear = self.robots[..i]
+                    .iter()
+                    .all(|other| distance(&other.goal_m, &p) >= RANDOM_MIN_SEPARATION_M)
+                    && self.robots[i + 1..]
+                        .iter()
+                        .all(|other| distance(&other.goal_m, &p) >= RANDOM_MIN_SEPARATION_M);
+                if clear && distance(&p, &self.robots[i].start_m) > 1.0 {
+                    self.robots[i].goal_m = p;
+                    break;
+                }
+            }
+        }
+        self.goal_redraw_side_m = Some(side_m);
+        self
+    }
 }
 
 /// `n` random points in `region`, pairwise ≥ `separation` m apart (relaxed by 0.05 m every 5,000

@@ -49,7 +49,7 @@ use rayon::prelude::*;
 use crate::estimation::Tracker;
 use crate::model::{Control, State, Vehicle, VehicleModel};
 use crate::rng::{self, ChaCha8Rng};
-use crate::scenario::{random_region, try_random_points, GoalMode, Scenario};
+use crate::scenario::{local_region, random_region, try_random_points, GoalMode, Scenario};
 use crate::world::{
     distance, obstacle_omega_distance, ObstacleMotion, ObstacleState, Vec3, WorldBox,
 };
@@ -489,7 +489,7 @@ impl Simulation {
     }
 
     /// A new random goal for robot `i` in the scenario's random region (see
-    /// [`random_region`]), clear of the other goals (≥ max(1.2 m, 2r + 0.4 m)) and of every
+    /// [`random_region`]; near its last goal with `goal_redraw_side_m`), clear of the other goals (≥ max(1.2 m, 2r + 0.4 m)) and of every
     /// obstacle's current position. When none is found in 1,000 candidates the goal stays.
     fn draw_goal(&mut self, i: usize) -> Vec3 {
         let keep_out: Vec<(Vec3, Vec3)> = self
@@ -498,7 +498,10 @@ impl Simulation {
             .map(|o| (o.position, o.semi_axes))
             .collect();
         let r = self.scenario.robot_radius_m;
-        let region = random_region(&self.scenario.world, r);
+        let mut region = random_region(&self.scenario.world, r);
+        if let Some(side) = self.scenario.goal_redraw_side_m {
+            region = local_region(&region, &self.goals[i], side);
+        }
         let separation = (2.0 * r + 0.4).max(1.2);
         for _ in 0..1000 {
             let Some(points) =
@@ -645,6 +648,7 @@ mod tests {
             robot_radius_m: 0.4,
             goal_tolerance_m: 0.1,
             goal_mode: GoalMode::Fixed,
+            goal_redraw_side_m: None,
             world: crate::world::WorldBox::default(),
             robots: vec![RobotSpec {
                 start_m: [-3.0, 0.0, 1.5],

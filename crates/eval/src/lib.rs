@@ -36,6 +36,7 @@ pub mod generate;
 pub mod prediction;
 pub mod progress;
 pub mod reproduce;
+pub mod scale;
 pub mod scenarios;
 #[cfg(feature = "learn")]
 pub mod selection;

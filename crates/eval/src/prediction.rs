@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
+use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::sim::{AgentObservation, ObstacleObservation};
 use swarmcast_core::world::Vec3;
@@ -176,15 +177,18 @@ fn evaluate_dataset(
 
 /// Evaluates CVM, every model in `models` and (unless `no_mpc`) the open-loop MPC on every data
 /// set (every robot a query at every `stride`-th step) and writes `out/prediction.{json,png}`.
+/// Each model encodes every robot and obstacle, and once more per entry of `neighbourhoods`
+/// only those of each query's neighbourhood (labelled `MODEL k=K`).
 pub fn eval_prediction(
     data: &[PathBuf],
     models: &[ModelSource],
+    neighbourhoods: &[Neighbourhood],
     stride: usize,
     no_mpc: bool,
     out: &Path,
     progress: &dyn Progress,
 ) -> Result<Vec<PredictionCurve>> {
-    let (curves, dt) = prediction_curves(data, models, stride, no_mpc, progress)?;
+    let (curves, dt) = prediction_curves(data, models, neighbourhoods, stride, no_mpc, progress)?;
     swarmcast_io::json::write_json(&out.join("prediction.json"), &curves)?;
     write_plot(&out.join("prediction.png"), &curves, dt)?;
     Ok(curves)
@@ -210,6 +214,7 @@ pub fn curve_line(c: &PredictionCurve) -> String {
 pub fn prediction_curves(
     data: &[PathBuf],
     model_sources: &[ModelSource],
+    neighbourhoods: &[Neighbourhood],
     stride: usize,
     no_mpc: bool,
     progress: &dyn Progress,
@@ -220,7 +225,19 @@ pub fn prediction_curves(
     let horizon = 20;
     let mut models = Vec::new();
     for source in model_sources {
-        models.push((source.label(), source.predictor()?));
+        let predictor = source.predictor()?;
+        for near in neighbourhoods {
+            near.check()
+                .map_err(|(field, reason)| bad_option(&format!("neighbourhood.{field}"), reason))?;
+            models.push((
+                format!("{} k={}", source.label(), near.encoded_robots),
+                predictor.clone().with_neighbourhood(*near),
+            ));
+        }
+        models.insert(
+            models.len() - neighbourhoods.len(),
+            (source.label(), predictor),
+        );
     }
     let logs = data
         .iter()

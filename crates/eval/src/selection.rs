@@ -143,8 +143,14 @@ pub fn select_average(
     // One pass over the data for all candidates (CVM is evaluated once), before the closed-loop
     // runs so that bad models or data fail fast.
     let sources_of_models: Vec<ModelSource> = dirs.iter().cloned().map(ModelSource::Dir).collect();
-    let (curves, _) =
-        prediction_curves(&args.valid, &sources_of_models, args.stride, true, progress)?;
+    let (curves, _) = prediction_curves(
+        &args.valid,
+        &sources_of_models,
+        &[],
+        args.stride,
+        true,
+        progress,
+    )?;
     progress.note(&format!(
         "select-average: centralized baseline, {} scenarios × {} instances (seed {})",
         sources.len(),

@@ -357,3 +357,82 @@ pub fn write_curves_png(
     }
     persist_temp_path(temp, path)
 }
+
+/// Draws curves on one log-log chart (e.g. cost against team size) into a PNG, atomically; the
+/// curves' `panel` is ignored, `band` unused. Non-positive values are left out.
+pub fn write_loglog_png(
+    path: &Path,
+    title: &str,
+    curves: &[Curve],
+    x_label: &str,
+    y_label: &str,
+) -> Result<(), OutputError> {
+    ensure_font();
+    let points = || {
+        curves
+            .iter()
+            .flat_map(|c| c.x.iter().zip(&c.y))
+            .filter(|(x, y)| **x > 0.0 && **y > 0.0 && x.is_finite() && y.is_finite())
+    };
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, 0.0f64, f64::MAX, 0.0f64);
+    for (x, y) in points() {
+        (x0, x1, y0, y1) = (x0.min(*x), x1.max(*x), y0.min(*y), y1.max(*y));
+    }
+    if x1 <= 0.0 {
+        return Err(OutputError::Format {
+            file: path.display().to_string(),
+            reason: "no positive points to draw".into(),
+        });
+    }
+    let temp = temp_path_for(path)?;
+    {
+        let root = BitMapBackend::new(&temp, (720, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(path))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(
+                (x0 / 1.2..x1 * 1.2).log_scale(),
+                (y0 / 1.5..y1 * 1.5).log_scale(),
+            )
+            .map_err(draw_err(path))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(draw_err(path))?;
+        for (i, c) in curves.iter().enumerate() {
+            let color = robot_color(i);
+            let pts: Vec<(f64, f64)> =
+                c.x.iter()
+                    .cloned()
+                    .zip(c.y.iter().cloned())
+                    .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
+                    .collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(draw_err(path))?
+                .label(c.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
+                .map_err(draw_err(path))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .label_font(("sans-serif", 12))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(draw_err(path))?;
+        root.present().map_err(draw_err(path))?;
+    }
+    persist_temp_path(temp, path)
+}

@@ -1,5 +1,7 @@
 //! Times the bare forward pass (no feature extraction) for a given team:
-//! `cargo run --release -p swarmcast-lstm --example forward_timing -- models/interaction 20 10`.
+//! `cargo run --release -p swarmcast-lstm --example forward_timing -- models/interaction 20 10`
+//! (robots, obstacles, calls, and optionally the other robots each prediction encodes, which
+//! default to every other robot).
 
 use std::time::Instant;
 
@@ -12,7 +14,9 @@ fn main() {
     let obstacles: usize = args.get(3).map_or(0, |s| s.parse().expect("obstacles"));
     let calls: usize = args.get(4).map_or(500, |s| s.parse().expect("calls"));
     let net = Network::load_dir(std::path::Path::new(dir)).expect("model");
-    let (t_o, q, k) = (net.config.history, robots - 1, robots - 1);
+    let encoded: Option<usize> = args.get(5).map(|s| s.parse().expect("encoded robots"));
+    let (t_o, q) = (net.config.history, robots - 1);
+    let k = encoded.unwrap_or(robots - 1);
     let mut s = 1u32;
     let mut rnd = |n: usize| -> Vec<f32> {
         (0..n)
@@ -34,7 +38,7 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     println!(
-        "{robots} robots, {obstacles} obstacles: forward p50 {:.3} ms, min {:.3} ms",
+        "{q} predicted robots, each with {k} robots and {obstacles} obstacles: forward p50 {:.3} ms, min {:.3} ms",
         times[calls / 2],
         times[0]
     );

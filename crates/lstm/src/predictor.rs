@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use swarmcast_core::neighbourhood::{BodyKind, Candidate, Neighbourhood, Selector};
+use swarmcast_core::neighbourhood::{Candidate, Neighbourhood, Role, Selector};
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::Vec3;
 
@@ -113,7 +113,7 @@ impl LstmPredictor {
                 let (centre, centre_velocity) = (f64x3(&pq), f64x3(&vq));
                 self.selector.select(
                     &self.neighbourhood,
-                    BodyKind::Robot,
+                    Role::EncodedRobots,
                     centre,
                     centre_velocity,
                     horizon_s,
@@ -129,7 +129,7 @@ impl LstmPredictor {
                 );
                 self.selector.select(
                     &self.neighbourhood,
-                    BodyKind::Obstacle,
+                    Role::EncodedObstacles,
                     centre,
                     centre_velocity,
                     horizon_s,

@@ -1,7 +1,7 @@
 //! A robot's neighbourhood in its own memory: the other robots and the obstacles it predicts and
 //! plans against (see [`swarmcast_core::neighbourhood`]).
 
-use swarmcast_core::neighbourhood::{BodyKind, Candidate, Neighbourhood, Selector};
+use swarmcast_core::neighbourhood::{Candidate, Neighbourhood, Role, Selector};
 use swarmcast_core::predict::ObservationMemory;
 
 /// Writes the memory indices of the robots (never `ego`) and obstacles in the neighbourhood of
@@ -19,7 +19,7 @@ pub fn select_neighbours(
     let (centre, centre_velocity) = (own.position, own.velocity);
     selector.select(
         settings,
-        BodyKind::Robot,
+        Role::PlannedRobots,
         centre,
         centre_velocity,
         horizon_s,
@@ -35,7 +35,7 @@ pub fn select_neighbours(
     );
     selector.select(
         settings,
-        BodyKind::Obstacle,
+        Role::PlannedObstacles,
         centre,
         centre_velocity,
         horizon_s,

@@ -145,7 +145,8 @@ impl StepOutput {
 /// extra_buffer_m = 0.02
 /// [neighbourhood]               # who it predicts and plans against
 /// radius_m = 12.0
-/// max_robots = 8
+/// max_robots = 5
+/// encoded_robots = 6
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -365,10 +366,10 @@ impl RobotBuilder {
             ..c.mpc.clone()
         };
         mpc.fault_injection = mpc.fault_injection.map(|f| f.for_robot(self.id));
-        // Room for the neighbourhood, not the whole team.
+        // Room for the neighbourhood (and a few reachable beyond it), not the whole team.
         let (robots, obstacles) = (
-            self.team_hint.0.min(c.neighbourhood.max_robots),
-            self.team_hint.1.min(c.neighbourhood.max_obstacles),
+            self.team_hint.0.min(2 * c.neighbourhood.max_robots),
+            self.team_hint.1.min(2 * c.neighbourhood.max_obstacles),
         );
         let near = c.neighbourhood;
         let mut memory_length = MEMORY_LENGTH;
