@@ -313,6 +313,10 @@ pub struct BenchArgs {
     /// another neighbourhood.
     #[arg(long, value_name = "FILE")]
     pub planner_config: Option<PathBuf>,
+    /// --scale also writes each episode (scenario.toml, episode.npz, metrics.json,
+    /// trajectories.png) to DIR/ROBOTS-PLANNER/.
+    #[arg(long)]
+    pub episodes: bool,
 }
 
 /// `swarmcast generate`.

@@ -49,6 +49,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
                     Some(path) => Some(PlannerSettings::from_toml_file(path)?),
                     None => None,
                 },
+                keep_episodes: a.episodes,
             };
             let rows = swarmcast_eval::scale::scale(&a.out, &options, &Bars)?;
             print!("{}", swarmcast_eval::scale::table(&rows));

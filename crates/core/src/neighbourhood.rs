@@ -5,10 +5,10 @@
 //! A body is a candidate when it is within [`Neighbourhood::radius_m`] of the centre.
 //! - **Planned against** (the robot's own neighbourhood): the `max_robots` (or `max_obstacles`)
 //!   nearest candidates, and beyond that count every body that could reach the robot within the
-//!   horizon: closer than [`Neighbourhood::contact_m`] plus the distance their current closing
-//!   speed covers in the horizon. Those can matter for a collision; the count only bounds the
-//!   others. (A body that turns towards the robot enters the reach set at the next step, a
-//!   control period later.)
+//!   horizon: one whose closest approach at the current relative velocity, within the horizon,
+//!   is under [`Neighbourhood::contact_m`]. Those can matter for a collision; the count only
+//!   bounds the others. (A body that turns towards the robot enters the reach set at the next
+//!   step, a control period later; the contact distance is the margin for that.)
 //! - **Encoded** (around each robot the learned predictor predicts): the `encoded_robots` (or
 //!   `encoded_obstacles`) nearest candidates, a hard bound — they shape a prediction, they are
 //!   not constraints.
@@ -34,8 +34,8 @@ pub struct Neighbourhood {
     pub max_robots: usize,
     /// Most obstacles planned against, by distance (reachable ones are kept beyond it).
     pub max_obstacles: usize,
-    /// A body closer than this plus what their closing speed covers in the horizon is always
-    /// planned against (m).
+    /// A body whose closest approach within the horizon (at the current relative velocity) is
+    /// under this is always planned against (m).
     pub contact_m: f64,
     /// Most other robots the learned predictor encodes around each robot it predicts (nearest
     /// to that robot).
@@ -187,20 +187,13 @@ impl Selector {
                 continue;
             }
             let d = d_sq.sqrt();
-            // Closing speed: the relative velocity along the line of centres, towards the centre.
-            let rel_p = sub(&c.position_m, &centre_m);
-            let rel_v = sub(&c.velocity_mps, &centre_velocity_mps);
-            let closing = if d > 0.0 {
-                -dot(&rel_p, &rel_v) / d
-            } else {
-                0.0
-            };
-            let reach = settings.contact_m + closing.max(0.0) * horizon_s;
-            let score = if keep_reachable && d <= reach {
-                d - 1e6
-            } else {
-                d
-            };
+            let reachable = keep_reachable
+                && closest_approach_m(
+                    &sub(&c.position_m, &centre_m),
+                    &sub(&c.velocity_mps, &centre_velocity_mps),
+                    horizon_s,
+                ) <= settings.contact_m;
+            let score = if reachable { d - 1e6 } else { d };
             self.scored.push((score, c.index));
         }
         let reachable = self.scored.iter().filter(|(s, _)| *s < 0.0).count();
@@ -214,6 +207,23 @@ impl Selector {
         out.extend(self.scored.iter().map(|&(_, i)| i));
         out.sort_unstable();
     }
+}
+
+/// The smallest distance (m) within `horizon_s` seconds between two bodies `relative_m` apart
+/// closing at the constant relative velocity `relative_mps`.
+pub fn closest_approach_m(relative_m: &Vec3, relative_mps: &Vec3, horizon_s: f64) -> f64 {
+    let vv = dot(relative_mps, relative_mps);
+    let t = if vv > 0.0 {
+        (-dot(relative_m, relative_mps) / vv).clamp(0.0, horizon_s)
+    } else {
+        0.0
+    };
+    let at = [
+        relative_m[0] + t * relative_mps[0],
+        relative_m[1] + t * relative_mps[1],
+        relative_m[2] + t * relative_mps[2],
+    ];
+    dot(&at, &at).sqrt()
 }
 
 fn distance_sq(a: &Vec3, b: &Vec3) -> f64 {
@@ -290,7 +300,7 @@ mod tests {
         assert_eq!(select(&settings, 0.0, &line(10, 0.0)), vec![0, 1]);
         // Moving the same way: nobody closes in.
         assert_eq!(select(&settings, 2.0, &line(10, 2.0)), vec![0, 1]);
-        // Closing at 4 m/s for 1 s: everything within 1 + 4 m is kept.
+        // Closing head-on at 4 m/s for 1 s: everything within 1 + 4 m is kept.
         assert_eq!(
             select(&settings, 2.0, &line(10, -2.0)),
             (0..=5).collect::<Vec<_>>()
@@ -307,6 +317,17 @@ mod tests {
             &mut out,
         );
         assert_eq!(out, vec![0, 1]);
+    }
+
+    #[test]
+    fn closest_approach_within_the_horizon() {
+        // Head-on at 1 m/s from 5 m: 4 m after 1 s, contact after 5 s.
+        assert!((closest_approach_m(&[5.0, 0.0, 0.0], &[-1.0, 0.0, 0.0], 1.0) - 4.0).abs() < 1e-12);
+        assert!(closest_approach_m(&[5.0, 0.0, 0.0], &[-1.0, 0.0, 0.0], 6.0) < 1e-12);
+        // Passing 3 m to the side: never closer than 3 m.
+        assert!((closest_approach_m(&[2.0, 3.0, 0.0], &[-4.0, 0.0, 0.0], 2.0) - 3.0).abs() < 1e-12);
+        // Moving apart: now is the closest.
+        assert!((closest_approach_m(&[2.0, 0.0, 0.0], &[1.0, 0.0, 0.0], 2.0) - 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -38,6 +38,9 @@ pub struct ScaleOptions {
     pub seed: u64,
     /// Planner settings instead of the defaults (e.g. another neighbourhood).
     pub planner: Option<PlannerSettings>,
+    /// Also write each episode's scenario and outputs to `DIR/ROBOTS-PLANNER/` (scenario.toml,
+    /// episode.npz, metrics.json, trajectories.png).
+    pub keep_episodes: bool,
 }
 
 impl Default for ScaleOptions {
@@ -53,6 +56,7 @@ impl Default for ScaleOptions {
             obstacles_per_robot: 1.0,
             seed: 0,
             planner: None,
+            keep_episodes: false,
         }
     }
 }
@@ -165,7 +169,10 @@ pub fn scale(out: &Path, options: &ScaleOptions, progress: &dyn Progress) -> Res
     let mut rows = Vec::new();
     for scenario in &scenarios {
         for team in &teams {
-            let row = measure(scenario, team, progress)?;
+            let folder = options
+                .keep_episodes
+                .then(|| out.join(format!("{}-{}", scenario.robots.len(), team.name())));
+            let row = measure(scenario, team, folder.as_deref(), progress)?;
             progress.note(&row_line(&row));
             rows.push(row);
         }
@@ -195,7 +202,12 @@ pub fn scale(out: &Path, options: &ScaleOptions, progress: &dyn Progress) -> Res
     Ok(rows)
 }
 
-fn measure(scenario: &Scenario, team: &TeamSpec, progress: &dyn Progress) -> Result<ScaleRow> {
+fn measure(
+    scenario: &Scenario,
+    team: &TeamSpec,
+    keep: Option<&Path>,
+    progress: &dyn Progress,
+) -> Result<ScaleRow> {
     let n = scenario.robots.len();
     let mut planner = team.build(scenario, true)?;
     reset_peak_memory();
@@ -215,15 +227,46 @@ fn measure(scenario: &Scenario, team: &TeamSpec, progress: &dyn Progress) -> Res
     let peak_memory_mb = peak_memory_mb();
     let log = sim.into_log();
     let m = EpisodeMetrics::from_log(&log);
+    if let Some(dir) = keep {
+        swarmcast_io::atomic::write_bytes_atomic(
+            &dir.join("scenario.toml"),
+            scenario.to_toml_string().as_bytes(),
+        )?;
+        let episode = crate::Episode {
+            log,
+            metrics: m.clone(),
+            world: scenario.world,
+        };
+        crate::write_episode_outputs(dir, &episode, false)?;
+    }
+    Ok(row_of(
+        scenario,
+        team,
+        &m,
+        &team_step_ms,
+        wall_s,
+        peak_memory_mb,
+    ))
+}
+
+fn row_of(
+    scenario: &Scenario,
+    team: &TeamSpec,
+    m: &EpisodeMetrics,
+    team_step_ms: &[f64],
+    wall_s: f64,
+    peak_memory_mb: Option<f64>,
+) -> ScaleRow {
+    let n = scenario.robots.len();
     let goals: usize = m.robots.iter().map(|r| r.goals_reached).sum();
-    Ok(ScaleRow {
+    ScaleRow {
         robots: n,
         planner: team.name(),
         world_m: (scenario.world.max_m[0] - scenario.world.min_m[0]).round() as u32,
         obstacles: scenario.obstacles.len(),
         step_ms: m.step_time_ms,
         prediction_ms: m.prediction_time_ms,
-        team_step_ms: Percentiles::of(&team_step_ms),
+        team_step_ms: Percentiles::of(team_step_ms),
         real_time_factor: m.sim_time_s / wall_s,
         peak_memory_mb,
         collision_events: m.robot_robot_collisions + m.robot_obstacle_collisions,
@@ -232,7 +275,7 @@ fn measure(scenario: &Scenario, team: &TeamSpec, progress: &dyn Progress) -> Res
         goals_per_robot_minute: goals as f64 / n as f64 / (m.sim_time_s / 60.0),
         solver_failures: m.solver_failures,
         sim_time_s: m.sim_time_s,
-    })
+    }
 }
 
 fn row_line(r: &ScaleRow) -> String {
