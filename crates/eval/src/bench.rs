@@ -85,7 +85,7 @@ pub struct PredictTimes {
 
 /// Times `calls` predictions of all neighbours of robot 0 after 20 observed steps of a
 /// `random-goals` world with `robots` robots and `obstacles` obstacles.
-fn time_prediction(
+pub(crate) fn time_prediction(
     model: &swarmcast_lstm::LstmPredictor,
     robots: usize,
     obstacles: usize,

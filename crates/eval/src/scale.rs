@@ -95,6 +95,10 @@ pub struct ScaleRow {
     pub solver_failures: usize,
     /// Simulated time (s).
     pub sim_time_s: f64,
+    /// The machine's speed just before this episode: p50 of the learned prediction of 5
+    /// neighbours (ms, one thread; as `bench`'s `predict_ms`), so that rows measured in a slow
+    /// phase of a shared machine can be told apart.
+    pub reference_5_neighbours_ms: Option<f64>,
 }
 
 /// Side of the square around a robot in which its goals are drawn (m): the default world's
@@ -166,13 +170,18 @@ pub fn scale(out: &Path, options: &ScaleOptions, progress: &dyn Progress) -> Res
         .iter()
         .map(|&n| scale_scenario(options, n))
         .collect::<Result<_>>()?;
+    let reference = options.model.predictor().ok();
     let mut rows = Vec::new();
     for scenario in &scenarios {
         for team in &teams {
+            let reference_ms = reference
+                .as_ref()
+                .map(|p| crate::bench::time_prediction(p, 6, 0, 300).p50);
             let folder = options
                 .keep_episodes
                 .then(|| out.join(format!("{}-{}", scenario.robots.len(), team.name())));
-            let row = measure(scenario, team, folder.as_deref(), progress)?;
+            let mut row = measure(scenario, team, folder.as_deref(), progress)?;
+            row.reference_5_neighbours_ms = reference_ms;
             progress.note(&row_line(&row));
             rows.push(row);
         }
@@ -275,12 +284,13 @@ fn row_of(
         goals_per_robot_minute: goals as f64 / n as f64 / (m.sim_time_s / 60.0),
         solver_failures: m.solver_failures,
         sim_time_s: m.sim_time_s,
+        reference_5_neighbours_ms: None,
     }
 }
 
 fn row_line(r: &ScaleRow) -> String {
     format!(
-        "{} robots ({} m, {} obstacles), {}: robot-step p50 {:.3} / p99 {:.3} ms (prediction p50 {:.3}), team step p50 {:.1} ms, {:.2}× real time, peak {} MB, {} collision events, min separation {:.2} m, {:.2} goals per robot-minute",
+        "{} robots ({} m, {} obstacles), {}: robot-step p50 {:.3} / p99 {:.3} ms (prediction p50 {:.3}), team step p50 {:.1} ms, {:.2}× real time, peak {} MB, {} collision events, min separation {:.2} m, {:.2} goals per robot-minute; reference {} ms",
         r.robots,
         r.world_m,
         r.obstacles,
@@ -293,18 +303,20 @@ fn row_line(r: &ScaleRow) -> String {
         r.peak_memory_mb.map_or("?".into(), |m| format!("{m:.0}")),
         r.collision_events,
         r.min_separation_m,
-        r.goals_per_robot_minute
+        r.goals_per_robot_minute,
+        r.reference_5_neighbours_ms
+            .map_or("?".into(), |m| format!("{m:.3}"))
     )
 }
 
 /// The rows as a Markdown table.
 pub fn table(rows: &[ScaleRow]) -> String {
     let mut s = String::from(
-        "| robots | world (m) | obstacles | planner | robot-step p50 / p99 (ms) | prediction p50 (ms) | team step p50 (ms) | real-time factor | peak memory (MB) | collision events | min separation (m) | goals / robot-min |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| robots | world (m) | obstacles | planner | robot-step p50 / p99 (ms) | prediction p50 (ms) | team step p50 (ms) | real-time factor | peak memory (MB) | collision events | min separation (m) | goals / robot-min | reference (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {:.3} / {:.3} | {:.3} | {:.1} | {:.2} | {} | {} | {:.2} | {:.2} |\n",
+            "| {} | {} | {} | {} | {:.3} / {:.3} | {:.3} | {:.1} | {:.2} | {} | {} | {:.2} | {:.2} | {} |\n",
             r.robots,
             r.world_m,
             r.obstacles,
@@ -317,7 +329,9 @@ pub fn table(rows: &[ScaleRow]) -> String {
             r.peak_memory_mb.map_or("–".into(), |m| format!("{m:.0}")),
             r.collision_events,
             r.min_separation_m,
-            r.goals_per_robot_minute
+            r.goals_per_robot_minute,
+            r.reference_5_neighbours_ms
+                .map_or("–".into(), |m| format!("{m:.3}"))
         ));
     }
     s

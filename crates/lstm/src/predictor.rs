@@ -3,6 +3,7 @@
 //! positions (forward Euler, as the original: p̂_{t+k} = p̂_{t+k−1} + Δt·v̂_{t+k}).
 
 use std::path::Path;
+use std::sync::Arc;
 
 use swarmcast_core::neighbourhood::{Candidate, Neighbourhood, Role, Selector};
 use swarmcast_core::predict::{ObservationMemory, Predictor};
@@ -15,12 +16,15 @@ use crate::ModelError;
 
 /// An LSTM predictor (interaction-aware or query-only) with its buffers.
 ///
+/// Clones share the network's weights (one copy per process stays hot in the cache when many
+/// robots run on one core) and own their buffers.
+///
 /// Each predicted robot's environment encoder takes the robots and obstacles of its own
 /// [`Neighbourhood`] (everyone unless [`LstmPredictor::with_neighbourhood`] says otherwise), so
 /// that a prediction's cost is bounded whatever the team's size.
 #[derive(Clone, Debug)]
 pub struct LstmPredictor {
-    network: Network,
+    network: Arc<Network>,
     workspace: Workspace,
     query_buf: Vec<f32>,
     others_buf: Vec<f32>,
@@ -37,6 +41,11 @@ pub struct LstmPredictor {
 impl LstmPredictor {
     /// Wraps a loaded network.
     pub fn new(network: Network) -> Self {
+        Self::shared(Arc::new(network))
+    }
+
+    /// A predictor on a network shared with others.
+    pub fn shared(network: Arc<Network>) -> Self {
         let label = match network.config.kind {
             ModelKind::Interaction => "rnn",
             ModelKind::QueryOnly => "query-only-rnn",

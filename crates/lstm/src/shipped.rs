@@ -2,7 +2,7 @@
 //! from any folder (`cargo install` included). A model folder given by the user (`--model DIR`)
 //! still takes precedence wherever one is accepted.
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use serde::{Deserialize, Serialize};
 
@@ -78,25 +78,28 @@ impl ShippedModel {
 
     /// The network, parsed and packed once per process.
     pub fn network(self) -> Result<&'static Network, ModelError> {
-        static CACHE: [OnceLock<Result<Network, ModelError>>; 3] =
-            [OnceLock::new(), OnceLock::new(), OnceLock::new()];
-        let index = Self::ALL.iter().position(|m| *m == self).expect("listed");
-        CACHE[index]
-            .get_or_init(|| {
-                let file = format!("(shipped) models/{}/model.safetensors", self.name());
-                let config = ModelConfig::from_json_str(
-                    self.config_json(),
-                    &format!("(shipped) models/{}/config.json", self.name()),
-                )?;
-                Network::from_bytes(self.weights(), &file, config)
-            })
-            .as_ref()
-            .map_err(Clone::clone)
+        self.cached().as_ref().map(|n| &**n).map_err(Clone::clone)
     }
 
-    /// A predictor on this model.
+    /// The parsed network, shared.
+    fn cached(self) -> &'static Result<Arc<Network>, ModelError> {
+        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; 3] =
+            [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+        let index = Self::ALL.iter().position(|m| *m == self).expect("listed");
+        CACHE[index].get_or_init(|| {
+            let file = format!("(shipped) models/{}/model.safetensors", self.name());
+            let config = ModelConfig::from_json_str(
+                self.config_json(),
+                &format!("(shipped) models/{}/config.json", self.name()),
+            )?;
+            Network::from_bytes(self.weights(), &file, config).map(Arc::new)
+        })
+    }
+
+    /// A predictor on this model (every predictor of a process shares its weights).
     pub fn predictor(self) -> Result<LstmPredictor, ModelError> {
-        Ok(LstmPredictor::new(self.network()?.clone()))
+        let network = self.cached().as_ref().map_err(Clone::clone)?;
+        Ok(LstmPredictor::shared(Arc::clone(network)))
     }
 }
 
@@ -137,7 +140,10 @@ impl ModelSource {
 
     /// A predictor on this model.
     pub fn predictor(&self) -> Result<LstmPredictor, ModelError> {
-        Ok(LstmPredictor::new(self.network()?))
+        match self {
+            ModelSource::Shipped(m) => m.predictor(),
+            ModelSource::Dir(dir) => Ok(LstmPredictor::new(Network::load_dir(dir)?)),
+        }
     }
 
     /// A label for tables: the shipped name or the folder's last component.
