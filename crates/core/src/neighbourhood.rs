@@ -37,6 +37,10 @@ pub struct Neighbourhood {
     /// A body whose closest approach within the horizon (at the current relative velocity) is
     /// under this is always planned against (m).
     pub contact_m: f64,
+    /// Of the robots planned against, the nearest this many get the learned prediction (rnn);
+    /// the others are predicted at constant velocity. A bound on the learned cost even when the
+    /// reach rule adds robots.
+    pub learned_robots: usize,
     /// Most other robots the learned predictor encodes around each robot it predicts (nearest
     /// to that robot).
     pub encoded_robots: usize,
@@ -46,7 +50,8 @@ pub struct Neighbourhood {
 
 impl Default for Neighbourhood {
     /// 12 m; 5 robots and 10 obstacles planned against (reachable ones beyond), 2 m contact;
-    /// 6 robots and 10 obstacles encoded per prediction (chosen by measurement:
+    /// the 5 nearest predicted by the learned model; 6 robots and 10 obstacles encoded per
+    /// prediction (chosen by measurement:
     /// `docs/benchmarks.md`, scale). A 6-robot team is whole in it.
     fn default() -> Self {
         Self {
@@ -54,6 +59,7 @@ impl Default for Neighbourhood {
             max_robots: 5,
             max_obstacles: 10,
             contact_m: 2.0,
+            learned_robots: 5,
             encoded_robots: 6,
             encoded_obstacles: 10,
         }
@@ -73,6 +79,7 @@ impl Neighbourhood {
             max_robots: MAX_NEIGHBOURS,
             max_obstacles: MAX_NEIGHBOURS,
             contact_m: 0.0,
+            learned_robots: MAX_NEIGHBOURS,
             encoded_robots: MAX_NEIGHBOURS,
             encoded_obstacles: MAX_NEIGHBOURS,
         }
@@ -84,6 +91,7 @@ impl Neighbourhood {
             && [
                 self.max_robots,
                 self.max_obstacles,
+                self.learned_robots,
                 self.encoded_robots,
                 self.encoded_obstacles,
             ]
@@ -102,6 +110,7 @@ impl Neighbourhood {
         for (field, value) in [
             ("max_robots", self.max_robots),
             ("max_obstacles", self.max_obstacles),
+            ("learned_robots", self.learned_robots),
             ("encoded_robots", self.encoded_robots),
             ("encoded_obstacles", self.encoded_obstacles),
         ] {

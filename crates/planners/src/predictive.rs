@@ -4,11 +4,11 @@
 use swarmcast_core::model::Vehicle;
 use swarmcast_core::neighbourhood::{Neighbourhood, Selector};
 use swarmcast_core::observation::ObstacleObservation;
-use swarmcast_core::predict::Predictor;
+use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{MpcConfig, Nmpc};
 
-use crate::prediction::{add_cvm_obstacles_ahead, fill_command};
+use crate::prediction::{add_cvm_obstacles_ahead, constant_velocity, fill_command};
 use crate::robot::{PlanInput, RobotPlanner, StepOutput};
 
 /// The table and log name of a planner `base` with latency compensation on.
@@ -16,9 +16,9 @@ pub fn latency_compensated_name(base: &str) -> String {
     format!("{base} (latency-compensated)")
 }
 
-/// Decentralized predictive NMPC: predict the other robots of its [`Neighbourhood`] with `P`,
-/// then plan against the predictions (and constant-velocity predictions of the obstacles of its
-/// neighbourhood).
+/// Decentralized predictive NMPC: predict the other robots of its [`Neighbourhood`] with `P`
+/// (the nearest `learned_robots`; any others at constant velocity), then plan against the
+/// predictions (and constant-velocity predictions of the obstacles of its neighbourhood).
 ///
 /// **Latency compensation.** With the robot's own commands still in flight
 /// ([`PlanInput::commands_in_flight`], non-empty only when the controller compensates), it plans
@@ -33,6 +33,10 @@ pub struct PredictiveMpc<P: Predictor> {
     near_obstacles: Vec<usize>,
     obstacles: Vec<ObstacleObservation>,
     predictions: Vec<Vec3>,
+    /// The queries by distance, and those among them the predictor `P` predicts.
+    ranked: Vec<(f64, usize)>,
+    learned: Vec<usize>,
+    learned_predictions: Vec<Vec3>,
 }
 
 impl<P: Predictor> PredictiveMpc<P> {
@@ -49,6 +53,9 @@ impl<P: Predictor> PredictiveMpc<P> {
             near_obstacles: Vec::with_capacity(obstacles),
             obstacles: Vec::with_capacity(obstacles),
             predictions: Vec::with_capacity(robots * horizon),
+            ranked: Vec::with_capacity(robots),
+            learned: Vec::with_capacity(robots),
+            learned_predictions: Vec::with_capacity(robots * horizon),
         }
     }
 
@@ -57,6 +64,54 @@ impl<P: Predictor> PredictiveMpc<P> {
     pub fn with_neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
         self.neighbourhood = neighbourhood;
         self
+    }
+}
+
+impl<P: Predictor> PredictiveMpc<P> {
+    /// Fills `predictions` (`span` stages per query): the `learned_robots` nearest queries by
+    /// `P`, any others at constant velocity.
+    fn predict(&mut self, memory: &ObservationMemory, ego: usize, span: usize) {
+        let most = self.neighbourhood.learned_robots;
+        if self.queries.len() <= most {
+            self.predictor
+                .predict(memory, ego, &self.queries, span, &mut self.predictions);
+            return;
+        }
+        let own = memory.robot(0, ego).position;
+        self.ranked.clear();
+        self.ranked.extend(self.queries.iter().map(|&j| {
+            let p = memory.robot(0, j).position;
+            let d = (p[0] - own[0]).powi(2) + (p[1] - own[1]).powi(2) + (p[2] - own[2]).powi(2);
+            (d, j)
+        }));
+        self.ranked
+            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.learned.clear();
+        self.learned
+            .extend(self.ranked[..most].iter().map(|&(_, j)| j));
+        self.learned.sort_unstable();
+        self.learned_predictions.clear();
+        self.learned_predictions
+            .resize(self.learned.len() * span, [0.0; 3]);
+        self.predictor.predict(
+            memory,
+            ego,
+            &self.learned,
+            span,
+            &mut self.learned_predictions,
+        );
+        for (q, &j) in self.queries.iter().enumerate() {
+            let stages = &mut self.predictions[q * span..(q + 1) * span];
+            match self.learned.binary_search(&j) {
+                Ok(l) => stages.copy_from_slice(&self.learned_predictions[l * span..(l + 1) * span]),
+                Err(_) => {
+                    let r = memory.robot(0, j);
+                    for (k, stage) in stages.iter_mut().enumerate() {
+                        *stage = constant_velocity(&r.position, &r.velocity, k + 1, memory.dt_s);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -86,13 +141,7 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
         self.predictions.clear();
         self.predictions.resize(self.queries.len() * span, [0.0; 3]);
         let start = std::time::Instant::now();
-        self.predictor.predict(
-            memory,
-            input.ego_index,
-            &self.queries,
-            span,
-            &mut self.predictions,
-        );
+        self.predict(memory, input.ego_index, span);
         out.command.prediction_time_s = start.elapsed().as_secs_f64();
         let mut start_state = input.state;
         if ahead > 0 {
