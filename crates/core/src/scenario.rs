@@ -976,12 +976,18 @@ pub fn local_region(region: &WorldBox, centre: &Vec3, side_m: f64) -> WorldBox {
     local
 }
 
+/// How long (s) a start must stay clear of every walker's constant-velocity path in
+/// [`Scenario::with_local_goals`]: the time a robot at rest needs to get out of the way.
+const START_CLEAR_OF_WALKERS_S: f64 = 2.0;
+
 impl Scenario {
-    /// Draws every robot's goal again within the horizontal square of side `side_m` (m) around
-    /// its start (within the random region, ≥ 1.2 m from the other goals and clear of the
-    /// obstacles, a goal that finds no place in it keeps the old one), and sets
-    /// `goal_redraw_side_m` so later goals are drawn alike: goals as far apart in a large world
-    /// as in the default one. Seeded by `seed`.
+    /// For worlds larger than the paper's: draws every robot's goal again within the horizontal
+    /// square of side `side_m` (m) around its start (within the random region, ≥ 1.2 m from the
+    /// other goals and clear of the obstacles; a goal that finds no place keeps the old one), and
+    /// sets `goal_redraw_side_m` so later goals are drawn alike — goals as far apart in a large
+    /// world as in the default one. A start that a walker would walk into within its first 2 s
+    /// (Ω-distance < 1.2 from the walker's constant-velocity path) moves to a clear place
+    /// nearby first: a robot at rest cannot get away in time. Seeded by `seed`.
     pub fn with_local_goals(mut self, side_m: f64, seed: u64) -> Self {
         let mut rng = rng::stream(seed, "local-goals", self.robots.len() as u64);
         let r = self.robot_radius_m;
@@ -991,19 +997,45 @@ impl Scenario {
             .iter()
             .map(|o| (o.position_m, o.semi_axes_m))
             .collect();
+        let in_a_walkers_way = |p: &Vec3, obstacles: &[ObstacleSpec]| {
+            obstacles.iter().any(|o| {
+                (0..=20).any(|k| {
+                    let t = START_CLEAR_OF_WALKERS_S * k as f64 / 20.0;
+                    let at = [
+                        o.position_m[0] + t * o.velocity_mps[0],
+                        o.position_m[1] + t * o.velocity_mps[1],
+                        o.position_m[2] + t * o.velocity_mps[2],
+                    ];
+                    obstacle_omega_distance(p, &at, &o.semi_axes_m, r) < 1.2
+                })
+            })
+        };
         for i in 0..self.robots.len() {
+            if in_a_walkers_way(&self.robots[i].start_m, &self.obstacles) {
+                let local = local_region(&region, &self.robots[i].start_m, side_m);
+                for _ in 0..1000 {
+                    let Some(p) = try_random_points(&mut rng, 1, &keep_out, &local, r, 1.2) else {
+                        break;
+                    };
+                    let p = p[0];
+                    let clear = self.robots.iter().enumerate().all(|(j, other)| {
+                        j == i || distance(&other.start_m, &p) >= RANDOM_MIN_SEPARATION_M
+                    });
+                    if clear && !in_a_walkers_way(&p, &self.obstacles) {
+                        self.robots[i].start_m = p;
+                        break;
+                    }
+                }
+            }
             let local = local_region(&region, &self.robots[i].start_m, side_m);
             for _ in 0..1000 {
                 let Some(p) = try_random_points(&mut rng, 1, &keep_out, &local, r, 1.2) else {
                     break;
                 };
                 let p = p[0];
-                let clear = self.robots[..i]
-                    .iter()
-                    .all(|other| distance(&other.goal_m, &p) >= RANDOM_MIN_SEPARATION_M)
-                    && self.robots[i + 1..]
-                        .iter()
-                        .all(|other| distance(&other.goal_m, &p) >= RANDOM_MIN_SEPARATION_M);
+                let clear = self.robots.iter().enumerate().all(|(j, other)| {
+                    j == i || distance(&other.goal_m, &p) >= RANDOM_MIN_SEPARATION_M
+                });
                 if clear && distance(&p, &self.robots[i].start_m) > 1.0 {
                     self.robots[i].goal_m = p;
                     break;
@@ -1213,6 +1245,37 @@ motion = { type = "static" }
             Generator::check_random_goals(10, 0, 5).unwrap_err().0,
             "--world-size"
         );
+    }
+
+    #[test]
+    fn local_goals_stay_near_and_starts_leave_the_walkers_way() {
+        let s = Generator::RandomGoals {
+            robots: 150,
+            obstacles: 150,
+            world_m: 40,
+        }
+        .generate(0, 2)
+        .with_local_goals(8.0, 2);
+        s.validate("local").unwrap();
+        assert_eq!(s.goal_redraw_side_m, Some(8.0));
+        for robot in &s.robots {
+            for i in 0..2 {
+                assert!((robot.goal_m[i] - robot.start_m[i]).abs() <= 4.0 + 1e-9);
+            }
+            for o in &s.obstacles {
+                for k in 0..=20 {
+                    let t = 0.1 * k as f64;
+                    let at = [
+                        o.position_m[0] + t * o.velocity_mps[0],
+                        o.position_m[1] + t * o.velocity_mps[1],
+                        o.position_m[2],
+                    ];
+                    assert!(
+                        obstacle_omega_distance(&robot.start_m, &at, &o.semi_axes_m, 0.4) >= 1.2
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -103,7 +103,9 @@ impl<P: Predictor> PredictiveMpc<P> {
         for (q, &j) in self.queries.iter().enumerate() {
             let stages = &mut self.predictions[q * span..(q + 1) * span];
             match self.learned.binary_search(&j) {
-                Ok(l) => stages.copy_from_slice(&self.learned_predictions[l * span..(l + 1) * span]),
+                Ok(l) => {
+                    stages.copy_from_slice(&self.learned_predictions[l * span..(l + 1) * span])
+                }
                 Err(_) => {
                     let r = memory.robot(0, j);
                     for (k, stage) in stages.iter_mut().enumerate() {
