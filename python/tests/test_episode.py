@@ -80,3 +80,20 @@ def test_plant_and_sensing_overrides_change_the_episode():
     sensed = sc.run(scenario, "cvm", sensing={"position_std_m": 0.02})
     assert not np.array_equal(ideal.positions_m[:50], noisy.positions_m[:50])
     assert not np.array_equal(ideal.positions_m[:50], sensed.positions_m[:50])
+
+
+def test_large_worlds_and_formations_from_python():
+    big = sc.Scenario.builtin("random-goals", robots=60, obstacles=20, world_size=24)
+    assert (big.robots, big.obstacles) == (60, 20)
+    starts = big.starts
+    assert np.abs(starts[:, :2]).max() <= 12.0
+    assert np.abs(starts[:, :2]).max() > 5.0, "the robots use the large world"
+    circle = sc.Scenario.builtin("circle", robots=12)
+    goals = circle.goals
+    # Antipodal: each goal is the start mirrored through the centre.
+    assert np.allclose(goals[:, :2], -circle.starts[:, :2])
+    assert sc.Scenario.builtin("city-block", robots=20).robots == 20
+    with pytest.raises(ValueError, match="--world-size"):
+        sc.Scenario.builtin("circle", world_size=30)
+    with pytest.raises(ValueError, match="--robots"):
+        sc.Scenario.builtin("random-goals", robots=200, world_size=10)

@@ -403,6 +403,10 @@ pub fn write_loglog_png(
             .x_desc(x_label)
             .y_desc(y_label)
             .label_style(("sans-serif", 12))
+            .light_line_style(TRANSPARENT)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_label_formatter(&|y| format!("{y:.2}"))
+            .y_labels(12)
             .draw()
             .map_err(draw_err(path))?;
         for (i, c) in curves.iter().enumerate() {
