@@ -97,3 +97,20 @@ fn a_neighbourhood_holding_the_whole_team_changes_nothing() {
     });
     assert_ne!(states(&all), states(&small));
 }
+
+#[test]
+fn the_shipped_planner_presets_parse() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/planner");
+    let all = PlannerSettings::from_toml_file(&dir.join("all-to-all.toml")).unwrap();
+    assert!(all.neighbourhood.is_everyone());
+    let large = PlannerSettings::from_toml_file(&dir.join("large-team.toml")).unwrap();
+    assert_eq!(large.neighbourhood.learned_robots, 3);
+    assert_eq!(
+        Neighbourhood {
+            learned_robots: 5,
+            ..large.neighbourhood
+        },
+        Neighbourhood::default(),
+        "the preset differs from the defaults in the learned count only"
+    );
+}
