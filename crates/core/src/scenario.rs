@@ -832,18 +832,14 @@ impl Generator {
                     ..base
                 }
             }
-            Self::Circle { robots } => {
-                let (robots, world, longest_m) = circle_swap(&mut rng, robots);
+            Self::Circle { robots: n } | Self::CityBlock { robots: n } => {
+                let (robots, world, longest_m) = if matches!(self, Self::Circle { .. }) {
+                    circle_swap(&mut rng, n)
+                } else {
+                    city_block(&mut rng, n)
+                };
                 Scenario {
-                    time_limit_s: 30.0 + 1.5 * longest_m,
-                    world,
-                    robots,
-                    ..base
-                }
-            }
-            Self::CityBlock { robots } => {
-                let (robots, world, longest_m) = city_block(&mut rng, robots);
-                Scenario {
+                    // Time to fly the longest leg at 1.5 s/m, and 30 s to spare.
                     time_limit_s: 30.0 + 1.5 * longest_m,
                     world,
                     robots,
@@ -1010,36 +1006,38 @@ impl Scenario {
                 })
             })
         };
-        for i in 0..self.robots.len() {
-            if in_a_walkers_way(&self.robots[i].start_m, &self.obstacles) {
-                let local = local_region(&region, &self.robots[i].start_m, side_m);
-                for _ in 0..1000 {
-                    let Some(p) = try_random_points(&mut rng, 1, &keep_out, &local, r, 1.2) else {
-                        break;
-                    };
-                    let p = p[0];
-                    let clear = self.robots.iter().enumerate().all(|(j, other)| {
-                        j == i || distance(&other.start_m, &p) >= RANDOM_MIN_SEPARATION_M
-                    });
-                    if clear && !in_a_walkers_way(&p, &self.obstacles) {
-                        self.robots[i].start_m = p;
-                        break;
-                    }
+        let n = self.robots.len();
+        // A random point of the square around `centre`, clear of the obstacles, ≥ 1.2 m from
+        // the points `others` gives (except robot i's own) and accepted by `fits`.
+        let mut near = |centre: Vec3,
+                        i: usize,
+                        others: &dyn Fn(usize) -> Vec3,
+                        fits: &dyn Fn(&Vec3) -> bool| {
+            let local = local_region(&region, &centre, side_m);
+            for _ in 0..1000 {
+                let p = try_random_points(&mut rng, 1, &keep_out, &local, r, 1.2)?[0];
+                let clear =
+                    (0..n).all(|j| j == i || distance(&others(j), &p) >= RANDOM_MIN_SEPARATION_M);
+                if clear && fits(&p) {
+                    return Some(p);
                 }
             }
-            let local = local_region(&region, &self.robots[i].start_m, side_m);
-            for _ in 0..1000 {
-                let Some(p) = try_random_points(&mut rng, 1, &keep_out, &local, r, 1.2) else {
-                    break;
-                };
-                let p = p[0];
-                let clear = self.robots.iter().enumerate().all(|(j, other)| {
-                    j == i || distance(&other.goal_m, &p) >= RANDOM_MIN_SEPARATION_M
-                });
-                if clear && distance(&p, &self.robots[i].start_m) > 1.0 {
-                    self.robots[i].goal_m = p;
-                    break;
+            None
+        };
+        for i in 0..n {
+            let start = self.robots[i].start_m;
+            if in_a_walkers_way(&start, &self.obstacles) {
+                let starts: Vec<Vec3> = self.robots.iter().map(|s| s.start_m).collect();
+                if let Some(p) = near(start, i, &|j| starts[j], &|p| {
+                    !in_a_walkers_way(p, &self.obstacles)
+                }) {
+                    self.robots[i].start_m = p;
                 }
+            }
+            let start = self.robots[i].start_m;
+            let goals: Vec<Vec3> = self.robots.iter().map(|s| s.goal_m).collect();
+            if let Some(p) = near(start, i, &|j| goals[j], &|p| distance(p, &start) > 1.0) {
+                self.robots[i].goal_m = p;
             }
         }
         self.goal_redraw_side_m = Some(side_m);

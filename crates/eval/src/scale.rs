@@ -288,51 +288,62 @@ fn row_of(
     }
 }
 
+/// The table's column headers, in the order of [`cells`].
+const COLUMNS: [&str; 13] = [
+    "robots",
+    "world (m)",
+    "obstacles",
+    "planner",
+    "robot-step p50 / p99 (ms)",
+    "prediction p50 (ms)",
+    "team step p50 (ms)",
+    "real-time factor",
+    "peak memory (MB)",
+    "collision events",
+    "min separation (m)",
+    "goals / robot-min",
+    "reference (ms)",
+];
+
+fn cells(r: &ScaleRow) -> [String; 13] {
+    let or_dash =
+        |v: Option<f64>, digits: usize| v.map_or("–".into(), |m| format!("{m:.digits$}"));
+    [
+        r.robots.to_string(),
+        r.world_m.to_string(),
+        r.obstacles.to_string(),
+        r.planner.clone(),
+        format!("{:.3} / {:.3}", r.step_ms.p50, r.step_ms.p99),
+        format!("{:.3}", r.prediction_ms.p50),
+        format!("{:.1}", r.team_step_ms.p50),
+        format!("{:.2}", r.real_time_factor),
+        or_dash(r.peak_memory_mb, 0),
+        r.collision_events.to_string(),
+        format!("{:.2}", r.min_separation_m),
+        format!("{:.2}", r.goals_per_robot_minute),
+        or_dash(r.reference_5_neighbours_ms, 3),
+    ]
+}
+
+/// One row as a line of `header value` pairs, for progress notes.
 fn row_line(r: &ScaleRow) -> String {
-    format!(
-        "{} robots ({} m, {} obstacles), {}: robot-step p50 {:.3} / p99 {:.3} ms (prediction p50 {:.3}), team step p50 {:.1} ms, {:.2}× real time, peak {} MB, {} collision events, min separation {:.2} m, {:.2} goals per robot-minute; reference {} ms",
-        r.robots,
-        r.world_m,
-        r.obstacles,
-        r.planner,
-        r.step_ms.p50,
-        r.step_ms.p99,
-        r.prediction_ms.p50,
-        r.team_step_ms.p50,
-        r.real_time_factor,
-        r.peak_memory_mb.map_or("?".into(), |m| format!("{m:.0}")),
-        r.collision_events,
-        r.min_separation_m,
-        r.goals_per_robot_minute,
-        r.reference_5_neighbours_ms
-            .map_or("?".into(), |m| format!("{m:.3}"))
-    )
+    COLUMNS
+        .iter()
+        .zip(cells(r))
+        .map(|(h, c)| format!("{h} {c}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The rows as a Markdown table.
 pub fn table(rows: &[ScaleRow]) -> String {
-    let mut s = String::from(
-        "| robots | world (m) | obstacles | planner | robot-step p50 / p99 (ms) | prediction p50 (ms) | team step p50 (ms) | real-time factor | peak memory (MB) | collision events | min separation (m) | goals / robot-min | reference (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    let mut s = format!(
+        "| {} |\n|{}\n",
+        COLUMNS.join(" | "),
+        "---|".repeat(COLUMNS.len())
     );
     for r in rows {
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {:.3} / {:.3} | {:.3} | {:.1} | {:.2} | {} | {} | {:.2} | {:.2} | {} |\n",
-            r.robots,
-            r.world_m,
-            r.obstacles,
-            r.planner,
-            r.step_ms.p50,
-            r.step_ms.p99,
-            r.prediction_ms.p50,
-            r.team_step_ms.p50,
-            r.real_time_factor,
-            r.peak_memory_mb.map_or("–".into(), |m| format!("{m:.0}")),
-            r.collision_events,
-            r.min_separation_m,
-            r.goals_per_robot_minute,
-            r.reference_5_neighbours_ms
-                .map_or("–".into(), |m| format!("{m:.3}"))
-        ));
+        s.push_str(&format!("| {} |\n", cells(r).join(" | ")));
     }
     s
 }

@@ -76,6 +76,7 @@ fn a_neighbourhood_holding_the_whole_team_changes_nothing() {
         radius_m: 20.0,
         max_robots: 9,
         max_obstacles: 10,
+        learned_robots: 9,
         encoded_robots: 9,
         encoded_obstacles: 10,
         ..Neighbourhood::default()

@@ -18,10 +18,10 @@
 //! symmetric swaps time out; with the goal rule alone 1–2 of 10 still do; with both, none.
 
 use swarmcast_core::config::BvcSettings;
-use swarmcast_core::neighbourhood::{Neighbourhood, Selector};
-use swarmcast_core::observation::ObstacleObservation;
+use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_mpc::{MpcConfig, Nmpc};
 
+use crate::neighbours::Neighbours;
 use crate::prediction::{add_cvm_obstacles, fill_command};
 use crate::robot::{PlanInput, RobotPlanner, StepOutput};
 
@@ -30,11 +30,7 @@ pub struct BufferedVoronoi {
     mpc: Nmpc,
     /// The cell and deadlock rules.
     pub settings: BvcSettings,
-    neighbourhood: Neighbourhood,
-    selector: Selector,
-    near_robots: Vec<usize>,
-    near_obstacles: Vec<usize>,
-    obstacles: Vec<ObstacleObservation>,
+    near: Neighbours,
     positions: Vec<[f64; 3]>,
 }
 
@@ -44,11 +40,7 @@ impl BufferedVoronoi {
         Self {
             mpc: Nmpc::new(cfg, robots.saturating_sub(1), obstacles),
             settings,
-            neighbourhood: Neighbourhood::everyone(),
-            selector: Selector::default(),
-            near_robots: Vec::with_capacity(robots),
-            near_obstacles: Vec::with_capacity(obstacles),
-            obstacles: Vec::with_capacity(obstacles),
+            near: Neighbours::new(robots, obstacles),
             positions: Vec::with_capacity(robots),
         }
     }
@@ -56,7 +48,7 @@ impl BufferedVoronoi {
     /// The same robot, with cell faces and obstacles of only its `neighbourhood` (everyone by
     /// default).
     pub fn with_neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
-        self.neighbourhood = neighbourhood;
+        self.near.settings = neighbourhood;
         self
     }
 
@@ -133,21 +125,14 @@ impl RobotPlanner for BufferedVoronoi {
         self.mpc.clear_neighbours();
         let buffer = input.robot_radius_m + self.settings.extra_buffer_m;
         let horizon_s = self.mpc.config().horizon as f64 * input.dt_s;
-        crate::neighbours::select_neighbours(
-            &mut self.selector,
-            &self.neighbourhood,
-            memory,
-            input.ego_index,
-            horizon_s,
-            &mut self.near_robots,
-            &mut self.near_obstacles,
-        );
+        self.near.select(memory, input.ego_index, horizon_s);
         // The ego first, then its neighbours in index order (the faces' order of a full team).
         self.positions.clear();
         self.positions
             .push(memory.robot(0, input.ego_index).position);
         self.positions.extend(
-            self.near_robots
+            self.near
+                .robots
                 .iter()
                 .map(|&j| memory.robot(0, j).position),
         );
@@ -159,10 +144,7 @@ impl RobotPlanner for BufferedVoronoi {
             self.settings.right_hand_rule_rad,
             |a, b| mpc.add_halfspace(a, b),
         );
-        self.obstacles.clear();
-        self.obstacles
-            .extend(self.near_obstacles.iter().map(|&o| memory.obstacles()[o]));
-        add_cvm_obstacles(&mut self.mpc, &self.obstacles, input.dt_s);
+        add_cvm_obstacles(&mut self.mpc, &self.near.obstacles, input.dt_s);
         let report = self.mpc.solve();
         fill_command(&self.mpc, &report, &mut out.command);
         out.solve = Some(report);

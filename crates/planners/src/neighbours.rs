@@ -2,11 +2,55 @@
 //! plans against (see [`swarmcast_core::neighbourhood`]).
 
 use swarmcast_core::neighbourhood::{Candidate, Neighbourhood, Role, Selector};
+use swarmcast_core::observation::ObstacleObservation;
 use swarmcast_core::predict::ObservationMemory;
+
+/// A robot's neighbourhood with its reusable buffers.
+#[derive(Clone, Debug)]
+pub struct Neighbours {
+    /// The settings.
+    pub settings: Neighbourhood,
+    selector: Selector,
+    /// Memory indices of the robots of the last selection, ascending (never the ego).
+    pub robots: Vec<usize>,
+    obstacle_indices: Vec<usize>,
+    /// The obstacles of the last selection, in memory order.
+    pub obstacles: Vec<ObstacleObservation>,
+}
+
+impl Neighbours {
+    /// Everyone, with room for `robots` and `obstacles`.
+    pub fn new(robots: usize, obstacles: usize) -> Self {
+        Self {
+            settings: Neighbourhood::everyone(),
+            selector: Selector::default(),
+            robots: Vec::with_capacity(robots),
+            obstacle_indices: Vec::with_capacity(obstacles),
+            obstacles: Vec::with_capacity(obstacles),
+        }
+    }
+
+    /// Selects the robots and obstacles around robot `ego` of `memory` for a horizon of
+    /// `horizon_s` seconds.
+    pub fn select(&mut self, memory: &ObservationMemory, ego: usize, horizon_s: f64) {
+        select_neighbours(
+            &mut self.selector,
+            &self.settings,
+            memory,
+            ego,
+            horizon_s,
+            &mut self.robots,
+            &mut self.obstacle_indices,
+        );
+        self.obstacles.clear();
+        self.obstacles
+            .extend(self.obstacle_indices.iter().map(|&o| memory.obstacles()[o]));
+    }
+}
 
 /// Writes the memory indices of the robots (never `ego`) and obstacles in the neighbourhood of
 /// robot `ego`, both ascending, for a horizon of `horizon_s` seconds.
-pub fn select_neighbours(
+fn select_neighbours(
     selector: &mut Selector,
     settings: &Neighbourhood,
     memory: &ObservationMemory,

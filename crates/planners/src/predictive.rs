@@ -2,12 +2,12 @@
 //! reaches it: its only input is its own [`PlanInput`].
 
 use swarmcast_core::model::Vehicle;
-use swarmcast_core::neighbourhood::{Neighbourhood, Selector};
-use swarmcast_core::observation::ObstacleObservation;
+use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{MpcConfig, Nmpc};
 
+use crate::neighbours::Neighbours;
 use crate::prediction::{add_cvm_obstacles_ahead, constant_velocity, fill_command};
 use crate::robot::{PlanInput, RobotPlanner, StepOutput};
 
@@ -27,11 +27,7 @@ pub fn latency_compensated_name(base: &str) -> String {
 pub struct PredictiveMpc<P: Predictor> {
     predictor: P,
     mpc: Nmpc,
-    neighbourhood: Neighbourhood,
-    selector: Selector,
-    queries: Vec<usize>,
-    near_obstacles: Vec<usize>,
-    obstacles: Vec<ObstacleObservation>,
+    near: Neighbours,
     predictions: Vec<Vec3>,
     /// The queries by distance, and those among them the predictor `P` predicts.
     ranked: Vec<(f64, usize)>,
@@ -47,11 +43,7 @@ impl<P: Predictor> PredictiveMpc<P> {
         Self {
             predictor,
             mpc: Nmpc::new(cfg, robots.saturating_sub(1), obstacles),
-            neighbourhood: Neighbourhood::everyone(),
-            selector: Selector::default(),
-            queries: Vec::with_capacity(robots),
-            near_obstacles: Vec::with_capacity(obstacles),
-            obstacles: Vec::with_capacity(obstacles),
+            near: Neighbours::new(robots, obstacles),
             predictions: Vec::with_capacity(robots * horizon),
             ranked: Vec::with_capacity(robots),
             learned: Vec::with_capacity(robots),
@@ -62,7 +54,7 @@ impl<P: Predictor> PredictiveMpc<P> {
     /// The same robot, predicting and planning against only its `neighbourhood` (everyone by
     /// default).
     pub fn with_neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
-        self.neighbourhood = neighbourhood;
+        self.near.settings = neighbourhood;
         self
     }
 }
@@ -71,15 +63,16 @@ impl<P: Predictor> PredictiveMpc<P> {
     /// Fills `predictions` (`span` stages per query): the `learned_robots` nearest queries by
     /// `P`, any others at constant velocity.
     fn predict(&mut self, memory: &ObservationMemory, ego: usize, span: usize) {
-        let most = self.neighbourhood.learned_robots;
-        if self.queries.len() <= most {
+        let most = self.near.settings.learned_robots;
+        let queries = &self.near.robots;
+        if queries.len() <= most {
             self.predictor
-                .predict(memory, ego, &self.queries, span, &mut self.predictions);
+                .predict(memory, ego, queries, span, &mut self.predictions);
             return;
         }
         let own = memory.robot(0, ego).position;
         self.ranked.clear();
-        self.ranked.extend(self.queries.iter().map(|&j| {
+        self.ranked.extend(queries.iter().map(|&j| {
             let p = memory.robot(0, j).position;
             let d = (p[0] - own[0]).powi(2) + (p[1] - own[1]).powi(2) + (p[2] - own[2]).powi(2);
             (d, j)
@@ -100,7 +93,7 @@ impl<P: Predictor> PredictiveMpc<P> {
             span,
             &mut self.learned_predictions,
         );
-        for (q, &j) in self.queries.iter().enumerate() {
+        for (q, &j) in queries.iter().enumerate() {
             let stages = &mut self.predictions[q * span..(q + 1) * span];
             match self.learned.binary_search(&j) {
                 Ok(l) => {
@@ -128,20 +121,10 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
         let ahead = input.commands_in_flight.len();
         let span = ahead + horizon;
         let horizon_s = (ahead + horizon) as f64 * input.dt_s;
-        crate::neighbours::select_neighbours(
-            &mut self.selector,
-            &self.neighbourhood,
-            memory,
-            input.ego_index,
-            horizon_s,
-            &mut self.queries,
-            &mut self.near_obstacles,
-        );
-        self.obstacles.clear();
-        self.obstacles
-            .extend(self.near_obstacles.iter().map(|&o| memory.obstacles()[o]));
+        self.near.select(memory, input.ego_index, horizon_s);
         self.predictions.clear();
-        self.predictions.resize(self.queries.len() * span, [0.0; 3]);
+        self.predictions
+            .resize(self.near.robots.len() * span, [0.0; 3]);
         let start = std::time::Instant::now();
         self.predict(memory, input.ego_index, span);
         out.command.prediction_time_s = start.elapsed().as_secs_f64();
@@ -156,14 +139,14 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
             .set_state_and_goal(&start_state, input.observation.goal_m);
         self.mpc.clear_neighbours();
         out.prediction_horizon = horizon;
-        for (q, &j) in self.queries.iter().enumerate() {
+        for (q, &j) in self.near.robots.iter().enumerate() {
             let first = q * span + ahead;
             let stages = &self.predictions[first..first + horizon];
             self.mpc.add_robot(stages.iter().copied());
             out.prediction_ids.push(memory.robot_id(j));
             out.predictions_m.extend_from_slice(stages);
         }
-        add_cvm_obstacles_ahead(&mut self.mpc, &self.obstacles, input.dt_s, ahead);
+        add_cvm_obstacles_ahead(&mut self.mpc, &self.near.obstacles, input.dt_s, ahead);
         let report = self.mpc.solve();
         fill_command(&self.mpc, &report, &mut out.command);
         out.solve = Some(report);
