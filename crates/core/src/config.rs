@@ -147,6 +147,10 @@ pub struct MpcConfig {
     /// Largest constraint violation (normalised distance units) of an unconverged iterate that is
     /// still applied; beyond it the solve counts as failed and the fallback runs.
     pub accept_violation: f64,
+    /// Aim beside and past a near-static obstacle that blocks the straight line to the goal (the
+    /// planners' coarse global guide, `swarmcast_planners::guide`); off: the goal itself, as in
+    /// the paper.
+    pub static_obstacle_guide: bool,
     /// Test harness: make a seeded fraction of solves fail on purpose, so that the fallback is
     /// exercised in closed loop. Not part of the file format.
     #[serde(skip)]
@@ -197,6 +201,7 @@ impl Default for MpcConfig {
             max_solve_time_s: None,
             lbfgs_memory: 10,
             accept_violation: 0.02,
+            static_obstacle_guide: true,
             fault_injection: None,
         }
     }

@@ -114,6 +114,8 @@ impl RobotPlanner for BufferedVoronoi {
         let to_goal = [goal_m[0] - p[0], goal_m[1] - p[1], goal_m[2] - p[2]];
         let distance = (to_goal[0].powi(2) + to_goal[1].powi(2) + to_goal[2].powi(2)).sqrt();
         let speed = (v[0].powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt();
+        let goal_m =
+            crate::guide::goal_for(self.mpc.config(), &input.state, goal_m, memory.obstacles());
         let goal = if distance > 0.5 && speed < self.settings.deadlock_speed_mps {
             // Right of the goal direction, seen from above, 1 m out.
             let (ex, ey) = (to_goal[0] / distance, to_goal[1] / distance);

@@ -60,7 +60,13 @@ impl TeamPlanner for Centralized {
             let mpc = &mut self.controllers[i];
             let horizon = mpc.config().horizon;
             let dt = view.dt_s;
-            mpc.set_state_and_goal(&view.states[i], view.goals[i]);
+            let goal = crate::guide::goal_for(
+                mpc.config(),
+                &view.states[i],
+                view.goals[i],
+                view.obstacles,
+            );
+            mpc.set_state_and_goal(&view.states[i], goal);
             mpc.clear_neighbours();
             for j in (0..n_robots).filter(|&j| j != i) {
                 let plan = &self.plans[j];

@@ -21,6 +21,7 @@ mod bvc;
 mod centralized;
 mod cvm;
 mod go_to_goal;
+pub mod guide;
 mod kind;
 mod neighbours;
 mod open_loop;

@@ -135,8 +135,13 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
                 start_state = model.step(&start_state, control);
             }
         }
-        self.mpc
-            .set_state_and_goal(&start_state, input.observation.goal_m);
+        let goal = crate::guide::goal_for(
+            self.mpc.config(),
+            &start_state,
+            input.observation.goal_m,
+            memory.obstacles(),
+        );
+        self.mpc.set_state_and_goal(&start_state, goal);
         self.mpc.clear_neighbours();
         out.prediction_horizon = horizon;
         for (q, &j) in self.near.robots.iter().enumerate() {

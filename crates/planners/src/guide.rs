@@ -1,0 +1,169 @@
+//! A coarse global guide around static obstacles: the NMPC's one-second horizon cannot see
+//! around a pillar, and a robot that flies straight at one — exactly on the line through its
+//! centre, where the cost has no sideways gradient — stalls in front of it and climbs over it
+//! slowly (13.7 s for a 6 m flight that takes 4.1 s in free space, `docs/reliability.md`).
+//!
+//! The rule is stateless, evaluated every step: when the straight segment from the robot to its
+//! goal passes through a near-static obstacle enlarged by the robot radius and a margin, the
+//! NMPC aims instead at a point beside and past that obstacle, on the side the robot already is
+//! on (its right, seen along its direction of travel, when it is exactly on the line — two robots
+//! meeting head-on then pass on different sides, as with BVC's right-hand rule). As soon as the
+//! segment is clear the real goal returns. Moving obstacles (walkers) are left to the NMPC's
+//! predictions, as in the paper.
+
+use swarmcast_core::config::MpcConfig;
+use swarmcast_core::model::State;
+use swarmcast_core::observation::ObstacleObservation;
+use swarmcast_core::world::Vec3;
+
+/// Obstacles slower than this (m/s) are treated as static by the guide.
+pub const STATIC_BELOW_MPS: f64 = 0.2;
+/// The segment counts as blocked where its Ω-distance to the enlarged obstacle is below this.
+const BLOCKED_OMEGA: f64 = 1.1;
+/// Clearance (m) added to the obstacle's enlarged horizontal semi-axis for the detour point.
+const DETOUR_MARGIN_M: f64 = 0.4;
+
+/// One obstacle as the guide sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct GuideObstacle {
+    /// Centre (m).
+    pub position_m: Vec3,
+    /// Velocity (m/s).
+    pub velocity_mps: Vec3,
+    /// Semi-axes (m).
+    pub semi_axes_m: Vec3,
+}
+
+/// The goal an NMPC with `cfg` should aim at from `state` (position first) among `obstacles`:
+/// [`guided_goal`] when `cfg.static_obstacle_guide` is on, else `goal_m`.
+pub fn goal_for(
+    cfg: &MpcConfig,
+    state: &State,
+    goal_m: Vec3,
+    obstacles: &[ObstacleObservation],
+) -> Vec3 {
+    if !cfg.static_obstacle_guide || obstacles.is_empty() {
+        return goal_m;
+    }
+    guided_goal(
+        [state[0], state[1], state[2]],
+        goal_m,
+        cfg.robot_radius_m,
+        obstacles.iter().map(|o| GuideObstacle {
+            position_m: o.position,
+            velocity_mps: o.velocity,
+            semi_axes_m: o.semi_axes,
+        }),
+    )
+}
+
+/// The point the NMPC should aim at: `goal_m`, or a detour point around the first near-static
+/// obstacle that blocks the straight segment from `position_m` (robot radius `robot_radius_m`).
+pub fn guided_goal(
+    position_m: Vec3,
+    goal_m: Vec3,
+    robot_radius_m: f64,
+    obstacles: impl IntoIterator<Item = GuideObstacle>,
+) -> Vec3 {
+    let travel = [goal_m[0] - position_m[0], goal_m[1] - position_m[1]];
+    let length = (travel[0] * travel[0] + travel[1] * travel[1]).sqrt();
+    if length < 1e-6 {
+        return goal_m;
+    }
+    let along = [travel[0] / length, travel[1] / length];
+    // The first blocking obstacle along the way: (distance along the segment, obstacle).
+    let mut first: Option<(f64, GuideObstacle)> = None;
+    for o in obstacles {
+        let v = o.velocity_mps;
+        if (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() >= STATIC_BELOW_MPS {
+            continue;
+        }
+        if let Some(s) = blocking_distance(&position_m, &goal_m, robot_radius_m, &o) {
+            if first.is_none_or(|(best, _)| s < best) {
+                first = Some((s, o));
+            }
+        }
+    }
+    let Some((_, o)) = first else {
+        return goal_m;
+    };
+    let c = o.position_m;
+    let half_width = o.semi_axes_m[0].max(o.semi_axes_m[1]) + robot_radius_m + DETOUR_MARGIN_M;
+    // Left of the travel direction; the robot's side of the line through the obstacle's centre.
+    let left = [-along[1], along[0]];
+    let offset = (position_m[0] - c[0]) * left[0] + (position_m[1] - c[1]) * left[1];
+    let side = if offset > 0.01 { 1.0 } else { -1.0 };
+    [
+        c[0] + side * half_width * left[0] + half_width * along[0],
+        c[1] + side * half_width * left[1] + half_width * along[1],
+        goal_m[2],
+    ]
+}
+
+/// Where along the segment a → b (m from a, horizontally) it comes within Ω < 1.1 of obstacle
+/// `o` enlarged by `r`, if it does; sampled every 5 cm.
+fn blocking_distance(a: &Vec3, b: &Vec3, r: f64, o: &GuideObstacle) -> Option<f64> {
+    let horizontal = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+    let samples = ((horizontal / 0.05).ceil() as usize).clamp(1, 2000);
+    (0..=samples).find_map(|k| {
+        let t = k as f64 / samples as f64;
+        let p = [
+            a[0] + t * (b[0] - a[0]),
+            a[1] + t * (b[1] - a[1]),
+            a[2] + t * (b[2] - a[2]),
+        ];
+        let omega =
+            swarmcast_core::world::obstacle_omega_distance(&p, &o.position_m, &o.semi_axes_m, r);
+        (omega < BLOCKED_OMEGA).then_some(t * horizontal)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pillar(x: f64, y: f64) -> GuideObstacle {
+        GuideObstacle {
+            position_m: [x, y, 0.9],
+            velocity_mps: [0.0; 3],
+            semi_axes_m: [0.4, 0.4, 0.9],
+        }
+    }
+
+    #[test]
+    fn a_clear_line_keeps_the_goal() {
+        let goal = [3.0, 0.0, 1.2];
+        assert_eq!(
+            guided_goal([-3.0, 0.0, 1.2], goal, 0.4, [pillar(0.0, 3.0)]),
+            goal
+        );
+        // A walker in the way is the NMPC's business.
+        let walker = GuideObstacle {
+            velocity_mps: [1.0, 0.0, 0.0],
+            ..pillar(0.0, 0.0)
+        };
+        assert_eq!(guided_goal([-3.0, 0.0, 1.2], goal, 0.4, [walker]), goal);
+    }
+
+    #[test]
+    fn a_pillar_in_the_way_is_passed_on_the_robots_side_or_its_right() {
+        let goal = [3.0, 0.0, 1.2];
+        // Exactly on the line, heading +x: its right is −y.
+        let w = guided_goal([-3.0, 0.0, 1.2], goal, 0.4, [pillar(0.0, 0.0)]);
+        assert!(w[1] < -1.0 && w[0] > 0.0 && w[2] == 1.2, "{w:?}");
+        // Heading −x, the right is +y: head-on robots pass on different sides.
+        let w = guided_goal([3.0, 0.0, 1.2], [-3.0, 0.0, 1.2], 0.4, [pillar(0.0, 0.0)]);
+        assert!(w[1] > 1.0, "{w:?}");
+        // Already a little to the left: stays left.
+        let w = guided_goal([-3.0, 0.2, 1.2], goal, 0.4, [pillar(0.0, 0.0)]);
+        assert!(w[1] > 1.0, "{w:?}");
+        // The first of two pillars.
+        let w = guided_goal(
+            [-3.0, 0.0, 1.2],
+            [5.0, 0.0, 1.2],
+            0.4,
+            [pillar(3.0, 0.0), pillar(0.0, 0.0)],
+        );
+        assert!(w[0] < 2.0, "{w:?}");
+    }
+}
