@@ -1,5 +1,6 @@
 //! Static obstacles and the NMPC's local minimum: one robot flying straight at a pillar, and two
-//! robots meeting head-on with the pillar midway, finish within 1.5× the free-space time with
+//! robots meeting head-on with the pillar midway, and one robot before a wall of three pillars
+//! finish within 1.5× the free-space time with
 //! every MPC planner (the coarse guide of `swarmcast_planners::guide`); without the guide they
 //! stall in front of it.
 
@@ -16,14 +17,17 @@ velocity_mps = [0.0, 0.0, 0.0]
 motion = { type = "static" }
 "#;
 
-fn scenario(robots: usize, pillar: bool) -> Scenario {
+/// One robot (or two head-on) flying 6 m past `pillars` pillars in a row across the path (0: free
+/// space; 1: one in the middle; 3: a wall 2.4 m wide).
+fn scenario(robots: usize, pillars: usize) -> Scenario {
     let mut text = String::from("name = \"pillar\"\ntime_limit_s = 30.0\n");
     text += "[[robots]]\nstart_m = [-3.0, 0.0, 1.2]\ngoal_m = [3.0, 0.0, 1.2]\n";
     if robots == 2 {
         text += "[[robots]]\nstart_m = [3.0, 0.0, 1.2]\ngoal_m = [-3.0, 0.0, 1.2]\n";
     }
-    if pillar {
-        text += PILLAR;
+    for k in 0..pillars {
+        let y = 0.8 * k as f64 - 0.4 * (pillars - 1) as f64;
+        text += &PILLAR.replace("[0.0, 0.0, 0.9]", &format!("[0.0, {y}, 0.9]"));
     }
     Scenario::from_toml_str(&text, "pillar.toml").unwrap()
 }
@@ -36,21 +40,24 @@ fn fly(planner: &str, scenario: &Scenario) -> EpisodeMetrics {
 
 #[test]
 fn a_pillar_in_the_way_costs_at_most_half_the_free_flight_again() {
-    let free = fly("cvm", &scenario(1, false)).sim_time_s;
+    let free = fly("cvm", &scenario(1, 0)).sim_time_s;
     assert!((3.5..5.0).contains(&free), "free flight {free} s");
     for planner in ["centralized", "cvm", "rnn", "bvc"] {
-        for robots in [1, 2] {
-            let m = fly(planner, &scenario(robots, true));
-            assert!(!m.timeout && !m.collision, "{planner}, {robots} robots");
+        for (robots, pillars) in [(1, 1), (2, 1), (1, 3)] {
+            let m = fly(planner, &scenario(robots, pillars));
+            assert!(
+                !m.timeout && !m.collision,
+                "{planner}, {robots} robots, {pillars} pillars"
+            );
             assert!(
                 m.sim_time_s <= 1.5 * free,
-                "{planner}, {robots} robots: {} s against {free} s free",
+                "{planner}, {robots} robots, {pillars} pillars: {} s against {free} s free",
                 m.sim_time_s
             );
         }
     }
     // Without the guide the NMPC stalls in front of the pillar (13.7 s measured).
-    let mut unguided = scenario(1, true);
+    let mut unguided = scenario(1, 1);
     unguided.planner.mpc.static_obstacle_guide = false;
     let m = fly("cvm", &unguided);
     assert!(m.sim_time_s > 2.0 * free, "unguided: {} s", m.sim_time_s);

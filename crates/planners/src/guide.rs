@@ -4,11 +4,12 @@
 //! slowly (13.7 s for a 6 m flight that takes 4.1 s in free space, `docs/reliability.md`).
 //!
 //! The rule is stateless, evaluated every step: when the straight segment from the robot to its
-//! goal passes through a near-static obstacle enlarged by the robot radius and a margin, the
-//! NMPC aims instead at a point beside and past that obstacle, on the side the robot already is
-//! on (its right, seen along its direction of travel, when it is exactly on the line — two robots
-//! meeting head-on then pass on different sides, as with BVC's right-hand rule). As soon as the
-//! segment is clear the real goal returns. Moving obstacles (walkers) are left to the NMPC's
+//! goal passes through a near-static obstacle enlarged by the robot radius, the NMPC aims instead
+//! at a point beside and past the cluster of static obstacles that touch it (a wall of pillars is
+//! passed as one), on the side with the shorter way round; on a tie, away from the cluster's side
+//! of the line, and to the robot's right when it is exactly on it (two robots meeting head-on
+//! then pass on different sides, as with BVC's right-hand rule). As soon as the segment is clear
+//! the real goal returns. Moving obstacles (walkers) are left to the NMPC's
 //! predictions, as in the paper.
 
 use swarmcast_core::config::MpcConfig;
@@ -22,6 +23,10 @@ pub const STATIC_BELOW_MPS: f64 = 0.2;
 const BLOCKED_OMEGA: f64 = 1.1;
 /// Clearance (m) added to the obstacle's enlarged horizontal semi-axis for the detour point.
 const DETOUR_MARGIN_M: f64 = 0.4;
+/// Detours whose lengths differ by less than this (m) count as equally short.
+const TIE_M: f64 = 0.2;
+/// Most obstacles passed as one cluster.
+const MAX_CLUSTER: usize = 64;
 
 /// One obstacle as the guide sees it.
 #[derive(Clone, Copy, Debug)]
@@ -71,13 +76,16 @@ pub fn guided_goal(
         return goal_m;
     }
     let along = [travel[0] / length, travel[1] / length];
+    let statics: Vec<GuideObstacle> = obstacles
+        .into_iter()
+        .filter(|o| {
+            let v = o.velocity_mps;
+            (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() < STATIC_BELOW_MPS
+        })
+        .collect();
     // The first blocking obstacle along the way: (distance along the segment, obstacle).
     let mut first: Option<(f64, GuideObstacle)> = None;
-    for o in obstacles {
-        let v = o.velocity_mps;
-        if (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() >= STATIC_BELOW_MPS {
-            continue;
-        }
+    for &o in &statics {
         if let Some(s) = blocking_distance(&position_m, &goal_m, robot_radius_m, &o) {
             if first.is_none_or(|(best, _)| s < best) {
                 first = Some((s, o));
@@ -87,17 +95,64 @@ pub fn guided_goal(
     let Some((_, o)) = first else {
         return goal_m;
     };
-    let c = o.position_m;
-    let half_width = o.semi_axes_m[0].max(o.semi_axes_m[1]) + robot_radius_m + DETOUR_MARGIN_M;
-    // Left of the travel direction; the robot's side of the line through the obstacle's centre.
+    // The cluster: the first blocking obstacle and every static one touching it, transitively
+    // (a wall of pillars is passed as one), in the robot's frame (along, left).
     let left = [-along[1], along[0]];
-    let offset = (position_m[0] - c[0]) * left[0] + (position_m[1] - c[1]) * left[1];
-    let side = if offset > 0.01 { 1.0 } else { -1.0 };
+    let half_width = |o: &GuideObstacle| {
+        o.semi_axes_m[0].max(o.semi_axes_m[1]) + robot_radius_m + DETOUR_MARGIN_M
+    };
+    let mut cluster = vec![o];
+    let mut k = 0;
+    while k < cluster.len() && cluster.len() < MAX_CLUSTER {
+        let c = cluster[k];
+        for other in statics.iter() {
+            let d = horizontal_distance(&c.position_m, &other.position_m);
+            let touching = d < half_width(&c) + half_width(other) - DETOUR_MARGIN_M;
+            let known = cluster
+                .iter()
+                .any(|x| horizontal_distance(&x.position_m, &other.position_m) < 1e-9);
+            if touching && !known {
+                cluster.push(*other);
+            }
+        }
+        k += 1;
+    }
+    let frame = |q: &Vec3| {
+        let d = [q[0] - position_m[0], q[1] - position_m[1]];
+        (
+            d[0] * along[0] + d[1] * along[1],
+            d[0] * left[0] + d[1] * left[1],
+        )
+    };
+    let (mut left_extent, mut right_extent, mut far, mut mean_lateral) =
+        (f64::MIN, f64::MIN, f64::MIN, 0.0);
+    for c in &cluster {
+        let (a, l) = frame(&c.position_m);
+        let w = half_width(c);
+        left_extent = left_extent.max(l + w);
+        right_extent = right_extent.max(w - l);
+        far = far.max(a + w);
+        mean_lateral += l / cluster.len() as f64;
+    }
+    // The shorter way round; on a tie, away from the cluster's side of the line, and to the
+    // right when the robot is exactly on it.
+    let go_left = if left_extent < right_extent - TIE_M {
+        true
+    } else if right_extent < left_extent - TIE_M {
+        false
+    } else {
+        mean_lateral < -0.01
+    };
+    let lateral = if go_left { left_extent } else { -right_extent };
     [
-        c[0] + side * half_width * left[0] + half_width * along[0],
-        c[1] + side * half_width * left[1] + half_width * along[1],
+        position_m[0] + far * along[0] + lateral * left[0],
+        position_m[1] + far * along[1] + lateral * left[1],
         goal_m[2],
     ]
+}
+
+fn horizontal_distance(a: &Vec3, b: &Vec3) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
 /// Where along the segment a → b (m from a, horizontally) it comes within Ω < 1.1 of obstacle
@@ -143,6 +198,26 @@ mod tests {
             ..pillar(0.0, 0.0)
         };
         assert_eq!(guided_goal([-3.0, 0.0, 1.2], goal, 0.4, [walker]), goal);
+    }
+
+    #[test]
+    fn a_wall_of_pillars_is_passed_as_one_on_its_shorter_side() {
+        let goal = [3.0, 0.0, 1.2];
+        let wall = [
+            pillar(0.0, -0.8),
+            pillar(0.0, 0.0),
+            pillar(0.0, 0.8),
+            pillar(0.0, 1.6),
+        ];
+        // Longer to the left (+y): round its right end, beyond y = −0.8 − 1.2.
+        let w = guided_goal([-3.0, 0.0, 1.2], goal, 0.4, wall);
+        assert!(w[1] < -1.9 && w[0] > 0.0, "{w:?}");
+        // On its way there the side does not change …
+        let w = guided_goal([-1.5, -0.6, 1.2], goal, 0.4, wall);
+        assert!(w[1] < -1.5, "{w:?}");
+        // … but from near the wall's other end that end is the shorter way.
+        let w = guided_goal([-1.5, 1.2, 1.2], goal, 0.4, wall);
+        assert!(w[1] > 1.9, "{w:?}");
     }
 
     #[test]
