@@ -52,6 +52,8 @@ pub enum Command {
     /// The flying space as a process: plant, obstacles, motion capture over zenoh → DIR/{metrics.json, episode.npz, runtime.json}.
     #[cfg(feature = "runtime")]
     Arena(crate::runtime::ArenaArgs),
+    /// One very long episode checked for failures, stalls, leaks and non-finite values → DIR/{soak.jsonl, soak.json}.
+    Soak(SoakArgs),
     /// One robot's planner as a process: motion capture in, Bebop commands out (zenoh, ROS 2 messages).
     #[cfg(feature = "runtime")]
     Robot(crate::runtime::RobotArgs),
@@ -240,6 +242,34 @@ pub struct RunArgs {
     /// Also write an animated replay (replay.gif).
     #[arg(long)]
     pub gif: bool,
+    #[command(flatten)]
+    pub counts: ScenarioArgs,
+}
+
+/// `swarmcast soak`.
+#[derive(Args, Debug)]
+pub struct SoakArgs {
+    /// Built-in scenario name or a scenario .toml file (goals re-drawn on reach keep it going).
+    #[arg(long, default_value = "random-goals")]
+    pub scenario: String,
+    /// Planner name.
+    #[arg(long, default_value = "rnn")]
+    pub planner: String,
+    /// Model of the rnn planner: a shipped name or a folder.
+    #[arg(long, value_parser = model_source)]
+    pub model: Option<ModelSource>,
+    /// Steps to run (Δt each; 100,000 = 83 simulated minutes at 20 Hz).
+    #[arg(long, default_value_t = 100_000)]
+    pub steps: usize,
+    /// Steps per summarised window (one line of soak.jsonl each; the log is dropped after it).
+    #[arg(long, default_value_t = 1000)]
+    pub window: usize,
+    /// Seed of the scenario generator and of the episode.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
     #[command(flatten)]
     pub counts: ScenarioArgs,
 }

@@ -35,6 +35,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Run(a) => run(a),
+        Command::Soak(a) => soak(a),
         Command::Evaluate(a) => evaluate(a),
         Command::Bench(a) if a.scale => {
             let options = swarmcast_eval::scale::ScaleOptions {
@@ -151,6 +152,35 @@ fn run(a: RunArgs) -> Result<()> {
         .with_latency_compensation(a.counts.compensate_latency);
     let episode = run_episode(&source, &team, a.instance, a.seed, true)?;
     print_episode(&a.out, &episode, a.gif)
+}
+
+fn soak(a: SoakArgs) -> Result<()> {
+    let source = ScenarioSource::resolve(&a.scenario, a.counts.size())?
+        .with_overrides(&a.counts.overrides()?);
+    source.check()?;
+    let team = TeamSpec::parse_with_model(&a.planner, None, a.model.as_ref())?
+        .with_latency_compensation(a.counts.compensate_latency);
+    let scenario = source.instance(0, a.seed);
+    let s = swarmcast_eval::soak::soak(&a.out, &scenario, &team, a.steps, a.window, a.seed, &Bars)?;
+    println!(
+        "soak: {} steps ({:.0} s simulated) of {} with {} in {:.0} s: {} windows; collision events {} robot–robot, {} robot–obstacle; min separation {:.3} m; solver failures {}; goals reached {}; longest team step {:.1} ms; memory {} → {} MB",
+        s.steps,
+        s.sim_time_s,
+        s.scenario,
+        s.planner,
+        s.wall_s,
+        s.windows,
+        s.collision_events[0],
+        s.collision_events[1],
+        s.min_separation_m,
+        s.solver_failures,
+        s.goals_reached,
+        s.max_team_step_ms,
+        s.memory_mb[0].map_or("?".into(), |m| format!("{m:.0}")),
+        s.memory_mb[1].map_or("?".into(), |m| format!("{m:.0}")),
+    );
+    println!("wrote {0}/soak.jsonl and {0}/soak.json", a.out.display());
+    Ok(())
 }
 
 fn demo(a: DemoArgs) -> Result<()> {

@@ -619,3 +619,50 @@ fn counts_are_refused_where_they_mean_nothing_and_shipped_models_load_by_name() 
             .unwrap();
     assert_eq!(metrics["planner"], "query-only-rnn");
 }
+
+#[test]
+fn soak_streams_one_line_per_window_and_checks_its_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = swarmcast(
+        &[
+            "soak",
+            "--planner",
+            "cvm",
+            "--steps",
+            "400",
+            "--window",
+            "100",
+            "--out",
+            "s",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = std::fs::read_to_string(dir.path().join("s/soak.jsonl")).unwrap();
+    let windows: Vec<serde_json::Value> = lines
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(windows.len(), 4);
+    assert_eq!(windows[3]["steps"], serde_json::json!([300, 400]));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s/soak.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["steps"], 400);
+    assert_eq!(summary["windows"], 4);
+    assert_eq!(summary["collision_events"], serde_json::json!([0, 0]));
+    assert!(summary["goals_reached"].as_u64().unwrap() > 0);
+    assert!(summary["min_separation_m"].as_f64().unwrap() > 0.8);
+    // Ranges are checked before anything runs.
+    let bad = swarmcast(
+        &["soak", "--steps", "100", "--window", "200", "--out", "b"],
+        dir.path(),
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--window"));
+    assert!(!dir.path().join("b/soak.json").exists());
+}

@@ -421,6 +421,31 @@ impl Simulation {
         self.log
     }
 
+    /// Moves out what the log gathered since the last call — frames, commands, collision events,
+    /// goal-reached steps (step indices stay absolute) — so that a long run (a soak) keeps bounded
+    /// memory; the other fields are the episode's.
+    pub fn drain_log(&mut self) -> EpisodeLog {
+        let log = &mut self.log;
+        EpisodeLog {
+            scenario: log.scenario.clone(),
+            planner: log.planner.clone(),
+            seed: log.seed,
+            dt_s: log.dt_s,
+            robot_radius_m: log.robot_radius_m,
+            goal_tolerance_m: log.goal_tolerance_m,
+            goal_mode: log.goal_mode,
+            time_limit_s: log.time_limit_s,
+            frames: std::mem::take(&mut log.frames),
+            commands: std::mem::take(&mut log.commands),
+            collisions: std::mem::take(&mut log.collisions),
+            goal_reached_steps: log
+                .goal_reached_steps
+                .iter_mut()
+                .map(std::mem::take)
+                .collect(),
+        }
+    }
+
     /// Finishes early and returns the log so far.
     pub fn into_log(self) -> EpisodeLog {
         self.log

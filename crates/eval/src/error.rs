@@ -27,6 +27,9 @@ pub enum EvalError {
     /// An output could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// A run went numerically wrong (a non-finite state or command); says where.
+    #[error("{0}")]
+    Diverged(String),
     /// Training failed.
     #[cfg(feature = "learn")]
     #[error(transparent)]
@@ -42,7 +45,7 @@ impl EvalError {
             | EvalError::Model(_)
             | EvalError::Dataset(_)
             | EvalError::Build(_) => true,
-            EvalError::Output(_) => false,
+            EvalError::Output(_) | EvalError::Diverged(_) => false,
             #[cfg(feature = "learn")]
             EvalError::Learn(e) => matches!(
                 e,

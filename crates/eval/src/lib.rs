@@ -40,6 +40,7 @@ pub mod scale;
 pub mod scenarios;
 #[cfg(feature = "learn")]
 pub mod selection;
+pub mod soak;
 pub mod tables;
 pub mod team;
 
