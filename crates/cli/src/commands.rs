@@ -223,6 +223,14 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
     swarmcast_io::atomic::write_bytes_atomic(&a.out.join("summary.md"), table.as_bytes())
         .with_context(|| "writing summary.md")?;
     print!("{table}");
+    for s in &result.summaries {
+        if let Some(own) = s.own_robot_collision_instances {
+            println!(
+                "{} / {}: {own} of {} instances with a collision of the team's own robots ({} with any)",
+                s.scenario, s.planner, s.instances, s.collision_instances
+            );
+        }
+    }
     println!(
         "wrote {0}/summary.json, {0}/summary.md, {0}/episodes.json",
         a.out.display()

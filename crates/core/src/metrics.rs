@@ -44,6 +44,12 @@ pub struct EpisodeMetrics {
     pub robot_robot_collisions: usize,
     /// Robot–obstacle collision events (robot-obstacle-steps).
     pub robot_obstacle_collisions: usize,
+    /// The distinct pairs of robots that collided, each ascending, in ascending order.
+    #[serde(default)]
+    pub colliding_pairs: Vec<[usize; 2]>,
+    /// The robots that collided with an obstacle, ascending.
+    #[serde(default)]
+    pub obstacle_colliders: Vec<usize>,
     /// Whether some robot did not reach its goal in the time limit (fixed goals only).
     pub timeout: bool,
     /// Robot-steps where the planner's solver failed and its fallback was applied.
@@ -195,6 +201,22 @@ impl EpisodeMetrics {
         let count = |kind| log.collisions.iter().filter(|c| c.kind == kind).count();
         let robot_robot_collisions = count(CollisionKind::RobotRobot);
         let robot_obstacle_collisions = count(CollisionKind::RobotObstacle);
+        let mut colliding_pairs: Vec<[usize; 2]> = log
+            .collisions
+            .iter()
+            .filter(|c| c.kind == CollisionKind::RobotRobot)
+            .map(|c| [c.robot.min(c.other), c.robot.max(c.other)])
+            .collect();
+        colliding_pairs.sort_unstable();
+        colliding_pairs.dedup();
+        let mut obstacle_colliders: Vec<usize> = log
+            .collisions
+            .iter()
+            .filter(|c| c.kind == CollisionKind::RobotObstacle)
+            .map(|c| c.robot)
+            .collect();
+        obstacle_colliders.sort_unstable();
+        obstacle_colliders.dedup();
         Self {
             scenario: log.scenario.clone(),
             planner: log.planner.clone(),
@@ -202,6 +224,8 @@ impl EpisodeMetrics {
             collision: !log.collisions.is_empty(),
             robot_robot_collisions,
             robot_obstacle_collisions,
+            colliding_pairs,
+            obstacle_colliders,
             timeout: log.goal_mode == GoalMode::Fixed && robots.iter().any(|r| !r.reached),
             solver_failures: log
                 .commands
@@ -256,6 +280,11 @@ pub struct Summary {
     pub prediction_time_ms: Percentiles,
     /// NMPC (and everything else but prediction) per robot-step (ms).
     pub solve_time_ms: Percentiles,
+    /// Mixed teams: instances in which a robot of the team's own planner collided with another
+    /// robot or an obstacle (collisions among the mixed-in robots alone do not count); `None`
+    /// for uniform teams.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub own_robot_collision_instances: Option<usize>,
 }
 
 impl Summary {
@@ -316,6 +345,7 @@ impl Summary {
             step_time_ms: Percentiles::of(&times),
             prediction_time_ms: Percentiles::of(&predictions),
             solve_time_ms: Percentiles::of(&solves),
+            own_robot_collision_instances: None,
         }
     }
 }

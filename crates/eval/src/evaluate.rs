@@ -74,11 +74,23 @@ pub fn evaluate(
     for (s, source) in sources.iter().enumerate() {
         for (p, team) in teams.iter().enumerate() {
             let first = (s * teams.len() + p) * per_pair;
-            summaries.push(Summary::of(
-                &source.label(),
-                &team.name(),
-                &metrics[first..first + per_pair],
-            ));
+            let episodes = &metrics[first..first + per_pair];
+            let mut summary = Summary::of(&source.label(), &team.name(), episodes);
+            if let Some((_, k)) = team.mix {
+                let n = source.instance(0, seed).robots.len();
+                let mixed = TeamSpec::mixed_robots(n, k);
+                let own = |i: &usize| !mixed.contains(i);
+                summary.own_robot_collision_instances = Some(
+                    episodes
+                        .iter()
+                        .filter(|e| {
+                            e.colliding_pairs.iter().any(|pair| pair.iter().any(own))
+                                || e.obstacle_colliders.iter().any(own)
+                        })
+                        .count(),
+                );
+            }
+            summaries.push(summary);
         }
     }
     Ok(Evaluation {
