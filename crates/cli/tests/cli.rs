@@ -649,6 +649,7 @@ fn soak_streams_one_line_per_window_and_checks_its_flags() {
         .collect();
     assert_eq!(windows.len(), 4);
     assert_eq!(windows[3]["steps"], serde_json::json!([300, 400]));
+    assert!(windows.iter().all(|w| w["contacts"].is_array()));
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("s/soak.json")).unwrap())
             .unwrap();

@@ -1,7 +1,8 @@
 //! The soak (`swarmcast soak`): one very long episode (10⁵ steps by default, 83 simulated
 //! minutes of `random-goals` with re-drawn goals) that must neither fail, nor hang, nor leak,
 //! nor drift into garbage. The log is drained every window (1,000 steps), each window summarised
-//! as one JSON line appended to `DIR/soak.jsonl` as it ends (a long run can be watched, and a
+//! as one JSON line (with each contact: the pair, when, how long, the robot's speed, the other
+//! body's distance to the world's wall) appended to `DIR/soak.jsonl` as it ends (a long run can be watched, and a
 //! killed one keeps what it did), and memory stays bounded; `DIR/soak.json` (written atomically
 //! at the end) holds the whole run's summary. Non-finite states or commands end the run with an
 //! error naming the step.
@@ -39,6 +40,26 @@ pub struct SoakWindow {
     pub goals_reached: usize,
     /// Resident memory at the window's end (MB; `None` where the OS does not say).
     pub memory_mb: Option<f64>,
+    /// Each contact of the window: a run of consecutive collision steps of one pair.
+    pub contacts: Vec<Contact>,
+}
+
+/// A run of consecutive collision steps of one robot with one robot or obstacle.
+#[derive(Clone, Debug, Serialize)]
+pub struct Contact {
+    /// `robot-robot` or `robot-obstacle`.
+    pub kind: &'static str,
+    /// The robot and the other robot or obstacle.
+    pub bodies: [usize; 2],
+    /// First step and steps in contact.
+    pub first_step: usize,
+    /// Steps in contact.
+    pub steps: usize,
+    /// At the first step: the robot's speed (m/s).
+    pub robot_speed_mps: f64,
+    /// At the first step: the other body's horizontal distance to the nearest wall of the world
+    /// (m) — a walker that has just respawned at the boundary is within a metre of it.
+    pub other_from_wall_m: f64,
 }
 
 /// The whole soak.
@@ -68,6 +89,52 @@ pub struct SoakSummary {
     pub max_team_step_ms: f64,
     /// Resident memory after the first and the last window (MB).
     pub memory_mb: [Option<f64>; 2],
+}
+
+/// The contacts of a drained log (a contact that spans two windows counts in both).
+fn contacts(log: &EpisodeLog, world: &swarmcast_core::world::WorldBox) -> Vec<Contact> {
+    let mut runs: Vec<Contact> = Vec::new();
+    for c in &log.collisions {
+        let kind = match c.kind {
+            CollisionKind::RobotRobot => "robot-robot",
+            CollisionKind::RobotObstacle => "robot-obstacle",
+        };
+        if let Some(run) = runs.iter_mut().rev().find(|r| {
+            r.kind == kind && r.bodies == [c.robot, c.other] && r.first_step + r.steps == c.step
+        }) {
+            run.steps += 1;
+            continue;
+        }
+        // The frame of the step the contact began (a drained log holds its own window's).
+        let frame = log
+            .frames
+            .iter()
+            .find(|f| (f.time_s / log.dt_s).round() as usize == c.step);
+        let (speed, from_wall) = frame.map_or((f64::NAN, f64::NAN), |f| {
+            let s = &f.states[c.robot];
+            let speed = (s[3] * s[3] + s[4] * s[4] + s[5] * s[5]).sqrt();
+            let p = match c.kind {
+                CollisionKind::RobotObstacle => f.obstacles[c.other].position,
+                CollisionKind::RobotRobot => {
+                    let o = &f.states[c.other];
+                    [o[0], o[1], o[2]]
+                }
+            };
+            let wall = (0..2)
+                .map(|i| (p[i] - world.min_m[i]).min(world.max_m[i] - p[i]))
+                .fold(f64::INFINITY, f64::min);
+            (speed, wall)
+        });
+        runs.push(Contact {
+            kind,
+            bodies: [c.robot, c.other],
+            first_step: c.step,
+            steps: 1,
+            robot_speed_mps: speed,
+            other_from_wall_m: from_wall,
+        });
+    }
+    runs
 }
 
 /// Runs `steps` steps of `scenario` (its time limit is replaced) with `team`, summarising every
@@ -127,7 +194,8 @@ pub fn soak(
         let done = sim.step_index();
         if done - first_step == window || sim.finished() {
             let log = sim.drain_log();
-            let w = summarise(&log, [first_step, done], &team_ms)?;
+            let mut w = summarise(&log, [first_step, done], &team_ms)?;
+            w.contacts = contacts(&log, &scenario.world);
             let line = serde_json::to_string(&w).expect("plain data");
             writeln!(stream, "{line}")
                 .and_then(|_| stream.flush())
@@ -209,6 +277,7 @@ fn summarise(log: &EpisodeLog, steps: [usize; 2], team_ms: &[f64]) -> Result<Soa
         solver_failures: failures,
         goals_reached: log.goal_reached_steps.iter().map(Vec::len).sum(),
         memory_mb: resident_memory_mb(),
+        contacts: Vec::new(),
     })
 }
 
