@@ -1097,16 +1097,7 @@ pub fn try_random_points<R: Rng>(
 /// generators' placement. Panics only if they cannot fit, which the generators' checked counts
 /// rule out.
 pub fn random_points<R: Rng>(rng: &mut R, n: usize, obstacles: &[(Vec3, Vec3)]) -> Vec<Vec3> {
-    let region = random_region(&WorldBox::default(), DEFAULT_ROBOT_RADIUS_M);
-    try_random_points(
-        rng,
-        n,
-        obstacles,
-        &region,
-        DEFAULT_ROBOT_RADIUS_M,
-        RANDOM_MIN_SEPARATION_M,
-    )
-    .unwrap_or_else(|| panic!("{n} random points do not fit in the default region"))
+    random_points_in(rng, &WorldBox::default(), n, obstacles)
 }
 
 /// `n` random points of `world`'s random region (see [`random_points`]), for the checked counts
