@@ -13,7 +13,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::scenario::GoalMode;
-use crate::sim::{CollisionKind, EpisodeLog};
+use crate::sim::{CollisionKind, EpisodeLog, Frame};
 use crate::world::{distance, obstacle_omega_distance, Vec3};
 
 /// Per-robot results of one episode.
@@ -149,6 +149,32 @@ fn position(state: &crate::model::State) -> Vec3 {
     [state[0], state[1], state[2]]
 }
 
+/// Over `frames`: the smallest centre distance between two robots (m) and the smallest
+/// Ω-distance between a robot of radius `robot_radius_m` and an obstacle (both infinite when there
+/// is no such pair).
+pub fn closest_approaches(frames: &[Frame], robot_radius_m: f64) -> (f64, f64) {
+    let mut min_separation_m = f64::INFINITY;
+    let mut min_obstacle_omega = f64::INFINITY;
+    for frame in frames {
+        let n = frame.states.len();
+        for i in 0..n {
+            let p = position(&frame.states[i]);
+            for j in (i + 1)..n {
+                min_separation_m = min_separation_m.min(distance(&p, &position(&frame.states[j])));
+            }
+            for o in &frame.obstacles {
+                min_obstacle_omega = min_obstacle_omega.min(obstacle_omega_distance(
+                    &p,
+                    &o.position,
+                    &o.semi_axes,
+                    robot_radius_m,
+                ));
+            }
+        }
+    }
+    (min_separation_m, min_obstacle_omega)
+}
+
 impl EpisodeMetrics {
     /// Computes the metrics of a finished episode.
     pub fn from_log(log: &EpisodeLog) -> Self {
@@ -169,25 +195,8 @@ impl EpisodeMetrics {
                 }
             })
             .collect::<Vec<_>>();
-        let mut min_separation_m = f64::INFINITY;
-        let mut min_obstacle_omega = f64::INFINITY;
-        for frame in &log.frames {
-            for i in 0..n {
-                let p = position(&frame.states[i]);
-                for j in (i + 1)..n {
-                    min_separation_m =
-                        min_separation_m.min(distance(&p, &position(&frame.states[j])));
-                }
-                for o in &frame.obstacles {
-                    min_obstacle_omega = min_obstacle_omega.min(obstacle_omega_distance(
-                        &p,
-                        &o.position,
-                        &o.semi_axes,
-                        log.robot_radius_m,
-                    ));
-                }
-            }
-        }
+        let (min_separation_m, min_obstacle_omega) =
+            closest_approaches(&log.frames, log.robot_radius_m);
         let planning_times_ms: Vec<f64> = log
             .commands
             .iter()

@@ -12,7 +12,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use serde::Serialize;
-use swarmcast_core::metrics::Percentiles;
+use swarmcast_core::metrics::{closest_approaches, Percentiles};
 use swarmcast_core::scenario::{Scenario, MAX_EPISODE_STEPS};
 use swarmcast_core::sim::{CollisionKind, EpisodeLog, Simulation};
 use swarmcast_io::json::write_json;
@@ -251,19 +251,7 @@ fn summarise(log: &EpisodeLog, steps: [usize; 2], team_ms: &[f64]) -> Result<Soa
             failures += c.solver_failed as usize;
         }
     }
-    let mut min_separation = f64::INFINITY;
-    for frame in &log.frames {
-        let s = &frame.states;
-        for i in 0..s.len() {
-            for j in 0..i {
-                let d = ((s[i][0] - s[j][0]).powi(2)
-                    + (s[i][1] - s[j][1]).powi(2)
-                    + (s[i][2] - s[j][2]).powi(2))
-                .sqrt();
-                min_separation = min_separation.min(d);
-            }
-        }
-    }
+    let (min_separation, _) = closest_approaches(&log.frames, log.robot_radius_m);
     let count = |kind: CollisionKind| log.collisions.iter().filter(|c| c.kind == kind).count();
     Ok(SoakWindow {
         steps,

@@ -168,12 +168,9 @@ impl LstmPredictor {
                     &mut self.obstacles_buf[o0..],
                 );
             }
-            let last = self.others_at[qi];
-            self.others_at
-                .push(last + self.chosen_robots.len() * interaction as usize);
-            let last = self.obstacles_at[qi];
-            self.obstacles_at
-                .push(last + self.chosen_obstacles.len() * interaction as usize);
+            // Rows written so far: T_O·6 values per robot, 6 per obstacle (none query-only).
+            self.others_at.push(self.others_buf.len() / (t_o * 6));
+            self.obstacles_at.push(self.obstacles_buf.len() / 6);
         }
         let scaled = self.network.forward_ragged(
             &mut self.workspace,

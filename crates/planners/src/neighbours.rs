@@ -30,68 +30,47 @@ impl Neighbours {
         }
     }
 
-    /// Selects the robots and obstacles around robot `ego` of `memory` for a horizon of
-    /// `horizon_s` seconds.
+    /// Selects the robots (never `ego`) and obstacles around robot `ego` of `memory`, both in
+    /// memory order, for a horizon of `horizon_s` seconds.
     pub fn select(&mut self, memory: &ObservationMemory, ego: usize, horizon_s: f64) {
-        select_neighbours(
-            &mut self.selector,
-            &self.settings,
-            memory,
-            ego,
+        let (selector, settings) = (&mut self.selector, &self.settings);
+        let own = memory.robot(0, ego);
+        let (centre, centre_velocity) = (own.position, own.velocity);
+        selector.select(
+            settings,
+            Role::PlannedRobots,
+            centre,
+            centre_velocity,
             horizon_s,
+            (0..memory.robots()).filter(|&j| j != ego).map(|j| {
+                let r = memory.robot(0, j);
+                Candidate {
+                    index: j,
+                    position_m: r.position,
+                    velocity_mps: r.velocity,
+                }
+            }),
             &mut self.robots,
+        );
+        selector.select(
+            settings,
+            Role::PlannedObstacles,
+            centre,
+            centre_velocity,
+            horizon_s,
+            memory
+                .obstacles()
+                .iter()
+                .enumerate()
+                .map(|(o, ob)| Candidate {
+                    index: o,
+                    position_m: ob.position,
+                    velocity_mps: ob.velocity,
+                }),
             &mut self.obstacle_indices,
         );
         self.obstacles.clear();
         self.obstacles
             .extend(self.obstacle_indices.iter().map(|&o| memory.obstacles()[o]));
     }
-}
-
-/// Writes the memory indices of the robots (never `ego`) and obstacles in the neighbourhood of
-/// robot `ego`, both ascending, for a horizon of `horizon_s` seconds.
-fn select_neighbours(
-    selector: &mut Selector,
-    settings: &Neighbourhood,
-    memory: &ObservationMemory,
-    ego: usize,
-    horizon_s: f64,
-    robots: &mut Vec<usize>,
-    obstacles: &mut Vec<usize>,
-) {
-    let own = memory.robot(0, ego);
-    let (centre, centre_velocity) = (own.position, own.velocity);
-    selector.select(
-        settings,
-        Role::PlannedRobots,
-        centre,
-        centre_velocity,
-        horizon_s,
-        (0..memory.robots()).filter(|&j| j != ego).map(|j| {
-            let r = memory.robot(0, j);
-            Candidate {
-                index: j,
-                position_m: r.position,
-                velocity_mps: r.velocity,
-            }
-        }),
-        robots,
-    );
-    selector.select(
-        settings,
-        Role::PlannedObstacles,
-        centre,
-        centre_velocity,
-        horizon_s,
-        memory
-            .obstacles()
-            .iter()
-            .enumerate()
-            .map(|(o, ob)| Candidate {
-                index: o,
-                position_m: ob.position,
-                velocity_mps: ob.velocity,
-            }),
-        obstacles,
-    );
 }
