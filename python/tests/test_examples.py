@@ -31,8 +31,9 @@ def test_the_python_prediction_evaluation_equals_eval_prediction(tmp_path, cli):
     data = tmp_path / "d.npz"
     cli("generate", "--robots", "4", "--obstacles", "2", "--steps", "400", "--segment-steps", "200",
         "--out", str(data))
-    cli("eval-prediction", "--data", str(data), "--stride", "5", "--no-mpc", "--out", str(tmp_path))
-    from_cli = {c["method"]: c for c in json.loads((tmp_path / "prediction.json").read_text())}
+    out = tmp_path / "prediction"
+    cli("eval-prediction", "--data", str(data), "--stride", "5", "--no-mpc", "--out", str(out))
+    from_cli = {c["method"]: c for c in json.loads((out / "prediction.json").read_text())}
     compare = load("compare_predictors")
     predictors = {name: sc.Predictor(name, horizon=20) for name in ["interaction", "query-only", "cvm"]}
     curves, samples = compare.error_curves(sc.load_dataset(data), predictors, stride=5)

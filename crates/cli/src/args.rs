@@ -8,6 +8,7 @@ use swarmcast_core::config::PlannerSettings;
 use swarmcast_core::scenario::PlantSpec;
 use swarmcast_eval::error::{bad_option, Result};
 use swarmcast_eval::{Overrides, Size};
+use swarmcast_io::run_folder::Reuse;
 use swarmcast_lstm::ModelSource;
 
 /// Communication-free multi-robot motion planning for quadrotors among moving obstacles.
@@ -17,6 +18,9 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+    /// Write into an output folder that holds files no swarmcast run wrote (they are left alone).
+    #[arg(long, global = true)]
+    pub force: bool,
 }
 
 /// The subcommands.
@@ -60,6 +64,50 @@ pub enum Command {
     /// The arena and one process per robot on loopback → DIR/{metrics.json, episode.npz, runtime.json}.
     #[cfg(feature = "runtime")]
     Launch(crate::runtime::LaunchArgs),
+}
+
+impl Command {
+    /// What decides whether a rerun may reuse the folder's cached files ([`Reuse::SameSettings`]):
+    /// for `reproduce` the settings its data sets and trained models depend on, else the whole
+    /// command line.
+    pub fn settings_key(&self) -> String {
+        match self {
+            Command::Reproduce(a) => format!(
+                "reproduce seed={} quick={} retrain={} instances={:?}",
+                a.seed, a.quick, a.retrain, a.instances
+            ),
+            other => format!("{other:?}"),
+        }
+    }
+
+    /// The command's name, the output folder it writes (commands that write one file, or none,
+    /// have none) and what a run may reuse of an earlier run's files there.
+    pub fn output_folder(&self) -> Option<(&'static str, &std::path::Path, Reuse)> {
+        Some(match self {
+            Command::Demo(a) => ("demo", &a.out, Reuse::Fresh),
+            Command::Run(a) => ("run", &a.out, Reuse::Fresh),
+            Command::Evaluate(a) => ("evaluate", &a.out, Reuse::Fresh),
+            Command::Bench(a) => ("bench", &a.out, Reuse::Fresh),
+            Command::EvalPrediction(a) => ("eval-prediction", &a.out, Reuse::Fresh),
+            // Its data sets and training stages are cached in the folder for a rerun.
+            Command::Reproduce(a) => ("reproduce", &a.out, Reuse::SameSettings),
+            #[cfg(feature = "learn")]
+            Command::Train(a) if a.resume => ("train", &a.out, Reuse::Always),
+            #[cfg(feature = "learn")]
+            Command::Train(a) => ("train", &a.out, Reuse::Fresh),
+            #[cfg(feature = "learn")]
+            Command::Average(a) => ("average", &a.out, Reuse::Fresh),
+            #[cfg(feature = "learn")]
+            Command::SelectAverage(a) => ("select-average", &a.out, Reuse::Fresh),
+            #[cfg(feature = "runtime")]
+            Command::Arena(a) => ("arena", &a.out, Reuse::Fresh),
+            Command::Soak(a) => ("soak", &a.out, Reuse::Fresh),
+            // `launch` leaves its folder to the arena process it starts.
+            Command::Scenarios | Command::Generate(_) | Command::Merge(_) => return None,
+            #[cfg(feature = "runtime")]
+            Command::Robot(_) | Command::Launch(_) => return None,
+        })
+    }
 }
 
 /// `--model`: a shipped model name (`interaction`, `query-only`, `interaction-d4`) or a folder.

@@ -15,9 +15,32 @@ use swarmcast_planners::PlannerKind;
 use crate::args::*;
 use crate::bars::Bars;
 
-/// Runs a parsed command line.
+/// Runs a parsed command line; a command that writes a folder claims it first and, on failure,
+/// takes back what it wrote (`swarmcast_io::run_folder`).
 pub fn dispatch(cli: Cli) -> Result<()> {
-    match cli.command {
+    use swarmcast_io::run_folder::{RunFolder, RunFolderError};
+    let Some((name, dir, reuse)) = cli.command.output_folder() else {
+        return execute(cli.command, cli.force);
+    };
+    let settings = cli.command.settings_key();
+    let folder = match RunFolder::claim(dir, name, &settings, reuse, cli.force) {
+        Ok(folder) => folder,
+        Err(RunFolderError::Output(e)) => return Err(e.into()),
+        Err(refused) => return Err(swarmcast_eval::error::bad_option("--out", refused).into()),
+    };
+    match execute(cli.command, cli.force) {
+        Ok(()) => Ok(folder.finish()?),
+        Err(err) => {
+            if let Err(cleanup) = folder.abandon() {
+                eprintln!("swarmcast: could not take back the failed run's files: {cleanup}");
+            }
+            Err(err)
+        }
+    }
+}
+
+fn execute(command: Command, force: bool) -> Result<()> {
+    match command {
         Command::Demo(a) => demo(a),
         Command::Scenarios => {
             println!("Built-in scenarios:");
@@ -129,7 +152,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         #[cfg(feature = "runtime")]
         Command::Robot(a) => crate::runtime::robot(a),
         #[cfg(feature = "runtime")]
-        Command::Launch(a) => crate::runtime::launch(a),
+        Command::Launch(a) => crate::runtime::launch(a, force),
     }
 }
 

@@ -281,7 +281,8 @@ pub fn robot(a: RobotArgs) -> Result<()> {
     Ok(())
 }
 
-pub fn launch(a: LaunchArgs) -> Result<()> {
+/// `force`: the global `--force`, passed on to the arena, which claims the output folder.
+pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
     let robots = a.instance.scenario()?.robots.len();
     let i = &a.instance;
     let mut common_args = vec![
@@ -299,6 +300,9 @@ pub fn launch(a: LaunchArgs) -> Result<()> {
         if let Some(v) = value {
             common_args.extend([flag.to_string(), v]);
         }
+    }
+    if force {
+        common_args.push("--force".to_string());
     }
     let kill = match &a.kill {
         None => None,

@@ -10,6 +10,7 @@ pub mod dataset;
 pub mod json;
 pub mod npz;
 pub mod plot;
+pub mod run_folder;
 pub mod windows;
 
 use std::path::Path;

@@ -13,7 +13,7 @@ use candle_core::{DType, Device, Tensor};
 use serde_json::json;
 use swarmcast_lstm::ModelConfig;
 
-use crate::train::{write_json_atomic, write_via_temp};
+use crate::train::{check_finite, write_json_atomic, write_via_temp};
 use crate::LearnError;
 
 /// Largest accepted |Σ weights − 1|.
@@ -107,6 +107,7 @@ pub fn average_models(
                     tensor.dtype()
                 )));
             }
+            check_finite(&file, &name, &tensor)?;
             let scaled = tensor.affine(w, 0.0)?;
             if k == 0 {
                 sum_tensors.insert(name, scaled);

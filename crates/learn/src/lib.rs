@@ -22,6 +22,9 @@ pub enum LearnError {
     /// File-system error.
     #[error("{0}")]
     Io(String),
+    /// No epoch gave a finite validation loss (e.g. a learning rate far too large).
+    #[error("training diverged: {0}")]
+    Diverged(String),
     /// candle error.
     #[error("candle: {0}")]
     Candle(#[from] candle_core::Error),

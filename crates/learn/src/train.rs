@@ -384,6 +384,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         let mut vm = varmap.clone();
         vm.load(init)
             .map_err(|e| LearnError::Data(format!("{}: {e}", init.display())))?;
+        check_finite_vars(&varmap, init)?;
     }
     let checkpoint = opts.out.join("checkpoint.safetensors");
     let state_path = opts.out.join("checkpoint.json");
@@ -394,6 +395,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     if opts.resume && checkpoint.exists() && state_path.exists() {
         let mut vm = varmap.clone();
         vm.load(&checkpoint)?;
+        check_finite_vars(&varmap, &checkpoint)?;
         let text =
             std::fs::read_to_string(&state_path).map_err(|e| LearnError::Io(e.to_string()))?;
         state = serde_json::from_str(&text)
@@ -507,6 +509,13 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             }
         );
     }
+    if !state.best_valid.is_finite() {
+        return Err(LearnError::Diverged(format!(
+            "no epoch of {} gave a finite validation loss; nothing written to {}",
+            state.epoch,
+            opts.out.join("model.safetensors").display()
+        )));
+    }
     state.wall_s += start.elapsed().as_secs_f64();
     cfg.training = training_record(
         opts,
@@ -522,6 +531,36 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         train_windows: train_windows.len(),
         valid_windows: valid_items.len(),
     })
+}
+
+/// An error naming `file` and the tensor when a weight is NaN or infinite: such weights would
+/// poison every prediction and every later training step.
+pub(crate) fn check_finite(file: &Path, name: &str, tensor: &Tensor) -> Result<(), LearnError> {
+    let values = tensor
+        .flatten_all()?
+        .to_dtype(DType::F32)?
+        .to_vec1::<f32>()?;
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(LearnError::Data(format!(
+            "{}: `{name}`: entry {i} is {} (weights must be finite)",
+            file.display(),
+            values[i]
+        ))),
+        None => Ok(()),
+    }
+}
+
+fn check_finite_vars(varmap: &VarMap, file: &Path) -> Result<(), LearnError> {
+    let vars = varmap
+        .data()
+        .lock()
+        .expect("the var map is not shared across a panic");
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in names {
+        check_finite(file, name, vars[name].as_tensor())?;
+    }
+    Ok(())
 }
 
 /// The `training` record of the config: data, settings, losses, wall time.

@@ -1,0 +1,441 @@
+//! The bad-input suite: every malformed input the robustness issue lists (and a few more) is
+//! refused with exit code 2 and a one-line message naming the file and field (or the flag), and
+//! leaves no output behind. Each case runs in its own empty folder holding only its inputs.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use swarmcast_io::dataset::DemoLog;
+
+const PAIR: &str = r#"
+name = "pair"
+time_limit_s = 12.0
+[[robots]]
+start_m = [-2.0, 0.0, 1.2]
+goal_m = [2.0, 0.0, 1.2]
+[[robots]]
+start_m = [-2.0, 2.0, 1.2]
+goal_m = [2.0, 2.0, 1.2]
+"#;
+
+fn shipped_model() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/interaction")
+}
+
+/// One malformed input: the files it writes, the command line, and what the message must name.
+struct Case {
+    name: &'static str,
+    files: Vec<(String, Vec<u8>)>,
+    args: Vec<String>,
+    expect: Vec<&'static str>,
+}
+
+fn case(name: &'static str, args: &str, expect: &[&'static str]) -> Case {
+    Case {
+        name,
+        files: vec![],
+        args: args.split_whitespace().map(String::from).collect(),
+        expect: expect.to_vec(),
+    }
+}
+
+impl Case {
+    fn file(mut self, name: &str, text: impl Into<Vec<u8>>) -> Self {
+        self.files.push((name.to_string(), text.into()));
+        self
+    }
+
+    fn scenario(self, text: String) -> Self {
+        self.file("s.toml", text)
+    }
+
+    fn model(mut self, dir: &str, config: serde_json::Value, weights: Vec<u8>) -> Self {
+        self.files.push((
+            format!("{dir}/config.json"),
+            serde_json::to_vec(&config).unwrap(),
+        ));
+        self.files
+            .push((format!("{dir}/model.safetensors"), weights));
+        self
+    }
+}
+
+fn files_below(dir: &Path) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(here) = stack.pop() {
+        for entry in std::fs::read_dir(&here).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                let relative = path.strip_prefix(dir).unwrap();
+                out.insert(relative.to_string_lossy().into_owned());
+            }
+        }
+    }
+    out
+}
+
+/// The shipped weights with one entry of the first tensor set to NaN.
+fn weights_with_a_nan() -> Vec<u8> {
+    let mut bytes = std::fs::read(shipped_model().join("model.safetensors")).unwrap();
+    let header_len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + header_len]).unwrap();
+    let (_, tensor) = header
+        .as_object()
+        .unwrap()
+        .iter()
+        .find(|(name, _)| *name != "__metadata__")
+        .unwrap();
+    let start = 8 + header_len + tensor["data_offsets"][0].as_u64().unwrap() as usize;
+    bytes[start..start + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    bytes
+}
+
+fn shipped_config_with(field: &str, value: serde_json::Value) -> serde_json::Value {
+    let text = std::fs::read_to_string(shipped_model().join("config.json")).unwrap();
+    let mut config: serde_json::Value = serde_json::from_str(&text).unwrap();
+    config[field] = value;
+    config
+}
+
+fn with_obstacle(motion: &str) -> String {
+    format!(
+        "{PAIR}\n[[obstacles]]\nposition_m = [0.0, 3.0, 0.9]\nvelocity_mps = [0.5, 0.0, 0.0]\n\
+         motion = {{ type = \"constant-velocity\", {motion} }}\n"
+    )
+}
+
+fn with_line(line: &str) -> String {
+    PAIR.replace(
+        "time_limit_s = 12.0",
+        &format!("time_limit_s = 12.0\n{line}"),
+    )
+}
+
+/// A small data set from the binary, as bytes.
+fn small_dataset(exe: &Path) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let status = Command::new(exe)
+        .args([
+            "generate",
+            "--robots",
+            "3",
+            "--obstacles",
+            "1",
+            "--steps",
+            "60",
+        ])
+        .args(["--segment-steps", "60", "--out", "d.npz"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(status.status.success(), "{status:?}");
+    std::fs::read(dir.path().join("d.npz")).unwrap()
+}
+
+fn dataset_with_nan_obstacle(data: &[u8]) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.npz");
+    std::fs::write(&path, data).unwrap();
+    let mut log = DemoLog::read(&path).unwrap();
+    log.obstacle_position[[3, 0, 1]] = f32::NAN;
+    log.write(&path).unwrap();
+    std::fs::read(&path).unwrap()
+}
+
+fn cases(exe: &Path) -> Vec<Case> {
+    let run = "run --scenario s.toml --planner cvm --out out";
+    let data = small_dataset(exe);
+    let shipped_weights = std::fs::read(shipped_model().join("model.safetensors")).unwrap();
+    let shipped_config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(shipped_model().join("config.json")).unwrap())
+            .unwrap();
+    let train = "train --data d.npz --valid d.npz --windows-per-epoch 8 --valid-windows 8 \
+                 --out out";
+    vec![
+        // Scenario values that used to pass validation and fail later.
+        case(
+            "obstacle noise inf",
+            run,
+            &["s.toml", "obstacles[0].motion"],
+        )
+        .scenario(with_obstacle("noise_std_mps = inf")),
+        case(
+            "obstacle max speed inf",
+            run,
+            &["s.toml", "obstacles[0].motion"],
+        )
+        .scenario(with_obstacle("max_speed_mps = inf")),
+        case(
+            "obstacle noise nan",
+            run,
+            &["s.toml", "obstacles[0].motion"],
+        )
+        .scenario(with_obstacle("noise_std_mps = nan")),
+        case(
+            "plant noise 1e200",
+            &format!("{run} --velocity-noise 1e200"),
+            &["--velocity-noise"],
+        )
+        .scenario(PAIR.to_string()),
+        case(
+            "plant noise in the file",
+            run,
+            &["s.toml", "plant.velocity_noise_std_mps"],
+        )
+        .scenario(format!("{PAIR}\n[plant]\nvelocity_noise_std_mps = 1e200\n")),
+        case("dt 1e-300", run, &["s.toml", "dt_s"]).scenario(with_line("dt_s = 1e-300")),
+        case("dt 5 s", run, &["s.toml", "dt_s"]).scenario(with_line("dt_s = 5.0")),
+        case("huge time limit", run, &["s.toml", "time_limit_s"])
+            .scenario(PAIR.replace("12.0", "1e12")),
+        case("four-element goal", run, &["s.toml", "goal_m", "3 numbers"]).scenario(PAIR.replacen(
+            "goal_m = [2.0, 0.0, 1.2]",
+            "goal_m = [2.0, 0.0, 1.2, 4.0]",
+            1,
+        )),
+        case(
+            "goal outside the world",
+            run,
+            &["s.toml", "robots[1].goal_m"],
+        )
+        .scenario(PAIR.replace("goal_m = [2.0, 2.0, 1.2]", "goal_m = [2.0, 2.0, 9.0]")),
+        case("unknown field", run, &["s.toml", "time_limit"])
+            .scenario(PAIR.replace("time_limit_s", "time_limit")),
+        case("malformed TOML", run, &["s.toml", "line"]).scenario(PAIR.replace(']', "")),
+        case("no robots", run, &["s.toml", "robots"])
+            .scenario("name = \"empty\"\ntime_limit_s = 5.0\nrobots = []\n".to_string()),
+        case("missing scenario file", run, &["s.toml"]),
+        case("negative margin", run, &["s.toml", "safety_margin_m"])
+            .scenario(format!("{PAIR}\n[planner.mpc]\nsafety_margin_m = -0.1\n")),
+        // Counts that used to loop for ever or mean nothing.
+        case(
+            "80 random-goals robots",
+            "run --scenario random-goals --robots 80 --planner cvm --out out",
+            &["--robots"],
+        ),
+        case(
+            "10000 random-goals robots",
+            "run --scenario random-goals --robots 10000 --planner cvm --out out",
+            &["--robots"],
+        ),
+        case(
+            "10000 obstacles",
+            "run --scenario random-goals --obstacles 10000 --planner cvm --out out",
+            &["--obstacles"],
+        ),
+        case(
+            "generate 1000 robots",
+            "generate --robots 1000 --steps 10 --out d.npz",
+            &["--robots"],
+        ),
+        case(
+            "zero robots",
+            "evaluate --scenario random-goals --robots 0 --planner cvm --out out",
+            &["--robots"],
+        ),
+        case(
+            "robots for a file",
+            "run --scenario s.toml --robots 5 --planner cvm --out out",
+            &["--robots"],
+        )
+        .scenario(PAIR.to_string()),
+        case(
+            "u64::MAX instances",
+            "evaluate --scenario symmetric-swap --planner cvm --instances 18446744073709551615 \
+             --out out",
+            &["--instances"],
+        ),
+        case(
+            "unknown planner",
+            "run --scenario symmetric-swap --planner magic --out out",
+            &["--planner"],
+        ),
+        // Models.
+        case(
+            "history 1e12",
+            "run --scenario symmetric-swap --planner rnn --model m --out out",
+            &["m/config.json", "history"],
+        )
+        .model(
+            "m",
+            shipped_config_with("history", serde_json::json!(1_000_000_000_000u64)),
+            shipped_weights.clone(),
+        ),
+        case(
+            "horizon 1e12",
+            "run --scenario symmetric-swap --planner rnn --model m --out out",
+            &["m/config.json", "horizon"],
+        )
+        .model(
+            "m",
+            shipped_config_with("horizon", serde_json::json!(1_000_000_000_000u64)),
+            shipped_weights.clone(),
+        ),
+        case(
+            "NaN weights",
+            "run --scenario symmetric-swap --planner rnn --model m --out out",
+            &["m/model.safetensors", "NaN"],
+        )
+        .model("m", shipped_config.clone(), weights_with_a_nan()),
+        case(
+            "truncated weights",
+            "run --scenario symmetric-swap --planner rnn --model m --out out",
+            &["m/model.safetensors"],
+        )
+        .model(
+            "m",
+            shipped_config.clone(),
+            shipped_weights[..1000].to_vec(),
+        ),
+        case(
+            "wrong-shape weights",
+            "run --scenario symmetric-swap --planner rnn --model m --out out",
+            &["m/model.safetensors"],
+        )
+        .model(
+            "m",
+            shipped_config_with(
+                "architecture",
+                serde_json::json!({"query_hidden": 32, "others_hidden": 64,
+                                   "decoder_hidden": 128, "dense": 64}),
+            ),
+            shipped_weights.clone(),
+        ),
+        case(
+            "average passes NaN on",
+            "average --model m m --out out",
+            &["m/model.safetensors", "NaN"],
+        )
+        .model("m", shipped_config.clone(), weights_with_a_nan()),
+        // Training.
+        case("batch 0", &format!("{train} --batch 0"), &["--batch"]).file("d.npz", data.clone()),
+        case("epochs 0", &format!("{train} --epochs 0"), &["--epochs"]).file("d.npz", data.clone()),
+        case("lr nan", &format!("{train} --lr nan"), &["--lr"]).file("d.npz", data.clone()),
+        case(
+            "init from NaN weights",
+            &format!("{train} --epochs 1 --init-from m/model.safetensors"),
+            &["m/model.safetensors", "NaN"],
+        )
+        .file("d.npz", data.clone())
+        .model("m", shipped_config.clone(), weights_with_a_nan()),
+        case(
+            "NaN obstacle in the data",
+            &format!("{train} --epochs 1"),
+            &["d.npz", "obstacle_position"],
+        )
+        .file("d.npz", dataset_with_nan_obstacle(&data)),
+        case(
+            "truncated data set",
+            "eval-prediction --data d.npz --out out",
+            &["d.npz"],
+        )
+        .file("d.npz", data[..data.len() / 2].to_vec()),
+        // Output folders.
+        case(
+            "folder of someone else's files",
+            "run --scenario symmetric-swap --planner go-to-goal --out out",
+            &["--out", "notes.txt", "--force"],
+        )
+        .file("out/notes.txt", "mine"),
+        case(
+            "output folder is a file",
+            "run --scenario symmetric-swap --planner go-to-goal --out out",
+            &["--out", "not a folder"],
+        )
+        .file("out", "a file"),
+    ]
+}
+
+#[test]
+fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
+    let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
+    let mut failures = Vec::new();
+    let all = cases(exe);
+    assert!(all.len() >= 35, "the suite shrank: {}", all.len());
+    for case in all {
+        let dir = tempfile::tempdir().unwrap();
+        for (name, bytes) in &case.files {
+            let path = dir.path().join(name);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, bytes).unwrap();
+        }
+        let before = files_below(dir.path());
+        let out = Command::new(exe)
+            .args(&case.args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let problems: Vec<String> = [
+            (out.status.code() != Some(2)).then(|| format!("exit {:?}", out.status.code())),
+            (err.trim().lines().count() != 1).then(|| "not one line".to_string()),
+            case.expect
+                .iter()
+                .find(|needle| !err.contains(**needle))
+                .map(|needle| format!("does not name `{needle}`")),
+            (files_below(dir.path()) != before).then(|| {
+                let left: Vec<_> = files_below(dir.path())
+                    .difference(&before)
+                    .cloned()
+                    .collect();
+                format!("left {left:?}")
+            }),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        if !problems.is_empty() {
+            failures.push(format!(
+                "{}: {} — stderr: {}",
+                case.name,
+                problems.join(", "),
+                err.trim()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+#[test]
+fn a_failed_run_takes_back_its_files_and_a_rerun_replaces_the_earlier_outputs() {
+    let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
+    let dir = tempfile::tempdir().unwrap();
+    let swarmcast = |args: &str| {
+        Command::new(exe)
+            .args(args.split_whitespace())
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let out =
+        swarmcast("evaluate --scenario pairwise-swap --planner go-to-goal --instances 2 --out o");
+    assert!(out.status.success(), "{out:?}");
+    let evaluated = files_below(&dir.path().join("o"));
+    assert!(evaluated.contains("summary.json"), "{evaluated:?}");
+    // Bad input: the earlier run's outputs stay as they were.
+    let out = swarmcast("run --scenario pairwise-swap --planner magic --out o");
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(files_below(&dir.path().join("o")), evaluated);
+    // Another command into the same folder: only its outputs remain.
+    let out = swarmcast("run --scenario pairwise-swap --planner go-to-goal --out o");
+    assert!(out.status.success(), "{out:?}");
+    let ran = files_below(&dir.path().join("o"));
+    let expected: BTreeSet<String> = [
+        "episode.npz",
+        "metrics.json",
+        "trajectories.png",
+        swarmcast_io::run_folder::MANIFEST,
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect();
+    assert_eq!(ran, expected);
+    // With --force a folder of other files is written into and its files are left alone.
+    std::fs::write(dir.path().join("notes.txt"), "mine").unwrap();
+    let out = swarmcast("run --scenario pairwise-swap --planner go-to-goal --out . --force");
+    assert!(out.status.success(), "{out:?}");
+    assert!(dir.path().join("notes.txt").exists() && dir.path().join("metrics.json").exists());
+}
