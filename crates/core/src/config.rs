@@ -7,6 +7,8 @@
 //! [planner.mpc]
 //! horizon = 20               # stages N of Δt
 //! safety_margin_m = 0.02
+//! closing_speed_margin_s = 0.0   # more clearance from robots closing in: this many s × closing speed
+//! vertical_starts = true         # also start PANOC climbing and descending, keep the best plan
 //! tolerance = 1e-4           # PANOC fixed-point residual
 //! max_iterations = 200
 //! # max_solve_time_s = 0.02  # wall-clock cap per solve; absent = iteration caps only (deterministic)
@@ -124,6 +126,17 @@ pub struct MpcConfig {
     /// Extra clearance added to every collision constraint (m), so that a plan on the boundary of a
     /// constraint is still clear of the strict collision test.
     pub safety_margin_m: f64,
+    /// Extra clearance from another robot per m/s at which the pair closes in, in seconds: the
+    /// robot-robot constraint of neighbour j grows by this × max(0, closing speed_j) (m), from the
+    /// own velocity and the neighbour's predicted one at the first stages. About the command
+    /// latency covers how far the pair closes before a command acts; 0 (the default) is the
+    /// paper's fixed margin.
+    pub closing_speed_margin_s: f64,
+    /// With other robots to avoid, run PANOC twice more, from the warm start with a climbing and
+    /// with a descending vertical input added, and keep the plan of lowest cost. A team at one
+    /// height poses a problem symmetric in z whose gradient has no vertical component, so a single
+    /// start never leaves the plane even where passing over or under is faster.
+    pub vertical_starts: bool,
     /// Box the robot's centre must stay in (the world shrunk by r is used).
     #[serde(skip)]
     pub world: WorldBox,
@@ -185,6 +198,8 @@ impl Default for MpcConfig {
             model: VehicleModel::default(),
             robot_radius_m: DEFAULT_ROBOT_RADIUS_M,
             safety_margin_m: 0.02,
+            closing_speed_margin_s: 0.0,
+            vertical_starts: true,
             world: WorldBox::default(),
             weights: Weights::default(),
             constraint_mode: ConstraintMode::SlackPenalty,
@@ -253,6 +268,12 @@ impl MpcConfig {
             return err(
                 "safety_margin_m",
                 format!("must be in [0, 1] m, got {}", self.safety_margin_m),
+            );
+        }
+        if !finite_nonneg(self.closing_speed_margin_s) || self.closing_speed_margin_s > 2.0 {
+            return err(
+                "closing_speed_margin_s",
+                format!("must be in [0, 2] s, got {}", self.closing_speed_margin_s),
             );
         }
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {

@@ -254,7 +254,13 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                 scenario.plant = plant;
             }
             // Iteration caps only (the settings' default): the data must not depend on load.
-            let mut planner = Centralized::new(scenario.mpc_config(), robots, obstacles);
+            // Vertical starts off, as in the demonstrations the shipped models learned from, so
+            // that the presets regenerate those data sets bit for bit.
+            let cfg = swarmcast_mpc::MpcConfig {
+                vertical_starts: false,
+                ..scenario.mpc_config()
+            };
+            let mut planner = Centralized::new(cfg, robots, obstacles);
             let mut sim = Simulation::new(&scenario, mix64(seed ^ mix64(k as u64 + 1)));
             while !sim.finished() {
                 sim.step(&mut planner);

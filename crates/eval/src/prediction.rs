@@ -258,6 +258,8 @@ pub fn prediction_curves(
             let cfg = MpcConfig {
                 model: swarmcast_core::model::VehicleModel::bebop(log.dt_s),
                 robot_radius_m: log.robot_radius_m,
+                // The demonstrating planner's setting (see `generate`).
+                vertical_starts: false,
                 ..MpcConfig::default()
             };
             methods.push(Method::OpenLoop(Box::new(OpenLoopMpcPredictor::new(

@@ -27,6 +27,9 @@ pub struct ProblemData {
     pub goal: Vec3,
     /// Other robots' positions, `horizon` per robot, stage k at index `j·N + k − 1` (m).
     pub robots: Vec<Vec3>,
+    /// Each other robot's combined radius in its collision constraint, 2r + margin (+ the
+    /// closing-speed margin) (m); where absent, 2r + margin.
+    pub robot_axes: Vec<f64>,
     /// Obstacles' predicted centres, same layout (m).
     pub obstacles: Vec<Vec3>,
     /// Obstacles' combined semi-axes (a + r + margin, …) (m), one per obstacle.
@@ -43,6 +46,14 @@ pub struct ProblemData {
 }
 
 impl ProblemData {
+    /// The combined radius of robot `j`'s collision constraint (m).
+    pub fn robot_axis(&self, cfg: &MpcConfig, j: usize) -> f64 {
+        self.robot_axes
+            .get(j)
+            .copied()
+            .unwrap_or(2.0 * cfg.robot_radius_m + cfg.safety_margin_m)
+    }
+
     /// Number of other robots.
     pub fn n_robots(&self, horizon: usize) -> usize {
         self.robots.len() / horizon
@@ -181,12 +192,12 @@ fn state_cost(
         w.collision_stage
     };
 
-    // Robot–robot terms: spheres of radius r, so the combined semi-axis is 2r (+ margin).
-    let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
-    let inv = [1.0 / (s * s); 3];
+    // Robot–robot terms: spheres of radius r, so the combined semi-axis is 2r (+ margins).
     let n_robots = data.robots.len() / n;
     let pairs = n_robots + data.obstacle_axes.len();
     for j in 0..n_robots {
+        let s = data.robot_axis(cfg, j);
+        let inv = [1.0 / (s * s); 3];
         let q = &data.robots[j * n + k - 1];
         let (d, dd) = scaled_distance(&p, q, &inv);
         let term = constraint_term(cfg, data, (k - 1) * pairs + j);
@@ -378,8 +389,6 @@ fn for_each_collision_constraint(
     mut at_stage: impl FnMut(&Vec3),
 ) {
     let n = cfg.horizon;
-    let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
-    let robot_inv = [1.0 / (s * s); 3];
     let n_robots = data.robots.len() / n;
     rollout.states[0] = data.x0;
     for k in 0..n {
@@ -387,6 +396,8 @@ fn for_each_collision_constraint(
         let x = rollout.states[k + 1];
         let p = [x[0], x[1], x[2]];
         for j in 0..n_robots {
+            let s = data.robot_axis(cfg, j);
+            let robot_inv = [1.0 / (s * s); 3];
             visit(
                 k,
                 j,
@@ -399,6 +410,36 @@ fn for_each_collision_constraint(
         }
         at_stage(&p);
     }
+}
+
+/// Along the rollout of `u`: whether it and every other robot's predicted positions stay within
+/// `tolerance_m` of the start height (a problem symmetric in z), and the smallest scaled distance
+/// d to another robot (1 on the constraint's boundary).
+pub fn level_and_nearest(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    rollout: &mut Rollout,
+    tolerance_m: f64,
+) -> (bool, f64) {
+    let z0 = data.x0[2];
+    let n_robots = data.robots.len() / cfg.horizon;
+    let mut level = data.robots.iter().all(|q| (q[2] - z0).abs() <= tolerance_m);
+    let mut nearest = f64::INFINITY;
+    for_each_collision_constraint(
+        &cfg.model,
+        cfg,
+        data,
+        u,
+        rollout,
+        |_, j, g| {
+            if j < n_robots {
+                nearest = nearest.min(1.0 - g);
+            }
+        },
+        |p| level &= (p[2] - z0).abs() <= tolerance_m,
+    );
+    (level, nearest)
 }
 
 /// Writes every collision constraint value g = 1 − d (≤ 0 when it holds) along the rollout of `u`

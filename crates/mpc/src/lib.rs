@@ -183,6 +183,95 @@ mod tests {
         assert!(report.max_violation <= 1e-3, "{report:?}");
     }
 
+    /// The ego flies +x at 1.5 m/s towards a neighbour coming head-on at the same height, slightly
+    /// off the line so that the problem is symmetric in z only.
+    fn level_head_on(cfg: &MpcConfig) -> Nmpc {
+        let mut mpc = Nmpc::new(cfg.clone(), 1, 0);
+        let mut x0 = swarmcast_core::model::hover_state([0.0, 0.0, 1.2]);
+        x0[3] = 1.5;
+        mpc.set_state_and_goal(&x0, [5.0, 0.0, 1.2]);
+        let dt = cfg.model.dt_s();
+        mpc.add_robot((1..=cfg.horizon).map(|k| [2.4 - 1.5 * dt * k as f64, 0.05, 1.2]));
+        mpc
+    }
+
+    fn largest_climb(mpc: &Nmpc) -> f64 {
+        mpc.plan()
+            .iter()
+            .map(|p| (p[2] - 1.2).abs())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn vertical_starts_leave_the_plane_of_a_level_head_on_encounter() {
+        let single = MpcConfig {
+            vertical_starts: false,
+            ..MpcConfig::default()
+        };
+        let mut level = level_head_on(&single);
+        let one = level.solve();
+        assert!(
+            largest_climb(&level) < 1e-6,
+            "one start stays level: {}",
+            largest_climb(&level)
+        );
+        let multi = MpcConfig {
+            vertical_starts: true,
+            ..MpcConfig::default()
+        };
+        let mut mpc = level_head_on(&multi);
+        let three = mpc.solve();
+        assert!(!three.failed(), "{three:?}");
+        assert!(
+            three.cost < one.cost * 0.98,
+            "{} vs {}",
+            three.cost,
+            one.cost
+        );
+        assert!(
+            largest_climb(&mpc) > 0.1,
+            "climbs or dives {}",
+            largest_climb(&mpc)
+        );
+        // The exact-solve reference: a long, high-accuracy run (10⁴ iterations) from the result
+        // improves it by well under 1 % (at the default tolerance PANOC stops 0.35 % above this
+        // ill-conditioned optimum; the warm start of later steps refines it), and the same run
+        // from the level solution stays in the plane, above it.
+        let exact = MpcConfig {
+            tolerance: 1e-10,
+            max_iterations: 20_000,
+            ..single.clone()
+        };
+        let mut reference = level_head_on(&exact);
+        reference.set_initial_guess(mpc.inputs());
+        let polished = reference.solve();
+        let gap = (three.cost - polished.cost) / polished.cost.abs();
+        assert!(gap < 1e-2, "relative gap {gap}: {three:?} {polished:?}");
+        let mut reference = level_head_on(&exact);
+        let level_optimum = reference.solve();
+        assert!(
+            level_optimum.cost > polished.cost,
+            "{level_optimum:?} vs {polished:?}"
+        );
+    }
+
+    #[test]
+    fn the_closing_speed_margin_grows_for_an_approaching_robot_only() {
+        let cfg = MpcConfig {
+            closing_speed_margin_s: 0.2,
+            ..MpcConfig::default()
+        };
+        let mut mpc = level_head_on(&cfg);
+        let dt = cfg.model.dt_s();
+        // A second neighbour flying away at the ego's speed.
+        mpc.add_robot((1..=cfg.horizon).map(|k| [-2.0 - 1.5 * dt * k as f64, 0.0, 1.2]));
+        let base = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
+        let axes = &mpc.data().robot_axes;
+        // Closing at 3 m/s: 0.2 s × 3 m/s = 0.6 m more (nearly: the neighbour is a little off line).
+        assert!((axes[0] - base - 0.6).abs() < 0.01, "{axes:?}");
+        assert_eq!(axes[1], base);
+    }
+
     #[test]
     fn solve_reaches_towards_goal_and_respects_bounds() {
         let cfg = MpcConfig::default();

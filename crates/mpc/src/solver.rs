@@ -60,8 +60,11 @@ pub struct SolveReport {
     pub status: SolveStatus,
     /// The fallback used, if any.
     pub fallback: Fallback,
-    /// PANOC iterations.
+    /// PANOC iterations (of all runs).
     pub iterations: usize,
+    /// PANOC runs: 1, or 3 when the vertical starts were tried, one per outer iteration in the
+    /// ALM mode, 0 for an injected fault.
+    pub runs: usize,
     /// Wall-clock time of the whole call (s).
     pub solve_time_s: f64,
     /// Cost of the returned iterate (NaN on a numerical failure).
@@ -77,6 +80,11 @@ impl SolveReport {
     }
 }
 
+/// A plan and its neighbours within this height of the start (m) count as level.
+const LEVEL_M: f64 = 0.01;
+/// Vertical starts are tried when another robot comes within this many combined radii.
+const VERTICAL_START_REACH: f64 = 2.0;
+
 /// One robot's NMPC: PANOC over the 3N inputs with box constraints, cost and gradient from
 /// [`crate::cost`]. Every buffer is allocated in [`Nmpc::new`]; a solve allocates nothing as long as
 /// the number of neighbours does not exceed what the buffers have held before.
@@ -87,6 +95,11 @@ pub struct Nmpc {
     upper: Vec<f64>,
     /// Decision variables: warm start on entry, solution on exit.
     u: Vec<f64>,
+    /// The warm start and the best solution so far of a multi-start solve.
+    warm: Vec<f64>,
+    /// PANOC runs of the current solve.
+    runs: usize,
+    best: Vec<f64>,
     /// The last accepted input sequence and how many steps ago it was computed.
     accepted: Vec<f64>,
     accepted_age: Option<usize>,
@@ -113,6 +126,7 @@ impl Nmpc {
             x0: State::zeros(),
             goal: [0.0; 3],
             robots: Vec::with_capacity(max_robots * n),
+            robot_axes: Vec::with_capacity(max_robots),
             obstacles: Vec::with_capacity(max_obstacles * n),
             obstacle_axes: Vec::with_capacity(max_obstacles),
             halfspaces: Vec::with_capacity(max_robots),
@@ -124,6 +138,9 @@ impl Nmpc {
             lower,
             upper,
             u: vec![0.0; nu],
+            warm: vec![0.0; nu],
+            runs: 0,
+            best: vec![0.0; nu],
             accepted: vec![0.0; nu],
             accepted_age: None,
             data,
@@ -155,6 +172,7 @@ impl Nmpc {
     /// Removes every robot and obstacle to avoid.
     pub fn clear_neighbours(&mut self) {
         self.data.robots.clear();
+        self.data.robot_axes.clear();
         self.data.obstacles.clear();
         self.data.obstacle_axes.clear();
         self.data.halfspaces.clear();
@@ -171,7 +189,8 @@ impl Nmpc {
         ));
     }
 
-    /// Adds another robot's trajectory: exactly N positions for stages 1…N (m).
+    /// Adds another robot's trajectory: exactly N positions for stages 1…N (m). Call after
+    /// [`Nmpc::set_state_and_goal`]: the closing-speed margin uses the state.
     pub fn add_robot(&mut self, trajectory: impl IntoIterator<Item = Vec3>) {
         let before = self.data.robots.len();
         self.data.robots.extend(trajectory);
@@ -180,6 +199,38 @@ impl Nmpc {
             self.cfg.horizon,
             "one position per stage"
         );
+        let axis = self.robot_axis(&self.data.robots[before..]);
+        self.data.robot_axes.push(axis);
+    }
+
+    /// 2r + margin, plus the closing-speed margin for a neighbour with these predicted positions:
+    /// the closing speed between the own current velocity and the neighbour's predicted one over
+    /// its first two stages, along the line between the two at stage 1 (own position extrapolated).
+    fn robot_axis(&self, trajectory: &[Vec3]) -> f64 {
+        let base = 2.0 * self.cfg.robot_radius_m + self.cfg.safety_margin_m;
+        let tau = self.cfg.closing_speed_margin_s;
+        if tau == 0.0 || trajectory.len() < 2 {
+            return base;
+        }
+        let dt = self.cfg.model.dt_s();
+        let x = &self.data.x0;
+        let mut along = [0.0; 3];
+        let mut relative_velocity = [0.0; 3];
+        for i in 0..3 {
+            along[i] = trajectory[0][i] - (x[i] + x[i + 3] * dt);
+            relative_velocity[i] = (trajectory[1][i] - trajectory[0][i]) / dt - x[i + 3];
+        }
+        let distance = along.iter().map(|a| a * a).sum::<f64>().sqrt();
+        if distance <= 1e-9 {
+            return base;
+        }
+        let closing = -along
+            .iter()
+            .zip(&relative_velocity)
+            .map(|(a, v)| a * v)
+            .sum::<f64>()
+            / distance;
+        base + tau * closing.max(0.0)
     }
 
     /// Adds an obstacle with semi-axes (a, b, c) (m) and its predicted centres for stages 1…N (m).
@@ -247,6 +298,7 @@ impl Nmpc {
                 }
             }
         }
+        self.runs = 0;
         let injected = match &mut self.faults {
             Some((p, rng)) => rand::Rng::gen_bool(rng, p.clamp(0.0, 1.0)),
             None => false,
@@ -255,7 +307,11 @@ impl Nmpc {
             _ if injected => Err(SolverError::Cost("injected fault")),
             ConstraintMode::SlackPenalty => {
                 self.data.alm_penalty = 0.0;
-                self.run_panoc(self.cfg.max_duration())
+                if self.cfg.vertical_starts && !self.data.robots.is_empty() {
+                    self.run_vertical_starts(start)
+                } else {
+                    self.run_panoc(self.cfg.max_duration())
+                }
             }
             ConstraintMode::AugmentedLagrangian { .. } => self.run_alm(start),
         };
@@ -305,6 +361,7 @@ impl Nmpc {
             status,
             fallback,
             iterations,
+            runs: self.runs,
             solve_time_s: start.elapsed().as_secs_f64(),
             cost: cost_value,
             max_violation,
@@ -387,6 +444,7 @@ impl Nmpc {
                 "initial state is not finite",
             ));
         }
+        self.runs += 1;
         let cfg = &self.cfg;
         let data = &self.data;
         let rollout = &self.rollout;
@@ -420,6 +478,60 @@ impl Nmpc {
             status.iterations(),
             status.cost_value(),
         ))
+    }
+
+    /// PANOC from the warm start, then from the warm start with half the vertical input range
+    /// added (climbing), then subtracted (descending); `u` ends as the lowest-cost result. The
+    /// iterations are summed; a wall-clock cap covers all three.
+    fn run_vertical_starts(
+        &mut self,
+        start: Instant,
+    ) -> Result<(ExitStatus, usize, f64), SolverError> {
+        self.warm.copy_from_slice(&self.u);
+        let mut best = self.run_panoc(self.cfg.max_duration());
+        let mut iterations = best.as_ref().map_or(0, |b| b.1);
+        // Only a plan that stays level near another robot can be stuck in the plane: once the
+        // problem is not symmetric in z, its gradient leads out of the plane by itself.
+        let (level, nearest) = {
+            let mut rollout = self.rollout.borrow_mut();
+            cost::level_and_nearest(&self.cfg, &self.data, &self.u, &mut rollout, LEVEL_M)
+        };
+        if !level || nearest > VERTICAL_START_REACH {
+            return best;
+        }
+        self.best.copy_from_slice(&self.u);
+        let push = 0.5 * self.upper[2];
+        for sign in [1.0, -1.0] {
+            let budget = match self.cfg.max_duration() {
+                Some(cap) => match cap.checked_sub(start.elapsed()) {
+                    Some(left) if !left.is_zero() => Some(left),
+                    _ => break,
+                },
+                None => None,
+            };
+            for (k, (u, w)) in self.u.iter_mut().zip(&self.warm).enumerate() {
+                *u = if k % 3 == 2 {
+                    (w + sign * push).clamp(self.lower[k], self.upper[k])
+                } else {
+                    *w
+                };
+            }
+            let outcome = self.run_panoc(budget);
+            if let Ok((_, its, _)) = &outcome {
+                iterations += its;
+            }
+            let better = match (&outcome, &best) {
+                (Ok(o), Ok(b)) => o.2 < b.2,
+                (Ok(_), Err(_)) => true,
+                _ => false,
+            };
+            if better {
+                best = outcome;
+                self.best.copy_from_slice(&self.u);
+            }
+        }
+        self.u.copy_from_slice(&self.best);
+        best.map(|(exit, _, cost)| (exit, iterations, cost))
     }
 
     /// Replaces `u` by the fallback sequence and says which one it was.

@@ -60,6 +60,7 @@ fn solves_do_not_allocate() {
     let mut counted = 0;
     let mut other = 0;
     let mut iterations = 0;
+    let mut runs = 0;
     MEASURING.with(|m| m.set(true));
     for step in 0..40 {
         let before = ALLOCATIONS.load(Ordering::SeqCst);
@@ -80,6 +81,7 @@ fn solves_do_not_allocate() {
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         if step > 0 {
             counted += after - before;
+            runs += report.runs;
             other += OTHER_ALLOCATIONS.load(Ordering::SeqCst) - other_before;
         }
         iterations += report.iterations;
@@ -93,8 +95,13 @@ fn solves_do_not_allocate() {
         other, 0,
         "allocations other than OpEn's Lipschitz workspace during 39 solves"
     );
+    // The level encounter makes some solves try the vertical starts (three PANOC runs).
+    assert!(
+        runs > 39,
+        "vertical starts were tried ({runs} runs in 39 solves)"
+    );
     assert_eq!(
-        counted, 39,
-        "exactly one (OpEn-internal) allocation per solve"
+        counted, runs,
+        "exactly one (OpEn-internal) allocation per PANOC run"
     );
 }
