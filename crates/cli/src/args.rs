@@ -155,6 +155,10 @@ pub struct ScenarioArgs {
     /// processes see them (poses only from motion capture).
     #[arg(long)]
     pub filter_velocities: bool,
+    /// The velocity filters' acceleration spectral density ((m/s²)²·s; default 1): smaller is
+    /// smoother and lags more.
+    #[arg(long, value_name = "PSD")]
+    pub filter_accel_psd: Option<f64>,
 }
 
 impl ScenarioArgs {
@@ -183,25 +187,30 @@ impl ScenarioArgs {
             }
             None => None,
         };
-        let sensing =
-            if self.position_noise.is_none() && self.dropout.is_none() && !self.filter_velocities {
-                None
-            } else {
-                let spec = swarmcast_core::scenario::SensingSpec {
-                    position_std_m: self.position_noise.unwrap_or(0.0),
-                    dropout_probability: self.dropout.unwrap_or(0.0),
-                    filter_velocities: self.filter_velocities,
-                };
-                spec.check().map_err(|(field, reason)| {
-                    let flag = if field == "position_std_m" {
-                        "--position-noise"
-                    } else {
-                        "--dropout"
-                    };
-                    bad_option(flag, reason)
-                })?;
-                Some(spec)
+        let sensing = if self.position_noise.is_none()
+            && self.dropout.is_none()
+            && !self.filter_velocities
+            && self.filter_accel_psd.is_none()
+        {
+            None
+        } else {
+            let defaults = swarmcast_core::scenario::SensingSpec::default();
+            let spec = swarmcast_core::scenario::SensingSpec {
+                position_std_m: self.position_noise.unwrap_or(0.0),
+                dropout_probability: self.dropout.unwrap_or(0.0),
+                filter_velocities: self.filter_velocities,
+                filter_accel_psd: self.filter_accel_psd.unwrap_or(defaults.filter_accel_psd),
             };
+            spec.check().map_err(|(field, reason)| {
+                let flag = match field {
+                    "position_std_m" => "--position-noise",
+                    "filter_accel_psd" => "--filter-accel-psd",
+                    _ => "--dropout",
+                };
+                bad_option(flag, reason)
+            })?;
+            Some(spec)
+        };
         Ok(Overrides {
             plant: self.plant.plant()?,
             sensing,

@@ -113,7 +113,7 @@ impl PlantSpec {
 /// system (Gaussian noise per axis, optional dropouts) and the velocities come from a
 /// constant-velocity Kalman filter per body ([`crate::estimation`]); the planners and predictors
 /// see only these estimates, the metrics use the truth.
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SensingSpec {
     /// Standard deviation of each measured position component (m); 0 = perfect sensing.
@@ -123,6 +123,20 @@ pub struct SensingSpec {
     /// Velocities from the Kalman filter even when the positions are exact: what the robot
     /// runtime's processes do, since motion capture gives poses only (`swarmcast arena` sets it).
     pub filter_velocities: bool,
+    /// The filters' white-acceleration spectral density ((m/s²)²·s): smaller smooths the
+    /// velocities more and lags more (default 1, [`crate::estimation::FilterSettings`]).
+    pub filter_accel_psd: f64,
+}
+
+impl Default for SensingSpec {
+    fn default() -> Self {
+        Self {
+            position_std_m: 0.0,
+            dropout_probability: 0.0,
+            filter_velocities: false,
+            filter_accel_psd: crate::estimation::FilterSettings::default().accel_psd,
+        }
+    }
 }
 
 impl SensingSpec {
@@ -136,6 +150,7 @@ impl SensingSpec {
     pub fn filter_settings(&self) -> crate::estimation::FilterSettings {
         crate::estimation::FilterSettings {
             position_std_m: self.position_std_m.max(1e-4),
+            accel_psd: self.filter_accel_psd,
             ..crate::estimation::FilterSettings::default()
         }
     }
@@ -152,6 +167,15 @@ impl SensingSpec {
             return Err((
                 "dropout_probability",
                 format!("must be in [0, 0.9), got {}", self.dropout_probability),
+            ));
+        }
+        if !(self.filter_accel_psd.is_finite() && (1e-4..=1e4).contains(&self.filter_accel_psd)) {
+            return Err((
+                "filter_accel_psd",
+                format!(
+                    "must be in [1e-4, 1e4] (m/s²)²·s, got {}",
+                    self.filter_accel_psd
+                ),
             ));
         }
         Ok(())

@@ -136,6 +136,10 @@ pub struct Bench {
     pub machine: String,
     /// One robot's NMPC solve among 6 robots in `asymmetric-swap` (centralized, closed loop).
     pub mpc_solve_ms: Percentiles,
+    /// The same with a single PANOC start (`vertical_starts = false`), in the same run.
+    pub mpc_solve_ms_single_start: Percentiles,
+    /// Mean duration of those episodes (s): with the vertical starts, and with a single start.
+    pub mpc_mean_duration_s: [f64; 2],
     /// One robot's NMPC solve with 9 other robots and 10 obstacles in `random-goals`.
     pub mpc_solve_ms_random_goals: Percentiles,
     /// The whole centralized step of 6 robots in `asymmetric-swap`.
@@ -205,6 +209,8 @@ pub struct PlannerTimings {
     pub per_step: Vec<f64>,
     /// Robot-steps whose solve failed.
     pub failures: usize,
+    /// Mean duration of the robots that reached their goals (s).
+    pub mean_duration_s: f64,
 }
 
 /// Runs `planner` on each scenario single-threaded and collects its planning times.
@@ -217,12 +223,16 @@ pub fn planner_timings(
         prediction: Vec::new(),
         per_step: Vec::new(),
         failures: 0,
+        mean_duration_s: 0.0,
     };
+    let mut durations = Vec::new();
     for (k, scenario) in scenarios.iter().enumerate() {
         let mut team = planner
             .build(scenario, false)
             .expect("bench planners fit their scenarios");
         let log = Simulation::new(scenario, k as u64).run(team.as_mut());
+        let metrics = swarmcast_core::metrics::EpisodeMetrics::from_log(&log);
+        durations.extend(metrics.robots.iter().filter_map(|r| r.duration_s));
         for step in &log.commands {
             t.per_step
                 .push(step.iter().map(|c| c.planning_time_s * 1e3).sum());
@@ -233,6 +243,7 @@ pub fn planner_timings(
             t.failures += step.iter().filter(|c| c.solver_failed).count();
         }
     }
+    t.mean_duration_s = durations.iter().sum::<f64>() / durations.len().max(1) as f64;
     t
 }
 
@@ -386,6 +397,25 @@ pub fn bench(
     .generate(0, 0);
     crowd.time_limit_s = 20.0;
     let crowd = planner_timings(&TeamSpec::CENTRALIZED, &[crowd]);
+    let single_start: Vec<_> = swaps
+        .iter()
+        .cloned()
+        .map(|mut s| {
+            s.planner.mpc.vertical_starts = false;
+            s
+        })
+        .collect();
+    let single = planner_timings(&TeamSpec::CENTRALIZED, &single_start);
+    let mpc_solve_ms_single_start = Percentiles::of(&single.per_robot);
+    let mpc_mean_duration_s = [centralized.mean_duration_s, single.mean_duration_s];
+    progress.note(&format!(
+        "mpc solve, single start: p50 {:.3} / p99 {:.3} / max {:.3} ms; mean duration {:.2} s with vertical starts, {:.2} s without",
+        mpc_solve_ms_single_start.p50,
+        mpc_solve_ms_single_start.p99,
+        mpc_solve_ms_single_start.max,
+        mpc_mean_duration_s[0],
+        mpc_mean_duration_s[1]
+    ));
     let mpc_solve_ms = Percentiles::of(&centralized.per_robot);
     let mpc_solve_ms_random_goals = Percentiles::of(&crowd.per_robot);
     let centralized_step_ms = Percentiles::of(&centralized.per_step);
@@ -443,6 +473,8 @@ pub fn bench(
         machine: machine(),
         constraint_modes,
         mpc_solve_ms,
+        mpc_solve_ms_single_start,
+        mpc_mean_duration_s,
         mpc_solve_ms_random_goals,
         centralized_step_ms,
         decentralized_step_ms,
