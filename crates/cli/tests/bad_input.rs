@@ -210,6 +210,26 @@ fn cases(exe: &Path) -> Vec<Case> {
         case("missing scenario file", run, &["s.toml"]),
         case("negative margin", run, &["s.toml", "safety_margin_m"])
             .scenario(format!("{PAIR}\n[planner.mpc]\nsafety_margin_m = -0.1\n")),
+        case(
+            "closing-speed margin of 1e9 s",
+            run,
+            &["s.toml", "closing_speed_margin_s"],
+        )
+        .scenario(format!(
+            "{PAIR}\n[planner.mpc]\nclosing_speed_margin_s = 1e9\n"
+        )),
+        case(
+            "filter density 0 in the file",
+            run,
+            &["s.toml", "sensing.filter_accel_psd"],
+        )
+        .scenario(format!("{PAIR}\n[sensing]\nfilter_accel_psd = 0.0\n")),
+        case(
+            "filter density nan on the command line",
+            &format!("{run} --filter-accel-psd nan"),
+            &["--filter-accel-psd"],
+        )
+        .scenario(PAIR.to_string()),
         // Counts that used to loop for ever or mean nothing.
         case(
             "80 random-goals robots",
@@ -354,7 +374,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 35, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 40, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {
