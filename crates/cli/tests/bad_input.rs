@@ -8,16 +8,8 @@ use std::process::Command;
 
 use swarmcast_io::dataset::DemoLog;
 
-const PAIR: &str = r#"
-name = "pair"
-time_limit_s = 12.0
-[[robots]]
-start_m = [-2.0, 0.0, 1.2]
-goal_m = [2.0, 0.0, 1.2]
-[[robots]]
-start_m = [-2.0, 2.0, 1.2]
-goal_m = [2.0, 2.0, 1.2]
-"#;
+mod common;
+use common::PAIR;
 
 fn shipped_model() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/interaction")
@@ -269,6 +261,17 @@ fn cases(exe: &Path) -> Vec<Case> {
             &["--instances"],
         ),
         case(
+            "unknown scenario name",
+            "run --scenario pair-swap --planner go-to-goal --out out",
+            &["pair-swap"],
+        ),
+        case(
+            "negative plant noise",
+            &format!("{run} --velocity-noise -0.1"),
+            &["--velocity-noise"],
+        )
+        .scenario(PAIR.to_string()),
+        case(
             "unknown planner",
             "run --scenario symmetric-swap --planner magic --out out",
             &["--planner"],
@@ -374,7 +377,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 40, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 42, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

@@ -11,16 +11,8 @@ fn swarmcast(args: &[&str], dir: &Path) -> std::process::Output {
         .expect("binary runs")
 }
 
-const PAIR: &str = r#"
-name = "pair"
-time_limit_s = 12.0
-[[robots]]
-start_m = [-2.0, 0.0, 1.2]
-goal_m = [2.0, 0.0, 1.2]
-[[robots]]
-start_m = [-2.0, 2.0, 1.2]
-goal_m = [2.0, 2.0, 1.2]
-"#;
+mod common;
+use common::PAIR;
 
 #[test]
 fn run_writes_the_three_outputs() {
@@ -59,116 +51,6 @@ fn run_writes_the_three_outputs() {
         .filter(|e| e.file_name().to_string_lossy().starts_with(".swarmcast-"))
         .collect();
     assert!(leftovers.is_empty());
-}
-
-#[test]
-fn bad_scenario_file_exits_2_naming_file_and_field() {
-    let dir = tempfile::tempdir().unwrap();
-    let bad = PAIR.replace("goal_m = [2.0, 2.0, 1.2]", "goal_m = [2.0, 2.0, 9.0]");
-    std::fs::write(dir.path().join("bad.toml"), bad).unwrap();
-    let out = swarmcast(
-        &[
-            "run",
-            "--scenario",
-            "bad.toml",
-            "--planner",
-            "go-to-goal",
-            "--out",
-            "ep",
-        ],
-        dir.path(),
-    );
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("bad.toml") && err.contains("robots[1].goal_m"),
-        "{err}"
-    );
-    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
-    assert!(!dir.path().join("ep").exists(), "no output for bad input");
-
-    let typo = PAIR.replace("time_limit_s", "time_limit");
-    std::fs::write(dir.path().join("typo.toml"), typo).unwrap();
-    let out = swarmcast(
-        &[
-            "run",
-            "--scenario",
-            "typo.toml",
-            "--planner",
-            "go-to-goal",
-            "--out",
-            "ep",
-        ],
-        dir.path(),
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("time_limit"));
-
-    let out = swarmcast(
-        &[
-            "run",
-            "--scenario",
-            "pair-swap",
-            "--planner",
-            "go-to-goal",
-            "--out",
-            "ep",
-        ],
-        dir.path(),
-    );
-    assert_eq!(out.status.code(), Some(2));
-    let out = swarmcast(
-        &[
-            "run",
-            "--scenario",
-            "symmetric-swap",
-            "--planner",
-            "magic",
-            "--out",
-            "ep",
-        ],
-        dir.path(),
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--planner"));
-
-    // A bad plant, on the command line or in the file, is refused and named.
-    let out = swarmcast(
-        &[
-            "run",
-            "--scenario",
-            "symmetric-swap",
-            "--planner",
-            "go-to-goal",
-            "--velocity-noise",
-            "-0.1",
-            "--out",
-            "ep",
-        ],
-        dir.path(),
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--velocity-noise"));
-    let windy = format!("{PAIR}\n[plant]\nvelocity_noise_std_mps = -1.0\n");
-    std::fs::write(dir.path().join("windy.toml"), windy).unwrap();
-    let out = swarmcast(
-        &[
-            "run",
-            "--scenario",
-            "windy.toml",
-            "--planner",
-            "go-to-goal",
-            "--out",
-            "ep",
-        ],
-        dir.path(),
-    );
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("windy.toml") && err.contains("plant.velocity_noise_std_mps"),
-        "{err}"
-    );
 }
 
 #[test]
