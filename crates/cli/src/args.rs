@@ -40,7 +40,7 @@ pub enum Command {
     Generate(GenerateArgs),
     /// Joins data-set shards → FILE.npz.
     Merge(MergeArgs),
-    /// Position error along the horizon of CVM, learned models and open-loop MPC → DIR/prediction.{json,png}.
+    /// Position error along the horizon of CVM, learned models and open-loop MPC, also split by the query's speed and nearest robot → DIR/prediction.{json,png}, DIR/prediction-conditions.png.
     EvalPrediction(EvalPredictionArgs),
     /// The paper's evaluation end to end → DIR/report.md (Tables I and II, Figs. 4 and 5, timing).
     Reproduce(ReproduceArgs),

@@ -120,7 +120,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 &Bars,
             )?;
             println!(
-                "wrote {0}/prediction.json and {0}/prediction.png",
+                "wrote {0}/prediction.json, {0}/prediction.png and {0}/prediction-conditions.png",
                 a.out.display()
             );
             Ok(())

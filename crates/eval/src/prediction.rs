@@ -30,6 +30,83 @@ pub struct PredictionCurve {
     pub error_m: Vec<f64>,
     /// Standard deviation at each step (m).
     pub std_m: Vec<f64>,
+    /// The mean error of the samples in each [`Condition`] at the prediction time, in
+    /// [`Condition::ALL`] order.
+    pub by_condition: Vec<ConditionCurve>,
+}
+
+/// Speed below which a query counts as slow: hovering, starting, stopping, yielding (m/s).
+pub const SLOW_MPS: f64 = 0.25;
+/// Centre distance below which a query's nearest other robot counts as near (m).
+pub const NEAR_M: f64 = 1.5;
+
+/// A subset of the samples, by the query's state at the prediction time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Condition {
+    /// The query's speed is below [`SLOW_MPS`].
+    Slow,
+    /// The query's speed is at least [`SLOW_MPS`].
+    Moving,
+    /// Another robot's centre is within [`NEAR_M`] of the query's.
+    NearRobot,
+    /// No other robot within [`NEAR_M`] (or none at all).
+    NoRobotNear,
+}
+
+impl Condition {
+    /// Every condition: two splits of all samples.
+    pub const ALL: [Condition; 4] = [
+        Condition::Slow,
+        Condition::Moving,
+        Condition::NearRobot,
+        Condition::NoRobotNear,
+    ];
+
+    /// How the figure and the tables name it.
+    pub fn label(self) -> &'static str {
+        match self {
+            Condition::Slow => "speed < 0.25 m/s",
+            Condition::Moving => "speed ≥ 0.25 m/s",
+            Condition::NearRobot => "a robot within 1.5 m",
+            Condition::NoRobotNear => "no robot within 1.5 m",
+        }
+    }
+
+    /// Whether query `q` of `log` meets the condition at step `t`.
+    fn holds(self, log: &DemoLog, t: usize, q: usize) -> bool {
+        let at = |a: &ndarray::Array3<f32>, i: usize| {
+            [
+                a[[t, i, 0]] as f64,
+                a[[t, i, 1]] as f64,
+                a[[t, i, 2]] as f64,
+            ]
+        };
+        let speed = || swarmcast_core::world::distance(&at(&log.velocity, q), &[0.0; 3]);
+        let near = || {
+            let p = at(&log.position, q);
+            (0..log.robots())
+                .filter(|&j| j != q)
+                .any(|j| swarmcast_core::world::distance(&at(&log.position, j), &p) < NEAR_M)
+        };
+        match self {
+            Condition::Slow => speed() < SLOW_MPS,
+            Condition::Moving => speed() >= SLOW_MPS,
+            Condition::NearRobot => near(),
+            Condition::NoRobotNear => !near(),
+        }
+    }
+}
+
+/// The mean error along the horizon of the samples meeting one condition.
+#[derive(Clone, Debug, Serialize)]
+pub struct ConditionCurve {
+    /// Which samples.
+    pub condition: Condition,
+    /// How many.
+    pub samples: usize,
+    /// Mean 3D position error at horizon steps 1…T_H (m); NaN where there are no samples.
+    pub error_m: Vec<f64>,
 }
 
 enum Method {
@@ -99,6 +176,11 @@ fn evaluate_dataset(
     let mut sums = vec![vec![0.0f64; horizon]; methods.len()];
     let mut squares = vec![vec![0.0f64; horizon]; methods.len()];
     let mut samples = 0usize;
+    // Per condition: per-method error sums, and the sample count.
+    let conditions = Condition::ALL;
+    let mut condition_sums = vec![vec![vec![0.0f64; horizon]; methods.len()]; conditions.len()];
+    let mut condition_samples = vec![0usize; conditions.len()];
+    let mut meets: Vec<[bool; 4]> = Vec::new();
     let mut memory = ObservationMemory::new(t_o);
     let (mut robots, mut obstacles) = (Vec::new(), Vec::new());
     let mut out: Vec<Vec3> = Vec::new();
@@ -130,6 +212,17 @@ fn evaluate_dataset(
             ]
         }));
         out.resize(queries.len() * horizon, [0.0; 3]);
+        meets.clear();
+        meets.extend(
+            queries
+                .iter()
+                .map(|&q| conditions.map(|c| c.holds(log, t, q))),
+        );
+        for m in &meets {
+            for (ci, &holds) in m.iter().enumerate() {
+                condition_samples[ci] += usize::from(holds);
+            }
+        }
         for (mi, method) in methods.iter_mut().enumerate() {
             if let Method::OpenLoop(p) = method {
                 p.set_goals(&goals);
@@ -147,6 +240,11 @@ fn evaluate_dataset(
                     let e = swarmcast_core::world::distance(&out[qi * horizon + k], &truth);
                     sums[mi][k] += e;
                     squares[mi][k] += e * e;
+                    for (ci, &holds) in meets[qi].iter().enumerate() {
+                        if holds {
+                            condition_sums[ci][mi][k] += e;
+                        }
+                    }
                 }
             }
         }
@@ -164,12 +262,28 @@ fn evaluate_dataset(
                 .zip(&mean)
                 .map(|(sq, mu)| (sq / n - mu * mu).max(0.0).sqrt())
                 .collect();
+            let by_condition = conditions
+                .iter()
+                .enumerate()
+                .map(|(ci, &condition)| {
+                    let n = condition_samples[ci];
+                    ConditionCurve {
+                        condition,
+                        samples: n,
+                        error_m: condition_sums[ci][mi]
+                            .iter()
+                            .map(|s| if n == 0 { f64::NAN } else { s / n as f64 })
+                            .collect(),
+                    }
+                })
+                .collect();
             PredictionCurve {
                 dataset: name.to_string(),
                 method: m.name(),
                 samples,
                 error_m: mean,
                 std_m: std,
+                by_condition,
             }
         })
         .collect()
@@ -191,6 +305,7 @@ pub fn eval_prediction(
     let (curves, dt) = prediction_curves(data, models, neighbourhoods, stride, no_mpc, progress)?;
     swarmcast_io::json::write_json(&out.join("prediction.json"), &curves)?;
     write_plot(&out.join("prediction.png"), &curves, dt)?;
+    write_condition_plot(&out.join("prediction-conditions.png"), &curves, dt)?;
     Ok(curves)
 }
 
@@ -279,6 +394,65 @@ pub fn prediction_curves(
     Ok((curves, dt))
 }
 
+/// The errors by condition, every data set pooled (sample-weighted): one panel per
+/// [`Condition`], one curve per method.
+pub fn pooled_by_condition(
+    curves: &[PredictionCurve],
+) -> Vec<(Condition, String, usize, Vec<f64>)> {
+    let mut methods: Vec<&str> = Vec::new();
+    for c in curves {
+        if !methods.contains(&c.method.as_str()) {
+            methods.push(&c.method);
+        }
+    }
+    let mut pooled = Vec::new();
+    for (ci, &condition) in Condition::ALL.iter().enumerate() {
+        for method in &methods {
+            let mut samples = 0;
+            let mut sum: Vec<f64> = Vec::new();
+            for c in curves.iter().filter(|c| c.method == *method) {
+                let Some(part) = c.by_condition.get(ci) else {
+                    continue;
+                };
+                if part.samples == 0 {
+                    continue;
+                }
+                sum.resize(part.error_m.len(), 0.0);
+                for (s, e) in sum.iter_mut().zip(&part.error_m) {
+                    *s += e * part.samples as f64;
+                }
+                samples += part.samples;
+            }
+            let mean = sum.iter().map(|s| s / samples.max(1) as f64).collect();
+            pooled.push((condition, method.to_string(), samples, mean));
+        }
+    }
+    pooled
+}
+
+fn write_condition_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()> {
+    let series: Vec<swarmcast_io::plot::Curve> = pooled_by_condition(curves)
+        .into_iter()
+        .filter(|(_, _, samples, _)| *samples > 0)
+        .map(
+            |(condition, method, samples, error)| swarmcast_io::plot::Curve {
+                panel: format!("{} ({samples} samples)", condition.label()),
+                label: method,
+                x: (1..=error.len()).map(|k| k as f64 * dt).collect(),
+                band: vec![0.0; error.len()],
+                y: error,
+            },
+        )
+        .collect();
+    swarmcast_io::plot::write_curves_png(
+        path,
+        &series,
+        "prediction horizon (s)",
+        "position error (m), all sets",
+    )?;
+    Ok(())
+}
+
 /// Fig. 4 as a PNG: one panel per data set, one curve per method, 30 % of the std as a band.
 pub fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()> {
     let series: Vec<swarmcast_io::plot::Curve> = curves
@@ -298,4 +472,71 @@ pub fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()
         "position error (m)",
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{Array1, Array2, Array3};
+
+    /// Robot 0 hovers at the origin; robot 1 flies past it along y = 1 m, speeding up.
+    fn hover_and_pass(frames: usize, dt: f64) -> DemoLog {
+        let mut position = Array3::<f32>::zeros((frames, 2, 3));
+        let mut velocity = Array3::<f32>::zeros((frames, 2, 3));
+        for k in 0..frames {
+            let t = k as f64 * dt;
+            position[[k, 0, 2]] = 1.0;
+            // x = −3 + t + 0.25 t², v = 1 + 0.5 t.
+            position[[k, 1, 0]] = (-3.0 + t + 0.25 * t * t) as f32;
+            position[[k, 1, 1]] = 1.0;
+            position[[k, 1, 2]] = 1.0;
+            velocity[[k, 1, 0]] = (1.0 + 0.5 * t) as f32;
+        }
+        let goal = Array3::<f32>::ones((frames, 2, 3));
+        DemoLog {
+            position,
+            velocity,
+            goal,
+            obstacle_position: Array3::zeros((frames, 0, 3)),
+            obstacle_velocity: Array3::zeros((frames, 0, 3)),
+            obstacle_semi_axes: Array2::zeros((0, 3)),
+            segment: Array1::zeros(frames),
+            dt_s: dt,
+            robot_radius_m: 0.4,
+            seed: 0,
+            segment_ids: Array1::zeros(1),
+            segment_solver_failures: Array1::zeros(1),
+            segment_collision_events: Array1::zeros(1),
+        }
+    }
+
+    #[test]
+    fn errors_are_split_by_the_querys_speed_and_its_nearest_robot() {
+        let log = hover_and_pass(100, 0.05);
+        let mut methods = vec![Method::Cvm(ConstantVelocityPredictor)];
+        let progress = crate::progress::NoProgress;
+        let task = progress.task("test", 1);
+        let curves = evaluate_dataset("test", &log, &mut methods, 1, 20, task.as_ref());
+        let cvm = &curves[0];
+        let part =
+            |c: Condition| &cvm.by_condition[Condition::ALL.iter().position(|x| *x == c).unwrap()];
+        // Each split covers every sample once: one query hovering, one moving.
+        let (slow, moving) = (part(Condition::Slow), part(Condition::Moving));
+        assert_eq!(slow.samples + moving.samples, cvm.samples);
+        assert_eq!(slow.samples, moving.samples);
+        // Constant velocity is exact for the hovering robot and wrong for the accelerating one.
+        assert!(slow.error_m.iter().all(|e| *e < 1e-6), "{:?}", slow.error_m);
+        assert!(moving.error_m[19] > 0.05, "{:?}", moving.error_m);
+        let (near, far) = (part(Condition::NearRobot), part(Condition::NoRobotNear));
+        assert_eq!(near.samples + far.samples, cvm.samples);
+        // The pass brings the robots within 1.5 m for part of the log, both counted each time.
+        assert!(near.samples > 0 && far.samples > 0 && near.samples % 2 == 0);
+        let expected_near = (19..80)
+            .filter(|&t| {
+                let x = log.position[[t, 1, 0]] as f64;
+                (x * x + 1.0).sqrt() < NEAR_M
+            })
+            .count();
+        assert_eq!(near.samples, 2 * expected_near);
+    }
 }

@@ -250,6 +250,37 @@ fn prediction_table(curves: &[PredictionCurve]) -> String {
     t
 }
 
+fn condition_table(curves: &[PredictionCurve]) -> String {
+    use crate::prediction::{pooled_by_condition, Condition};
+    let pooled = pooled_by_condition(curves);
+    let mut methods: Vec<&str> = Vec::new();
+    for (_, method, _, _) in &pooled {
+        if !methods.contains(&method.as_str()) {
+            methods.push(method);
+        }
+    }
+    let mut t = String::from("| method |");
+    for c in Condition::ALL {
+        let _ = write!(t, " {} |", c.label());
+    }
+    t.push_str("\n|---|");
+    t.push_str(&"---|".repeat(Condition::ALL.len()));
+    t.push('\n');
+    for method in methods {
+        let _ = write!(t, "| {method} |");
+        for c in Condition::ALL {
+            match pooled.iter().find(|(cc, m, _, _)| *cc == c && m == method) {
+                Some((_, _, n, e)) if *n > 0 => {
+                    let _ = write!(t, " {:.3} ({n}) |", e[e.len() - 1]);
+                }
+                _ => t.push_str(" — |"),
+            }
+        }
+        t.push('\n');
+    }
+    t
+}
+
 /// Runs everything, writes `out/report.md` (with the tables as JSON and the figures beside it)
 /// and returns the report's Markdown.
 pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> Result<String> {
@@ -492,6 +523,11 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
         report,
         "\n## Fig. 4 — prediction error along the horizon\n\nMean 3-D position error (m); every robot is a query at every {stride}th step of each test set. ![prediction](prediction.png)\n\n{}",
         prediction_table(&curves)
+    );
+    let _ = writeln!(
+        report,
+        "By the query's state at the prediction time, all test sets pooled (error at 1 s, m; samples in brackets). ![conditions](prediction-conditions.png)\n\n{}",
+        condition_table(&curves)
     );
     let _ = writeln!(
         report,
