@@ -409,8 +409,8 @@ pub struct BenchArgs {
 /// `swarmcast generate`.
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
-    /// A preset (train, valid, train-free, valid-free, test-4, test-10, test-10-10, test-20, test-20-10) sets robots, obstacles and
-    /// steps; explicit flags override it.
+    /// A preset (train, valid, train-free, valid-free, test-4, test-10, test-10-10, test-20, test-20-10, test-hover) sets robots,
+    /// obstacles, steps and the goal dwell time; explicit flags override it.
     #[arg(long)]
     pub preset: Option<String>,
     /// Robots.
@@ -437,6 +437,9 @@ pub struct GenerateArgs {
     /// Demonstrations flown with a non-ideal plant (default: the ideal one).
     #[command(flatten)]
     pub plant: PlantArgs,
+    /// Seconds each robot hovers at a reached goal before its next goal is drawn.
+    #[arg(long, value_name = "S")]
+    pub goal_dwell: Option<f64>,
 }
 
 /// `swarmcast merge`.

@@ -275,6 +275,7 @@ fn generate(a: GenerateArgs) -> Result<()> {
             .map(swarmcast_eval::generate::parse_shard)
             .transpose()?,
         plant: a.plant.plant()?,
+        goal_dwell_s: a.goal_dwell,
     };
     let log = swarmcast_eval::generate::generate(&options, &a.out, &Bars)?;
     println!("{}", describe(&log, &a.out));

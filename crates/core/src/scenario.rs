@@ -9,6 +9,7 @@
 //! robot_radius_m = 0.4     # optional, default 0.4
 //! goal_tolerance_m = 0.1   # optional, default 0.1: "reached" means within this distance
 //! goal_mode = "fixed"      # or "redraw-on-reach" (a robot gets a new random goal when it reaches one)
+//! goal_dwell_s = 0.0       # with redraw-on-reach: hover this long at a reached goal first
 //!
 //! [world]                  # optional, default x, y ∈ [−5, 5], z ∈ [0, 3]
 //! min_m = [-5.0, -5.0, 0.0]
@@ -269,6 +270,10 @@ pub struct Scenario {
     /// the default one; absent: anywhere in the random region.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goal_redraw_side_m: Option<f64>,
+    /// With re-drawn goals: how long a robot hovers at a goal it reached before its next goal is
+    /// drawn (s; 0 = at once).
+    #[serde(default)]
+    pub goal_dwell_s: f64,
     /// World box.
     #[serde(default)]
     pub world: WorldBox,
@@ -429,6 +434,12 @@ impl Scenario {
                     format!("must be in [2, 1000] m, got {side}"),
                 ));
             }
+        }
+        if !(self.goal_dwell_s.is_finite() && (0.0..=3600.0).contains(&self.goal_dwell_s)) {
+            return Err(bad(
+                "goal_dwell_s".into(),
+                format!("must be in [0, 3600] s, got {}", self.goal_dwell_s),
+            ));
         }
         if !(MIN_DT_S..=MAX_DT_S).contains(&self.dt_s) {
             return Err(bad(
@@ -790,6 +801,7 @@ impl Generator {
             goal_tolerance_m: default_tolerance(),
             goal_mode: GoalMode::Fixed,
             goal_redraw_side_m: None,
+            goal_dwell_s: 0.0,
             world: WorldBox::default(),
             robots: Vec::new(),
             obstacles: Vec::new(),

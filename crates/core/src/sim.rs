@@ -202,6 +202,9 @@ pub struct Simulation {
     step: usize,
     log: EpisodeLog,
     reached_current_goal: Vec<bool>,
+    /// The step at which a robot hovering at its reached goal gets its next one (re-drawn goals
+    /// with a dwell time).
+    redraw_at_step: Vec<Option<usize>>,
 }
 
 impl Simulation {
@@ -251,6 +254,7 @@ impl Simulation {
                 goal_reached_steps: vec![Vec::new(); n],
             },
             reached_current_goal: vec![false; n],
+            redraw_at_step: vec![None; n],
         };
         sim.check_collisions();
         sim.record_frame();
@@ -497,7 +501,13 @@ impl Simulation {
 
     fn note_goals(&mut self) {
         let tolerance = self.scenario.goal_tolerance_m;
+        let dwell_steps = (self.scenario.goal_dwell_s / self.scenario.dt_s).round() as usize;
         for i in 0..self.states.len() {
+            if self.redraw_at_step[i].is_some_and(|at| self.step >= at) {
+                self.redraw_at_step[i] = None;
+                self.goals[i] = self.draw_goal(i);
+                self.reached_current_goal[i] = false;
+            }
             if self.reached_current_goal[i] {
                 continue;
             }
@@ -506,8 +516,12 @@ impl Simulation {
                 self.log.goal_reached_steps[i].push(self.step);
                 self.reached_current_goal[i] = true;
                 if self.scenario.goal_mode == GoalMode::RedrawOnReach {
-                    self.goals[i] = self.draw_goal(i);
-                    self.reached_current_goal[i] = false;
+                    if dwell_steps == 0 {
+                        self.goals[i] = self.draw_goal(i);
+                        self.reached_current_goal[i] = false;
+                    } else {
+                        self.redraw_at_step[i] = Some(self.step + dwell_steps);
+                    }
                 }
             }
         }
@@ -674,6 +688,7 @@ mod tests {
             goal_tolerance_m: 0.1,
             goal_mode: GoalMode::Fixed,
             goal_redraw_side_m: None,
+            goal_dwell_s: 0.0,
             world: crate::world::WorldBox::default(),
             robots: vec![RobotSpec {
                 start_m: [-3.0, 0.0, 1.5],

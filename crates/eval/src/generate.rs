@@ -16,7 +16,7 @@ use crate::error::{bad_option, Result};
 use crate::progress::Progress;
 
 /// A data-set preset of the paper: name, robots, obstacles, steps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Preset {
     /// Name (`train`, `test-20-10`, …).
     pub name: &'static str,
@@ -26,6 +26,8 @@ pub struct Preset {
     pub obstacles: usize,
     /// Simulated steps.
     pub steps: usize,
+    /// How long a robot hovers at a reached goal before the next is drawn (s).
+    pub goal_dwell_s: f64,
 }
 
 const fn preset(name: &'static str, robots: usize, obstacles: usize, steps: usize) -> Preset {
@@ -34,11 +36,13 @@ const fn preset(name: &'static str, robots: usize, obstacles: usize, steps: usiz
         robots,
         obstacles,
         steps,
+        goal_dwell_s: 0.0,
     }
 }
 
-/// The training and validation sets and the five test sets of Fig. 4.
-pub const PRESETS: [Preset; 9] = [
+/// The training and validation sets, the five test sets of Fig. 4, and a test set rich in
+/// hovering robots (each waits 3 s at every goal it reaches, among the others still flying).
+pub const PRESETS: [Preset; 10] = [
     preset("train", 10, 10, 100_000),
     preset("valid", 10, 10, 20_000),
     // Obstacle-free companions: one model serves any obstacle count only if it saw both.
@@ -49,6 +53,10 @@ pub const PRESETS: [Preset; 9] = [
     preset("test-10-10", 10, 10, 20_000),
     preset("test-20", 20, 0, 20_000),
     preset("test-20-10", 20, 10, 20_000),
+    Preset {
+        goal_dwell_s: 3.0,
+        ..preset("test-hover", 10, 10, 20_000)
+    },
 ];
 
 /// Largest data set (steps).
@@ -74,6 +82,9 @@ pub struct GenerateOptions {
     pub shard: Option<(usize, usize)>,
     /// Demonstrations flown with a non-ideal plant (default: the ideal one).
     pub plant: Option<PlantSpec>,
+    /// Hover this long at each reached goal before the next is drawn (s; default: the
+    /// preset's, else 0).
+    pub goal_dwell_s: Option<f64>,
 }
 
 impl Default for GenerateOptions {
@@ -87,6 +98,7 @@ impl Default for GenerateOptions {
             seed: 0,
             shard: None,
             plant: None,
+            goal_dwell_s: None,
         }
     }
 }
@@ -197,6 +209,16 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
         .or(preset.map(|p| p.obstacles))
         .unwrap_or(10);
     let steps = options.steps.or(preset.map(|p| p.steps)).unwrap_or(100_000);
+    let goal_dwell_s = options
+        .goal_dwell_s
+        .or(preset.map(|p| p.goal_dwell_s))
+        .unwrap_or(0.0);
+    if !(goal_dwell_s.is_finite() && (0.0..=3600.0).contains(&goal_dwell_s)) {
+        return Err(bad_option(
+            "--goal-dwell",
+            format!("must be in [0, 3600] s, got {goal_dwell_s}"),
+        ));
+    }
     Generator::check_random_goals(robots, obstacles, 10)
         .map_err(|(flag, reason)| bad_option(flag, reason))?;
     if steps == 0 || steps > MAX_STEPS {
@@ -253,6 +275,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             if let Some(plant) = options.plant {
                 scenario.plant = plant;
             }
+            scenario.goal_dwell_s = goal_dwell_s;
             // Iteration caps only (the settings' default): the data must not depend on load.
             // Vertical starts off, as in the demonstrations the shipped models learned from, so
             // that the presets regenerate those data sets bit for bit.
