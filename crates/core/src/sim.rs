@@ -708,6 +708,59 @@ mod tests {
             .collect()
     }
 
+    /// Holds every robot in hover (zero commands).
+    struct Hold;
+
+    impl TeamPlanner for Hold {
+        fn name(&self) -> String {
+            "hold".into()
+        }
+        fn communicates(&self) -> bool {
+            false
+        }
+        fn plan_team(&mut self, _view: &TeamView<'_>, out: &mut [RobotCommand]) {
+            for command in out {
+                command.control = Control::new(0.0, 0.0, 0.0);
+            }
+        }
+    }
+
+    /// The step at which robot 0's goal first changes, for a robot that starts on its goal.
+    fn first_goal_change(dwell_s: f64) -> Option<usize> {
+        let scenario = Scenario {
+            name: "dwell".into(),
+            dt_s: 0.05,
+            time_limit_s: 3.0,
+            robot_radius_m: 0.4,
+            goal_tolerance_m: 0.1,
+            goal_mode: GoalMode::RedrawOnReach,
+            goal_redraw_side_m: None,
+            goal_dwell_s: dwell_s,
+            world: crate::world::WorldBox::default(),
+            robots: vec![RobotSpec {
+                start_m: [0.0, 0.0, 1.5],
+                goal_m: [0.0, 0.0, 1.5],
+            }],
+            obstacles: Vec::new(),
+            plant: PlantSpec::default(),
+            sensing: Default::default(),
+            vehicle: Default::default(),
+            planner: Default::default(),
+        };
+        scenario.validate("test").unwrap();
+        let log = Simulation::new(&scenario, 1).run(&mut Hold);
+        let first = log.frames[0].goals[0];
+        log.frames.iter().position(|f| f.goals[0] != first)
+    }
+
+    #[test]
+    fn a_reached_goal_is_held_for_the_dwell_time_before_the_next_is_drawn() {
+        let at_once = first_goal_change(0.0).expect("re-drawn");
+        let dwelling = first_goal_change(1.0).expect("re-drawn after the dwell");
+        assert!(at_once <= 2, "{at_once}");
+        assert_eq!(dwelling - at_once, 20, "1 s of 0.05 s steps later");
+    }
+
     #[test]
     fn command_delay_shifts_the_motion_by_whole_steps() {
         let ideal = run(PlantSpec::default(), 0);
