@@ -97,9 +97,9 @@ pub struct Nmpc {
     u: Vec<f64>,
     /// The warm start and the best solution so far of a multi-start solve.
     warm: Vec<f64>,
+    best: Vec<f64>,
     /// PANOC runs of the current solve.
     runs: usize,
-    best: Vec<f64>,
     /// The last accepted input sequence and how many steps ago it was computed.
     accepted: Vec<f64>,
     accepted_age: Option<usize>,
@@ -139,8 +139,8 @@ impl Nmpc {
             upper,
             u: vec![0.0; nu],
             warm: vec![0.0; nu],
-            runs: 0,
             best: vec![0.0; nu],
+            runs: 0,
             accepted: vec![0.0; nu],
             accepted_age: None,
             data,
