@@ -53,6 +53,51 @@ pub struct ReferenceSummary {
     pub max_violation: f64,
 }
 
+/// The planner's own solves against a high-accuracy solve of the same problem from the same
+/// warm start, sampled in closed loop (robot 0 of the centralized planner, every 10th step of the
+/// asymmetric swaps).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ClosedLoopGap {
+    /// Robot-steps sampled.
+    pub samples: usize,
+    /// Median of (J − J_reference) / |J_reference| (negative: the planner found a better point).
+    pub median_relative_cost_gap: f64,
+    /// Share of samples within 1e-3 above the reference (or below it).
+    pub share_within_1e3: f64,
+    /// 99th percentile of the gap.
+    pub p99_relative_cost_gap: f64,
+}
+
+fn closed_loop_gap(scenarios: &[swarmcast_core::scenario::Scenario]) -> ClosedLoopGap {
+    let mut gaps = Vec::new();
+    for (k, scenario) in scenarios.iter().enumerate() {
+        let cfg = scenario.mpc_config();
+        let reference = swarmcast_mpc::MpcConfig {
+            tolerance: 1e-10,
+            max_iterations: 20_000,
+            max_solve_time_s: None,
+            ..cfg.clone()
+        };
+        let mut planner = swarmcast_planners::Centralized::new(
+            cfg,
+            scenario.robots.len(),
+            scenario.obstacles.len(),
+        )
+        .with_reference_probe(10, reference);
+        Simulation::new(scenario, k as u64).run(&mut planner);
+        gaps.extend_from_slice(planner.reference_gaps());
+    }
+    gaps.sort_by(f64::total_cmp);
+    let at = |q: f64| gaps[((gaps.len() - 1) as f64 * q).round() as usize];
+    ClosedLoopGap {
+        samples: gaps.len(),
+        median_relative_cost_gap: if gaps.is_empty() { f64::NAN } else { at(0.5) },
+        share_within_1e3: gaps.iter().filter(|g| **g <= 1e-3).count() as f64
+            / gaps.len().max(1) as f64,
+        p99_relative_cost_gap: if gaps.is_empty() { f64::NAN } else { at(0.99) },
+    }
+}
+
 /// Soft (slack penalty) versus hard (ALM) collision constraints, centralized, asymmetric swap.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct ModeComparison {
@@ -153,6 +198,10 @@ pub struct Bench {
     pub solver_failures: usize,
     /// The default NMPC against long high-accuracy solves.
     pub mpc_reference: ReferenceSummary,
+    /// The same in closed loop, from the planner's own warm starts.
+    pub mpc_closed_loop_gap: ClosedLoopGap,
+    /// The same with a single PANOC start.
+    pub mpc_closed_loop_gap_single_start: ClosedLoopGap,
     /// Soft and hard collision constraints compared.
     pub constraint_modes: Vec<ModeComparison>,
     /// Simulation speed.
@@ -431,6 +480,20 @@ pub fn bench(
         "centralized step, 6 robots: p50 {:.3} / p99 {:.3} / max {:.3} ms",
         centralized_step_ms.p50, centralized_step_ms.p99, centralized_step_ms.max
     ));
+    let mpc_closed_loop_gap = closed_loop_gap(&swaps);
+    let mpc_closed_loop_gap_single_start = closed_loop_gap(&single_start);
+    for (label, g) in [
+        ("vertical starts", &mpc_closed_loop_gap),
+        ("single start", &mpc_closed_loop_gap_single_start),
+    ] {
+        progress.note(&format!(
+            "mpc vs reference in closed loop, {label} ({} robot-steps of robot 0): median relative cost gap {:.2e}, {:.0}% within 1e-3, p99 {:.2e}",
+            g.samples,
+            g.median_relative_cost_gap,
+            100.0 * g.share_within_1e3,
+            g.p99_relative_cost_gap
+        ));
+    }
     let gaps = swarmcast_mpc::reference::reference_check(
         &swarmcast_mpc::MpcConfig::default(),
         20,
@@ -481,6 +544,8 @@ pub fn bench(
         decentralized_rnn_step_ms,
         solver_failures: centralized.failures + crowd.failures + cvm_timings.failures,
         mpc_reference,
+        mpc_closed_loop_gap,
+        mpc_closed_loop_gap_single_start,
         simulation,
     };
     write_json(&out.join("bench.json"), &bench)?;

@@ -276,6 +276,16 @@ impl Nmpc {
         self.accepted_age = None;
     }
 
+    /// Takes over `other`'s problem as it stands before its next solve: state, goal, neighbours,
+    /// obstacles, cell, warm start and the plan it shifts. A reference solver with other
+    /// settings then solves exactly the problem `other` is about to solve (allocates).
+    pub fn copy_problem_from(&mut self, other: &Nmpc) {
+        self.data = other.data.clone();
+        self.u.copy_from_slice(&other.u);
+        self.accepted.copy_from_slice(&other.accepted);
+        self.accepted_age = other.accepted_age;
+    }
+
     /// Forgets the warm start and the fallback plan (e.g. on a new episode).
     pub fn reset(&mut self) {
         self.u.iter_mut().for_each(|v| *v = 0.0);

@@ -20,6 +20,15 @@ pub struct Centralized {
     has_plan: Vec<bool>,
     /// Report of each robot's last solve.
     pub last_reports: Vec<Option<SolveReport>>,
+    probe: Option<ReferenceProbe>,
+}
+
+/// Robot 0's problem re-solved by a high-accuracy solver at every `every`-th step.
+struct ReferenceProbe {
+    every: usize,
+    step: usize,
+    reference: Nmpc,
+    gaps: Vec<f64>,
 }
 
 impl Centralized {
@@ -38,7 +47,28 @@ impl Centralized {
             planned_this_step: vec![false; robots],
             has_plan: vec![false; robots],
             last_reports: vec![None; robots],
+            probe: None,
         }
+    }
+
+    /// Also solves robot 0's problem at every `every`-th step with `reference` settings (e.g. a
+    /// tight tolerance and many iterations) from the same warm start, and records the relative
+    /// cost gap (J − J_ref) / |J_ref| of the planner's own solution ([`Centralized::reference_gaps`]).
+    /// For measurements only: the reference solves cost far more than the planner's.
+    pub fn with_reference_probe(mut self, every: usize, reference: MpcConfig) -> Self {
+        let (robots, obstacles) = (self.controllers.len(), 0);
+        self.probe = Some(ReferenceProbe {
+            every: every.max(1),
+            step: 0,
+            reference: Nmpc::new(reference, robots.saturating_sub(1), obstacles),
+            gaps: Vec::new(),
+        });
+        self
+    }
+
+    /// The relative cost gaps recorded by the reference probe (empty without one).
+    pub fn reference_gaps(&self) -> &[f64] {
+        self.probe.as_ref().map_or(&[], |p| &p.gaps)
     }
 }
 
@@ -84,7 +114,28 @@ impl TeamPlanner for Centralized {
                 }
             }
             add_cvm_obstacles(mpc, view.obstacles, dt);
+            let probed = match &mut self.probe {
+                Some(probe) if i == 0 && probe.step % probe.every == 0 => {
+                    probe.reference.copy_problem_from(mpc);
+                    true
+                }
+                _ => false,
+            };
             let report = mpc.solve();
+            if probed {
+                let probe = self.probe.as_mut().expect("probed");
+                let reference = probe.reference.solve();
+                if report.cost.is_finite() && reference.cost.is_finite() && !reference.failed() {
+                    probe
+                        .gaps
+                        .push((report.cost - reference.cost) / reference.cost.abs().max(1e-9));
+                }
+            }
+            if i == 0 {
+                if let Some(probe) = &mut self.probe {
+                    probe.step += 1;
+                }
+            }
             self.plans[i].copy_from_slice(mpc.plan());
             self.planned_this_step[i] = true;
             self.has_plan[i] = true;
