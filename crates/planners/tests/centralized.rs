@@ -81,3 +81,25 @@ fn forced_solver_failures_fall_back_and_are_counted() {
     assert!(m.timeout && !m.collision);
     assert!(m.robots.iter().all(|r| r.length_m < 1e-9));
 }
+
+#[test]
+fn the_reference_probe_re_solves_exactly_the_planners_problem() {
+    let scenario = Scenario::from_toml_str(HEAD_ON, "test.toml").unwrap();
+    let run_with = |reference: MpcConfig| {
+        let mut planner =
+            Centralized::new(scenario.mpc_config(), 2, 0).with_reference_probe(10, reference);
+        let log = Simulation::new(&scenario, 5).run(&mut planner);
+        (log.commands.len(), planner.reference_gaps().to_vec())
+    };
+    // The same settings from the same warm start: the very same solve, a gap of exactly 0.
+    let (steps, same) = run_with(scenario.mpc_config());
+    assert_eq!(same.len(), steps.div_ceil(10), "{same:?}");
+    assert!(same.iter().all(|g| *g == 0.0), "{same:?}");
+    // A far more accurate solve of the same problem never ends far above the planner's.
+    let (_, tight) = run_with(MpcConfig {
+        tolerance: 1e-10,
+        max_iterations: 20_000,
+        ..scenario.mpc_config()
+    });
+    assert!(tight.iter().all(|g| *g > -1e-3), "{tight:?}");
+}
