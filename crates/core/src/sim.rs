@@ -662,21 +662,26 @@ mod tests {
     use super::*;
     use crate::scenario::{PlantSpec, RobotSpec};
 
-    /// Pitches forward (+x) at every step.
-    struct Forward;
+    /// Gives every robot the same command at every step.
+    struct Constant(Control);
 
-    impl TeamPlanner for Forward {
+    impl TeamPlanner for Constant {
         fn name(&self) -> String {
-            "forward".into()
+            "constant".into()
         }
         fn communicates(&self) -> bool {
             false
         }
         fn plan_team(&mut self, _view: &TeamView<'_>, out: &mut [RobotCommand]) {
             for command in out {
-                command.control = Control::new(0.0, 0.2, 0.0);
+                command.control = self.0;
             }
         }
+    }
+
+    /// Pitches forward (+x).
+    fn forward() -> Constant {
+        Constant(Control::new(0.0, 0.2, 0.0))
     }
 
     fn run(plant: PlantSpec, seed: u64) -> Vec<Vec3> {
@@ -701,28 +706,11 @@ mod tests {
             planner: Default::default(),
         };
         scenario.validate("test").unwrap();
-        let log = Simulation::new(&scenario, seed).run(&mut Forward);
+        let log = Simulation::new(&scenario, seed).run(&mut forward());
         log.frames
             .iter()
             .map(|f| [f.states[0][0], f.states[0][1], f.states[0][2]])
             .collect()
-    }
-
-    /// Holds every robot in hover (zero commands).
-    struct Hold;
-
-    impl TeamPlanner for Hold {
-        fn name(&self) -> String {
-            "hold".into()
-        }
-        fn communicates(&self) -> bool {
-            false
-        }
-        fn plan_team(&mut self, _view: &TeamView<'_>, out: &mut [RobotCommand]) {
-            for command in out {
-                command.control = Control::new(0.0, 0.0, 0.0);
-            }
-        }
     }
 
     /// The step at which robot 0's goal first changes, for a robot that starts on its goal.
@@ -748,7 +736,7 @@ mod tests {
             planner: Default::default(),
         };
         scenario.validate("test").unwrap();
-        let log = Simulation::new(&scenario, 1).run(&mut Hold);
+        let log = Simulation::new(&scenario, 1).run(&mut Constant(Control::new(0.0, 0.0, 0.0)));
         let first = log.frames[0].goals[0];
         log.frames.iter().position(|f| f.goals[0] != first)
     }
