@@ -87,14 +87,13 @@ fn closed_loop_gap(scenarios: &[swarmcast_core::scenario::Scenario]) -> ClosedLo
         Simulation::new(scenario, k as u64).run(&mut planner);
         gaps.extend_from_slice(planner.reference_gaps());
     }
-    gaps.sort_by(f64::total_cmp);
-    let at = |q: f64| gaps[((gaps.len() - 1) as f64 * q).round() as usize];
+    let percentiles = Percentiles::of(&gaps);
     ClosedLoopGap {
         samples: gaps.len(),
-        median_relative_cost_gap: if gaps.is_empty() { f64::NAN } else { at(0.5) },
+        median_relative_cost_gap: percentiles.p50,
         share_within_1e3: gaps.iter().filter(|g| **g <= 1e-3).count() as f64
             / gaps.len().max(1) as f64,
-        p99_relative_cost_gap: if gaps.is_empty() { f64::NAN } else { at(0.99) },
+        p99_relative_cost_gap: percentiles.p99,
     }
 }
 

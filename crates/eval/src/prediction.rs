@@ -73,8 +73,9 @@ impl Condition {
         }
     }
 
-    /// Whether query `q` of `log` meets the condition at step `t`.
-    fn holds(self, log: &DemoLog, t: usize, q: usize) -> bool {
+    /// Which of [`Condition::ALL`] query `q` of `log` meets at step `t` (its speed and its
+    /// nearest robot computed once for all four).
+    fn met_by(log: &DemoLog, t: usize, q: usize) -> [bool; 4] {
         let at = |a: &ndarray::Array3<f32>, i: usize| {
             [
                 a[[t, i, 0]] as f64,
@@ -82,19 +83,17 @@ impl Condition {
                 a[[t, i, 2]] as f64,
             ]
         };
-        let speed = || swarmcast_core::world::distance(&at(&log.velocity, q), &[0.0; 3]);
-        let near = || {
-            let p = at(&log.position, q);
-            (0..log.robots())
-                .filter(|&j| j != q)
-                .any(|j| swarmcast_core::world::distance(&at(&log.position, j), &p) < NEAR_M)
-        };
-        match self {
-            Condition::Slow => speed() < SLOW_MPS,
-            Condition::Moving => speed() >= SLOW_MPS,
-            Condition::NearRobot => near(),
-            Condition::NoRobotNear => !near(),
-        }
+        let slow = swarmcast_core::world::distance(&at(&log.velocity, q), &[0.0; 3]) < SLOW_MPS;
+        let p = at(&log.position, q);
+        let near = (0..log.robots())
+            .filter(|&j| j != q)
+            .any(|j| swarmcast_core::world::distance(&at(&log.position, j), &p) < NEAR_M);
+        Condition::ALL.map(|c| match c {
+            Condition::Slow => slow,
+            Condition::Moving => !slow,
+            Condition::NearRobot => near,
+            Condition::NoRobotNear => !near,
+        })
     }
 }
 
@@ -213,11 +212,7 @@ fn evaluate_dataset(
         }));
         out.resize(queries.len() * horizon, [0.0; 3]);
         meets.clear();
-        meets.extend(
-            queries
-                .iter()
-                .map(|&q| conditions.map(|c| c.holds(log, t, q))),
-        );
+        meets.extend(queries.iter().map(|&q| Condition::met_by(log, t, q)));
         for m in &meets {
             for (ci, &holds) in m.iter().enumerate() {
                 condition_samples[ci] += usize::from(holds);

@@ -253,12 +253,12 @@ fn prediction_table(curves: &[PredictionCurve]) -> String {
 fn condition_table(curves: &[PredictionCurve]) -> String {
     use crate::prediction::{pooled_by_condition, Condition};
     let pooled = pooled_by_condition(curves);
-    let mut methods: Vec<&str> = Vec::new();
-    for (_, method, _, _) in &pooled {
-        if !methods.contains(&method.as_str()) {
-            methods.push(method);
-        }
-    }
+    // Pooled by condition, then method: the first condition's entries give the method order.
+    let methods: Vec<&str> = pooled
+        .iter()
+        .filter(|(c, _, _, _)| *c == Condition::ALL[0])
+        .map(|(_, m, _, _)| m.as_str())
+        .collect();
     let mut t = String::from("| method |");
     for c in Condition::ALL {
         let _ = write!(t, " {} |", c.label());

@@ -56,11 +56,11 @@ impl Centralized {
     /// cost gap (J − J_ref) / |J_ref| of the planner's own solution ([`Centralized::reference_gaps`]).
     /// For measurements only: the reference solves cost far more than the planner's.
     pub fn with_reference_probe(mut self, every: usize, reference: MpcConfig) -> Self {
-        let (robots, obstacles) = (self.controllers.len(), 0);
+        let others = self.controllers.len().saturating_sub(1);
         self.probe = Some(ReferenceProbe {
             every: every.max(1),
             step: 0,
-            reference: Nmpc::new(reference, robots.saturating_sub(1), obstacles),
+            reference: Nmpc::new(reference, others, 0),
             gaps: Vec::new(),
         });
         self
@@ -115,9 +115,13 @@ impl TeamPlanner for Centralized {
             }
             add_cvm_obstacles(mpc, view.obstacles, dt);
             let probed = match &mut self.probe {
-                Some(probe) if i == 0 && probe.step % probe.every == 0 => {
-                    probe.reference.copy_problem_from(mpc);
-                    true
+                Some(probe) if i == 0 => {
+                    let due = probe.step % probe.every == 0;
+                    probe.step += 1;
+                    if due {
+                        probe.reference.copy_problem_from(mpc);
+                    }
+                    due
                 }
                 _ => false,
             };
@@ -129,11 +133,6 @@ impl TeamPlanner for Centralized {
                     probe
                         .gaps
                         .push((report.cost - reference.cost) / reference.cost.abs().max(1e-9));
-                }
-            }
-            if i == 0 {
-                if let Some(probe) = &mut self.probe {
-                    probe.step += 1;
                 }
             }
             self.plans[i].copy_from_slice(mpc.plan());
