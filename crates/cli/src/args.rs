@@ -459,7 +459,8 @@ pub struct EvalPredictionArgs {
     /// Test data sets (.npz from `swarmcast generate`).
     #[arg(long, num_args = 1.., required = true)]
     pub data: Vec<PathBuf>,
-    /// Models: shipped names or folders (default: the shipped interaction and query-only models).
+    /// Models: shipped names or folders (default: the shipped interaction, interaction-paper and
+    /// query-only models).
     #[arg(long, num_args = 1.., value_parser = model_source)]
     pub model: Vec<ModelSource>,
     /// Use every S-th time step of a data set (every robot is a query at each used step).
@@ -490,7 +491,7 @@ pub struct ReproduceArgs {
     /// with --retrain a smoke test of the training pipeline (tiny data, 2 epochs per stage).
     #[arg(long)]
     pub quick: bool,
-    /// Also generate the training data and train both models (hours; minutes with --quick), instead of using the shipped ones.
+    /// Also generate the training data and train the three models (hours; minutes with --quick), instead of using the shipped ones.
     #[arg(long)]
     pub retrain: bool,
     /// Interaction model: a shipped name or a folder (default: the shipped one).
@@ -499,6 +500,10 @@ pub struct ReproduceArgs {
     /// Query-only model (default: the shipped one).
     #[arg(long, value_parser = model_source)]
     pub query_model: Option<ModelSource>,
+    /// Interaction model of the paper's training recipe, beside the others in Fig. 4 (default: the
+    /// shipped interaction-paper).
+    #[arg(long, value_parser = model_source)]
+    pub paper_model: Option<ModelSource>,
     /// Interaction model trained with the non-ideal plant (default: the shipped interaction-d4).
     #[arg(long, value_parser = model_source)]
     pub plant_model: Option<ModelSource>,
@@ -556,6 +561,11 @@ pub struct TrainArgs {
     /// Start from the weights of another model file (fine-tuning) instead of a random initialisation.
     #[arg(long)]
     pub init_from: Option<PathBuf>,
+    /// Start an interaction model from a trained query-only model folder: its layers copied and
+    /// the decoder's weights from the neighbour code zero, so training starts at the query-only
+    /// model's error (the neighbour layers start at random).
+    #[arg(long, conflicts_with = "init_from")]
+    pub init_query_from: Option<PathBuf>,
 }
 
 /// `swarmcast average`.

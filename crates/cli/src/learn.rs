@@ -35,6 +35,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
         seed: a.seed,
         resume: a.resume,
         init_from: a.init_from,
+        init_query_from: a.init_query_from,
         ..TrainOptions::paper(a.data, a.valid, kind, a.out.clone())
     };
     let report = train(&opts)?;

@@ -345,6 +345,20 @@ fn cases(exe: &Path) -> Vec<Case> {
         .file("d.npz", data.clone())
         .model("m", shipped_config.clone(), weights_with_a_nan()),
         case(
+            "init-query-from an interaction model",
+            &format!("{train} --epochs 1 --init-query-from m"),
+            &["m/config.json", "`kind`"],
+        )
+        .file("d.npz", data.clone())
+        .model("m", shipped_config.clone(), shipped_weights.clone()),
+        case(
+            "init-query-from for a query-only model",
+            &format!("{train} --epochs 1 --model query-only --init-query-from m"),
+            &["--init-query-from"],
+        )
+        .file("d.npz", data.clone())
+        .model("m", shipped_config.clone(), shipped_weights.clone()),
+        case(
             "NaN obstacle in the data",
             &format!("{train} --epochs 1"),
             &["d.npz", "obstacle_position"],
@@ -377,7 +391,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 42, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 44, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

@@ -27,13 +27,16 @@ pub struct ReproduceOptions {
     /// A reduced run (4 instances per table cell, short test sets) that finishes in a few
     /// minutes; with `retrain` a smoke test of the training pipeline (tiny data, 2 epochs per stage).
     pub quick: bool,
-    /// Also generate the training data and train both models (hours; minutes with `quick`),
+    /// Also generate the training data and train the three models (hours; minutes with `quick`),
     /// instead of using the shipped ones.
     pub retrain: bool,
     /// Interaction model (default: the shipped one).
     pub model: ModelSource,
     /// Query-only model (default: the shipped one).
     pub query_model: ModelSource,
+    /// The interaction model trained by the paper's recipe, beside the others in Fig. 4 (default:
+    /// the shipped `interaction-paper`).
+    pub paper_model: ModelSource,
     /// Interaction model trained on demonstrations flown with the non-ideal plant (default: the
     /// shipped `interaction-d4`); `None` leaves its rows out.
     pub plant_model: Option<ModelSource>,
@@ -50,6 +53,7 @@ impl Default for ReproduceOptions {
             retrain: false,
             model: ModelSource::Shipped(ShippedModel::Interaction),
             query_model: ModelSource::Shipped(ShippedModel::QueryOnly),
+            paper_model: ModelSource::Shipped(ShippedModel::InteractionPaper),
             plant_model: Some(ModelSource::Shipped(ShippedModel::InteractionPlant)),
             instances: None,
             seed: 0,
@@ -287,11 +291,21 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     let start = Instant::now();
     let instances = a.instances.unwrap_or(if a.quick { 4 } else { 50 });
     let data_dir = out.join("data");
-    let (model_dir, query_dir, selection) = if a.retrain {
-        let (m, q, s) = retrain(out, a.seed, instances, a.quick, progress)?;
-        (ModelSource::Dir(m), ModelSource::Dir(q), s)
+    let (model_dir, query_dir, paper_dir, selection) = if a.retrain {
+        let trained = retrain(out, a.seed, instances, a.quick, progress)?;
+        (
+            ModelSource::Dir(trained.interaction),
+            ModelSource::Dir(trained.query_only),
+            ModelSource::Dir(trained.paper),
+            trained.selection,
+        )
     } else {
-        (a.model.clone(), a.query_model.clone(), None)
+        (
+            a.model.clone(),
+            a.query_model.clone(),
+            a.paper_model.clone(),
+            None,
+        )
     };
     let rnn = TeamSpec::parse_with_model("rnn", None, Some(&model_dir))?;
     let mut report = String::new();
@@ -309,7 +323,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     if let Some(table) = &selection {
         let _ = writeln!(
             report,
-            "## Model selection (retrained)\n\nThe interaction model is the weight average of its two training stages that predicts best on the validation data among those that fly within the limit on validation instances:\n\n{table}"
+            "## Model selection (retrained)\n\nThe paper recipe's interaction model (`interaction-paper`, beside the others in Fig. 4) is the weight average of its two training stages that predicts best on the validation data among those that fly within the limit on validation instances:\n\n{table}"
         );
     }
 
@@ -516,7 +530,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
 
     // Fig. 4: prediction error along the horizon.
     let test_sets = prediction_sets(&data_dir, a.quick, a.retrain, a.seed, progress)?;
-    let models = vec![model_dir.clone(), query_dir.clone()];
+    let models = vec![model_dir.clone(), paper_dir.clone(), query_dir.clone()];
     let stride = if a.quick { 20 } else { 10 };
     let curves = eval_prediction(&test_sets, &models, &[], stride, false, out, progress)?;
     let _ = writeln!(
@@ -592,11 +606,23 @@ fn prediction_sets(
     Ok(sets)
 }
 
-/// Data, the two models and, for the interaction model, the weight average of its two stages
-/// chosen on validation data and validation instances (seed `seed + 1`): the recipe of
-/// `docs/training.md`. With `quick`, a smoke test of the whole pipeline in minutes: 2,000-step
-/// data sets and 2 short epochs per stage (the models are then far from trained). Returns the
-/// interaction and query-only folders and the selection table.
+/// The models `reproduce --retrain` trained.
+struct Retrained {
+    /// The interaction model started from the query-only one (the shipped recipe).
+    interaction: PathBuf,
+    /// The query-only model.
+    query_only: PathBuf,
+    /// The interaction model of the paper's recipe (two stages from a random start, averaged).
+    paper: PathBuf,
+    /// How the paper recipe's average was chosen.
+    selection: Option<String>,
+}
+
+/// Data and the three models of `docs/training.md`: the query-only model; the interaction model
+/// started from it (learning rate 3e-4); and the paper recipe's interaction model, the weight
+/// average of its two stages chosen on validation data and validation instances (seed
+/// `seed + 1`). With `quick`, a smoke test of the whole pipeline in minutes: 2,000-step data sets
+/// and 2 short epochs per stage (the models are then far from trained).
 #[cfg(feature = "learn")]
 fn retrain(
     out: &Path,
@@ -604,7 +630,7 @@ fn retrain(
     instances: u64,
     quick: bool,
     progress: &dyn Progress,
-) -> Result<(PathBuf, PathBuf, Option<String>)> {
+) -> Result<Retrained> {
     use swarmcast_learn::train::{train, TrainOptions};
     use swarmcast_lstm::ModelKind;
 
@@ -628,7 +654,7 @@ fn retrain(
     let train_sets = vec![data.join("train.npz"), data.join("train-free.npz")];
     let valid_sets = vec![data.join("valid.npz"), data.join("valid-free.npz")];
     let models = out.join("models");
-    let stage = |kind: ModelKind, dir: &Path, lr: f64, seed: u64, init: Option<PathBuf>| {
+    let stage = |kind: ModelKind, dir: &Path, lr: f64, seed: u64, init: Init| {
         progress.note(&format!("training {}", dir.display()));
         let options = TrainOptions {
             max_epochs: epochs,
@@ -640,7 +666,14 @@ fn retrain(
             valid_windows,
             seed,
             resume: true,
-            init_from: init,
+            init_from: match &init {
+                Init::Weights(file) => Some(file.clone()),
+                _ => None,
+            },
+            init_query_from: match &init {
+                Init::QueryOnly(folder) => Some(folder.clone()),
+                _ => None,
+            },
             ..TrainOptions::paper(
                 train_sets.clone(),
                 valid_sets.clone(),
@@ -651,39 +684,52 @@ fn retrain(
         train(&options).map(|_| ())
     };
     let query_dir = models.join("query-only");
-    stage(ModelKind::QueryOnly, &query_dir, 1e-3, seed, None)?;
-    let first = models.join("interaction-stage1");
-    let second = models.join("interaction-stage2");
-    stage(ModelKind::Interaction, &first, 1e-3, seed, None)?;
+    stage(ModelKind::QueryOnly, &query_dir, 1e-3, seed, Init::Random)?;
+    let interaction = models.join("interaction");
+    stage(
+        ModelKind::Interaction,
+        &interaction,
+        3e-4,
+        seed.wrapping_add(2),
+        Init::QueryOnly(query_dir.clone()),
+    )?;
+    let first = models.join("interaction-paper-stage1");
+    let second = models.join("interaction-paper-stage2");
+    stage(ModelKind::Interaction, &first, 1e-3, seed, Init::Random)?;
     stage(
         ModelKind::Interaction,
         &second,
         1e-4,
         seed.wrapping_add(1),
-        Some(first.join("model.safetensors")),
+        Init::Weights(first.join("model.safetensors")),
     )?;
-    let chosen = models.join("interaction");
+    let chosen = models.join("interaction-paper");
     let options = crate::selection::SelectOptions {
         instances,
         seed: seed.wrapping_add(1),
         ..crate::selection::SelectOptions::new([first, second], valid_sets)
     };
     let selection = crate::selection::select_average(&options, &chosen, progress)?;
-    Ok((
-        chosen,
-        query_dir,
-        Some(crate::selection::selection_table(&selection)),
-    ))
+    Ok(Retrained {
+        interaction,
+        query_only: query_dir,
+        paper: chosen,
+        selection: Some(crate::selection::selection_table(&selection)),
+    })
+}
+
+/// Where a training stage of `retrain` starts.
+#[cfg(feature = "learn")]
+enum Init {
+    Random,
+    /// An interaction model from this query-only model folder.
+    QueryOnly(PathBuf),
+    /// These weights (fine-tuning).
+    Weights(PathBuf),
 }
 
 #[cfg(not(feature = "learn"))]
-fn retrain(
-    _: &Path,
-    _: u64,
-    _: u64,
-    _: bool,
-    _: &dyn Progress,
-) -> Result<(PathBuf, PathBuf, Option<String>)> {
+fn retrain(_: &Path, _: u64, _: u64, _: bool, _: &dyn Progress) -> Result<Retrained> {
     Err(crate::error::bad_option(
         "--retrain",
         "needs the `learn` feature (build with default features)",

@@ -2,12 +2,14 @@
 //!
 //! Training of the interaction-aware LSTM (and the query-only baseline) with candle: training
 //! windows cut from demonstration logs (`swarmcast_io::windows`), the network ([`model`]), the
-//! training loop ([`train`]) and weight averaging of trained models ([`average`]). The trained
+//! training loop ([`train`]), the start of an interaction model from a query-only one
+//! ([`query_start`]) and weight averaging of trained models ([`average`]). The trained
 //! weights are served by the DL-free `swarmcast-lstm` crate.
 #![warn(missing_docs)]
 
 pub mod average;
 pub mod model;
+pub mod query_start;
 pub mod train;
 
 /// Why training failed.

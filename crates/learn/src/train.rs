@@ -52,6 +52,10 @@ pub struct TrainOptions {
     /// Start from these weights (a `model.safetensors` or `checkpoint.safetensors` of the same
     /// architecture) instead of a random initialisation: fine-tuning on other data.
     pub init_from: Option<PathBuf>,
+    /// Start an interaction model from this query-only model folder (`model.safetensors` +
+    /// `config.json`): its layers copied, the decoder's weights from the environment code zero,
+    /// its query and target scalers kept (`crate::query_start`). Excludes `init_from`.
+    pub init_query_from: Option<PathBuf>,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -103,6 +107,18 @@ impl TrainOptions {
         if !(self.l2.is_finite() && (0.0..=1e3).contains(&self.l2)) {
             return bad("--l2", format!("must be in [0, 1000], got {}", self.l2));
         }
+        if self.init_from.is_some() && self.init_query_from.is_some() {
+            return bad(
+                "--init-query-from",
+                "give either --init-from or --init-query-from, not both".into(),
+            );
+        }
+        if self.init_query_from.is_some() && self.kind != ModelKind::Interaction {
+            return bad(
+                "--init-query-from",
+                "only an interaction model starts from a query-only model".into(),
+            );
+        }
         if self.data.is_empty() || self.valid.is_empty() {
             return bad("--data/--valid", "give at least one data set each".into());
         }
@@ -126,6 +142,7 @@ impl TrainOptions {
             seed: 0,
             resume: false,
             init_from: None,
+            init_query_from: None,
             progress: true,
         }
     }
@@ -146,6 +163,10 @@ pub struct TrainState {
     pub history: Vec<(f64, f64)>,
     /// Wall time so far (s).
     pub wall_s: f64,
+    /// Validation loss of the starting weights when they came from a trained model
+    /// (`init_from`, `init_query_from`); none for a random start.
+    #[serde(default)]
+    pub initial_valid: Option<f64>,
 }
 
 fn load_logs(paths: &[PathBuf]) -> Result<Vec<DemoLog>, LearnError> {
@@ -386,6 +407,10 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             .map_err(|e| LearnError::Data(format!("{}: {e}", init.display())))?;
         check_finite_vars(&varmap, init)?;
     }
+    if let Some(dir) = &opts.init_query_from {
+        crate::query_start::load_query_only(&varmap, &mut cfg, dir)?;
+    }
+    let starts_trained = opts.init_from.is_some() || opts.init_query_from.is_some();
     let checkpoint = opts.out.join("checkpoint.safetensors");
     let state_path = opts.out.join("checkpoint.json");
     let mut state = TrainState {
@@ -438,10 +463,11 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             )?;
             write_json_atomic(cfg, &opts.out.join("config.json"))
         };
-    if opts.init_from.is_some() && state.epoch == 0 {
+    if starts_trained && state.epoch == 0 {
         // Fine-tuning starts from the initial weights' own validation loss (epoch 0), so that
         // the written model is never worse than the one it started from.
         state.best_valid = validation_loss(&net, &valid_logs, &valid_items, &cfg, opts.batch)?;
+        state.initial_valid = Some(state.best_valid);
         eprintln!("initial weights: validation loss {:.5}", state.best_valid);
         write_best(&mut cfg, &state)?;
     }
@@ -578,6 +604,7 @@ fn training_record(
         "data_hash_fnv1a": hash,
         "seed": opts.seed,
         "init_from": opts.init_from.as_ref().map(|p| p.display().to_string()),
+        "init_query_from": opts.init_query_from.as_ref().map(|p| p.display().to_string()),
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,
@@ -588,6 +615,7 @@ fn training_record(
         "epochs": state.epoch,
         "best_epoch": state.best_epoch,
         "best_valid_mse_scaled": state.best_valid,
+        "initial_valid_mse_scaled": state.initial_valid,
         "history": state.history,
         "wall_s": state.wall_s,
         "parameters": named.iter().map(|(_, v)| v.as_tensor().elem_count()).sum::<usize>(),

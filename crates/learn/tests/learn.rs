@@ -430,3 +430,170 @@ fn training_options_out_of_range_are_refused_before_anything_is_written() {
         assert!(!out.exists(), "nothing is written for {flag}");
     }
 }
+
+/// The constructed interaction case: robot 0 flies along +x at 1 m/s; robot 1 keeps pace with it
+/// in x and closes in sideways from 3 m at 0.5 m/s. In the "yield" phases robot 1 comes from
+/// robot 0's right (−y) and robot 0 brakes to a stop from frame 40 on (robot 1 then 2 m away); in
+/// the other phases robot 1 comes from its left and robot 0 keeps its speed. Windows ending
+/// before frame 40 have the same query history in both phases, so only the neighbour tells the
+/// yield (its side) and when it starts (its distance); every phase is its own segment (episode).
+fn yield_log(phases: usize, first_yields: bool) -> DemoLog {
+    const FRAMES: usize = 80;
+    let frames = phases * FRAMES;
+    let mut position = Array3::<f32>::zeros((frames, 2, 3));
+    let mut velocity = Array3::<f32>::zeros((frames, 2, 3));
+    let mut goal = Array3::<f32>::zeros((frames, 2, 3));
+    let mut segment = Array1::<i64>::zeros(frames);
+    for p in 0..phases {
+        let yields = (p % 2 == 0) == first_yields;
+        let side = if yields { -1.0 } else { 1.0 };
+        let mut x0 = 0.0f32;
+        for k in 0..FRAMES {
+            let f = p * FRAMES + k;
+            let v0 = if yields && k >= 40 {
+                (1.0 - 0.1 * (k as f32 - 39.0)).max(0.0)
+            } else {
+                1.0
+            };
+            x0 += 0.05 * v0;
+            position[[f, 0, 0]] = x0;
+            velocity[[f, 0, 0]] = v0;
+            position[[f, 1, 0]] = 0.05 * k as f32;
+            position[[f, 1, 1]] = side * (3.0 - 0.025 * k as f32);
+            velocity[[f, 1, 0]] = 1.0;
+            velocity[[f, 1, 1]] = -side * 0.5;
+            for r in 0..2 {
+                position[[f, r, 2]] = 1.0;
+                goal[[f, r, 0]] = 5.0;
+            }
+            segment[f] = p as i64;
+        }
+    }
+    DemoLog {
+        position,
+        velocity,
+        goal,
+        obstacle_position: Array3::zeros((frames, 0, 3)),
+        obstacle_velocity: Array3::zeros((frames, 0, 3)),
+        obstacle_semi_axes: Array2::zeros((0, 3)),
+        segment,
+        dt_s: 0.05,
+        robot_radius_m: 0.4,
+        seed: 0,
+        segment_ids: Array1::from_iter(0..phases as i64),
+        segment_solver_failures: Array1::zeros(phases),
+        segment_collision_events: Array1::zeros(phases),
+    }
+}
+
+#[test]
+fn the_interaction_model_learns_a_yield_the_query_only_model_cannot_see() {
+    let dir = tempfile::tempdir().unwrap();
+    let (train_path, valid_path) = (dir.path().join("train.npz"), dir.path().join("valid.npz"));
+    yield_log(16, true).write(&train_path).unwrap();
+    yield_log(8, false).write(&valid_path).unwrap();
+    let options = |kind: ModelKind, out: &str| {
+        let mut o = TrainOptions::paper(
+            vec![train_path.clone()],
+            vec![valid_path.clone()],
+            kind,
+            dir.path().join(out),
+        );
+        o.max_epochs = 6;
+        o.patience = 6;
+        o.batch = 64;
+        o.learning_rate = 3e-3;
+        o.windows_per_epoch = 1536;
+        o.valid_windows = 256;
+        o.progress = false;
+        o
+    };
+    let query_only = train(&options(ModelKind::QueryOnly, "query-only")).unwrap();
+    let mut from_query = options(ModelKind::Interaction, "from-query-only");
+    from_query.init_query_from = Some(dir.path().join("query-only"));
+    let started = train(&from_query).unwrap();
+    let q_valid = query_only.state.best_valid;
+    // Started from the query-only model, the interaction network predicts exactly as it does
+    // (epoch 0 is the copied model's validation loss) …
+    let initial = started.state.initial_valid.unwrap();
+    assert!(
+        (initial - q_valid).abs() <= 1e-5 * q_valid,
+        "query-only {q_valid}, start {initial}"
+    );
+    let recorded = swarmcast_lstm::ModelConfig::read(&from_query.out.join("config.json")).unwrap();
+    let recorded = recorded.training["initial_valid_mse_scaled"]
+        .as_f64()
+        .unwrap();
+    assert!((recorded - initial).abs() <= 1e-9 * initial);
+    // … and learns what the neighbour tells, on the windows whose query history cannot tell it
+    // (robot 0, ending before frame 40 of a phase): 0.43 × the query-only error when written.
+    let valid = vec![DemoLog::read(&valid_path).unwrap()];
+    let ambiguous: Vec<(usize, swarmcast_io::windows::Window)> = windows(&valid[0], 20, 20)
+        .into_iter()
+        .filter(|w| w.query == 0 && w.t % 80 < 40)
+        .map(|w| (0, w))
+        .collect();
+    assert!(ambiguous.len() >= 8 * 20, "{} windows", ambiguous.len());
+    let q = loss_of(&dir.path().join("query-only"), &valid, &ambiguous);
+    let i = loss_of(&from_query.out, &valid, &ambiguous);
+    assert!(i < 0.6 * q, "interaction {i} against query-only {q}");
+}
+
+/// Validation MSE (scaled units) of the trained model in `dir` on `items`.
+fn loss_of(
+    dir: &std::path::Path,
+    logs: &[DemoLog],
+    items: &[(usize, swarmcast_io::windows::Window)],
+) -> f64 {
+    let cfg = swarmcast_lstm::ModelConfig::read(&dir.join("config.json")).unwrap();
+    let mut varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+    let net = PredictorNet::new(&cfg, vb).unwrap();
+    varmap.load(dir.join("model.safetensors")).unwrap();
+    swarmcast_learn::train::validation_loss(&net, logs, items, &cfg, 256).unwrap()
+}
+
+#[test]
+fn an_interaction_network_started_from_a_query_only_model_computes_its_prediction() {
+    use swarmcast_learn::query_start::load_query_only;
+    let dir = tempfile::tempdir().unwrap();
+    let source = dir.path().join("query-only");
+    let (qvars, qnet, mut qcfg) = random_model(ModelKind::QueryOnly, 5);
+    qcfg.scaler.query = MinMax {
+        min: vec![-2.0, -1.5, -0.5],
+        max: vec![2.0, 1.5, 0.5],
+    };
+    std::fs::create_dir_all(&source).unwrap();
+    qvars.save(source.join("model.safetensors")).unwrap();
+    std::fs::write(
+        source.join("config.json"),
+        serde_json::to_string(&qcfg).unwrap(),
+    )
+    .unwrap();
+    let (ivars, inet, mut icfg) = random_model(ModelKind::Interaction, 6);
+    let (q, o, ob) = random_inputs(4, 3, 2, 7);
+    let inputs = batch(4, 3, 2, &q, &o, &ob);
+    let expected = candle_forward(&qnet, &inputs);
+    let before = candle_forward(&inet, &inputs);
+    load_query_only(&ivars, &mut icfg, &source).unwrap();
+    let after = candle_forward(&inet, &inputs);
+    let gap = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max)
+    };
+    assert!(gap(&before, &expected) > 1e-2, "the random start differs");
+    assert!(gap(&after, &expected) < 1e-6, "{}", gap(&after, &expected));
+    assert_eq!(icfg.scaler.query, qcfg.scaler.query);
+    assert_eq!(icfg.scaler.others, unit_scaler().others);
+    // Any other source is refused, naming the file and the field.
+    saved_model(ModelKind::Interaction, 8, &dir.path().join("interaction"));
+    let err = load_query_only(&ivars, &mut icfg, &dir.path().join("interaction"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("config.json") && err.contains("`kind`"),
+        "{err}"
+    );
+}

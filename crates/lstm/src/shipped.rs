@@ -14,8 +14,12 @@ use crate::{LstmPredictor, ModelError};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ShippedModel {
-    /// The interaction-aware model of the paper (the `rnn` planner's default).
+    /// The interaction-aware model of the paper's architecture (the `rnn` planner's default),
+    /// started from the trained query-only model and fine-tuned with its neighbour encoders.
     Interaction,
+    /// The same architecture trained by the paper's recipe (a random start, two stages, their
+    /// weight average): the reproduced baseline.
+    InteractionPaper,
     /// The paper's query-only baseline ("simple RNN").
     QueryOnly,
     /// The interaction model trained on demonstrations flown with 200 ms latency and 0.05 m/s
@@ -37,16 +41,19 @@ macro_rules! model_file {
 
 impl ShippedModel {
     /// Every shipped model.
-    pub const ALL: [ShippedModel; 3] = [
+    pub const ALL: [ShippedModel; 4] = [
         ShippedModel::Interaction,
+        ShippedModel::InteractionPaper,
         ShippedModel::QueryOnly,
         ShippedModel::InteractionPlant,
     ];
 
-    /// The folder name in the repository (`interaction`, `query-only`, `interaction-d4`).
+    /// The folder name in the repository (`interaction`, `interaction-paper`, `query-only`,
+    /// `interaction-d4`).
     pub fn name(self) -> &'static str {
         match self {
             ShippedModel::Interaction => "interaction",
+            ShippedModel::InteractionPaper => "interaction-paper",
             ShippedModel::QueryOnly => "query-only",
             ShippedModel::InteractionPlant => "interaction-d4",
         }
@@ -61,6 +68,9 @@ impl ShippedModel {
     pub fn weights(self) -> &'static [u8] {
         match self {
             ShippedModel::Interaction => model_file!("interaction", "model.safetensors"),
+            ShippedModel::InteractionPaper => {
+                model_file!("interaction-paper", "model.safetensors")
+            }
             ShippedModel::QueryOnly => model_file!("query-only", "model.safetensors"),
             ShippedModel::InteractionPlant => model_file!("interaction-d4", "model.safetensors"),
         }
@@ -70,6 +80,7 @@ impl ShippedModel {
     pub fn config_json(self) -> &'static str {
         let bytes: &'static [u8] = match self {
             ShippedModel::Interaction => model_file!("interaction", "config.json"),
+            ShippedModel::InteractionPaper => model_file!("interaction-paper", "config.json"),
             ShippedModel::QueryOnly => model_file!("query-only", "config.json"),
             ShippedModel::InteractionPlant => model_file!("interaction-d4", "config.json"),
         };
@@ -83,8 +94,12 @@ impl ShippedModel {
 
     /// The parsed network, shared.
     fn cached(self) -> &'static Result<Arc<Network>, ModelError> {
-        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; 3] =
-            [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; 4] = [
+            OnceLock::new(),
+            OnceLock::new(),
+            OnceLock::new(),
+            OnceLock::new(),
+        ];
         let index = Self::ALL.iter().position(|m| *m == self).expect("listed");
         CACHE[index].get_or_init(|| {
             let file = format!("(shipped) models/{}/model.safetensors", self.name());
@@ -104,8 +119,8 @@ impl ShippedModel {
 }
 
 /// Where a model comes from: a shipped one by name, or a folder holding `model.safetensors` and
-/// `config.json`. Written as text, a shipped name (`interaction`, `query-only`,
-/// `interaction-d4`) is the shipped model and anything else is a folder path.
+/// `config.json`. Written as text, a shipped name (`interaction`, `interaction-paper`,
+/// `query-only`, `interaction-d4`) is the shipped model and anything else is a folder path.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum ModelSource {
     /// A model compiled into the binary.

@@ -1,0 +1,122 @@
+//! Starting an interaction model from a trained query-only model.
+//!
+//! The two networks share the query encoder, the decoder LSTM's hidden size, the Dense layer and
+//! the output layer; they differ only in the decoder's input, [z_q] (query-only) against
+//! [z_q, z_e] (interaction). Copying the query-only weights and giving the decoder zero input
+//! weights for z_e makes the interaction network compute exactly the query-only prediction: its
+//! training then starts at the query-only model's error and can only add what the neighbours
+//! explain, instead of learning the query's own dynamics and the interactions at once. The
+//! other-robot LSTM and the obstacle layer keep their (seeded) random initialisation.
+
+use std::path::Path;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::VarMap;
+use swarmcast_lstm::{ModelConfig, ModelKind};
+
+use crate::train::check_finite;
+use crate::LearnError;
+
+/// The decoder's input weights: the only tensor whose shape differs between the two kinds.
+const DECODER_INPUT_WEIGHTS: &str = "decoder.weight_ih_l0";
+
+/// Layers only the interaction network has; they keep their initialisation.
+fn interaction_only(name: &str) -> bool {
+    name.starts_with("others.") || name.starts_with("obstacles.")
+}
+
+/// Loads the query-only model in `dir` (`model.safetensors` + `config.json`) into the variables
+/// of an interaction network described by `cfg`, and takes over its query and target scalers
+/// (the copied layers only mean what they meant under those scalers). Errors name the file and
+/// the field or tensor.
+pub fn load_query_only(
+    varmap: &VarMap,
+    cfg: &mut ModelConfig,
+    dir: &Path,
+) -> Result<(), LearnError> {
+    let config_path = dir.join("config.json");
+    let weights_path = dir.join("model.safetensors");
+    let source = ModelConfig::read(&config_path).map_err(|e| LearnError::Data(e.to_string()))?;
+    let field = |name: &str, reason: String| {
+        Err(LearnError::Data(format!(
+            "{}: `{name}`: {reason}",
+            config_path.display()
+        )))
+    };
+    if cfg.kind != ModelKind::Interaction {
+        return Err(LearnError::Data(
+            "--init-query-from: only an interaction model starts from a query-only model".into(),
+        ));
+    }
+    if source.kind != ModelKind::QueryOnly {
+        return field("kind", format!("{:?}, expected QueryOnly", source.kind));
+    }
+    if source.architecture != cfg.architecture {
+        return field(
+            "architecture",
+            format!(
+                "{:?} differs from the model being trained ({:?})",
+                source.architecture, cfg.architecture
+            ),
+        );
+    }
+    if (source.history, source.horizon) != (cfg.history, cfg.horizon) {
+        return field(
+            "history/horizon",
+            format!(
+                "{}/{} differ from the model being trained ({}/{})",
+                source.history, source.horizon, cfg.history, cfg.horizon
+            ),
+        );
+    }
+    let tensors = candle_core::safetensors::load(&weights_path, &Device::Cpu)
+        .map_err(|e| LearnError::Data(format!("{}: {e}", weights_path.display())))?;
+    let vars = varmap
+        .data()
+        .lock()
+        .expect("the var map is not shared across a panic");
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in names {
+        if interaction_only(name) {
+            continue;
+        }
+        let var = &vars[name];
+        let wanted = var.as_tensor().dims().to_vec();
+        let Some(tensor) = tensors.get(name.as_str()) else {
+            return Err(LearnError::Data(format!(
+                "{}: no tensor `{name}`",
+                weights_path.display()
+            )));
+        };
+        let tensor = tensor.to_dtype(DType::F32)?;
+        check_finite(&weights_path, name, &tensor)?;
+        let value = if name == DECODER_INPUT_WEIGHTS
+            && tensor.rank() == 2
+            && tensor.dims()[0] == wanted[0]
+            && tensor.dims()[1] < wanted[1]
+        {
+            // Zero weights from the environment code: the decoder sees z_q exactly as before.
+            let zeros = Tensor::zeros(
+                (wanted[0], wanted[1] - tensor.dims()[1]),
+                DType::F32,
+                &Device::Cpu,
+            )?;
+            Tensor::cat(&[&tensor, &zeros], 1)?
+        } else {
+            tensor
+        };
+        if value.dims() != wanted.as_slice() {
+            return Err(LearnError::Data(format!(
+                "{}: `{name}` has shape {:?}, expected {:?}",
+                weights_path.display(),
+                value.dims(),
+                wanted
+            )));
+        }
+        var.set(&value)?;
+    }
+    cfg.scaler.query = source.scaler.query;
+    cfg.scaler.target = source.scaler.target;
+    Ok(())
+}
