@@ -440,6 +440,10 @@ pub struct GenerateArgs {
     /// Seconds each robot hovers at a reached goal before its next goal is drawn.
     #[arg(long, value_name = "S")]
     pub goal_dwell: Option<f64>,
+    /// Fly the demonstrations with the NMPC's vertical starts (the planners' default; the shipped
+    /// data sets were flown without them, a single start per solve).
+    #[arg(long)]
+    pub vertical_starts: bool,
 }
 
 /// `swarmcast merge`.

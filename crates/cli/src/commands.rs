@@ -278,6 +278,7 @@ fn generate(a: GenerateArgs) -> Result<()> {
             .transpose()?,
         plant: a.plant.plant()?,
         goal_dwell_s: a.goal_dwell,
+        vertical_starts: a.vertical_starts,
     };
     let log = swarmcast_eval::generate::generate(&options, &a.out, &Bars)?;
     println!("{}", describe(&log, &a.out));

@@ -28,6 +28,11 @@ pub struct Preset {
     pub steps: usize,
     /// How long a robot hovers at a reached goal before the next is drawn (s).
     pub goal_dwell_s: f64,
+    /// Bound on the robots' horizontal speed |v_x|, |v_y| (m/s) when it is not the vehicle's
+    /// own (the Bebop 2's 2 m/s).
+    pub max_vxy_mps: Option<f64>,
+    /// Bound on the roll and pitch commands (rad) when it is not the vehicle's own (12°).
+    pub max_tilt_cmd_rad: Option<f64>,
 }
 
 const fn preset(name: &'static str, robots: usize, obstacles: usize, steps: usize) -> Preset {
@@ -37,12 +42,15 @@ const fn preset(name: &'static str, robots: usize, obstacles: usize, steps: usiz
         obstacles,
         steps,
         goal_dwell_s: 0.0,
+        max_vxy_mps: None,
+        max_tilt_cmd_rad: None,
     }
 }
 
-/// The training and validation sets, the five test sets of Fig. 4, and a test set rich in
-/// hovering robots (each waits 3 s at every goal it reaches, among the others still flying).
-pub const PRESETS: [Preset; 10] = [
+/// The training and validation sets, the five test sets of Fig. 4, a test set rich in hovering
+/// robots (each waits 3 s at every goal it reaches, among the others still flying) and one flown
+/// faster than any training data (3 m/s instead of 2 m/s per axis, 20° of tilt instead of 12°).
+pub const PRESETS: [Preset; 11] = [
     preset("train", 10, 10, 100_000),
     preset("valid", 10, 10, 20_000),
     // Obstacle-free companions: one model serves any obstacle count only if it saw both.
@@ -56,6 +64,11 @@ pub const PRESETS: [Preset; 10] = [
     Preset {
         goal_dwell_s: 3.0,
         ..preset("test-hover", 10, 10, 20_000)
+    },
+    Preset {
+        max_vxy_mps: Some(3.0),
+        max_tilt_cmd_rad: Some(20.0 * std::f64::consts::PI / 180.0),
+        ..preset("test-fast", 10, 10, 20_000)
     },
 ];
 
@@ -85,6 +98,9 @@ pub struct GenerateOptions {
     /// Hover this long at each reached goal before the next is drawn (s; default: the
     /// preset's, else 0).
     pub goal_dwell_s: Option<f64>,
+    /// Solve with the NMPC's vertical starts (default off: the shipped data sets were flown with
+    /// a single start per solve and regenerate bit for bit only so).
+    pub vertical_starts: bool,
 }
 
 impl Default for GenerateOptions {
@@ -99,6 +115,7 @@ impl Default for GenerateOptions {
             shard: None,
             plant: None,
             goal_dwell_s: None,
+            vertical_starts: false,
         }
     }
 }
@@ -276,11 +293,17 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                 scenario.plant = plant;
             }
             scenario.goal_dwell_s = goal_dwell_s;
+            if let (Some(p), swarmcast_core::model::VehicleSpec::Bebop2(params)) =
+                (preset, &mut scenario.vehicle)
+            {
+                params.max_vxy_mps = p.max_vxy_mps.unwrap_or(params.max_vxy_mps);
+                params.max_tilt_cmd_rad = p.max_tilt_cmd_rad.unwrap_or(params.max_tilt_cmd_rad);
+            }
             // Iteration caps only (the settings' default): the data must not depend on load.
-            // Vertical starts off, as in the demonstrations the shipped models learned from, so
-            // that the presets regenerate those data sets bit for bit.
+            // Vertical starts off unless asked, as in the demonstrations the shipped models
+            // learned from, so that the presets regenerate those data sets bit for bit.
             let cfg = swarmcast_mpc::MpcConfig {
-                vertical_starts: false,
+                vertical_starts: options.vertical_starts,
                 ..scenario.mpc_config()
             };
             let mut planner = Centralized::new(cfg, robots, obstacles);
