@@ -14,7 +14,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::VarMap;
 use swarmcast_lstm::{ModelConfig, ModelKind};
 
-use crate::train::check_finite;
+use crate::train::{check_finite, sorted_vars};
 use crate::LearnError;
 
 /// The decoder's input weights: the only tensor whose shape differs between the two kinds.
@@ -71,17 +71,10 @@ pub fn load_query_only(
     }
     let tensors = candle_core::safetensors::load(&weights_path, &Device::Cpu)
         .map_err(|e| LearnError::Data(format!("{}: {e}", weights_path.display())))?;
-    let vars = varmap
-        .data()
-        .lock()
-        .expect("the var map is not shared across a panic");
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    for name in names {
-        if interaction_only(name) {
+    for (name, var) in sorted_vars(varmap) {
+        if interaction_only(&name) {
             continue;
         }
-        let var = &vars[name];
         let wanted = var.as_tensor().dims().to_vec();
         let Some(tensor) = tensors.get(name.as_str()) else {
             return Err(LearnError::Data(format!(
@@ -90,7 +83,7 @@ pub fn load_query_only(
             )));
         };
         let tensor = tensor.to_dtype(DType::F32)?;
-        check_finite(&weights_path, name, &tensor)?;
+        check_finite(&weights_path, &name, &tensor)?;
         let value = if name == DECODER_INPUT_WEIGHTS
             && tensor.rank() == 2
             && tensor.dims()[0] == wanted[0]

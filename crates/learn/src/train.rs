@@ -430,14 +430,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             state.epoch, state.best_valid, state.best_epoch
         );
     }
-    let mut named: Vec<(String, candle_core::Var)> = varmap
-        .data()
-        .lock()
-        .expect("lock")
-        .iter()
-        .map(|(k, v)| (k.clone(), v.clone()))
-        .collect();
-    named.sort_by(|a, b| a.0.cmp(&b.0));
+    let named = sorted_vars(&varmap);
     let mut optimizer = AdamW::new(
         named.iter().map(|(_, v)| v.clone()).collect(),
         ParamsAdamW {
@@ -577,16 +570,23 @@ pub(crate) fn check_finite(file: &Path, name: &str, tensor: &Tensor) -> Result<(
 }
 
 fn check_finite_vars(varmap: &VarMap, file: &Path) -> Result<(), LearnError> {
-    let vars = varmap
-        .data()
-        .lock()
-        .expect("the var map is not shared across a panic");
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    for name in names {
-        check_finite(file, name, vars[name].as_tensor())?;
+    for (name, var) in sorted_vars(varmap) {
+        check_finite(file, &name, var.as_tensor())?;
     }
     Ok(())
+}
+
+/// The variables by name, in name order (handles: they share storage with the map).
+pub(crate) fn sorted_vars(varmap: &VarMap) -> Vec<(String, candle_core::Var)> {
+    let mut vars: Vec<(String, candle_core::Var)> = varmap
+        .data()
+        .lock()
+        .expect("the var map is not shared across a panic")
+        .iter()
+        .map(|(name, var)| (name.clone(), var.clone()))
+        .collect();
+    vars.sort_by(|a, b| a.0.cmp(&b.0));
+    vars
 }
 
 /// The `training` record of the config: data, settings, losses, wall time.
