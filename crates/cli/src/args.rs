@@ -440,6 +440,11 @@ pub struct GenerateArgs {
     /// Seconds each robot hovers at a reached goal before its next goal is drawn.
     #[arg(long, value_name = "S")]
     pub goal_dwell: Option<f64>,
+    /// Log the demonstrating planner's plans at every S-th frame of the data set, the privileged
+    /// reference of `eval-prediction` (default: every 10th for the test presets, else none; 0:
+    /// none).
+    #[arg(long, value_name = "S")]
+    pub log_plans: Option<usize>,
     /// Fly the demonstrations with the NMPC's vertical starts (the planners' default; the shipped
     /// data sets were flown without them, a single start per solve).
     #[arg(long)]

@@ -138,6 +138,20 @@ fn dataset_with_nan_obstacle(data: &[u8]) -> Vec<u8> {
     std::fs::read(&path).unwrap()
 }
 
+/// The data set with logged plans whose frames run backwards.
+fn dataset_with_unordered_plans(data: &[u8]) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.npz");
+    std::fs::write(&path, data).unwrap();
+    let mut log = DemoLog::read(&path).unwrap();
+    log.plans = Some(swarmcast_io::dataset::LoggedPlans {
+        frames: ndarray::Array1::from(vec![5i64, 2]),
+        positions: ndarray::Array4::zeros((2, log.robots(), 20, 3)),
+    });
+    log.write(&path).unwrap();
+    std::fs::read(&path).unwrap()
+}
+
 fn cases(exe: &Path) -> Vec<Case> {
     let run = "run --scenario s.toml --planner cvm --out out";
     let data = small_dataset(exe);
@@ -365,6 +379,12 @@ fn cases(exe: &Path) -> Vec<Case> {
         )
         .file("d.npz", dataset_with_nan_obstacle(&data)),
         case(
+            "logged plans out of order",
+            "eval-prediction --data d.npz --no-mpc --out out",
+            &["d.npz", "plan_frames"],
+        )
+        .file("d.npz", dataset_with_unordered_plans(&data)),
+        case(
             "truncated data set",
             "eval-prediction --data d.npz --out out",
             &["d.npz"],
@@ -391,7 +411,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 44, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 45, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

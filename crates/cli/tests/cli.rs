@@ -198,6 +198,9 @@ fn sharded_generation_merges_into_the_unsharded_data_set() {
         "80",
         "--seed",
         "4",
+        // Plans at every 7th frame of the whole set: the shards' frames must be renumbered.
+        "--log-plans",
+        "7",
     ];
     let run = |extra: &[&str]| {
         let args: Vec<&str> = common
@@ -231,6 +234,25 @@ fn sharded_generation_merges_into_the_unsharded_data_set() {
         full, merged,
         "shards merged in any order equal the single run"
     );
+    // Every 7th frame of the whole set but a segment's last (nothing is planned from it: frame
+    // 161) holds the team's plan, whose first stage is the next frame's position (ideal plant).
+    let plans = full.plans.as_ref().unwrap();
+    let expected: Vec<i64> = (0..3 * 81)
+        .step_by(7)
+        .filter(|k| (k + 1) % 81 != 0)
+        .map(|k| k as i64)
+        .collect();
+    assert_eq!(plans.frames.to_vec(), expected);
+    for (row, &k) in plans.frames.iter().enumerate() {
+        let next = k as usize + 1;
+        if next < full.frames() && full.segment[next] == full.segment[k as usize] {
+            for i in 0..3 {
+                for d in 0..3 {
+                    assert_eq!(plans.positions[[row, i, 0, d]], full.position[[next, i, d]]);
+                }
+            }
+        }
+    }
     // Merging a shard twice is refused.
     let out = swarmcast(
         &["merge", "a.npz", "a.npz", "--out", "twice.npz"],

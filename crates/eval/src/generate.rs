@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use swarmcast_core::rng::{label_hash, mix64};
 use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_core::sim::{EpisodeLog, Simulation};
-use swarmcast_io::dataset::DemoLog;
+use swarmcast_io::dataset::{DemoLog, LoggedPlans};
 use swarmcast_planners::Centralized;
 
 use crate::error::{bad_option, Result};
@@ -33,6 +33,9 @@ pub struct Preset {
     pub max_vxy_mps: Option<f64>,
     /// Bound on the roll and pitch commands (rad) when it is not the vehicle's own (12°).
     pub max_tilt_cmd_rad: Option<f64>,
+    /// Log the demonstrating planner's plans at every this many frames (test sets: the
+    /// privileged open-loop reference of Fig. 4).
+    pub plan_stride: Option<usize>,
 }
 
 const fn preset(name: &'static str, robots: usize, obstacles: usize, steps: usize) -> Preset {
@@ -44,8 +47,21 @@ const fn preset(name: &'static str, robots: usize, obstacles: usize, steps: usiz
         goal_dwell_s: 0.0,
         max_vxy_mps: None,
         max_tilt_cmd_rad: None,
+        plan_stride: None,
     }
 }
+
+/// A test set: it logs the demonstrating planner's plans at every 10th frame (the stride of the
+/// Fig. 4 evaluation).
+const fn test_set(preset: Preset) -> Preset {
+    Preset {
+        plan_stride: Some(TEST_PLAN_STRIDE),
+        ..preset
+    }
+}
+
+/// Frames between logged plans in the test sets.
+pub const TEST_PLAN_STRIDE: usize = 10;
 
 /// The training and validation sets, the five test sets of Fig. 4, a test set rich in hovering
 /// robots (each waits 3 s at every goal it reaches, among the others still flying) and one flown
@@ -56,19 +72,19 @@ pub const PRESETS: [Preset; 11] = [
     // Obstacle-free companions: one model serves any obstacle count only if it saw both.
     preset("train-free", 10, 0, 50_000),
     preset("valid-free", 10, 0, 10_000),
-    preset("test-4", 4, 0, 20_000),
-    preset("test-10", 10, 0, 20_000),
-    preset("test-10-10", 10, 10, 20_000),
-    preset("test-20", 20, 0, 20_000),
-    preset("test-20-10", 20, 10, 20_000),
+    test_set(preset("test-4", 4, 0, 20_000)),
+    test_set(preset("test-10", 10, 0, 20_000)),
+    test_set(preset("test-10-10", 10, 10, 20_000)),
+    test_set(preset("test-20", 20, 0, 20_000)),
+    test_set(preset("test-20-10", 20, 10, 20_000)),
     Preset {
         goal_dwell_s: 3.0,
-        ..preset("test-hover", 10, 10, 20_000)
+        ..test_set(preset("test-hover", 10, 10, 20_000))
     },
     Preset {
         max_vxy_mps: Some(3.0),
         max_tilt_cmd_rad: Some(20.0 * std::f64::consts::PI / 180.0),
-        ..preset("test-fast", 10, 10, 20_000)
+        ..test_set(preset("test-fast", 10, 10, 20_000))
     },
 ];
 
@@ -98,6 +114,9 @@ pub struct GenerateOptions {
     /// Hover this long at each reached goal before the next is drawn (s; default: the
     /// preset's, else 0).
     pub goal_dwell_s: Option<f64>,
+    /// Log the planner's plans at every this many frames (default: the preset's, else none; 0:
+    /// none).
+    pub plan_stride: Option<usize>,
     /// Solve with the NMPC's vertical starts (default off: the shipped data sets were flown with
     /// a single start per solve and regenerate bit for bit only so).
     pub vertical_starts: bool,
@@ -115,6 +134,7 @@ impl Default for GenerateOptions {
             shard: None,
             plant: None,
             goal_dwell_s: None,
+            plan_stride: None,
             vertical_starts: false,
         }
     }
@@ -146,6 +166,47 @@ pub fn parse_shard(text: &str) -> Result<(usize, usize)> {
         return Err(bad());
     }
     Ok((i, n))
+}
+
+/// The plans of one segment, collected while it is flown.
+struct PlanLog {
+    robots: usize,
+    stages: usize,
+    frames: Vec<i64>,
+    positions: Vec<f32>,
+}
+
+impl PlanLog {
+    fn new(robots: usize, stages: usize) -> Self {
+        Self {
+            robots,
+            stages,
+            frames: Vec::new(),
+            positions: Vec::new(),
+        }
+    }
+
+    /// The team's plans made from the state of `frame`.
+    fn record(&mut self, frame: usize, plans: &[Vec<swarmcast_core::world::Vec3>]) {
+        self.frames.push(frame as i64);
+        for plan in plans {
+            for p in plan.iter().take(self.stages) {
+                self.positions.extend(p.iter().map(|&v| v as f32));
+            }
+        }
+    }
+
+    fn finish(self) -> LoggedPlans {
+        let rows = self.frames.len();
+        LoggedPlans {
+            frames: Array1::from(self.frames),
+            positions: ndarray::Array4::from_shape_vec(
+                (rows, self.robots, self.stages, 3),
+                self.positions,
+            )
+            .expect("every plan has N stages"),
+        }
+    }
 }
 
 /// Turns one segment's episode log into a [`DemoLog`] (float32 arrays).
@@ -199,6 +260,7 @@ fn to_demo(log: &EpisodeLog, segment: i64, semi_axes: &[[f64; 3]], seed: u64) ->
         segment_ids: Array1::from_elem(1, segment),
         segment_solver_failures: Array1::from_elem(1, failures),
         segment_collision_events: Array1::from_elem(1, log.collisions.len() as i64),
+        plans: None,
     }
 }
 
@@ -234,6 +296,16 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
         return Err(bad_option(
             "--goal-dwell",
             format!("must be in [0, 3600] s, got {goal_dwell_s}"),
+        ));
+    }
+    let plan_stride = options
+        .plan_stride
+        .or(preset.and_then(|p| p.plan_stride))
+        .unwrap_or(0);
+    if plan_stride > MAX_STEPS {
+        return Err(bad_option(
+            "--log-plans",
+            format!("must be in 0..={MAX_STEPS} frames, got {plan_stride}"),
         ));
     }
     Generator::check_random_goals(robots, obstacles, 10)
@@ -306,15 +378,29 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                 vertical_starts: options.vertical_starts,
                 ..scenario.mpc_config()
             };
+            let stages = cfg.horizon;
             let mut planner = Centralized::new(cfg, robots, obstacles);
             let mut sim = Simulation::new(&scenario, mix64(seed ^ mix64(k as u64 + 1)));
+            // Plans are logged where the merged data set's frame index is a multiple of the
+            // stride: segment k starts at frame k · (segment_steps + 1) of the whole set.
+            let first_frame = k * (segment_steps + 1);
+            let mut plans = (plan_stride > 0).then(|| PlanLog::new(robots, stages));
+            let mut frame = 0usize;
             while !sim.finished() {
                 sim.step(&mut planner);
+                if let Some(log) = plans.as_mut() {
+                    if (first_frame + frame) % plan_stride == 0 {
+                        log.record(frame, planner.plans());
+                    }
+                }
+                frame += 1;
                 task.inc(1);
             }
             let semi_axes: Vec<[f64; 3]> =
                 scenario.obstacles.iter().map(|o| o.semi_axes_m).collect();
-            to_demo(&sim.into_log(), k as i64, &semi_axes, seed)
+            let mut demo = to_demo(&sim.into_log(), k as i64, &semi_axes, seed);
+            demo.plans = plans.map(PlanLog::finish);
+            demo
         })
         .collect();
     drop(task);

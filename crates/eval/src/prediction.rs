@@ -112,7 +112,13 @@ enum Method {
     Cvm(ConstantVelocityPredictor),
     Lstm(String, Box<LstmPredictor>),
     OpenLoop(Box<OpenLoopMpcPredictor>),
+    /// The demonstrating planner's own plans, logged in the data set: the paper's privileged
+    /// reference (it knows every goal and the other robots' plans).
+    LoggedPlan,
 }
+
+/// The name of the logged-plan reference in the results.
+pub const LOGGED_PLAN: &str = "open-loop-mpc";
 
 impl Method {
     fn name(&self) -> String {
@@ -120,14 +126,32 @@ impl Method {
             Method::Cvm(p) => p.name(),
             Method::Lstm(name, _) => name.clone(),
             Method::OpenLoop(p) => p.name(),
+            Method::LoggedPlan => LOGGED_PLAN.into(),
         }
     }
-    fn predictor(&mut self) -> &mut dyn Predictor {
-        match self {
-            Method::Cvm(p) => p,
-            Method::Lstm(_, p) => p.as_mut(),
-            Method::OpenLoop(p) => p.as_mut(),
-        }
+}
+
+/// Whether `log` holds the demonstrating planner's plan, N ≥ `horizon` stages long, at every
+/// frame that the evaluation with `stride` uses; else why not.
+fn logged_plans_cover(log: &DemoLog, stride: usize, horizon: usize) -> Result<(), String> {
+    let Some(plans) = &log.plans else {
+        return Err("no logged plans (generate with --log-plans)".into());
+    };
+    if plans.stages() < horizon {
+        return Err(format!(
+            "its logged plans have {} stages, fewer than the horizon {horizon}",
+            plans.stages()
+        ));
+    }
+    match windows(log, 20, horizon)
+        .iter()
+        .map(|w| w.t)
+        .find(|&t| t % stride == 0 && plans.row_of(t).is_none())
+    {
+        Some(t) => Err(format!(
+            "no logged plan at frame {t} (--stride must be a multiple of the logging stride)"
+        )),
+        None => Ok(()),
     }
 }
 
@@ -219,12 +243,24 @@ fn evaluate_dataset(
             }
         }
         for (mi, method) in methods.iter_mut().enumerate() {
-            if let Method::OpenLoop(p) = method {
-                p.set_goals(&goals);
+            match method {
+                Method::Cvm(p) => p.predict(&memory, usize::MAX, &queries, horizon, &mut out),
+                Method::Lstm(_, p) => p.predict(&memory, usize::MAX, &queries, horizon, &mut out),
+                Method::OpenLoop(p) => {
+                    p.set_goals(&goals);
+                    p.predict(&memory, usize::MAX, &queries, horizon, &mut out)
+                }
+                Method::LoggedPlan => {
+                    let plans = log.plans.as_ref().expect("checked before the evaluation");
+                    let row = plans.row_of(t).expect("checked before the evaluation");
+                    for (qi, &q) in queries.iter().enumerate() {
+                        for k in 0..horizon {
+                            out[qi * horizon + k] =
+                                std::array::from_fn(|d| plans.positions[[row, q, k, d]] as f64);
+                        }
+                    }
+                }
             }
-            method
-                .predictor()
-                .predict(&memory, usize::MAX, &queries, horizon, &mut out);
             for (qi, &q) in queries.iter().enumerate() {
                 for k in 0..horizon {
                     let truth = [
@@ -378,6 +414,13 @@ pub fn prediction_curves(
                 log.obstacles(),
             ))));
         }
+        match logged_plans_cover(log, stride, horizon) {
+            Ok(()) => methods.push(Method::LoggedPlan),
+            Err(why) if log.plans.is_some() => {
+                progress.note(&format!("{name}: no {LOGGED_PLAN} curve: {why}"))
+            }
+            Err(_) => {}
+        }
         let task = progress.task(&name, (log.frames() / stride) as u64);
         let result = evaluate_dataset(&name, log, &mut methods, stride, horizon, task.as_ref());
         drop(task);
@@ -502,6 +545,7 @@ mod tests {
             segment_ids: Array1::zeros(1),
             segment_solver_failures: Array1::zeros(1),
             segment_collision_events: Array1::zeros(1),
+            plans: None,
         }
     }
 
@@ -533,5 +577,44 @@ mod tests {
             })
             .count();
         assert_eq!(near.samples, 2 * expected_near);
+    }
+
+    #[test]
+    fn the_logged_plan_reference_reads_the_plan_made_at_the_query_frame() {
+        let mut log = hover_and_pass(100, 0.05);
+        // Plans at every 5th frame: the true future, plus 1 cm per stage for robot 1.
+        let frames: Vec<usize> = (0..80).step_by(5).collect();
+        let mut positions = ndarray::Array4::<f32>::zeros((frames.len(), 2, 20, 3));
+        for (row, &t) in frames.iter().enumerate() {
+            for q in 0..2 {
+                for k in 0..20 {
+                    for d in 0..3 {
+                        positions[[row, q, k, d]] = log.position[[t + 1 + k, q, d]];
+                    }
+                    positions[[row, q, k, 2]] += 0.01 * q as f32 * (k + 1) as f32;
+                }
+            }
+        }
+        log.plans = Some(swarmcast_io::dataset::LoggedPlans {
+            frames: frames.iter().map(|&t| t as i64).collect(),
+            positions,
+        });
+        assert!(logged_plans_cover(&log, 10, 20).is_ok());
+        assert!(logged_plans_cover(&log, 3, 20)
+            .unwrap_err()
+            .contains("frame 21"));
+        assert!(logged_plans_cover(&log, 10, 25)
+            .unwrap_err()
+            .contains("stages"));
+        let mut methods = vec![Method::LoggedPlan];
+        let progress = crate::progress::NoProgress;
+        let task = progress.task("test", 1);
+        let curves = evaluate_dataset("test", &log, &mut methods, 10, 20, task.as_ref());
+        assert_eq!(curves[0].method, LOGGED_PLAN);
+        // Half the queries exact, half off by 1 cm per stage.
+        for (k, e) in curves[0].error_m.iter().enumerate() {
+            let expected = 0.5 * 0.01 * (k + 1) as f64;
+            assert!((e - expected).abs() < 1e-6, "stage {k}: {e} vs {expected}");
+        }
     }
 }

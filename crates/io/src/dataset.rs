@@ -6,12 +6,15 @@
 //! - `obstacle_position`, `obstacle_velocity` (F, m, 3) float32; `obstacle_semi_axes` (m, 3) float32;
 //! - `segment` (F,) int64: the independent episode each frame belongs to (windows never cross one);
 //! - `dt_s`, `robot_radius_m` (scalars, float64); `seed` (scalar, uint64);
-//! - `segment_ids`, `segment_solver_failures`, `segment_collision_events` (S,) int64: per segment.
+//! - `segment_ids`, `segment_solver_failures`, `segment_collision_events` (S,) int64: per segment;
+//! - optional, the demonstrating planner's own plans: `plan_frames` (R,) int64, the frames whose
+//!   plans are logged (increasing), and `plan_positions` (R, n, N, 3) float32 (m), each robot's
+//!   planned positions at the N next frames, made from the state of that frame.
 
 use std::fs::File;
 use std::path::Path;
 
-use ndarray::{arr0, Array0, Array1, Array2, Array3, Ix0, Ix1, Ix2, Ix3};
+use ndarray::{arr0, Array0, Array1, Array2, Array3, Array4, Ix0, Ix1, Ix2, Ix3, Ix4};
 use ndarray_npy::{NpzReader, NpzWriter};
 
 use crate::atomic::write_atomic;
@@ -46,6 +49,34 @@ pub struct DemoLog {
     pub segment_solver_failures: Array1<i64>,
     /// Collision events per segment (S,).
     pub segment_collision_events: Array1<i64>,
+    /// The demonstrating planner's plans at some frames, if they were logged.
+    pub plans: Option<LoggedPlans>,
+}
+
+/// The demonstrating planner's plans at some frames of a log.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoggedPlans {
+    /// The frames whose plans are logged, increasing (R,).
+    pub frames: Array1<i64>,
+    /// Planned positions (R, n, N, 3) (m): robot i's plan made at `frames[r]`, stage k being its
+    /// position at frame `frames[r] + 1 + k`.
+    pub positions: Array4<f32>,
+}
+
+impl LoggedPlans {
+    /// The row of `frame`, if its plan is logged.
+    pub fn row_of(&self, frame: usize) -> Option<usize> {
+        self.frames
+            .as_slice()
+            .expect("contiguous")
+            .binary_search(&(frame as i64))
+            .ok()
+    }
+
+    /// Plan stages N.
+    pub fn stages(&self) -> usize {
+        self.positions.shape()[2]
+    }
 }
 
 /// Why a data set could not be read.
@@ -113,6 +144,11 @@ impl DemoLog {
                 .map_err(err)?;
             npz.add_array("segment_collision_events", &self.segment_collision_events)
                 .map_err(err)?;
+            if let Some(plans) = &self.plans {
+                npz.add_array("plan_frames", &plans.frames).map_err(err)?;
+                npz.add_array("plan_positions", &plans.positions)
+                    .map_err(err)?;
+            }
             npz.finish().map_err(err)?;
             Ok(())
         })
@@ -132,14 +168,15 @@ impl DemoLog {
             array: array.to_string(),
             reason,
         };
+        let names = npz.names().map_err(|e| unreadable(e.to_string()))?;
+        let has = |name: &str| {
+            names
+                .iter()
+                .any(|n| n == name || *n == format!("{name}.npy"))
+        };
         macro_rules! get {
             ($name:expr, $ty:ty, $dim:ty) => {{
-                let key = if npz
-                    .names()
-                    .map_err(|e| unreadable(e.to_string()))?
-                    .iter()
-                    .any(|n| n == $name)
-                {
+                let key = if names.iter().any(|n| n == $name) {
                     $name.to_string()
                 } else {
                     format!("{}.npy", $name)
@@ -161,6 +198,14 @@ impl DemoLog {
         let segment_ids: Array1<i64> = get!("segment_ids", i64, Ix1);
         let segment_solver_failures: Array1<i64> = get!("segment_solver_failures", i64, Ix1);
         let segment_collision_events: Array1<i64> = get!("segment_collision_events", i64, Ix1);
+        let plans = if has("plan_frames") || has("plan_positions") {
+            Some(LoggedPlans {
+                frames: get!("plan_frames", i64, Ix1),
+                positions: get!("plan_positions", f32, Ix4),
+            })
+        } else {
+            None
+        };
 
         let f = position.shape()[0];
         let n = position.shape()[1];
@@ -204,6 +249,33 @@ impl DemoLog {
                 return Err(bad(name, format!("non-finite value at flat index {i}")));
             }
         }
+        if let Some(plans) = &plans {
+            let r = plans.frames.len();
+            let stages = plans.positions.shape()[2];
+            if plans.positions.shape() != [r, n, stages, 3] || stages == 0 {
+                return Err(bad(
+                    "plan_positions",
+                    format!(
+                        "shape {:?}, expected [{r}, {n}, N ≥ 1, 3]",
+                        plans.positions.shape()
+                    ),
+                ));
+            }
+            let in_range = plans.frames.iter().all(|&k| (0..f as i64).contains(&k));
+            let increasing = plans.frames.windows(2).into_iter().all(|w| w[0] < w[1]);
+            if !(in_range && increasing) {
+                return Err(bad(
+                    "plan_frames",
+                    format!("must be increasing frame indices in 0..{f}"),
+                ));
+            }
+            if let Some(i) = plans.positions.iter().position(|v| !v.is_finite()) {
+                return Err(bad(
+                    "plan_positions",
+                    format!("non-finite value at flat index {i}"),
+                ));
+            }
+        }
         if !obstacle_semi_axes.iter().all(|v| v.is_finite() && *v > 0.0) {
             return Err(bad("obstacle_semi_axes", "must be positive numbers".into()));
         }
@@ -232,6 +304,7 @@ impl DemoLog {
             segment_ids,
             segment_solver_failures,
             segment_collision_events,
+            plans,
         })
     }
 
@@ -300,6 +373,7 @@ impl DemoLog {
                 .collect::<Vec<_>>(),
         )
         .expect("1-d arrays");
+        let plans = merge_plans(&parts, names, &pieces)?;
         let per_segment = |pick: fn(&DemoLog) -> &Array1<i64>| -> Array1<i64> {
             pieces
                 .iter()
@@ -320,6 +394,59 @@ impl DemoLog {
             segment_ids: per_segment(|p| &p.segment_ids),
             segment_solver_failures: per_segment(|p| &p.segment_solver_failures),
             segment_collision_events: per_segment(|p| &p.segment_collision_events),
+            plans,
         })
     }
+}
+
+/// The logged plans of merged `pieces` (id, part, first frame, end frame, index in part), their
+/// frames renumbered: all parts must log plans, or none.
+fn merge_plans(
+    parts: &[DemoLog],
+    names: &[String],
+    pieces: &[(i64, usize, usize, usize, usize)],
+) -> Result<Option<LoggedPlans>, DatasetError> {
+    let logged = parts.iter().filter(|p| p.plans.is_some()).count();
+    if logged == 0 {
+        return Ok(None);
+    }
+    let stages = parts
+        .iter()
+        .find_map(|p| p.plans.as_ref().map(LoggedPlans::stages))
+        .expect("some part logs plans");
+    for (part, name) in parts.iter().zip(names) {
+        let reason = match &part.plans {
+            None => "has no logged plans while other files have",
+            Some(p) if p.stages() != stages => "logs plans of another length than the first file",
+            Some(_) => continue,
+        };
+        return Err(DatasetError::BadArray {
+            file: name.clone(),
+            array: "plan_positions".into(),
+            reason: reason.into(),
+        });
+    }
+    let (mut frames, mut views) = (Vec::new(), Vec::new());
+    let mut offset = 0usize;
+    for &(_, pi, a, b, _) in pieces {
+        let plans = parts[pi].plans.as_ref().expect("checked above");
+        for (row, &k) in plans.frames.iter().enumerate() {
+            let k = k as usize;
+            if (a..b).contains(&k) {
+                frames.push((offset + k - a) as i64);
+                views.push(plans.positions.slice(ndarray::s![row..row + 1, .., .., ..]));
+            }
+        }
+        offset += b - a;
+    }
+    let n = parts[0].robots();
+    let positions = if views.is_empty() {
+        Array4::zeros((0, n, stages, 3))
+    } else {
+        ndarray::concatenate(ndarray::Axis(0), &views).expect("same trailing shapes")
+    };
+    Ok(Some(LoggedPlans {
+        frames: Array1::from(frames),
+        positions,
+    }))
 }

@@ -54,6 +54,7 @@ fn constructed_log(frames: usize) -> DemoLog {
         segment_ids: Array1::zeros(1),
         segment_solver_failures: Array1::zeros(1),
         segment_collision_events: Array1::zeros(1),
+        plans: None,
     }
 }
 
@@ -483,6 +484,7 @@ fn yield_log(phases: usize, first_yields: bool) -> DemoLog {
         segment_ids: Array1::from_iter(0..phases as i64),
         segment_solver_failures: Array1::zeros(phases),
         segment_collision_events: Array1::zeros(phases),
+        plans: None,
     }
 }
 

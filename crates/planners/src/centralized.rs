@@ -51,6 +51,12 @@ impl Centralized {
         }
     }
 
+    /// Each robot's latest plan: its positions (m) at the N stages after the state it planned
+    /// from (stage k one step plus k after it).
+    pub fn plans(&self) -> &[Vec<Vec3>] {
+        &self.plans
+    }
+
     /// Also solves robot 0's problem at every `every`-th step with `reference` settings (e.g. a
     /// tight tolerance and many iterations) from the same warm start, and records the relative
     /// cost gap (J − J_ref) / |J_ref| of the planner's own solution ([`Centralized::reference_gaps`]).

@@ -1,7 +1,8 @@
-//! The open-loop MPC predictor: the paper's privileged upper reference for prediction. Each query
-//! robot's own NMPC is solved with its **true goal** (which no real observer knows), the other
-//! robots predicted at constant velocity, obstacles at constant velocity; its plan is the
-//! prediction. The attitude of the query is not observable and is taken as level.
+//! The open-loop MPC predictor (`open-loop-mpc-cvm`): a privileged reference for prediction.
+//! Each query robot's own NMPC is solved with its **true goal** (which no real observer knows),
+//! the other robots predicted at constant velocity, obstacles at constant velocity; its plan is
+//! the prediction. (The paper's reference, the demonstrating planner's own plan, needs plans
+//! logged in the data set: `open-loop-mpc` in `swarmcast-eval`'s prediction evaluation.) The attitude of the query is not observable and is taken as level.
 
 use swarmcast_core::model::State;
 use swarmcast_core::predict::{ObservationMemory, Predictor};
@@ -35,7 +36,7 @@ impl OpenLoopMpcPredictor {
 
 impl Predictor for OpenLoopMpcPredictor {
     fn name(&self) -> String {
-        "open-loop-mpc".into()
+        "open-loop-mpc-cvm".into()
     }
 
     fn predict(
