@@ -16,8 +16,8 @@ use crate::errors::{self, value_error};
 const DEFAULT_CVM_HORIZON: usize = 20;
 
 /// Predicts robots' next positions from their recent history. `model` is a shipped model name
-/// (`interaction`, `interaction-paper`, `query-only`, `interaction-d4`), a model folder, or `cvm`
-/// (constant velocity).
+/// (`interaction`, `interaction-from-query-only`, `query-only`, `interaction-d4`), a model
+/// folder, or `cvm` (constant velocity).
 #[pyclass(name = "Predictor", module = "swarmcast")]
 pub struct PyPredictor {
     // Behind a mutex: PyO3 classes must be `Sync`; the predictor reuses its buffers.

@@ -468,8 +468,8 @@ pub struct EvalPredictionArgs {
     /// Test data sets (.npz from `swarmcast generate`).
     #[arg(long, num_args = 1.., required = true)]
     pub data: Vec<PathBuf>,
-    /// Models: shipped names or folders (default: the shipped interaction, interaction-paper and
-    /// query-only models).
+    /// Models: shipped names or folders (default: the shipped interaction,
+    /// interaction-from-query-only and query-only models).
     #[arg(long, num_args = 1.., value_parser = model_source)]
     pub model: Vec<ModelSource>,
     /// Use every S-th time step of a data set (every robot is a query at each used step).
@@ -509,10 +509,10 @@ pub struct ReproduceArgs {
     /// Query-only model (default: the shipped one).
     #[arg(long, value_parser = model_source)]
     pub query_model: Option<ModelSource>,
-    /// Interaction model of the paper's training recipe, beside the others in Fig. 4 (default: the
-    /// shipped interaction-paper).
+    /// Interaction model started from the query-only one, beside the others in Fig. 4 (default:
+    /// the shipped interaction-from-query-only).
     #[arg(long, value_parser = model_source)]
-    pub paper_model: Option<ModelSource>,
+    pub query_start_model: Option<ModelSource>,
     /// Interaction model trained with the non-ideal plant (default: the shipped interaction-d4).
     #[arg(long, value_parser = model_source)]
     pub plant_model: Option<ModelSource>,

@@ -95,7 +95,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
             let models = if a.model.is_empty() {
                 vec![
                     ModelSource::Shipped(ShippedModel::Interaction),
-                    ModelSource::Shipped(ShippedModel::InteractionPaper),
+                    ModelSource::Shipped(ShippedModel::InteractionFromQueryOnly),
                     ModelSource::Shipped(ShippedModel::QueryOnly),
                 ]
             } else {
@@ -133,7 +133,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 retrain: a.retrain,
                 model: a.model.unwrap_or(defaults.model),
                 query_model: a.query_model.unwrap_or(defaults.query_model),
-                paper_model: a.paper_model.unwrap_or(defaults.paper_model),
+                query_start_model: a.query_start_model.unwrap_or(defaults.query_start_model),
                 plant_model: a.plant_model.or(defaults.plant_model),
                 instances: a.instances,
                 seed: a.seed,

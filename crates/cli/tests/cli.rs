@@ -305,7 +305,7 @@ fn average_of_the_shipped_model_with_itself_and_bad_weights() {
 }
 
 /// The whole `--retrain` pipeline in its smoke-test size: data, the three models in their stages,
-/// the choice among the paper recipe's stage averages, and every table of the report.
+/// the choice among the interaction stages' averages, and every table of the report.
 #[test]
 fn quick_retrain_runs_the_whole_pipeline() {
     let dir = tempfile::tempdir().unwrap();
@@ -329,10 +329,10 @@ fn quick_retrain_runs_the_whole_pipeline() {
     let r = dir.path().join("r");
     for model in [
         "query-only",
+        "interaction-from-query-only",
+        "interaction-stage1",
+        "interaction-stage2",
         "interaction",
-        "interaction-paper-stage1",
-        "interaction-paper-stage2",
-        "interaction-paper",
     ] {
         assert!(
             r.join("models")
@@ -343,7 +343,7 @@ fn quick_retrain_runs_the_whole_pipeline() {
         );
     }
     let chosen: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(r.join("models/interaction-paper/selection.json")).unwrap(),
+        &std::fs::read(r.join("models/interaction/selection.json")).unwrap(),
     )
     .unwrap();
     assert_eq!(chosen["candidates"].as_array().unwrap().len(), 5);

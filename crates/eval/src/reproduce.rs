@@ -34,9 +34,9 @@ pub struct ReproduceOptions {
     pub model: ModelSource,
     /// Query-only model (default: the shipped one).
     pub query_model: ModelSource,
-    /// The interaction model trained by the paper's recipe, beside the others in Fig. 4 (default:
-    /// the shipped `interaction-paper`).
-    pub paper_model: ModelSource,
+    /// The interaction model started from the query-only one, beside the others in Fig. 4
+    /// (default: the shipped `interaction-from-query-only`).
+    pub query_start_model: ModelSource,
     /// Interaction model trained on demonstrations flown with the non-ideal plant (default: the
     /// shipped `interaction-d4`); `None` leaves its rows out.
     pub plant_model: Option<ModelSource>,
@@ -53,7 +53,7 @@ impl Default for ReproduceOptions {
             retrain: false,
             model: ModelSource::Shipped(ShippedModel::Interaction),
             query_model: ModelSource::Shipped(ShippedModel::QueryOnly),
-            paper_model: ModelSource::Shipped(ShippedModel::InteractionPaper),
+            query_start_model: ModelSource::Shipped(ShippedModel::InteractionFromQueryOnly),
             plant_model: Some(ModelSource::Shipped(ShippedModel::InteractionPlant)),
             instances: None,
             seed: 0,
@@ -291,19 +291,19 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     let start = Instant::now();
     let instances = a.instances.unwrap_or(if a.quick { 4 } else { 50 });
     let data_dir = out.join("data");
-    let (model_dir, query_dir, paper_dir, selection) = if a.retrain {
+    let (model_dir, query_dir, query_start_dir, selection) = if a.retrain {
         let trained = retrain(out, a.seed, instances, a.quick, progress)?;
         (
             ModelSource::Dir(trained.interaction),
             ModelSource::Dir(trained.query_only),
-            ModelSource::Dir(trained.paper),
+            ModelSource::Dir(trained.from_query_only),
             trained.selection,
         )
     } else {
         (
             a.model.clone(),
             a.query_model.clone(),
-            a.paper_model.clone(),
+            a.query_start_model.clone(),
             None,
         )
     };
@@ -323,7 +323,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     if let Some(table) = &selection {
         let _ = writeln!(
             report,
-            "## Model selection (retrained)\n\nThe paper recipe's interaction model (`interaction-paper`, beside the others in Fig. 4) is the weight average of its two training stages that predicts best on the validation data among those that fly within the limit on validation instances:\n\n{table}"
+            "## Model selection (retrained)\n\nThe interaction model is the weight average of its two training stages that predicts best on the validation data among those that fly within the limit on validation instances:\n\n{table}"
         );
     }
 
@@ -530,7 +530,11 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
 
     // Fig. 4: prediction error along the horizon.
     let test_sets = prediction_sets(&data_dir, a.quick, a.retrain, a.seed, progress)?;
-    let models = vec![model_dir.clone(), paper_dir.clone(), query_dir.clone()];
+    let models = vec![
+        model_dir.clone(),
+        query_start_dir.clone(),
+        query_dir.clone(),
+    ];
     let stride = if a.quick { 20 } else { 10 };
     let curves = eval_prediction(&test_sets, &models, &[], stride, false, out, progress)?;
     let _ = writeln!(
@@ -608,19 +612,19 @@ fn prediction_sets(
 
 /// The models `reproduce --retrain` trained.
 struct Retrained {
-    /// The interaction model started from the query-only one (the shipped recipe).
+    /// The interaction model of the paper's recipe (two stages from a random start, averaged).
     interaction: PathBuf,
     /// The query-only model.
     query_only: PathBuf,
-    /// The interaction model of the paper's recipe (two stages from a random start, averaged).
-    paper: PathBuf,
-    /// How the paper recipe's average was chosen.
+    /// The interaction model started from the query-only one.
+    from_query_only: PathBuf,
+    /// How the interaction model's average was chosen.
     selection: Option<String>,
 }
 
 /// Data and the three models of `docs/training.md`: the query-only model; the interaction model
-/// started from it (learning rate 3e-4); and the paper recipe's interaction model, the weight
-/// average of its two stages chosen on validation data and validation instances (seed
+/// started from it (learning rate 3e-4); and the interaction model of the paper's recipe, the
+/// weight average of its two stages chosen on validation data and validation instances (seed
 /// `seed + 1`). With `quick`, a smoke test of the whole pipeline in minutes: 2,000-step data sets
 /// and 2 short epochs per stage (the models are then far from trained).
 #[cfg(feature = "learn")]
@@ -685,16 +689,16 @@ fn retrain(
     };
     let query_dir = models.join("query-only");
     stage(ModelKind::QueryOnly, &query_dir, 1e-3, seed, Init::Random)?;
-    let interaction = models.join("interaction");
+    let from_query_only = models.join("interaction-from-query-only");
     stage(
         ModelKind::Interaction,
-        &interaction,
+        &from_query_only,
         3e-4,
         seed.wrapping_add(2),
         Init::QueryOnly(query_dir.clone()),
     )?;
-    let first = models.join("interaction-paper-stage1");
-    let second = models.join("interaction-paper-stage2");
+    let first = models.join("interaction-stage1");
+    let second = models.join("interaction-stage2");
     stage(ModelKind::Interaction, &first, 1e-3, seed, Init::Random)?;
     stage(
         ModelKind::Interaction,
@@ -703,7 +707,7 @@ fn retrain(
         seed.wrapping_add(1),
         Init::Weights(first.join("model.safetensors")),
     )?;
-    let chosen = models.join("interaction-paper");
+    let chosen = models.join("interaction");
     let options = crate::selection::SelectOptions {
         instances,
         seed: seed.wrapping_add(1),
@@ -711,9 +715,9 @@ fn retrain(
     };
     let selection = crate::selection::select_average(&options, &chosen, progress)?;
     Ok(Retrained {
-        interaction,
+        interaction: chosen,
         query_only: query_dir,
-        paper: chosen,
+        from_query_only,
         selection: Some(crate::selection::selection_table(&selection)),
     })
 }

@@ -14,12 +14,13 @@ use crate::{LstmPredictor, ModelError};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ShippedModel {
-    /// The interaction-aware model of the paper's architecture (the `rnn` planner's default),
-    /// started from the trained query-only model and fine-tuned with its neighbour encoders.
+    /// The interaction-aware model of the paper (the `rnn` planner's default), trained by the
+    /// paper's recipe: a random start, two stages, their weight average.
     Interaction,
-    /// The same architecture trained by the paper's recipe (a random start, two stages, their
-    /// weight average): the reproduced baseline.
-    InteractionPaper,
+    /// The same architecture started from the trained query-only model and fine-tuned with its
+    /// neighbour encoders: more accurate on demonstration data, less robust in closed loop under
+    /// sensing noise and latency (`docs/training.md`).
+    InteractionFromQueryOnly,
     /// The paper's query-only baseline ("simple RNN").
     QueryOnly,
     /// The interaction model trained on demonstrations flown with 200 ms latency and 0.05 m/s
@@ -43,17 +44,17 @@ impl ShippedModel {
     /// Every shipped model.
     pub const ALL: [ShippedModel; 4] = [
         ShippedModel::Interaction,
-        ShippedModel::InteractionPaper,
+        ShippedModel::InteractionFromQueryOnly,
         ShippedModel::QueryOnly,
         ShippedModel::InteractionPlant,
     ];
 
-    /// The folder name in the repository (`interaction`, `interaction-paper`, `query-only`,
-    /// `interaction-d4`).
+    /// The folder name in the repository (`interaction`, `interaction-from-query-only`,
+    /// `query-only`, `interaction-d4`).
     pub fn name(self) -> &'static str {
         match self {
             ShippedModel::Interaction => "interaction",
-            ShippedModel::InteractionPaper => "interaction-paper",
+            ShippedModel::InteractionFromQueryOnly => "interaction-from-query-only",
             ShippedModel::QueryOnly => "query-only",
             ShippedModel::InteractionPlant => "interaction-d4",
         }
@@ -68,8 +69,8 @@ impl ShippedModel {
     pub fn weights(self) -> &'static [u8] {
         match self {
             ShippedModel::Interaction => model_file!("interaction", "model.safetensors"),
-            ShippedModel::InteractionPaper => {
-                model_file!("interaction-paper", "model.safetensors")
+            ShippedModel::InteractionFromQueryOnly => {
+                model_file!("interaction-from-query-only", "model.safetensors")
             }
             ShippedModel::QueryOnly => model_file!("query-only", "model.safetensors"),
             ShippedModel::InteractionPlant => model_file!("interaction-d4", "model.safetensors"),
@@ -80,7 +81,9 @@ impl ShippedModel {
     pub fn config_json(self) -> &'static str {
         let bytes: &'static [u8] = match self {
             ShippedModel::Interaction => model_file!("interaction", "config.json"),
-            ShippedModel::InteractionPaper => model_file!("interaction-paper", "config.json"),
+            ShippedModel::InteractionFromQueryOnly => {
+                model_file!("interaction-from-query-only", "config.json")
+            }
             ShippedModel::QueryOnly => model_file!("query-only", "config.json"),
             ShippedModel::InteractionPlant => model_file!("interaction-d4", "config.json"),
         };
@@ -119,7 +122,7 @@ impl ShippedModel {
 }
 
 /// Where a model comes from: a shipped one by name, or a folder holding `model.safetensors` and
-/// `config.json`. Written as text, a shipped name (`interaction`, `interaction-paper`,
+/// `config.json`. Written as text, a shipped name (`interaction`, `interaction-from-query-only`,
 /// `query-only`, `interaction-d4`) is the shipped model and anything else is a folder path.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum ModelSource {
