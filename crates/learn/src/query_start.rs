@@ -1,8 +1,8 @@
 //! Starting an interaction model from a trained query-only model.
 //!
 //! The two networks share the query encoder, the decoder LSTM's hidden size, the Dense layer and
-//! the output layer; they differ only in the decoder's input, [z_q] (query-only) against
-//! [z_q, z_e] (interaction). Copying the query-only weights and giving the decoder zero input
+//! the output layer; they differ only in the decoder's input, `[z_q]` (query-only) against
+//! `[z_q, z_e]` (interaction). Copying the query-only weights and giving the decoder zero input
 //! weights for z_e makes the interaction network compute exactly the query-only prediction: its
 //! training then starts at the query-only model's error and can only add what the neighbours
 //! explain, instead of learning the query's own dynamics and the interactions at once. The
