@@ -485,6 +485,17 @@ pub struct EvalPredictionArgs {
     /// Radius of the --neighbours neighbourhoods (m).
     #[arg(long, default_value_t = 12.0)]
     pub radius: f64,
+    /// Feed the predictors Kalman estimates of positions measured with this noise (std per
+    /// axis, metres), as a robot with `[sensing]` sees them; errors against the true positions.
+    #[arg(long, value_name = "METRES")]
+    pub input_noise: Option<f64>,
+    /// The sensing filters' white-acceleration density ((m/s²)²·s), as `[sensing]
+    /// filter_accel_psd`.
+    #[arg(long, default_value_t = 1.0, requires = "input_noise")]
+    pub input_noise_psd: f64,
+    /// Seed of the --input-noise draws.
+    #[arg(long, default_value_t = 0, requires = "input_noise")]
+    pub input_noise_seed: u64,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -575,6 +586,18 @@ pub struct TrainArgs {
     /// model's error (the neighbour layers start at random).
     #[arg(long, conflicts_with = "init_from")]
     pub init_query_from: Option<PathBuf>,
+    /// Train and select on sensed inputs: in a fraction of the segments the network sees Kalman
+    /// estimates of positions measured with this noise (std per axis, metres), as a robot with
+    /// `[sensing]` does; the targets stay the true future velocities. Off by default.
+    #[arg(long, value_name = "METRES")]
+    pub input_noise: Option<f64>,
+    /// Fraction of the segments (seeded) whose inputs are sensed with `--input-noise`.
+    #[arg(long, default_value_t = 0.5, requires = "input_noise")]
+    pub input_noise_fraction: f64,
+    /// The sensing filters' white-acceleration density ((m/s²)²·s), as `[sensing]
+    /// filter_accel_psd`.
+    #[arg(long, default_value_t = 1.0, requires = "input_noise")]
+    pub input_noise_psd: f64,
 }
 
 /// `swarmcast average`.

@@ -117,6 +117,14 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 &neighbourhoods,
                 a.stride,
                 a.no_mpc,
+                swarmcast_eval::prediction::PredictionInputs {
+                    noise: a.input_noise.map(|std| swarmcast_io::sensed::InputNoise {
+                        position_std_m: std,
+                        fraction: 1.0,
+                        accel_psd: a.input_noise_psd,
+                    }),
+                    seed: a.input_noise_seed,
+                },
                 &a.out,
                 &Bars,
             )?;

@@ -8,6 +8,7 @@ use crate::bars::Bars;
 
 /// `swarmcast train`.
 pub fn train(a: TrainArgs) -> Result<()> {
+    use swarmcast_io::sensed::InputNoise;
     use swarmcast_learn::train::{train, TrainOptions};
     let kind = match a.model.as_str() {
         "interaction" => swarmcast_lstm::ModelKind::Interaction,
@@ -36,6 +37,11 @@ pub fn train(a: TrainArgs) -> Result<()> {
         resume: a.resume,
         init_from: a.init_from,
         init_query_from: a.init_query_from,
+        input_noise: a.input_noise.map(|std| InputNoise {
+            position_std_m: std,
+            fraction: a.input_noise_fraction,
+            accel_psd: a.input_noise_psd,
+        }),
         ..TrainOptions::paper(a.data, a.valid, kind, a.out.clone())
     };
     let report = train(&opts)?;

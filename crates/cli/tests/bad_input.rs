@@ -352,6 +352,18 @@ fn cases(exe: &Path) -> Vec<Case> {
         case("epochs 0", &format!("{train} --epochs 0"), &["--epochs"]).file("d.npz", data.clone()),
         case("lr nan", &format!("{train} --lr nan"), &["--lr"]).file("d.npz", data.clone()),
         case(
+            "input noise 0",
+            &format!("{train} --input-noise 0"),
+            &["--input-noise"],
+        )
+        .file("d.npz", data.clone()),
+        case(
+            "input noise fraction above 1",
+            &format!("{train} --input-noise 0.02 --input-noise-fraction 1.5"),
+            &["--input-noise-fraction"],
+        )
+        .file("d.npz", data.clone()),
+        case(
             "init from NaN weights",
             &format!("{train} --epochs 1 --init-from m/model.safetensors"),
             &["m/model.safetensors", "NaN"],
@@ -411,7 +423,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 45, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 47, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

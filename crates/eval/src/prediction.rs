@@ -9,6 +9,7 @@ use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::sim::{AgentObservation, ObstacleObservation};
 use swarmcast_core::world::Vec3;
 use swarmcast_io::dataset::DemoLog;
+use swarmcast_io::sensed::{sensed_copy, InputNoise};
 use swarmcast_io::windows::windows;
 use swarmcast_lstm::{LstmPredictor, ModelSource};
 use swarmcast_mpc::MpcConfig;
@@ -185,10 +186,13 @@ fn frame_observations(
     }));
 }
 
-/// Evaluates every method on one data set.
+/// Evaluates every method on one data set: the methods see `inputs` (the log itself, or its
+/// sensed copy), their errors are measured against the true positions of `log`.
+#[allow(clippy::too_many_arguments)]
 fn evaluate_dataset(
     name: &str,
     log: &DemoLog,
+    inputs: &DemoLog,
     methods: &mut [Method],
     stride: usize,
     horizon: usize,
@@ -223,7 +227,7 @@ fn evaluate_dataset(
         // The memory holds exactly the window's T_O samples (no padding in evaluation).
         memory.clear();
         for k in (t + 1 - t_o)..=t {
-            frame_observations(log, k, &mut robots, &mut obstacles);
+            frame_observations(inputs, k, &mut robots, &mut obstacles);
             memory.record_frame(k, log.dt_s, &robots, &obstacles);
         }
         goals.clear();
@@ -320,20 +324,40 @@ fn evaluate_dataset(
         .collect()
 }
 
+/// What the predictors are fed in [`eval_prediction`]: the logged true states, or Kalman
+/// estimates of noisy positions (every segment, `fraction` ignored) drawn from `seed`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PredictionInputs {
+    /// Sensing noise and filter, if any.
+    pub noise: Option<InputNoise>,
+    /// Seed of the noise draws.
+    pub seed: u64,
+}
+
 /// Evaluates CVM, every model in `models` and (unless `no_mpc`) the open-loop MPC on every data
 /// set (every robot a query at every `stride`-th step) and writes `out/prediction.{json,png}`.
 /// Each model encodes every robot and obstacle, and once more per entry of `neighbourhoods`
 /// only those of each query's neighbourhood (labelled `MODEL k=K`).
+#[allow(clippy::too_many_arguments)]
 pub fn eval_prediction(
     data: &[PathBuf],
     models: &[ModelSource],
     neighbourhoods: &[Neighbourhood],
     stride: usize,
     no_mpc: bool,
+    inputs: PredictionInputs,
     out: &Path,
     progress: &dyn Progress,
 ) -> Result<Vec<PredictionCurve>> {
-    let (curves, dt) = prediction_curves(data, models, neighbourhoods, stride, no_mpc, progress)?;
+    let (curves, dt) = prediction_curves(
+        data,
+        models,
+        neighbourhoods,
+        stride,
+        no_mpc,
+        inputs,
+        progress,
+    )?;
     swarmcast_io::json::write_json(&out.join("prediction.json"), &curves)?;
     write_plot(&out.join("prediction.png"), &curves, dt)?;
     write_condition_plot(&out.join("prediction-conditions.png"), &curves, dt)?;
@@ -363,10 +387,18 @@ pub fn prediction_curves(
     neighbourhoods: &[Neighbourhood],
     stride: usize,
     no_mpc: bool,
+    inputs: PredictionInputs,
     progress: &dyn Progress,
 ) -> Result<(Vec<PredictionCurve>, f64)> {
     if stride == 0 {
         return Err(bad_option("--stride", "must be at least 1"));
+    }
+    let noise = inputs.noise.map(|n| InputNoise { fraction: 1.0, ..n });
+    if let Some(n) = &noise {
+        n.check().map_err(|e| {
+            let (flag, reason) = e.split_once(": ").unwrap_or(("--input-noise", &e));
+            bad_option(flag, reason)
+        })?;
     }
     let horizon = 20;
     let mut models = Vec::new();
@@ -391,8 +423,9 @@ pub fn prediction_curves(
         .collect::<Result<Vec<_>, _>>()?;
     let mut curves = Vec::new();
     let mut dt = 0.05;
-    for (path, log) in &logs {
+    for (index, (path, log)) in logs.iter().enumerate() {
         dt = log.dt_s;
+        let sensed = noise.map(|n| sensed_copy(log, &n, inputs.seed, index as u64));
         let name = path
             .file_stem()
             .map_or("data".into(), |s| s.to_string_lossy().into_owned());
@@ -422,7 +455,15 @@ pub fn prediction_curves(
             Err(_) => {}
         }
         let task = progress.task(&name, (log.frames() / stride) as u64);
-        let result = evaluate_dataset(&name, log, &mut methods, stride, horizon, task.as_ref());
+        let result = evaluate_dataset(
+            &name,
+            log,
+            sensed.as_ref().unwrap_or(log),
+            &mut methods,
+            stride,
+            horizon,
+            task.as_ref(),
+        );
         drop(task);
         for c in &result {
             progress.note(&curve_line(c));
@@ -555,7 +596,7 @@ mod tests {
         let mut methods = vec![Method::Cvm(ConstantVelocityPredictor)];
         let progress = crate::progress::NoProgress;
         let task = progress.task("test", 1);
-        let curves = evaluate_dataset("test", &log, &mut methods, 1, 20, task.as_ref());
+        let curves = evaluate_dataset("test", &log, &log, &mut methods, 1, 20, task.as_ref());
         let cvm = &curves[0];
         let part =
             |c: Condition| &cvm.by_condition[Condition::ALL.iter().position(|x| *x == c).unwrap()];
@@ -577,6 +618,18 @@ mod tests {
             })
             .count();
         assert_eq!(near.samples, 2 * expected_near);
+        // Fed sensed inputs (2 cm noise, Kalman velocities), constant velocity is no longer
+        // exact for the hovering robot; the splits still come from the true states.
+        let noise = InputNoise {
+            position_std_m: 0.02,
+            fraction: 1.0,
+            accel_psd: 1.0,
+        };
+        let sensed = sensed_copy(&log, &noise, 0, 0);
+        let noisy = evaluate_dataset("test", &log, &sensed, &mut methods, 1, 20, task.as_ref());
+        let noisy_slow = &noisy[0].by_condition[0];
+        assert_eq!(noisy_slow.samples, slow.samples);
+        assert!(noisy_slow.error_m[19] > 0.02, "{:?}", noisy_slow.error_m);
     }
 
     #[test]
@@ -609,7 +662,7 @@ mod tests {
         let mut methods = vec![Method::LoggedPlan];
         let progress = crate::progress::NoProgress;
         let task = progress.task("test", 1);
-        let curves = evaluate_dataset("test", &log, &mut methods, 10, 20, task.as_ref());
+        let curves = evaluate_dataset("test", &log, &log, &mut methods, 10, 20, task.as_ref());
         assert_eq!(curves[0].method, LOGGED_PLAN);
         // Half the queries exact, half off by 1 cm per stage.
         for (k, e) in curves[0].error_m.iter().enumerate() {

@@ -536,7 +536,16 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
         query_dir.clone(),
     ];
     let stride = if a.quick { 20 } else { 10 };
-    let curves = eval_prediction(&test_sets, &models, &[], stride, false, out, progress)?;
+    let curves = eval_prediction(
+        &test_sets,
+        &models,
+        &[],
+        stride,
+        false,
+        Default::default(),
+        out,
+        progress,
+    )?;
     let _ = writeln!(
         report,
         "\n## Fig. 4 — prediction error along the horizon\n\nMean 3-D position error (m); every robot is a query at every {stride}th step of each test set. ![prediction](prediction.png)\n\n{}",

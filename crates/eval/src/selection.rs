@@ -149,6 +149,7 @@ pub fn select_average(
         &[],
         args.stride,
         true,
+        Default::default(),
         progress,
     )?;
     progress.note(&format!(

@@ -2,7 +2,8 @@
 //!
 //! Episode outputs: `.npz` logs ([`npz`]), JSON ([`json`]) and figures ([`plot`]). Every file is
 //! written to a temporary name in its folder and renamed ([`atomic`]), so no half-written output
-//! is ever left behind.
+//! is ever left behind. Demonstration data sets ([`dataset`]), the predictor's training windows
+//! cut from them ([`windows`]) and their sensed copies ([`sensed`]).
 #![warn(missing_docs)]
 
 pub mod atomic;
@@ -11,6 +12,7 @@ pub mod json;
 pub mod npz;
 pub mod plot;
 pub mod run_folder;
+pub mod sensed;
 pub mod windows;
 
 use std::path::Path;

@@ -20,6 +20,8 @@ use crate::model::{l2_weights, mse, Batch, PredictorNet};
 use crate::LearnError;
 use swarmcast_io::windows::{fit_scaler, windows, LogHistory, Window};
 
+use swarmcast_io::sensed::{sensed_copy, InputNoise};
+
 /// Training settings.
 #[derive(Clone, Debug)]
 pub struct TrainOptions {
@@ -56,6 +58,9 @@ pub struct TrainOptions {
     /// `config.json`): its layers copied, the decoder's weights from the environment code zero,
     /// its query and target scalers kept (`crate::query_start`). Excludes `init_from`.
     pub init_query_from: Option<PathBuf>,
+    /// Train (and select) on sensed inputs: Kalman estimates of noisy positions in a fraction
+    /// of the segments, the true future velocities as targets (`swarmcast_io::sensed`).
+    pub input_noise: Option<InputNoise>,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -119,6 +124,9 @@ impl TrainOptions {
                 "only an interaction model starts from a query-only model".into(),
             );
         }
+        if let Some(noise) = &self.input_noise {
+            noise.check().map_err(LearnError::Data)?;
+        }
         if self.data.is_empty() || self.valid.is_empty() {
             return bad("--data/--valid", "give at least one data set each".into());
         }
@@ -143,6 +151,7 @@ impl TrainOptions {
             resume: false,
             init_from: None,
             init_query_from: None,
+            input_noise: None,
             progress: true,
         }
     }
@@ -189,9 +198,12 @@ pub fn data_hash(paths: &[PathBuf]) -> Result<String, LearnError> {
     Ok(format!("{h:016x}"))
 }
 
-/// Builds a padded batch from windows of several logs.
+/// Builds a padded batch from windows of several logs: the network's inputs from `logs`, the
+/// targets (the query's future velocities) from `truths`, the same logs or their true states
+/// when `logs` are sensed copies (`swarmcast_io::sensed`).
 pub fn make_batch(
     logs: &[DemoLog],
+    truths: &[DemoLog],
     items: &[(usize, Window)],
     cfg: &ModelConfig,
     device: &Device,
@@ -238,7 +250,7 @@ pub fn make_batch(
                 target[(i * t_h + s) * 3 + d] = cfg
                     .scaler
                     .target
-                    .scale(d, log.velocity[[w.t + 1 + s, w.query, d]]);
+                    .scale(d, truths[*l].velocity[[w.t + 1 + s, w.query, d]]);
             }
         }
     }
@@ -297,6 +309,7 @@ pub fn paper_config(kind: ModelKind, scaler: Scaler, dt_s: f64) -> ModelConfig {
 pub fn validation_loss(
     net: &PredictorNet,
     logs: &[DemoLog],
+    truths: &[DemoLog],
     items: &[(usize, Window)],
     cfg: &ModelConfig,
     batch: usize,
@@ -305,7 +318,7 @@ pub fn validation_loss(
     let mut total = 0.0;
     let mut count = 0usize;
     for chunk in items.chunks(batch.max(1)) {
-        let b = make_batch(logs, chunk, cfg, &device)?;
+        let b = make_batch(logs, truths, chunk, cfg, &device)?;
         let loss = mse(&net.forward(&b)?, &b.target)?.to_scalar::<f32>()? as f64;
         total += loss * chunk.len() as f64;
         count += chunk.len();
@@ -355,6 +368,20 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         .map_err(|e| LearnError::Io(format!("{}: {e}", opts.out.display())))?;
     let train_logs = load_logs(&opts.data)?;
     let valid_logs = load_logs(&opts.valid)?;
+    // What the network sees: the logs themselves, or their sensed copies (the scaler stays
+    // fitted on the true states, so that clean and sensed models share their input ranges).
+    let sensed = |logs: &[DemoLog], first_stream: u64| -> Vec<DemoLog> {
+        match &opts.input_noise {
+            Some(noise) => logs
+                .iter()
+                .enumerate()
+                .map(|(i, log)| sensed_copy(log, noise, opts.seed, first_stream + i as u64))
+                .collect(),
+            None => logs.to_vec(),
+        }
+    };
+    let train_inputs = sensed(&train_logs, 0);
+    let valid_inputs = sensed(&valid_logs, 1 << 32);
     let dt_s = train_logs[0].dt_s;
     let scaler = {
         let mut s = fit_scaler(&train_logs[0]);
@@ -459,7 +486,14 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     if starts_trained && state.epoch == 0 {
         // Fine-tuning starts from the initial weights' own validation loss (epoch 0), so that
         // the written model is never worse than the one it started from.
-        state.best_valid = validation_loss(&net, &valid_logs, &valid_items, &cfg, opts.batch)?;
+        state.best_valid = validation_loss(
+            &net,
+            &valid_inputs,
+            &valid_logs,
+            &valid_items,
+            &cfg,
+            opts.batch,
+        )?;
         state.initial_valid = Some(state.best_valid);
         eprintln!("initial weights: validation loss {:.5}", state.best_valid);
         write_best(&mut cfg, &state)?;
@@ -482,7 +516,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             let items: Vec<(usize, Window)> = (0..opts.batch)
                 .map(|_| train_windows[r.gen_range(0..train_windows.len())])
                 .collect();
-            let b = make_batch(&train_logs, &items, &cfg, &device)?;
+            let b = make_batch(&train_inputs, &train_logs, &items, &cfg, &device)?;
             let data_loss = mse(&net.forward(&b)?, &b.target)?;
             let loss = if opts.l2 > 0.0 {
                 (&data_loss + (l2_weights(&named)? * opts.l2)?)?
@@ -497,7 +531,14 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         }
         bar.finish_and_clear();
         let train_loss = running / batches as f64;
-        let valid_loss = validation_loss(&net, &valid_logs, &valid_items, &cfg, opts.batch)?;
+        let valid_loss = validation_loss(
+            &net,
+            &valid_inputs,
+            &valid_logs,
+            &valid_items,
+            &cfg,
+            opts.batch,
+        )?;
         state.epoch += 1;
         state.history.push((train_loss, valid_loss));
         let improved = valid_loss < state.best_valid;
@@ -605,6 +646,7 @@ fn training_record(
         "seed": opts.seed,
         "init_from": opts.init_from.as_ref().map(|p| p.display().to_string()),
         "init_query_from": opts.init_query_from.as_ref().map(|p| p.display().to_string()),
+        "input_noise": opts.input_noise,
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,

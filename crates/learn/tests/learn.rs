@@ -241,6 +241,25 @@ fn short_training_lowers_the_validation_loss() {
     let a = tuned_net.forward(&mut ws, 1, &q, 0, &[], 0, &[]).to_vec();
     let b = initial_net.forward(&mut ws, 1, &q, 0, &[], 0, &[]).to_vec();
     assert_eq!(a, b);
+    // The same start judged on sensed inputs (5 cm noise, Kalman velocities) against the true
+    // targets: the model trained on the truth does worse, and the run records its inputs.
+    let mut sensed = fine.clone();
+    sensed.out = dir.path().join("sensed");
+    sensed.input_noise = Some(swarmcast_io::sensed::InputNoise {
+        position_std_m: 0.05,
+        fraction: 1.0,
+        accel_psd: 1.0,
+    });
+    let on_sensed = train(&sensed).unwrap();
+    let (clean, noisy) = (
+        tuned.state.initial_valid.unwrap(),
+        on_sensed.state.initial_valid.unwrap(),
+    );
+    assert!(noisy > 1.2 * clean, "sensed {noisy} against clean {clean}");
+    let record = swarmcast_lstm::ModelConfig::read(&sensed.out.join("config.json"))
+        .unwrap()
+        .training;
+    assert_eq!(record["input_noise"]["position_std_m"], 0.05);
 }
 
 #[test]
@@ -552,7 +571,7 @@ fn loss_of(
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
     let net = PredictorNet::new(&cfg, vb).unwrap();
     varmap.load(dir.join("model.safetensors")).unwrap();
-    swarmcast_learn::train::validation_loss(&net, logs, items, &cfg, 256).unwrap()
+    swarmcast_learn::train::validation_loss(&net, logs, logs, items, &cfg, 256).unwrap()
 }
 
 #[test]
