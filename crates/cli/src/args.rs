@@ -284,7 +284,8 @@ pub struct RunArgs {
     /// Mixed team: FAMILY:COUNT robots of another decentralized planner (e.g. `bvc:2`).
     #[arg(long)]
     pub mix: Option<String>,
-    /// Model of the rnn planner: a shipped name or a folder (default: the shipped interaction model).
+    /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
+    /// `interaction-sensed` in scenarios with 1 mm or more of position noise).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Instance index of a built-in scenario.
@@ -343,7 +344,8 @@ pub struct EvaluateArgs {
     /// Mixed teams for every planner: FAMILY:COUNT robots of another decentralized planner.
     #[arg(long)]
     pub mix: Option<String>,
-    /// Model of the rnn planner: a shipped name or a folder (default: the shipped interaction model).
+    /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
+    /// `interaction-sensed` in scenarios with 1 mm or more of position noise).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Instances per scenario.

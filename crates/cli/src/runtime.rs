@@ -162,7 +162,8 @@ pub struct RobotArgs {
     /// Planner: rnn, cvm, bvc or go-to-goal.
     #[arg(long, default_value = "rnn")]
     pub planner: String,
-    /// Model of the rnn planner: a shipped name or a folder.
+    /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
+    /// `interaction-sensed` when the scenario's `[sensing] position_std_m` is 1 mm or more).
     #[arg(long)]
     pub model: Option<String>,
     /// Snap times to the Δt grid (use with `arena --lockstep`).
@@ -184,7 +185,7 @@ pub struct LaunchArgs {
     /// Planner of every robot: rnn, cvm, bvc or go-to-goal.
     #[arg(long, default_value = "rnn")]
     pub planner: String,
-    /// Model of the rnn planner.
+    /// Model of the rnn planner (default: as `robot`).
     #[arg(long)]
     pub model: Option<String>,
     /// Deterministic lockstep instead of real time.
@@ -258,14 +259,16 @@ pub fn robot(a: RobotArgs) -> Result<()> {
         }
         (None, None) => unreachable!("clap requires one"),
     };
+    let scenario = a.instance.scenario()?;
+    let model = a.model.as_deref().map_or_else(
+        || ModelSource::default_for(scenario.sensing.position_std_m),
+        ModelSource::parse,
+    );
     let options = RobotOptions {
         index,
-        scenario: a.instance.scenario()?,
+        scenario,
         planner,
-        model: a
-            .model
-            .as_deref()
-            .map_or_else(ModelSource::default, ModelSource::parse),
+        model,
         endpoints: a.net.endpoints(),
         lockstep: a.lockstep,
         idle_timeout_s: a.idle_timeout,

@@ -23,6 +23,10 @@ pub struct TeamSpec {
     pub model: Option<Arc<LstmPredictor>>,
     /// Where that model came from.
     pub model_source: Option<ModelSource>,
+    /// The model flown instead of `model` in scenarios whose sensing measures positions with
+    /// noise (`[sensing] position_std_m` ≥ [`swarmcast_lstm::SENSED_MODEL_MIN_NOISE_M`]): set
+    /// when the model was left to its default ([`ModelSource::default_for`]).
+    pub sensed_model: Option<(Arc<LstmPredictor>, ModelSource)>,
     /// The cvm and rnn robots compensate the plant's command latency (they plan from their
     /// state predicted through their own commands in flight).
     pub compensate_latency: bool,
@@ -35,6 +39,7 @@ impl TeamSpec {
         mix: None,
         model: None,
         model_source: None,
+        sensed_model: None,
         compensate_latency: false,
     };
 
@@ -92,15 +97,42 @@ impl TeamSpec {
         })
     }
 
-    /// [`TeamSpec::parse`], then the model from `model` (the shipped interaction model by
-    /// default) when an `rnn` robot is part of the team.
+    /// [`TeamSpec::parse`], then the model from `model` when an `rnn` robot is part of the
+    /// team. Without one, the shipped defaults: `interaction`, and `interaction-sensed` in
+    /// scenarios with position noise ([`ModelSource::default_for`]).
     pub fn parse_with_model(
         name: &str,
         mix: Option<&str>,
         model: Option<&ModelSource>,
     ) -> Result<Self> {
         let spec = Self::parse(name, mix)?;
-        spec.with_model(model.cloned().unwrap_or_default())
+        match model {
+            Some(source) => spec.with_model(source.clone()),
+            None => spec.with_default_models(),
+        }
+    }
+
+    /// Loads the shipped defaults of [`TeamSpec::parse_with_model`] if an `rnn` robot is part of
+    /// the team.
+    pub fn with_default_models(self) -> Result<Self> {
+        let mut spec = self.with_model(ModelSource::default_for(0.0))?;
+        if spec.needs_model() {
+            let sensed = ModelSource::default_for(swarmcast_lstm::SENSED_MODEL_MIN_NOISE_M);
+            spec.sensed_model = Some((Arc::new(sensed.predictor()?), sensed));
+        }
+        Ok(spec)
+    }
+
+    /// The model and its source that the team's `rnn` robots fly in `scenario`.
+    pub fn model_for(&self, scenario: &Scenario) -> Option<(&Arc<LstmPredictor>, &ModelSource)> {
+        match &self.sensed_model {
+            Some((model, source))
+                if ModelSource::default_for(scenario.sensing.position_std_m) == *source =>
+            {
+                Some((model, source))
+            }
+            _ => self.model.as_ref().zip(self.model_source.as_ref()),
+        }
     }
 
     /// Loads `source` if an `rnn` robot is part of the team (otherwise keeps nothing).
@@ -108,6 +140,7 @@ impl TeamSpec {
         if self.needs_model() {
             self.model = Some(Arc::new(source.predictor()?));
             self.model_source = Some(source);
+            self.sensed_model = None;
         }
         Ok(self)
     }
@@ -186,7 +219,7 @@ impl TeamSpec {
                     .scenario(scenario)
                     .latency_compensation_steps(latency);
                 if kind.needs_model() {
-                    let model = self.model.as_deref().ok_or_else(|| {
+                    let model = self.model_for(scenario).map(|(m, _)| &**m).ok_or_else(|| {
                         bad_option(
                             "--model",
                             "an rnn team needs a model (TeamSpec::with_model)",
@@ -199,5 +232,48 @@ impl TeamSpec {
             .collect::<Result<Vec<_>>>()?;
         let team = Decentralized::new(robots);
         Ok(Box::new(if parallel { team } else { team.sequential() }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarmcast_lstm::ShippedModel;
+
+    fn swap(sensing: &str) -> Scenario {
+        let text = format!(
+            "name = \"swap\"\n[[robots]]\nstart_m = [-2.0, 0.0, 1.2]\ngoal_m = [2.0, 0.0, 1.2]\n\
+             [[robots]]\nstart_m = [2.0, 0.0, 1.2]\ngoal_m = [-2.0, 0.0, 1.2]\n{sensing}"
+        );
+        Scenario::from_toml_str(&text, "swap.toml").unwrap()
+    }
+
+    #[test]
+    fn the_default_model_follows_the_sensing_and_a_given_model_is_always_flown() {
+        let (clean, noisy, filtered) = (
+            swap(""),
+            swap("[sensing]\nposition_std_m = 0.02\n"),
+            swap("[sensing]\nfilter_velocities = true\n"),
+        );
+        let shipped = |m| ModelSource::Shipped(m);
+        let team = TeamSpec::parse_with_model("rnn", None, None).unwrap();
+        let flown = |team: &TeamSpec, s: &Scenario| team.model_for(s).unwrap().1.clone();
+        assert_eq!(flown(&team, &clean), shipped(ShippedModel::Interaction));
+        assert_eq!(
+            flown(&team, &noisy),
+            shipped(ShippedModel::InteractionSensed)
+        );
+        // Filtered velocities without noise, or noise below 1 mm: the clean-state model.
+        assert_eq!(flown(&team, &filtered), shipped(ShippedModel::Interaction));
+        let faint = swap("[sensing]\nposition_std_m = 0.0005\n");
+        assert_eq!(flown(&team, &faint), shipped(ShippedModel::Interaction));
+        assert!(team.build(&noisy, false).is_ok());
+        let given = shipped(ShippedModel::QueryOnly);
+        let team = TeamSpec::parse_with_model("rnn", None, Some(&given)).unwrap();
+        assert_eq!(flown(&team, &clean), given);
+        assert_eq!(flown(&team, &noisy), given);
+        // Teams without an rnn robot load no model at all.
+        let cvm = TeamSpec::parse_with_model("cvm", None, None).unwrap();
+        assert!(cvm.model_for(&noisy).is_none());
     }
 }

@@ -18,7 +18,7 @@ pub mod shipped;
 pub use config::{Architecture, MinMax, ModelConfig, ModelKind, Scaler};
 pub use network::{Network, Workspace};
 pub use predictor::LstmPredictor;
-pub use shipped::{ModelSource, ShippedModel};
+pub use shipped::{ModelSource, ShippedModel, SENSED_MODEL_MIN_NOISE_M};
 
 /// Why a model could not be loaded.
 #[derive(Clone, Debug, thiserror::Error)]

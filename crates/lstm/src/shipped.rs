@@ -26,6 +26,10 @@ pub enum ShippedModel {
     /// The interaction model trained on demonstrations flown with 200 ms latency and 0.05 m/s
     /// velocity disturbances (the non-ideal plant of `reproduce`).
     InteractionPlant,
+    /// The interaction model started from the query-only one and trained on sensed inputs
+    /// (half of the segments seen through 2 cm position noise and the Kalman filter): the
+    /// default of robots whose positions are measured with noise ([`ModelSource::default_for`]).
+    InteractionSensed,
 }
 
 macro_rules! model_file {
@@ -42,21 +46,23 @@ macro_rules! model_file {
 
 impl ShippedModel {
     /// Every shipped model.
-    pub const ALL: [ShippedModel; 4] = [
+    pub const ALL: [ShippedModel; 5] = [
         ShippedModel::Interaction,
         ShippedModel::InteractionFromQueryOnly,
         ShippedModel::QueryOnly,
         ShippedModel::InteractionPlant,
+        ShippedModel::InteractionSensed,
     ];
 
     /// The folder name in the repository (`interaction`, `interaction-from-query-only`,
-    /// `query-only`, `interaction-d4`).
+    /// `query-only`, `interaction-d4`, `interaction-sensed`).
     pub fn name(self) -> &'static str {
         match self {
             ShippedModel::Interaction => "interaction",
             ShippedModel::InteractionFromQueryOnly => "interaction-from-query-only",
             ShippedModel::QueryOnly => "query-only",
             ShippedModel::InteractionPlant => "interaction-d4",
+            ShippedModel::InteractionSensed => "interaction-sensed",
         }
     }
 
@@ -74,6 +80,9 @@ impl ShippedModel {
             }
             ShippedModel::QueryOnly => model_file!("query-only", "model.safetensors"),
             ShippedModel::InteractionPlant => model_file!("interaction-d4", "model.safetensors"),
+            ShippedModel::InteractionSensed => {
+                model_file!("interaction-sensed", "model.safetensors")
+            }
         }
     }
 
@@ -86,6 +95,7 @@ impl ShippedModel {
             }
             ShippedModel::QueryOnly => model_file!("query-only", "config.json"),
             ShippedModel::InteractionPlant => model_file!("interaction-d4", "config.json"),
+            ShippedModel::InteractionSensed => model_file!("interaction-sensed", "config.json"),
         };
         std::str::from_utf8(bytes).expect("shipped config.json is UTF-8")
     }
@@ -97,7 +107,8 @@ impl ShippedModel {
 
     /// The parsed network, shared.
     fn cached(self) -> &'static Result<Arc<Network>, ModelError> {
-        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; 4] = [
+        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; 5] = [
+            OnceLock::new(),
             OnceLock::new(),
             OnceLock::new(),
             OnceLock::new(),
@@ -121,9 +132,15 @@ impl ShippedModel {
     }
 }
 
+/// Position noise (std per axis, m) from which [`ModelSource::default_for`] picks the model
+/// trained on sensed inputs: at 1 mm both models predict equally well (`test-10-10`, 0.33 m at
+/// 1 s), at 2 mm the sensed one is 17 % better, at 2 cm 58 %.
+pub const SENSED_MODEL_MIN_NOISE_M: f64 = 0.001;
+
 /// Where a model comes from: a shipped one by name, or a folder holding `model.safetensors` and
 /// `config.json`. Written as text, a shipped name (`interaction`, `interaction-from-query-only`,
-/// `query-only`, `interaction-d4`) is the shipped model and anything else is a folder path.
+/// `query-only`, `interaction-d4`, `interaction-sensed`) is the shipped model and anything else
+/// is a folder path.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum ModelSource {
     /// A model compiled into the binary.
@@ -140,6 +157,19 @@ impl Default for ModelSource {
 }
 
 impl ModelSource {
+    /// The shipped default for a robot whose positions are measured with noise of standard
+    /// deviation `position_std_m` (m): `interaction` (the paper recipe's model) for the true
+    /// states or noise below [`SENSED_MODEL_MIN_NOISE_M`], `interaction-sensed` from there on,
+    /// where a model trained on clean states reads the filter's velocity noise as motion
+    /// (`docs/training.md`, item 8).
+    pub fn default_for(position_std_m: f64) -> Self {
+        ModelSource::Shipped(if position_std_m >= SENSED_MODEL_MIN_NOISE_M {
+            ShippedModel::InteractionSensed
+        } else {
+            ShippedModel::Interaction
+        })
+    }
+
     /// Reads the text form (see the type's docs).
     pub fn parse(text: &str) -> Self {
         match ShippedModel::from_name(text) {
