@@ -483,17 +483,20 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             )?;
             write_json_atomic(cfg, &opts.out.join("config.json"))
         };
-    if starts_trained && state.epoch == 0 {
-        // Fine-tuning starts from the initial weights' own validation loss (epoch 0), so that
-        // the written model is never worse than the one it started from.
-        state.best_valid = validation_loss(
+    let validate = |cfg: &swarmcast_lstm::ModelConfig| {
+        validation_loss(
             &net,
             &valid_inputs,
             &valid_logs,
             &valid_items,
-            &cfg,
+            cfg,
             opts.batch,
-        )?;
+        )
+    };
+    if starts_trained && state.epoch == 0 {
+        // Fine-tuning starts from the initial weights' own validation loss (epoch 0), so that
+        // the written model is never worse than the one it started from.
+        state.best_valid = validate(&cfg)?;
         state.initial_valid = Some(state.best_valid);
         eprintln!("initial weights: validation loss {:.5}", state.best_valid);
         write_best(&mut cfg, &state)?;
@@ -531,14 +534,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         }
         bar.finish_and_clear();
         let train_loss = running / batches as f64;
-        let valid_loss = validation_loss(
-            &net,
-            &valid_inputs,
-            &valid_logs,
-            &valid_items,
-            &cfg,
-            opts.batch,
-        )?;
+        let valid_loss = validate(&cfg)?;
         state.epoch += 1;
         state.history.push((train_loss, valid_loss));
         let improved = valid_loss < state.best_valid;
