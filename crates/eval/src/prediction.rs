@@ -25,6 +25,10 @@ pub struct PredictionCurve {
     pub dataset: String,
     /// Method name.
     pub method: String,
+    /// The position noise (std per axis, m) of the sensed inputs the methods were fed, if any
+    /// (`eval-prediction --input-noise`); errors are always against the true positions.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_noise_m: Option<f64>,
     /// Samples (query-steps).
     pub samples: usize,
     /// Mean 3D position error at horizon steps 1…T_H (m).
@@ -315,6 +319,7 @@ fn evaluate_dataset(
             PredictionCurve {
                 dataset: name.to_string(),
                 method: m.name(),
+                input_noise_m: None,
                 samples,
                 error_m: mean,
                 std_m: std,
@@ -455,7 +460,7 @@ pub fn prediction_curves(
             Err(_) => {}
         }
         let task = progress.task(&name, (log.frames() / stride) as u64);
-        let result = evaluate_dataset(
+        let mut result = evaluate_dataset(
             &name,
             log,
             sensed.as_ref().unwrap_or(log),
@@ -465,7 +470,8 @@ pub fn prediction_curves(
             task.as_ref(),
         );
         drop(task);
-        for c in &result {
+        for c in result.iter_mut() {
+            c.input_noise_m = noise.map(|n| n.position_std_m);
             progress.note(&curve_line(c));
         }
         curves.extend(result);
@@ -537,7 +543,10 @@ pub fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()
     let series: Vec<swarmcast_io::plot::Curve> = curves
         .iter()
         .map(|c| swarmcast_io::plot::Curve {
-            panel: c.dataset.clone(),
+            panel: match c.input_noise_m {
+                Some(std) => format!("{}, sensed inputs ({:.1} cm)", c.dataset, 100.0 * std),
+                None => c.dataset.clone(),
+            },
             label: c.method.clone(),
             x: (1..=c.error_m.len()).map(|k| k as f64 * dt).collect(),
             y: c.error_m.clone(),
