@@ -285,7 +285,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub mix: Option<String>,
     /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
-    /// `interaction-sensed` in scenarios with 1 mm or more of position noise).
+    /// `interaction-sensed` in scenarios with 2 mm or more of position noise).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Instance index of a built-in scenario.
@@ -345,7 +345,7 @@ pub struct EvaluateArgs {
     #[arg(long)]
     pub mix: Option<String>,
     /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
-    /// `interaction-sensed` in scenarios with 1 mm or more of position noise).
+    /// `interaction-sensed` in scenarios with 2 mm or more of position noise).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Instances per scenario.

@@ -163,7 +163,7 @@ pub struct RobotArgs {
     #[arg(long, default_value = "rnn")]
     pub planner: String,
     /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
-    /// `interaction-sensed` when the scenario's `[sensing] position_std_m` is 1 mm or more).
+    /// `interaction-sensed` when the scenario's `[sensing] position_std_m` is 2 mm or more).
     #[arg(long)]
     pub model: Option<String>,
     /// Snap times to the Δt grid (use with `arena --lockstep`).

@@ -8,6 +8,9 @@
 //! (`replay_window_s`) and re-runs it from the last state before a late sample; a sample older
 //! than that window is dropped and counted. Between samples the estimate is predicted, so a gap
 //! (a missing marker, a dropped message) is bridged at constant velocity with a growing variance.
+//! A sample implausibly far from the prediction (a person who left the arena and re-entered
+//! elsewhere, a marker set re-assigned) starts the track afresh instead of being read as a jump
+//! at hundreds of metres per second.
 
 use std::collections::BTreeMap;
 
@@ -26,17 +29,21 @@ pub struct FilterSettings {
     pub initial_velocity_std_mps: f64,
     /// How far back a late sample is still folded in (s).
     pub replay_window_s: f64,
+    /// A new sample farther than this from the predicted position (m; at least ten position
+    /// standard deviations) restarts the track at that sample.
+    pub track_reset_m: f64,
 }
 
 impl Default for FilterSettings {
     /// Motion capture at about 1 cm, accelerations of about 1 m/s² over 1 s (a velocity noise of
-    /// ≈ 0.2 m/s std at 120 Hz, lower at lower rates), 0.5 s of replay.
+    /// ≈ 0.2 m/s std at 120 Hz, lower at lower rates), 0.5 s of replay, a restart on a 1 m jump.
     fn default() -> Self {
         Self {
             position_std_m: 0.01,
             accel_psd: 1.0,
             initial_velocity_std_mps: 2.0,
             replay_window_s: 0.5,
+            track_reset_m: 1.0,
         }
     }
 }
@@ -102,6 +109,7 @@ pub struct BodyFilter {
     /// The state after each sample of the replay window, oldest first, with the sample.
     history: Vec<(Snapshot, Vec3)>,
     dropped: usize,
+    resets: usize,
 }
 
 impl BodyFilter {
@@ -111,7 +119,13 @@ impl BodyFilter {
             settings,
             history: Vec::new(),
             dropped: 0,
+            resets: 0,
         }
+    }
+
+    /// Times the track was restarted by a sample beyond [`FilterSettings::track_reset_m`].
+    pub fn resets(&self) -> usize {
+        self.resets
     }
 
     /// Samples dropped because they came later than the replay window (or were not finite).
@@ -128,6 +142,12 @@ impl BodyFilter {
         let newest = self.history.last().map(|(s, _)| s.time_s);
         match newest {
             None => {
+                let axes = position_m.map(|p| self.initial_axis(p));
+                self.history.push((Snapshot { time_s, axes }, position_m));
+            }
+            Some(t) if time_s >= t && self.is_jump(time_s, &position_m) => {
+                self.resets += 1;
+                self.history.clear();
                 let axes = position_m.map(|p| self.initial_axis(p));
                 self.history.push((Snapshot { time_s, axes }, position_m));
             }
@@ -176,6 +196,18 @@ impl BodyFilter {
         if keep_from > 0 && keep_from < self.history.len() {
             self.history.drain(..keep_from);
         }
+    }
+
+    /// True when `z` at `time_s` lies beyond the reset distance from the predicted position.
+    fn is_jump(&self, time_s: f64, z: &Vec3) -> bool {
+        let gate = self
+            .settings
+            .track_reset_m
+            .max(10.0 * self.settings.position_std_m);
+        self.estimate(time_s).is_some_and(|e| {
+            let d2: f64 = (0..3).map(|i| (z[i] - e.position_m[i]).powi(2)).sum();
+            d2 > gate * gate
+        })
     }
 
     fn initial_axis(&self, p: f64) -> Axis {
@@ -375,6 +407,33 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(err < 1e-3, "{:?} vs {:?}", e.position_m, truth(1.5));
         assert!(e.position_std_m[0] > f.estimate(1.0).unwrap().position_std_m[0]);
+    }
+
+    #[test]
+    fn a_jump_restarts_the_track_instead_of_a_velocity_spike() {
+        let mut f = BodyFilter::new(FilterSettings::default());
+        for (t, p) in samples(120, 4, 0.0) {
+            f.update(t, p);
+        }
+        // The body reappears 6 m away (a person re-entering at the arena's edge), then walks on.
+        let t0 = 1.0;
+        let far = |t: f64| [-5.0 + 0.8 * (t - t0), 2.0, 1.0];
+        f.update(t0, far(t0));
+        assert_eq!(f.resets(), 1);
+        let e = f.estimate(t0).unwrap();
+        assert_eq!(e.position_m, far(t0));
+        assert_eq!(e.velocity_mps, [0.0; 3], "a fresh track starts at rest");
+        for k in 1..60 {
+            let t = t0 + k as f64 / 120.0;
+            f.update(t, far(t));
+        }
+        let e = f.estimate(t0 + 0.5).unwrap();
+        assert!(
+            (e.velocity_mps[0] - 0.8).abs() < 0.05,
+            "{:?}",
+            e.velocity_mps
+        );
+        assert_eq!(f.resets(), 1);
     }
 
     #[test]

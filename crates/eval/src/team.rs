@@ -263,9 +263,9 @@ mod tests {
             flown(&team, &noisy),
             shipped(ShippedModel::InteractionSensed)
         );
-        // Filtered velocities without noise, or noise below 1 mm: the clean-state model.
+        // Filtered velocities without noise, or noise below 2 mm: the clean-state model.
         assert_eq!(flown(&team, &filtered), shipped(ShippedModel::Interaction));
-        let faint = swap("[sensing]\nposition_std_m = 0.0005\n");
+        let faint = swap("[sensing]\nposition_std_m = 0.001\n");
         assert_eq!(flown(&team, &faint), shipped(ShippedModel::Interaction));
         assert!(team.build(&noisy, false).is_ok());
         let given = shipped(ShippedModel::QueryOnly);

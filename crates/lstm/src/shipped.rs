@@ -133,9 +133,9 @@ impl ShippedModel {
 }
 
 /// Position noise (std per axis, m) from which [`ModelSource::default_for`] picks the model
-/// trained on sensed inputs: at 1 mm both models predict equally well (`test-10-10`, 0.33 m at
-/// 1 s), at 2 mm the sensed one is 17 % better, at 2 cm 58 %.
-pub const SENSED_MODEL_MIN_NOISE_M: f64 = 0.001;
+/// trained on sensed inputs: on `test-10-10` at 1 s the paper recipe's model is 12 % better at
+/// 1 mm (0.271 against 0.308 m), the sensed one 7 % better at 2 mm and 56 % at 2 cm.
+pub const SENSED_MODEL_MIN_NOISE_M: f64 = 0.002;
 
 /// Where a model comes from: a shipped one by name, or a folder holding `model.safetensors` and
 /// `config.json`. Written as text, a shipped name (`interaction`, `interaction-from-query-only`,
