@@ -133,8 +133,8 @@ impl ShippedModel {
 }
 
 /// Position noise (std per axis, m) from which [`ModelSource::default_for`] picks the model
-/// trained on sensed inputs: on `test-10-10` at 1 s the paper recipe's model is 12 % better at
-/// 1 mm (0.271 against 0.308 m), the sensed one 7 % better at 2 mm and 56 % at 2 cm.
+/// trained on sensed inputs: on `test-10-10` at 1 s the paper recipe's model is 13 % better at
+/// 1 mm (0.271 against 0.310 m), the sensed one 7 % better at 2 mm and 56 % at 2 cm.
 pub const SENSED_MODEL_MIN_NOISE_M: f64 = 0.002;
 
 /// Where a model comes from: a shipped one by name, or a folder holding `model.safetensors` and
