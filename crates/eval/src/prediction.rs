@@ -400,10 +400,8 @@ pub fn prediction_curves(
     }
     let noise = inputs.noise.map(|n| InputNoise { fraction: 1.0, ..n });
     if let Some(n) = &noise {
-        n.check().map_err(|e| {
-            let (flag, reason) = e.split_once(": ").unwrap_or(("--input-noise", &e));
-            bad_option(flag, reason)
-        })?;
+        n.check()
+            .map_err(|(flag, reason)| bad_option(flag, reason))?;
     }
     let horizon = 20;
     let mut models = Vec::new();

@@ -31,27 +31,27 @@ pub struct InputNoise {
 }
 
 impl InputNoise {
-    /// Checks the ranges; the error names the command-line flag.
-    pub fn check(&self) -> Result<(), String> {
+    /// Checks the ranges; on error gives the command-line flag and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
         if !(self.position_std_m.is_finite()
             && self.position_std_m > 0.0
             && self.position_std_m <= 0.5)
         {
-            return Err(format!(
-                "--input-noise: must be in (0, 0.5] m, got {}",
-                self.position_std_m
+            return Err((
+                "--input-noise",
+                format!("must be in (0, 0.5] m, got {}", self.position_std_m),
             ));
         }
         if !(self.fraction.is_finite() && self.fraction > 0.0 && self.fraction <= 1.0) {
-            return Err(format!(
-                "--input-noise-fraction: must be in (0, 1], got {}",
-                self.fraction
+            return Err((
+                "--input-noise-fraction",
+                format!("must be in (0, 1], got {}", self.fraction),
             ));
         }
         if !(self.accel_psd.is_finite() && self.accel_psd > 0.0 && self.accel_psd <= 1e3) {
-            return Err(format!(
-                "--input-noise-psd: must be in (0, 1000] (m/s²)²·s, got {}",
-                self.accel_psd
+            return Err((
+                "--input-noise-psd",
+                format!("must be in (0, 1000] (m/s²)²·s, got {}", self.accel_psd),
             ));
         }
         Ok(())

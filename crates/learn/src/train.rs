@@ -125,7 +125,9 @@ impl TrainOptions {
             );
         }
         if let Some(noise) = &self.input_noise {
-            noise.check().map_err(LearnError::Data)?;
+            noise
+                .check()
+                .map_err(|(flag, reason)| LearnError::Data(format!("{flag}: {reason}")))?;
         }
         if self.data.is_empty() || self.valid.is_empty() {
             return bad("--data/--valid", "give at least one data set each".into());
