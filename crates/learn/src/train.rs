@@ -372,18 +372,18 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let valid_logs = load_logs(&opts.valid)?;
     // What the network sees: the logs themselves, or their sensed copies (the scaler stays
     // fitted on the true states, so that clean and sensed models share their input ranges).
-    let sensed = |logs: &[DemoLog], first_stream: u64| -> Vec<DemoLog> {
-        match &opts.input_noise {
-            Some(noise) => logs
-                .iter()
+    // Without input noise the logs are their own inputs (no copy of the data).
+    let sensed = |logs: &[DemoLog], first_stream: u64| -> Option<Vec<DemoLog>> {
+        opts.input_noise.as_ref().map(|noise| {
+            logs.iter()
                 .enumerate()
                 .map(|(i, log)| sensed_copy(log, noise, opts.seed, first_stream + i as u64))
-                .collect(),
-            None => logs.to_vec(),
-        }
+                .collect()
+        })
     };
-    let train_inputs = sensed(&train_logs, 0);
-    let valid_inputs = sensed(&valid_logs, 1 << 32);
+    let (sensed_train, sensed_valid) = (sensed(&train_logs, 0), sensed(&valid_logs, 1 << 32));
+    let train_inputs = sensed_train.as_deref().unwrap_or(&train_logs);
+    let valid_inputs = sensed_valid.as_deref().unwrap_or(&valid_logs);
     let dt_s = train_logs[0].dt_s;
     let scaler = {
         let mut s = fit_scaler(&train_logs[0]);
@@ -488,7 +488,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let validate = |cfg: &swarmcast_lstm::ModelConfig| {
         validation_loss(
             &net,
-            &valid_inputs,
+            valid_inputs,
             &valid_logs,
             &valid_items,
             cfg,
@@ -521,7 +521,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             let items: Vec<(usize, Window)> = (0..opts.batch)
                 .map(|_| train_windows[r.gen_range(0..train_windows.len())])
                 .collect();
-            let b = make_batch(&train_inputs, &train_logs, &items, &cfg, &device)?;
+            let b = make_batch(train_inputs, &train_logs, &items, &cfg, &device)?;
             let data_loss = mse(&net.forward(&b)?, &b.target)?;
             let loss = if opts.l2 > 0.0 {
                 (&data_loss + (l2_weights(&named)? * opts.l2)?)?
