@@ -10,6 +10,9 @@
 //! closing_speed_margin_s = 0.0   # more clearance from robots closing in: this many s × closing speed
 //! vertical_starts = true         # also start PANOC climbing and descending, keep the best plan
 //! tolerance = 1e-4           # PANOC fixed-point residual
+//! gradient_tolerance = 1e-3  # and the projected gradient (0: PANOC's test only)
+//! max_refine_iterations = 50 # iterations the gradient test may add
+//! refine_penalty_scale = 0.01 # its rounds first solve with the slack weights × this
 //! max_iterations = 200
 //! # max_solve_time_s = 0.02  # wall-clock cap per solve; absent = iteration caps only (deterministic)
 //! [planner.mpc.weights]
@@ -150,6 +153,20 @@ pub struct MpcConfig {
     pub obstacle_potential: Sigmoid,
     /// PANOC tolerance on the fixed-point residual.
     pub tolerance: f64,
+    /// Second stopping test, on the projected gradient ‖u − Π(u − ∇J(u))‖₂ (unit step, J's own
+    /// scale): a PANOC run that meets `tolerance` with a larger one runs on, with the tolerance
+    /// tightened in proportion, until it passes or the iteration cap is spent; 0 turns it off.
+    /// PANOC's own test is on the γ-scaled residual, and γ = 1/L is tiny where a collision
+    /// penalty is stiff, so that test alone stops a few percent above the optimum there.
+    pub gradient_tolerance: f64,
+    /// PANOC iterations the projected-gradient test may add to a converged solve: where the
+    /// penalties are so stiff that it needs more, the solve stops there, so that the test costs
+    /// at most this much time.
+    pub max_refine_iterations: usize,
+    /// While the projected-gradient test runs on, each round first solves the problem with the
+    /// slack weights (collision, velocity, workspace, cell) times this factor, then the problem
+    /// itself from there; in (0, 1], 1 = no softened round.
+    pub refine_penalty_scale: f64,
     /// PANOC iteration cap per solve.
     pub max_iterations: usize,
     /// Wall-clock cap per solve (s); `None` (the default) stops on the iteration cap only, so that
@@ -212,6 +229,9 @@ impl Default for MpcConfig {
                 beta: 1.4,
             },
             tolerance: 1e-4,
+            gradient_tolerance: 1e-3,
+            max_refine_iterations: 50,
+            refine_penalty_scale: 0.01,
             max_iterations: 200,
             max_solve_time_s: None,
             lbfgs_memory: 10,
@@ -249,6 +269,19 @@ impl MpcConfig {
         self
     }
 
+    /// The same settings with the slack weights times `refine_penalty_scale`: the softened
+    /// problem of the NMPC's refinement rounds.
+    pub fn softened(&self) -> Self {
+        let scale = self.refine_penalty_scale;
+        let mut softened = self.clone();
+        let w = &mut softened.weights;
+        w.collision_slack *= scale;
+        w.velocity_slack *= scale;
+        w.workspace_slack *= scale;
+        w.cell_slack *= scale;
+        softened
+    }
+
     /// The wall-clock cap as a duration (`None`: no cap).
     pub fn max_duration(&self) -> Option<Duration> {
         self.max_solve_time_s.map(Duration::from_secs_f64)
@@ -280,6 +313,27 @@ impl MpcConfig {
             return err(
                 "tolerance",
                 format!("must be a positive number, got {}", self.tolerance),
+            );
+        }
+        if !(self.gradient_tolerance.is_finite() && self.gradient_tolerance >= 0.0) {
+            return err(
+                "gradient_tolerance",
+                format!(
+                    "must be a finite number ≥ 0, got {}",
+                    self.gradient_tolerance
+                ),
+            );
+        }
+        if !(self.refine_penalty_scale > 0.0 && self.refine_penalty_scale <= 1.0) {
+            return err(
+                "refine_penalty_scale",
+                format!("must be in (0, 1], got {}", self.refine_penalty_scale),
+            );
+        }
+        if self.max_refine_iterations > 1_000_000 {
+            return err(
+                "max_refine_iterations",
+                format!("must be in 0..=1000000, got {}", self.max_refine_iterations),
             );
         }
         if self.max_iterations == 0 || self.max_iterations > 1_000_000 {

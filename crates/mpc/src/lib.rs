@@ -256,6 +256,30 @@ mod tests {
     }
 
     #[test]
+    fn the_gradient_test_runs_on_where_panocs_own_test_stops_early() {
+        let panoc_only = MpcConfig {
+            gradient_tolerance: 0.0,
+            ..MpcConfig::default()
+        };
+        let (plain, refined) = (
+            crate::reference::reference_check(&panoc_only, 20, 5, 2, 7),
+            crate::reference::reference_check(&MpcConfig::default(), 20, 5, 2, 7),
+        );
+        let within = |gaps: &[crate::reference::ReferenceGap]| {
+            gaps.iter().filter(|g| g.best_known_gap <= 1e-3).count()
+        };
+        // Measured: 15 and 19 of 20. PANOC's own test stops instance 2 after 4 iterations 38 %
+        // above the optimum of its basin, instance 16 after 2 iterations 88 % above it.
+        assert!(within(&plain) <= 16, "{plain:?}");
+        assert!(within(&refined) >= 18, "{refined:?}");
+        for k in [2, 16] {
+            assert!(plain[k].best_known_gap > 0.1, "{k}: {:?}", plain[k]);
+            assert!(refined[k].best_known_gap < 1e-6, "{k}: {:?}", refined[k]);
+            assert!(refined[k].iterations <= plain[k].iterations + 50);
+        }
+    }
+
+    #[test]
     fn the_closing_speed_margin_grows_for_an_approaching_robot_only() {
         let cfg = MpcConfig {
             closing_speed_margin_s: 0.2,

@@ -63,7 +63,7 @@ pub struct SolveReport {
     /// PANOC iterations (of all runs).
     pub iterations: usize,
     /// PANOC runs: 1, or 3 when the vertical starts were tried, one per outer iteration in the
-    /// ALM mode, 0 for an injected fault.
+    /// ALM mode, plus those of the projected-gradient refinement; 0 for an injected fault.
     pub runs: usize,
     /// Wall-clock time of the whole call (s).
     pub solve_time_s: f64,
@@ -95,6 +95,12 @@ pub struct Nmpc {
     upper: Vec<f64>,
     /// Decision variables: warm start on entry, solution on exit.
     u: Vec<f64>,
+    /// Gradient of the cost at `u` (the projected-gradient test).
+    gradient: Vec<f64>,
+    /// A converged `u` kept while PANOC runs on from it.
+    refined: Vec<f64>,
+    /// The configuration with the slack weights times `refine_penalty_scale` (refinement).
+    softened: MpcConfig,
     /// The warm start and the best solution so far of a multi-start solve.
     warm: Vec<f64>,
     best: Vec<f64>,
@@ -138,6 +144,9 @@ impl Nmpc {
             lower,
             upper,
             u: vec![0.0; nu],
+            gradient: vec![0.0; nu],
+            refined: vec![0.0; nu],
+            softened: cfg.softened(),
             warm: vec![0.0; nu],
             best: vec![0.0; nu],
             runs: 0,
@@ -317,11 +326,12 @@ impl Nmpc {
             _ if injected => Err(SolverError::Cost("injected fault")),
             ConstraintMode::SlackPenalty => {
                 self.data.alm_penalty = 0.0;
-                if self.cfg.vertical_starts && !self.data.robots.is_empty() {
+                let outcome = if self.cfg.vertical_starts && !self.data.robots.is_empty() {
                     self.run_vertical_starts(start)
                 } else {
                     self.run_panoc(self.cfg.max_duration())
-                }
+                };
+                outcome.map(|result| self.refine(start, result))
             }
             ConstraintMode::AugmentedLagrangian { .. } => self.run_alm(start),
         };
@@ -454,8 +464,124 @@ impl Nmpc {
                 "initial state is not finite",
             ));
         }
+        self.panoc_once(budget, self.cfg.tolerance, self.cfg.max_iterations)
+    }
+
+    /// Runs on from a `u` that met PANOC's tolerance while its projected gradient is above
+    /// `gradient_tolerance`: each round, a PANOC run of the softened problem (slack weights times
+    /// `refine_penalty_scale`, half the iterations left) and then one of the problem itself with
+    /// the tolerance tightened by the ratio of the two, kept only if it lowers the cost; at most
+    /// `max_refine_iterations` more iterations in all (beyond `result`'s) within the wall-clock
+    /// cap counted from `start`. The result stays converged; other results are returned as they
+    /// are.
+    ///
+    /// Why: PANOC stops on the γ-scaled residual ‖u − Π(u − γ∇J)‖ with γ ≈ 1/L, and where a
+    /// slack penalty (w = 10⁴) is active — a plan riding its velocity bound or touching a
+    /// collision margin — L is so large that it stops after a few iterations with a projected
+    /// gradient of order 1, up to tens of percent above the optimum of the same basin.
+    fn refine(
+        &mut self,
+        start: Instant,
+        result: (ExitStatus, usize, f64),
+    ) -> (ExitStatus, usize, f64) {
+        let (exit, mut iterations, mut value) = result;
+        if exit != ExitStatus::Converged || self.cfg.gradient_tolerance == 0.0 {
+            return result;
+        }
+        let mut tolerance = self.cfg.tolerance;
+        let cap = iterations + self.cfg.max_refine_iterations;
+        loop {
+            let gradient = self.projected_gradient_norm();
+            // Tightening stops where f64 does (a residual of 1e-12 on inputs of order 1).
+            if gradient <= self.cfg.gradient_tolerance || tolerance < 1e-9 || iterations >= cap {
+                break;
+            }
+            let left = match self
+                .cfg
+                .max_duration()
+                .map(|cap| cap.checked_sub(start.elapsed()))
+            {
+                Some(None) => break,
+                Some(Some(left)) => Some(left),
+                None => None,
+            };
+            tolerance *= (self.cfg.gradient_tolerance / gradient).min(0.5);
+            self.refined.copy_from_slice(&self.u);
+            // The softened problem's valley is crossed in long steps; the stiff penalties then
+            // only correct its small violations.
+            if self.cfg.refine_penalty_scale < 1.0 && iterations + 10 < cap {
+                let half = (cap - iterations) / 2;
+                if let Ok((_, its, _)) = self.panoc_with(true, left, self.cfg.tolerance, half) {
+                    iterations += its;
+                }
+            }
+            match self.panoc_once(left, tolerance, cap - iterations) {
+                Ok((more, its, lower)) if lower <= value => {
+                    iterations += its;
+                    value = lower;
+                    if more != ExitStatus::Converged {
+                        break;
+                    }
+                }
+                Ok((_, its, _)) => {
+                    iterations += its;
+                    self.u.copy_from_slice(&self.refined);
+                    break;
+                }
+                Err(_) => {
+                    self.u.copy_from_slice(&self.refined);
+                    break;
+                }
+            }
+        }
+        (ExitStatus::Converged, iterations, value)
+    }
+
+    /// ‖u − Π(u − ∇J(u))‖₂ of the current inputs (after a solve: its solution, or the fallback's):
+    /// the projected gradient with unit step, zero at a stationary point of the cost J on the
+    /// input box; the quantity of `MpcConfig::gradient_tolerance`.
+    pub fn projected_gradient_norm(&mut self) -> f64 {
+        let mut rollout = self.rollout.borrow_mut();
+        cost::cost_and_gradient(
+            &self.cfg,
+            &self.data,
+            &self.u,
+            &mut self.gradient,
+            &mut rollout,
+        );
+        self.u
+            .iter()
+            .zip(&self.gradient)
+            .zip(self.lower.iter().zip(&self.upper))
+            .map(|((u, g), (lo, hi))| {
+                let step = u - (u - g).clamp(*lo, *hi);
+                step * step
+            })
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// One PANOC run from the current `u` with this tolerance and iteration cap.
+    fn panoc_once(
+        &mut self,
+        budget: Option<Duration>,
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> Result<(ExitStatus, usize, f64), SolverError> {
+        self.panoc_with(false, budget, tolerance, max_iterations)
+    }
+
+    /// One PANOC run of the problem, or with `softened` of the problem with softened slack
+    /// penalties (the cost it reports is then of that problem).
+    fn panoc_with(
+        &mut self,
+        softened: bool,
+        budget: Option<Duration>,
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> Result<(ExitStatus, usize, f64), SolverError> {
         self.runs += 1;
-        let cfg = &self.cfg;
+        let cfg = if softened { &self.softened } else { &self.cfg };
         let data = &self.data;
         let rollout = &self.rollout;
         let bounds = Rectangle::new(Some(&self.lower), Some(&self.upper));
@@ -469,8 +595,8 @@ impl Nmpc {
         };
         let problem = Problem::new(&bounds, df, f);
         let optimizer = PANOCOptimizer::new(problem, &mut self.cache)
-            .with_tolerance(cfg.tolerance)
-            .with_max_iter(cfg.max_iterations);
+            .with_tolerance(tolerance)
+            .with_max_iter(max_iterations.max(1));
         let status = match budget {
             Some(budget) => optimizer
                 .with_max_duration(budget.max(Duration::from_nanos(1)))
