@@ -451,6 +451,10 @@ pub struct GenerateArgs {
     /// data sets were flown without them, a single start per solve).
     #[arg(long)]
     pub vertical_starts: bool,
+    /// Fly the demonstrations with the NMPC's projected-gradient test (the planners' default;
+    /// the shipped data sets were flown with PANOC's own stopping test only).
+    #[arg(long)]
+    pub gradient_test: bool,
 }
 
 /// `swarmcast merge`.

@@ -287,6 +287,7 @@ fn generate(a: GenerateArgs) -> Result<()> {
         plant: a.plant.plant()?,
         goal_dwell_s: a.goal_dwell,
         vertical_starts: a.vertical_starts,
+        gradient_test: a.gradient_test,
         plan_stride: a.log_plans,
     };
     let log = swarmcast_eval::generate::generate(&options, &a.out, &Bars)?;

@@ -225,6 +225,22 @@ fn cases(exe: &Path) -> Vec<Case> {
             "{PAIR}\n[planner.mpc]\nclosing_speed_margin_s = 1e9\n"
         )),
         case(
+            "softened refinement weights of 0",
+            run,
+            &["s.toml", "refine_penalty_scale"],
+        )
+        .scenario(format!(
+            "{PAIR}\n[planner.mpc]\nrefine_penalty_scale = 0.0\n"
+        )),
+        case(
+            "negative gradient tolerance",
+            run,
+            &["s.toml", "gradient_tolerance"],
+        )
+        .scenario(format!(
+            "{PAIR}\n[planner.mpc]\ngradient_tolerance = -1e-3\n"
+        )),
+        case(
             "filter density 0 in the file",
             run,
             &["s.toml", "sensing.filter_accel_psd"],
@@ -423,7 +439,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 47, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 49, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

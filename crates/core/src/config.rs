@@ -159,9 +159,10 @@ pub struct MpcConfig {
     /// PANOC's own test is on the γ-scaled residual, and γ = 1/L is tiny where a collision
     /// penalty is stiff, so that test alone stops a few percent above the optimum there.
     pub gradient_tolerance: f64,
-    /// PANOC iterations the projected-gradient test may add to a converged solve: where the
-    /// penalties are so stiff that it needs more, the solve stops there, so that the test costs
-    /// at most this much time.
+    /// PANOC iterations the projected-gradient test may add to a converged solve, with four cost
+    /// or gradient evaluations per iteration on average (a stiff problem's line search
+    /// backtracks about ten times per iteration): where the penalties are so stiff that it needs
+    /// more, the solve stops there, so that the test costs at most this much time.
     pub max_refine_iterations: usize,
     /// While the projected-gradient test runs on, each round first solves the problem with the
     /// slack weights (collision, velocity, workspace, cell) times this factor, then the problem

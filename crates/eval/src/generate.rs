@@ -120,6 +120,10 @@ pub struct GenerateOptions {
     /// Solve with the NMPC's vertical starts (default off: the shipped data sets were flown with
     /// a single start per solve and regenerate bit for bit only so).
     pub vertical_starts: bool,
+    /// Solve with the NMPC's projected-gradient test (`MpcConfig::gradient_tolerance`; default
+    /// off: the shipped data sets were flown with PANOC's own test only and regenerate bit for
+    /// bit only so).
+    pub gradient_test: bool,
 }
 
 impl Default for GenerateOptions {
@@ -136,6 +140,7 @@ impl Default for GenerateOptions {
             goal_dwell_s: None,
             plan_stride: None,
             vertical_starts: false,
+            gradient_test: false,
         }
     }
 }
@@ -372,11 +377,18 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                 params.max_tilt_cmd_rad = p.max_tilt_cmd_rad.unwrap_or(params.max_tilt_cmd_rad);
             }
             // Iteration caps only (the settings' default): the data must not depend on load.
-            // Vertical starts off unless asked, as in the demonstrations the shipped models
-            // learned from, so that the presets regenerate those data sets bit for bit.
+            // Vertical starts and the gradient test off unless asked, as in the demonstrations
+            // the shipped models learned from, so that the presets regenerate those data sets
+            // bit for bit.
+            let defaults = scenario.mpc_config();
             let cfg = swarmcast_mpc::MpcConfig {
                 vertical_starts: options.vertical_starts,
-                ..scenario.mpc_config()
+                gradient_tolerance: if options.gradient_test {
+                    defaults.gradient_tolerance
+                } else {
+                    0.0
+                },
+                ..defaults
             };
             let stages = cfg.horizon;
             let mut planner = Centralized::new(cfg, robots, obstacles);

@@ -440,8 +440,9 @@ pub fn prediction_curves(
             let cfg = MpcConfig {
                 model: swarmcast_core::model::VehicleModel::bebop(log.dt_s),
                 robot_radius_m: log.robot_radius_m,
-                // The demonstrating planner's setting (see `generate`).
+                // The demonstrating planner's settings (see `generate`).
                 vertical_starts: false,
+                gradient_tolerance: 0.0,
                 ..MpcConfig::default()
             };
             methods.push(Method::OpenLoop(Box::new(OpenLoopMpcPredictor::new(

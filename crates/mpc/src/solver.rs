@@ -80,6 +80,9 @@ impl SolveReport {
     }
 }
 
+/// Cost or gradient evaluations the refinement may spend per iteration of
+/// `MpcConfig::max_refine_iterations`.
+const REFINE_EVALUATIONS_PER_ITERATION: usize = 4;
 /// A plan and its neighbours within this height of the start (m) count as level.
 const LEVEL_M: f64 = 0.01;
 /// Vertical starts are tried when another robot comes within this many combined radii.
@@ -471,9 +474,10 @@ impl Nmpc {
     /// `gradient_tolerance`: each round, a PANOC run of the softened problem (slack weights times
     /// `refine_penalty_scale`, half the iterations left) and then one of the problem itself with
     /// the tolerance tightened by the ratio of the two, kept only if it lowers the cost; at most
-    /// `max_refine_iterations` more iterations in all (beyond `result`'s) within the wall-clock
-    /// cap counted from `start`. The result stays converged; other results are returned as they
-    /// are.
+    /// `max_refine_iterations` more iterations and four times as many cost or gradient
+    /// evaluations in all (beyond `result`'s), within the wall-clock cap counted from `start`. A
+    /// run stopped by the evaluation budget leaves its iterate, projected on the input box, if
+    /// that is better. The result stays converged; other results are returned as they are.
     ///
     /// Why: PANOC stops on the γ-scaled residual ‖u − Π(u − γ∇J)‖ with γ ≈ 1/L, and where a
     /// slack penalty (w = 10⁴) is active — a plan riding its velocity bound or touching a
@@ -490,6 +494,10 @@ impl Nmpc {
         }
         let mut tolerance = self.cfg.tolerance;
         let cap = iterations + self.cfg.max_refine_iterations;
+        // A stiff problem's line search backtracks about ten times per iteration: the budget
+        // in evaluations is what bounds the time.
+        let evaluations =
+            std::cell::Cell::new(REFINE_EVALUATIONS_PER_ITERATION * self.cfg.max_refine_iterations);
         loop {
             let gradient = self.projected_gradient_norm();
             // Tightening stops where f64 does (a residual of 1e-12 on inputs of order 1).
@@ -511,11 +519,12 @@ impl Nmpc {
             // only correct its small violations.
             if self.cfg.refine_penalty_scale < 1.0 && iterations + 10 < cap {
                 let half = (cap - iterations) / 2;
-                if let Ok((_, its, _)) = self.panoc_with(true, left, self.cfg.tolerance, half) {
-                    iterations += its;
+                match self.panoc_with(true, left, self.cfg.tolerance, half, Some(&evaluations)) {
+                    Ok((_, its, _)) => iterations += its,
+                    Err(_) => self.u.copy_from_slice(&self.refined),
                 }
             }
-            match self.panoc_once(left, tolerance, cap - iterations) {
+            match self.panoc_with(false, left, tolerance, cap - iterations, Some(&evaluations)) {
                 Ok((more, its, lower)) if lower <= value => {
                     iterations += its;
                     value = lower;
@@ -529,7 +538,20 @@ impl Nmpc {
                     break;
                 }
                 Err(_) => {
-                    self.u.copy_from_slice(&self.refined);
+                    // Out of evaluations mid-run: the iterate, projected on the input box, is
+                    // kept if it is better.
+                    for (u, (lo, hi)) in self.u.iter_mut().zip(self.lower.iter().zip(&self.upper)) {
+                        *u = u.clamp(*lo, *hi);
+                    }
+                    let reached = {
+                        let mut rollout = self.rollout.borrow_mut();
+                        cost::cost(&self.cfg, &self.data, &self.u, &mut rollout)
+                    };
+                    if reached.is_finite() && reached < value {
+                        value = reached;
+                    } else {
+                        self.u.copy_from_slice(&self.refined);
+                    }
                     break;
                 }
             }
@@ -568,7 +590,7 @@ impl Nmpc {
         tolerance: f64,
         max_iterations: usize,
     ) -> Result<(ExitStatus, usize, f64), SolverError> {
-        self.panoc_with(false, budget, tolerance, max_iterations)
+        self.panoc_with(false, budget, tolerance, max_iterations, None)
     }
 
     /// One PANOC run of the problem, or with `softened` of the problem with softened slack
@@ -579,17 +601,28 @@ impl Nmpc {
         budget: Option<Duration>,
         tolerance: f64,
         max_iterations: usize,
+        evaluations: Option<&std::cell::Cell<usize>>,
     ) -> Result<(ExitStatus, usize, f64), SolverError> {
         self.runs += 1;
         let cfg = if softened { &self.softened } else { &self.cfg };
         let data = &self.data;
         let rollout = &self.rollout;
         let bounds = Rectangle::new(Some(&self.lower), Some(&self.upper));
+        let spend = || match evaluations {
+            Some(left) if left.get() == 0 => Err(SolverError::Cost("evaluation budget spent")),
+            Some(left) => {
+                left.set(left.get() - 1);
+                Ok(())
+            }
+            None => Ok(()),
+        };
         let f = |u: &[f64], c: &mut f64| {
+            spend()?;
             *c = cost::cost(cfg, data, u, &mut rollout.borrow_mut());
             Ok(())
         };
         let df = |u: &[f64], g: &mut [f64]| {
+            spend()?;
             cost::cost_and_gradient(cfg, data, u, g, &mut rollout.borrow_mut());
             Ok(())
         };
