@@ -154,10 +154,10 @@ pub struct MpcConfig {
     /// PANOC tolerance on the fixed-point residual.
     pub tolerance: f64,
     /// Second stopping test, on the projected gradient ‖u − Π(u − ∇J(u))‖₂ (unit step, J's own
-    /// scale): a PANOC run that meets `tolerance` with a larger one runs on, with the tolerance
-    /// tightened in proportion, until it passes or the iteration cap is spent; 0 turns it off.
-    /// PANOC's own test is on the γ-scaled residual, and γ = 1/L is tiny where a collision
-    /// penalty is stiff, so that test alone stops a few percent above the optimum there.
+    /// scale): a solve that meets `tolerance` with a larger one runs on, with the tolerance
+    /// tightened in proportion, until it passes or `max_refine_iterations` are spent; 0 turns it
+    /// off. PANOC's own test is on the γ-scaled residual, and γ = 1/L is tiny where a slack
+    /// penalty is stiff, so that test alone stops up to tens of percent above the optimum there.
     pub gradient_tolerance: f64,
     /// PANOC iterations the projected-gradient test may add to a converged solve, with four cost
     /// or gradient evaluations per iteration on average (a stiff problem's line search

@@ -3,7 +3,7 @@
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
 
-use optimization_engine::constraints::Rectangle;
+use optimization_engine::constraints::{Constraint, Rectangle};
 use optimization_engine::core::ExitStatus;
 use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
@@ -467,7 +467,13 @@ impl Nmpc {
                 "initial state is not finite",
             ));
         }
-        self.panoc_once(budget, self.cfg.tolerance, self.cfg.max_iterations)
+        self.panoc_with(
+            false,
+            budget,
+            self.cfg.tolerance,
+            self.cfg.max_iterations,
+            None,
+        )
     }
 
     /// Runs on from a `u` that met PANOC's tolerance while its projected gradient is above
@@ -521,7 +527,13 @@ impl Nmpc {
                 let half = (cap - iterations) / 2;
                 match self.panoc_with(true, left, self.cfg.tolerance, half, Some(&evaluations)) {
                     Ok((_, its, _)) => iterations += its,
-                    Err(_) => self.u.copy_from_slice(&self.refined),
+                    Err(_) => {
+                        self.u.copy_from_slice(&self.refined);
+                        // Nothing left for the run below: it would only re-evaluate `refined`.
+                        if evaluations.get() == 0 {
+                            break;
+                        }
+                    }
                 }
             }
             match self.panoc_with(false, left, tolerance, cap - iterations, Some(&evaluations)) {
@@ -540,14 +552,13 @@ impl Nmpc {
                 Err(_) => {
                     // Out of evaluations mid-run: the iterate, projected on the input box, is
                     // kept if it is better.
-                    for (u, (lo, hi)) in self.u.iter_mut().zip(self.lower.iter().zip(&self.upper)) {
-                        *u = u.clamp(*lo, *hi);
-                    }
+                    let projected =
+                        Rectangle::new(Some(&self.lower), Some(&self.upper)).project(&mut self.u);
                     let reached = {
                         let mut rollout = self.rollout.borrow_mut();
                         cost::cost(&self.cfg, &self.data, &self.u, &mut rollout)
                     };
-                    if reached.is_finite() && reached < value {
+                    if projected.is_ok() && reached.is_finite() && reached < value {
                         value = reached;
                     } else {
                         self.u.copy_from_slice(&self.refined);
@@ -583,18 +594,10 @@ impl Nmpc {
             .sqrt()
     }
 
-    /// One PANOC run from the current `u` with this tolerance and iteration cap.
-    fn panoc_once(
-        &mut self,
-        budget: Option<Duration>,
-        tolerance: f64,
-        max_iterations: usize,
-    ) -> Result<(ExitStatus, usize, f64), SolverError> {
-        self.panoc_with(false, budget, tolerance, max_iterations, None)
-    }
-
-    /// One PANOC run of the problem, or with `softened` of the problem with softened slack
-    /// penalties (the cost it reports is then of that problem).
+    /// One PANOC run from the current `u` with this tolerance and iteration cap, of the problem
+    /// or, with `softened`, of the problem with softened slack penalties (the cost it reports is
+    /// then of that problem); with `evaluations`, it fails once that many cost or gradient
+    /// evaluations are spent.
     fn panoc_with(
         &mut self,
         softened: bool,
