@@ -398,8 +398,8 @@ pub struct BenchArgs {
     /// Scenario seed of --scale.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Planner settings for --scale (TOML with `[mpc]`, `[bvc]`, `[neighbourhood]`), e.g.
-    /// another neighbourhood.
+    /// Planner settings (TOML with `[mpc]`, `[bvc]`, `[neighbourhood]`) for every planner that
+    /// `bench` times, e.g. another NMPC setting, or another neighbourhood with --scale.
     #[arg(long, value_name = "FILE")]
     pub planner_config: Option<PathBuf>,
     /// --scale also writes each episode (scenario.toml, episode.npz, metrics.json,

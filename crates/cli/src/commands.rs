@@ -81,7 +81,18 @@ fn execute(command: Command, force: bool) -> Result<()> {
             Ok(())
         }
         Command::Bench(a) => {
-            swarmcast_eval::bench::bench(&a.out, a.steps, &a.model, a.predict_only, &Bars)?;
+            let planner = match &a.planner_config {
+                Some(path) => Some(PlannerSettings::from_toml_file(path)?),
+                None => None,
+            };
+            swarmcast_eval::bench::bench(
+                &a.out,
+                a.steps,
+                &a.model,
+                a.predict_only,
+                planner.as_ref(),
+                &Bars,
+            )?;
             println!("wrote {}/bench.json", a.out.display());
             Ok(())
         }

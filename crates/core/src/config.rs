@@ -13,6 +13,7 @@
 //! gradient_tolerance = 1e-3  # and the projected gradient (0: PANOC's test only)
 //! max_refine_iterations = 50 # iterations the gradient test may add
 //! refine_penalty_scale = 0.01 # its rounds first solve with the slack weights × this
+//! gauss_newton_steps = 20     # before them, projected Gauss-Newton steps
 //! max_iterations = 200
 //! # max_solve_time_s = 0.02  # wall-clock cap per solve; absent = iteration caps only (deterministic)
 //! [planner.mpc.weights]
@@ -168,6 +169,10 @@ pub struct MpcConfig {
     /// slack weights (collision, velocity, workspace, cell) times this factor, then the problem
     /// itself from there; in (0, 1], 1 = no softened round.
     pub refine_penalty_scale: f64,
+    /// While the projected-gradient test runs on, at most this many projected Gauss-Newton
+    /// steps come first (each a factorisation of the 3N × 3N Gauss-Newton matrix, which holds
+    /// the stiff penalties' curvature), before the PANOC rounds; 0: PANOC rounds only.
+    pub gauss_newton_steps: usize,
     /// PANOC iteration cap per solve.
     pub max_iterations: usize,
     /// Wall-clock cap per solve (s); `None` (the default) stops on the iteration cap only, so that
@@ -233,6 +238,7 @@ impl Default for MpcConfig {
             gradient_tolerance: 1e-3,
             max_refine_iterations: 50,
             refine_penalty_scale: 0.01,
+            gauss_newton_steps: 20,
             max_iterations: 200,
             max_solve_time_s: None,
             lbfgs_memory: 10,
@@ -329,6 +335,12 @@ impl MpcConfig {
             return err(
                 "refine_penalty_scale",
                 format!("must be in (0, 1], got {}", self.refine_penalty_scale),
+            );
+        }
+        if self.gauss_newton_steps > 1000 {
+            return err(
+                "gauss_newton_steps",
+                format!("must be in 0..=1000, got {}", self.gauss_newton_steps),
             );
         }
         if self.max_refine_iterations > 1_000_000 {

@@ -357,14 +357,22 @@ fn machine() -> String {
 }
 
 /// Runs the benchmarks and writes `out/bench.json`; `model` is the learned predictor to time,
-/// `steps` the simulated steps of the simulation-speed run.
+/// `steps` the simulated steps of the simulation-speed run, `settings` the planner settings of
+/// every MPC-based timing (the defaults without).
 pub fn bench(
     out: &Path,
     steps: usize,
     model: &ModelSource,
     predict_only: bool,
+    settings: Option<&swarmcast_core::config::PlannerSettings>,
     progress: &dyn Progress,
 ) -> Result<Bench> {
+    let with_settings = |mut scenario: swarmcast_core::scenario::Scenario| {
+        if let Some(settings) = settings {
+            scenario.planner = settings.clone();
+        }
+        scenario
+    };
     let predict_ms = match model.predictor() {
         Ok(p) => {
             let times = PredictTimes {
@@ -389,7 +397,7 @@ pub fn bench(
     };
     // The same 10 asymmetric swaps for every closed-loop timing below.
     let swaps: Vec<_> = (0..10)
-        .map(|k| Generator::AsymmetricSwap.generate(k, 0))
+        .map(|k| with_settings(Generator::AsymmetricSwap.generate(k, 0)))
         .collect();
     let decentralized_rnn_step_ms = match predict_ms {
         Some(_) => {
@@ -437,12 +445,14 @@ pub fn bench(
 
     // NMPC: closed-loop centralized episodes, single-threaded.
     let centralized = planner_timings(&TeamSpec::CENTRALIZED, &swaps);
-    let mut crowd = Generator::RandomGoals {
-        robots: 10,
-        obstacles: 10,
-        world_m: 10,
-    }
-    .generate(0, 0);
+    let mut crowd = with_settings(
+        Generator::RandomGoals {
+            robots: 10,
+            obstacles: 10,
+            world_m: 10,
+        }
+        .generate(0, 0),
+    );
     crowd.time_limit_s = 20.0;
     let crowd = planner_timings(&TeamSpec::CENTRALIZED, &[crowd]);
     let single_start: Vec<_> = swaps
@@ -494,7 +504,7 @@ pub fn bench(
         ));
     }
     let gaps = swarmcast_mpc::reference::reference_check(
-        &swarmcast_mpc::MpcConfig::default(),
+        &settings.map_or_else(swarmcast_mpc::MpcConfig::default, |p| p.mpc.clone()),
         20,
         5,
         2,

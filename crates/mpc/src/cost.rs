@@ -11,6 +11,7 @@
 //! max(0, 1 − d)² is exactly the quadratic slack cost of the paper's soft constraint
 //! d ≥ 1 − s, s ≥ 0, minimised over s (one slack per constraint).
 
+use nalgebra::{SMatrix, Vector3};
 use swarmcast_core::model::{
     Control, ControlJacobian, State, StateJacobian, Vehicle, VehicleModel, NX,
 };
@@ -89,17 +90,21 @@ fn control_at(u: &[f64], k: usize) -> Control {
     Control::new(u[3 * k], u[3 * k + 1], u[3 * k + 2])
 }
 
-/// Potential σ² plus slack penalty of one pair at normalised distance `d`, and its derivative in d.
+/// Potential σ² plus slack penalty of one pair at normalised distance `d`: its value, its
+/// derivative in d and its Gauss-Newton curvature in d (2w·(∂r/∂d)² per squared term w·r²).
 #[inline]
-fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, constraint: ConstraintTerm) -> (f64, f64) {
+fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, constraint: ConstraintTerm) -> (f64, f64, f64) {
     let mut value = 0.0;
     let mut slope = 0.0;
+    let mut curvature = 0.0;
     let z = potential.lambda * (d - potential.beta);
     // Beyond z = 35 the potential is below 1e-30: skip the exponential.
     if z < 35.0 {
         let sigma = 1.0 / (1.0 + z.exp());
+        let dsigma = -potential.lambda * sigma * (1.0 - sigma);
         value += w_c * sigma * sigma;
-        slope += w_c * 2.0 * sigma * (-potential.lambda * sigma * (1.0 - sigma));
+        slope += w_c * 2.0 * sigma * dsigma;
+        curvature += 2.0 * w_c * dsigma * dsigma;
     }
     match constraint {
         ConstraintTerm::Slack(w_s) => {
@@ -107,6 +112,7 @@ fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, constraint: ConstraintTerm) 
             if h > 0.0 {
                 value += w_s * h * h;
                 slope -= 2.0 * w_s * h;
+                curvature += 2.0 * w_s;
             }
         }
         ConstraintTerm::Augmented { rho, mu } => {
@@ -114,10 +120,11 @@ fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, constraint: ConstraintTerm) 
             if h > 0.0 {
                 value += 0.5 * rho * h * h;
                 slope -= rho * h;
+                curvature += rho;
             }
         }
     }
-    (value, slope)
+    (value, slope, curvature)
 }
 
 /// How a collision constraint enters the cost.
@@ -170,8 +177,13 @@ macro_rules! with_vehicle {
     };
 }
 
-/// The stage cost of state `x` at stage `k` (1…N), with its gradient added into `grad` if given;
-/// `vmax` are the velocity bounds (m/s).
+/// Gauss-Newton curvature of a stage cost over the stage's position and velocity (rows and
+/// columns p_x, p_y, p_z, v_x, v_y, v_z): each squared term w·r(x)² adds 2w·∇r∇rᵀ. The stage
+/// cost does not depend on the attitude states.
+pub type StageCurvature = SMatrix<f64, 6, 6>;
+
+/// The stage cost of state `x` at stage `k` (1…N), with its gradient added into `grad` and its
+/// Gauss-Newton curvature into `curvature` if given; `vmax` are the velocity bounds (m/s).
 fn state_cost(
     cfg: &MpcConfig,
     data: &ProblemData,
@@ -179,6 +191,7 @@ fn state_cost(
     x: &State,
     vmax: &Vec3,
     mut grad: Option<&mut State>,
+    mut curvature: Option<&mut StageCurvature>,
 ) -> f64 {
     let n = cfg.horizon;
     let w = &cfg.weights;
@@ -201,12 +214,15 @@ fn state_cost(
         let q = &data.robots[j * n + k - 1];
         let (d, dd) = scaled_distance(&p, q, &inv);
         let term = constraint_term(cfg, data, (k - 1) * pairs + j);
-        let (c, slope) = pair_cost(d, &cfg.robot_potential, w_c, term);
+        let (c, slope, bend) = pair_cost(d, &cfg.robot_potential, w_c, term);
         cost += c;
         if slope != 0.0 {
             for i in 0..3 {
                 gp[i] += slope * dd[i];
             }
+        }
+        if let Some(q) = curvature.as_deref_mut() {
+            add_outer(q, 0, bend, &dd);
         }
     }
     // Robot–obstacle terms: the ellipsoid enlarged by r (+ margin).
@@ -214,12 +230,15 @@ fn state_cost(
         let q = &data.obstacles[o * n + k - 1];
         let (d, dd) = scaled_distance(&p, q, &inverse_squares(axes));
         let term = constraint_term(cfg, data, (k - 1) * pairs + n_robots + o);
-        let (c, slope) = pair_cost(d, &cfg.obstacle_potential, w_c, term);
+        let (c, slope, bend) = pair_cost(d, &cfg.obstacle_potential, w_c, term);
         cost += c;
         if slope != 0.0 {
             for i in 0..3 {
                 gp[i] += slope * dd[i];
             }
+        }
+        if let Some(q) = curvature.as_deref_mut() {
+            add_outer(q, 0, bend, &dd);
         }
     }
     // Cell half-spaces (buffered Voronoi cell).
@@ -230,6 +249,9 @@ fn state_cost(
             for i in 0..3 {
                 gp[i] += 2.0 * w.cell_slack * excess * normal[i];
             }
+            if let Some(q) = curvature.as_deref_mut() {
+                add_outer(q, 0, 2.0 * w.cell_slack, normal);
+            }
         }
     }
     // Velocity bounds.
@@ -238,6 +260,9 @@ fn state_cost(
         if excess > 0.0 {
             cost += w.velocity_slack * excess * excess;
             gv[i] += 2.0 * w.velocity_slack * excess * x[3 + i].signum();
+            if let Some(q) = curvature.as_deref_mut() {
+                q[(3 + i, 3 + i)] += 2.0 * w.velocity_slack;
+            }
         }
     }
     // Workspace: the centre stays in the world shrunk by r.
@@ -252,6 +277,11 @@ fn state_cost(
             cost += w.workspace_slack * above * above;
             gp[i] += 2.0 * w.workspace_slack * above;
         }
+        if below > 0.0 || above > 0.0 {
+            if let Some(q) = curvature.as_deref_mut() {
+                q[(i, i)] += 2.0 * w.workspace_slack;
+            }
+        }
     }
     // Terminal goal term, normalised by the squared start-to-goal distance (≥ 1 m²).
     if k == n {
@@ -264,6 +294,9 @@ fn state_cost(
             let e = p[i] - g[i];
             cost += scale * e * e;
             gp[i] += 2.0 * scale * e;
+            if let Some(q) = curvature.as_deref_mut() {
+                q[(i, i)] += 2.0 * scale;
+            }
         }
     }
     if let Some(g) = grad.as_deref_mut() {
@@ -273,6 +306,19 @@ fn state_cost(
         }
     }
     cost
+}
+
+/// Adds `weight·v vᵀ` to the 3 × 3 block of `q` that starts at row and column `at`.
+#[inline]
+fn add_outer(q: &mut StageCurvature, at: usize, weight: f64, v: &Vec3) {
+    if weight == 0.0 {
+        return;
+    }
+    for r in 0..3 {
+        for c in 0..3 {
+            q[(at + r, at + c)] += weight * v[r] * v[c];
+        }
+    }
 }
 
 /// 1 / u_max² per input (the input cost is on u / u_max).
@@ -308,7 +354,7 @@ fn cost_with<V: Vehicle>(
             total += cfg.weights.input * uk[i] * uk[i] * scale[i];
         }
         rollout.states[k + 1] = model.step(&rollout.states[k], &uk);
-        total += state_cost(cfg, data, k + 1, &rollout.states[k + 1], &vmax, None);
+        total += state_cost(cfg, data, k + 1, &rollout.states[k + 1], &vmax, None, None);
     }
     total
 }
@@ -324,10 +370,12 @@ pub fn cost_and_gradient(
 ) -> f64 {
     with_vehicle!(
         cfg.model,
-        cost_and_gradient_with(cfg, data, u, grad, rollout)
+        cost_and_gradient_with(cfg, data, u, grad, rollout, None)
     )
 }
 
+/// The adjoint pass; with `buffers`, it also keeps each stage's gradient and Gauss-Newton
+/// curvature there (without, the stage gradients go straight into λ).
 fn cost_and_gradient_with<V: Vehicle>(
     model: &V,
     cfg: &MpcConfig,
@@ -335,11 +383,17 @@ fn cost_and_gradient_with<V: Vehicle>(
     u: &[f64],
     grad: &mut [f64],
     rollout: &mut Rollout,
+    mut buffers: Option<&mut GaussNewtonBuffers>,
 ) -> f64 {
     let n = cfg.horizon;
     let scale = input_scale(model);
     let vmax = model.max_velocity_mps();
     let mut total = 0.0;
+    if let Some(b) = buffers.as_deref_mut() {
+        for (curvature, s) in b.input_curvature.iter_mut().zip(scale) {
+            *curvature = 2.0 * cfg.weights.input * s;
+        }
+    }
     rollout.states[0] = data.x0;
     for k in 0..n {
         let uk = control_at(u, k);
@@ -356,7 +410,17 @@ fn cost_and_gradient_with<V: Vehicle>(
     for k in (0..n).rev() {
         // λ_{k+1} += ∇ℓ_{k+1}(x_{k+1})
         let x = rollout.states[k + 1];
-        total += state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut lambda));
+        if let Some(b) = buffers.as_deref_mut() {
+            let mut gx = State::zeros();
+            let mut q = StageCurvature::zeros();
+            total += state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut gx), Some(&mut q));
+            lambda += gx;
+            b.stage_gradient[k] = gx;
+            b.curvature[k].fill(0.0);
+            b.curvature[k].fixed_view_mut::<6, 6>(0, 0).copy_from(&q);
+        } else {
+            total += state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut lambda), None);
+        }
         let gu = rollout.b[k].transpose() * lambda;
         for i in 0..3 {
             grad[3 * k + i] += gu[i];
@@ -365,6 +429,139 @@ fn cost_and_gradient_with<V: Vehicle>(
     }
     debug_assert_eq!(lambda.len(), NX);
     total
+}
+
+/// Buffers of [`linearise`] and [`gauss_newton_step`] for horizon N (allocated once per
+/// controller).
+#[derive(Clone, Debug)]
+pub struct GaussNewtonBuffers {
+    /// Q_k of stage k + 1's state (the [`StageCurvature`] in the position and velocity block).
+    curvature: Vec<SMatrix<f64, NX, NX>>,
+    /// ∇ℓ of stage k + 1's state.
+    stage_gradient: Vec<State>,
+    /// Exact second derivative of the input cost, per input (the same at every stage).
+    input_curvature: Vector3<f64>,
+    /// Feedback gains K_k and feed-forward steps d_k of the Riccati recursion.
+    gains: Vec<SMatrix<f64, 3, NX>>,
+    feedforward: Vec<Vector3<f64>>,
+}
+
+impl GaussNewtonBuffers {
+    /// Buffers for horizon N.
+    pub fn new(horizon: usize) -> Self {
+        Self {
+            curvature: vec![SMatrix::zeros(); horizon],
+            stage_gradient: vec![State::zeros(); horizon],
+            input_curvature: Vector3::zeros(),
+            gains: vec![SMatrix::zeros(); horizon],
+            feedforward: vec![Vector3::zeros(); horizon],
+        }
+    }
+}
+
+/// J(u) and its gradient (into `grad`, by the adjoint as [`cost_and_gradient`]), keeping in
+/// `buffers` and `rollout` what [`gauss_newton_step`] needs at `u`: the model's Jacobians, the
+/// stages' gradients and their Gauss-Newton curvatures.
+pub fn linearise(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    grad: &mut [f64],
+    buffers: &mut GaussNewtonBuffers,
+    rollout: &mut Rollout,
+) -> f64 {
+    with_vehicle!(
+        cfg.model,
+        cost_and_gradient_with(cfg, data, u, grad, rollout, Some(buffers))
+    )
+}
+
+/// The Gauss-Newton step at the `u` of the last [`linearise`] (into `step`, 3N): the minimiser
+/// of ½δuᵀ(H + μI)δu + ∇Jᵀδu over the inputs not `held` (those stay 0), with H the Gauss-Newton
+/// matrix Σ_k S_kᵀ Q_k S_k + the input cost's Hessian (S_k = ∂x_k/∂u) and μ = `regularisation`.
+/// Solved as the linear-quadratic problem it is, by a Riccati recursion over the stages
+/// (O(N·NX³) with stack matrices, no dense 3N × 3N factorisation). False when a stage's
+/// input block is not positive definite (a non-finite linearisation).
+pub fn gauss_newton_step(
+    cfg: &MpcConfig,
+    u: &[f64],
+    held: &[bool],
+    regularisation: f64,
+    step: &mut [f64],
+    buffers: &mut GaussNewtonBuffers,
+    rollout: &Rollout,
+) -> bool {
+    let n = cfg.horizon;
+    // P and p of the cost-to-go in δx_{k+1}.
+    let mut p = SMatrix::<f64, NX, NX>::zeros();
+    let mut pv = State::zeros();
+    for k in (0..n).rev() {
+        p += buffers.curvature[k];
+        pv += buffers.stage_gradient[k];
+        let (a, b) = (&rollout.a[k], &rollout.b[k]);
+        let pb = p * b;
+        let mut g = b.transpose() * pb;
+        let mut h = pb.transpose() * a;
+        let mut gv = b.transpose() * pv;
+        for i in 0..3 {
+            g[(i, i)] += buffers.input_curvature[i] + regularisation;
+            gv[i] += buffers.input_curvature[i] * u[3 * k + i];
+            if held[3 * k + i] {
+                g.row_mut(i).fill(0.0);
+                g.column_mut(i).fill(0.0);
+                g[(i, i)] = 1.0;
+                h.row_mut(i).fill(0.0);
+                gv[i] = 0.0;
+            }
+        }
+        let Some(factor) = g.cholesky() else {
+            return false;
+        };
+        let gain = -factor.solve(&h);
+        let feedforward = -factor.solve(&gv);
+        // V_k: P ← AᵀPA + HᵀK, p ← Aᵀp + Hᵀd (the input minimised out).
+        p = a.transpose() * p * a + h.transpose() * gain;
+        p = 0.5 * (p + p.transpose());
+        pv = a.transpose() * pv + h.transpose() * feedforward;
+        buffers.gains[k] = gain;
+        buffers.feedforward[k] = feedforward;
+    }
+    let mut dx = State::zeros();
+    for k in 0..n {
+        let du = buffers.gains[k] * dx + buffers.feedforward[k];
+        step[3 * k..3 * k + 3].copy_from_slice(du.as_slice());
+        dx = rollout.a[k] * dx + rollout.b[k] * du;
+    }
+    step.iter().all(|v| v.is_finite())
+}
+
+/// The dense Gauss-Newton matrix H = Σ_k S_kᵀ Q_k S_k + the input cost's Hessian (3N × 3N) by
+/// forward sensitivities: the reference the Riccati recursion is checked against.
+#[cfg(test)]
+pub(crate) fn gauss_newton_matrix(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+) -> nalgebra::DMatrix<f64> {
+    let n = cfg.horizon;
+    let nu = 3 * n;
+    let mut rollout = Rollout::new(n);
+    let mut buffers = GaussNewtonBuffers::new(n);
+    let mut grad = vec![0.0; nu];
+    linearise(cfg, data, u, &mut grad, &mut buffers, &mut rollout);
+    let dense =
+        |m: &SMatrix<f64, NX, NX>| nalgebra::DMatrix::from_column_slice(NX, NX, m.as_slice());
+    let mut s = nalgebra::DMatrix::<f64>::zeros(NX, nu);
+    let mut h = nalgebra::DMatrix::<f64>::zeros(nu, nu);
+    for k in 0..n {
+        for i in 0..3 {
+            h[(3 * k + i, 3 * k + i)] = buffers.input_curvature[i];
+        }
+        s = dense(&rollout.a[k]) * s;
+        s.view_mut((0, 3 * k), (NX, 3)).copy_from(&rollout.b[k]);
+        h += s.transpose() * dense(&buffers.curvature[k]) * &s;
+    }
+    h
 }
 
 /// 1 / s² per axis for an ellipsoid of semi-axes `axes` (m).

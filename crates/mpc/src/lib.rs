@@ -39,6 +39,7 @@
 
 pub mod config;
 pub mod cost;
+mod newton;
 pub mod reference;
 mod solver;
 
@@ -135,6 +136,133 @@ mod tests {
     }
 
     #[test]
+    fn the_linearisation_has_the_adjoint_gradient_and_a_positive_semi_definite_matrix() {
+        let cfg = MpcConfig::default();
+        let data = busy_problem(&cfg);
+        let nu = cfg.n_vars();
+        let mut rollout = Rollout::new(cfg.horizon);
+        let mut buffers = cost::GaussNewtonBuffers::new(cfg.horizon);
+        let u: Vec<f64> = (0..nu).map(|i| 0.15 * ((i as f64) * 0.7).sin()).collect();
+        let (mut adjoint, mut linearised) = (vec![0.0; nu], vec![0.0; nu]);
+        let j_adjoint = cost_and_gradient(&cfg, &data, &u, &mut adjoint, &mut rollout);
+        let j = cost::linearise(&cfg, &data, &u, &mut linearised, &mut buffers, &mut rollout);
+        assert!((j_adjoint - j).abs() <= 1e-12 * j_adjoint.abs());
+        assert_eq!(adjoint, linearised);
+        let hessian = cost::gauss_newton_matrix(&cfg, &data, &u);
+        let largest = hessian.amax();
+        assert!((&hessian - hessian.transpose()).amax() <= 1e-9 * largest);
+        let lowest = hessian.clone().symmetric_eigen().eigenvalues.min();
+        assert!(lowest >= -1e-9 * largest, "{lowest} of {largest}");
+        // The collision terms' curvature is in it: without the neighbours it is smaller.
+        let mut alone = data.clone();
+        alone.robots.clear();
+        alone.obstacles.clear();
+        alone.obstacle_axes.clear();
+        let free = cost::gauss_newton_matrix(&cfg, &alone, &u);
+        assert!(hessian.trace() > free.trace() + 1.0);
+    }
+
+    #[test]
+    fn the_riccati_step_solves_the_dense_gauss_newton_system_with_held_inputs() {
+        let cfg = MpcConfig::default();
+        let data = busy_problem(&cfg);
+        let nu = cfg.n_vars();
+        let mut rollout = Rollout::new(cfg.horizon);
+        let mut buffers = cost::GaussNewtonBuffers::new(cfg.horizon);
+        let u: Vec<f64> = (0..nu).map(|i| 0.15 * ((i as f64) * 0.7).sin()).collect();
+        let mut grad = vec![0.0; nu];
+        cost::linearise(&cfg, &data, &u, &mut grad, &mut buffers, &mut rollout);
+        // Every fifth input held (as at a bound), the rest free.
+        let held: Vec<bool> = (0..nu).map(|i| i % 5 == 2).collect();
+        let mu = 1e-3;
+        let mut step = vec![0.0; nu];
+        assert!(cost::gauss_newton_step(
+            &cfg,
+            &u,
+            &held,
+            mu,
+            &mut step,
+            &mut buffers,
+            &rollout
+        ));
+        let mut h = cost::gauss_newton_matrix(&cfg, &data, &u);
+        let mut rhs = nalgebra::DVector::from_iterator(nu, grad.iter().map(|g| -g));
+        for i in 0..nu {
+            if held[i] {
+                h.row_mut(i).fill(0.0);
+                h.column_mut(i).fill(0.0);
+                h[(i, i)] = 1.0;
+                rhs[i] = 0.0;
+            } else {
+                h[(i, i)] += mu;
+            }
+        }
+        let dense = h.cholesky().expect("positive definite").solve(&rhs);
+        let scale = dense.amax();
+        for i in 0..nu {
+            assert!(
+                (step[i] - dense[i]).abs() <= 1e-8 * scale,
+                "{i}: {} vs {}",
+                step[i],
+                dense[i]
+            );
+            if held[i] {
+                assert_eq!(step[i], 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn the_gauss_newton_matrix_is_the_hessian_where_the_model_and_the_terms_are_linear() {
+        use swarmcast_core::model::{PointMass, VehicleModel};
+        // A double integrator above its velocity bound with the goal ahead: every term is a
+        // (hinged) linear residual, so Gauss-Newton is the exact Hessian.
+        let cfg = MpcConfig {
+            model: VehicleModel::PointMass(PointMass {
+                params: Default::default(),
+                dt: 0.05,
+            }),
+            ..MpcConfig::default()
+        };
+        let data = ProblemData {
+            x0: State::from([0.0, 0.0, 1.5, 2.5, 0.3, 0.0, 0.0, 0.0]),
+            goal: [4.0, 1.0, 1.2],
+            ..Default::default()
+        };
+        let nu = cfg.n_vars();
+        let mut rollout = Rollout::new(cfg.horizon);
+        let u: Vec<f64> = (0..nu)
+            .map(|i| 0.4 + 0.2 * ((i as f64) * 0.9).sin())
+            .collect();
+        let hessian = cost::gauss_newton_matrix(&cfg, &data, &u);
+        cost(&cfg, &data, &u, &mut rollout);
+        let velocity_active = rollout.states[1..].iter().all(|x| x[3] > 2.0);
+        assert!(
+            velocity_active,
+            "the velocity bound's term is active at every stage"
+        );
+        let step = 1e-5;
+        let (mut up, mut down) = (vec![0.0; nu], vec![0.0; nu]);
+        let mut worst = 0.0f64;
+        for i in 0..nu {
+            let mut v = u.clone();
+            v[i] += step;
+            cost_and_gradient(&cfg, &data, &v, &mut up, &mut rollout);
+            v[i] -= 2.0 * step;
+            cost_and_gradient(&cfg, &data, &v, &mut down, &mut rollout);
+            for r in 0..nu {
+                let fd = (up[r] - down[r]) / (2.0 * step);
+                worst = worst.max((fd - hessian[(r, i)]).abs());
+            }
+        }
+        assert!(
+            worst <= 1e-5 * hessian.amax(),
+            "{worst} of {}",
+            hessian.amax()
+        );
+    }
+
+    #[test]
     fn alm_gradient_matches_central_differences() {
         let cfg = MpcConfig::default();
         let mut data = busy_problem(&cfg);
@@ -204,8 +332,11 @@ mod tests {
 
     #[test]
     fn vertical_starts_leave_the_plane_of_a_level_head_on_encounter() {
+        // PANOC alone: the Gauss-Newton steps, which do not stop at a saddle, would leave this
+        // plane too, but only through the round-off (1e-9 m) of the level solution.
         let single = MpcConfig {
             vertical_starts: false,
+            gauss_newton_steps: 0,
             ..MpcConfig::default()
         };
         let mut level = level_head_on(&single);

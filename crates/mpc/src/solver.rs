@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ConstraintMode, MpcConfig};
 use crate::cost::{self, ProblemData, Rollout};
+use crate::newton::{projected_step_norm, ProjectedGaussNewton};
 
 /// How a solve ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -104,6 +105,8 @@ pub struct Nmpc {
     refined: Vec<f64>,
     /// The configuration with the slack weights times `refine_penalty_scale` (refinement).
     softened: MpcConfig,
+    /// Buffers of the refinement's projected Gauss-Newton steps.
+    newton: ProjectedGaussNewton,
     /// The warm start and the best solution so far of a multi-start solve.
     warm: Vec<f64>,
     best: Vec<f64>,
@@ -150,6 +153,7 @@ impl Nmpc {
             gradient: vec![0.0; nu],
             refined: vec![0.0; nu],
             softened: cfg.softened(),
+            newton: ProjectedGaussNewton::new(n),
             warm: vec![0.0; nu],
             best: vec![0.0; nu],
             runs: 0,
@@ -477,11 +481,14 @@ impl Nmpc {
     }
 
     /// Runs on from a `u` that met PANOC's tolerance while its projected gradient is above
-    /// `gradient_tolerance`: each round, a PANOC run of the softened problem (slack weights times
-    /// `refine_penalty_scale`, half the iterations left) and then one of the problem itself with
-    /// the tolerance tightened by the ratio of the two, kept only if it lowers the cost; at most
-    /// `max_refine_iterations` more iterations and four times as many cost or gradient
-    /// evaluations in all (beyond `result`'s), within the wall-clock cap counted from `start`. A
+    /// `gradient_tolerance`: first up to `gauss_newton_steps` projected Gauss-Newton steps
+    /// ([`crate::newton`]), which cross the stiff penalties' valleys that PANOC crawls along;
+    /// then, if the test still fails, rounds of PANOC: each round, a PANOC run of the softened
+    /// problem (slack weights times `refine_penalty_scale`, half the iterations left) and then one
+    /// of the problem itself with the tolerance tightened by the ratio of the two, kept only if it
+    /// lowers the cost; at most `max_refine_iterations` more PANOC iterations and four times as
+    /// many cost or gradient evaluations in all (beyond `result`'s, the Gauss-Newton steps'
+    /// included), within the wall-clock cap counted from `start`. A
     /// run stopped by the evaluation budget leaves its iterate, projected on the input box, if
     /// that is better. The result stays converged; other results are returned as they are.
     ///
@@ -504,6 +511,28 @@ impl Nmpc {
         // in evaluations is what bounds the time.
         let evaluations =
             std::cell::Cell::new(REFINE_EVALUATIONS_PER_ITERATION * self.cfg.max_refine_iterations);
+        if self.cfg.gauss_newton_steps > 0 {
+            let newton = self.newton.run(
+                &self.cfg,
+                &self.data,
+                &mut self.rollout.borrow_mut(),
+                &mut self.u,
+                (&self.lower, &self.upper),
+                self.cfg.gradient_tolerance,
+                self.cfg.gauss_newton_steps,
+                &evaluations,
+                self.cfg.max_duration().map(|cap| start + cap),
+            );
+            if newton.cost.is_finite() && newton.cost <= value {
+                value = newton.cost;
+            }
+            if newton
+                .projected_gradient
+                .is_some_and(|g| g <= self.cfg.gradient_tolerance)
+            {
+                return (ExitStatus::Converged, iterations, value);
+            }
+        }
         loop {
             let gradient = self.projected_gradient_norm();
             // Tightening stops where f64 does (a residual of 1e-12 on inputs of order 1).
@@ -582,16 +611,7 @@ impl Nmpc {
             &mut self.gradient,
             &mut rollout,
         );
-        self.u
-            .iter()
-            .zip(&self.gradient)
-            .zip(self.lower.iter().zip(&self.upper))
-            .map(|((u, g), (lo, hi))| {
-                let step = u - (u - g).clamp(*lo, *hi);
-                step * step
-            })
-            .sum::<f64>()
-            .sqrt()
+        projected_step_norm(&self.u, &self.gradient, &self.lower, &self.upper)
     }
 
     /// One PANOC run from the current `u` with this tolerance and iteration cap, of the problem
