@@ -403,6 +403,14 @@ mod tests {
         // above the optimum of its basin, instance 16 after 2 iterations 88 % above it.
         assert!(within(&plain) <= 16, "{plain:?}");
         assert!(within(&refined) >= 18, "{refined:?}");
+        // In its own basin nearly every default solve is at the optimum (measured: 19 of 20
+        // within 2e-8; instance 18, where the hinges switch from step to step, stops 10 % above
+        // what the long reference run reaches from it).
+        let at_optimum = refined
+            .iter()
+            .filter(|g| g.relative_cost_gap <= 1e-6)
+            .count();
+        assert!(at_optimum >= 19, "{refined:?}");
         for k in [2, 16] {
             assert!(plain[k].best_known_gap > 0.1, "{k}: {:?}", plain[k]);
             assert!(refined[k].best_known_gap < 1e-6, "{k}: {:?}", refined[k]);

@@ -66,6 +66,8 @@ pub struct SolveReport {
     /// PANOC runs: 1, or 3 when the vertical starts were tried, one per outer iteration in the
     /// ALM mode, plus those of the projected-gradient refinement; 0 for an injected fault.
     pub runs: usize,
+    /// Accepted projected Gauss-Newton steps of the refinement.
+    pub gauss_newton_steps: usize,
     /// Wall-clock time of the whole call (s).
     pub solve_time_s: f64,
     /// Cost of the returned iterate (NaN on a numerical failure).
@@ -112,6 +114,8 @@ pub struct Nmpc {
     best: Vec<f64>,
     /// PANOC runs of the current solve.
     runs: usize,
+    /// Accepted Gauss-Newton steps of the current solve.
+    newton_steps: usize,
     /// The last accepted input sequence and how many steps ago it was computed.
     accepted: Vec<f64>,
     accepted_age: Option<usize>,
@@ -157,6 +161,7 @@ impl Nmpc {
             warm: vec![0.0; nu],
             best: vec![0.0; nu],
             runs: 0,
+            newton_steps: 0,
             accepted: vec![0.0; nu],
             accepted_age: None,
             data,
@@ -325,6 +330,7 @@ impl Nmpc {
             }
         }
         self.runs = 0;
+        self.newton_steps = 0;
         let injected = match &mut self.faults {
             Some((p, rng)) => rand::Rng::gen_bool(rng, p.clamp(0.0, 1.0)),
             None => false,
@@ -389,6 +395,7 @@ impl Nmpc {
             fallback,
             iterations,
             runs: self.runs,
+            gauss_newton_steps: self.newton_steps,
             solve_time_s: start.elapsed().as_secs_f64(),
             cost: cost_value,
             max_violation,
@@ -480,7 +487,7 @@ impl Nmpc {
         )
     }
 
-    /// Runs on from a `u` that met PANOC's tolerance while its projected gradient is above
+    /// Runs on from a `u` that met PANOC's tolerance (or its iteration cap) while its projected gradient is above
     /// `gradient_tolerance`: first up to `gauss_newton_steps` projected Gauss-Newton steps
     /// ([`crate::newton`]), which cross the stiff penalties' valleys that PANOC crawls along;
     /// then, if the test still fails, rounds of PANOC: each round, a PANOC run of the softened
@@ -490,7 +497,9 @@ impl Nmpc {
     /// many cost or gradient evaluations in all (beyond `result`'s, the Gauss-Newton steps'
     /// included), within the wall-clock cap counted from `start`. A
     /// run stopped by the evaluation budget leaves its iterate, projected on the input box, if
-    /// that is better. The result stays converged; other results are returned as they are.
+    /// that is better. A converged result stays converged; one stopped by PANOC's iteration cap
+    /// is refined the same way and counts as converged if it then passes the test; a result
+    /// stopped by the wall-clock cap is returned as it is.
     ///
     /// Why: PANOC stops on the γ-scaled residual ‖u − Π(u − γ∇J)‖ with γ ≈ 1/L, and where a
     /// slack penalty (w = 10⁴) is active — a plan riding its velocity bound or touching a
@@ -502,9 +511,16 @@ impl Nmpc {
         result: (ExitStatus, usize, f64),
     ) -> (ExitStatus, usize, f64) {
         let (exit, mut iterations, mut value) = result;
-        if exit != ExitStatus::Converged || self.cfg.gradient_tolerance == 0.0 {
+        let refinable = matches!(
+            exit,
+            ExitStatus::Converged | ExitStatus::NotConvergedIterations
+        );
+        if !refinable || self.cfg.gradient_tolerance == 0.0 {
             return result;
         }
+        // An iterate at the iteration cap is refined too: where the stiff penalties held PANOC
+        // back, the Gauss-Newton steps often finish it, and it then counts as converged.
+        let mut passed = false;
         let mut tolerance = self.cfg.tolerance;
         let cap = iterations + self.cfg.max_refine_iterations;
         // A stiff problem's line search backtracks about ten times per iteration: the budget
@@ -523,6 +539,7 @@ impl Nmpc {
                 &evaluations,
                 self.cfg.max_duration().map(|cap| start + cap),
             );
+            self.newton_steps = newton.steps;
             if newton.cost.is_finite() && newton.cost <= value {
                 value = newton.cost;
             }
@@ -536,7 +553,11 @@ impl Nmpc {
         loop {
             let gradient = self.projected_gradient_norm();
             // Tightening stops where f64 does (a residual of 1e-12 on inputs of order 1).
-            if gradient <= self.cfg.gradient_tolerance || tolerance < 1e-9 || iterations >= cap {
+            if gradient <= self.cfg.gradient_tolerance {
+                passed = true;
+                break;
+            }
+            if tolerance < 1e-9 || iterations >= cap {
                 break;
             }
             let left = match self
@@ -596,7 +617,8 @@ impl Nmpc {
                 }
             }
         }
-        (ExitStatus::Converged, iterations, value)
+        let status = if passed { ExitStatus::Converged } else { exit };
+        (status, iterations, value)
     }
 
     /// ‖u − Π(u − ∇J(u))‖₂ of the current inputs (after a solve: its solution, or the fallback's):

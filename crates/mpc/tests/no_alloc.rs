@@ -61,6 +61,7 @@ fn solves_do_not_allocate() {
     let mut other = 0;
     let mut iterations = 0;
     let mut runs = 0;
+    let mut newton_steps = 0;
     MEASURING.with(|m| m.set(true));
     for step in 0..40 {
         let before = ALLOCATIONS.load(Ordering::SeqCst);
@@ -82,6 +83,7 @@ fn solves_do_not_allocate() {
         if step > 0 {
             counted += after - before;
             runs += report.runs;
+            newton_steps += report.gauss_newton_steps;
             other += OTHER_ALLOCATIONS.load(Ordering::SeqCst) - other_before;
         }
         iterations += report.iterations;
@@ -99,6 +101,10 @@ fn solves_do_not_allocate() {
     assert!(
         runs > 39,
         "vertical starts were tried ({runs} runs in 39 solves)"
+    );
+    assert!(
+        newton_steps > 0,
+        "the refinement took Gauss-Newton steps (their buffers are counted too)"
     );
     assert_eq!(
         counted, runs,
