@@ -135,14 +135,28 @@ mod tests {
         assert!(cost(&cfg, &data, &u, &mut rollout) > cost(&cfg, &far, &u, &mut rollout) + 1.0);
     }
 
-    #[test]
-    fn the_linearisation_has_the_adjoint_gradient_and_a_positive_semi_definite_matrix() {
+    /// The busy problem at varied inputs, with the buffers of a linearisation.
+    fn busy_linearisation() -> (
+        MpcConfig,
+        ProblemData,
+        Vec<f64>,
+        Rollout,
+        cost::GaussNewtonBuffers,
+    ) {
         let cfg = MpcConfig::default();
         let data = busy_problem(&cfg);
+        let u = (0..cfg.n_vars())
+            .map(|i| 0.15 * ((i as f64) * 0.7).sin())
+            .collect();
+        let rollout = Rollout::new(cfg.horizon);
+        let buffers = cost::GaussNewtonBuffers::new(cfg.horizon);
+        (cfg, data, u, rollout, buffers)
+    }
+
+    #[test]
+    fn the_linearisation_has_the_adjoint_gradient_and_a_positive_semi_definite_matrix() {
+        let (cfg, data, u, mut rollout, mut buffers) = busy_linearisation();
         let nu = cfg.n_vars();
-        let mut rollout = Rollout::new(cfg.horizon);
-        let mut buffers = cost::GaussNewtonBuffers::new(cfg.horizon);
-        let u: Vec<f64> = (0..nu).map(|i| 0.15 * ((i as f64) * 0.7).sin()).collect();
         let (mut adjoint, mut linearised) = (vec![0.0; nu], vec![0.0; nu]);
         let j_adjoint = cost_and_gradient(&cfg, &data, &u, &mut adjoint, &mut rollout);
         let j = cost::linearise(&cfg, &data, &u, &mut linearised, &mut buffers, &mut rollout);
@@ -164,12 +178,8 @@ mod tests {
 
     #[test]
     fn the_riccati_step_solves_the_dense_gauss_newton_system_with_held_inputs() {
-        let cfg = MpcConfig::default();
-        let data = busy_problem(&cfg);
+        let (cfg, data, u, mut rollout, mut buffers) = busy_linearisation();
         let nu = cfg.n_vars();
-        let mut rollout = Rollout::new(cfg.horizon);
-        let mut buffers = cost::GaussNewtonBuffers::new(cfg.horizon);
-        let u: Vec<f64> = (0..nu).map(|i| 0.15 * ((i as f64) * 0.7).sin()).collect();
         let mut grad = vec![0.0; nu];
         cost::linearise(&cfg, &data, &u, &mut grad, &mut buffers, &mut rollout);
         // Every fifth input held (as at a bound), the rest free.
