@@ -233,6 +233,12 @@ fn cases(exe: &Path) -> Vec<Case> {
             "{PAIR}\n[planner.mpc]\nrefine_penalty_scale = 0.0\n"
         )),
         case(
+            "margin growth of 5 m/s",
+            run,
+            &["s.toml", "margin_growth_mps"],
+        )
+        .scenario(format!("{PAIR}\n[planner.mpc]\nmargin_growth_mps = 5.0\n")),
+        case(
             "10,000 Gauss-Newton steps",
             run,
             &["s.toml", "gauss_newton_steps"],
@@ -447,7 +453,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 50, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 51, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

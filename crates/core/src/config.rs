@@ -8,6 +8,7 @@
 //! horizon = 20               # stages N of Δt
 //! safety_margin_m = 0.02
 //! closing_speed_margin_s = 0.0   # more clearance from robots closing in: this many s × closing speed
+//! margin_growth_mps = 0.0        # more clearance from robots at later stages: this × look-ahead time
 //! vertical_starts = true         # also start PANOC climbing and descending, keep the best plan
 //! tolerance = 1e-4           # PANOC fixed-point residual
 //! gradient_tolerance = 1e-3  # and the projected gradient (0: PANOC's test only)
@@ -136,6 +137,10 @@ pub struct MpcConfig {
     /// latency covers how far the pair closes before a command acts; 0 (the default) is the
     /// paper's fixed margin.
     pub closing_speed_margin_s: f64,
+    /// Extra clearance from another robot per second of look-ahead (m/s): the robot–robot
+    /// constraint at stage k grows by this × kΔt, a tube around the neighbour's prediction that
+    /// widens as the prediction grows less certain; 0 (the default) is the paper's fixed margin.
+    pub margin_growth_mps: f64,
     /// With other robots to avoid, run PANOC twice more, from the warm start with a climbing and
     /// with a descending vertical input added, and keep the plan of lowest cost. A team at one
     /// height poses a problem symmetric in z whose gradient has no vertical component, so a single
@@ -222,6 +227,7 @@ impl Default for MpcConfig {
             robot_radius_m: DEFAULT_ROBOT_RADIUS_M,
             safety_margin_m: 0.02,
             closing_speed_margin_s: 0.0,
+            margin_growth_mps: 0.0,
             vertical_starts: true,
             world: WorldBox::default(),
             weights: Weights::default(),
@@ -308,6 +314,12 @@ impl MpcConfig {
             return err(
                 "safety_margin_m",
                 format!("must be in [0, 1] m, got {}", self.safety_margin_m),
+            );
+        }
+        if !finite_nonneg(self.margin_growth_mps) || self.margin_growth_mps > 2.0 {
+            return err(
+                "margin_growth_mps",
+                format!("must be in [0, 2] m/s, got {}", self.margin_growth_mps),
             );
         }
         if !finite_nonneg(self.closing_speed_margin_s) || self.closing_speed_margin_s > 2.0 {

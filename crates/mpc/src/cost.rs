@@ -55,6 +55,13 @@ impl ProblemData {
             .unwrap_or(2.0 * cfg.robot_radius_m + cfg.safety_margin_m)
     }
 
+    /// The combined radius of robot `j`'s collision constraint at stage `k` (1…N), grown by
+    /// `MpcConfig::margin_growth_mps` per second of look-ahead (m).
+    #[inline]
+    pub fn robot_axis_at(&self, cfg: &MpcConfig, j: usize, k: usize) -> f64 {
+        self.robot_axis(cfg, j) + cfg.margin_growth_mps * k as f64 * cfg.model.dt_s()
+    }
+
     /// Number of other robots.
     pub fn n_robots(&self, horizon: usize) -> usize {
         self.robots.len() / horizon
@@ -209,7 +216,7 @@ fn state_cost(
     let n_robots = data.robots.len() / n;
     let pairs = n_robots + data.obstacle_axes.len();
     for j in 0..n_robots {
-        let s = data.robot_axis(cfg, j);
+        let s = data.robot_axis_at(cfg, j, k);
         let inv = [1.0 / (s * s); 3];
         let q = &data.robots[j * n + k - 1];
         let (d, dd) = scaled_distance(&p, q, &inv);
@@ -593,7 +600,7 @@ fn for_each_collision_constraint(
         let x = rollout.states[k + 1];
         let p = [x[0], x[1], x[2]];
         for j in 0..n_robots {
-            let s = data.robot_axis(cfg, j);
+            let s = data.robot_axis_at(cfg, j, k + 1);
             let robot_inv = [1.0 / (s * s); 3];
             visit(
                 k,

@@ -429,6 +429,36 @@ mod tests {
     }
 
     #[test]
+    fn the_margin_growth_widens_the_constraint_with_the_look_ahead() {
+        // A hovering neighbour 0.9 m away: clear of 2r + margin = 0.82 m at every stage, but not
+        // of a tube that grows by 0.5 m/s × kΔt (0.845 m at stage 1, 1.32 m at stage 20).
+        let fixed = MpcConfig::default();
+        let growing = MpcConfig {
+            margin_growth_mps: 0.5,
+            ..MpcConfig::default()
+        };
+        let mut data = ProblemData {
+            x0: swarmcast_core::model::hover_state([0.0, 0.0, 1.2]),
+            goal: [0.0, 0.0, 1.2],
+            ..Default::default()
+        };
+        data.robots = vec![[0.9, 0.0, 1.2]; fixed.horizon];
+        let hover = vec![0.0; fixed.n_vars()];
+        let mut rollout = Rollout::new(fixed.horizon);
+        let violation = |cfg: &MpcConfig, rollout: &mut Rollout| {
+            cost::max_collision_violation(cfg, &data, &hover, rollout)
+        };
+        assert!(violation(&fixed, &mut rollout) < 0.0);
+        let grown = violation(&growing, &mut rollout);
+        assert!((grown - (1.0 - 0.9 / 1.32)).abs() < 1e-9, "{grown}");
+        assert!(
+            cost(&growing, &data, &hover, &mut rollout)
+                > cost(&fixed, &data, &hover, &mut rollout) + 1.0
+        );
+        assert!((data.robot_axis_at(&growing, 0, 1) - 0.845).abs() < 1e-12);
+    }
+
+    #[test]
     fn the_closing_speed_margin_grows_for_an_approaching_robot_only() {
         let cfg = MpcConfig {
             closing_speed_margin_s: 0.2,
