@@ -175,8 +175,9 @@ pub struct MpcConfig {
     /// itself from there; in (0, 1], 1 = no softened round.
     pub refine_penalty_scale: f64,
     /// While the projected-gradient test runs on, at most this many projected Gauss-Newton
-    /// steps come first (each a factorisation of the 3N × 3N Gauss-Newton matrix, which holds
-    /// the stiff penalties' curvature), before the PANOC rounds; 0: PANOC rounds only.
+    /// steps are tried first (each the minimiser of the model with the Gauss-Newton matrix,
+    /// which holds the stiff penalties' curvature, by a Riccati recursion over the stages; a
+    /// failed line search counts as a try), before the PANOC rounds; 0: PANOC rounds only.
     pub gauss_newton_steps: usize,
     /// PANOC iteration cap per solve.
     pub max_iterations: usize,
