@@ -111,6 +111,14 @@ impl Command {
 }
 
 /// `--model`: a shipped model name (`interaction`, `query-only`, `interaction-d4`) or a folder.
+/// The planner settings of a `--planner-config` file, if one is given.
+pub fn planner_settings(file: Option<&std::path::Path>) -> Result<Option<PlannerSettings>> {
+    Ok(match file {
+        Some(path) => Some(PlannerSettings::from_toml_file(path)?),
+        None => None,
+    })
+}
+
 fn model_source(text: &str) -> std::result::Result<ModelSource, String> {
     Ok(ModelSource::parse(text))
 }
@@ -173,10 +181,7 @@ impl ScenarioArgs {
 
     /// The overrides these flags ask for.
     pub fn overrides(&self) -> Result<Overrides> {
-        let planner = match &self.planner_config {
-            Some(path) => Some(PlannerSettings::from_toml_file(path)?),
-            None => None,
-        };
+        let planner = planner_settings(self.planner_config.as_deref())?;
         let solve_time_cap_s = match self.solve_time_cap_ms {
             Some(ms) if ms.is_finite() && ms > 0.0 && ms <= 60_000.0 => Some(ms / 1e3),
             Some(ms) => {

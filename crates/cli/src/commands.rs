@@ -1,7 +1,6 @@
 //! Each subcommand: flags → library options → library call → printed result.
 
 use std::path::Path;
-use swarmcast_core::config::PlannerSettings;
 
 use anyhow::{Context, Result};
 use swarmcast_core::scenario::Generator;
@@ -69,10 +68,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 density_per_m2: a.density,
                 obstacles_per_robot: a.obstacles_per_robot,
                 seed: a.seed,
-                planner: match &a.planner_config {
-                    Some(path) => Some(PlannerSettings::from_toml_file(path)?),
-                    None => None,
-                },
+                planner: planner_settings(a.planner_config.as_deref())?,
                 keep_episodes: a.episodes,
             };
             let rows = swarmcast_eval::scale::scale(&a.out, &options, &Bars)?;
@@ -81,10 +77,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
             Ok(())
         }
         Command::Bench(a) => {
-            let planner = match &a.planner_config {
-                Some(path) => Some(PlannerSettings::from_toml_file(path)?),
-                None => None,
-            };
+            let planner = planner_settings(a.planner_config.as_deref())?;
             swarmcast_eval::bench::bench(
                 &a.out,
                 a.steps,

@@ -40,8 +40,8 @@ pub(crate) fn projected_step_norm(u: &[f64], g: &[f64], lower: &[f64], upper: &[
         .sqrt()
 }
 
-/// Spends one of `left`; false when none is left.
-fn spend(left: &Cell<usize>) -> bool {
+/// Spends one of `left` (an evaluation budget); false when none is left.
+pub(crate) fn spend(left: &Cell<usize>) -> bool {
     match left.get() {
         0 => false,
         n => {

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ConstraintMode, MpcConfig};
 use crate::cost::{self, ProblemData, Rollout};
-use crate::newton::{projected_step_norm, ProjectedGaussNewton};
+use crate::newton::{projected_step_norm, spend, ProjectedGaussNewton};
 
 /// How a solve ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -527,6 +527,8 @@ impl Nmpc {
         // in evaluations is what bounds the time.
         let evaluations =
             std::cell::Cell::new(REFINE_EVALUATIONS_PER_ITERATION * self.cfg.max_refine_iterations);
+        // The projected gradient at `u` where the Gauss-Newton run has already evaluated it.
+        let mut known_gradient = None;
         if self.cfg.gauss_newton_steps > 0 {
             let newton = self.newton.run(
                 &self.cfg,
@@ -549,9 +551,13 @@ impl Nmpc {
             {
                 return (ExitStatus::Converged, iterations, value);
             }
+            known_gradient = newton.projected_gradient;
         }
         loop {
-            let gradient = self.projected_gradient_norm();
+            let gradient = match known_gradient.take() {
+                Some(g) => g,
+                None => self.projected_gradient_norm(),
+            };
             // Tightening stops where f64 does (a residual of 1e-12 on inputs of order 1).
             if gradient <= self.cfg.gradient_tolerance {
                 passed = true;
@@ -654,12 +660,8 @@ impl Nmpc {
         let rollout = &self.rollout;
         let bounds = Rectangle::new(Some(&self.lower), Some(&self.upper));
         let spend = || match evaluations {
-            Some(left) if left.get() == 0 => Err(SolverError::Cost("evaluation budget spent")),
-            Some(left) => {
-                left.set(left.get() - 1);
-                Ok(())
-            }
-            None => Ok(()),
+            Some(left) if !spend(left) => Err(SolverError::Cost("evaluation budget spent")),
+            _ => Ok(()),
         };
         let f = |u: &[f64], c: &mut f64| {
             spend()?;
