@@ -36,7 +36,7 @@ pub enum Command {
     Evaluate(EvaluateArgs),
     /// Measures NMPC, planner and simulation speed → DIR/bench.json.
     Bench(BenchArgs),
-    /// Generates demonstration data with the centralized planner → FILE.npz.
+    /// Generates demonstration data with the centralized planner (or a decentralized team) → FILE.npz.
     Generate(GenerateArgs),
     /// Joins data-set shards → FILE.npz.
     Merge(MergeArgs),
@@ -460,6 +460,13 @@ pub struct GenerateArgs {
     /// the shipped data sets were flown with PANOC's own stopping test only).
     #[arg(long)]
     pub gradient_test: bool,
+    /// The team that flies the demonstrations (default: centralized); a decentralized one such
+    /// as `rnn` records how its robots move, data for training with the planner in the loop.
+    #[arg(long)]
+    pub planner: Option<String>,
+    /// The model an `rnn` demonstrator flies (shipped name or folder; default: the planner's).
+    #[arg(long)]
+    pub model: Option<String>,
 }
 
 /// `swarmcast merge`.

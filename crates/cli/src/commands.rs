@@ -293,6 +293,8 @@ fn generate(a: GenerateArgs) -> Result<()> {
         vertical_starts: a.vertical_starts,
         gradient_test: a.gradient_test,
         plan_stride: a.log_plans,
+        planner: a.planner,
+        model: a.model,
     };
     let log = swarmcast_eval::generate::generate(&options, &a.out, &Bars)?;
     println!("{}", describe(&log, &a.out));

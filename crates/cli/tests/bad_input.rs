@@ -288,6 +288,21 @@ fn cases(exe: &Path) -> Vec<Case> {
             &["--robots"],
         ),
         case(
+            "plans of a decentralized demonstrator",
+            "generate --robots 3 --steps 10 --planner cvm --log-plans 5 --out d.npz",
+            &["--log-plans"],
+        ),
+        case(
+            "a model for the centralized demonstrator",
+            "generate --robots 3 --steps 10 --model interaction --out d.npz",
+            &["--model"],
+        ),
+        case(
+            "unknown demonstrator",
+            "generate --robots 3 --steps 10 --planner nope --out d.npz",
+            &["--planner"],
+        ),
+        case(
             "zero robots",
             "evaluate --scenario random-goals --robots 0 --planner cvm --out out",
             &["--robots"],
@@ -453,7 +468,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 51, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 54, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

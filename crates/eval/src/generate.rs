@@ -1,5 +1,6 @@
-//! Demonstration data: the centralized planner flying the `random-goals` world (goals re-drawn
-//! on reach), logged as `.npz` data sets, and the joining of data-set shards.
+//! Demonstration data: the centralized planner (or a decentralized team) flying the
+//! `random-goals` world (goals re-drawn on reach), logged as `.npz` data sets, and the joining of
+//! data-set shards.
 
 use std::path::Path;
 
@@ -10,10 +11,12 @@ use swarmcast_core::rng::{label_hash, mix64};
 use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_core::sim::{EpisodeLog, Simulation};
 use swarmcast_io::dataset::{DemoLog, LoggedPlans};
+use swarmcast_lstm::ModelSource;
 use swarmcast_planners::Centralized;
 
 use crate::error::{bad_option, Result};
 use crate::progress::Progress;
+use crate::team::TeamSpec;
 
 /// A data-set preset of the paper: name, robots, obstacles, steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -124,6 +127,14 @@ pub struct GenerateOptions {
     /// off: the shipped data sets were flown with PANOC's own test only and regenerate bit for
     /// bit only so).
     pub gradient_test: bool,
+    /// The team that flies the demonstrations, as `evaluate --planner` writes it (default: the
+    /// centralized planner). A decentralized team (`rnn`, `cvm`) records how such robots really
+    /// move among each other, e.g. their late reactions under a plant's latency: data for
+    /// training the predictor with the planner in the loop.
+    pub planner: Option<String>,
+    /// The model an `rnn` demonstrator flies (a shipped name or a folder; default: the planner's
+    /// default model).
+    pub model: Option<String>,
 }
 
 impl Default for GenerateOptions {
@@ -141,6 +152,8 @@ impl Default for GenerateOptions {
             plan_stride: None,
             vertical_starts: false,
             gradient_test: false,
+            planner: None,
+            model: None,
         }
     }
 }
@@ -303,10 +316,17 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             format!("must be in [0, 3600] s, got {goal_dwell_s}"),
         ));
     }
-    let plan_stride = options
-        .plan_stride
-        .or(preset.and_then(|p| p.plan_stride))
-        .unwrap_or(0);
+    let team = demonstrator(options)?;
+    // Only the centralized planner has the team's plans to log.
+    let plan_stride =
+        match (&team, options.plan_stride) {
+            (Some(_), Some(stride)) if stride > 0 => return Err(bad_option(
+                "--log-plans",
+                "only the centralized demonstrator's plans can be logged; give 0 or drop --planner",
+            )),
+            (Some(_), _) => 0,
+            (None, stride) => stride.or(preset.and_then(|p| p.plan_stride)).unwrap_or(0),
+        };
     if plan_stride > MAX_STEPS {
         return Err(bad_option(
             "--log-plans",
@@ -380,19 +400,29 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             // Vertical starts and the gradient test off unless asked, as in the demonstrations
             // the shipped models learned from, so that the presets regenerate those data sets
             // bit for bit.
-            let defaults = scenario.mpc_config();
-            let cfg = swarmcast_mpc::MpcConfig {
-                vertical_starts: options.vertical_starts,
-                gradient_tolerance: if options.gradient_test {
-                    defaults.gradient_tolerance
-                } else {
-                    0.0
-                },
-                ..defaults
-            };
+            let mpc = &mut scenario.planner.mpc;
+            mpc.vertical_starts = options.vertical_starts;
+            if !options.gradient_test {
+                mpc.gradient_tolerance = 0.0;
+            }
+            let mut sim = Simulation::new(&scenario, mix64(seed ^ mix64(k as u64 + 1)));
+            if let Some(team) = &team {
+                // Segments already run in parallel: the robots plan one after another.
+                let mut planner = team.build(&scenario, false)?;
+                while !sim.finished() {
+                    sim.step(planner.as_mut());
+                    task.inc(1);
+                }
+                return Ok(to_demo(
+                    &sim.into_log(),
+                    k as i64,
+                    &semi_axes_of(&scenario),
+                    seed,
+                ));
+            }
+            let cfg = scenario.mpc_config();
             let stages = cfg.horizon;
             let mut planner = Centralized::new(cfg, robots, obstacles);
-            let mut sim = Simulation::new(&scenario, mix64(seed ^ mix64(k as u64 + 1)));
             // Plans are logged where the merged data set's frame index is a multiple of the
             // stride: segment k starts at frame k · (segment_steps + 1) of the whole set.
             let first_frame = k * (segment_steps + 1);
@@ -408,18 +438,53 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                 frame += 1;
                 task.inc(1);
             }
-            let semi_axes: Vec<[f64; 3]> =
-                scenario.obstacles.iter().map(|o| o.semi_axes_m).collect();
-            let mut demo = to_demo(&sim.into_log(), k as i64, &semi_axes, seed);
+            let mut demo = to_demo(&sim.into_log(), k as i64, &semi_axes_of(&scenario), seed);
             demo.plans = plans.map(PlanLog::finish);
-            demo
+            Ok(demo)
         })
-        .collect();
+        .collect::<Result<_>>()?;
     drop(task);
     let names: Vec<String> = mine.iter().map(|k| format!("segment {k}")).collect();
     let merged = DemoLog::merge(parts, &names)?;
     merged.write(out)?;
     Ok(merged)
+}
+
+/// The decentralized team `options.planner` names, with its model; `None` for the centralized
+/// planner (the default demonstrator).
+fn demonstrator(options: &GenerateOptions) -> Result<Option<TeamSpec>> {
+    let model = options.model.as_deref().map(ModelSource::parse);
+    let Some(name) = &options.planner else {
+        return match model {
+            Some(_) => Err(bad_option(
+                "--model",
+                "the centralized demonstrator flies no model; add --planner rnn",
+            )),
+            None => Ok(None),
+        };
+    };
+    let team = TeamSpec::parse_with_model(name, None, model.as_ref())?;
+    if team.kind.communicates() && team.mix.is_none() {
+        if model.is_some() {
+            return Err(bad_option(
+                "--model",
+                "the centralized demonstrator flies no model",
+            ));
+        }
+        return Ok(None);
+    }
+    if model.is_some() && !team.needs_model() {
+        return Err(bad_option(
+            "--model",
+            format!("the `{name}` team flies no model"),
+        ));
+    }
+    Ok(Some(team))
+}
+
+/// The semi-axes of a scenario's obstacles (m).
+fn semi_axes_of(scenario: &swarmcast_core::scenario::Scenario) -> Vec<[f64; 3]> {
+    scenario.obstacles.iter().map(|o| o.semi_axes_m).collect()
 }
 
 /// One line on a data set.
@@ -446,4 +511,51 @@ pub fn merge(inputs: &[std::path::PathBuf], out: &Path) -> Result<DemoLog> {
     let merged = DemoLog::merge(parts, &names)?;
     merged.write(out)?;
     Ok(merged)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::progress::NoProgress;
+
+    fn small(planner: Option<&str>) -> GenerateOptions {
+        GenerateOptions {
+            robots: Some(3),
+            obstacles: Some(1),
+            steps: Some(120),
+            segment_steps: 60,
+            seed: 3,
+            planner: planner.map(str::to_string),
+            ..GenerateOptions::default()
+        }
+    }
+
+    #[test]
+    fn a_decentralized_team_flies_its_own_demonstrations_reproducibly() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = |options: &GenerateOptions, name: &str| {
+            let path = dir.path().join(name);
+            generate(options, &path, &NoProgress).unwrap();
+            (std::fs::read(&path).unwrap(), DemoLog::read(&path).unwrap())
+        };
+        let (centralized_bytes, centralized) = run(&small(None), "c.npz");
+        let (rnn_bytes, rnn) = run(&small(Some("rnn")), "r.npz");
+        let (again, _) = run(&small(Some("rnn")), "r2.npz");
+        assert_eq!(rnn_bytes, again, "the same seed must give the same data");
+        // Same worlds (starts, goals, walkers), different flights.
+        assert_eq!(rnn.frames(), centralized.frames());
+        assert_eq!(
+            rnn.position.slice(ndarray::s![0, .., ..]),
+            centralized.position.slice(ndarray::s![0, .., ..])
+        );
+        assert_ne!(rnn_bytes, centralized_bytes);
+        assert!(rnn.plans.is_none());
+        // The robots moved towards their goals.
+        let last = rnn.frames() / 2 - 1;
+        let moved = (&rnn.position.slice(ndarray::s![last, .., ..])
+            - &rnn.position.slice(ndarray::s![0, .., ..]))
+            .mapv(f32::abs)
+            .sum();
+        assert!(moved > 1.0, "{moved}");
+    }
 }
