@@ -447,6 +447,10 @@ pub struct GenerateArgs {
     /// Seconds each robot hovers at a reached goal before its next goal is drawn.
     #[arg(long, value_name = "S")]
     pub goal_dwell: Option<f64>,
+    /// Draw every later goal at this height (m): a level world where robots meet at one height,
+    /// as in the swaps (default: any height of the random region).
+    #[arg(long, value_name = "M")]
+    pub goal_height: Option<f64>,
     /// Log the demonstrating planner's plans at every S-th frame of the data set, the privileged
     /// reference of `eval-prediction` (default: every 10th for the test presets, else none; 0:
     /// none).

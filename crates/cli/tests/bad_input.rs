@@ -303,6 +303,17 @@ fn cases(exe: &Path) -> Vec<Case> {
             &["--planner"],
         ),
         case(
+            "goal height above the region",
+            "generate --robots 3 --steps 10 --goal-height 2.5 --out d.npz",
+            &["--goal-height"],
+        ),
+        case(
+            "goal height in a scenario file",
+            "run --scenario s.toml --planner cvm --out out",
+            &["s.toml", "goal_height_m"],
+        )
+        .scenario(with_line("goal_height_m = -1.0")),
+        case(
             "zero robots",
             "evaluate --scenario random-goals --robots 0 --planner cvm --out out",
             &["--robots"],
@@ -468,7 +479,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 54, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 56, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

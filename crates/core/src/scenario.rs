@@ -10,6 +10,7 @@
 //! goal_tolerance_m = 0.1   # optional, default 0.1: "reached" means within this distance
 //! goal_mode = "fixed"      # or "redraw-on-reach" (a robot gets a new random goal when it reaches one)
 //! goal_dwell_s = 0.0       # with redraw-on-reach: hover this long at a reached goal first
+//! # goal_height_m = 1.5     # with redraw-on-reach: new goals at this height (a level world)
 //!
 //! [world]                  # optional, default x, y ∈ [−5, 5], z ∈ [0, 3]
 //! min_m = [-5.0, -5.0, 0.0]
@@ -274,6 +275,10 @@ pub struct Scenario {
     /// drawn (s; 0 = at once).
     #[serde(default)]
     pub goal_dwell_s: f64,
+    /// Re-drawn goals lie at this height (m, within the random region's heights): a level world,
+    /// where robots meet at one height as in the swaps; absent: any height of the random region.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_height_m: Option<f64>,
     /// World box.
     #[serde(default)]
     pub world: WorldBox,
@@ -432,6 +437,18 @@ impl Scenario {
                 return Err(bad(
                     "goal_redraw_side_m".into(),
                     format!("must be in [2, 1000] m, got {side}"),
+                ));
+            }
+        }
+        if let Some(h) = self.goal_height_m {
+            let region = random_region(&self.world, self.robot_radius_m);
+            if !(h.is_finite() && (region.min_m[2]..=region.max_m[2]).contains(&h)) {
+                return Err(bad(
+                    "goal_height_m".into(),
+                    format!(
+                        "must lie in the random region's heights [{}, {}] m, got {h}",
+                        region.min_m[2], region.max_m[2]
+                    ),
                 ));
             }
         }
@@ -802,6 +819,7 @@ impl Generator {
             goal_mode: GoalMode::Fixed,
             goal_redraw_side_m: None,
             goal_dwell_s: 0.0,
+            goal_height_m: None,
             world: WorldBox::default(),
             robots: Vec::new(),
             obstacles: Vec::new(),

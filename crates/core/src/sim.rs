@@ -541,6 +541,9 @@ impl Simulation {
         if let Some(side) = self.scenario.goal_redraw_side_m {
             region = local_region(&region, &self.goals[i], side);
         }
+        if let Some(h) = self.scenario.goal_height_m {
+            (region.min_m[2], region.max_m[2]) = (h, h);
+        }
         let separation = (2.0 * r + 0.4).max(1.2);
         for _ in 0..1000 {
             let Some(points) =
@@ -694,6 +697,7 @@ mod tests {
             goal_mode: GoalMode::Fixed,
             goal_redraw_side_m: None,
             goal_dwell_s: 0.0,
+            goal_height_m: None,
             world: crate::world::WorldBox::default(),
             robots: vec![RobotSpec {
                 start_m: [-3.0, 0.0, 1.5],
@@ -715,6 +719,14 @@ mod tests {
 
     /// The step at which robot 0's goal first changes, for a robot that starts on its goal.
     fn first_goal_change(dwell_s: f64) -> Option<usize> {
+        let log = Simulation::new(&on_its_goal(dwell_s, None), 1)
+            .run(&mut Constant(Control::new(0.0, 0.0, 0.0)));
+        let first = log.frames[0].goals[0];
+        log.frames.iter().position(|f| f.goals[0] != first)
+    }
+
+    /// One hovering robot that starts on its goal, goals re-drawn on reach.
+    fn on_its_goal(dwell_s: f64, goal_height_m: Option<f64>) -> Scenario {
         let scenario = Scenario {
             name: "dwell".into(),
             dt_s: 0.05,
@@ -724,6 +736,7 @@ mod tests {
             goal_mode: GoalMode::RedrawOnReach,
             goal_redraw_side_m: None,
             goal_dwell_s: dwell_s,
+            goal_height_m,
             world: crate::world::WorldBox::default(),
             robots: vec![RobotSpec {
                 start_m: [0.0, 0.0, 1.5],
@@ -736,9 +749,25 @@ mod tests {
             planner: Default::default(),
         };
         scenario.validate("test").unwrap();
-        let log = Simulation::new(&scenario, 1).run(&mut Constant(Control::new(0.0, 0.0, 0.0)));
-        let first = log.frames[0].goals[0];
-        log.frames.iter().position(|f| f.goals[0] != first)
+        scenario
+    }
+
+    #[test]
+    fn goals_drawn_in_a_level_world_lie_at_its_height() {
+        // The robot starts on its goal, so a new one is drawn at once; the hovering robot never
+        // reaches it. Twenty seeds, twenty draws.
+        let heights: Vec<f64> = (0..20)
+            .map(|seed| {
+                let log = Simulation::new(&on_its_goal(0.0, Some(1.3)), seed)
+                    .run(&mut Constant(Control::new(0.0, 0.0, 0.0)));
+                log.frames.last().unwrap().goals[0][2]
+            })
+            .collect();
+        assert!(heights.iter().all(|&h| h == 1.3), "{heights:?}");
+        let mut bad = on_its_goal(0.0, None);
+        bad.goal_height_m = Some(2.9);
+        let err = bad.validate("level.toml").unwrap_err().to_string();
+        assert!(err.contains("goal_height_m"), "{err}");
     }
 
     #[test]

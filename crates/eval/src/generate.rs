@@ -120,6 +120,9 @@ pub struct GenerateOptions {
     /// Log the planner's plans at every this many frames (default: the preset's, else none; 0:
     /// none).
     pub plan_stride: Option<usize>,
+    /// Re-drawn goals at this height (m): a level world (`Scenario::goal_height_m`; default: any
+    /// height).
+    pub goal_height_m: Option<f64>,
     /// Solve with the NMPC's vertical starts (default off: the shipped data sets were flown with
     /// a single start per solve and regenerate bit for bit only so).
     pub vertical_starts: bool,
@@ -150,6 +153,7 @@ impl Default for GenerateOptions {
             plant: None,
             goal_dwell_s: None,
             plan_stride: None,
+            goal_height_m: None,
             vertical_starts: false,
             gradient_test: false,
             planner: None,
@@ -335,6 +339,19 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
     }
     Generator::check_random_goals(robots, obstacles, 10)
         .map_err(|(flag, reason)| bad_option(flag, reason))?;
+    if let Some(h) = options.goal_height_m {
+        let world = swarmcast_core::world::WorldBox::default();
+        let region = swarmcast_core::scenario::random_region(&world, 0.4);
+        if !(h.is_finite() && (region.min_m[2]..=region.max_m[2]).contains(&h)) {
+            return Err(bad_option(
+                "--goal-height",
+                format!(
+                    "must lie in [{}, {}] m (the random region's heights), got {h}",
+                    region.min_m[2], region.max_m[2]
+                ),
+            ));
+        }
+    }
     if steps == 0 || steps > MAX_STEPS {
         return Err(bad_option(
             "--steps",
@@ -390,6 +407,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                 scenario.plant = plant;
             }
             scenario.goal_dwell_s = goal_dwell_s;
+            scenario.goal_height_m = options.goal_height_m;
             if let (Some(p), swarmcast_core::model::VehicleSpec::Bebop2(params)) =
                 (preset, &mut scenario.vehicle)
             {
