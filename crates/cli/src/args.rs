@@ -110,7 +110,6 @@ impl Command {
     }
 }
 
-/// `--model`: a shipped model name (`interaction`, `query-only`, `interaction-d4`) or a folder.
 /// The planner settings of a `--planner-config` file, if one is given.
 pub fn planner_settings(file: Option<&std::path::Path>) -> Result<Option<PlannerSettings>> {
     Ok(match file {
@@ -119,6 +118,7 @@ pub fn planner_settings(file: Option<&std::path::Path>) -> Result<Option<Planner
     })
 }
 
+/// `--model`: a shipped model name (`interaction`, `query-only`, `interaction-d4`) or a folder.
 fn model_source(text: &str) -> std::result::Result<ModelSource, String> {
     Ok(ModelSource::parse(text))
 }

@@ -441,16 +441,8 @@ impl Scenario {
             }
         }
         if let Some(h) = self.goal_height_m {
-            let region = random_region(&self.world, self.robot_radius_m);
-            if !(h.is_finite() && (region.min_m[2]..=region.max_m[2]).contains(&h)) {
-                return Err(bad(
-                    "goal_height_m".into(),
-                    format!(
-                        "must lie in the random region's heights [{}, {}] m, got {h}",
-                        region.min_m[2], region.max_m[2]
-                    ),
-                ));
-            }
+            check_goal_height(&self.world, self.robot_radius_m, h)
+                .map_err(|reason| bad("goal_height_m".into(), reason))?;
         }
         if !(self.goal_dwell_s.is_finite() && (0.0..=3600.0).contains(&self.goal_dwell_s)) {
             return Err(bad(
@@ -642,6 +634,20 @@ pub const MIN_DT_S: f64 = 0.001;
 pub const MAX_DT_S: f64 = 0.2;
 /// Most steps an episode may have (time_limit_s / dt_s); the episode log grows with it.
 pub const MAX_EPISODE_STEPS: usize = 1_000_000;
+/// Checks a level world's goal height `h` (m, `Scenario::goal_height_m`): it must lie within the
+/// heights of `world`'s random region for robots of radius `r`.
+pub fn check_goal_height(world: &WorldBox, r: f64, h: f64) -> Result<(), String> {
+    let region = random_region(world, r);
+    if h.is_finite() && (region.min_m[2]..=region.max_m[2]).contains(&h) {
+        Ok(())
+    } else {
+        Err(format!(
+            "must lie in the random region's heights [{}, {}] m, got {h}",
+            region.min_m[2], region.max_m[2]
+        ))
+    }
+}
+
 /// Most robots in a scenario.
 pub const MAX_ROBOTS: usize = 1000;
 /// Most obstacles in a scenario.

@@ -340,17 +340,15 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
     Generator::check_random_goals(robots, obstacles, 10)
         .map_err(|(flag, reason)| bad_option(flag, reason))?;
     if let Some(h) = options.goal_height_m {
-        let world = swarmcast_core::world::WorldBox::default();
-        let region = swarmcast_core::scenario::random_region(&world, 0.4);
-        if !(h.is_finite() && (region.min_m[2]..=region.max_m[2]).contains(&h)) {
-            return Err(bad_option(
-                "--goal-height",
-                format!(
-                    "must lie in [{}, {}] m (the random region's heights), got {h}",
-                    region.min_m[2], region.max_m[2]
-                ),
-            ));
+        // Every segment's world has the first one's box and robot size; only the draws differ.
+        let first = Generator::RandomGoals {
+            robots,
+            obstacles,
+            world_m: 10,
         }
+        .generate(0, 0);
+        swarmcast_core::scenario::check_goal_height(&first.world, first.robot_radius_m, h)
+            .map_err(|reason| bad_option("--goal-height", reason))?;
     }
     if steps == 0 || steps > MAX_STEPS {
         return Err(bad_option(
@@ -472,32 +470,18 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
 /// planner (the default demonstrator).
 fn demonstrator(options: &GenerateOptions) -> Result<Option<TeamSpec>> {
     let model = options.model.as_deref().map(ModelSource::parse);
-    let Some(name) = &options.planner else {
-        return match model {
-            Some(_) => Err(bad_option(
-                "--model",
-                "the centralized demonstrator flies no model; add --planner rnn",
-            )),
-            None => Ok(None),
-        };
+    let team = match &options.planner {
+        Some(name) => Some(TeamSpec::parse_with_model(name, None, model.as_ref())?),
+        None => None,
     };
-    let team = TeamSpec::parse_with_model(name, None, model.as_ref())?;
-    if team.kind.communicates() && team.mix.is_none() {
-        if model.is_some() {
-            return Err(bad_option(
-                "--model",
-                "the centralized demonstrator flies no model",
-            ));
-        }
-        return Ok(None);
-    }
-    if model.is_some() && !team.needs_model() {
+    if model.is_some() && !team.as_ref().is_some_and(TeamSpec::needs_model) {
         return Err(bad_option(
             "--model",
-            format!("the `{name}` team flies no model"),
+            "only a team with rnn robots flies a model; add --planner rnn",
         ));
     }
-    Ok(Some(team))
+    // The centralized planner (it communicates, so it is never mixed) is the default demonstrator.
+    Ok(team.filter(|t| !t.kind.communicates()))
 }
 
 /// The semi-axes of a scenario's obstacles (m).
