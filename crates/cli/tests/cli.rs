@@ -358,6 +358,17 @@ fn quick_retrain_runs_the_whole_pipeline() {
         assert!(report.contains(section), "{section}");
     }
     assert!(report.contains("(chosen)"));
+    // The non-ideal plant's table carries the plant-matched team with the latency tube.
+    assert!(report.contains("… with tube"), "{report}");
+    let plant: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(r.join("table1_plant.json")).unwrap()).unwrap();
+    assert_eq!(
+        plant["plant_matched_model_latency_tube"]
+            .as_array()
+            .unwrap()
+            .len(),
+        4
+    );
 }
 
 #[test]

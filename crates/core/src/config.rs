@@ -506,6 +506,19 @@ pub struct PlannerSettings {
 }
 
 impl PlannerSettings {
+    /// Tube growth (m/s) of [`PlannerSettings::latency_tube`].
+    pub const LATENCY_TUBE_GROWTH_MPS: f64 = 0.175;
+
+    /// The defaults with a robot–robot clearance that grows by
+    /// [`PlannerSettings::LATENCY_TUBE_GROWTH_MPS`] per second of look-ahead: the setting measured
+    /// for 200 ms of command latency and 0.05 m/s disturbances with the plant-matched model
+    /// (`examples/planner/latency-200ms.toml`, `docs/reliability.md`).
+    pub fn latency_tube() -> Self {
+        let mut settings = Self::default();
+        settings.mpc.margin_growth_mps = Self::LATENCY_TUBE_GROWTH_MPS;
+        settings
+    }
+
     /// Parses a planner-settings TOML file's text (tables `[mpc]` and `[bvc]`); `file` names the
     /// source in errors, which name the field.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, crate::scenario::ScenarioError> {

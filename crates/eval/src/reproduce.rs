@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
+use swarmcast_core::config::PlannerSettings;
 use swarmcast_core::metrics::{EpisodeMetrics, Percentiles, Summary};
 use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_lstm::{ModelSource, ShippedModel};
@@ -17,7 +18,7 @@ use crate::evaluate::evaluate;
 use crate::generate::{generate, GenerateOptions, PRESETS};
 use crate::prediction::{eval_prediction, PredictionCurve};
 use crate::progress::Progress;
-use crate::scenarios::{ScenarioSource, TABLE_ONE};
+use crate::scenarios::{Overrides, ScenarioSource, TABLE_ONE};
 use crate::team::TeamSpec;
 
 /// What to reproduce.
@@ -192,8 +193,8 @@ const PAPER_COLLISIONS: [(&str, u32, u32); 4] = [
     ("random-moving", 0, 0),
 ];
 
-fn plant_table(rows: &[Summary], matched: &[Summary]) -> String {
-    let mut t = String::from("| scenario | paper CVM | ours CVM | paper RNN | ours RNN (ideal-plant model) | ours RNN (plant-matched) | ours centralized | durations cen. / CVM / RNN / RNN matched (s) |\n|---|---|---|---|---|---|---|---|\n");
+fn plant_table(rows: &[Summary], matched: &[Summary], tube: &[Summary]) -> String {
+    let mut t = String::from("| scenario | paper CVM | ours CVM | paper RNN | ours RNN (ideal-plant model) | ours RNN (plant-matched) | … with tube | ours centralized | durations cen. / CVM / RNN / RNN matched / with tube (s) | × centralized: matched / with tube |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for (scenario, paper_cvm, paper_rnn) in PAPER_COLLISIONS {
         let find = |rows: &[Summary], p: &str| {
             rows.iter()
@@ -205,28 +206,34 @@ fn plant_table(rows: &[Summary], matched: &[Summary]) -> String {
                 format!("{} / {}", r.collision_instances, r.instances)
             })
         };
-        let dur = |r: &Option<Summary>| {
-            r.as_ref()
-                .and_then(|r| r.duration_s)
-                .map_or("—".into(), |d| format!("{:.2}", d.mean))
-        };
-        let (cen, cvm, rnn, m) = (
+        let mean = |r: &Option<Summary>| r.as_ref().and_then(|r| r.duration_s).map(|d| d.mean);
+        let dur = |r: &Option<Summary>| mean(r).map_or("—".into(), |d| format!("{d:.2}"));
+        let (cen, cvm, rnn, m, tubed) = (
             find(rows, "centralized"),
             find(rows, "cvm"),
             find(rows, "rnn"),
             find(matched, "rnn"),
+            find(tube, "rnn"),
         );
+        let ratio = |r: &Option<Summary>| match (mean(r), mean(&cen)) {
+            (Some(d), Some(c)) if c > 0.0 => format!("{:.3}", d / c),
+            _ => "—".into(),
+        };
         let _ = writeln!(
             t,
-            "| {scenario} | {paper_cvm} | {} | {paper_rnn} | {} | {} | {} | {} / {} / {} / {} |",
+            "| {scenario} | {paper_cvm} | {} | {paper_rnn} | {} | {} | {} | {} | {} / {} / {} / {} / {} | {} / {} |",
             cell(&cvm),
             cell(&rnn),
             cell(&m),
+            cell(&tubed),
             cell(&cen),
             dur(&cen),
             dur(&cvm),
             dur(&rnn),
-            dur(&m)
+            dur(&m),
+            dur(&tubed),
+            ratio(&m),
+            ratio(&tubed)
         );
     }
     t
@@ -402,11 +409,29 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
         progress,
     )?
     .summaries;
-    let (matched_rows, matched_mixes) = match &a.plant_model {
+    let (matched_rows, tube_rows, matched_mixes) = match &a.plant_model {
         Some(plant_model) => {
             let matched = TeamSpec::parse_with_model("rnn", None, Some(plant_model))?;
             let rows = evaluate(
                 &plant_scenarios,
+                std::slice::from_ref(&matched),
+                instances,
+                a.seed,
+                progress,
+            )?
+            .summaries;
+            // The same team with the clearance tube measured for this plant.
+            let tube = Overrides {
+                planner: Some(PlannerSettings::latency_tube()),
+                ..Overrides::default()
+            };
+            let tube_scenarios: Vec<ScenarioSource> = plant_scenarios
+                .iter()
+                .cloned()
+                .map(|s| s.with_overrides(&tube))
+                .collect();
+            let tube_rows = evaluate(
+                &tube_scenarios,
                 std::slice::from_ref(&matched),
                 instances,
                 a.seed,
@@ -419,9 +444,9 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
                 .collect();
             let mixed =
                 evaluate(&plant_scenarios[..1], &mixes, instances, a.seed, progress)?.summaries;
-            (rows, mixed)
+            (rows, tube_rows, mixed)
         }
-        None => (Vec::new(), Vec::new()),
+        None => (Vec::new(), Vec::new(), Vec::new()),
     };
     let plant_label = a
         .plant_model
@@ -432,14 +457,16 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
         &serde_json::json!({
             "ideal_plant_model": &plant_rows,
             "plant_matched_model": &matched_rows,
+            "plant_matched_model_latency_tube": &tube_rows,
             "plant_matched_with_bvc": &matched_mixes,
         }),
     )?;
     let _ = writeln!(
         report,
-        "\n## Table I with a non-ideal plant\n\nEvery robot's commands act 4 steps (200 ms) late and its velocity takes a random change of 0.05 m/s (std per axis and step); the planners still plan with the ideal model. \"RNN (plant-matched)\" is `{}`, trained on demonstrations flown with this plant.\n\n{}",
+        "\n## Table I with a non-ideal plant\n\nEvery robot's commands act 4 steps (200 ms) late and its velocity takes a random change of 0.05 m/s (std per axis and step); the planners still plan with the ideal model. \"RNN (plant-matched)\" is `{}`, trained on demonstrations flown with this plant; \"… with tube\" flies it with `[mpc] margin_growth_mps = {}` (`examples/planner/latency-200ms.toml`). Ratios are mean durations over the centralized planner's.\n\n{}",
         plant_label,
-        plant_table(&plant_rows, &matched_rows)
+        PlannerSettings::LATENCY_TUBE_GROWTH_MPS,
+        plant_table(&plant_rows, &matched_rows, &tube_rows)
     );
     if let Some(zero) = matched_rows.first() {
         let rows: Vec<&Summary> = std::iter::once(zero).chain(&matched_mixes).collect();

@@ -115,8 +115,10 @@ fn the_shipped_planner_presets_parse() {
         "the preset differs from the defaults in the learned count only"
     );
     let latency = PlannerSettings::from_toml_file(&dir.join("latency-200ms.toml")).unwrap();
-    assert_eq!(latency.mpc.margin_growth_mps, 0.175);
-    let mut defaults = PlannerSettings::default();
-    defaults.mpc.margin_growth_mps = 0.175;
-    assert_eq!(latency, defaults, "the latency preset differs in the tube's growth only");
+    assert_eq!(
+        latency,
+        PlannerSettings::latency_tube(),
+        "the preset is the measured tube"
+    );
+    assert_ne!(latency, PlannerSettings::default());
 }
