@@ -167,6 +167,11 @@ pub struct ScenarioArgs {
     /// smoother and lags more.
     #[arg(long, value_name = "PSD")]
     pub filter_accel_psd: Option<f64>,
+    /// A walker respawning at the world's wall keeps its walk over the next S seconds clear of
+    /// every robot (replaces the scenario's `obstacle_respawn_lookahead_s`; 0: only its respawn
+    /// point is kept clear, as the data sets and tables were flown).
+    #[arg(long, value_name = "S")]
+    pub respawn_lookahead: Option<f64>,
 }
 
 impl ScenarioArgs {
@@ -222,6 +227,7 @@ impl ScenarioArgs {
             planner,
             solve_time_cap_s,
             solver_fault_probability: self.inject_solver_faults,
+            respawn_lookahead_s: self.respawn_lookahead,
         })
     }
 }

@@ -193,6 +193,18 @@ fn cases(exe: &Path) -> Vec<Case> {
             &["s.toml", "plant.velocity_noise_std_mps"],
         )
         .scenario(format!("{PAIR}\n[plant]\nvelocity_noise_std_mps = 1e200\n")),
+        case(
+            "respawn look-ahead nan",
+            run,
+            &["s.toml", "obstacle_respawn_lookahead_s"],
+        )
+        .scenario(with_line("obstacle_respawn_lookahead_s = nan")),
+        case(
+            "respawn look-ahead flag",
+            &format!("{run} --respawn-lookahead 20"),
+            &["--respawn-lookahead", "[0, 10]"],
+        )
+        .scenario(PAIR.to_string()),
         case("dt 1e-300", run, &["s.toml", "dt_s"]).scenario(with_line("dt_s = 1e-300")),
         case("dt 5 s", run, &["s.toml", "dt_s"]).scenario(with_line("dt_s = 5.0")),
         case("huge time limit", run, &["s.toml", "time_limit_s"])
@@ -479,7 +491,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 56, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 58, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

@@ -11,6 +11,7 @@
 //! goal_mode = "fixed"      # or "redraw-on-reach" (a robot gets a new random goal when it reaches one)
 //! goal_dwell_s = 0.0       # with redraw-on-reach: hover this long at a reached goal first
 //! # goal_height_m = 1.5     # with redraw-on-reach: new goals at this height (a level world)
+//! obstacle_respawn_lookahead_s = 0.0   # a respawning walker keeps clear of the robots this long
 //!
 //! [world]                  # optional, default x, y ∈ [−5, 5], z ∈ [0, 3]
 //! min_m = [-5.0, -5.0, 0.0]
@@ -279,6 +280,11 @@ pub struct Scenario {
     /// where robots meet at one height as in the swaps; absent: any height of the random region.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goal_height_m: Option<f64>,
+    /// A walker that respawns at the world's wall is placed so that its straight walk over the
+    /// next this many seconds keeps clear of every robot flying on at its current velocity (s;
+    /// 0: only the respawn point keeps clear, as the data sets and tables were flown).
+    #[serde(default)]
+    pub obstacle_respawn_lookahead_s: f64,
     /// World box.
     #[serde(default)]
     pub world: WorldBox,
@@ -443,6 +449,17 @@ impl Scenario {
         if let Some(h) = self.goal_height_m {
             check_goal_height(&self.world, self.robot_radius_m, h)
                 .map_err(|reason| bad("goal_height_m".into(), reason))?;
+        }
+        if !(self.obstacle_respawn_lookahead_s.is_finite()
+            && (0.0..=MAX_RESPAWN_LOOKAHEAD_S).contains(&self.obstacle_respawn_lookahead_s))
+        {
+            return Err(bad(
+                "obstacle_respawn_lookahead_s".into(),
+                format!(
+                    "must be in [0, {MAX_RESPAWN_LOOKAHEAD_S}] s, got {}",
+                    self.obstacle_respawn_lookahead_s
+                ),
+            ));
         }
         if !(self.goal_dwell_s.is_finite() && (0.0..=3600.0).contains(&self.goal_dwell_s)) {
             return Err(bad(
@@ -656,6 +673,8 @@ pub const MAX_OBSTACLES: usize = 1000;
 pub const MAX_OBSTACLE_SPEED_MPS: f64 = 20.0;
 /// Largest accepted obstacle velocity noise (std per step, m/s).
 pub const MAX_OBSTACLE_NOISE_STD_MPS: f64 = 2.0;
+/// Longest accepted respawn look-ahead (s): longer walks cannot be kept clear in a small world.
+pub const MAX_RESPAWN_LOOKAHEAD_S: f64 = 10.0;
 
 /// Margins between the world's walls and the region where random starts and goals are drawn
 /// (x, y, z; m): in the default world x, y ∈ [−4, 4] m, z ∈ [0.8, 2.2] m.
@@ -826,6 +845,7 @@ impl Generator {
             goal_redraw_side_m: None,
             goal_dwell_s: 0.0,
             goal_height_m: None,
+            obstacle_respawn_lookahead_s: 0.0,
             world: WorldBox::default(),
             robots: Vec::new(),
             obstacles: Vec::new(),

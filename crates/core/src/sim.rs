@@ -51,7 +51,8 @@ use crate::model::{Control, State, Vehicle, VehicleModel};
 use crate::rng::{self, ChaCha8Rng};
 use crate::scenario::{local_region, random_region, try_random_points, GoalMode, Scenario};
 use crate::world::{
-    distance, obstacle_omega_distance, ObstacleMotion, ObstacleState, Vec3, WorldBox,
+    distance, obstacle_omega_distance, ObstacleMotion, ObstacleState, RespawnClearance, Vec3,
+    WorldBox,
 };
 
 pub use crate::observation::{AgentObservation, ObstacleObservation};
@@ -398,12 +399,18 @@ impl Simulation {
             }
         }
         let positions: Vec<Vec3> = self.states.iter().map(|s| [s[0], s[1], s[2]]).collect();
+        let velocities: Vec<Vec3> = self.states.iter().map(|s| [s[3], s[4], s[5]]).collect();
+        let clearance = RespawnClearance {
+            robot_positions: &positions,
+            robot_velocities: &velocities,
+            robot_radius_m: self.scenario.robot_radius_m,
+            lookahead_s: self.scenario.obstacle_respawn_lookahead_s,
+        };
         for obstacle in &mut self.obstacles {
             obstacle.advance(
                 self.scenario.dt_s,
                 &self.scenario.world,
-                &positions,
-                self.scenario.robot_radius_m,
+                &clearance,
                 &mut self.rng,
             );
         }
@@ -698,6 +705,7 @@ mod tests {
             goal_redraw_side_m: None,
             goal_dwell_s: 0.0,
             goal_height_m: None,
+            obstacle_respawn_lookahead_s: 0.0,
             world: crate::world::WorldBox::default(),
             robots: vec![RobotSpec {
                 start_m: [-3.0, 0.0, 1.5],
@@ -737,6 +745,7 @@ mod tests {
             goal_redraw_side_m: None,
             goal_dwell_s: dwell_s,
             goal_height_m,
+            obstacle_respawn_lookahead_s: 0.0,
             world: crate::world::WorldBox::default(),
             robots: vec![RobotSpec {
                 start_m: [0.0, 0.0, 1.5],

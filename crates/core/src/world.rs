@@ -155,6 +155,92 @@ impl ObstacleMotion {
     }
 }
 
+/// How far a respawning obstacle keeps from the robots: its respawn point at least Ω = 1.5 from
+/// every robot (the contact is Ω = 1, [`obstacle_omega_distance`]), and, with a look-ahead, also
+/// its straight walk over the next `lookahead_s` seconds against each robot flying on at its
+/// current velocity — so that a walker does not appear at the wall heading into a robot that has
+/// no time to avoid it.
+#[derive(Clone, Copy, Debug)]
+pub struct RespawnClearance<'a> {
+    /// Robot positions (m).
+    pub robot_positions: &'a [Vec3],
+    /// Robot velocities (m/s), as many as positions (ignored without a look-ahead).
+    pub robot_velocities: &'a [Vec3],
+    /// Robot sphere radius (m).
+    pub robot_radius_m: f64,
+    /// How far ahead the walk is checked (s; 0: the respawn point only).
+    pub lookahead_s: f64,
+}
+
+/// The Ω-distance a respawn keeps from every robot.
+const RESPAWN_CLEARANCE_OMEGA: f64 = 1.5;
+/// Time step of the look-ahead check (s).
+const RESPAWN_CHECK_STEP_S: f64 = 0.1;
+
+impl RespawnClearance<'_> {
+    /// No robots to keep clear of.
+    pub const NONE: RespawnClearance<'static> = RespawnClearance {
+        robot_positions: &[],
+        robot_velocities: &[],
+        robot_radius_m: 0.0,
+        lookahead_s: 0.0,
+    };
+
+    fn point_is_clear(&self, centre: &Vec3, semi_axes: &Vec3) -> bool {
+        self.robot_positions.iter().all(|p| {
+            obstacle_omega_distance(p, centre, semi_axes, self.robot_radius_m)
+                > RESPAWN_CLEARANCE_OMEGA
+        })
+    }
+
+    fn path_is_clear(&self, centre: &Vec3, velocity: &Vec3, semi_axes: &Vec3) -> bool {
+        let checks = (self.lookahead_s / RESPAWN_CHECK_STEP_S).ceil() as usize;
+        (1..=checks).all(|k| {
+            let t = (k as f64 * RESPAWN_CHECK_STEP_S).min(self.lookahead_s);
+            self.robot_positions
+                .iter()
+                .zip(self.robot_velocities)
+                .all(|(p, v)| {
+                    let robot = [p[0] + t * v[0], p[1] + t * v[1], p[2] + t * v[2]];
+                    let walker = [
+                        centre[0] + t * velocity[0],
+                        centre[1] + t * velocity[1],
+                        centre[2] + t * velocity[2],
+                    ];
+                    obstacle_omega_distance(&robot, &walker, semi_axes, self.robot_radius_m)
+                        > RESPAWN_CLEARANCE_OMEGA
+                })
+        })
+    }
+}
+
+/// A horizontal velocity from `from` (on the world's boundary) towards a random point of the
+/// inner half of the world, so that the obstacle crosses the arena; speed drawn in the range.
+fn inward_velocity<R: Rng>(
+    world: &WorldBox,
+    from: &Vec3,
+    [min_speed, max_speed]: [f64; 2],
+    rng: &mut R,
+) -> Vec3 {
+    let centre = [
+        0.5 * (world.min_m[0] + world.max_m[0]),
+        0.5 * (world.min_m[1] + world.max_m[1]),
+    ];
+    let half = [0.25 * world.size()[0], 0.25 * world.size()[1]];
+    let target = [
+        centre[0] + rng.gen_range(-half[0]..=half[0]),
+        centre[1] + rng.gen_range(-half[1]..=half[1]),
+    ];
+    let dir = [target[0] - from[0], target[1] - from[1]];
+    let norm = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-9);
+    let speed = if max_speed > min_speed {
+        rng.gen_range(min_speed..=max_speed)
+    } else {
+        min_speed
+    };
+    [speed * dir[0] / norm, speed * dir[1] / norm, 0.0]
+}
+
 /// The state of one obstacle at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObstacleState {
@@ -184,15 +270,13 @@ impl ObstacleState {
 
     /// Advances the obstacle by `dt` (s). Returns true when it left the world and was respawned.
     ///
-    /// `robots` are the current robot positions (m): a respawn point keeps the obstacle's enlarged
-    /// ellipsoid at least `clearance` (Ω-distance) away from each of them, so a respawn never places an
-    /// obstacle on top of a robot.
+    /// A respawn keeps clear of the robots as `clearance` says (never on top of a robot, and
+    /// optionally not walking into one over the next seconds).
     pub fn advance<R: Rng>(
         &mut self,
         dt: f64,
         world: &WorldBox,
-        robots: &[Vec3],
-        robot_radius_m: f64,
+        clearance: &RespawnClearance,
         rng: &mut R,
     ) -> bool {
         match self.motion {
@@ -221,34 +305,29 @@ impl ObstacleState {
                 if inside_xy {
                     return false;
                 }
-                self.respawn(
-                    world,
-                    robots,
-                    robot_radius_m,
-                    min_speed_mps,
-                    max_speed_mps,
-                    rng,
-                );
+                self.respawn(world, clearance, [min_speed_mps, max_speed_mps], rng);
                 true
             }
         }
     }
 
     /// Places the obstacle on a random point of the world's vertical boundary with a new horizontal
-    /// velocity pointing into the world.
+    /// velocity pointing into the world, clear of the robots where a few tries allow.
     fn respawn<R: Rng>(
         &mut self,
         world: &WorldBox,
-        robots: &[Vec3],
-        robot_radius_m: f64,
-        min_speed: f64,
-        max_speed: f64,
+        clearance: &RespawnClearance,
+        speed_range_mps: [f64; 2],
         rng: &mut R,
     ) {
         let z = self.position[2];
         let mut candidate = self.position;
-        // A few tries to keep clear of robots; the last candidate is used if all fail.
+        let mut velocity = None;
+        // A few tries to keep clear of robots; the last candidate is used if all fail. Without a
+        // look-ahead the velocity is drawn after the point, so those episodes are drawn exactly
+        // as before the look-ahead existed.
         for _ in 0..32 {
+            velocity = None;
             let side = rng.gen_range(0..4);
             let t: f64 = rng.gen_range(0.0..1.0);
             let x = world.min_m[0] + t * (world.max_m[0] - world.min_m[0]);
@@ -259,33 +338,23 @@ impl ObstacleState {
                 2 => [x, world.min_m[1], z],
                 _ => [x, world.max_m[1], z],
             };
-            let clear = robots.iter().all(|p| {
-                obstacle_omega_distance(p, &candidate, &self.semi_axes, robot_radius_m) > 1.5
-            });
-            if clear {
+            if !clearance.point_is_clear(&candidate, &self.semi_axes) {
+                continue;
+            }
+            if clearance.lookahead_s <= 0.0 {
+                break;
+            }
+            let v = inward_velocity(world, &candidate, speed_range_mps, rng);
+            velocity = Some(v);
+            if clearance.path_is_clear(&candidate, &v, &self.semi_axes) {
                 break;
             }
         }
+        let velocity =
+            velocity.unwrap_or_else(|| inward_velocity(world, &candidate, speed_range_mps, rng));
         self.position = candidate;
-        // Heading towards a random point of the inner half of the world, so it crosses the arena.
-        let centre = [
-            0.5 * (world.min_m[0] + world.max_m[0]),
-            0.5 * (world.min_m[1] + world.max_m[1]),
-        ];
-        let half = [0.25 * world.size()[0], 0.25 * world.size()[1]];
-        let target = [
-            centre[0] + rng.gen_range(-half[0]..=half[0]),
-            centre[1] + rng.gen_range(-half[1]..=half[1]),
-        ];
-        let dir = [target[0] - candidate[0], target[1] - candidate[1]];
-        let norm = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-9);
-        let speed = if max_speed > min_speed {
-            rng.gen_range(min_speed..=max_speed)
-        } else {
-            min_speed
-        };
-        self.nominal_velocity = [speed * dir[0] / norm, speed * dir[1] / norm, 0.0];
-        self.velocity = self.nominal_velocity;
+        self.nominal_velocity = velocity;
+        self.velocity = velocity;
     }
 
     /// Constant-velocity prediction of the centre `k·dt` seconds ahead (m).
@@ -349,14 +418,60 @@ mod tests {
             DEFAULT_OBSTACLE_SEMI_AXES_M,
             ObstacleMotion::walking(),
         );
-        let respawned = o.advance(0.1, &w, &[], 0.4, &mut rng);
+        let respawned = o.advance(0.1, &w, &RespawnClearance::NONE, &mut rng);
         assert!(respawned);
         assert!(w.contains(&o.position));
         let speed = (o.nominal_velocity[0].powi(2) + o.nominal_velocity[1].powi(2)).sqrt();
         assert!((0.5..=1.2).contains(&speed), "speed {speed}");
         // Heading into the world: one step later it is still inside.
-        o.advance(0.05, &w, &[], 0.4, &mut rng);
+        o.advance(0.05, &w, &RespawnClearance::NONE, &mut rng);
         assert!(w.contains(&o.position));
+    }
+
+    /// Respawns beside a robot hovering by the wall: with a look-ahead no walker is sent on a
+    /// walk that meets it within the look-ahead; with only the point checked some are.
+    #[test]
+    fn respawn_look_ahead_keeps_walks_clear_of_robots() {
+        let w = WorldBox::default();
+        let robots = [[4.0, 0.0, 0.9], [0.0, 4.2, 0.9], [-3.5, -3.5, 0.9]];
+        let still = [[0.0; 3]; 3];
+        let meets_a_robot = |o: &ObstacleState, lookahead_s: f64| {
+            (0..=(lookahead_s / 0.05) as usize).any(|k| {
+                let t = k as f64 * 0.05;
+                let c = [
+                    o.position[0] + t * o.nominal_velocity[0],
+                    o.position[1] + t * o.nominal_velocity[1],
+                    o.position[2],
+                ];
+                robots
+                    .iter()
+                    .any(|p| obstacle_omega_distance(p, &c, &o.semi_axes, 0.4) <= 1.4)
+            })
+        };
+        let walks_into_robots = |lookahead_s: f64| {
+            let clearance = RespawnClearance {
+                robot_positions: &robots,
+                robot_velocities: &still,
+                robot_radius_m: 0.4,
+                lookahead_s,
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(11);
+            (0..300)
+                .filter(|_| {
+                    let mut o = ObstacleState::new(
+                        [4.99, 0.0, 0.9],
+                        [1.0, 0.0, 0.0],
+                        DEFAULT_OBSTACLE_SEMI_AXES_M,
+                        ObstacleMotion::walking(),
+                    );
+                    assert!(o.advance(0.05, &w, &clearance, &mut rng));
+                    assert!(w.contains(&o.position));
+                    meets_a_robot(&o, 3.0)
+                })
+                .count()
+        };
+        assert_eq!(walks_into_robots(3.0), 0);
+        assert!(walks_into_robots(0.0) > 10, "{}", walks_into_robots(0.0));
     }
 
     #[test]
@@ -373,7 +488,7 @@ mod tests {
             ObstacleMotion::walking(),
         );
         for _ in 0..400 {
-            o.advance(0.05, &w, &[], 0.4, &mut rng);
+            o.advance(0.05, &w, &RespawnClearance::NONE, &mut rng);
         }
         // 20 s at 1 m/s: x ≈ 20 m; noise σ = 0.05 m/s per step gives a spread of ≈ 0.05 m.
         assert!((o.position[0] - 20.0).abs() < 0.3, "x = {}", o.position[0]);

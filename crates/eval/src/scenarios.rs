@@ -34,6 +34,9 @@ pub struct Overrides {
     /// Fraction of NMPC solves made to fail on purpose (seeded by the scenario instance and the
     /// robot), to exercise the fallbacks; `None` or 0: none.
     pub solver_fault_probability: Option<f64>,
+    /// Another respawn look-ahead of the walkers (s, the scenario's
+    /// `obstacle_respawn_lookahead_s`).
+    pub respawn_lookahead_s: Option<f64>,
 }
 
 /// The size settings of a built-in family (`--robots`, `--obstacles`, `--world-size`); `None`
@@ -154,6 +157,9 @@ impl ScenarioSource {
         if overrides.solver_fault_probability.is_some() {
             self.overrides.solver_fault_probability = overrides.solver_fault_probability;
         }
+        if overrides.respawn_lookahead_s.is_some() {
+            self.overrides.respawn_lookahead_s = overrides.respawn_lookahead_s;
+        }
         self
     }
 
@@ -212,6 +218,9 @@ impl ScenarioSource {
         if let Some(cap) = self.overrides.solve_time_cap_s {
             scenario.planner.mpc.max_solve_time_s = Some(cap);
         }
+        if let Some(lookahead) = self.overrides.respawn_lookahead_s {
+            scenario.obstacle_respawn_lookahead_s = lookahead;
+        }
         if let Some(p) = self.overrides.solver_fault_probability.filter(|p| *p > 0.0) {
             scenario.planner.mpc.fault_injection = Some(swarmcast_core::config::FaultInjection {
                 probability: p,
@@ -233,6 +242,12 @@ impl ScenarioSource {
         }
         let scenario = self.instance(0, 0);
         scenario.validate("(overrides)").map_err(|e| match e {
+            ScenarioError::Invalid { field, reason, .. }
+                if field == "obstacle_respawn_lookahead_s"
+                    && self.overrides.respawn_lookahead_s.is_some() =>
+            {
+                bad_option("--respawn-lookahead", reason)
+            }
             ScenarioError::Invalid { field, reason, .. } => bad_option(&field, reason),
             other => other.into(),
         })
