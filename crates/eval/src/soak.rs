@@ -60,6 +60,9 @@ pub struct Contact {
     /// At the first step: the other body's horizontal distance to the nearest wall of the world
     /// (m) — a walker that has just respawned at the boundary is within a metre of it.
     pub other_from_wall_m: f64,
+    /// At the first step: the other body's horizontal speed away from that nearest wall (m/s;
+    /// positive: walking in, as a walker that has just respawned does; negative: walking out).
+    pub other_inward_speed_mps: f64,
 }
 
 /// The whole soak.
@@ -110,20 +113,39 @@ fn contacts(log: &EpisodeLog, world: &swarmcast_core::world::WorldBox) -> Vec<Co
             .frames
             .iter()
             .find(|f| (f.time_s / log.dt_s).round() as usize == c.step);
-        let (speed, from_wall) = frame.map_or((f64::NAN, f64::NAN), |f| {
+        let (speed, from_wall, inward) = frame.map_or((f64::NAN, f64::NAN, f64::NAN), |f| {
             let s = &f.states[c.robot];
             let speed = (s[3] * s[3] + s[4] * s[4] + s[5] * s[5]).sqrt();
-            let p = match c.kind {
-                CollisionKind::RobotObstacle => f.obstacles[c.other].position,
+            let (p, v) = match c.kind {
+                CollisionKind::RobotObstacle => {
+                    let o = &f.obstacles[c.other];
+                    (o.position, o.velocity)
+                }
                 CollisionKind::RobotRobot => {
                     let o = &f.states[c.other];
-                    [o[0], o[1], o[2]]
+                    ([o[0], o[1], o[2]], [o[3], o[4], o[5]])
                 }
             };
-            let wall = (0..2)
-                .map(|i| (p[i] - world.min_m[i]).min(world.max_m[i] - p[i]))
-                .fold(f64::INFINITY, f64::min);
-            (speed, wall)
+            // The nearest wall: (distance, axis, +1 for the lower wall and −1 for the upper,
+            // the sign of the inward direction).
+            let (wall, axis, inward_sign) = (0..2)
+                .flat_map(|i| {
+                    [
+                        (p[i] - world.min_m[i], i, 1.0),
+                        (world.max_m[i] - p[i], i, -1.0),
+                    ]
+                })
+                .fold(
+                    (f64::INFINITY, 0, 1.0),
+                    |best, w| {
+                        if w.0 < best.0 {
+                            w
+                        } else {
+                            best
+                        }
+                    },
+                );
+            (speed, wall, inward_sign * v[axis])
         });
         runs.push(Contact {
             kind,
@@ -132,6 +154,7 @@ fn contacts(log: &EpisodeLog, world: &swarmcast_core::world::WorldBox) -> Vec<Co
             steps: 1,
             robot_speed_mps: speed,
             other_from_wall_m: from_wall,
+            other_inward_speed_mps: inward,
         });
     }
     runs
