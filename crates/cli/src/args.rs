@@ -197,6 +197,10 @@ impl ScenarioArgs {
             }
             None => None,
         };
+        if let Some(s) = self.respawn_lookahead {
+            swarmcast_core::scenario::check_respawn_lookahead(s)
+                .map_err(|reason| bad_option("--respawn-lookahead", reason))?;
+        }
         let sensing = if self.position_noise.is_none()
             && self.dropout.is_none()
             && !self.filter_velocities

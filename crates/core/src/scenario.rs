@@ -450,17 +450,8 @@ impl Scenario {
             check_goal_height(&self.world, self.robot_radius_m, h)
                 .map_err(|reason| bad("goal_height_m".into(), reason))?;
         }
-        if !(self.obstacle_respawn_lookahead_s.is_finite()
-            && (0.0..=MAX_RESPAWN_LOOKAHEAD_S).contains(&self.obstacle_respawn_lookahead_s))
-        {
-            return Err(bad(
-                "obstacle_respawn_lookahead_s".into(),
-                format!(
-                    "must be in [0, {MAX_RESPAWN_LOOKAHEAD_S}] s, got {}",
-                    self.obstacle_respawn_lookahead_s
-                ),
-            ));
-        }
+        check_respawn_lookahead(self.obstacle_respawn_lookahead_s)
+            .map_err(|reason| bad("obstacle_respawn_lookahead_s".into(), reason))?;
         if !(self.goal_dwell_s.is_finite() && (0.0..=3600.0).contains(&self.goal_dwell_s)) {
             return Err(bad(
                 "goal_dwell_s".into(),
@@ -651,6 +642,17 @@ pub const MIN_DT_S: f64 = 0.001;
 pub const MAX_DT_S: f64 = 0.2;
 /// Most steps an episode may have (time_limit_s / dt_s); the episode log grows with it.
 pub const MAX_EPISODE_STEPS: usize = 1_000_000;
+/// Checks a walker respawn look-ahead `s` (s, `Scenario::obstacle_respawn_lookahead_s`).
+pub fn check_respawn_lookahead(s: f64) -> Result<(), String> {
+    if s.is_finite() && (0.0..=MAX_RESPAWN_LOOKAHEAD_S).contains(&s) {
+        Ok(())
+    } else {
+        Err(format!(
+            "must be in [0, {MAX_RESPAWN_LOOKAHEAD_S}] s, got {s}"
+        ))
+    }
+}
+
 /// Checks a level world's goal height `h` (m, `Scenario::goal_height_m`): it must lie within the
 /// heights of `world`'s random region for robots of radius `r`.
 pub fn check_goal_height(world: &WorldBox, r: f64, h: f64) -> Result<(), String> {

@@ -399,12 +399,18 @@ impl Simulation {
             }
         }
         let positions: Vec<Vec3> = self.states.iter().map(|s| [s[0], s[1], s[2]]).collect();
-        let velocities: Vec<Vec3> = self.states.iter().map(|s| [s[3], s[4], s[5]]).collect();
+        // Velocities only matter to a respawn look-ahead.
+        let lookahead_s = self.scenario.obstacle_respawn_lookahead_s;
+        let velocities: Vec<Vec3> = if lookahead_s > 0.0 {
+            self.states.iter().map(|s| [s[3], s[4], s[5]]).collect()
+        } else {
+            Vec::new()
+        };
         let clearance = RespawnClearance {
             robot_positions: &positions,
             robot_velocities: &velocities,
             robot_radius_m: self.scenario.robot_radius_m,
-            lookahead_s: self.scenario.obstacle_respawn_lookahead_s,
+            lookahead_s,
         };
         for obstacle in &mut self.obstacles {
             obstacle.advance(

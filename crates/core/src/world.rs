@@ -164,7 +164,8 @@ impl ObstacleMotion {
 pub struct RespawnClearance<'a> {
     /// Robot positions (m).
     pub robot_positions: &'a [Vec3],
-    /// Robot velocities (m/s), as many as positions (ignored without a look-ahead).
+    /// Robot velocities (m/s), as many as positions (ignored, and may be empty, without a
+    /// look-ahead).
     pub robot_velocities: &'a [Vec3],
     /// Robot sphere radius (m).
     pub robot_radius_m: f64,
@@ -197,16 +198,16 @@ impl RespawnClearance<'_> {
         let checks = (self.lookahead_s / RESPAWN_CHECK_STEP_S).ceil() as usize;
         (1..=checks).all(|k| {
             let t = (k as f64 * RESPAWN_CHECK_STEP_S).min(self.lookahead_s);
+            let walker = [
+                centre[0] + t * velocity[0],
+                centre[1] + t * velocity[1],
+                centre[2] + t * velocity[2],
+            ];
             self.robot_positions
                 .iter()
                 .zip(self.robot_velocities)
                 .all(|(p, v)| {
                     let robot = [p[0] + t * v[0], p[1] + t * v[1], p[2] + t * v[2]];
-                    let walker = [
-                        centre[0] + t * velocity[0],
-                        centre[1] + t * velocity[1],
-                        centre[2] + t * velocity[2],
-                    ];
                     obstacle_omega_distance(&robot, &walker, semi_axes, self.robot_radius_m)
                         > RESPAWN_CLEARANCE_OMEGA
                 })

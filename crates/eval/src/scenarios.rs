@@ -242,12 +242,6 @@ impl ScenarioSource {
         }
         let scenario = self.instance(0, 0);
         scenario.validate("(overrides)").map_err(|e| match e {
-            ScenarioError::Invalid { field, reason, .. }
-                if field == "obstacle_respawn_lookahead_s"
-                    && self.overrides.respawn_lookahead_s.is_some() =>
-            {
-                bad_option("--respawn-lookahead", reason)
-            }
             ScenarioError::Invalid { field, reason, .. } => bad_option(&field, reason),
             other => other.into(),
         })

@@ -135,16 +135,8 @@ fn contacts(log: &EpisodeLog, world: &swarmcast_core::world::WorldBox) -> Vec<Co
                         (world.max_m[i] - p[i], i, -1.0),
                     ]
                 })
-                .fold(
-                    (f64::INFINITY, 0, 1.0),
-                    |best, w| {
-                        if w.0 < best.0 {
-                            w
-                        } else {
-                            best
-                        }
-                    },
-                );
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .expect("four walls");
             (speed, wall, inward_sign * v[axis])
         });
         runs.push(Contact {
