@@ -239,16 +239,26 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
     Ok(())
 }
 
+/// The `--planner` of a robot process.
+fn robot_planner(name: &str) -> Result<PlannerKind, RuntimeError> {
+    name.parse().map_err(
+        |e: swarmcast_planners::UnknownPlanner| RuntimeError::Invalid {
+            field: "--planner".into(),
+            reason: e.to_string(),
+        },
+    )
+}
+
+/// The `--model` of a robot process: the flag's, else the default for the scenario's sensing.
+fn robot_model(flag: Option<&str>, scenario: &swarmcast_core::scenario::Scenario) -> ModelSource {
+    flag.map_or_else(
+        || ModelSource::default_for(scenario.sensing.position_std_m),
+        ModelSource::parse,
+    )
+}
+
 pub fn robot(a: RobotArgs) -> Result<()> {
-    let planner: PlannerKind =
-        a.planner
-            .parse()
-            .map_err(
-                |e: swarmcast_planners::UnknownPlanner| RuntimeError::Invalid {
-                    field: "--planner".into(),
-                    reason: e.to_string(),
-                },
-            )?;
+    let planner = robot_planner(&a.planner)?;
     let index = match (&a.name, a.index) {
         (_, Some(i)) => i,
         (Some(name), None) => {
@@ -260,10 +270,7 @@ pub fn robot(a: RobotArgs) -> Result<()> {
         (None, None) => unreachable!("clap requires one"),
     };
     let scenario = a.instance.scenario()?;
-    let model = a.model.as_deref().map_or_else(
-        || ModelSource::default_for(scenario.sensing.position_std_m),
-        ModelSource::parse,
-    );
+    let model = robot_model(a.model.as_deref(), &scenario);
     let options = RobotOptions {
         index,
         scenario,
@@ -284,9 +291,36 @@ pub fn robot(a: RobotArgs) -> Result<()> {
     Ok(())
 }
 
+/// The longest `launch --timeout` and `--restart-after` (s): a day.
+const MAX_LAUNCH_TIMEOUT_S: f64 = 86_400.0;
+
 /// `force`: the global `--force`, passed on to the arena, which claims the output folder.
 pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
-    let robots = a.instance.scenario()?.robots.len();
+    let scenario = a.instance.scenario()?;
+    let robots = scenario.robots.len();
+    // Every robot process gets the same flags: check them once here, before any process starts.
+    swarmcast_runtime::check_robot(&RobotOptions {
+        index: 0,
+        model: robot_model(a.model.as_deref(), &scenario),
+        scenario,
+        planner: robot_planner(&a.planner)?,
+        endpoints: Default::default(),
+        lockstep: a.lockstep,
+        idle_timeout_s: 0.0,
+        startup_timeout_s: 0.0,
+        driver: a.driver.settings(),
+        publish_plans: false,
+    })?;
+    if !(a.timeout > 0.0 && a.timeout <= MAX_LAUNCH_TIMEOUT_S) {
+        return Err(RuntimeError::Invalid {
+            field: "--timeout".into(),
+            reason: format!(
+                "must be in (0, {MAX_LAUNCH_TIMEOUT_S}] s, got {}",
+                a.timeout
+            ),
+        }
+        .into());
+    }
     let i = &a.instance;
     let mut common_args = vec![
         "--max-tilt-deg".to_string(),
@@ -320,6 +354,23 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
             })?)
         }
     };
+    match (a.restart_after, &kill) {
+        (Some(_), None) => {
+            return Err(RuntimeError::Invalid {
+                field: "--restart-after".into(),
+                reason: "restarts the robot that --kill stops: give --kill too".into(),
+            }
+            .into())
+        }
+        (Some(s), Some(_)) if !(s >= 0.0 && s <= MAX_LAUNCH_TIMEOUT_S) => {
+            return Err(RuntimeError::Invalid {
+                field: "--restart-after".into(),
+                reason: format!("must be in [0, {MAX_LAUNCH_TIMEOUT_S}] s, got {s}"),
+            }
+            .into())
+        }
+        _ => {}
+    }
     let options = LaunchOptions {
         exe: swarmcast_runtime::launch::current_exe()?,
         scenario: a.instance.scenario.clone(),

@@ -465,11 +465,43 @@ fn cases(exe: &Path) -> Vec<Case> {
         )
         .file("d.npz", dataset_with_unordered_plans(&data)),
         case(
+            "a stride beyond the data",
+            "eval-prediction --data d.npz --no-mpc --stride 100000 --out out",
+            &["--stride", "d.npz"],
+        )
+        .file("d.npz", data.clone()),
+        case(
             "truncated data set",
             "eval-prediction --data d.npz --out out",
             &["d.npz"],
         )
         .file("d.npz", data[..data.len() / 2].to_vec()),
+        // The robot runtime: `launch` checks its robots' flags before it starts a process.
+        case(
+            "launch with the centralized planner",
+            "launch --scenario symmetric-swap --planner centralized --lockstep --out out",
+            &["--planner", "centralized"],
+        ),
+        case(
+            "launch with a missing model",
+            "launch --scenario symmetric-swap --model nowhere --lockstep --out out",
+            &["--model", "nowhere"],
+        ),
+        case(
+            "launch with a tilt setting of 0",
+            "launch --scenario symmetric-swap --max-tilt-deg 0 --lockstep --out out",
+            &["--max-tilt-deg"],
+        ),
+        case(
+            "launch --restart-after without --kill",
+            "launch --scenario symmetric-swap --restart-after 1 --lockstep --out out",
+            &["--restart-after", "--kill"],
+        ),
+        case(
+            "launch --timeout 0",
+            "launch --scenario symmetric-swap --timeout 0 --lockstep --out out",
+            &["--timeout"],
+        ),
         // Output folders.
         case(
             "folder of someone else's files",
@@ -491,7 +523,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 58, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 64, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

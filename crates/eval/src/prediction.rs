@@ -469,6 +469,16 @@ pub fn prediction_curves(
             task.as_ref(),
         );
         drop(task);
+        if result.first().is_none_or(|c| c.samples == 0) {
+            return Err(bad_option(
+                "--stride",
+                format!(
+                    "{stride} leaves no prediction window in {} ({} frames)",
+                    path.display(),
+                    log.frames()
+                ),
+            ));
+        }
         for c in result.iter_mut() {
             c.input_noise_m = noise.map(|n| n.position_std_m);
             progress.note(&curve_line(c));

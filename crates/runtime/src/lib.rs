@@ -23,5 +23,5 @@ pub mod transport;
 
 pub use arena::{run_arena, ArenaOptions, ArenaRun, RuntimeReport};
 pub use launch::{launch, LaunchOptions};
-pub use robot::{run_robot, RobotOptions, RobotReport};
+pub use robot::{check_robot, run_robot, RobotOptions, RobotReport};
 pub use transport::{Endpoints, RuntimeError};

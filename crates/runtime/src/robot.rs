@@ -19,7 +19,7 @@ use swarmcast_core::observation::{EgoState, RobotObservation, TrackedObstacle, T
 use swarmcast_core::scenario::Scenario;
 use swarmcast_core::world::Vec3;
 use swarmcast_lstm::ModelSource;
-use swarmcast_planners::{PlannerKind, RobotController};
+use swarmcast_planners::{BuildError, PlannerKind, RobotController};
 
 use crate::bebop::DriverSettings;
 use crate::ros::msg::{Clock, Path, PoseStamped, Quaternion, RosString, Twist, Vector3Stamped};
@@ -117,8 +117,15 @@ pub fn cpu_seconds() -> f64 {
     (ticks(11) + ticks(12)) / 100.0
 }
 
-/// Runs one robot until the arena stops.
-pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
+/// Checks what a robot process would be started with — its index, planner, vehicle, driver
+/// settings and model — without opening a session: `launch` calls it before it starts any
+/// process, so that a bad flag is one clear error instead of a robot that never answers.
+pub fn check_robot(options: &RobotOptions) -> Result<()> {
+    robot_controller(options).map(drop)
+}
+
+/// The checked options' controller.
+fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
     let s = &options.scenario;
     let n = s.robots.len();
     if options.index >= n {
@@ -141,12 +148,32 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
         });
     }
-    let name = topics::robot_name(options.index);
-    let mut controller = RobotController::builder(options.index as u64, options.planner)
+    options
+        .driver
+        .check()
+        .map_err(|(field, reason)| RuntimeError::Invalid {
+            field: field.into(),
+            reason,
+        })?;
+    RobotController::builder(options.index as u64, options.planner)
         .scenario(s)
         .model(options.model.clone())
         .build()
-        .map_err(|e| RuntimeError::Other(e.to_string()))?;
+        .map_err(|e| match e {
+            BuildError::Invalid { field, reason } => RuntimeError::Invalid { field, reason },
+            BuildError::Model(e) => RuntimeError::Invalid {
+                field: "--model".into(),
+                reason: e.to_string(),
+            },
+        })
+}
+
+/// Runs one robot until the arena stops.
+pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
+    let mut controller = robot_controller(&options)?;
+    let s = &options.scenario;
+    let n = s.robots.len();
+    let name = topics::robot_name(options.index);
     let dt = s.dt_s;
     let mut sensing = s.sensing;
     sensing.filter_velocities = true;
