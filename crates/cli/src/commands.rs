@@ -27,14 +27,28 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Err(RunFolderError::Output(e)) => return Err(e.into()),
         Err(refused) => return Err(swarmcast_eval::error::bad_option("--out", refused).into()),
     };
-    match execute(cli.command, cli.force) {
-        Ok(()) => Ok(folder.finish()?),
-        Err(err) => {
-            if let Err(cleanup) = folder.abandon() {
-                eprintln!("swarmcast: could not take back the failed run's files: {cleanup}");
-            }
+    // A panic is a bug, but even then the folder must not keep a half-written run: take its
+    // files back, then let the panic go on (exit 101).
+    let force = cli.force;
+    let outcome =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(cli.command, force)));
+    match outcome {
+        Ok(Ok(())) => Ok(folder.finish()?),
+        Ok(Err(err)) => {
+            abandon(folder);
             Err(err)
         }
+        Err(panic) => {
+            abandon(folder);
+            std::panic::resume_unwind(panic)
+        }
+    }
+}
+
+/// Takes back a failed run's files (a failure to do so is reported, not raised).
+fn abandon(folder: swarmcast_io::run_folder::RunFolder) {
+    if let Err(cleanup) = folder.abandon() {
+        eprintln!("swarmcast: could not take back the failed run's files: {cleanup}");
     }
 }
 

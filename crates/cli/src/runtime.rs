@@ -170,7 +170,7 @@ pub struct RobotArgs {
     #[arg(long)]
     pub lockstep: bool,
     /// Exit after this many seconds without /clock once flying.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = ROBOT_IDLE_TIMEOUT_S)]
     pub idle_timeout: f64,
     /// Do not publish the plan and predictions.
     #[arg(long)]
@@ -279,7 +279,7 @@ pub fn robot(a: RobotArgs) -> Result<()> {
         endpoints: a.net.endpoints(),
         lockstep: a.lockstep,
         idle_timeout_s: a.idle_timeout,
-        startup_timeout_s: 60.0,
+        startup_timeout_s: ROBOT_STARTUP_TIMEOUT_S,
         driver: a.net.driver.settings(),
         publish_plans: !a.no_plans,
     };
@@ -290,6 +290,11 @@ pub fn robot(a: RobotArgs) -> Result<()> {
     );
     Ok(())
 }
+
+/// A robot process's default `--idle-timeout` (s).
+const ROBOT_IDLE_TIMEOUT_S: f64 = 5.0;
+/// How long a robot process waits for the arena's first `/clock` (s).
+const ROBOT_STARTUP_TIMEOUT_S: f64 = 60.0;
 
 /// The longest `launch --timeout` and `--restart-after` (s): a day.
 const MAX_LAUNCH_TIMEOUT_S: f64 = 86_400.0;
@@ -306,8 +311,9 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
         planner: robot_planner(&a.planner)?,
         endpoints: Default::default(),
         lockstep: a.lockstep,
-        idle_timeout_s: 0.0,
-        startup_timeout_s: 0.0,
+        // The robot processes' defaults (launch passes none of these flags on).
+        idle_timeout_s: ROBOT_IDLE_TIMEOUT_S,
+        startup_timeout_s: ROBOT_STARTUP_TIMEOUT_S,
         driver: a.driver.settings(),
         publish_plans: false,
     })?;

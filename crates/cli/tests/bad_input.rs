@@ -502,6 +502,16 @@ fn cases(exe: &Path) -> Vec<Case> {
             "launch --scenario symmetric-swap --timeout 0 --lockstep --out out",
             &["--timeout"],
         ),
+        case(
+            "arena --startup-timeout NaN",
+            "arena --scenario symmetric-swap --startup-timeout NaN --lockstep --out out",
+            &["--startup-timeout"],
+        ),
+        case(
+            "robot --idle-timeout NaN (it would never expire)",
+            "robot --scenario symmetric-swap --index 0 --idle-timeout NaN --lockstep",
+            &["--idle-timeout"],
+        ),
         // Output folders.
         case(
             "folder of someone else's files",
@@ -523,7 +533,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 64, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 66, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

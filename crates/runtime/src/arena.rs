@@ -32,7 +32,9 @@ use crate::ros::msg::{
     Vector3Stamped,
 };
 use crate::topics;
-use crate::transport::{Endpoints, Node, Publisher, Result, RuntimeError, Subscriber};
+use crate::transport::{
+    check_timeout, Endpoints, Node, Publisher, Result, RuntimeError, Subscriber,
+};
 
 /// How the arena runs.
 #[derive(Clone, Debug)]
@@ -391,12 +393,8 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
     scenario
         .validate("arena scenario")
         .map_err(|e| RuntimeError::Other(e.to_string()))?;
-    if !(options.command_timeout_s > 0.0 && options.command_timeout_s <= 60.0) {
-        return Err(RuntimeError::Invalid {
-            field: "--command-timeout".into(),
-            reason: format!("must be in (0, 60] s, got {}", options.command_timeout_s),
-        });
-    }
+    check_timeout("--command-timeout", options.command_timeout_s, 60.0)?;
+    check_timeout("--startup-timeout", options.startup_timeout_s, 3600.0)?;
     if options.mocap_delay_steps > 100 {
         return Err(RuntimeError::Invalid {
             field: "--mocap-delay-steps".into(),

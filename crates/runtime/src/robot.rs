@@ -24,7 +24,7 @@ use swarmcast_planners::{BuildError, PlannerKind, RobotController};
 use crate::bebop::DriverSettings;
 use crate::ros::msg::{Clock, Path, PoseStamped, Quaternion, RosString, Twist, Vector3Stamped};
 use crate::topics;
-use crate::transport::{Endpoints, Node, Publisher, Result, RuntimeError};
+use crate::transport::{check_timeout, Endpoints, Node, Publisher, Result, RuntimeError};
 
 /// How a robot process runs.
 #[derive(Clone, Debug)]
@@ -148,6 +148,8 @@ fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
             reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
         });
     }
+    check_timeout("--idle-timeout", options.idle_timeout_s, 3600.0)?;
+    check_timeout("startup timeout", options.startup_timeout_s, 3600.0)?;
     options
         .driver
         .check()

@@ -44,6 +44,19 @@ impl RuntimeError {
     }
 }
 
+/// Checks a timeout flag: finite, above 0 and at most `max_s` (a NaN would never expire and a
+/// huge value cannot become a `Duration`).
+pub(crate) fn check_timeout(field: &str, value_s: f64, max_s: f64) -> Result<()> {
+    if value_s > 0.0 && value_s <= max_s {
+        Ok(())
+    } else {
+        Err(RuntimeError::Invalid {
+            field: field.into(),
+            reason: format!("must be in (0, {max_s}] s, got {value_s}"),
+        })
+    }
+}
+
 /// Results of this crate.
 pub type Result<T, E = RuntimeError> = std::result::Result<T, E>;
 
