@@ -461,6 +461,11 @@ pub struct GenerateArgs {
     /// as in the swaps (default: any height of the random region).
     #[arg(long, value_name = "M")]
     pub goal_height: Option<f64>,
+    /// A walker respawning at the world's wall keeps its walk over the next S seconds clear of
+    /// every robot (default 0, as the shipped data sets were flown: only its respawn point is
+    /// kept clear).
+    #[arg(long, value_name = "S")]
+    pub respawn_lookahead: Option<f64>,
     /// Log the demonstrating planner's plans at every S-th frame of the data set, the privileged
     /// reference of `eval-prediction` (default: every 10th for the test presets, else none; 0:
     /// none).

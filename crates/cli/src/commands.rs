@@ -305,6 +305,7 @@ fn generate(a: GenerateArgs) -> Result<()> {
         plant: a.plant.plant()?,
         goal_dwell_s: a.goal_dwell,
         goal_height_m: a.goal_height,
+        respawn_lookahead_s: a.respawn_lookahead,
         vertical_starts: a.vertical_starts,
         gradient_test: a.gradient_test,
         plan_stride: a.log_plans,

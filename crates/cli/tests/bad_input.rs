@@ -476,6 +476,11 @@ fn cases(exe: &Path) -> Vec<Case> {
             &["d.npz"],
         )
         .file("d.npz", data[..data.len() / 2].to_vec()),
+        case(
+            "generate with a respawn look-ahead of 11 s",
+            "generate --robots 2 --steps 10 --respawn-lookahead 11 --out d.npz",
+            &["--respawn-lookahead"],
+        ),
         // The robot runtime: `launch` checks its robots' flags before it starts a process.
         case(
             "launch with the centralized planner",
@@ -533,7 +538,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 66, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 67, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

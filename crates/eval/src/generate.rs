@@ -123,6 +123,10 @@ pub struct GenerateOptions {
     /// Re-drawn goals at this height (m): a level world (`Scenario::goal_height_m`; default: any
     /// height).
     pub goal_height_m: Option<f64>,
+    /// A walker respawning at the wall keeps its walk over this many seconds clear of every
+    /// robot (`Scenario::obstacle_respawn_lookahead_s`; default 0, as the shipped data sets were
+    /// flown).
+    pub respawn_lookahead_s: Option<f64>,
     /// Solve with the NMPC's vertical starts (default off: the shipped data sets were flown with
     /// a single start per solve and regenerate bit for bit only so).
     pub vertical_starts: bool,
@@ -154,6 +158,7 @@ impl Default for GenerateOptions {
             goal_dwell_s: None,
             plan_stride: None,
             goal_height_m: None,
+            respawn_lookahead_s: None,
             vertical_starts: false,
             gradient_test: false,
             planner: None,
@@ -320,6 +325,10 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             format!("must be in [0, 3600] s, got {goal_dwell_s}"),
         ));
     }
+    if let Some(s) = options.respawn_lookahead_s {
+        swarmcast_core::scenario::check_respawn_lookahead(s)
+            .map_err(|reason| bad_option("--respawn-lookahead", reason))?;
+    }
     let team = demonstrator(options)?;
     // Only the centralized planner has the team's plans to log.
     let plan_stride =
@@ -406,6 +415,9 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             }
             scenario.goal_dwell_s = goal_dwell_s;
             scenario.goal_height_m = options.goal_height_m;
+            if let Some(s) = options.respawn_lookahead_s {
+                scenario.obstacle_respawn_lookahead_s = s;
+            }
             if let (Some(p), swarmcast_core::model::VehicleSpec::Bebop2(params)) =
                 (preset, &mut scenario.vehicle)
             {
