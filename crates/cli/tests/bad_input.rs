@@ -380,6 +380,20 @@ fn cases(exe: &Path) -> Vec<Case> {
             shipped_weights.clone(),
         ),
         case(
+            "a scaler feature of zero range",
+            "run --scenario symmetric-swap --planner rnn --model m --out out",
+            &["m/config.json", "scaler.query"],
+        )
+        .model(
+            "m",
+            {
+                let mut config = shipped_config.clone();
+                config["scaler"]["query"]["max"] = config["scaler"]["query"]["min"].clone();
+                config
+            },
+            shipped_weights.clone(),
+        ),
+        case(
             "NaN weights",
             "run --scenario symmetric-swap --planner rnn --model m --out out",
             &["m/model.safetensors", "NaN"],
@@ -538,7 +552,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 67, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 68, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

@@ -192,6 +192,9 @@ fn frame_observations(
 
 /// Evaluates every method on one data set: the methods see `inputs` (the log itself, or its
 /// sensed copy), their errors are measured against the true positions of `log`.
+/// Frames of observed history before each prediction (T_O).
+const HISTORY_FRAMES: usize = 20;
+
 #[allow(clippy::too_many_arguments)]
 fn evaluate_dataset(
     name: &str,
@@ -202,7 +205,7 @@ fn evaluate_dataset(
     horizon: usize,
     task: &dyn Task,
 ) -> Vec<PredictionCurve> {
-    let t_o = 20;
+    let t_o = HISTORY_FRAMES;
     let all = windows(log, t_o, horizon);
     let mut sums = vec![vec![0.0f64; horizon]; methods.len()];
     let mut squares = vec![vec![0.0f64; horizon]; methods.len()];
@@ -473,9 +476,11 @@ pub fn prediction_curves(
             return Err(bad_option(
                 "--stride",
                 format!(
-                    "{stride} leaves no prediction window in {} ({} frames)",
+                    "{stride} leaves no prediction window in {} ({} frames; a window is {} \
+                     consecutive frames of one segment, its last observed frame a multiple of the stride)",
                     path.display(),
-                    log.frames()
+                    log.frames(),
+                    HISTORY_FRAMES + horizon
                 ),
             ));
         }

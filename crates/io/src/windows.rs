@@ -130,14 +130,16 @@ pub fn fit_scaler(log: &DemoLog) -> Scaler {
             }
         }
     }
-    // Groups never seen (no other robot / no obstacle) keep a unit range.
+    // Groups never seen (no other robot / no obstacle) keep a unit range; a feature constant in
+    // the data gets one around its value.
     let finish = |mm: MinMax| {
         if mm.min.iter().all(|v| v.is_finite()) {
-            mm
+            mm.widen_constant_features()
         } else {
             MinMax::unit(mm.min.len())
         }
     };
+    let vel = finish(vel);
     Scaler {
         query: vel.clone(),
         others: finish(others),

@@ -11,6 +11,10 @@ use crate::ModelError;
 pub const MAX_STEPS: usize = 1000;
 /// Largest accepted layer width.
 pub const MAX_LAYER: usize = 4096;
+/// The narrowest range a scaler feature may have (m or m/s): a feature that was constant in the
+/// fitting data has no scale, and any other value would reach the network thousands of times
+/// outside [−1, 1].
+pub const MIN_SCALER_SPAN: f32 = 1e-3;
 
 /// Which network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -64,6 +68,18 @@ impl MinMax {
             min: vec![-1.0; n],
             max: vec![1.0; n],
         }
+    }
+
+    /// Widens every feature whose range is narrower than [`MIN_SCALER_SPAN`] (constant in the
+    /// data) to ±1 around its value, so that a different value at run time stays in range.
+    pub fn widen_constant_features(mut self) -> Self {
+        for (lo, hi) in self.min.iter_mut().zip(self.max.iter_mut()) {
+            if *hi - *lo < MIN_SCALER_SPAN {
+                let centre = 0.5 * (*lo + *hi);
+                (*lo, *hi) = (centre - 1.0, centre + 1.0);
+            }
+        }
+        self
     }
 
     /// Scales feature `i` of value `x`.
@@ -186,8 +202,37 @@ impl ModelConfig {
                         format!("entry {i}: need finite min ≤ max, got [{lo}, {hi}]"),
                     ));
                 }
+                if hi - lo < MIN_SCALER_SPAN {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "entry {i}: range [{lo}, {hi}] is narrower than {MIN_SCALER_SPAN} \
+                             (a feature constant in the data it was fitted on)"
+                        ),
+                    ));
+                }
             }
         }
         Ok(cfg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_constant_feature_is_widened_and_the_others_are_kept() {
+        let fitted = MinMax {
+            min: vec![-2.0, 0.0, 0.5],
+            max: vec![2.0, 0.0, 0.5 + MIN_SCALER_SPAN / 2.0],
+        }
+        .widen_constant_features();
+        assert_eq!(fitted.min[0], -2.0);
+        assert_eq!(fitted.max[0], 2.0);
+        assert_eq!((fitted.min[1], fitted.max[1]), (-1.0, 1.0));
+        assert!((fitted.max[2] - fitted.min[2] - 2.0).abs() < 1e-6);
+        // A value the data never held now scales into range instead of ~10⁶.
+        assert!(fitted.scale(1, 0.5).abs() <= 1.0);
     }
 }
