@@ -167,9 +167,10 @@ pub struct ScenarioArgs {
     /// smoother and lags more.
     #[arg(long, value_name = "PSD")]
     pub filter_accel_psd: Option<f64>,
-    /// A walker respawning at the world's wall keeps its walk over the next S seconds clear of
-    /// every robot (replaces the scenario's `obstacle_respawn_lookahead_s`; 0: only its respawn
-    /// point is kept clear, as the data sets and tables were flown).
+    /// A walker respawning at the world's wall, or starting on a walk into a robot, keeps its
+    /// walk over the next S seconds clear of every robot (replaces the scenario's
+    /// `obstacle_respawn_lookahead_s`; 0: only a respawn point is kept clear, as the data sets
+    /// and tables were flown).
     #[arg(long, value_name = "S")]
     pub respawn_lookahead: Option<f64>,
 }

@@ -282,7 +282,9 @@ pub struct Scenario {
     pub goal_height_m: Option<f64>,
     /// A walker that respawns at the world's wall is placed so that its straight walk over the
     /// next this many seconds keeps clear of every robot flying on at its current velocity (s;
-    /// 0: only the respawn point keeps clear, as the data sets and tables were flown).
+    /// 0: only the respawn point keeps clear, as the data sets and tables were flown). With a
+    /// look-ahead, a walker that starts the episode walking into a robot at rest is moved to
+    /// the wall in the same way.
     #[serde(default)]
     pub obstacle_respawn_lookahead_s: f64,
     /// World box.

@@ -209,6 +209,25 @@ pub struct Simulation {
 }
 
 impl Simulation {
+    /// With a respawn look-ahead, a walker that starts on a walk into a robot (the robots at
+    /// rest at their starts) is moved to the wall as a respawning one would be.
+    fn clear_walker_starts(&mut self) {
+        let lookahead_s = self.scenario.obstacle_respawn_lookahead_s;
+        if lookahead_s <= 0.0 {
+            return;
+        }
+        let positions: Vec<Vec3> = self.states.iter().map(|s| [s[0], s[1], s[2]]).collect();
+        let clearance = RespawnClearance {
+            robot_positions: &positions,
+            robot_velocities: &vec![[0.0; 3]; positions.len()],
+            robot_radius_m: self.scenario.robot_radius_m,
+            lookahead_s,
+        };
+        for obstacle in &mut self.obstacles {
+            obstacle.clear_start(&self.scenario.world, &clearance, &mut self.rng);
+        }
+    }
+
     /// Sets up an episode of a validated scenario; `seed` drives obstacle noise, respawns and
     /// goal re-draws.
     pub fn new(scenario: &Scenario, seed: u64) -> Self {
@@ -257,6 +276,7 @@ impl Simulation {
             reached_current_goal: vec![false; n],
             redraw_at_step: vec![None; n],
         };
+        sim.clear_walker_starts();
         sim.check_collisions();
         sim.record_frame();
         sim.note_goals();

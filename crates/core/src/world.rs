@@ -312,6 +312,33 @@ impl ObstacleState {
         }
     }
 
+    /// At an episode's start: a walker whose straight walk over the look-ahead meets a robot is
+    /// moved to the boundary as if it had just left the world (so that a robot at rest is not
+    /// walked into before it can move). Returns true when it was moved; never without a
+    /// look-ahead or for a static obstacle.
+    pub fn clear_start<R: Rng>(
+        &mut self,
+        world: &WorldBox,
+        clearance: &RespawnClearance,
+        rng: &mut R,
+    ) -> bool {
+        let ObstacleMotion::ConstantVelocity {
+            min_speed_mps,
+            max_speed_mps,
+            ..
+        } = self.motion
+        else {
+            return false;
+        };
+        if clearance.lookahead_s <= 0.0
+            || clearance.path_is_clear(&self.position, &self.nominal_velocity, &self.semi_axes)
+        {
+            return false;
+        }
+        self.respawn(world, clearance, [min_speed_mps, max_speed_mps], rng);
+        true
+    }
+
     /// Places the obstacle on a random point of the world's vertical boundary with a new horizontal
     /// velocity pointing into the world, clear of the robots where a few tries allow.
     fn respawn<R: Rng>(
@@ -473,6 +500,49 @@ mod tests {
         };
         assert_eq!(walks_into_robots(3.0), 0);
         assert!(walks_into_robots(0.0) > 10, "{}", walks_into_robots(0.0));
+    }
+
+    /// A walker that starts heading into a robot at rest is moved to the wall with a look-ahead
+    /// (its new walk clear), and left alone without one, or when its walk misses the robot.
+    #[test]
+    fn a_walker_starting_on_a_walk_into_a_robot_is_moved_with_a_look_ahead() {
+        let w = WorldBox::default();
+        let robots = [[0.0, 0.0, 0.9]];
+        let still = [[0.0; 3]];
+        let clearance = |lookahead_s| RespawnClearance {
+            robot_positions: &robots,
+            robot_velocities: &still,
+            robot_radius_m: 0.4,
+            lookahead_s,
+        };
+        let walker = |velocity| {
+            ObstacleState::new(
+                [-1.5, 0.0, 0.9],
+                velocity,
+                DEFAULT_OBSTACLE_SEMI_AXES_M,
+                ObstacleMotion::walking(),
+            )
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut heading_in = walker([1.0, 0.0, 0.0]);
+        assert!(!heading_in.clear_start(&w, &clearance(0.0), &mut rng));
+        assert_eq!(heading_in.position, [-1.5, 0.0, 0.9]);
+        assert!(heading_in.clear_start(&w, &clearance(3.0), &mut rng));
+        let on_the_wall = (0..2).any(|i| {
+            (heading_in.position[i] - w.min_m[i]).abs() < 1e-9
+                || (heading_in.position[i] - w.max_m[i]).abs() < 1e-9
+        });
+        assert!(on_the_wall, "{:?}", heading_in.position);
+        assert!(clearance(3.0).path_is_clear(
+            &heading_in.position,
+            &heading_in.nominal_velocity,
+            &heading_in.semi_axes
+        ));
+        let mut walking_away = walker([-1.0, 0.0, 0.0]);
+        assert!(!walking_away.clear_start(&w, &clearance(3.0), &mut rng));
+        let mut standing = walker([1.0, 0.0, 0.0]);
+        standing.motion = ObstacleMotion::Static;
+        assert!(!standing.clear_start(&w, &clearance(3.0), &mut rng));
     }
 
     #[test]
