@@ -26,7 +26,7 @@ use swarmcast_core::sim::{RobotCommand, Simulation, TeamPlanner, TeamView};
 use swarmcast_core::world::Vec3;
 use swarmcast_eval::{episode_seed, Episode};
 
-use crate::bebop::DriverSettings;
+use crate::bebop::{check_bebop_flight, DriverSettings};
 use crate::ros::msg::{
     Clock, Header, Point, Pose, PoseStamped, Quaternion, RosString, Time, Twist, Vector3,
     Vector3Stamped,
@@ -401,22 +401,7 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
             reason: format!("must be at most 100, got {}", options.mocap_delay_steps),
         });
     }
-    options
-        .driver
-        .check()
-        .map_err(|(field, reason)| RuntimeError::Invalid {
-            field: field.into(),
-            reason,
-        })?;
-    if !matches!(
-        scenario.vehicle,
-        swarmcast_core::model::VehicleSpec::Bebop2(_)
-    ) {
-        return Err(RuntimeError::Invalid {
-            field: "--scenario".into(),
-            reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
-        });
-    }
+    check_bebop_flight(&scenario, &options.driver)?;
     let n = scenario.robots.len();
     let m = scenario.obstacles.len();
     let session = options.endpoints.open()?;

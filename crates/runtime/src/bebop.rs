@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use swarmcast_core::model::Control;
 
 use crate::ros::msg::{Twist, Vector3};
+use crate::transport::{Result, RuntimeError};
 
 /// The drone's own limits (its driver settings) that `cmd_vel` fractions refer to.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -93,6 +94,29 @@ impl DriverSettings {
             unit(twist.linear.z) * self.max_vertical_speed_mps,
         ])
     }
+}
+
+/// Checks that the arena and a robot process can fly `scenario` with `driver`: Bebop 2 drones
+/// (the commands are the Bebop driver's) and driver settings in range, the flag named on error.
+pub(crate) fn check_bebop_flight(
+    scenario: &swarmcast_core::scenario::Scenario,
+    driver: &DriverSettings,
+) -> Result<()> {
+    if !matches!(
+        scenario.vehicle,
+        swarmcast_core::model::VehicleSpec::Bebop2(_)
+    ) {
+        return Err(RuntimeError::Invalid {
+            field: "--scenario".into(),
+            reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
+        });
+    }
+    driver
+        .check()
+        .map_err(|(field, reason)| RuntimeError::Invalid {
+            field: field.into(),
+            reason,
+        })
 }
 
 #[cfg(test)]

@@ -21,7 +21,7 @@ use swarmcast_core::world::Vec3;
 use swarmcast_lstm::ModelSource;
 use swarmcast_planners::{BuildError, PlannerKind, RobotController};
 
-use crate::bebop::DriverSettings;
+use crate::bebop::{check_bebop_flight, DriverSettings};
 use crate::ros::msg::{Clock, Path, PoseStamped, Quaternion, RosString, Twist, Vector3Stamped};
 use crate::topics;
 use crate::transport::{check_timeout, Endpoints, Node, Publisher, Result, RuntimeError};
@@ -142,21 +142,9 @@ fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
                     .into(),
         });
     }
-    if !matches!(s.vehicle, swarmcast_core::model::VehicleSpec::Bebop2(_)) {
-        return Err(RuntimeError::Invalid {
-            field: "--scenario".into(),
-            reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
-        });
-    }
+    check_bebop_flight(s, &options.driver)?;
     check_timeout("--idle-timeout", options.idle_timeout_s, 3600.0)?;
     check_timeout("startup timeout", options.startup_timeout_s, 3600.0)?;
-    options
-        .driver
-        .check()
-        .map_err(|(field, reason)| RuntimeError::Invalid {
-            field: field.into(),
-            reason,
-        })?;
     RobotController::builder(options.index as u64, options.planner)
         .scenario(s)
         .model(options.model.clone())
