@@ -7,6 +7,7 @@
 //! [planner.mpc]
 //! horizon = 20               # stages N of Δt
 //! safety_margin_m = 0.02
+//! obstacle_margin_m = 0.0      # more clearance from obstacles (people) than from robots
 //! closing_speed_margin_s = 0.0   # more clearance from robots closing in: this many s × closing speed
 //! margin_growth_mps = 0.0        # more clearance from robots at later stages: this × look-ahead time
 //! vertical_starts = true         # also start PANOC climbing and descending, keep the best plan
@@ -131,6 +132,10 @@ pub struct MpcConfig {
     /// Extra clearance added to every collision constraint (m), so that a plan on the boundary of a
     /// constraint is still clear of the strict collision test.
     pub safety_margin_m: f64,
+    /// More clearance from obstacles (walking people) than from robots (m): added to the
+    /// obstacle constraints on top of `safety_margin_m`; 0 (the default) is the paper's one
+    /// margin for both.
+    pub obstacle_margin_m: f64,
     /// Extra clearance from another robot per m/s at which the pair closes in, in seconds: the
     /// robot-robot constraint of neighbour j grows by this × max(0, closing speed_j) (m), from the
     /// own velocity and the neighbour's predicted one at the first stages. About the command
@@ -227,6 +232,7 @@ impl Default for MpcConfig {
             model: VehicleModel::default(),
             robot_radius_m: DEFAULT_ROBOT_RADIUS_M,
             safety_margin_m: 0.02,
+            obstacle_margin_m: 0.0,
             closing_speed_margin_s: 0.0,
             margin_growth_mps: 0.0,
             vertical_starts: true,
@@ -315,6 +321,12 @@ impl MpcConfig {
             return err(
                 "safety_margin_m",
                 format!("must be in [0, 1] m, got {}", self.safety_margin_m),
+            );
+        }
+        if !finite_nonneg(self.obstacle_margin_m) || self.obstacle_margin_m > 2.0 {
+            return err(
+                "obstacle_margin_m",
+                format!("must be in [0, 2] m, got {}", self.obstacle_margin_m),
             );
         }
         if !finite_nonneg(self.margin_growth_mps) || self.margin_growth_mps > 2.0 {

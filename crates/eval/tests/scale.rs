@@ -121,4 +121,13 @@ fn the_shipped_planner_presets_parse() {
         "the preset is the measured tube"
     );
     assert_ne!(latency, PlannerSettings::default());
+    let people = PlannerSettings::from_toml_file(&dir.join("among-people.toml")).unwrap();
+    assert_eq!(people.mpc.obstacle_margin_m, 0.13);
+    let mut only_the_margin = people.clone();
+    only_the_margin.mpc.obstacle_margin_m = 0.0;
+    assert_eq!(
+        only_the_margin,
+        PlannerSettings::default(),
+        "the preset differs from the defaults in the obstacle margin only"
+    );
 }

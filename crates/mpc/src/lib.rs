@@ -459,6 +459,36 @@ mod tests {
     }
 
     #[test]
+    fn the_obstacle_margin_widens_obstacles_only() {
+        // A walker 0.8 + 0.02 + 0.05 m ahead of a hovering robot: clear with the shared margin,
+        // inside the constraint with 0.1 m more from obstacles; a robot as close stays clear.
+        let axes = swarmcast_core::world::DEFAULT_OBSTACLE_SEMI_AXES_M;
+        let with = |obstacle_margin_m: f64, obstacle: bool| {
+            let cfg = MpcConfig {
+                obstacle_margin_m,
+                ..MpcConfig::default()
+            };
+            let mut mpc = Nmpc::new(cfg.clone(), 1, 1);
+            mpc.set_state_and_goal(
+                &swarmcast_core::model::hover_state([0.0, 0.0, 0.9]),
+                [0.0, 0.0, 0.9],
+            );
+            let at = [axes[0] + 0.4 + 0.07, 0.0, 0.9];
+            if obstacle {
+                mpc.add_obstacle(axes, vec![at; cfg.horizon]);
+            } else {
+                mpc.add_robot(vec![[0.87, 0.0, 0.9]; cfg.horizon]);
+            }
+            let hover = vec![0.0; cfg.n_vars()];
+            let mut rollout = Rollout::new(cfg.horizon);
+            cost::max_collision_violation(&cfg, mpc.data(), &hover, &mut rollout)
+        };
+        assert!(with(0.0, true) < 0.0);
+        assert!(with(0.1, true) > 0.0);
+        assert!(with(0.1, false) < 0.0);
+    }
+
+    #[test]
     fn the_closing_speed_margin_grows_for_an_approaching_robot_only() {
         let cfg = MpcConfig {
             closing_speed_margin_s: 0.2,

@@ -263,7 +263,7 @@ impl Nmpc {
             self.cfg.horizon,
             "one position per stage"
         );
-        let grow = self.cfg.robot_radius_m + self.cfg.safety_margin_m;
+        let grow = self.cfg.robot_radius_m + self.cfg.safety_margin_m + self.cfg.obstacle_margin_m;
         self.data.obstacle_axes.push([
             semi_axes[0] + grow,
             semi_axes[1] + grow,
