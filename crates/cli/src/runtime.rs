@@ -368,7 +368,7 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
             }
             .into())
         }
-        (Some(s), Some(_)) if !(s >= 0.0 && s <= MAX_LAUNCH_TIMEOUT_S) => {
+        (Some(s), Some(_)) if !(0.0..=MAX_LAUNCH_TIMEOUT_S).contains(&s) => {
             return Err(RuntimeError::Invalid {
                 field: "--restart-after".into(),
                 reason: format!("must be in [0, {MAX_LAUNCH_TIMEOUT_S}] s, got {s}"),
