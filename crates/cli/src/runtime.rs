@@ -296,9 +296,6 @@ const ROBOT_IDLE_TIMEOUT_S: f64 = 5.0;
 /// How long a robot process waits for the arena's first `/clock` (s).
 const ROBOT_STARTUP_TIMEOUT_S: f64 = 60.0;
 
-/// The longest `launch --timeout` and `--restart-after` (s): a day.
-const MAX_LAUNCH_TIMEOUT_S: f64 = 86_400.0;
-
 /// `force`: the global `--force`, passed on to the arena, which claims the output folder.
 pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
     let scenario = a.instance.scenario()?;
@@ -317,16 +314,6 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
         driver: a.driver.settings(),
         publish_plans: false,
     })?;
-    if !(a.timeout > 0.0 && a.timeout <= MAX_LAUNCH_TIMEOUT_S) {
-        return Err(RuntimeError::Invalid {
-            field: "--timeout".into(),
-            reason: format!(
-                "must be in (0, {MAX_LAUNCH_TIMEOUT_S}] s, got {}",
-                a.timeout
-            ),
-        }
-        .into());
-    }
     let i = &a.instance;
     let mut common_args = vec![
         "--max-tilt-deg".to_string(),
@@ -360,23 +347,6 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
             })?)
         }
     };
-    match (a.restart_after, &kill) {
-        (Some(_), None) => {
-            return Err(RuntimeError::Invalid {
-                field: "--restart-after".into(),
-                reason: "restarts the robot that --kill stops: give --kill too".into(),
-            }
-            .into())
-        }
-        (Some(s), Some(_)) if !(0.0..=MAX_LAUNCH_TIMEOUT_S).contains(&s) => {
-            return Err(RuntimeError::Invalid {
-                field: "--restart-after".into(),
-                reason: format!("must be in [0, {MAX_LAUNCH_TIMEOUT_S}] s, got {s}"),
-            }
-            .into())
-        }
-        _ => {}
-    }
     let options = LaunchOptions {
         exe: swarmcast_runtime::launch::current_exe()?,
         scenario: a.instance.scenario.clone(),

@@ -190,11 +190,11 @@ fn frame_observations(
     }));
 }
 
-/// Evaluates every method on one data set: the methods see `inputs` (the log itself, or its
-/// sensed copy), their errors are measured against the true positions of `log`.
 /// Frames of observed history before each prediction (T_O).
 const HISTORY_FRAMES: usize = 20;
 
+/// Evaluates every method on one data set: the methods see `inputs` (the log itself, or its
+/// sensed copy), their errors are measured against the true positions of `log`.
 #[allow(clippy::too_many_arguments)]
 fn evaluate_dataset(
     name: &str,

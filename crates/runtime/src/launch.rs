@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::transport::{Result, RuntimeError};
+use crate::transport::{check_timeout, Result, RuntimeError};
 
 /// What to launch.
 #[derive(Clone, Debug)]
@@ -40,6 +40,9 @@ pub struct LaunchOptions {
     /// Longest the whole launch may take (s).
     pub timeout_s: f64,
 }
+
+/// The longest `timeout_s` and `restart_after_s` (s): a day.
+pub const MAX_LAUNCH_TIMEOUT_S: f64 = 86_400.0;
 
 /// Kills and reaps every child still running when dropped.
 struct Children(Vec<(String, Child)>);
@@ -101,6 +104,22 @@ fn spawn(mut c: Command, what: &str) -> Result<Child> {
 /// Starts the arena and the robots, waits for the arena to finish the episode, and stops
 /// everything. Returns the arena's exit status (0 on success).
 pub fn launch(o: &LaunchOptions) -> Result<i32> {
+    check_timeout("--timeout", o.timeout_s, MAX_LAUNCH_TIMEOUT_S)?;
+    match (o.restart_after_s, o.kill) {
+        (Some(_), None) => {
+            return Err(RuntimeError::Invalid {
+                field: "--restart-after".into(),
+                reason: "restarts the robot that --kill stops: give --kill too".into(),
+            })
+        }
+        (Some(s), Some(_)) if !(0.0..=MAX_LAUNCH_TIMEOUT_S).contains(&s) => {
+            return Err(RuntimeError::Invalid {
+                field: "--restart-after".into(),
+                reason: format!("must be in [0, {MAX_LAUNCH_TIMEOUT_S}] s, got {s}"),
+            })
+        }
+        _ => {}
+    }
     let port = free_port()?;
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let mut children = Children(Vec::new());
