@@ -123,7 +123,7 @@ def run(
     """Runs one episode and returns it.
 
     ``scenario`` is a :class:`Scenario` or a built-in family name (its instance 0 under
-    ``seed``). ``planner`` is ``rnn``, ``centralized``, ``cvm``, ``bvc``, ``go-to-goal`` or a
+    ``seed``). ``planner`` is ``rnn``, ``centralized``, ``shared-plans``, ``cvm``, ``bvc``, ``go-to-goal`` or a
     mixed team such as ``cvm+bvc:2``; ``model`` a shipped model name or a model folder (for
     ``rnn``). The random stream is seeded as ``swarmcast run`` seeds it, from ``seed`` (default:
     the scenario's own seed) and the scenario's instance index, so

@@ -480,8 +480,9 @@ pub struct GenerateArgs {
     /// the shipped data sets were flown with PANOC's own stopping test only).
     #[arg(long)]
     pub gradient_test: bool,
-    /// The team that flies the demonstrations (default: centralized); a decentralized one such
-    /// as `rnn` records how its robots move, data for training with the planner in the loop.
+    /// The team that flies the demonstrations (default: centralized; `shared-plans` the same
+    /// team without its order); a decentralized one such as `rnn` records how its robots move,
+    /// data for training with the planner in the loop.
     #[arg(long)]
     pub planner: Option<String>,
     /// The model an `rnn` demonstrator flies (shipped name or folder; default: the planner's).

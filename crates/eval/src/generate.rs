@@ -12,7 +12,7 @@ use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_core::sim::{EpisodeLog, Simulation};
 use swarmcast_io::dataset::{DemoLog, LoggedPlans};
 use swarmcast_lstm::ModelSource;
-use swarmcast_planners::Centralized;
+use swarmcast_planners::{Centralized, PlannerKind};
 
 use crate::error::{bad_option, Result};
 use crate::progress::Progress;
@@ -330,6 +330,8 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             .map_err(|reason| bad_option("--respawn-lookahead", reason))?;
     }
     let team = demonstrator(options)?;
+    // `shared-plans` flies the communicating team without its order.
+    let simultaneous = options.planner.as_deref() == Some(PlannerKind::SharedPlans.name());
     // Only the centralized planner has the team's plans to log.
     let plan_stride =
         match (&team, options.plan_stride) {
@@ -450,7 +452,11 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             }
             let cfg = scenario.mpc_config();
             let stages = cfg.horizon;
-            let mut planner = Centralized::new(cfg, robots, obstacles);
+            let mut planner = if simultaneous {
+                Centralized::simultaneous(cfg, robots, obstacles)
+            } else {
+                Centralized::new(cfg, robots, obstacles)
+            };
             // Plans are logged where the merged data set's frame index is a multiple of the
             // stride: segment k starts at frame k · (segment_steps + 1) of the whole set.
             let first_frame = k * (segment_steps + 1);
@@ -478,8 +484,8 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
     Ok(merged)
 }
 
-/// The decentralized team `options.planner` names, with its model; `None` for the centralized
-/// planner (the default demonstrator).
+/// The decentralized team `options.planner` names, with its model; `None` for the communicating
+/// planners (`centralized`, the default demonstrator, and `shared-plans`).
 fn demonstrator(options: &GenerateOptions) -> Result<Option<TeamSpec>> {
     let model = options.model.as_deref().map(ModelSource::parse);
     let team = match &options.planner {

@@ -187,11 +187,16 @@ impl TeamSpec {
     /// several threads within a step (off when episodes already run in parallel, and for timing).
     pub fn build(&self, scenario: &Scenario, parallel: bool) -> Result<Box<dyn TeamPlanner>> {
         if self.kind.communicates() {
-            return Ok(Box::new(Centralized::new(
+            let (cfg, robots, obstacles) = (
                 scenario.mpc_config(),
                 scenario.robots.len(),
                 scenario.obstacles.len(),
-            )));
+            );
+            return Ok(Box::new(if self.kind == PlannerKind::SharedPlans {
+                Centralized::simultaneous(cfg, robots, obstacles)
+            } else {
+                Centralized::new(cfg, robots, obstacles)
+            }));
         }
         let n = scenario.robots.len();
         let mixed = match self.mix {

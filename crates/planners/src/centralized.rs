@@ -18,6 +18,8 @@ pub struct Centralized {
     plans: Vec<Vec<Vec3>>,
     planned_this_step: Vec<bool>,
     has_plan: Vec<bool>,
+    /// This step's plans while the previous ones are still read (simultaneous order only).
+    next_plans: Option<Vec<Vec<Vec3>>>,
     /// Report of each robot's last solve.
     pub last_reports: Vec<Option<SolveReport>>,
     probe: Option<ReferenceProbe>,
@@ -46,9 +48,26 @@ impl Centralized {
             plans: vec![vec![[0.0; 3]; n]; robots],
             planned_this_step: vec![false; robots],
             has_plan: vec![false; robots],
+            next_plans: None,
             last_reports: vec![None; robots],
             probe: None,
         }
+    }
+
+    /// The same team planning **simultaneously** ("shared-plans"): every robot solves against
+    /// the others' previous-step plans (time-shifted), none sees a plan of this step, so no robot
+    /// has priority. The plans still travel between robots: it communicates.
+    pub fn simultaneous(cfg: MpcConfig, robots: usize, obstacles: usize) -> Self {
+        let n = cfg.horizon;
+        Self {
+            next_plans: Some(vec![vec![[0.0; 3]; n]; robots]),
+            ..Self::new(cfg, robots, obstacles)
+        }
+    }
+
+    /// True when the robots plan at once instead of in order ([`Centralized::simultaneous`]).
+    pub fn is_simultaneous(&self) -> bool {
+        self.next_plans.is_some()
     }
 
     /// Each robot's latest plan: its positions (m) at the N stages after the state it planned
@@ -80,7 +99,11 @@ impl Centralized {
 
 impl TeamPlanner for Centralized {
     fn name(&self) -> String {
-        "centralized".into()
+        if self.is_simultaneous() {
+            "shared-plans".into()
+        } else {
+            "centralized".into()
+        }
     }
 
     fn communicates(&self) -> bool {
@@ -141,13 +164,23 @@ impl TeamPlanner for Centralized {
                         .push((report.cost - reference.cost) / reference.cost.abs().max(1e-9));
                 }
             }
-            self.plans[i].copy_from_slice(mpc.plan());
-            self.planned_this_step[i] = true;
-            self.has_plan[i] = true;
+            match &mut self.next_plans {
+                Some(next) => next[i].copy_from_slice(mpc.plan()),
+                None => {
+                    self.plans[i].copy_from_slice(mpc.plan());
+                    self.planned_this_step[i] = true;
+                    self.has_plan[i] = true;
+                }
+            }
             let command = &mut out[i];
             fill_command(mpc, &report, command);
             command.planning_time_s = start.elapsed().as_secs_f64();
             self.last_reports[i] = Some(report);
+        }
+        if let Some(next) = &mut self.next_plans {
+            // Everyone has planned: this step's plans become the ones the next step reads.
+            std::mem::swap(&mut self.plans, next);
+            self.has_plan.iter_mut().for_each(|h| *h = true);
         }
     }
 }

@@ -11,6 +11,9 @@ pub enum PlannerKind {
     Rnn,
     /// Centralized sequential NMPC with shared plans (the paper's "Cen. Comm."; communicates).
     Centralized,
+    /// The same NMPC team with plans shared but no order: every robot plans at once against the
+    /// others' previous-step plans (communicates; a bound, not a planner of the paper).
+    SharedPlans,
     /// Decentralized NMPC, neighbours predicted at constant velocity (the paper's "Decen. (CVM)").
     Cvm,
     /// Decentralized buffered Voronoi cells with the same NMPC (the paper's "Decen. (BVC)").
@@ -21,9 +24,10 @@ pub enum PlannerKind {
 
 impl PlannerKind {
     /// Every planner family.
-    pub const ALL: [PlannerKind; 5] = [
+    pub const ALL: [PlannerKind; 6] = [
         PlannerKind::Rnn,
         PlannerKind::Centralized,
+        PlannerKind::SharedPlans,
         PlannerKind::Cvm,
         PlannerKind::Bvc,
         PlannerKind::GoToGoal,
@@ -34,6 +38,7 @@ impl PlannerKind {
         match self {
             PlannerKind::Rnn => "rnn",
             PlannerKind::Centralized => "centralized",
+            PlannerKind::SharedPlans => "shared-plans",
             PlannerKind::Cvm => "cvm",
             PlannerKind::Bvc => "bvc",
             PlannerKind::GoToGoal => "go-to-goal",
@@ -45,15 +50,17 @@ impl PlannerKind {
         match self {
             PlannerKind::Rnn => "decentralized NMPC, neighbours predicted by the interaction-aware LSTM (the paper's Decen. RNN; shipped model unless --model DIR)",
             PlannerKind::Centralized => "centralized sequential NMPC with shared plans (the paper's Cen. Comm.; communicates)",
+            PlannerKind::SharedPlans => "the same NMPC team planning at once against each other's previous plans, no order (communicates; not a planner of the paper)",
             PlannerKind::Cvm => "decentralized NMPC, neighbours predicted at constant velocity (the paper's Decen. CVM)",
             PlannerKind::Bvc => "decentralized buffered Voronoi cells with the same NMPC (the paper's Decen. BVC)",
             PlannerKind::GoToGoal => "reference baseline: saturated feedback to the goal, no collision avoidance (not a planner of the paper)",
         }
     }
 
-    /// True for the planner that reads other robots' plans (it cannot be a per-robot controller).
+    /// True for the planners that read other robots' plans (they cannot be per-robot
+    /// controllers).
     pub fn communicates(self) -> bool {
-        self == PlannerKind::Centralized
+        matches!(self, PlannerKind::Centralized | PlannerKind::SharedPlans)
     }
 
     /// True for the planners that predict their neighbours (and can compensate latency).
@@ -75,7 +82,7 @@ impl std::fmt::Display for PlannerKind {
 
 /// An unknown planner name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown planner `{0}` (known: rnn, centralized, cvm, bvc, go-to-goal)")]
+#[error("unknown planner `{0}` (known: rnn, centralized, shared-plans, cvm, bvc, go-to-goal)")]
 pub struct UnknownPlanner(pub String);
 
 impl std::str::FromStr for PlannerKind {

@@ -322,7 +322,10 @@ impl RobotBuilder {
         if c.planner.communicates() {
             return Err(invalid(
                 "planner",
-                "`centralized` plans the whole team with shared plans; it is not a per-robot planner",
+                format!(
+                    "`{}` plans the whole team with shared plans; it is not a per-robot planner",
+                    c.planner
+                ),
             ));
         }
         if !(c.dt_s.is_finite() && c.dt_s > 0.0 && c.dt_s <= 1.0) {
@@ -400,7 +403,7 @@ impl RobotBuilder {
                 BufferedVoronoi::new(mpc, c.bvc, robots + 1, obstacles).with_neighbourhood(near),
             ),
             PlannerKind::GoToGoal => Box::new(GoToGoal::new(vehicle)),
-            PlannerKind::Centralized => unreachable!("refused above"),
+            PlannerKind::Centralized | PlannerKind::SharedPlans => unreachable!("refused above"),
         };
         let latency = if c.planner.predicts() {
             c.latency_compensation_steps

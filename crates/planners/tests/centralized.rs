@@ -103,3 +103,51 @@ fn the_reference_probe_re_solves_exactly_the_planners_problem() {
     });
     assert!(tight.iter().all(|g| *g > -1e-3), "{tight:?}");
 }
+
+/// Robot 1's plan mirrored through x = 0 (the head-on swap's plane of symmetry) lies on robot
+/// 0's plan: both robots solved mirror-image problems.
+fn mirrored_gap_m(plans: &[Vec<[f64; 3]>]) -> f64 {
+    plans[0]
+        .iter()
+        .zip(&plans[1])
+        .map(|(a, b)| {
+            ((a[0] + b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn simultaneous_robots_plan_without_priority() {
+    let scenario = Scenario::from_toml_str(HEAD_ON, "test.toml").unwrap();
+    // The plans after 0.85 s, when the robots have just come within reach of each other (the
+    // mirror-image solves agree to the solver's tolerance, and the symmetric swap is unstable:
+    // later, rounding alone would split them).
+    let first_plans = |mut planner: Centralized| {
+        let mut sim = Simulation::new(&scenario, 5);
+        for _ in 0..17 {
+            sim.step(&mut planner);
+        }
+        planner.plans().to_vec()
+    };
+    // Sequential: robot 1 reads robot 0's fresh plan, robot 0 only robot 1's previous one;
+    // their problems differ.
+    let sequential = first_plans(Centralized::new(scenario.mpc_config(), 2, 0));
+    assert!(mirrored_gap_m(&sequential) > 0.05, "{sequential:?}");
+    // Simultaneous: nobody sees a plan of this step, so the mirror-image problems give
+    // mirror-image plans.
+    let simultaneous = Centralized::simultaneous(scenario.mpc_config(), 2, 0);
+    assert!(simultaneous.is_simultaneous());
+    let simultaneous = first_plans(simultaneous);
+    assert!(mirrored_gap_m(&simultaneous) < 1e-3, "{simultaneous:?}");
+}
+
+#[test]
+fn simultaneous_robots_swap_without_collision() {
+    // Off the axis by 0.2 m: an exactly mirrored swap would stay mirrored for ever.
+    let text = HEAD_ON.replacen("[-2.5, 0.0, 1.2]", "[-2.5, 0.2, 1.2]", 1);
+    let scenario = Scenario::from_toml_str(&text, "test.toml").unwrap();
+    let mut planner = Centralized::simultaneous(scenario.mpc_config(), 2, 0);
+    let m = EpisodeMetrics::from_log(&Simulation::new(&scenario, 5).run(&mut planner));
+    assert!(!m.collision && !m.timeout, "{m:?}");
+    assert!(m.min_separation_m >= 0.8, "{}", m.min_separation_m);
+}

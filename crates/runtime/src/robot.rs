@@ -137,9 +137,10 @@ fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
     if options.planner.communicates() {
         return Err(RuntimeError::Invalid {
             field: "--planner".into(),
-            reason:
-                "the centralized planner needs the others' plans; a robot process only observes"
-                    .into(),
+            reason: format!(
+                "the {} planner needs the others' plans; a robot process only observes",
+                options.planner
+            ),
         });
     }
     check_bebop_flight(s, &options.driver)?;
