@@ -24,6 +24,9 @@
 //! type = "slack-penalty"     # or "augmented-lagrangian" (with its own fields)
 //! [planner.bvc]
 //! right_hand_rule_rad = 0.2618
+//! [planner.centralized]
+//! order = "index"            # or "shuffled": a random order per episode, drawn from order_seed
+//! order_seed = 0
 //! ```
 
 use std::time::Duration;
@@ -504,8 +507,52 @@ impl BvcSettings {
     }
 }
 
-/// The `[planner]` table of a scenario (or a planner file of its own): NMPC, BVC and
-/// neighbourhood settings.
+/// The order in which the centralized sequential planner's robots plan at every step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlanOrder {
+    /// By index (robot 0 first), as the paper's planner and the demonstrations.
+    #[default]
+    Index,
+    /// A random permutation per episode, drawn from `order_seed` and the robots' starts, kept
+    /// for the whole episode.
+    Shuffled,
+}
+
+/// Settings of the centralized sequential planner.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CentralizedSettings {
+    /// Who plans first.
+    pub order: PlanOrder,
+    /// Seed of the shuffled order (with `order = "shuffled"`).
+    pub order_seed: u64,
+}
+
+impl CentralizedSettings {
+    /// The planning order for robots starting at `starts` (m): `0..n` by index, or a
+    /// permutation drawn from `order_seed` and the starts' bits (the same episode always gets
+    /// the same order, whatever the machine).
+    pub fn order(&self, starts: &[[f64; 3]]) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..starts.len()).collect();
+        if self.order == PlanOrder::Shuffled {
+            use rand::seq::SliceRandom;
+            let episode = starts
+                .iter()
+                .flatten()
+                .fold(0u64, |h, v| crate::rng::mix64(h ^ v.to_bits()));
+            order.shuffle(&mut crate::rng::stream(
+                self.order_seed,
+                "plan-order",
+                episode,
+            ));
+        }
+        order
+    }
+}
+
+/// The `[planner]` table of a scenario (or a planner file of its own): NMPC, BVC,
+/// neighbourhood and centralized-planner settings.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerSettings {
@@ -515,6 +562,8 @@ pub struct PlannerSettings {
     pub bvc: BvcSettings,
     /// Which robots and obstacles each decentralized robot plans against and predicts from.
     pub neighbourhood: crate::neighbourhood::Neighbourhood,
+    /// The centralized sequential planner's order.
+    pub centralized: CentralizedSettings,
 }
 
 impl PlannerSettings {
@@ -569,6 +618,44 @@ impl PlannerSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_shuffled_plan_order_is_a_seeded_permutation_per_episode() {
+        let starts: Vec<[f64; 3]> = (0..6).map(|k| [k as f64, 0.5, 1.2]).collect();
+        assert_eq!(
+            CentralizedSettings::default().order(&starts),
+            vec![0, 1, 2, 3, 4, 5]
+        );
+        let text = "[centralized]\norder = \"shuffled\"\norder_seed = 3\n";
+        let settings = PlannerSettings::from_toml_str(text, "order.toml")
+            .unwrap()
+            .centralized;
+        assert_eq!(settings.order, PlanOrder::Shuffled);
+        let order = settings.order(&starts);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(
+            settings.order(&starts),
+            order,
+            "the same episode, the same order"
+        );
+        // Other seeds and other episodes draw other orders (of 720).
+        let other_seeds: Vec<_> = (4..8)
+            .map(|s| {
+                CentralizedSettings {
+                    order_seed: s,
+                    ..settings
+                }
+                .order(&starts)
+            })
+            .collect();
+        assert!(other_seeds.iter().any(|o| *o != order), "{other_seeds:?}");
+        let moved: Vec<[f64; 3]> = starts.iter().map(|p| [p[0], p[1] + 0.1, p[2]]).collect();
+        assert_ne!(settings.order(&moved), order);
+        let bad = PlannerSettings::from_toml_str("[centralized]\norder = \"random\"\n", "o.toml");
+        assert!(bad.unwrap_err().to_string().contains("o.toml"));
+    }
 
     #[test]
     fn defaults_are_the_papers_and_round_trip() {

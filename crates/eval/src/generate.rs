@@ -455,7 +455,9 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             let mut planner = if simultaneous {
                 Centralized::simultaneous(cfg, robots, obstacles)
             } else {
+                let starts: Vec<_> = scenario.robots.iter().map(|r| r.start_m).collect();
                 Centralized::new(cfg, robots, obstacles)
+                    .with_order(scenario.planner.centralized.order(&starts))
             };
             // Plans are logged where the merged data set's frame index is a multiple of the
             // stride: segment k starts at frame k · (segment_steps + 1) of the whole set.

@@ -195,7 +195,9 @@ impl TeamSpec {
             return Ok(Box::new(if self.kind == PlannerKind::SharedPlans {
                 Centralized::simultaneous(cfg, robots, obstacles)
             } else {
+                let starts: Vec<_> = scenario.robots.iter().map(|r| r.start_m).collect();
                 Centralized::new(cfg, robots, obstacles)
+                    .with_order(scenario.planner.centralized.order(&starts))
             }));
         }
         let n = scenario.robots.len();

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use swarmcast_core::config::PlannerSettings;
+use swarmcast_core::config::{PlanOrder, PlannerSettings};
 use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::scenario::Generator;
 use swarmcast_core::sim::Simulation;
@@ -130,4 +130,35 @@ fn the_shipped_planner_presets_parse() {
         PlannerSettings::default(),
         "the preset differs from the defaults in the obstacle margin only"
     );
+    let shuffled = PlannerSettings::from_toml_file(&dir.join("shuffled-order.toml")).unwrap();
+    assert_eq!(shuffled.centralized.order, PlanOrder::Shuffled);
+    assert_eq!(
+        PlannerSettings {
+            centralized: Default::default(),
+            ..shuffled
+        },
+        PlannerSettings::default(),
+        "the preset differs from the defaults in the centralized order only"
+    );
+}
+
+#[test]
+fn the_centralized_team_plans_in_the_configured_order() {
+    let mut scenario = Generator::SymmetricSwap.generate(2, 0);
+    scenario.time_limit_s = 3.0;
+    let run = |settings: &PlannerSettings| {
+        let mut s = scenario.clone();
+        s.planner = settings.clone();
+        let mut team = TeamSpec::parse_with_model("centralized", None, None)
+            .unwrap()
+            .build(&s, false)
+            .unwrap();
+        Simulation::new(&s, 0).run(team.as_mut()).frames
+    };
+    let by_index = run(&PlannerSettings::default());
+    let mut settings = PlannerSettings::default();
+    settings.centralized.order = PlanOrder::Shuffled;
+    let shuffled = run(&settings);
+    assert_ne!(by_index, shuffled, "the order changes who gives way");
+    assert_eq!(run(&settings), shuffled, "the same seed, the same order");
 }

@@ -20,6 +20,8 @@ pub struct Centralized {
     has_plan: Vec<bool>,
     /// This step's plans while the previous ones are still read (simultaneous order only).
     next_plans: Option<Vec<Vec<Vec3>>>,
+    /// Who plans first, second, …: a permutation of the robots.
+    order: Vec<usize>,
     /// Report of each robot's last solve.
     pub last_reports: Vec<Option<SolveReport>>,
     probe: Option<ReferenceProbe>,
@@ -49,6 +51,7 @@ impl Centralized {
             planned_this_step: vec![false; robots],
             has_plan: vec![false; robots],
             next_plans: None,
+            order: (0..robots).collect(),
             last_reports: vec![None; robots],
             probe: None,
         }
@@ -63,6 +66,35 @@ impl Centralized {
             next_plans: Some(vec![vec![[0.0; 3]; n]; robots]),
             ..Self::new(cfg, robots, obstacles)
         }
+    }
+
+    /// The same team planning in `order` (a permutation of the robots; by index by default,
+    /// see [`swarmcast_core::config::CentralizedSettings::order`]). Each robot still reads this
+    /// step's plans of the robots before it and the previous step's of those after it.
+    ///
+    /// # Panics
+    /// If `order` is not a permutation of `0..robots`.
+    pub fn with_order(mut self, order: Vec<usize>) -> Self {
+        let mut seen = vec![false; self.controllers.len()];
+        for &i in &order {
+            assert!(
+                i < seen.len() && !seen[i],
+                "plan order {order:?} is not a permutation"
+            );
+            seen[i] = true;
+        }
+        assert_eq!(
+            order.len(),
+            seen.len(),
+            "plan order {order:?} is not a permutation"
+        );
+        self.order = order;
+        self
+    }
+
+    /// The order in which the robots plan (it does not matter when they plan simultaneously).
+    pub fn order(&self) -> &[usize] {
+        &self.order
     }
 
     /// True when the robots plan at once instead of in order ([`Centralized::simultaneous`]).
@@ -114,7 +146,8 @@ impl TeamPlanner for Centralized {
         let n_robots = self.controllers.len();
         assert_eq!(n_robots, view.states.len(), "one controller per robot");
         self.planned_this_step.iter_mut().for_each(|p| *p = false);
-        for i in 0..n_robots {
+        for step in 0..n_robots {
+            let i = self.order[step];
             let start = std::time::Instant::now();
             let mpc = &mut self.controllers[i];
             let horizon = mpc.config().horizon;

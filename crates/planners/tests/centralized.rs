@@ -142,6 +142,35 @@ fn simultaneous_robots_plan_without_priority() {
 }
 
 #[test]
+fn the_plan_order_decides_who_gives_way() {
+    let scenario = Scenario::from_toml_str(HEAD_ON, "test.toml").unwrap();
+    let plans_after_17_steps = |mut planner: Centralized| {
+        let mut sim = Simulation::new(&scenario, 5);
+        for _ in 0..17 {
+            sim.step(&mut planner);
+        }
+        planner.plans().to_vec()
+    };
+    let by_index = plans_after_17_steps(Centralized::new(scenario.mpc_config(), 2, 0));
+    let reversed = Centralized::new(scenario.mpc_config(), 2, 0).with_order(vec![1, 0]);
+    assert_eq!(reversed.order(), [1, 0]);
+    let reversed = plans_after_17_steps(reversed);
+    // The swap is its own mirror image with the robots exchanged: robot 1 planning first does
+    // what robot 0 did when it planned first.
+    for (first, second) in [(0, 1), (1, 0)] {
+        let pair = [by_index[first].clone(), reversed[second].clone()];
+        assert!(mirrored_gap_m(&pair) < 1e-3, "{by_index:?} {reversed:?}");
+    }
+    assert!(mirrored_gap_m(&by_index) > 0.05);
+}
+
+#[test]
+#[should_panic(expected = "not a permutation")]
+fn a_plan_order_must_be_a_permutation() {
+    let _ = Centralized::new(MpcConfig::default(), 3, 0).with_order(vec![0, 2, 2]);
+}
+
+#[test]
 fn simultaneous_robots_swap_without_collision() {
     // Off the axis by 0.2 m: an exactly mirrored swap would stay mirrored for ever.
     let text = HEAD_ON.replacen("[-2.5, 0.0, 1.2]", "[-2.5, 0.2, 1.2]", 1);
