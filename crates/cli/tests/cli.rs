@@ -358,6 +358,12 @@ fn quick_retrain_runs_the_whole_pipeline() {
         assert!(report.contains(section), "{section}");
     }
     assert!(report.contains("(chosen)"));
+    // Table I's RNN team is also compared with the centralized planner in a shuffled order.
+    assert!(report.contains("order = \"shuffled\""), "{report}");
+    let shuffled: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(r.join("table1_centralized_shuffled.json")).unwrap())
+            .unwrap();
+    assert_eq!(shuffled.as_array().unwrap().len(), 4, "{shuffled}");
     // The non-ideal plant's table carries the plant-matched team with the latency tube.
     assert!(report.contains("… with tube"), "{report}");
     let plant: serde_json::Value =

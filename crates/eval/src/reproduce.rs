@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use swarmcast_core::config::PlannerSettings;
+use swarmcast_core::config::{PlanOrder, PlannerSettings};
 use swarmcast_core::metrics::{EpisodeMetrics, Percentiles, Summary};
 use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_lstm::{ModelSource, ShippedModel};
@@ -356,16 +356,57 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
         "## Table I — planners on the four scenarios\n\nPer robot over the successful instances (no collision, no time-out); collision instances are out of the instances run.\n\n{}",
         table_one(&table1)
     );
-    let _ = writeln!(report, "RNN versus centralized mean duration:\n");
+    // The centralized planner again with its robots in a random order per episode: in the
+    // swaps the index order runs around the hexagon, which is worth 5–7 % in the symmetric one.
+    progress.note(&format!(
+        "Table I, centralized planner in a shuffled order: 4 scenarios × {instances} instances"
+    ));
+    let mut shuffled_settings = PlannerSettings::default();
+    shuffled_settings.centralized.order = PlanOrder::Shuffled;
+    let shuffled_scenarios: Vec<ScenarioSource> = scenarios
+        .iter()
+        .cloned()
+        .map(|s| {
+            s.with_overrides(&Overrides {
+                planner: Some(shuffled_settings.clone()),
+                ..Overrides::default()
+            })
+        })
+        .collect();
+    let shuffled = evaluate(
+        &shuffled_scenarios,
+        &[TeamSpec::CENTRALIZED],
+        instances,
+        a.seed,
+        progress,
+    )?
+    .summaries;
+    swarmcast_io::json::write_json(&out.join("table1_centralized_shuffled.json"), &shuffled)?;
+    let _ = writeln!(
+        report,
+        "RNN versus centralized mean duration (in brackets: against the centralized planner with its robots in a random order per episode, `[planner.centralized] order = \"shuffled\"`; by index, the order runs around the swaps' hexagon):\n"
+    );
+    let duration = |rows: &[Summary], s: &str, p: &str| {
+        rows.iter()
+            .find(|r| r.scenario == s && r.planner == p)
+            .and_then(|r| r.duration_s)
+            .map(|d| d.mean)
+    };
     for s in TABLE_ONE.map(|g| g.name()) {
-        let find = |p: &str| {
-            table1
-                .iter()
-                .find(|r| r.scenario == s && r.planner == p)
-                .and_then(|r| r.duration_s)
-        };
-        if let (Some(c), Some(r)) = (find("centralized"), find("rnn")) {
-            let _ = writeln!(report, "- {s}: {:+.1} %", 100.0 * (r.mean / c.mean - 1.0));
+        let (c, r) = (
+            duration(&table1, s, "centralized"),
+            duration(&table1, s, "rnn"),
+        );
+        if let (Some(c), Some(r)) = (c, r) {
+            let against_shuffled = duration(&shuffled, s, "centralized")
+                .map_or(String::new(), |cs| {
+                    format!(" ({:+.1} %)", 100.0 * (r / cs - 1.0))
+                });
+            let _ = writeln!(
+                report,
+                "- {s}: {:+.1} %{against_shuffled}",
+                100.0 * (r / c - 1.0)
+            );
         }
     }
 
