@@ -116,19 +116,22 @@ fn mirrored_gap_m(plans: &[Vec<[f64; 3]>]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The head-on swap's plans after 0.85 s, when the robots have just come within reach of each
+/// other (mirror-image solves agree to the solver's tolerance, and the symmetric swap is
+/// unstable: later, rounding alone would split them).
+fn head_on_plans_at_0_85_s(mut planner: Centralized) -> Vec<Vec<[f64; 3]>> {
+    let scenario = Scenario::from_toml_str(HEAD_ON, "test.toml").unwrap();
+    let mut sim = Simulation::new(&scenario, 5);
+    for _ in 0..17 {
+        sim.step(&mut planner);
+    }
+    planner.plans().to_vec()
+}
+
 #[test]
 fn simultaneous_robots_plan_without_priority() {
     let scenario = Scenario::from_toml_str(HEAD_ON, "test.toml").unwrap();
-    // The plans after 0.85 s, when the robots have just come within reach of each other (the
-    // mirror-image solves agree to the solver's tolerance, and the symmetric swap is unstable:
-    // later, rounding alone would split them).
-    let first_plans = |mut planner: Centralized| {
-        let mut sim = Simulation::new(&scenario, 5);
-        for _ in 0..17 {
-            sim.step(&mut planner);
-        }
-        planner.plans().to_vec()
-    };
+    let first_plans = head_on_plans_at_0_85_s;
     // Sequential: robot 1 reads robot 0's fresh plan, robot 0 only robot 1's previous one;
     // their problems differ.
     let sequential = first_plans(Centralized::new(scenario.mpc_config(), 2, 0));
@@ -144,13 +147,7 @@ fn simultaneous_robots_plan_without_priority() {
 #[test]
 fn the_plan_order_decides_who_gives_way() {
     let scenario = Scenario::from_toml_str(HEAD_ON, "test.toml").unwrap();
-    let plans_after_17_steps = |mut planner: Centralized| {
-        let mut sim = Simulation::new(&scenario, 5);
-        for _ in 0..17 {
-            sim.step(&mut planner);
-        }
-        planner.plans().to_vec()
-    };
+    let plans_after_17_steps = head_on_plans_at_0_85_s;
     let by_index = plans_after_17_steps(Centralized::new(scenario.mpc_config(), 2, 0));
     let reversed = Centralized::new(scenario.mpc_config(), 2, 0).with_order(vec![1, 0]);
     assert_eq!(reversed.order(), [1, 0]);
