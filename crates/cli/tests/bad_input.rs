@@ -502,6 +502,16 @@ fn cases(exe: &Path) -> Vec<Case> {
             &["--planner", "centralized"],
         ),
         case(
+            "launch with the shared-plans planner",
+            "launch --scenario symmetric-swap --planner shared-plans --lockstep --out out",
+            &["--planner", "shared-plans"],
+        ),
+        case(
+            "a mixed team of a communicating planner",
+            "evaluate --scenario symmetric-swap --planner shared-plans+bvc:2 --instances 1 --out out",
+            &["shared-plans"],
+        ),
+        case(
             "launch with a missing model",
             "launch --scenario symmetric-swap --model nowhere --lockstep --out out",
             &["--model", "nowhere"],
@@ -552,7 +562,7 @@ fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
     let all = cases(exe);
-    assert!(all.len() >= 68, "the suite shrank: {}", all.len());
+    assert!(all.len() >= 70, "the suite shrank: {}", all.len());
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

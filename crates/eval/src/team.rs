@@ -81,10 +81,10 @@ impl TeamSpec {
                 let count: usize = count
                     .parse()
                     .map_err(|_| bad_option("--mix", format!("`{count}` is not a robot count")))?;
-                if kind.communicates() || family.communicates() {
+                if let Some(k) = [kind, family].into_iter().find(|k| k.communicates()) {
                     return Err(bad_option(
                         "--mix",
-                        "the centralized planner communicates and cannot be mixed",
+                        format!("the {k} planner communicates and cannot be mixed"),
                     ));
                 }
                 Some((family, count))
