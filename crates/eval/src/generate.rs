@@ -329,9 +329,11 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
         swarmcast_core::scenario::check_respawn_lookahead(s)
             .map_err(|reason| bad_option("--respawn-lookahead", reason))?;
     }
-    let team = demonstrator(options)?;
-    // `shared-plans` flies the communicating team without its order.
-    let simultaneous = options.planner.as_deref() == Some(PlannerKind::SharedPlans.name());
+    let (team, simultaneous) = match demonstrator(options)? {
+        Demonstrator::Team(team) => (Some(team), false),
+        // `shared-plans` flies the communicating team without its order.
+        Demonstrator::Communicating(kind) => (None, kind == PlannerKind::SharedPlans),
+    };
     // Only the centralized planner has the team's plans to log.
     let plan_stride =
         match (&team, options.plan_stride) {
@@ -486,9 +488,17 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
     Ok(merged)
 }
 
-/// The decentralized team `options.planner` names, with its model; `None` for the communicating
-/// planners (`centralized`, the default demonstrator, and `shared-plans`).
-fn demonstrator(options: &GenerateOptions) -> Result<Option<TeamSpec>> {
+/// Who flies the demonstrations.
+enum Demonstrator {
+    /// A communicating planner (`centralized`, the default, or `shared-plans`), whose plans can
+    /// be logged.
+    Communicating(PlannerKind),
+    /// A decentralized team, with its model.
+    Team(TeamSpec),
+}
+
+/// The demonstrator `options.planner` names (the centralized planner by default).
+fn demonstrator(options: &GenerateOptions) -> Result<Demonstrator> {
     let model = options.model.as_deref().map(ModelSource::parse);
     let team = match &options.planner {
         Some(name) => Some(TeamSpec::parse_with_model(name, None, model.as_ref())?),
@@ -500,8 +510,12 @@ fn demonstrator(options: &GenerateOptions) -> Result<Option<TeamSpec>> {
             "only a team with rnn robots flies a model; add --planner rnn",
         ));
     }
-    // The centralized planner (it communicates, so it is never mixed) is the default demonstrator.
-    Ok(team.filter(|t| !t.kind.communicates()))
+    // A communicating planner is never mixed, so its kind says all.
+    Ok(match team {
+        Some(team) if !team.kind.communicates() => Demonstrator::Team(team),
+        Some(team) => Demonstrator::Communicating(team.kind),
+        None => Demonstrator::Communicating(PlannerKind::Centralized),
+    })
 }
 
 /// The semi-axes of a scenario's obstacles (m).
