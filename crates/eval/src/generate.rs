@@ -12,11 +12,11 @@ use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_core::sim::{EpisodeLog, Simulation};
 use swarmcast_io::dataset::{DemoLog, LoggedPlans};
 use swarmcast_lstm::ModelSource;
-use swarmcast_planners::{Centralized, PlannerKind};
+use swarmcast_planners::PlannerKind;
 
 use crate::error::{bad_option, Result};
 use crate::progress::Progress;
-use crate::team::TeamSpec;
+use crate::team::{communicating_team, TeamSpec};
 
 /// A data-set preset of the paper: name, robots, obstacles, steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -452,15 +452,8 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                     seed,
                 ));
             }
-            let cfg = scenario.mpc_config();
-            let stages = cfg.horizon;
-            let mut planner = if simultaneous {
-                Centralized::simultaneous(cfg, robots, obstacles)
-            } else {
-                let starts: Vec<_> = scenario.robots.iter().map(|r| r.start_m).collect();
-                Centralized::new(cfg, robots, obstacles)
-                    .with_order(scenario.planner.centralized.order(&starts))
-            };
+            let mut planner = communicating_team(&scenario, simultaneous);
+            let stages = scenario.mpc_config().horizon;
             // Plans are logged where the merged data set's frame index is a multiple of the
             // stride: segment k starts at frame k · (segment_steps + 1) of the whole set.
             let first_frame = k * (segment_steps + 1);

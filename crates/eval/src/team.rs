@@ -187,18 +187,10 @@ impl TeamSpec {
     /// several threads within a step (off when episodes already run in parallel, and for timing).
     pub fn build(&self, scenario: &Scenario, parallel: bool) -> Result<Box<dyn TeamPlanner>> {
         if self.kind.communicates() {
-            let (cfg, robots, obstacles) = (
-                scenario.mpc_config(),
-                scenario.robots.len(),
-                scenario.obstacles.len(),
-            );
-            return Ok(Box::new(if self.kind == PlannerKind::SharedPlans {
-                Centralized::simultaneous(cfg, robots, obstacles)
-            } else {
-                let starts: Vec<_> = scenario.robots.iter().map(|r| r.start_m).collect();
-                Centralized::new(cfg, robots, obstacles)
-                    .with_order(scenario.planner.centralized.order(&starts))
-            }));
+            return Ok(Box::new(communicating_team(
+                scenario,
+                self.kind == PlannerKind::SharedPlans,
+            )));
         }
         let n = scenario.robots.len();
         let mixed = match self.mix {
@@ -240,6 +232,22 @@ impl TeamSpec {
         let team = Decentralized::new(robots);
         Ok(Box::new(if parallel { team } else { team.sequential() }))
     }
+}
+
+/// The communicating team for `scenario`: the centralized planner in the order of its
+/// `[planner.centralized]` table, or, `simultaneous`, the same team with no order
+/// (`shared-plans`).
+pub(crate) fn communicating_team(scenario: &Scenario, simultaneous: bool) -> Centralized {
+    let (cfg, robots, obstacles) = (
+        scenario.mpc_config(),
+        scenario.robots.len(),
+        scenario.obstacles.len(),
+    );
+    if simultaneous {
+        return Centralized::simultaneous(cfg, robots, obstacles);
+    }
+    let starts: Vec<_> = scenario.robots.iter().map(|r| r.start_m).collect();
+    Centralized::new(cfg, robots, obstacles).with_order(scenario.planner.centralized.order(&starts))
 }
 
 #[cfg(test)]
