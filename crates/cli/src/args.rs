@@ -625,6 +625,10 @@ pub struct TrainArgs {
     /// model's error (the neighbour layers start at random).
     #[arg(long, conflicts_with = "init_from")]
     pub init_query_from: Option<PathBuf>,
+    /// With --init-from: keep that model's scalers (from the config.json beside its weights)
+    /// instead of refitting them on --data, so the result can be averaged with it.
+    #[arg(long, requires = "init_from")]
+    pub keep_scaler: bool,
     /// Train and select on sensed inputs: in a fraction of the segments the network sees Kalman
     /// estimates of positions measured with this noise (std per axis, metres), as a robot with
     /// `[sensing]` does; the targets stay the true future velocities. Off by default.

@@ -37,6 +37,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
         resume: a.resume,
         init_from: a.init_from,
         init_query_from: a.init_query_from,
+        keep_scaler: a.keep_scaler,
         input_noise: a.input_noise.map(|std| InputNoise {
             position_std_m: std,
             fraction: a.input_noise_fraction,

@@ -58,6 +58,11 @@ pub struct TrainOptions {
     /// `config.json`): its layers copied, the decoder's weights from the environment code zero,
     /// its query and target scalers kept (`crate::query_start`). Excludes `init_from`.
     pub init_query_from: Option<PathBuf>,
+    /// With `init_from`: keep the starting model's input and target scalers (read from the
+    /// `config.json` beside its weights) instead of refitting them on `data`. The weights then
+    /// mean on the new data what they meant before, and the result can be averaged with its
+    /// parent (`crate::average` needs one scaler).
+    pub keep_scaler: bool,
     /// Train (and select) on sensed inputs: Kalman estimates of noisy positions in a fraction
     /// of the segments, the true future velocities as targets (`swarmcast_io::sensed`).
     pub input_noise: Option<InputNoise>,
@@ -118,6 +123,12 @@ impl TrainOptions {
                 "give either --init-from or --init-query-from, not both".into(),
             );
         }
+        if self.keep_scaler && self.init_from.is_none() {
+            return bad(
+                "--keep-scaler",
+                "keeps the scaler of the --init-from model; give --init-from".into(),
+            );
+        }
         if self.init_query_from.is_some() && self.kind != ModelKind::Interaction {
             return bad(
                 "--init-query-from",
@@ -153,10 +164,39 @@ impl TrainOptions {
             resume: false,
             init_from: None,
             init_query_from: None,
+            keep_scaler: false,
             input_noise: None,
             progress: true,
         }
     }
+}
+
+/// The scaler of the model whose weights are `weights` (a `model.safetensors` or
+/// `checkpoint.safetensors`), from the `config.json` beside it; that model must be of the kind,
+/// architecture and window lengths of `cfg`. Errors name the file and the field.
+fn parent_scaler(weights: &Path, cfg: &ModelConfig) -> Result<Scaler, LearnError> {
+    let path = weights.with_file_name("config.json");
+    let parent =
+        ModelConfig::read(&path).map_err(|e| LearnError::Data(format!("--keep-scaler: {e}")))?;
+    let differs = |field: &str| {
+        Err(LearnError::Data(format!(
+            "{}: `{field}` differs from the model being trained (--keep-scaler needs the same network)",
+            path.display()
+        )))
+    };
+    if parent.kind != cfg.kind {
+        return differs("kind");
+    }
+    if parent.architecture != cfg.architecture {
+        return differs("architecture");
+    }
+    if parent.history != cfg.history || parent.horizon != cfg.horizon {
+        return differs("history/horizon");
+    }
+    if parent.dt_s != cfg.dt_s {
+        return differs("dt_s");
+    }
+    Ok(parent.scaler)
 }
 
 /// Progress saved after every epoch.
@@ -404,6 +444,11 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         s
     };
     let mut cfg = paper_config(opts.kind, scaler, dt_s);
+    if opts.keep_scaler {
+        if let Some(init) = &opts.init_from {
+            cfg.scaler = parent_scaler(init, &cfg)?;
+        }
+    }
     let collect = |logs: &[DemoLog]| -> Vec<(usize, Window)> {
         logs.iter()
             .enumerate()
@@ -644,6 +689,7 @@ fn training_record(
         "seed": opts.seed,
         "init_from": opts.init_from.as_ref().map(|p| p.display().to_string()),
         "init_query_from": opts.init_query_from.as_ref().map(|p| p.display().to_string()),
+        "keep_scaler": opts.keep_scaler,
         "input_noise": opts.input_noise,
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,

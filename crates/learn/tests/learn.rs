@@ -618,3 +618,76 @@ fn an_interaction_network_started_from_a_query_only_model_computes_its_predictio
         "{err}"
     );
 }
+
+#[test]
+fn fine_tuning_keeps_the_parent_scaler_only_when_asked() {
+    use swarmcast_learn::average::average_models;
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name);
+    // The parent learns the constructed motions; the new data (the yield phases) span other
+    // ranges, so a refitted scaler differs from the parent's.
+    constructed_log(120).write(&path("parent.npz")).unwrap();
+    yield_log(4, true).write(&path("other.npz")).unwrap();
+    let mut parent = TrainOptions::paper(
+        vec![path("parent.npz")],
+        vec![path("parent.npz")],
+        ModelKind::Interaction,
+        path("parent"),
+    );
+    parent.max_epochs = 1;
+    parent.batch = 32;
+    parent.windows_per_epoch = 64;
+    parent.valid_windows = 64;
+    parent.progress = false;
+    train(&parent).unwrap();
+    let parent_cfg = swarmcast_lstm::ModelConfig::read(&path("parent/config.json")).unwrap();
+    let fine_tune = |out: &str, keep_scaler: bool| {
+        let mut o = parent.clone();
+        o.data = vec![path("other.npz")];
+        o.valid = vec![path("other.npz")];
+        o.out = path(out);
+        o.init_from = Some(path("parent/model.safetensors"));
+        o.keep_scaler = keep_scaler;
+        train(&o).map(|_| swarmcast_lstm::ModelConfig::read(&path(out).join("config.json")))
+    };
+    let kept = fine_tune("kept", true).unwrap().unwrap();
+    assert_eq!(kept.scaler, parent_cfg.scaler);
+    assert_eq!(kept.training["keep_scaler"], true);
+    let refitted = fine_tune("refitted", false).unwrap().unwrap();
+    assert_ne!(refitted.scaler, parent_cfg.scaler);
+    // Only the kept scaler lets the child be averaged with its parent.
+    average_models(
+        &[path("parent"), path("kept")],
+        &[0.5, 0.5],
+        None,
+        &path("avg"),
+    )
+    .unwrap();
+    Network::load_dir(&path("avg")).unwrap();
+    let e = average_models(
+        &[path("parent"), path("refitted")],
+        &[0.5, 0.5],
+        None,
+        &path("bad"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("scaler"), "{e}");
+    // Without a parent there is no scaler to keep; a parent of another kind is named.
+    let mut orphan = parent.clone();
+    orphan.out = path("orphan");
+    orphan.keep_scaler = true;
+    let e = train(&orphan).unwrap_err().to_string();
+    assert!(
+        e.contains("--keep-scaler") && e.contains("--init-from"),
+        "{e}"
+    );
+    let mut wrong_kind = parent.clone();
+    wrong_kind.kind = ModelKind::QueryOnly;
+    wrong_kind.out = path("wrong");
+    saved_model(ModelKind::Interaction, 3, &path("donor"));
+    wrong_kind.init_from = Some(path("donor/model.safetensors"));
+    wrong_kind.keep_scaler = true;
+    let e = train(&wrong_kind).unwrap_err().to_string();
+    assert!(e.contains("donor/config.json") && e.contains("kind"), "{e}");
+}
