@@ -283,7 +283,8 @@ pub struct DemoArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Model: a shipped name or a folder (default: the shipped interaction model).
+    /// Model: a shipped name or a folder (default: the planner's for true states and the ideal
+    /// plant, interaction-from-query-only).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
 }
@@ -300,8 +301,10 @@ pub struct RunArgs {
     /// Mixed team: FAMILY:COUNT robots of another decentralized planner (e.g. `bvc:2`).
     #[arg(long)]
     pub mix: Option<String>,
-    /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
-    /// `interaction-sensed` in scenarios with 2 mm or more of position noise).
+    /// Model of the rnn planner: a shipped name or a folder (default: per scenario, the
+    /// shipped model for its sensing and plant: `interaction-from-query-only` with the true
+    /// states and the ideal plant, `interaction` with estimated states, `interaction-sensed`
+    /// from 2 mm of position noise, `interaction-d4` with a non-ideal plant).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Instance index of a built-in scenario.
@@ -360,8 +363,10 @@ pub struct EvaluateArgs {
     /// Mixed teams for every planner: FAMILY:COUNT robots of another decentralized planner.
     #[arg(long)]
     pub mix: Option<String>,
-    /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
-    /// `interaction-sensed` in scenarios with 2 mm or more of position noise).
+    /// Model of the rnn planner: a shipped name or a folder (default: per scenario, the
+    /// shipped model for its sensing and plant: `interaction-from-query-only` with the true
+    /// states and the ideal plant, `interaction` with estimated states, `interaction-sensed`
+    /// from 2 mm of position noise, `interaction-d4` with a non-ideal plant).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Instances per scenario.

@@ -236,8 +236,12 @@ fn soak(a: SoakArgs) -> Result<()> {
 
 fn demo(a: DemoArgs) -> Result<()> {
     let source = ScenarioSource::builtin(Generator::AsymmetricSwap);
-    // The paper's planner: decentralized RNN-MPC on the shipped model.
-    let model = a.model.unwrap_or_default();
+    // The paper's planner: decentralized RNN-MPC on the shipped model, by default the one for
+    // the demo's world (true states, ideal plant).
+    let model = a.model.unwrap_or_else(|| {
+        use swarmcast_core::scenario::{PlantSpec, SensingSpec};
+        ModelSource::default_for(&SensingSpec::default(), &PlantSpec::default())
+    });
     let team = TeamSpec::parse_with_model("rnn", None, Some(&model))?;
     println!(
         "demo: 6-robot asymmetric swap (instance {}, seed {}) with the `{}` planner (model {model})",

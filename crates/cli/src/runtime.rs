@@ -249,10 +249,14 @@ fn robot_planner(name: &str) -> Result<PlannerKind, RuntimeError> {
     )
 }
 
-/// The `--model` of a robot process: the flag's, else the default for the scenario's sensing.
+/// The `--model` of a robot process: the flag's, else the default for the scenario's sensing
+/// and plant. A robot process always estimates its neighbours' states from motion capture
+/// (Kalman-filtered velocities), so it never flies the exact-state default.
 fn robot_model(flag: Option<&str>, scenario: &swarmcast_core::scenario::Scenario) -> ModelSource {
+    let mut sensing = scenario.sensing;
+    sensing.filter_velocities = true;
     flag.map_or_else(
-        || ModelSource::default_for(scenario.sensing.position_std_m),
+        || ModelSource::default_for(&sensing, &scenario.plant),
         ModelSource::parse,
     )
 }

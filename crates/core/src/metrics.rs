@@ -294,6 +294,10 @@ pub struct Summary {
     /// for uniform teams.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub own_robot_collision_instances: Option<usize>,
+    /// The learned model the team's `rnn` robots flew (a shipped name or a folder: the one
+    /// given, or the default for the scenario's world); `None` for teams without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
 }
 
 impl Summary {
@@ -355,6 +359,7 @@ impl Summary {
             prediction_time_ms: Percentiles::of(&predictions),
             solve_time_ms: Percentiles::of(&solves),
             own_robot_collision_instances: None,
+            model: None,
         }
     }
 }

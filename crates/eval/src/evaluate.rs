@@ -76,6 +76,9 @@ pub fn evaluate(
             let first = (s * teams.len() + p) * per_pair;
             let episodes = &metrics[first..first + per_pair];
             let mut summary = Summary::of(&source.label(), &team.name(), episodes);
+            summary.model = team
+                .model_for(&source.instance(0, seed))
+                .map(|(_, model)| model.label());
             if let Some((_, k)) = team.mix {
                 let n = source.instance(0, seed).robots.len();
                 let mixed = TeamSpec::mixed_robots(n, k);

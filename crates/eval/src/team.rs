@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use swarmcast_core::scenario::Scenario;
+use swarmcast_core::scenario::{PlantSpec, Scenario, SensingSpec};
 use swarmcast_core::sim::TeamPlanner;
 use swarmcast_lstm::{LstmPredictor, ModelSource};
 use swarmcast_planners::{
@@ -23,10 +23,10 @@ pub struct TeamSpec {
     pub model: Option<Arc<LstmPredictor>>,
     /// Where that model came from.
     pub model_source: Option<ModelSource>,
-    /// The model flown instead of `model` in scenarios whose sensing measures positions with
-    /// noise (`[sensing] position_std_m` ≥ [`swarmcast_lstm::SENSED_MODEL_MIN_NOISE_M`]): set
-    /// when the model was left to its default ([`ModelSource::default_for`]).
-    pub sensed_model: Option<(Arc<LstmPredictor>, ModelSource)>,
+    /// Set when the model was left to its default: the shipped default of every kind of world
+    /// (exact or estimated states, sensing noise, a non-ideal plant), of which each scenario
+    /// flies the one [`ModelSource::default_for`] gives; `model` is then the exact-state one.
+    pub world_defaults: Vec<(Arc<LstmPredictor>, ModelSource)>,
     /// The cvm and rnn robots compensate the plant's command latency (they plan from their
     /// state predicted through their own commands in flight).
     pub compensate_latency: bool,
@@ -39,7 +39,7 @@ impl TeamSpec {
         mix: None,
         model: None,
         model_source: None,
-        sensed_model: None,
+        world_defaults: Vec::new(),
         compensate_latency: false,
     };
 
@@ -98,8 +98,8 @@ impl TeamSpec {
     }
 
     /// [`TeamSpec::parse`], then the model from `model` when an `rnn` robot is part of the
-    /// team. Without one, the shipped defaults: `interaction`, and `interaction-sensed` in
-    /// scenarios with position noise ([`ModelSource::default_for`]).
+    /// team. Without one, the shipped defaults, chosen per scenario by its sensing and plant
+    /// ([`ModelSource::default_for`]).
     pub fn parse_with_model(
         name: &str,
         mix: Option<&str>,
@@ -115,23 +115,27 @@ impl TeamSpec {
     /// Loads the shipped defaults of [`TeamSpec::parse_with_model`] if an `rnn` robot is part of
     /// the team.
     pub fn with_default_models(self) -> Result<Self> {
-        let mut spec = self.with_model(ModelSource::default_for(0.0))?;
+        let exact = ModelSource::default_for(&SensingSpec::default(), &PlantSpec::default());
+        let mut spec = self.with_model(exact)?;
         if spec.needs_model() {
-            let sensed = ModelSource::default_for(swarmcast_lstm::SENSED_MODEL_MIN_NOISE_M);
-            spec.sensed_model = Some((Arc::new(sensed.predictor()?), sensed));
+            spec.world_defaults = ModelSource::WORLD_DEFAULTS
+                .into_iter()
+                .map(|m| Ok((Arc::new(m.predictor()?), ModelSource::Shipped(m))))
+                .collect::<Result<_>>()?;
         }
         Ok(spec)
     }
 
     /// The model and its source that the team's `rnn` robots fly in `scenario`.
     pub fn model_for(&self, scenario: &Scenario) -> Option<(&Arc<LstmPredictor>, &ModelSource)> {
-        match &self.sensed_model {
-            Some((model, source))
-                if ModelSource::default_for(scenario.sensing.position_std_m) == *source =>
-            {
-                Some((model, source))
-            }
-            _ => self.model.as_ref().zip(self.model_source.as_ref()),
+        let wanted = ModelSource::default_for(&scenario.sensing, &scenario.plant);
+        match self
+            .world_defaults
+            .iter()
+            .find(|(_, source)| *source == wanted)
+        {
+            Some((model, source)) => Some((model, source)),
+            None => self.model.as_ref().zip(self.model_source.as_ref()),
         }
     }
 
@@ -140,7 +144,7 @@ impl TeamSpec {
         if self.needs_model() {
             self.model = Some(Arc::new(source.predictor()?));
             self.model_source = Some(source);
-            self.sensed_model = None;
+            self.world_defaults.clear();
         }
         Ok(self)
     }
@@ -264,7 +268,7 @@ mod tests {
     }
 
     #[test]
-    fn the_default_model_follows_the_sensing_and_a_given_model_is_always_flown() {
+    fn the_default_model_follows_the_world_and_a_given_model_is_always_flown() {
         let (clean, noisy, filtered) = (
             swap(""),
             swap("[sensing]\nposition_std_m = 0.02\n"),
@@ -273,15 +277,31 @@ mod tests {
         let shipped = |m| ModelSource::Shipped(m);
         let team = TeamSpec::parse_with_model("rnn", None, None).unwrap();
         let flown = |team: &TeamSpec, s: &Scenario| team.model_for(s).unwrap().1.clone();
-        assert_eq!(flown(&team, &clean), shipped(ShippedModel::Interaction));
+        // The true states and the ideal plant: the model most accurate on clean states.
+        assert_eq!(
+            flown(&team, &clean),
+            shipped(ShippedModel::InteractionFromQueryOnly)
+        );
         assert_eq!(
             flown(&team, &noisy),
             shipped(ShippedModel::InteractionSensed)
         );
-        // Filtered velocities without noise, or noise below 2 mm: the clean-state model.
+        // Estimated states without noise, or noise below 2 mm: the paper recipe's model.
         assert_eq!(flown(&team, &filtered), shipped(ShippedModel::Interaction));
         let faint = swap("[sensing]\nposition_std_m = 0.001\n");
         assert_eq!(flown(&team, &faint), shipped(ShippedModel::Interaction));
+        // A non-ideal plant, with or without sensing noise: the plant-matched model.
+        for world in [
+            "[plant]\ncommand_delay_steps = 4\nvelocity_noise_std_mps = 0.05\n",
+            "[plant]\ncommand_delay_steps = 1\n",
+            "[plant]\nvelocity_noise_std_mps = 0.01\n[sensing]\nposition_std_m = 0.02\n",
+        ] {
+            assert_eq!(
+                flown(&team, &swap(world)),
+                shipped(ShippedModel::InteractionPlant),
+                "{world}"
+            );
+        }
         assert!(team.build(&noisy, false).is_ok());
         let given = shipped(ShippedModel::QueryOnly);
         let team = TeamSpec::parse_with_model("rnn", None, Some(&given)).unwrap();

@@ -6,6 +6,8 @@ use std::sync::{Arc, OnceLock};
 
 use serde::{Deserialize, Serialize};
 
+use swarmcast_core::scenario::{PlantSpec, SensingSpec};
+
 use crate::config::ModelConfig;
 use crate::network::Network;
 use crate::{LstmPredictor, ModelError};
@@ -14,17 +16,20 @@ use crate::{LstmPredictor, ModelError};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ShippedModel {
-    /// The interaction-aware model of the paper (the `rnn` planner's default), trained by the
-    /// paper's recipe: a random start, two stages, their weight average.
+    /// The interaction-aware model of the paper, trained by the paper's recipe: a random start,
+    /// two stages, their weight average. The reproduced baseline, and the default of robots
+    /// that estimate their neighbours' states without much noise ([`ModelSource::default_for`]).
     Interaction,
     /// The same architecture started from the trained query-only model and fine-tuned with its
     /// neighbour encoders: more accurate on demonstration data, less robust in closed loop under
-    /// sensing noise and latency (`docs/training.md`).
+    /// sensing noise and latency (`docs/training.md`), hence the default only with the true
+    /// states and the ideal plant ([`ModelSource::default_for`]).
     InteractionFromQueryOnly,
     /// The paper's query-only baseline ("simple RNN").
     QueryOnly,
     /// The interaction model trained on demonstrations flown with 200 ms latency and 0.05 m/s
-    /// velocity disturbances (the non-ideal plant of `reproduce`).
+    /// velocity disturbances (the non-ideal plant of `reproduce`): the default wherever the
+    /// plant is not ideal ([`ModelSource::default_for`]).
     InteractionPlant,
     /// The interaction model started from the query-only one and trained on sensed inputs
     /// (half of the segments seen through 2 cm position noise and the Kalman filter): the
@@ -150,25 +155,46 @@ pub enum ModelSource {
 }
 
 impl Default for ModelSource {
-    /// The shipped interaction-aware model.
+    /// The shipped interaction-aware model of the paper's recipe: the one-robot API's default,
+    /// whose observations are the caller's estimates (for a world known to be simulated with
+    /// exact states, [`ModelSource::default_for`] picks per world).
     fn default() -> Self {
         ModelSource::Shipped(ShippedModel::Interaction)
     }
 }
 
 impl ModelSource {
-    /// The shipped default for a robot whose positions are measured with noise of standard
-    /// deviation `position_std_m` (m): `interaction` (the paper recipe's model) for the true
-    /// states or noise below [`SENSED_MODEL_MIN_NOISE_M`], `interaction-sensed` from there on,
-    /// where a model trained on clean states reads the filter's velocity noise as motion
-    /// (`docs/training.md`, item 8).
-    pub fn default_for(position_std_m: f64) -> Self {
-        ModelSource::Shipped(if position_std_m >= SENSED_MODEL_MIN_NOISE_M {
+    /// The shipped default for a robot that senses its world as `sensing` says and flies the
+    /// plant `plant`: each shipped model where it was measured best (`docs/training.md`,
+    /// "Which model a robot flies by default"):
+    /// - a non-ideal plant (command latency, velocity disturbances): `interaction-d4`, trained
+    ///   on demonstrations flown with such a plant (200 ms, 0.05 m/s);
+    /// - positions measured with noise of at least [`SENSED_MODEL_MIN_NOISE_M`]:
+    ///   `interaction-sensed`, trained on such estimates;
+    /// - any other estimated state (fainter noise, Kalman-filtered velocities of exact positions,
+    ///   dropped samples; the robot runtime's case): `interaction`, the paper recipe's model,
+    ///   the least sensitive to its inputs' small errors;
+    /// - the true states and the ideal plant: `interaction-from-query-only`, the most accurate on
+    ///   clean states.
+    pub fn default_for(sensing: &SensingSpec, plant: &PlantSpec) -> Self {
+        ModelSource::Shipped(if !plant.is_ideal() {
+            ShippedModel::InteractionPlant
+        } else if sensing.position_std_m >= SENSED_MODEL_MIN_NOISE_M {
             ShippedModel::InteractionSensed
-        } else {
+        } else if !sensing.is_perfect() {
             ShippedModel::Interaction
+        } else {
+            ShippedModel::InteractionFromQueryOnly
         })
     }
+
+    /// Every model [`ModelSource::default_for`] can give.
+    pub const WORLD_DEFAULTS: [ShippedModel; 4] = [
+        ShippedModel::InteractionFromQueryOnly,
+        ShippedModel::Interaction,
+        ShippedModel::InteractionSensed,
+        ShippedModel::InteractionPlant,
+    ];
 
     /// Reads the text form (see the type's docs).
     pub fn parse(text: &str) -> Self {
