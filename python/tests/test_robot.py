@@ -52,8 +52,9 @@ def test_robot_step_over_an_episode_reproduces_the_in_process_commands(planner, 
 def test_the_predictor_equals_the_robots_own_rust_predictions():
     scenario = sc.Scenario.builtin("asymmetric-swap", instance=0, seed=0)
     episode = sc.run(scenario, "rnn")
+    # A robot of a scenario with the true states flies that world's default model.
     robot = sc.Robot(0, "rnn", scenario=scenario)
-    predictor = sc.Predictor("interaction")
+    predictor = sc.Predictor("interaction-from-query-only")
     assert (predictor.history, predictor.horizon, predictor.dt_s) == (20, 20, 0.05)
     for k in range(45):
         command = robot.step(observation(episode, k, 0))
