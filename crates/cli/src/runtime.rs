@@ -372,3 +372,41 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarmcast_core::scenario::Scenario;
+    use swarmcast_lstm::ShippedModel;
+
+    fn scenario(extra: &str) -> Scenario {
+        let text = format!(
+            "name = \"pair\"\n[[robots]]\nstart_m = [-2.0, 0.0, 1.2]\ngoal_m = [2.0, 0.0, 1.2]\n\
+             [[robots]]\nstart_m = [2.0, 0.0, 1.2]\ngoal_m = [-2.0, 0.0, 1.2]\n{extra}"
+        );
+        Scenario::from_toml_str(&text, "pair.toml").unwrap()
+    }
+
+    #[test]
+    fn a_robot_process_never_flies_the_exact_state_default() {
+        let shipped = ModelSource::Shipped;
+        // Its states are Kalman estimates of motion capture even when the scenario says nothing.
+        assert_eq!(
+            robot_model(None, &scenario("")),
+            shipped(ShippedModel::Interaction)
+        );
+        assert_eq!(
+            robot_model(None, &scenario("[sensing]\nposition_std_m = 0.02\n")),
+            shipped(ShippedModel::InteractionSensed)
+        );
+        assert_eq!(
+            robot_model(None, &scenario("[plant]\ncommand_delay_steps = 4\n")),
+            shipped(ShippedModel::InteractionPlant)
+        );
+        // A named model always wins.
+        assert_eq!(
+            robot_model(Some("interaction-from-query-only"), &scenario("")),
+            shipped(ShippedModel::InteractionFromQueryOnly)
+        );
+    }
+}
