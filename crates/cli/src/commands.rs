@@ -237,12 +237,11 @@ fn soak(a: SoakArgs) -> Result<()> {
 fn demo(a: DemoArgs) -> Result<()> {
     let source = ScenarioSource::builtin(Generator::AsymmetricSwap);
     // The paper's planner: decentralized RNN-MPC on the shipped model, by default the one for
-    // the demo's world (true states, ideal plant).
-    let model = a.model.unwrap_or_else(|| {
-        use swarmcast_core::scenario::{PlantSpec, SensingSpec};
-        ModelSource::default_for(&SensingSpec::default(), &PlantSpec::default())
-    });
-    let team = TeamSpec::parse_with_model("rnn", None, Some(&model))?;
+    // the demo's world, as in every other command.
+    let team = TeamSpec::parse_with_model("rnn", None, a.model.as_ref())?;
+    let model = team
+        .model_for(&source.instance(a.instance, a.seed))
+        .map_or_else(String::new, |(_, model)| model.to_string());
     println!(
         "demo: 6-robot asymmetric swap (instance {}, seed {}) with the `{}` planner (model {model})",
         a.instance,

@@ -376,36 +376,33 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use swarmcast_core::scenario::Scenario;
+    use swarmcast_core::scenario::Generator;
     use swarmcast_lstm::ShippedModel;
-
-    fn scenario(extra: &str) -> Scenario {
-        let text = format!(
-            "name = \"pair\"\n[[robots]]\nstart_m = [-2.0, 0.0, 1.2]\ngoal_m = [2.0, 0.0, 1.2]\n\
-             [[robots]]\nstart_m = [2.0, 0.0, 1.2]\ngoal_m = [-2.0, 0.0, 1.2]\n{extra}"
-        );
-        Scenario::from_toml_str(&text, "pair.toml").unwrap()
-    }
 
     #[test]
     fn a_robot_process_never_flies_the_exact_state_default() {
         let shipped = ModelSource::Shipped;
+        let exact = ScenarioSource::builtin(Generator::PairwiseSwap).instance(0, 0);
         // Its states are Kalman estimates of motion capture even when the scenario says nothing.
         assert_eq!(
-            robot_model(None, &scenario("")),
+            robot_model(None, &exact),
             shipped(ShippedModel::Interaction)
         );
+        let mut noisy = exact.clone();
+        noisy.sensing.position_std_m = 0.02;
         assert_eq!(
-            robot_model(None, &scenario("[sensing]\nposition_std_m = 0.02\n")),
+            robot_model(None, &noisy),
             shipped(ShippedModel::InteractionSensed)
         );
+        let mut late = exact.clone();
+        late.plant.command_delay_steps = 4;
         assert_eq!(
-            robot_model(None, &scenario("[plant]\ncommand_delay_steps = 4\n")),
+            robot_model(None, &late),
             shipped(ShippedModel::InteractionPlant)
         );
         // A named model always wins.
         assert_eq!(
-            robot_model(Some("interaction-from-query-only"), &scenario("")),
+            robot_model(Some("interaction-from-query-only"), &exact),
             shipped(ShippedModel::InteractionFromQueryOnly)
         );
     }

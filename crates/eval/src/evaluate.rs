@@ -75,12 +75,14 @@ pub fn evaluate(
         for (p, team) in teams.iter().enumerate() {
             let first = (s * teams.len() + p) * per_pair;
             let episodes = &metrics[first..first + per_pair];
+            // Every instance of a source shares its sensing, plant and team size.
+            let first_instance = source.instance(0, seed);
             let mut summary = Summary::of(&source.label(), &team.name(), episodes);
             summary.model = team
-                .model_for(&source.instance(0, seed))
+                .model_for(&first_instance)
                 .map(|(_, model)| model.label());
             if let Some((_, k)) = team.mix {
-                let n = source.instance(0, seed).robots.len();
+                let n = first_instance.robots.len();
                 let mixed = TeamSpec::mixed_robots(n, k);
                 let own = |i: &usize| !mixed.contains(i);
                 summary.own_robot_collision_instances = Some(
