@@ -53,17 +53,23 @@ impl Case {
     }
 }
 
+/// Every file and folder below `dir` (folders end in `/`): a refused run may leave neither.
 fn files_below(dir: &Path) -> BTreeSet<String> {
     let mut out = BTreeSet::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(here) = stack.pop() {
         for entry in std::fs::read_dir(&here).unwrap() {
             let path = entry.unwrap().path();
+            let relative = path
+                .strip_prefix(dir)
+                .unwrap()
+                .to_string_lossy()
+                .into_owned();
             if path.is_dir() {
+                out.insert(format!("{relative}/"));
                 stack.push(path);
             } else {
-                let relative = path.strip_prefix(dir).unwrap();
-                out.insert(relative.to_string_lossy().into_owned());
+                out.insert(relative);
             }
         }
     }
@@ -463,6 +469,13 @@ fn cases(exe: &Path) -> Vec<Case> {
             "init-query-from for a query-only model",
             &format!("{train} --epochs 1 --model query-only --init-query-from m"),
             &["--init-query-from"],
+        )
+        .file("d.npz", data.clone())
+        .model("m", shipped_config.clone(), shipped_weights.clone()),
+        case(
+            "keep the scaler of a model of another kind",
+            &format!("{train} --epochs 1 --model query-only --init-from m/model.safetensors --keep-scaler"),
+            &["m/config.json", "`kind`"],
         )
         .file("d.npz", data.clone())
         .model("m", shipped_config.clone(), shipped_weights.clone()),

@@ -406,8 +406,6 @@ pub struct TrainReport {
 pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     opts.check()?;
     let start = Instant::now();
-    std::fs::create_dir_all(&opts.out)
-        .map_err(|e| LearnError::Io(format!("{}: {e}", opts.out.display())))?;
     let train_logs = load_logs(&opts.data)?;
     let valid_logs = load_logs(&opts.valid)?;
     // What the network sees: the logs themselves, or their sensed copies (the scaler stays
@@ -485,6 +483,9 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         crate::query_start::load_query_only(&varmap, &mut cfg, dir)?;
     }
     let starts_trained = opts.init_from.is_some() || opts.init_query_from.is_some();
+    // Created only once every input has been read and checked: a refused run leaves no folder.
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| LearnError::Io(format!("{}: {e}", opts.out.display())))?;
     let checkpoint = opts.out.join("checkpoint.safetensors");
     let state_path = opts.out.join("checkpoint.json");
     let mut state = TrainState {

@@ -690,4 +690,6 @@ fn fine_tuning_keeps_the_parent_scaler_only_when_asked() {
     wrong_kind.keep_scaler = true;
     let e = train(&wrong_kind).unwrap_err().to_string();
     assert!(e.contains("donor/config.json") && e.contains("kind"), "{e}");
+    // A refused run creates no output folder.
+    assert!(!path("orphan").exists() && !path("wrong").exists());
 }
