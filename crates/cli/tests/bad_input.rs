@@ -257,6 +257,12 @@ fn cases(exe: &Path) -> Vec<Case> {
         )
         .scenario(format!("{PAIR}\n[planner.mpc]\nmargin_growth_mps = 5.0\n")),
         case(
+            "a right-hand turn of 90°",
+            run,
+            &["s.toml", "right_hand_turn_rad"],
+        )
+        .scenario(format!("{PAIR}\n[planner.mpc]\nright_hand_turn_rad = 1.5708\n")),
+        case(
             "10,000 Gauss-Newton steps",
             run,
             &["s.toml", "gauss_newton_steps"],

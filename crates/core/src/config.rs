@@ -11,6 +11,7 @@
 //! closing_speed_margin_s = 0.0   # more clearance from robots closing in: this many s × closing speed
 //! margin_growth_mps = 0.0        # more clearance from robots at later stages: this × look-ahead time
 //! vertical_starts = true         # also start PANOC climbing and descending, keep the best plan
+//! right_hand_turn_rad = 0.3      # decentralized robots: aim this far right of a blocked goal (0: off)
 //! tolerance = 1e-4           # PANOC fixed-point residual
 //! gradient_tolerance = 1e-3  # and the projected gradient (0: PANOC's test only)
 //! max_refine_iterations = 50 # iterations the gradient test may add
@@ -201,6 +202,11 @@ pub struct MpcConfig {
     /// planners' coarse global guide, `swarmcast_planners::guide`); off: the goal itself, as in
     /// the paper.
     pub static_obstacle_guide: bool,
+    /// The decentralized predictive planners' right-hand rule (rad, in [0, π/2); 0: off, the
+    /// paper's planner): when the straight flight to the goal would meet a neighbour's
+    /// prediction, aim at the goal turned this far to the right about the robot, so that robots
+    /// converging on one point all give way the same way round (`swarmcast_planners::right_hand`).
+    pub right_hand_turn_rad: f64,
     /// Test harness: make a seeded fraction of solves fail on purpose, so that the fallback is
     /// exercised in closed loop. Not part of the file format.
     #[serde(skip)]
@@ -260,6 +266,7 @@ impl Default for MpcConfig {
             lbfgs_memory: 10,
             accept_violation: 0.02,
             static_obstacle_guide: true,
+            right_hand_turn_rad: 0.3,
             fault_injection: None,
         }
     }
@@ -398,6 +405,14 @@ impl MpcConfig {
             return err(
                 "accept_violation",
                 format!("must be a finite number ≥ 0, got {}", self.accept_violation),
+            );
+        }
+        if !(finite_nonneg(self.right_hand_turn_rad)
+            && self.right_hand_turn_rad < std::f64::consts::FRAC_PI_2)
+        {
+            return err(
+                "right_hand_turn_rad",
+                format!("must be in [0, π/2) rad, got {}", self.right_hand_turn_rad),
             );
         }
         let w = &self.weights;
@@ -578,6 +593,13 @@ impl PlannerSettings {
         let mut settings = Self::default();
         settings.mpc.margin_growth_mps = Self::LATENCY_TUBE_GROWTH_MPS;
         settings
+    }
+
+    /// The same settings with the decentralized planners as the paper flew them: no right-hand
+    /// rule ([`MpcConfig::right_hand_turn_rad`] = 0), so that each robot aims at its goal itself.
+    pub fn without_right_hand_rule(mut self) -> Self {
+        self.mpc.right_hand_turn_rad = 0.0;
+        self
     }
 
     /// Parses a planner-settings TOML file's text (tables `[mpc]` and `[bvc]`); `file` names the

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use swarmcast_core::config::{PlanOrder, PlannerSettings};
+use swarmcast_core::config::{MpcConfig, PlanOrder, PlannerSettings};
 use swarmcast_core::metrics::{EpisodeMetrics, Percentiles, Summary};
 use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_lstm::{ModelSource, ShippedModel};
@@ -338,9 +338,20 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     progress.note(&format!(
         "Table I: 4 scenarios × 4 planners × {instances} instances"
     ));
-    let scenarios: Vec<ScenarioSource> = TABLE_ONE
+    // The paper's planners throughout: the decentralized robots without the right-hand rule,
+    // which `evaluate` flies by default (its own table follows Table I).
+    let paper = Overrides {
+        planner: Some(PlannerSettings::default().without_right_hand_rule()),
+        ..Overrides::default()
+    };
+    let defaults: Vec<ScenarioSource> = TABLE_ONE
         .iter()
         .map(|g| ScenarioSource::builtin(*g))
+        .collect();
+    let scenarios: Vec<ScenarioSource> = defaults
+        .iter()
+        .cloned()
+        .map(|s| s.with_overrides(&paper))
         .collect();
     let planners = vec![
         TeamSpec::CENTRALIZED,
@@ -361,7 +372,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     progress.note(&format!(
         "Table I, centralized planner in a shuffled order: 4 scenarios × {instances} instances"
     ));
-    let mut shuffled_settings = PlannerSettings::default();
+    let mut shuffled_settings = PlannerSettings::default().without_right_hand_rule();
     shuffled_settings.centralized.order = PlanOrder::Shuffled;
     let shuffled_scenarios: Vec<ScenarioSource> = scenarios
         .iter()
@@ -407,6 +418,36 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
                 "- {s}: {:+.1} %{against_shuffled}",
                 100.0 * (r / c - 1.0)
             );
+        }
+    }
+
+    // The decentralized planners' default: the right-hand rule (the centralized planner ignores
+    // it, so Table I's centralized rows are its reference).
+    progress.note(&format!(
+        "Table I with the right-hand rule: 4 scenarios × 2 planners × {instances} instances"
+    ));
+    let right_hand = evaluate(
+        &defaults,
+        &[TeamSpec::uniform(PlannerKind::Cvm), rnn.clone()],
+        instances,
+        a.seed,
+        progress,
+    )?
+    .summaries;
+    swarmcast_io::json::write_json(&out.join("table1_right_hand.json"), &right_hand)?;
+    let _ = writeln!(
+        report,
+        "\n## Table I with the right-hand rule (the decentralized planners' default)\n\nThe same instances with `[planner.mpc] right_hand_turn_rad = {}` (the default of `evaluate` and `run`; the tables above fly the paper's planners, with 0): a robot whose straight flight to its goal meets a neighbour's prediction aims at its goal turned that far to its right.\n\n{}",
+        MpcConfig::default().right_hand_turn_rad,
+        table_one(&right_hand)
+    );
+    let _ = writeln!(report, "RNN versus centralized mean duration:\n");
+    for s in TABLE_ONE.map(|g| g.name()) {
+        if let (Some(c), Some(r)) = (
+            duration(&table1, s, "centralized"),
+            duration(&right_hand, s, "rnn"),
+        ) {
+            let _ = writeln!(report, "- {s}: {:+.1} %", 100.0 * (r / c - 1.0));
         }
     }
 
@@ -463,7 +504,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
             .summaries;
             // The same team with the clearance tube measured for this plant.
             let tube = Overrides {
-                planner: Some(PlannerSettings::latency_tube()),
+                planner: Some(PlannerSettings::latency_tube().without_right_hand_rule()),
                 ..Overrides::default()
             };
             let tube_scenarios: Vec<ScenarioSource> = plant_scenarios
@@ -564,7 +605,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     );
 
     // Fig. 5: trajectories of one asymmetric-swap instance.
-    let swap = ScenarioSource::builtin(Generator::AsymmetricSwap);
+    let swap = ScenarioSource::builtin(Generator::AsymmetricSwap).with_overrides(&paper);
     let mut figures = String::new();
     for planner in [
         TeamSpec::CENTRALIZED,

@@ -27,6 +27,7 @@ mod neighbours;
 mod open_loop;
 pub mod prediction;
 mod predictive;
+pub mod right_hand;
 pub mod robot;
 mod team;
 

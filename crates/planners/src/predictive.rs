@@ -141,6 +141,23 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
             input.observation.goal_m,
             memory.obstacles(),
         );
+        // The right-hand rule where the guide left the goal alone (a detour round a pillar keeps
+        // the side the guide chose).
+        let cfg = self.mpc.config();
+        let goal = if goal == input.observation.goal_m {
+            crate::right_hand::right_hand_goal(
+                [start_state[0], start_state[1], start_state[2]],
+                [start_state[3], start_state[4], start_state[5]],
+                goal,
+                (0..self.near.robots.len())
+                    .map(|q| &self.predictions[q * span + ahead..q * span + ahead + horizon]),
+                input.dt_s,
+                cfg.robot_radius_m,
+                cfg.right_hand_turn_rad,
+            )
+        } else {
+            goal
+        };
         self.mpc.set_state_and_goal(&start_state, goal);
         self.mpc.clear_neighbours();
         out.prediction_horizon = horizon;
