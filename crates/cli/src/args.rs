@@ -173,6 +173,11 @@ pub struct ScenarioArgs {
     /// and tables were flown).
     #[arg(long, value_name = "S")]
     pub respawn_lookahead: Option<f64>,
+    /// The cvm and rnn robots' right-hand rule: aim this far (rad) right of a goal whose
+    /// straight flight meets a neighbour's prediction (default 0.3, `[mpc] right_hand_turn_rad`;
+    /// 0: the paper's planners, each robot aims at its goal itself), over any planner settings.
+    #[arg(long, value_name = "RAD")]
+    pub right_hand_turn: Option<f64>,
 }
 
 impl ScenarioArgs {
@@ -201,6 +206,12 @@ impl ScenarioArgs {
         if let Some(s) = self.respawn_lookahead {
             swarmcast_core::scenario::check_respawn_lookahead(s)
                 .map_err(|reason| bad_option("--respawn-lookahead", reason))?;
+        }
+        if let Some(turn) = self.right_hand_turn {
+            let mut mpc = swarmcast_core::config::MpcConfig::default();
+            mpc.right_hand_turn_rad = turn;
+            mpc.check()
+                .map_err(|(_, reason)| bad_option("--right-hand-turn", reason))?;
         }
         let sensing = if self.position_noise.is_none()
             && self.dropout.is_none()
@@ -233,6 +244,7 @@ impl ScenarioArgs {
             solve_time_cap_s,
             solver_fault_probability: self.inject_solver_faults,
             respawn_lookahead_s: self.respawn_lookahead,
+            right_hand_turn_rad: self.right_hand_turn,
         })
     }
 }
@@ -676,7 +688,8 @@ pub struct SelectAverageArgs {
     /// Validation data sets (.npz) for the prediction error.
     #[arg(long, num_args = 1.., required = true)]
     pub valid: Vec<PathBuf>,
-    /// Scenarios of the closed-loop runs (default: the four of Table I).
+    /// Scenarios of the closed-loop runs (default: the four of Table I, flown by the paper's
+    /// planners: no right-hand rule).
     #[arg(long, num_args = 1..)]
     pub scenario: Vec<String>,
     /// Instances per scenario.

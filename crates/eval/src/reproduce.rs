@@ -340,10 +340,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     ));
     // The paper's planners throughout: the decentralized robots without the right-hand rule,
     // which `evaluate` flies by default (its own table follows Table I).
-    let paper = Overrides {
-        planner: Some(PlannerSettings::default().without_right_hand_rule()),
-        ..Overrides::default()
-    };
+    let paper = Overrides::paper_planners();
     let defaults: Vec<ScenarioSource> = TABLE_ONE
         .iter()
         .map(|g| ScenarioSource::builtin(*g))
@@ -372,7 +369,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     progress.note(&format!(
         "Table I, centralized planner in a shuffled order: 4 scenarios × {instances} instances"
     ));
-    let mut shuffled_settings = PlannerSettings::default().without_right_hand_rule();
+    let mut shuffled_settings = PlannerSettings::default();
     shuffled_settings.centralized.order = PlanOrder::Shuffled;
     let shuffled_scenarios: Vec<ScenarioSource> = scenarios
         .iter()
@@ -504,7 +501,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
             .summaries;
             // The same team with the clearance tube measured for this plant.
             let tube = Overrides {
-                planner: Some(PlannerSettings::latency_tube().without_right_hand_rule()),
+                planner: Some(PlannerSettings::latency_tube()),
                 ..Overrides::default()
             };
             let tube_scenarios: Vec<ScenarioSource> = plant_scenarios

@@ -37,6 +37,22 @@ pub struct Overrides {
     /// Another respawn look-ahead of the walkers (s, the scenario's
     /// `obstacle_respawn_lookahead_s`).
     pub respawn_lookahead_s: Option<f64>,
+    /// Another turn of the decentralized robots' right-hand rule (rad,
+    /// `MpcConfig::right_hand_turn_rad`; 0: the paper's planners), applied over any planner
+    /// settings.
+    pub right_hand_turn_rad: Option<f64>,
+}
+
+impl Overrides {
+    /// The paper's planners: the decentralized robots' right-hand rule off, over any planner
+    /// settings. `reproduce` and the model selection
+    /// fly them, so that their tables and the chosen model stay the paper recipe's.
+    pub fn paper_planners() -> Self {
+        Self {
+            right_hand_turn_rad: Some(0.0),
+            ..Self::default()
+        }
+    }
 }
 
 /// The size settings of a built-in family (`--robots`, `--obstacles`, `--world-size`); `None`
@@ -160,6 +176,9 @@ impl ScenarioSource {
         if overrides.respawn_lookahead_s.is_some() {
             self.overrides.respawn_lookahead_s = overrides.respawn_lookahead_s;
         }
+        if overrides.right_hand_turn_rad.is_some() {
+            self.overrides.right_hand_turn_rad = overrides.right_hand_turn_rad;
+        }
         self
     }
 
@@ -220,6 +239,9 @@ impl ScenarioSource {
         }
         if let Some(lookahead) = self.overrides.respawn_lookahead_s {
             scenario.obstacle_respawn_lookahead_s = lookahead;
+        }
+        if let Some(turn) = self.overrides.right_hand_turn_rad {
+            scenario.planner.mpc.right_hand_turn_rad = turn;
         }
         if let Some(p) = self.overrides.solver_fault_probability.filter(|p| *p > 0.0) {
             scenario.planner.mpc.fault_injection = Some(swarmcast_core::config::FaultInjection {

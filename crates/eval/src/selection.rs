@@ -18,7 +18,7 @@ use crate::error::{bad_option, Result};
 use crate::evaluate::evaluate;
 use crate::prediction::{prediction_curves, PredictionCurve};
 use crate::progress::Progress;
-use crate::scenarios::{ScenarioSource, TABLE_ONE};
+use crate::scenarios::{Overrides, ScenarioSource, TABLE_ONE};
 use crate::team::TeamSpec;
 
 /// Weights of model B tried by default.
@@ -115,9 +115,10 @@ pub fn select_average(
         return Err(bad_option("--max-slowdown", "must be a finite number ≥ 0"));
     }
     let sources: Vec<ScenarioSource> = if args.scenarios.is_empty() {
+        // The paper's planners, as the selection of the shipped `interaction` flew them.
         TABLE_ONE
             .iter()
-            .map(|g| ScenarioSource::builtin(*g))
+            .map(|g| ScenarioSource::builtin(*g).with_overrides(&Overrides::paper_planners()))
             .collect()
     } else {
         args.scenarios
