@@ -206,6 +206,12 @@ fn cases(exe: &Path) -> Vec<Case> {
         )
         .scenario(with_line("obstacle_respawn_lookahead_s = nan")),
         case(
+            "right-hand turn flag of 2 rad",
+            &format!("{run} --right-hand-turn 2"),
+            &["--right-hand-turn", "π/2"],
+        )
+        .scenario(PAIR.to_string()),
+        case(
             "respawn look-ahead flag",
             &format!("{run} --respawn-lookahead 20"),
             &["--respawn-lookahead", "[0, 10]"],
