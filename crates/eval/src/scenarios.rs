@@ -45,8 +45,8 @@ pub struct Overrides {
 
 impl Overrides {
     /// The paper's planners: the decentralized robots' right-hand rule off, over any planner
-    /// settings. `reproduce` and the model selection
-    /// fly them, so that their tables and the chosen model stay the paper recipe's.
+    /// settings. `reproduce` and the model selection fly them, so that their tables and the
+    /// chosen model stay the paper recipe's.
     pub fn paper_planners() -> Self {
         Self {
             right_hand_turn_rad: Some(0.0),
