@@ -204,8 +204,9 @@ pub struct MpcConfig {
     pub static_obstacle_guide: bool,
     /// The decentralized predictive planners' right-hand rule (rad, in [0, π/2); 0: off, the
     /// paper's planner): when the straight flight to the goal would meet a neighbour's
-    /// prediction, aim at the goal turned this far to the right about the robot, so that robots
-    /// converging on one point all give way the same way round (`swarmcast_planners::right_hand`).
+    /// prediction, aim at the goal turned this far to the right about the robot (unless the
+    /// turned flight meets an obstacle), so that robots converging on one point all give way the
+    /// same way round (`swarmcast_planners::right_hand`).
     pub right_hand_turn_rad: f64,
     /// Test harness: make a seeded fraction of solves fail on purpose, so that the fallback is
     /// exercised in closed loop. Not part of the file format.

@@ -151,6 +151,8 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
                 goal,
                 (0..self.near.robots.len())
                     .map(|q| &self.predictions[q * span + ahead..q * span + ahead + horizon]),
+                &self.near.obstacles,
+                ahead,
                 input.dt_s,
                 cfg.robot_radius_m,
                 cfg.right_hand_turn_rad,
