@@ -17,7 +17,9 @@
 //! walkers had a robot–walker contact in 7 instances, against 2 without the rule).
 
 use swarmcast_core::observation::ObstacleObservation;
-use swarmcast_core::world::{obstacle_omega_distance, Vec3};
+use swarmcast_core::world::{distance, obstacle_omega_distance, Vec3};
+
+use crate::prediction::constant_velocity;
 
 /// Clearance (m) beyond the two robots' radii within which a predicted neighbour blocks the
 /// straight flight.
@@ -57,16 +59,16 @@ pub fn right_hand_goal<'a>(
     if turn_rad <= 0.0 || horizontal < NEAR_GOAL_M {
         return goal_m;
     }
-    let length = norm(&to_goal);
+    let length = distance(&goal_m, &position_m);
     let along = to_goal.map(|c| c / length);
-    let speed = norm(&velocity_mps).max(LOOK_AHEAD_SPEED_MPS);
+    let speed = distance(&velocity_mps, &[0.0; 3]).max(LOOK_AHEAD_SPEED_MPS);
     let blocking = 2.0 * robot_radius_m + BLOCKING_CLEARANCE_M;
     let mut stages = 0;
     let blocked = predictions.into_iter().any(|prediction| {
         stages = stages.max(prediction.len());
         prediction.iter().enumerate().any(|(k, q)| {
             let p = flight(&position_m, &along, speed * (k + 1) as f64 * dt_s, length);
-            norm(&[p[0] - q[0], p[1] - q[1], p[2] - q[2]]) < blocking
+            distance(&p, q) < blocking
         })
     });
     if !blocked {
@@ -85,8 +87,7 @@ pub fn right_hand_goal<'a>(
     };
     let meets_an_obstacle = obstacles.iter().any(|o| {
         (1..=stages).any(|k| {
-            let t = (ahead + k) as f64 * dt_s;
-            let centre = [0, 1, 2].map(|i| o.position[i] + t * o.velocity[i]);
+            let centre = constant_velocity(&o.position, &o.velocity, ahead + k, dt_s);
             let p = flight(&position_m, &turned_along, speed * k as f64 * dt_s, length);
             obstacle_omega_distance(&p, &centre, &o.semi_axes, robot_radius_m) < TURN_CLEAR_OMEGA
         })
@@ -103,10 +104,6 @@ pub fn right_hand_goal<'a>(
 fn flight(start: &Vec3, along: &Vec3, s: f64, length: f64) -> Vec3 {
     let s = s.min(length);
     [0, 1, 2].map(|i| start[i] + s * along[i])
-}
-
-fn norm(v: &Vec3) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
 #[cfg(test)]
