@@ -138,6 +138,10 @@ pub struct ArenaArgs {
     /// Motion-capture latency in steps.
     #[arg(long, default_value_t = 0)]
     pub mocap_delay_steps: usize,
+    /// Seconds a plain `cmd_vel` (from any ROS 2 node: teleop, another planner) is flown after
+    /// it arrives, for a robot that sends no stamped commands.
+    #[arg(long, default_value_t = swarmcast_runtime::arena::DEFAULT_COMMAND_HOLD_S)]
+    pub command_hold: f64,
     /// The planner name for the log (what the robots fly).
     #[arg(long, default_value = "remote")]
     pub planner_label: String,
@@ -216,6 +220,7 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
     options.command_timeout_s = a.command_timeout;
     options.startup_timeout_s = a.startup_timeout;
     options.mocap_delay_steps = a.mocap_delay_steps;
+    options.command_hold_s = a.command_hold;
     options.driver = a.net.driver.settings();
     options.planner_label = a.planner_label;
     let run = swarmcast_runtime::run_arena(options)?;
@@ -231,6 +236,12 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
             "  {:<9} commands {:>5}  on time {:>5}  late {:>4}  missing {:>4}  latency p50 {:.2} / p99 {:.2} / max {:.2} ms  cpu {:.2} s",
             r.name, r.commands_received, r.commands_on_time, r.deadline_misses, r.missing, r.latency_ms.p50, r.latency_ms.p99, r.latency_max_ms, r.cpu_s
         );
+        if r.plain_commands_flown > 0 || r.stale_or_future > 0 {
+            println!(
+                "  {:<9} plain cmd_vel {:>5} received, {:>5} steps flown on one; {} stamped dropped (stale or future)",
+                "", r.plain_commands_received, r.plain_commands_flown, r.stale_or_future
+            );
+        }
     }
     println!(
         "wrote {}/{{episode.npz, metrics.json, trajectories.png, runtime.json}}",

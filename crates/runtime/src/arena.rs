@@ -4,13 +4,20 @@
 //! does — it *is* the simulator, with the planners replaced by the network.
 //!
 //! Each step k (t = k·Δt): publish every body's pose sample, each robot's attitude and goal,
-//! then `/clock` = t; then collect `cmd_vel`:
-//! - **lockstep**: wait for every responsive robot's command answering step k (its attachment's
-//!   source timestamp is t), at most `command_timeout_s`; a robot that misses it is counted and
-//!   marked unresponsive (later steps do not wait for it until it answers again);
-//! - **real time**: steps are Δt of wall-clock time apart; the command answering step k is used
-//!   if it arrives before step k + 1 starts, otherwise the previous step's command (a deadline
-//!   miss), otherwise none.
+//! then `/clock` = t; then collect commands. A command comes in one of two forms:
+//! - **stamped** (`/<robot>/cmd_vel_stamped`, `geometry_msgs/TwistStamped`, header stamp = the
+//!   simulated time of the step it answers), as every swarmcast robot sends it:
+//!   - **lockstep**: wait for every responsive robot's command answering step k, at most
+//!     `command_timeout_s`; a robot that misses it is counted and marked unresponsive (later
+//!     steps do not wait for it until it answers again);
+//!   - **real time**: steps are Δt of wall-clock time apart; the command answering step k is
+//!     used if it arrives before step k + 1 starts, otherwise the previous step's command (a
+//!     deadline miss), otherwise none. A stamp other than step k's or k − 1's (stale, or from
+//!     the future) is dropped and counted.
+//! - **plain** (`/<robot>/cmd_vel`, `geometry_msgs/Twist`), as any ROS 2 node sends it (teleop,
+//!   another planner, a Nav2 controller): a robot that has sent no stamped command within the
+//!   hold (`command_hold_s`, 0.5 s of wall-clock time) flies the newest plain command received
+//!   within the hold, as a drone driver flies its last `cmd_vel` until it times out.
 //!
 //! A robot without a command for the step **hovers**: zero roll, pitch and vertical speed
 //! commanded (counted as `missing`).
@@ -28,12 +35,12 @@ use swarmcast_eval::{episode_seed, Episode};
 
 use crate::bebop::{check_bebop_flight, DriverSettings};
 use crate::ros::msg::{
-    Clock, Header, Point, Pose, PoseStamped, Quaternion, RosString, Time, Twist, Vector3,
-    Vector3Stamped,
+    Clock, Header, Point, Pose, PoseStamped, Quaternion, RosString, Time, Twist, TwistStamped,
+    Vector3, Vector3Stamped,
 };
 use crate::topics;
 use crate::transport::{
-    check_timeout, Endpoints, Node, Publisher, Result, RuntimeError, Subscriber,
+    check_timeout, Endpoints, Node, Publisher, Result, RuntimeError, Subscriber, Traffic,
 };
 
 /// How the arena runs.
@@ -59,6 +66,9 @@ pub struct ArenaOptions {
     pub driver: DriverSettings,
     /// The planner name written into the log and metrics (what the robots fly).
     pub planner_label: String,
+    /// How long a plain `cmd_vel` (no step stamp) is flown after it arrives (s of wall-clock
+    /// time); also how long a robot's stamped commands keep its plain ones out.
+    pub command_hold_s: f64,
 }
 
 impl ArenaOptions {
@@ -75,9 +85,13 @@ impl ArenaOptions {
             mocap_delay_steps: 0,
             driver: DriverSettings::default(),
             planner_label: "remote".into(),
+            command_hold_s: DEFAULT_COMMAND_HOLD_S,
         }
     }
 }
+
+/// The default hold of a plain `cmd_vel` (s): `twist_mux`'s usual timeout.
+pub const DEFAULT_COMMAND_HOLD_S: f64 = 0.5;
 
 /// Per-robot counts of one arena run (`runtime.json`).
 #[derive(Clone, Debug, Default, Serialize)]
@@ -92,6 +106,12 @@ pub struct RobotRuntime {
     pub deadline_misses: usize,
     /// Steps with no usable command: the robot hovered.
     pub missing: usize,
+    /// Plain `cmd_vel` samples received (no step stamp: any ROS 2 node's).
+    pub plain_commands_received: usize,
+    /// Steps flown on a plain `cmd_vel` within the hold.
+    pub plain_commands_flown: usize,
+    /// Stamped commands dropped: their stamp was neither this step's nor the previous one's.
+    pub stale_or_future: usize,
     /// Motion capture published → command received (ms), commands answering their step.
     pub latency_ms: Percentiles,
     /// Largest latency (ms).
@@ -113,6 +133,8 @@ pub struct RuntimeReport {
     pub wall_s: f64,
     /// Per robot.
     pub robots: Vec<RobotRuntime>,
+    /// Command samples dropped because their payload did not decode (stamped, plain).
+    pub malformed_commands: usize,
 }
 
 /// The episode and the runtime counts.
@@ -166,10 +188,15 @@ struct RemoteTeam {
     goal: Vec<Publisher<PoseStamped>>,
     clock: Publisher<Clock>,
     status: Publisher<RosString>,
-    commands: Subscriber<Twist>,
+    commands: Subscriber<TwistStamped>,
+    plain_commands: Subscriber<Twist>,
     robot_status: Subscriber<RosString>,
-    /// Latest command per robot: (source timestamp ns, twist).
+    /// Latest stamped command per robot: (the step's time in ns, twist).
     latest: Vec<Option<(i64, Twist)>>,
+    /// When each robot's last stamped command arrived.
+    last_stamped_at: Vec<Option<Instant>>,
+    /// Newest plain command per robot and when it arrived.
+    plain: Vec<Option<(Instant, Twist)>>,
     responsive: Vec<bool>,
     pending: VecDeque<Pending>,
     stats: Vec<RobotRuntime>,
@@ -182,9 +209,10 @@ struct RemoteTeam {
 impl RemoteTeam {
     fn take_command(
         &mut self,
-        received: crate::transport::Received<Twist>,
+        received: crate::transport::Received<TwistStamped>,
         published_at: Instant,
         t_ns: i64,
+        previous_ns: i64,
     ) {
         let Some(i) = topics::robot_of_topic(&received.topic) else {
             return;
@@ -192,11 +220,16 @@ impl RemoteTeam {
         if i >= self.n {
             return;
         }
-        let stamp = received
-            .attachment
-            .map_or(i64::MIN, |a| a.source_timestamp_ns);
+        let stamp = received.message.header.stamp.nanoseconds();
         self.stats[i].commands_received += 1;
+        // A stamp other than this step's or the previous one's cannot answer a step being
+        // flown, and one from the future would mask every later command.
+        if stamp != t_ns && stamp != previous_ns {
+            self.stats[i].stale_or_future += 1;
+            return;
+        }
         self.last_answer = received.received_at;
+        self.last_stamped_at[i] = Some(received.received_at);
         if stamp == t_ns {
             let ms = received
                 .received_at
@@ -207,7 +240,18 @@ impl RemoteTeam {
             self.responsive[i] = true;
         }
         if self.latest[i].is_none_or(|(s, _)| stamp >= s) {
-            self.latest[i] = Some((stamp, received.message));
+            self.latest[i] = Some((stamp, received.message.twist));
+        }
+    }
+
+    fn drain_plain_commands(&mut self) {
+        while let Some(r) = self.plain_commands.try_recv() {
+            let Some(i) = topics::robot_of_topic(&r.topic).filter(|i| *i < self.n) else {
+                continue;
+            };
+            self.stats[i].plain_commands_received += 1;
+            self.last_answer = r.received_at;
+            self.plain[i] = Some((r.received_at, r.message));
         }
     }
 
@@ -234,12 +278,9 @@ impl RemoteTeam {
         let mut announced = Instant::now() - Duration::from_secs(1);
         while Instant::now() < deadline && self.responsive.iter().any(|r| !r) {
             if announced.elapsed() >= Duration::from_millis(200) {
-                let _ = self.status.put(
-                    &RosString {
-                        data: r#"{"state": "waiting"}"#.into(),
-                    },
-                    0,
-                );
+                let _ = self.status.put(&RosString {
+                    data: r#"{"state": "waiting"}"#.into(),
+                });
                 announced = Instant::now();
             }
             if let Some(s) = self.robot_status.recv_timeout(Duration::from_millis(100)) {
@@ -254,7 +295,6 @@ impl RemoteTeam {
 
     fn publish_step(&mut self, view: &TeamView<'_>) -> Result<()> {
         let t = view.step as f64 * view.dt_s;
-        let t_ns = time_ns(t);
         for i in 0..self.n {
             let x = &view.states[i];
             if let Some(Some(p)) = view.samples.robots.get(i) {
@@ -264,18 +304,15 @@ impl RemoteTeam {
                     message: pose(t, *p, Quaternion::from_roll_pitch(x[6], x[7])),
                 });
             }
-            self.attitude[i].put(
-                &Vector3Stamped {
-                    header: header(t),
-                    vector: Vector3 {
-                        x: x[6],
-                        y: x[7],
-                        z: 0.0,
-                    },
+            self.attitude[i].put(&Vector3Stamped {
+                header: header(t),
+                vector: Vector3 {
+                    x: x[6],
+                    y: x[7],
+                    z: 0.0,
                 },
-                t_ns,
-            )?;
-            self.goal[i].put(&pose(t, view.goals[i], Quaternion::default()), t_ns)?;
+            })?;
+            self.goal[i].put(&pose(t, view.goals[i], Quaternion::default()))?;
         }
         for (o, sample) in view.samples.obstacles.iter().enumerate() {
             if let Some(p) = sample {
@@ -292,20 +329,17 @@ impl RemoteTeam {
             .is_some_and(|p| p.step + self.options.mocap_delay_steps <= view.step)
         {
             let p = self.pending.pop_front().expect("checked");
-            let stamp = time_ns(p.message.header.stamp.seconds());
-            self.node_mocap[p.body].put(&p.message, stamp)?;
+            self.node_mocap[p.body].put(&p.message)?;
         }
-        self.clock.put(
-            &Clock {
-                clock: Time::from_seconds(t),
-            },
-            t_ns,
-        )
+        self.clock.put(&Clock {
+            clock: Time::from_seconds(t),
+        })
     }
 
     fn collect(&mut self, view: &TeamView<'_>, published_at: Instant) {
         let dt = view.dt_s;
         let t_ns = time_ns(view.step as f64 * dt);
+        let previous_ns = time_ns(view.step.saturating_sub(1) as f64 * dt);
         let deadline = if self.options.lockstep {
             published_at + Duration::from_secs_f64(self.options.command_timeout_s)
         } else {
@@ -324,14 +358,17 @@ impl RemoteTeam {
             if now >= deadline {
                 break;
             }
-            if let Some(r) = self.commands.recv_timeout(deadline - now) {
-                self.take_command(r, published_at, t_ns);
+            // Short waits: plain commands and status arrive on other channels.
+            let wait = (deadline - now).min(Duration::from_millis(5));
+            if let Some(r) = self.commands.recv_timeout(wait) {
+                self.take_command(r, published_at, t_ns, previous_ns);
             }
         }
         // Whatever else arrived in time.
         while let Some(r) = self.commands.try_recv() {
-            self.take_command(r, published_at, t_ns);
+            self.take_command(r, published_at, t_ns, previous_ns);
         }
+        self.drain_plain_commands();
     }
 }
 
@@ -355,6 +392,9 @@ impl TeamPlanner for RemoteTeam {
         self.collect(view, published_at);
         let t_ns = time_ns(view.step as f64 * view.dt_s);
         let previous_ns = time_ns(view.step.saturating_sub(1) as f64 * view.dt_s);
+        let hold = Duration::from_secs_f64(self.options.command_hold_s);
+        let now = Instant::now();
+        let within_hold = |at: Option<Instant>| at.is_some_and(|a| now.duration_since(a) <= hold);
         for (i, command) in out.iter_mut().enumerate() {
             command.plan.clear();
             command.prediction_time_s = 0.0;
@@ -370,6 +410,14 @@ impl TeamPlanner for RemoteTeam {
                     if !self.options.lockstep && stamp == previous_ns && view.step > 0 =>
                 {
                     stats.deadline_misses += 1;
+                    command.control = self.options.driver.to_control(&twist);
+                }
+                // No stamped commands from this robot lately: a ROS 2 node's plain command.
+                _ if !within_hold(self.last_stamped_at[i])
+                    && within_hold(self.plain[i].map(|(at, _)| at)) =>
+                {
+                    stats.plain_commands_flown += 1;
+                    let (_, twist) = self.plain[i].expect("within the hold");
                     command.control = self.options.driver.to_control(&twist);
                 }
                 _ => {
@@ -395,6 +443,7 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
         .map_err(|e| RuntimeError::Other(e.to_string()))?;
     check_timeout("--command-timeout", options.command_timeout_s, 60.0)?;
     check_timeout("--startup-timeout", options.startup_timeout_s, 3600.0)?;
+    check_timeout("--command-hold", options.command_hold_s, 60.0)?;
     if options.mocap_delay_steps > 100 {
         return Err(RuntimeError::Invalid {
             field: "--mocap-delay-steps".into(),
@@ -407,27 +456,34 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
     let session = options.endpoints.open()?;
     let mut node = Node::new(session, options.endpoints.domain_id, "swarmcast_arena")?;
     let mut node_mocap = Vec::with_capacity(n + m);
-    for i in 0..n {
-        node_mocap.push(node.publisher(&topics::mocap(&topics::robot_name(i)))?);
-    }
-    for o in 0..m {
-        node_mocap.push(node.publisher(&topics::mocap(&topics::person_name(o)))?);
+    for body in topics::body_names(n, m) {
+        node_mocap.push(node.publisher(&topics::mocap(&body), Traffic::Control)?);
     }
     let mut attitude = Vec::with_capacity(n);
     let mut goal = Vec::with_capacity(n);
     for i in 0..n {
-        attitude.push(node.publisher(&topics::attitude(&topics::robot_name(i)))?);
-        goal.push(node.publisher(&topics::goal(&topics::robot_name(i)))?);
+        let name = topics::robot_name(i);
+        attitude.push(node.publisher(&topics::attitude(&name), Traffic::Control)?);
+        goal.push(node.publisher(&topics::goal(&name), Traffic::Control)?);
     }
+    let per_robot = |topic: fn(&str) -> String| -> Vec<String> {
+        (0..n).map(|i| topic(&topics::robot_name(i))).collect()
+    };
     let mut team = RemoteTeam {
-        clock: node.publisher(topics::CLOCK)?,
-        status: node.publisher(topics::ARENA_STATUS)?,
-        commands: node.subscriber("/*/cmd_vel")?,
-        robot_status: node.subscriber(topics::STATUS_ALL)?,
+        clock: node.publisher(topics::CLOCK, Traffic::Control)?,
+        status: node.publisher(topics::ARENA_STATUS, Traffic::Control)?,
+        commands: node.subscriber_on(
+            topics::CMD_VEL_STAMPED_ALL,
+            &per_robot(topics::cmd_vel_stamped),
+        )?,
+        plain_commands: node.subscriber_on(topics::CMD_VEL_ALL, &per_robot(topics::cmd_vel))?,
+        robot_status: node.subscriber_on(topics::STATUS_ALL, &per_robot(topics::status))?,
         node_mocap,
         attitude,
         goal,
         latest: vec![None; n],
+        last_stamped_at: vec![None; n],
+        plain: vec![None; n],
         responsive: vec![false; n],
         pending: VecDeque::new(),
         stats: (0..n)
@@ -456,15 +512,12 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
     let mut log = simulation.into_log();
     log.planner = team.options.planner_label.clone();
     for _ in 0..5 {
-        let _ = team.status.put(
-            &RosString {
-                data: format!(
-                    r#"{{"state": "finished", "steps": {}}}"#,
-                    log.commands.len()
-                ),
-            },
-            0,
-        );
+        let _ = team.status.put(&RosString {
+            data: format!(
+                r#"{{"state": "finished", "steps": {}}}"#,
+                log.commands.len()
+            ),
+        });
         std::thread::sleep(Duration::from_millis(20));
     }
     let metrics = EpisodeMetrics::from_log(&log);
@@ -489,6 +542,7 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
         steps: log.commands.len(),
         wall_s: started.elapsed().as_secs_f64(),
         robots,
+        malformed_commands: team.commands.malformed() + team.plain_commands.malformed(),
     };
     Ok(ArenaRun {
         episode: Episode {

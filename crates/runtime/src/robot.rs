@@ -22,9 +22,11 @@ use swarmcast_lstm::ModelSource;
 use swarmcast_planners::{BuildError, PlannerKind, RobotController};
 
 use crate::bebop::{check_bebop_flight, DriverSettings};
-use crate::ros::msg::{Clock, Path, PoseStamped, Quaternion, RosString, Twist, Vector3Stamped};
+use crate::ros::msg::{
+    Clock, Path, PoseStamped, Quaternion, RosString, Time, Twist, TwistStamped, Vector3Stamped,
+};
 use crate::topics;
-use crate::transport::{check_timeout, Endpoints, Node, Publisher, Result, RuntimeError};
+use crate::transport::{check_timeout, Endpoints, Node, Publisher, Result, RuntimeError, Traffic};
 
 /// How a robot process runs.
 #[derive(Clone, Debug)]
@@ -66,6 +68,29 @@ pub struct RobotReport {
     pub skipped: usize,
     /// Why it stopped.
     pub stopped: String,
+    /// Inputs dropped, by reason.
+    pub dropped: DroppedInputs,
+}
+
+/// Inputs a robot process dropped instead of acting on them (reported in its status).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct DroppedInputs {
+    /// Samples whose payload did not decode as the topic's type.
+    pub malformed: usize,
+    /// Poses or goals with a non-finite coordinate.
+    pub non_finite: usize,
+    /// Poses stamped more than [`POSE_WINDOW_S`] before or after the clock tick.
+    pub out_of_window: usize,
+    /// Clock ticks earlier than one already planned on.
+    pub clock_backwards: usize,
+}
+
+/// How far a pose's stamp may lie from the clock tick it is folded for (s): the filter re-folds
+/// late samples within 0.5 s, and nothing real is stamped seconds ahead of the clock.
+pub const POSE_WINDOW_S: f64 = 2.0;
+
+fn finite(p: Vec3) -> bool {
+    p.iter().all(|x| x.is_finite())
 }
 
 fn position(p: &PoseStamped) -> Vec3 {
@@ -178,15 +203,25 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
         options.endpoints.domain_id,
         &format!("swarmcast_{name}"),
     )?;
-    let mocap = node.subscriber::<PoseStamped>(topics::MOCAP_ALL)?;
+    let bodies: Vec<String> = topics::body_names(n, semi_axes.len())
+        .iter()
+        .map(|b| topics::mocap(b))
+        .collect();
+    let mocap = node.subscriber_on::<PoseStamped>(topics::MOCAP_ALL, &bodies)?;
     let clock = node.subscriber::<Clock>(topics::CLOCK)?;
     let attitude = node.subscriber::<Vector3Stamped>(&topics::attitude(&name))?;
     let goal_topic = node.subscriber::<PoseStamped>(&topics::goal(&name))?;
     let arena = node.subscriber::<RosString>(topics::ARENA_STATUS)?;
-    let mut cmd: Publisher<Twist> = node.publisher(&topics::cmd_vel(&name))?;
-    let mut plan: Publisher<Path> = node.publisher(&topics::plan(&name))?;
-    let mut status: Publisher<RosString> = node.publisher(&topics::status(&name))?;
+    let mut cmd = Command {
+        plain: node.publisher(&topics::cmd_vel(&name), Traffic::Control)?,
+        stamped: node.publisher(&topics::cmd_vel_stamped(&name), Traffic::Control)?,
+        frame_id: name.clone(),
+    };
+    let mut plan: Publisher<Path> = node.publisher(&topics::plan(&name), Traffic::Telemetry)?;
+    let mut status: Publisher<RosString> =
+        node.publisher(&topics::status(&name), Traffic::Telemetry)?;
     let mut predictions: HashMap<u64, Publisher<Path>> = HashMap::new();
+    let mut last_tick: Option<Time> = None;
 
     let snap = |t: f64| {
         if options.lockstep {
@@ -207,12 +242,9 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
     loop {
         // Until the first clock (and after a restart), say we are ready.
         if last_clock.is_none() && last_ready.elapsed() > Duration::from_millis(100) {
-            status.put(
-                &RosString {
-                    data: format!(r#"{{"state": "ready", "robot": "{name}"}}"#),
-                },
-                0,
-            )?;
+            status.put(&RosString {
+                data: format!(r#"{{"state": "ready", "robot": "{name}"}}"#),
+            })?;
             last_ready = Instant::now();
         }
         // Drain it all: a full channel would stall every other subscription of the session.
@@ -239,18 +271,35 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             }
             continue;
         };
-        last_clock = Some(Instant::now());
         // Running late (real time on a loaded machine): plan for the newest tick only.
         while let Some(newer) = clock.try_recv() {
             tick = newer;
             report.skipped += 1;
         }
+        // A tick before one already planned on (a replay, another clock): not acted on.
+        if last_tick.is_some_and(|last| tick.message.clock.nanoseconds() <= last.nanoseconds()) {
+            report.dropped.clock_backwards += 1;
+            continue;
+        }
+        last_clock = Some(Instant::now());
+        last_tick = Some(tick.message.clock);
+        let t = snap(tick.message.clock.seconds());
         // Everything published before this clock is already waiting in the channels.
         while let Some(sample) = mocap.try_recv() {
             let Some(body) = topics::mocap_body(&sample.topic) else {
                 continue;
             };
-            let t = snap(sample.message.header.stamp.seconds());
+            let p = position(&sample.message);
+            if !finite(p) {
+                report.dropped.non_finite += 1;
+                continue;
+            }
+            let sample_t = snap(sample.message.header.stamp.seconds());
+            if (sample_t - t).abs() > POSE_WINDOW_S {
+                report.dropped.out_of_window += 1;
+                continue;
+            }
+            let t = sample_t;
             if let Some(j) = topics::robot_index(body).filter(|j| *j < n) {
                 robots.update(j as u64, t, position(&sample.message));
             } else if let Some(o) = topics::person_index(body).filter(|o| *o < semi_axes.len()) {
@@ -258,19 +307,32 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             }
         }
         while let Some(a) = attitude.try_recv() {
-            own_attitude = (a.message.vector.x, a.message.vector.y);
+            let v = &a.message.vector;
+            if v.x.is_finite() && v.y.is_finite() {
+                own_attitude = (v.x, v.y);
+            } else {
+                report.dropped.non_finite += 1;
+            }
         }
         while let Some(g) = goal_topic.try_recv() {
-            goal = position(&g.message);
+            let p = position(&g.message);
+            if finite(p) {
+                goal = p;
+            } else {
+                report.dropped.non_finite += 1;
+            }
         }
-        let t = snap(tick.message.clock.seconds());
-        let t_ns = tick
-            .attachment
-            .map_or_else(|| (t * 1e9).round() as i64, |a| a.source_timestamp_ns);
+        report.dropped.malformed = mocap.malformed()
+            + clock.malformed()
+            + attitude.malformed()
+            + goal_topic.malformed()
+            + arena.malformed();
+        // The command answers this tick: its stamp is the tick's own time, unchanged.
+        let stamp = tick.message.clock;
         let own_id = options.index as u64;
         let Some(own) = robots.body(own_id).and_then(|f| f.estimate(t)) else {
             // Not yet seen by motion capture: hold.
-            cmd.put(&Twist::default(), t_ns)?;
+            cmd.put(&Twist::default(), stamp)?;
             continue;
         };
         let mut observation = RobotObservation::new(
@@ -296,41 +358,64 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             }));
         match controller.step(observation) {
             Ok(out) => {
-                cmd.put(&options.driver.to_twist(&out.command.control), t_ns)?;
+                cmd.put(&options.driver.to_twist(&out.command.control), stamp)?;
                 report.steps += 1;
                 report.solver_failures += out.command.solver_failed as usize;
                 if options.publish_plans {
-                    plan.put(&path(t, &out.command.plan), t_ns)?;
+                    plan.put(&path(t, &out.command.plan))?;
                     for (id, predicted) in out.predictions() {
                         if !predictions.contains_key(&id) {
                             let topic = topics::prediction(&name, &topics::robot_name(id as usize));
-                            predictions.insert(id, node.publisher(&topic)?);
+                            predictions.insert(id, node.publisher(&topic, Traffic::Telemetry)?);
                         }
                         if let Some(p) = predictions.get_mut(&id) {
-                            p.put(&path(t, predicted), t_ns)?;
+                            p.put(&path(t, predicted))?;
                         }
                     }
                 }
-                status.put(
-                    &RosString {
-                        data: format!(
-                            r#"{{"state": "flying", "robot": "{name}", "t_s": {t}, "solver_failed": {}, "planning_ms": {:.3}, "cpu_s": {:.3}}}"#,
-                            out.command.solver_failed,
-                            out.command.planning_time_s * 1e3,
-                            cpu_seconds()
-                        ),
-                    },
-                    t_ns,
-                )?;
+                let d = report.dropped;
+                status.put(&RosString {
+                    data: format!(
+                        r#"{{"state": "flying", "robot": "{name}", "t_s": {t}, "solver_failed": {}, "planning_ms": {:.3}, "cpu_s": {:.3}, "dropped": {{"malformed": {}, "non_finite": {}, "out_of_window": {}, "clock_backwards": {}}}}}"#,
+                        out.command.solver_failed,
+                        out.command.planning_time_s * 1e3,
+                        cpu_seconds(),
+                        d.malformed,
+                        d.non_finite,
+                        d.out_of_window,
+                        d.clock_backwards,
+                    ),
+                })?;
             }
             Err(e) => {
                 report.refused += 1;
-                cmd.put(&Twist::default(), t_ns)?;
+                cmd.put(&Twist::default(), stamp)?;
                 eprintln!("{name}: observation refused at t = {t:.2} s: {e}");
             }
         }
     }
     // Leave the drone hovering.
-    let _ = cmd.put(&Twist::default(), 0);
+    let _ = cmd.plain.put(&Twist::default());
     Ok(report)
+}
+
+/// A robot's command outputs: the plain `cmd_vel` a drone driver flies and the stamped copy that
+/// tells the arena which step it answers.
+struct Command {
+    plain: Publisher<Twist>,
+    stamped: Publisher<TwistStamped>,
+    frame_id: String,
+}
+
+impl Command {
+    fn put(&mut self, twist: &Twist, step: Time) -> Result<()> {
+        self.stamped.put(&TwistStamped {
+            header: crate::ros::msg::Header {
+                stamp: step,
+                frame_id: self.frame_id.clone(),
+            },
+            twist: *twist,
+        })?;
+        self.plain.put(twist)
+    }
 }

@@ -26,6 +26,25 @@ pub fn cmd_vel(robot: &str) -> String {
     format!("/{robot}/cmd_vel")
 }
 
+/// A robot's command stamped with the step it answers (`geometry_msgs/TwistStamped`).
+pub fn cmd_vel_stamped(robot: &str) -> String {
+    format!("/{robot}/cmd_vel_stamped")
+}
+
+/// Every robot's plain command (one wildcard subscription).
+pub const CMD_VEL_ALL: &str = "/*/cmd_vel";
+
+/// Every robot's stamped command (one wildcard subscription).
+pub const CMD_VEL_STAMPED_ALL: &str = "/*/cmd_vel_stamped";
+
+/// The names of `robots` robots and `people` people, robots first (motion-capture bodies).
+pub fn body_names(robots: usize, people: usize) -> Vec<String> {
+    (0..robots)
+        .map(robot_name)
+        .chain((0..people).map(person_name))
+        .collect()
+}
+
 /// A robot's planned positions (`nav_msgs/Path`).
 pub fn plan(robot: &str) -> String {
     format!("/{robot}/plan")

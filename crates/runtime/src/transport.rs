@@ -5,12 +5,13 @@
 //! does not name. A zenoh configuration file can replace the defaults for a real deployment
 //! through a zenoh router (`--zenoh-config`); the multicast rule is applied on top of it.
 
+use std::cell::Cell;
 use std::marker::PhantomData;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
-use zenoh::handlers::FifoChannelHandler;
+use zenoh::handlers::{RingChannel, RingChannelHandler};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher as ZPublisher, Subscriber as ZSubscriber};
 use zenoh::sample::Sample;
@@ -184,14 +185,22 @@ impl Node {
         Ok((token, declared))
     }
 
-    /// A publisher of `M` on `topic` (e.g. `/robot_0/cmd_vel`).
-    pub fn publisher<M: Message>(&mut self, topic: &str) -> Result<Publisher<M>> {
+    /// A publisher of `M` on `topic` (e.g. `/robot_0/cmd_vel`) for `traffic`.
+    pub fn publisher<M: Message>(&mut self, topic: &str, traffic: Traffic) -> Result<Publisher<M>> {
         let key = keys::topic_key(self.identity.domain, topic, M::TYPE_NAME);
-        // Block rather than drop when a queue is full: a lost command or clock is a missed step.
+        let priority = match traffic {
+            Traffic::Control => zenoh::qos::Priority::InteractiveHigh,
+            Traffic::Telemetry => zenoh::qos::Priority::DataLow,
+        };
+        // Drop, never block, when a peer's queue is full (as `rmw_zenoh` does for keep-last
+        // publishers): a slow viewer loses samples instead of stalling a robot's loop. Not
+        // `express`: each express sample takes a whole batch of the two a priority queues, so a
+        // step's burst of poses would overflow the queue and be dropped.
         let inner = self
             .session
             .declare_publisher(key)
-            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .congestion_control(zenoh::qos::CongestionControl::Drop)
+            .priority(priority)
             .wait()
             .map_err(RuntimeError::zenoh)?;
         let (token, declared) = self.endpoint_token(EntityKind::Publisher, topic, M::TYPE_NAME)?;
@@ -204,30 +213,57 @@ impl Node {
         })
     }
 
-    /// A subscription to `M` on `topic`. `topic` may hold `*` for one name chunk (e.g.
-    /// `/mocap/*/pose`); such a wildcard subscription announces no liveliness token (ROS 2 has
-    /// none for it).
+    /// A subscription to `M` on one `topic` (no wildcard).
     pub fn subscriber<M: Message>(&mut self, topic: &str) -> Result<Subscriber<M>> {
-        let key = keys::topic_key(self.identity.domain, topic, M::TYPE_NAME);
+        if topic.contains('*') {
+            return Err(RuntimeError::Other(format!(
+                "{topic}: a wildcard subscription must name the topics it announces (subscriber_on)"
+            )));
+        }
+        self.subscriber_on(topic, &[topic.to_string()])
+    }
+
+    /// One subscription to `M` on `pattern`, which may hold `*` for one name chunk (e.g.
+    /// `/mocap/*/pose`). ROS 2 has no wildcard subscriptions, so the graph is told of one
+    /// subscription per topic in `announced` (e.g. every body's `/mocap/<body>/pose`), so that
+    /// `ros2 topic info` counts this node as a subscriber of each.
+    pub fn subscriber_on<M: Message>(
+        &mut self,
+        pattern: &str,
+        announced: &[String],
+    ) -> Result<Subscriber<M>> {
+        let key = keys::topic_key(self.identity.domain, pattern, M::TYPE_NAME);
+        // A ring, not a FIFO: a flood on one topic pushes out its own oldest samples instead of
+        // blocking the session's receive path (and with it every other subscription).
         let inner = self
             .session
             .declare_subscriber(key)
+            .with(RingChannel::new(SUBSCRIPTION_QUEUE))
             .wait()
             .map_err(RuntimeError::zenoh)?;
-        let token = if topic.contains('*') {
-            None
-        } else {
-            Some(
+        let mut tokens = Vec::with_capacity(announced.len());
+        for topic in announced {
+            tokens.push(
                 self.endpoint_token(EntityKind::Subscription, topic, M::TYPE_NAME)?
                     .1,
-            )
-        };
+            );
+        }
         Ok(Subscriber {
             inner,
-            _token: token,
+            malformed: Cell::new(0),
+            _tokens: tokens,
             _message: PhantomData,
         })
     }
+}
+
+/// What a publisher carries, which sets its priority under load.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Traffic {
+    /// Commands, the clock, motion capture, goals: high priority, ahead of any telemetry.
+    Control,
+    /// Plans, predictions, status, visualization: low priority.
+    Telemetry,
 }
 
 /// A typed publisher that adds `rmw_zenoh`'s attachment to every sample.
@@ -240,19 +276,25 @@ pub struct Publisher<M> {
 }
 
 impl<M: Message> Publisher<M> {
-    /// Publishes `message` stamped `source_timestamp_ns` in its attachment.
-    pub fn put(&mut self, message: &M, source_timestamp_ns: i64) -> Result<()> {
+    /// Publishes `message` with `rmw_zenoh`'s attachment: the next sequence number, the wall
+    /// clock now and this publisher's GID.
+    pub fn put(&mut self, message: &M) -> Result<()> {
         self.sequence += 1;
         let attachment = Attachment {
             sequence_number: self.sequence,
-            source_timestamp_ns,
+            source_timestamp_ns: keys::wall_clock_ns(),
             source_gid: self.gid,
         };
         self.inner
             .put(msg::encode(message))
-            .attachment(attachment.to_bytes().to_vec())
+            .attachment(attachment.to_zbytes())
             .wait()
             .map_err(RuntimeError::zenoh)
+    }
+
+    /// This publisher's GID (as in its samples' attachments).
+    pub fn gid(&self) -> [u8; 16] {
+        self.gid
     }
 }
 
@@ -269,18 +311,31 @@ pub struct Received<M> {
     pub received_at: Instant,
 }
 
-/// A typed subscription; samples wait in a FIFO channel until taken.
+/// Samples a subscription keeps before it drops its oldest (per subscription).
+pub const SUBSCRIPTION_QUEUE: usize = 4096;
+
+/// A typed subscription; samples wait in a bounded ring until taken (the oldest are dropped when
+/// it is full).
 pub struct Subscriber<M> {
-    inner: ZSubscriber<FifoChannelHandler<Sample>>,
-    _token: Option<LivelinessToken>,
+    inner: ZSubscriber<RingChannelHandler<Sample>>,
+    malformed: Cell<usize>,
+    _tokens: Vec<LivelinessToken>,
     _message: PhantomData<fn() -> M>,
 }
 
 impl<M: Message> Subscriber<M> {
-    fn decode(sample: Sample) -> Option<Received<M>> {
+    /// Samples dropped so far because their payload did not decode as `M`.
+    pub fn malformed(&self) -> usize {
+        self.malformed.get()
+    }
+
+    fn decode(&self, sample: Sample) -> Option<Received<M>> {
         let payload = sample.payload().to_bytes();
-        // A malformed sample is dropped, not fatal: the sender may be any ROS node.
-        let message = msg::decode::<M>(&payload).ok()?;
+        // A malformed sample is dropped and counted, not fatal: the sender may be any ROS node.
+        let Ok(message) = msg::decode::<M>(&payload) else {
+            self.malformed.set(self.malformed.get() + 1);
+            return None;
+        };
         let key = sample.key_expr().as_str();
         // `<domain>/<topic…>/<type>/<hash>`: the topic is what lies between.
         let mut chunks: Vec<&str> = key.split('/').collect();
@@ -289,9 +344,7 @@ impl<M: Message> Subscriber<M> {
         Some(Received {
             message,
             topic,
-            attachment: sample
-                .attachment()
-                .and_then(|a| Attachment::from_bytes(&a.to_bytes())),
+            attachment: sample.attachment().and_then(Attachment::from_zbytes),
             received_at: Instant::now(),
         })
     }
@@ -301,7 +354,7 @@ impl<M: Message> Subscriber<M> {
         let deadline = Instant::now() + timeout;
         loop {
             let sample = self.inner.recv_deadline(deadline).ok().flatten()?;
-            if let Some(r) = Self::decode(sample) {
+            if let Some(r) = self.decode(sample) {
                 return Some(r);
             }
         }
@@ -311,7 +364,7 @@ impl<M: Message> Subscriber<M> {
     pub fn try_recv(&self) -> Option<Received<M>> {
         loop {
             let sample = self.inner.try_recv().ok().flatten()?;
-            if let Some(r) = Self::decode(sample) {
+            if let Some(r) = self.decode(sample) {
                 return Some(r);
             }
         }

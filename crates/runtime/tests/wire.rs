@@ -9,7 +9,7 @@ use swarmcast_runtime::ros::keys::Attachment;
 use swarmcast_runtime::ros::msg::{
     self, Header, Point, Pose, PoseStamped, Quaternion, Time, Twist, Vector3,
 };
-use swarmcast_runtime::transport::Node;
+use swarmcast_runtime::transport::{Node, Traffic};
 use swarmcast_runtime::Endpoints;
 use zenoh::Wait;
 
@@ -125,7 +125,9 @@ fn keys_tokens_and_attachments_on_loopback_follow_rmw_zenoh() {
     let raw = observer.declare_subscriber(twist_key).wait().unwrap();
 
     let mut node = Node::new(connect.open().unwrap(), 0, "swarmcast_robot_7").unwrap();
-    let mut cmd = node.publisher::<Twist>("/robot_7/cmd_vel").unwrap();
+    let mut cmd = node
+        .publisher::<Twist>("/robot_7/cmd_vel", Traffic::Control)
+        .unwrap();
     let zid = node.identity().zid.clone();
     std::thread::sleep(Duration::from_millis(500));
     let twist = Twist {
@@ -137,8 +139,9 @@ fn keys_tokens_and_attachments_on_loopback_follow_rmw_zenoh() {
         angular: Vector3::default(),
     };
     let mut got = None;
+    let before_ns = wall_ns();
     for _ in 0..20 {
-        cmd.put(&twist, 42_000_000).unwrap();
+        cmd.put(&twist).unwrap();
         if let Ok(Some(sample)) = raw.recv_timeout(Duration::from_millis(100)) {
             got = Some(sample);
             break;
@@ -148,11 +151,21 @@ fn keys_tokens_and_attachments_on_loopback_follow_rmw_zenoh() {
     assert_eq!(sample.key_expr().as_str(), twist_key);
     let theirs: RosTwist = cdr::deserialize(&sample.payload().to_bytes()).unwrap();
     assert_eq!(theirs.linear, [0.5, 0.0, -0.25]);
-    let attachment =
-        Attachment::from_bytes(&sample.attachment().expect("an attachment").to_bytes())
-            .expect("32 bytes: sequence number, source timestamp, GID");
-    assert!(attachment.sequence_number >= 1);
-    assert_eq!(attachment.source_timestamp_ns, 42_000_000);
+    let bytes = sample.attachment().expect("an attachment").to_bytes();
+    // rmw_zenoh's layout, read here byte by byte: i64 sequence number, i64 wall-clock ns, the
+    // GID's length (LEB128 16) and its 16 bytes.
+    assert_eq!(bytes.len(), 33, "{bytes:02x?}");
+    let sequence = i64::from_le_bytes(bytes[..8].try_into().unwrap());
+    let stamp = i64::from_le_bytes(bytes[8..16].try_into().unwrap());
+    assert!(sequence >= 1);
+    assert!(
+        (before_ns..=wall_ns()).contains(&stamp),
+        "a wall-clock stamp: {stamp}"
+    );
+    assert_eq!(bytes[16], 0x10);
+    assert_eq!(&bytes[17..], &cmd.gid());
+    let attachment = Attachment::from_bytes(&bytes).expect("the runtime reads it back");
+    assert_eq!(attachment.source_timestamp_ns, stamp);
 
     // The ROS graph: the node's and the publisher's liveliness tokens.
     let replies = observer.liveliness().get("@ros2_lv/0/**").wait().unwrap();
@@ -166,11 +179,55 @@ fn keys_tokens_and_attachments_on_loopback_follow_rmw_zenoh() {
         tokens.contains(&format!("@ros2_lv/0/{zid}/0/0/NN/%/%/swarmcast_robot_7")),
         "{tokens:?}"
     );
-    assert!(
-        tokens.contains(&format!(
-            "@ros2_lv/0/{zid}/0/1/MP/%/%/swarmcast_robot_7/%robot_7%cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a/::,10:,:,:,,"
-        )),
-        "{tokens:?}"
+    let publisher_token = format!(
+        "@ros2_lv/0/{zid}/0/1/MP/%/%/swarmcast_robot_7/%robot_7%cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a/::,10:,:,:,,"
+    );
+    assert!(tokens.contains(&publisher_token), "{tokens:?}");
+    // The GID is the XXH3-128 of that token, low half first.
+    assert_eq!(
+        cmd.gid(),
+        xxhash_rust::xxh3::xxh3_128(publisher_token.as_bytes()).to_le_bytes()
+    );
+}
+
+fn wall_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as i64
+}
+
+#[test]
+fn a_wildcard_subscription_announces_every_topic_it_covers() {
+    let port = swarmcast_runtime::launch::free_port().unwrap();
+    let listen = Endpoints {
+        listen: vec![format!("tcp/127.0.0.1:{port}")],
+        ..Endpoints::default()
+    };
+    let connect = Endpoints {
+        connect: vec![format!("tcp/127.0.0.1:{port}")],
+        ..Endpoints::default()
+    };
+    let observer = zenoh::open(listen.config().unwrap()).wait().unwrap();
+    let mut node = Node::new(connect.open().unwrap(), 0, "swarmcast_arena").unwrap();
+    let topics: Vec<String> = (0..3).map(|i| format!("/robot_{i}/cmd_vel")).collect();
+    let _sub = node.subscriber_on::<Twist>("/*/cmd_vel", &topics).unwrap();
+    assert!(node.subscriber::<Twist>("/*/cmd_vel").is_err());
+    std::thread::sleep(Duration::from_millis(300));
+    let replies = observer.liveliness().get("@ros2_lv/0/**").wait().unwrap();
+    let mut subscriptions = Vec::new();
+    while let Ok(Some(reply)) = replies.recv_timeout(Duration::from_secs(2)) {
+        if let Ok(s) = reply.result() {
+            let key = s.key_expr().as_str().to_string();
+            if key.contains("/MS/") {
+                subscriptions.push(key.split('/').nth(9).unwrap_or_default().to_string());
+            }
+        }
+    }
+    subscriptions.sort();
+    assert_eq!(
+        subscriptions,
+        ["%robot_0%cmd_vel", "%robot_1%cmd_vel", "%robot_2%cmd_vel"]
     );
 }
 

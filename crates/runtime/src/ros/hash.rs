@@ -88,6 +88,13 @@ const TYPES: &[(&str, &[Field])] = &[
         ],
     ),
     (
+        "geometry_msgs/msg/TwistStamped",
+        &[
+            f("header", NESTED, "std_msgs/msg/Header"),
+            f("twist", NESTED, "geometry_msgs/msg/Twist"),
+        ],
+    ),
+    (
         "nav_msgs/msg/Path",
         &[
             f("header", NESTED, "std_msgs/msg/Header"),

@@ -6,10 +6,17 @@
 //!   `@ros2_lv/<domain>/<zenoh session id>/<node id>/<entity id>/<NN|MP|MS>/<enclave>/<namespace>/<node name>[/<topic>/<type>/<hash>/<qos>]`
 //!   with every `/` inside a name written as `%`; `ros2 node list` and `ros2 topic list` are built
 //!   from these.
-//! - Every sample carries a 32-byte attachment: sequence number (i64), source timestamp (i64,
-//!   ns) and the publisher's 16-byte GID, little-endian, as zenoh-ext serializes them.
+//! - Every sample carries a 33-byte attachment, written with zenoh-ext's serializer as
+//!   `rmw_zenoh_cpp/src/detail/attachment_helpers.cpp` (`AttachmentData::serialize_to_zbytes`)
+//!   writes it: sequence number (i64 LE), source timestamp (i64 LE, wall-clock ns since the Unix
+//!   epoch) and the publisher's GID as a `std::array<uint8_t, 16>`, which zenoh-ext serializes as
+//!   a sequence — its length first (LEB128 `0x10`), then the 16 bytes.
+//! - The GID is the XXH3-128 hash of the endpoint's liveliness token, low 64 bits first
+//!   (`rmw_zenoh_cpp/src/detail/liveliness_utils.cpp`, `Entity::Entity`: `simplified_XXH3_128bits`
+//!   of the key expression, `low64` then `high64` copied into the GID on a little-endian host).
 
-use sha2::{Digest, Sha256};
+use zenoh::bytes::ZBytes;
+use zenoh_ext::{ZDeserializer, ZSerializer};
 
 use super::hash::{dds_type_name, type_hash};
 
@@ -140,13 +147,20 @@ impl NodeIdentity {
     }
 }
 
-/// A 16-byte endpoint GID: the first half of the SHA-256 of its liveliness token (unique per
-/// endpoint, as `rmw_zenoh`'s hash of the token is).
+/// An endpoint's 16-byte GID as `rmw_zenoh` computes it: XXH3-128 of its liveliness token,
+/// the low 64 bits then the high 64 bits, each little-endian.
 pub fn gid(token: &str) -> [u8; 16] {
-    let digest = Sha256::digest(token.as_bytes());
-    let mut out = [0u8; 16];
-    out.copy_from_slice(&digest[..16]);
-    out
+    xxhash_rust::xxh3::xxh3_128(token.as_bytes()).to_le_bytes()
+}
+
+/// The length of an attachment as `rmw_zenoh` writes it.
+pub const ATTACHMENT_LEN: usize = 33;
+
+/// Nanoseconds since the Unix epoch now (the wall clock `rmw_zenoh` stamps samples with).
+pub fn wall_clock_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos().min(i64::MAX as u128) as i64)
 }
 
 /// The per-sample attachment `rmw_zenoh` writes and expects.
@@ -154,33 +168,45 @@ pub fn gid(token: &str) -> [u8; 16] {
 pub struct Attachment {
     /// The publisher's sequence number (from 1).
     pub sequence_number: i64,
-    /// When the sample was made (ns): wall-clock time, or in lockstep the simulated time of the
-    /// step it belongs to.
+    /// When the sample was published: wall-clock nanoseconds since the Unix epoch.
     pub source_timestamp_ns: i64,
     /// The publisher's GID.
     pub source_gid: [u8; 16],
 }
 
 impl Attachment {
-    /// Its 32 bytes.
-    pub fn to_bytes(&self) -> [u8; 32] {
-        let mut out = [0u8; 32];
-        out[..8].copy_from_slice(&self.sequence_number.to_le_bytes());
-        out[8..16].copy_from_slice(&self.source_timestamp_ns.to_le_bytes());
-        out[16..].copy_from_slice(&self.source_gid);
-        out
+    /// Serialized as `rmw_zenoh` does (33 bytes).
+    pub fn to_zbytes(&self) -> ZBytes {
+        let mut serializer = ZSerializer::new();
+        serializer.serialize(self.sequence_number);
+        serializer.serialize(self.source_timestamp_ns);
+        serializer.serialize(self.source_gid);
+        serializer.finish()
     }
 
-    /// Reads one from 32 bytes (`None` for any other length).
-    pub fn from_bytes(bytes: &[u8]) -> Option<Self> {
-        let bytes: &[u8; 32] = bytes.try_into().ok()?;
-        let mut gid = [0u8; 16];
-        gid.copy_from_slice(&bytes[16..]);
-        Some(Self {
-            sequence_number: i64::from_le_bytes(bytes[..8].try_into().ok()?),
-            source_timestamp_ns: i64::from_le_bytes(bytes[8..16].try_into().ok()?),
-            source_gid: gid,
+    /// Its bytes (33).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        self.to_zbytes().to_bytes().into_owned()
+    }
+
+    /// Reads one as `rmw_zenoh`'s `AttachmentData(const zenoh::Bytes &)` does: two i64 and a
+    /// 16-byte array with its length first. `None` when the bytes do not hold exactly that
+    /// (any other length, a GID length other than 16, trailing bytes).
+    pub fn from_zbytes(bytes: &ZBytes) -> Option<Self> {
+        let mut deserializer = ZDeserializer::new(bytes);
+        let sequence_number = deserializer.deserialize::<i64>().ok()?;
+        let source_timestamp_ns = deserializer.deserialize::<i64>().ok()?;
+        let source_gid = deserializer.deserialize::<[u8; 16]>().ok()?;
+        deserializer.done().then_some(Self {
+            sequence_number,
+            source_timestamp_ns,
+            source_gid,
         })
+    }
+
+    /// [`Self::from_zbytes`] of a byte slice.
+    pub fn from_bytes(bytes: &[u8]) -> Option<Self> {
+        Self::from_zbytes(&ZBytes::from(bytes.to_vec()))
     }
 }
 
@@ -224,15 +250,41 @@ mod tests {
     }
 
     #[test]
-    fn attachments_round_trip() {
+    fn attachments_have_rmw_zenohs_33_byte_layout() {
         let a = Attachment {
             sequence_number: 7,
-            source_timestamp_ns: 1_500_000_000,
+            source_timestamp_ns: 1_766_000_000_123_456_789,
             source_gid: gid("x"),
         };
         let bytes = a.to_bytes();
+        assert_eq!(bytes.len(), ATTACHMENT_LEN);
         assert_eq!(&bytes[..8], &7i64.to_le_bytes());
+        assert_eq!(&bytes[8..16], &1_766_000_000_123_456_789i64.to_le_bytes());
+        // The GID is a sequence: its length (LEB128) before the 16 bytes.
+        assert_eq!(bytes[16], 0x10);
+        assert_eq!(&bytes[17..], &a.source_gid);
         assert_eq!(Attachment::from_bytes(&bytes), Some(a));
-        assert_eq!(Attachment::from_bytes(&bytes[..31]), None);
+        // Too short, the old 32-byte layout, a wrong GID length, trailing bytes: refused.
+        assert_eq!(Attachment::from_bytes(&bytes[..32]), None);
+        let mut old = bytes[..16].to_vec();
+        old.extend_from_slice(&a.source_gid);
+        assert_eq!(Attachment::from_bytes(&old), None);
+        let mut wrong_len = bytes.clone();
+        wrong_len[16] = 0x0f;
+        assert_eq!(Attachment::from_bytes(&wrong_len), None);
+        let mut trailing = bytes.clone();
+        trailing.push(0);
+        assert_eq!(Attachment::from_bytes(&trailing), None);
+        assert_eq!(Attachment::from_bytes(&[]), None);
+    }
+
+    #[test]
+    fn the_gid_is_xxh3_128_of_the_token_low_half_first() {
+        // XXH3-128 of the empty input is 0x99aa06d3014798d86001c324468d497f (xxHash's test
+        // vectors): high64 = 0x99aa06d3014798d8, low64 = 0x6001c324468d497f.
+        let empty = gid("");
+        assert_eq!(&empty[..8], &0x6001_c324_468d_497fu64.to_le_bytes());
+        assert_eq!(&empty[8..], &0x99aa_06d3_0147_98d8u64.to_le_bytes());
+        assert_ne!(gid("@ros2_lv/0/a/0/1/MP"), gid("@ros2_lv/0/a/0/2/MP"));
     }
 }

@@ -167,6 +167,20 @@ impl Message for Twist {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/Twist";
 }
 
+/// `geometry_msgs/msg/TwistStamped`: a command with the time of the step it answers (a
+/// swarmcast robot stamps it with the simulated time of the `/clock` tick it planned on).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TwistStamped {
+    /// The step's time; frame of the command.
+    pub header: Header,
+    /// The command.
+    pub twist: Twist,
+}
+
+impl Message for TwistStamped {
+    const TYPE_NAME: &'static str = "geometry_msgs/msg/TwistStamped";
+}
+
 /// `nav_msgs/msg/Path`: a plan or a prediction, for RViz.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Path {
