@@ -206,6 +206,13 @@ pub struct LaunchArgs {
     pub timeout: f64,
     #[command(flatten)]
     pub driver: DriverArgs,
+    /// A zenoh router that the arena and every robot connect to, e.g. `rmw_zenohd`'s
+    /// `tcp/127.0.0.1:7447` (default: the robots connect to the arena).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub router: Vec<String>,
+    /// A zenoh configuration file (JSON5) every process starts from; multicast scouting stays off.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -376,6 +383,8 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
         kill,
         restart_after_s: a.restart_after,
         timeout_s: a.timeout,
+        router: a.router,
+        zenoh_config: a.zenoh_config,
     };
     let code = swarmcast_runtime::launch(&options)?;
     if code != 0 {

@@ -39,6 +39,11 @@ pub struct LaunchOptions {
     pub restart_after_s: Option<f64>,
     /// Longest the whole launch may take (s).
     pub timeout_s: f64,
+    /// zenoh endpoints of a router (e.g. `rmw_zenohd`'s `tcp/127.0.0.1:7447`) that the arena and
+    /// every robot connect to, as ROS 2 nodes do; empty: the robots connect to the arena.
+    pub router: Vec<String>,
+    /// A zenoh configuration file every process starts from.
+    pub zenoh_config: Option<PathBuf>,
 }
 
 /// The longest `timeout_s` and `restart_after_s` (s): a day.
@@ -68,7 +73,17 @@ pub fn free_port() -> Result<u16> {
         .map_err(|e| RuntimeError::Other(e.to_string()))
 }
 
-fn robot_command(o: &LaunchOptions, endpoint: &str, i: usize) -> Command {
+/// `--connect E` for each endpoint, and `--zenoh-config FILE`.
+fn network_args(c: &mut Command, o: &LaunchOptions, connect: &[String]) {
+    for e in connect {
+        c.args(["--connect", e]);
+    }
+    if let Some(file) = &o.zenoh_config {
+        c.arg("--zenoh-config").arg(file);
+    }
+}
+
+fn robot_command(o: &LaunchOptions, connect: &[String], i: usize) -> Command {
     let mut c = Command::new(&o.exe);
     c.args(["robot", "--scenario", &o.scenario])
         .args([
@@ -82,9 +97,8 @@ fn robot_command(o: &LaunchOptions, endpoint: &str, i: usize) -> Command {
             &crate::topics::robot_name(i),
             "--planner",
             &o.planner,
-            "--connect",
-            endpoint,
         ]);
+    network_args(&mut c, o, connect);
     if let Some(m) = &o.model {
         c.args(["--model", m]);
     }
@@ -120,8 +134,6 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
         }
         _ => {}
     }
-    let port = free_port()?;
-    let endpoint = format!("tcp/127.0.0.1:{port}");
     let mut children = Children(Vec::new());
     let mut arena = Command::new(&o.exe);
     arena
@@ -132,7 +144,19 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
             "--seed",
             &o.seed.to_string(),
         ])
-        .args(["--listen", &endpoint, "--planner-label", &o.planner])
+        .args(["--planner-label", &o.planner]);
+    // Through a router every process connects to it (and listens on a free loopback port, for
+    // its peers on this computer); without one the robots connect to the arena's endpoint.
+    let robots_connect = if o.router.is_empty() {
+        let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
+        arena.args(["--listen", &endpoint]);
+        network_args(&mut arena, o, &[]);
+        vec![endpoint]
+    } else {
+        network_args(&mut arena, o, &o.router);
+        o.router.clone()
+    };
+    arena
         .arg("--out")
         .arg(&o.out)
         .args(&o.common_args);
@@ -146,7 +170,7 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
     // Let the arena listen before the robots connect (they retry anyway).
     std::thread::sleep(Duration::from_millis(300));
     for i in 0..o.robots {
-        let child = spawn(robot_command(o, &endpoint, i), &format!("robot {i}"))?;
+        let child = spawn(robot_command(o, &robots_connect, i), &format!("robot {i}"))?;
         children.0.push((format!("robot_{i}"), child));
     }
     let started = Instant::now();
@@ -186,7 +210,8 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
             }
             if let (Some(k), Some(after), false) = (killed_at, o.restart_after_s, restarted) {
                 if k.elapsed().as_secs_f64() >= after {
-                    let child = spawn(robot_command(o, &endpoint, i), &format!("robot {i}"))?;
+                    let child =
+                        spawn(robot_command(o, &robots_connect, i), &format!("robot {i}"))?;
                     children.0[1 + i].1 = child;
                     restarted = true;
                     eprintln!("launch: restarted robot_{i}");

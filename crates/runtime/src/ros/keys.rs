@@ -190,17 +190,14 @@ impl Attachment {
     }
 
     /// Reads one as `rmw_zenoh`'s `AttachmentData(const zenoh::Bytes &)` does: two i64 and a
-    /// 16-byte array with its length first. `None` when the bytes do not hold exactly that
-    /// (any other length, a GID length other than 16, trailing bytes).
+    /// 16-byte array with its length first; like it, bytes after those are ignored. `None` when
+    /// the bytes do not hold that (too short, a GID length other than 16).
     pub fn from_zbytes(bytes: &ZBytes) -> Option<Self> {
         let mut deserializer = ZDeserializer::new(bytes);
-        let sequence_number = deserializer.deserialize::<i64>().ok()?;
-        let source_timestamp_ns = deserializer.deserialize::<i64>().ok()?;
-        let source_gid = deserializer.deserialize::<[u8; 16]>().ok()?;
-        deserializer.done().then_some(Self {
-            sequence_number,
-            source_timestamp_ns,
-            source_gid,
+        Some(Self {
+            sequence_number: deserializer.deserialize::<i64>().ok()?,
+            source_timestamp_ns: deserializer.deserialize::<i64>().ok()?,
+            source_gid: deserializer.deserialize::<[u8; 16]>().ok()?,
         })
     }
 
@@ -264,7 +261,7 @@ mod tests {
         assert_eq!(bytes[16], 0x10);
         assert_eq!(&bytes[17..], &a.source_gid);
         assert_eq!(Attachment::from_bytes(&bytes), Some(a));
-        // Too short, the old 32-byte layout, a wrong GID length, trailing bytes: refused.
+        // Too short, the old 32-byte layout, a wrong GID length: refused.
         assert_eq!(Attachment::from_bytes(&bytes[..32]), None);
         let mut old = bytes[..16].to_vec();
         old.extend_from_slice(&a.source_gid);
@@ -272,10 +269,11 @@ mod tests {
         let mut wrong_len = bytes.clone();
         wrong_len[16] = 0x0f;
         assert_eq!(Attachment::from_bytes(&wrong_len), None);
+        assert_eq!(Attachment::from_bytes(&[]), None);
+        // Trailing bytes are ignored, as rmw_zenoh's deserializer ignores them.
         let mut trailing = bytes.clone();
         trailing.push(0);
-        assert_eq!(Attachment::from_bytes(&trailing), None);
-        assert_eq!(Attachment::from_bytes(&[]), None);
+        assert_eq!(Attachment::from_bytes(&trailing), Some(a));
     }
 
     #[test]
