@@ -102,11 +102,11 @@ def test_every_topic_of_a_live_launch_decodes_through_two_routers(tmp_path, proc
     gids = {rz.gid(t.text): t for t in endpoints if t.kind == "MP"}
 
     # Every topic, decoded by rosbags, with rmw_zenoh's attachment.
-    expected = {"/clock", "/arena/status"}
+    expected = {"/clock", "/arena/status", "/swarmcast/markers", "/tf"}
     for i in range(4):
         expected |= {f"/mocap/robot_{i}/pose", f"/robot_{i}/attitude", f"/robot_{i}/goal",
                      f"/robot_{i}/cmd_vel", f"/robot_{i}/cmd_vel_stamped", f"/robot_{i}/plan",
-                     f"/robot_{i}/status"}
+                     f"/robot_{i}/status", f"/robot_{i}/markers"}
         expected |= {f"/robot_{i}/predictions/robot_{j}" for j in range(4) if j != i}
     expected |= {"/mocap/person_0/pose", "/mocap/person_1/pose"}
     topics = set()
@@ -130,6 +130,19 @@ def test_every_topic_of_a_live_launch_decodes_through_two_routers(tmp_path, proc
                 assert np.isfinite([message.pose.position.x, message.pose.position.z]).all()
             if type_name == "geometry_msgs/msg/TwistStamped":
                 assert -1.0 <= message.twist.linear.x <= 1.0
+            if topic == "/swarmcast/markers":
+                # 4 robots (spheres of the 0.4 m radius), 2 people, 4 goals.
+                spheres = [m for m in message.markers if m.ns == "robots"]
+                assert len(spheres) == 4 and all(m.scale.x == 0.8 for m in spheres)
+                assert sum(m.ns == "people" for m in message.markers) == 2
+                assert all(m.header.frame_id == "world" for m in message.markers)
+            if topic == "/tf":
+                children = {t.child_frame_id for t in message.transforms}
+                assert children == {"robot_0", "robot_1", "robot_2", "robot_3",
+                                    "person_0", "person_1"}, children
+            if topic == "/robot_1/markers":
+                lines = [m for m in message.markers if m.type == 4]
+                assert len(lines) == 4 and all(len(m.points) > 1 for m in lines)
         # One publisher per key here: its sequence numbers count up from 1 without a gap.
         assert sequence == list(range(1, len(sequence) + 1)), (key, sequence[:10])
     assert expected <= topics, sorted(expected - topics)

@@ -35,9 +35,10 @@ use swarmcast_eval::{episode_seed, Episode};
 
 use crate::bebop::{check_bebop_flight, DriverSettings};
 use crate::ros::msg::{
-    Clock, Header, Point, Pose, PoseStamped, Quaternion, RosString, Time, Twist, TwistStamped,
-    Vector3, Vector3Stamped,
+    Clock, Header, MarkerArray, Point, Pose, PoseStamped, Quaternion, RosString, TfMessage, Time,
+    Twist, TwistStamped, Vector3, Vector3Stamped,
 };
+use crate::scene::{self, Body};
 use crate::topics;
 use crate::transport::{
     check_timeout, Endpoints, Node, Publisher, Result, RuntimeError, Subscriber, Traffic,
@@ -188,6 +189,8 @@ struct RemoteTeam {
     goal: Vec<Publisher<PoseStamped>>,
     clock: Publisher<Clock>,
     status: Publisher<RosString>,
+    scene: Publisher<MarkerArray>,
+    tf: Publisher<TfMessage>,
     commands: Subscriber<TwistStamped>,
     plain_commands: Subscriber<Twist>,
     robot_status: Subscriber<RosString>,
@@ -333,7 +336,41 @@ impl RemoteTeam {
         }
         self.clock.put(&Clock {
             clock: Time::from_seconds(t),
-        })
+        })?;
+        self.publish_scene(view, t)
+    }
+
+    /// The scene for viewers, after the step's clock (it is telemetry: it must not delay the
+    /// robots' inputs).
+    fn publish_scene(&mut self, view: &TeamView<'_>, t: f64) -> Result<()> {
+        let r = view.robot_radius_m;
+        let robots: Vec<Body> = (0..self.n)
+            .map(|i| {
+                let x = &view.states[i];
+                Body {
+                    name: topics::robot_name(i),
+                    position_m: [x[0], x[1], x[2]],
+                    orientation: Quaternion::from_roll_pitch(x[6], x[7]),
+                    semi_axes_m: [r; 3],
+                }
+            })
+            .collect();
+        let people: Vec<Body> = view
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(o, ob)| Body {
+                name: topics::person_name(o),
+                position_m: ob.position,
+                orientation: Quaternion::default(),
+                semi_axes_m: ob.semi_axes,
+            })
+            .collect();
+        self.scene
+            .put(&scene::arena_markers(t, &robots, &people, view.goals))?;
+        let mut bodies = robots;
+        bodies.extend(people);
+        self.tf.put(&scene::transforms(t, &bodies))
     }
 
     fn collect(&mut self, view: &TeamView<'_>, published_at: Instant) {
@@ -472,6 +509,8 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
     let mut team = RemoteTeam {
         clock: node.publisher(topics::CLOCK, Traffic::Control)?,
         status: node.publisher(topics::ARENA_STATUS, Traffic::Control)?,
+        scene: node.publisher(topics::SCENE_MARKERS, Traffic::Telemetry)?,
+        tf: node.publisher(topics::TF, Traffic::Telemetry)?,
         commands: node.subscriber_on(
             topics::CMD_VEL_STAMPED_ALL,
             &per_robot(topics::cmd_vel_stamped),

@@ -156,10 +156,7 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
         network_args(&mut arena, o, &o.router);
         o.router.clone()
     };
-    arena
-        .arg("--out")
-        .arg(&o.out)
-        .args(&o.common_args);
+    arena.arg("--out").arg(&o.out).args(&o.common_args);
     if o.lockstep {
         arena.arg("--lockstep");
     }
@@ -210,8 +207,7 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
             }
             if let (Some(k), Some(after), false) = (killed_at, o.restart_after_s, restarted) {
                 if k.elapsed().as_secs_f64() >= after {
-                    let child =
-                        spawn(robot_command(o, &robots_connect, i), &format!("robot {i}"))?;
+                    let child = spawn(robot_command(o, &robots_connect, i), &format!("robot {i}"))?;
                     children.0[1 + i].1 = child;
                     restarted = true;
                     eprintln!("launch: restarted robot_{i}");

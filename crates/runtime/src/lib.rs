@@ -8,6 +8,7 @@
 //!   typed publishers / subscribers;
 //! - [`bebop`]: the Bebop driver's `cmd_vel` convention;
 //! - [`topics`]: the topic names;
+//! - [`scene`]: markers and transforms for RViz and Foxglove;
 //! - [`arena`]: the flying space as a process (plant, obstacles, motion capture, logging);
 //! - [`robot`]: one robot's planner as a process (Kalman filters, the one-robot API);
 //! - [`mod@launch`]: the arena and one process per robot on loopback, for one command.
@@ -18,6 +19,7 @@ pub mod bebop;
 pub mod launch;
 pub mod robot;
 pub mod ros;
+pub mod scene;
 pub mod topics;
 pub mod transport;
 

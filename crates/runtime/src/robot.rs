@@ -23,8 +23,10 @@ use swarmcast_planners::{BuildError, PlannerKind, RobotController};
 
 use crate::bebop::{check_bebop_flight, DriverSettings};
 use crate::ros::msg::{
-    Clock, Path, PoseStamped, Quaternion, RosString, Time, Twist, TwistStamped, Vector3Stamped,
+    Clock, MarkerArray, Path, PoseStamped, Quaternion, RosString, Time, Twist, TwistStamped,
+    Vector3Stamped,
 };
+use crate::scene;
 use crate::topics;
 use crate::transport::{check_timeout, Endpoints, Node, Publisher, Result, RuntimeError, Traffic};
 
@@ -218,6 +220,8 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
         frame_id: name.clone(),
     };
     let mut plan: Publisher<Path> = node.publisher(&topics::plan(&name), Traffic::Telemetry)?;
+    let mut markers: Publisher<MarkerArray> =
+        node.publisher(&topics::markers(&name), Traffic::Telemetry)?;
     let mut status: Publisher<RosString> =
         node.publisher(&topics::status(&name), Traffic::Telemetry)?;
     let mut predictions: HashMap<u64, Publisher<Path>> = HashMap::new();
@@ -363,6 +367,25 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
                 report.solver_failures += out.command.solver_failed as usize;
                 if options.publish_plans {
                     plan.put(&path(t, &out.command.plan))?;
+                    let mut lines = vec![scene::line_strip(
+                        t,
+                        &format!("{name}/plan"),
+                        0,
+                        options.index,
+                        &out.command.plan,
+                        false,
+                    )];
+                    for (id, predicted) in out.predictions() {
+                        lines.push(scene::line_strip(
+                            t,
+                            &format!("{name}/predictions"),
+                            id as i32,
+                            options.index,
+                            predicted,
+                            true,
+                        ));
+                    }
+                    markers.put(&MarkerArray { markers: lines })?;
                     for (id, predicted) in out.predictions() {
                         if !predictions.contains_key(&id) {
                             let topic = topics::prediction(&name, &topics::robot_name(id as usize));

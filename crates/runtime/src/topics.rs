@@ -67,6 +67,17 @@ pub const STATUS_ALL: &str = "/*/status";
 /// (`rosgraph_msgs/Clock`).
 pub const CLOCK: &str = "/clock";
 
+/// The scene for RViz and Foxglove (`visualization_msgs/MarkerArray`: robots, people, goals).
+pub const SCENE_MARKERS: &str = "/swarmcast/markers";
+
+/// `world` → every body (`tf2_msgs/TFMessage`).
+pub const TF: &str = "/tf";
+
+/// A robot's plan and predictions as line strips (`visualization_msgs/MarkerArray`).
+pub fn markers(robot: &str) -> String {
+    format!("/{robot}/markers")
+}
+
 /// The arena's status (`std_msgs/String`, JSON: `{"state": "running" | "finished", …}`).
 pub const ARENA_STATUS: &str = "/arena/status";
 

@@ -11,8 +11,8 @@ use sha2::{Digest, Sha256};
 /// One field of a type description.
 struct Field {
     name: &'static str,
-    /// `type_description_interfaces/msg/FieldType` id: 1 nested, 6 int32, 7 uint32, 11 double,
-    /// 17 string, 145 unbounded sequence of a nested type.
+    /// `type_description_interfaces/msg/FieldType` id: 1 nested, 3 uint8, 6 int32, 7 uint32,
+    /// 10 float, 11 double, 15 bool, 17 string; + 144 for an unbounded sequence.
     type_id: u8,
     nested: &'static str,
 }
@@ -26,7 +26,14 @@ const fn f(name: &'static str, type_id: u8, nested: &'static str) -> Field {
 }
 
 const DOUBLE: u8 = 11;
+const FLOAT: u8 = 10;
+const BOOL: u8 = 15;
+const STRING: u8 = 17;
 const NESTED: u8 = 1;
+/// An unbounded sequence of a nested type (1 + 144).
+const NESTED_SEQUENCE: u8 = 145;
+/// An unbounded sequence of uint8 (3 + 144).
+const BYTES: u8 = 147;
 
 /// The individual type descriptions of every message used and everything they contain.
 const TYPES: &[(&str, &[Field])] = &[
@@ -105,7 +112,100 @@ const TYPES: &[(&str, &[Field])] = &[
         "rosgraph_msgs/msg/Clock",
         &[f("clock", NESTED, "builtin_interfaces/msg/Time")],
     ),
+    (
+        "builtin_interfaces/msg/Duration",
+        &[f("sec", 6, ""), f("nanosec", 7, "")],
+    ),
+    (
+        "std_msgs/msg/ColorRGBA",
+        &[
+            f("r", FLOAT, ""),
+            f("g", FLOAT, ""),
+            f("b", FLOAT, ""),
+            f("a", FLOAT, ""),
+        ],
+    ),
+    (
+        "sensor_msgs/msg/CompressedImage",
+        &[
+            f("header", NESTED, "std_msgs/msg/Header"),
+            f("format", STRING, ""),
+            f("data", BYTES, ""),
+        ],
+    ),
+    (
+        "visualization_msgs/msg/UVCoordinate",
+        &[f("u", FLOAT, ""), f("v", FLOAT, "")],
+    ),
+    (
+        "visualization_msgs/msg/MeshFile",
+        &[f("filename", STRING, ""), f("data", BYTES, "")],
+    ),
+    (
+        "visualization_msgs/msg/Marker",
+        &[
+            f("header", NESTED, "std_msgs/msg/Header"),
+            f("ns", STRING, ""),
+            f("id", 6, ""),
+            f("type", 6, ""),
+            f("action", 6, ""),
+            f("pose", NESTED, "geometry_msgs/msg/Pose"),
+            f("scale", NESTED, "geometry_msgs/msg/Vector3"),
+            f("color", NESTED, "std_msgs/msg/ColorRGBA"),
+            f("lifetime", NESTED, "builtin_interfaces/msg/Duration"),
+            f("frame_locked", BOOL, ""),
+            f("points", NESTED_SEQUENCE, "geometry_msgs/msg/Point"),
+            f("colors", NESTED_SEQUENCE, "std_msgs/msg/ColorRGBA"),
+            f("texture_resource", STRING, ""),
+            f("texture", NESTED, "sensor_msgs/msg/CompressedImage"),
+            f(
+                "uv_coordinates",
+                NESTED_SEQUENCE,
+                "visualization_msgs/msg/UVCoordinate",
+            ),
+            f("text", STRING, ""),
+            f("mesh_resource", STRING, ""),
+            f("mesh_file", NESTED, "visualization_msgs/msg/MeshFile"),
+            f("mesh_use_embedded_materials", BOOL, ""),
+        ],
+    ),
+    (
+        "visualization_msgs/msg/MarkerArray",
+        &[f(
+            "markers",
+            NESTED_SEQUENCE,
+            "visualization_msgs/msg/Marker",
+        )],
+    ),
+    (
+        "geometry_msgs/msg/Transform",
+        &[
+            f("translation", NESTED, "geometry_msgs/msg/Vector3"),
+            f("rotation", NESTED, "geometry_msgs/msg/Quaternion"),
+        ],
+    ),
+    (
+        "geometry_msgs/msg/TransformStamped",
+        &[
+            f("header", NESTED, "std_msgs/msg/Header"),
+            f("child_frame_id", STRING, ""),
+            f("transform", NESTED, "geometry_msgs/msg/Transform"),
+        ],
+    ),
+    (
+        "tf2_msgs/msg/TFMessage",
+        &[f(
+            "transforms",
+            NESTED_SEQUENCE,
+            "geometry_msgs/msg/TransformStamped",
+        )],
+    ),
 ];
+
+/// Every type with a description here.
+pub fn described_types() -> impl Iterator<Item = &'static str> {
+    TYPES.iter().map(|(name, _)| *name)
+}
 
 fn fields(type_name: &str) -> &'static [Field] {
     TYPES
@@ -206,6 +306,19 @@ mod tests {
             (
                 "std_msgs/msg/String",
                 "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+            ),
+            // These as `rosbags` (PyPI, its ROS 2 Jazzy type store) computes them.
+            (
+                "geometry_msgs/msg/TwistStamped",
+                "RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64",
+            ),
+            (
+                "visualization_msgs/msg/MarkerArray",
+                "RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf",
+            ),
+            (
+                "tf2_msgs/msg/TFMessage",
+                "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
             ),
         ] {
             assert_eq!(type_hash(name), published, "{name}");

@@ -216,6 +216,154 @@ impl Message for Clock {
     const TYPE_NAME: &'static str = "rosgraph_msgs/msg/Clock";
 }
 
+/// `builtin_interfaces/msg/Duration`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Duration {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds within the second.
+    pub nanosec: u32,
+}
+
+/// `std_msgs/msg/ColorRGBA` (each in [0, 1]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ColorRgba {
+    /// Red.
+    pub r: f32,
+    /// Green.
+    pub g: f32,
+    /// Blue.
+    pub b: f32,
+    /// Opacity.
+    pub a: f32,
+}
+
+/// `sensor_msgs/msg/CompressedImage` (a marker's texture; empty here).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// When and in which frame.
+    pub header: Header,
+    /// `jpeg`, `png`, ….
+    pub format: String,
+    /// The compressed bytes.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/msg/UVCoordinate`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct UvCoordinate {
+    /// u.
+    pub u: f32,
+    /// v.
+    pub v: f32,
+}
+
+/// `visualization_msgs/msg/MeshFile` (a marker's embedded mesh; empty here).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MeshFile {
+    /// The file's name.
+    pub filename: String,
+    /// Its bytes.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/msg/Marker` (ROS 2 Jazzy's layout, with texture and mesh fields).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Marker {
+    /// When and in which frame.
+    pub header: Header,
+    /// Namespace: with `id`, what identifies the marker.
+    pub ns: String,
+    /// Id within the namespace.
+    pub id: i32,
+    /// Shape: [`Marker::SPHERE`], [`Marker::LINE_STRIP`], ….
+    #[serde(rename = "type")]
+    pub kind: i32,
+    /// [`Marker::ADD`] (add or modify) or a deletion.
+    pub action: i32,
+    /// Where (m).
+    pub pose: Pose,
+    /// Size (m): diameters of a sphere along its axes; x is a line strip's width.
+    pub scale: Vector3,
+    /// Colour.
+    pub color: ColorRgba,
+    /// How long a viewer keeps it without an update (0: forever).
+    pub lifetime: Duration,
+    /// Re-transformed with its frame each time it is drawn.
+    pub frame_locked: bool,
+    /// A line strip's points (m).
+    pub points: Vec<Point>,
+    /// Per-point colours.
+    pub colors: Vec<ColorRgba>,
+    /// Texture resource (unused).
+    pub texture_resource: String,
+    /// Texture (unused).
+    pub texture: CompressedImage,
+    /// Texture coordinates (unused).
+    pub uv_coordinates: Vec<UvCoordinate>,
+    /// Text (`TEXT_VIEW_FACING`).
+    pub text: String,
+    /// Mesh resource (unused).
+    pub mesh_resource: String,
+    /// Embedded mesh (unused).
+    pub mesh_file: MeshFile,
+    /// Use the mesh's own materials (unused).
+    pub mesh_use_embedded_materials: bool,
+}
+
+impl Marker {
+    /// A cube.
+    pub const CUBE: i32 = 1;
+    /// A sphere (an ellipsoid with unequal scales).
+    pub const SPHERE: i32 = 2;
+    /// A line through `points`.
+    pub const LINE_STRIP: i32 = 4;
+    /// Add, or replace the marker of the same namespace and id.
+    pub const ADD: i32 = 0;
+}
+
+/// `visualization_msgs/msg/MarkerArray`: the scene for RViz and Foxglove.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MarkerArray {
+    /// The markers.
+    pub markers: Vec<Marker>,
+}
+
+impl Message for MarkerArray {
+    const TYPE_NAME: &'static str = "visualization_msgs/msg/MarkerArray";
+}
+
+/// `geometry_msgs/msg/Transform`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation (m).
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/msg/TransformStamped`: where `child_frame_id` is in `header.frame_id`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// When, and the parent frame.
+    pub header: Header,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// The transform.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/msg/TFMessage` (`/tf`): `world` → every body.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TfMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+
+impl Message for TfMessage {
+    const TYPE_NAME: &'static str = "tf2_msgs/msg/TFMessage";
+}
+
 /// The CDR little-endian encapsulation header (`CDR_LE`).
 pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
