@@ -64,6 +64,9 @@ pub enum Command {
     /// The arena and one process per robot on loopback → DIR/{metrics.json, episode.npz, runtime.json}.
     #[cfg(feature = "runtime")]
     Launch(crate::runtime::LaunchArgs),
+    /// An episode.npz as a rosbag2 bag (MCAP, ROS 2 Jazzy) → DIR/{metadata.yaml, DIR_0.mcap}.
+    #[cfg(feature = "runtime")]
+    Export(crate::runtime::ExportArgs),
 }
 
 impl Command {
@@ -105,7 +108,7 @@ impl Command {
             // `launch` leaves its folder to the arena process it starts.
             Command::Scenarios | Command::Generate(_) | Command::Merge(_) => return None,
             #[cfg(feature = "runtime")]
-            Command::Robot(_) | Command::Launch(_) => return None,
+            Command::Robot(_) | Command::Launch(_) | Command::Export(_) => return None,
         })
     }
 }
@@ -331,6 +334,10 @@ pub struct RunArgs {
     /// Also write an animated replay (replay.gif).
     #[arg(long)]
     pub gif: bool,
+    /// Also write the episode as a rosbag2 bag (MCAP) in this new folder, as `export` does.
+    #[cfg(feature = "runtime")]
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
     #[command(flatten)]
     pub counts: ScenarioArgs,
 }

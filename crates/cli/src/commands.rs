@@ -181,6 +181,8 @@ fn execute(command: Command, force: bool) -> Result<()> {
         Command::Robot(a) => crate::runtime::robot(a),
         #[cfg(feature = "runtime")]
         Command::Launch(a) => crate::runtime::launch(a, force),
+        #[cfg(feature = "runtime")]
+        Command::Export(a) => crate::runtime::export(a),
     }
 }
 
@@ -201,8 +203,15 @@ fn run(a: RunArgs) -> Result<()> {
     source.check()?;
     let team = TeamSpec::parse_with_model(&a.planner, a.mix.as_deref(), a.model.as_ref())?
         .with_latency_compensation(a.counts.compensate_latency);
+    #[cfg(feature = "runtime")]
+    let started_ns = swarmcast_runtime::ros::keys::wall_clock_ns().max(0) as u64;
     let episode = run_episode(&source, &team, a.instance, a.seed, true)?;
-    print_episode(&a.out, &episode, a.gif)
+    print_episode(&a.out, &episode, a.gif)?;
+    #[cfg(feature = "runtime")]
+    if let Some(dir) = &a.record {
+        crate::runtime::record_episode(&a.out.join("episode.npz"), dir, started_ns)?;
+    }
+    Ok(())
 }
 
 fn soak(a: SoakArgs) -> Result<()> {

@@ -145,6 +145,9 @@ pub struct ArenaArgs {
     /// The planner name for the log (what the robots fly).
     #[arg(long, default_value = "remote")]
     pub planner_label: String,
+    /// Record every topic of the domain as a rosbag2 bag (MCAP) in this new folder.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -213,9 +216,67 @@ pub struct LaunchArgs {
     /// A zenoh configuration file (JSON5) every process starts from; multicast scouting stays off.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
+    /// Record every topic as a rosbag2 bag (MCAP) in this new folder.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// `swarmcast export`.
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// The episode to export (`episode.npz` of `run`, `arena` or `launch`).
+    #[arg(long)]
+    pub episode: PathBuf,
+    /// Write a rosbag2 bag (MCAP) into this new folder.
+    #[arg(long, value_name = "DIR")]
+    pub rosbag2: PathBuf,
+    /// Wall-clock time of the first frame (ns since the Unix epoch; default: the file's
+    /// modification time less the episode's length).
+    #[arg(long, value_name = "NS")]
+    pub start_time_ns: Option<u64>,
+    #[command(flatten)]
+    pub driver: DriverArgs,
+}
+
+pub fn export(a: ExportArgs) -> Result<()> {
+    use swarmcast_runtime::export;
+    export::check_separate(&a.episode, &a.rosbag2)?;
+    let start = match a.start_time_ns {
+        Some(ns) => ns,
+        None => export::default_start_time_ns(&a.episode)?,
+    };
+    let summary = export::export_episode(&a.episode, &a.rosbag2, start, &a.driver.settings())?;
+    println!(
+        "wrote a rosbag2 bag of {} messages on {} topics to {}",
+        summary.messages,
+        summary.topics,
+        a.rosbag2.display()
+    );
+    Ok(())
+}
+
+/// `run --record DIR`: the episode just written, as a bag whose first frame is `started_ns`.
+pub fn record_episode(
+    episode: &std::path::Path,
+    dir: &std::path::Path,
+    started_ns: u64,
+) -> Result<()> {
+    let summary = swarmcast_runtime::export::export_episode(
+        episode,
+        dir,
+        started_ns,
+        &DriverSettings::default(),
+    )?;
+    println!(
+        "recorded {} messages on {} topics as a rosbag2 bag in {}",
+        summary.messages,
+        summary.topics,
+        dir.display()
+    );
+    Ok(())
 }
 
 pub fn arena(a: ArenaArgs) -> Result<()> {
@@ -228,6 +289,7 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
     options.startup_timeout_s = a.startup_timeout;
     options.mocap_delay_steps = a.mocap_delay_steps;
     options.command_hold_s = a.command_hold;
+    options.record = a.record.clone();
     options.driver = a.net.driver.settings();
     options.planner_label = a.planner_label;
     let run = swarmcast_runtime::run_arena(options)?;
@@ -254,6 +316,17 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
         "wrote {}/{{episode.npz, metrics.json, trajectories.png, runtime.json}}",
         a.out.display()
     );
+    if let (Some(r), Some(dir)) = (&run.runtime.recording, &a.record) {
+        println!(
+            "recorded {} messages on {} topics as a rosbag2 bag in {} ({} samples of other types, {} malformed, {} dropped)",
+            r.messages,
+            r.topics,
+            dir.display(),
+            r.unknown_type,
+            r.malformed,
+            r.overflow
+        );
+    }
     Ok(())
 }
 
@@ -385,6 +458,7 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
         timeout_s: a.timeout,
         router: a.router,
         zenoh_config: a.zenoh_config,
+        record: a.record,
     };
     let code = swarmcast_runtime::launch(&options)?;
     if code != 0 {

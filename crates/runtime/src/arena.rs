@@ -23,6 +23,7 @@
 //! commanded (counted as `missing`).
 
 use std::collections::VecDeque;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -34,6 +35,7 @@ use swarmcast_core::world::Vec3;
 use swarmcast_eval::{episode_seed, Episode};
 
 use crate::bebop::{check_bebop_flight, DriverSettings};
+use crate::record::{RecordReport, Recorder};
 use crate::ros::msg::{
     Clock, Header, MarkerArray, Point, Pose, PoseStamped, Quaternion, RosString, TfMessage, Time,
     Twist, TwistStamped, Vector3, Vector3Stamped,
@@ -70,6 +72,8 @@ pub struct ArenaOptions {
     /// How long a plain `cmd_vel` (no step stamp) is flown after it arrives (s of wall-clock
     /// time); also how long a robot's stamped commands keep its plain ones out.
     pub command_hold_s: f64,
+    /// Record every topic of the domain as a rosbag2 bag in this (new or empty) folder.
+    pub record: Option<PathBuf>,
 }
 
 impl ArenaOptions {
@@ -87,6 +91,7 @@ impl ArenaOptions {
             driver: DriverSettings::default(),
             planner_label: "remote".into(),
             command_hold_s: DEFAULT_COMMAND_HOLD_S,
+            record: None,
         }
     }
 }
@@ -136,6 +141,8 @@ pub struct RuntimeReport {
     pub robots: Vec<RobotRuntime>,
     /// Command samples dropped because their payload did not decode (stamped, plain).
     pub malformed_commands: usize,
+    /// The recording, when one was asked for.
+    pub recording: Option<RecordReport>,
 }
 
 /// The episode and the runtime counts.
@@ -491,6 +498,11 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
     let n = scenario.robots.len();
     let m = scenario.obstacles.len();
     let session = options.endpoints.open()?;
+    // Record from before the first sample, on the arena's own session.
+    let recorder = match &options.record {
+        Some(dir) => Some(Recorder::start(&session, options.endpoints.domain_id, dir)?),
+        None => None,
+    };
     let mut node = Node::new(session, options.endpoints.domain_id, "swarmcast_arena")?;
     let mut node_mocap = Vec::with_capacity(n + m);
     for body in topics::body_names(n, m) {
@@ -565,6 +577,14 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
         r.latency_ms = Percentiles::of(&r.latencies);
         r.latency_max_ms = r.latencies.iter().copied().fold(0.0, f64::max);
     }
+    // Let the robots' last samples arrive before the bag is closed.
+    let recording = match recorder {
+        Some(r) => {
+            std::thread::sleep(Duration::from_millis(200));
+            Some(r.finish()?)
+        }
+        None => None,
+    };
     if abandoned {
         return Err(RuntimeError::Other(format!(
             "arena: no robot answered for {ABANDON_AFTER_S} s (step {}); stopped",
@@ -582,6 +602,7 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
         wall_s: started.elapsed().as_secs_f64(),
         robots,
         malformed_commands: team.commands.malformed() + team.plain_commands.malformed(),
+        recording,
     };
     Ok(ArenaRun {
         episode: Episode {

@@ -44,6 +44,8 @@ pub struct LaunchOptions {
     pub router: Vec<String>,
     /// A zenoh configuration file every process starts from.
     pub zenoh_config: Option<PathBuf>,
+    /// The arena records every topic as a rosbag2 bag in this folder.
+    pub record: Option<PathBuf>,
 }
 
 /// The longest `timeout_s` and `restart_after_s` (s): a day.
@@ -156,6 +158,9 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
         network_args(&mut arena, o, &o.router);
         o.router.clone()
     };
+    if let Some(dir) = &o.record {
+        arena.arg("--record").arg(dir);
+    }
     arena.arg("--out").arg(&o.out).args(&o.common_args);
     if o.lockstep {
         arena.arg("--lockstep");

@@ -9,14 +9,18 @@
 //! - [`bebop`]: the Bebop driver's `cmd_vel` convention;
 //! - [`topics`]: the topic names;
 //! - [`scene`]: markers and transforms for RViz and Foxglove;
+//! - [`bag`], [`record`]: rosbag2 bags, of the live bus or of an episode;
 //! - [`arena`]: the flying space as a process (plant, obstacles, motion capture, logging);
 //! - [`robot`]: one robot's planner as a process (Kalman filters, the one-robot API);
 //! - [`mod@launch`]: the arena and one process per robot on loopback, for one command.
 #![warn(missing_docs)]
 
 pub mod arena;
+pub mod bag;
 pub mod bebop;
+pub mod export;
 pub mod launch;
+pub mod record;
 pub mod robot;
 pub mod ros;
 pub mod scene;

@@ -283,6 +283,16 @@ pub fn dds_type_name(type_name: &str) -> String {
     format!("{}::dds_::{last}_", parts.join("::"))
 }
 
+/// The ROS name of a DDS-style name: `geometry_msgs::msg::dds_::Twist_` →
+/// `geometry_msgs/msg/Twist`; `None` for anything else.
+pub fn ros_type_name(dds: &str) -> Option<String> {
+    let (front, name) = dds.rsplit_once("::dds_::")?;
+    let name = name.strip_suffix('_')?;
+    let (package, kind) = front.split_once("::")?;
+    (!package.is_empty() && !name.is_empty() && !kind.contains(':'))
+        .then(|| format!("{package}/{kind}/{name}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -335,5 +345,10 @@ mod tests {
             dds_type_name("nav_msgs/msg/Path"),
             "nav_msgs::msg::dds_::Path_"
         );
+        for t in described_types() {
+            assert_eq!(ros_type_name(&dds_type_name(t)).as_deref(), Some(t));
+        }
+        assert_eq!(ros_type_name("geometry_msgs::Twist"), None);
+        assert_eq!(ros_type_name("::dds_::Twist_"), None);
     }
 }

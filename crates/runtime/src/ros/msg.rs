@@ -408,6 +408,26 @@ pub fn decode<M: Message>(payload: &[u8]) -> Result<M, DecodeError> {
         })
 }
 
+/// Whether `payload` decodes as the runtime's type `type_name` (false for a type it does not
+/// speak).
+pub fn decodes(type_name: &str, payload: &[u8]) -> bool {
+    fn ok<M: Message>(payload: &[u8]) -> bool {
+        decode::<M>(payload).is_ok()
+    }
+    match type_name {
+        PoseStamped::TYPE_NAME => ok::<PoseStamped>(payload),
+        Vector3Stamped::TYPE_NAME => ok::<Vector3Stamped>(payload),
+        Twist::TYPE_NAME => ok::<Twist>(payload),
+        TwistStamped::TYPE_NAME => ok::<TwistStamped>(payload),
+        Path::TYPE_NAME => ok::<Path>(payload),
+        RosString::TYPE_NAME => ok::<RosString>(payload),
+        Clock::TYPE_NAME => ok::<Clock>(payload),
+        MarkerArray::TYPE_NAME => ok::<MarkerArray>(payload),
+        TfMessage::TYPE_NAME => ok::<TfMessage>(payload),
+        _ => false,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
