@@ -85,6 +85,76 @@ pub struct DroppedInputs {
     pub out_of_window: usize,
     /// Clock ticks earlier than one already planned on.
     pub clock_backwards: usize,
+    /// Clock ticks more than [`MAX_CLOCK_JUMP_S`] after the last one planned on.
+    pub clock_jumps: usize,
+    /// Goals outside the scenario's world box.
+    pub goal_outside_world: usize,
+}
+
+/// The largest step forward of `/clock` a robot follows (s): twenty 50 ms periods.
+pub const MAX_CLOCK_JUMP_S: f64 = 1.0;
+
+/// How far from the wall clock a first tick may be when the clock is a ROS system clock (s).
+pub const WALL_CLOCK_TOLERANCE_S: f64 = 60.0;
+
+/// What [`ClockGate::admit`] says of a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Admission {
+    /// Plan on it.
+    Admitted,
+    /// At or before the last tick planned on (a replay, a duplicate, another clock).
+    Backwards,
+    /// Too far ahead: more than [`MAX_CLOCK_JUMP_S`] after the last tick planned on, or a
+    /// first tick that is neither near 0 (a simulated clock) nor near the wall clock (a system
+    /// clock) and does not follow its own publisher's previous tick by at most the jump.
+    Implausible,
+}
+
+/// Which `/clock` ticks a robot plans on. A tick must follow the last one planned on by at
+/// most [`MAX_CLOCK_JUMP_S`]; the first one must start a clock (near 0 or near the wall clock)
+/// or follow its own publisher's previous tick by at most the jump (a robot restarted
+/// mid-episode joins on the arena's second tick). A publisher flooding far-future or stale
+/// ticks cannot capture or stall a robot; one that forges a plausible clock can, and only
+/// access control keeps it off the bus (`docs/robots.md`, "Security").
+#[derive(Clone, Debug, Default)]
+pub struct ClockGate {
+    last_planned_ns: Option<i64>,
+    /// Each publisher's newest tick (by the GID in its attachment; `None`: no attachment).
+    sources: HashMap<Option<[u8; 16]>, i64>,
+}
+
+impl ClockGate {
+    /// Whether to plan on a tick at `ns` from publisher `source`.
+    pub fn admit(&mut self, ns: i64, source: Option<[u8; 16]>) -> Admission {
+        let jump = (MAX_CLOCK_JUMP_S * 1e9) as i64;
+        let previous = self.sources.get(&source).copied();
+        if self.sources.len() >= 64 && previous.is_none() {
+            self.sources.clear();
+        }
+        self.sources
+            .insert(source, previous.map_or(ns, |p| p.max(ns)));
+        match self.last_planned_ns {
+            Some(last) if ns <= last => Admission::Backwards,
+            Some(last) if ns - last > jump => Admission::Implausible,
+            Some(_) => Admission::Admitted,
+            None => {
+                let wall = crate::ros::keys::wall_clock_ns();
+                let starts =
+                    ns.abs() <= jump || (ns - wall).abs() <= (WALL_CLOCK_TOLERANCE_S * 1e9) as i64;
+                let follows = previous.is_some_and(|p| ns > p && ns - p <= jump);
+                if starts || follows {
+                    Admission::Admitted
+                } else {
+                    Admission::Implausible
+                }
+            }
+        }
+    }
+
+    /// A tick at `ns` was planned on.
+    pub fn planned(&mut self, ns: i64) {
+        self.last_planned_ns = Some(ns);
+    }
 }
 
 /// How far a pose's stamp may lie from the clock tick it is folded for (s): the filter re-folds
@@ -225,7 +295,7 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
     let mut status: Publisher<RosString> =
         node.publisher(&topics::status(&name), Traffic::Telemetry)?;
     let mut predictions: HashMap<u64, Publisher<Path>> = HashMap::new();
-    let mut last_tick: Option<Time> = None;
+    let mut gate = ClockGate::default();
 
     let snap = |t: f64| {
         if options.lockstep {
@@ -260,7 +330,7 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             report.stopped = "the arena finished".into();
             break;
         }
-        let Some(mut tick) = clock.recv_timeout(Duration::from_millis(50)) else {
+        let Some(first) = clock.recv_timeout(Duration::from_millis(50)) else {
             let idle = match last_clock {
                 Some(t) => t.elapsed().as_secs_f64() > options.idle_timeout_s,
                 None => started.elapsed().as_secs_f64() > options.startup_timeout_s,
@@ -275,18 +345,33 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             }
             continue;
         };
-        // Running late (real time on a loaded machine): plan for the newest tick only.
-        while let Some(newer) = clock.try_recv() {
-            tick = newer;
-            report.skipped += 1;
+        // Running late (real time on a loaded machine): plan for the newest admissible tick
+        // only (see `ClockGate`).
+        let mut tick: Option<crate::transport::Received<Clock>> = None;
+        let mut waiting = Some(first);
+        while let Some(candidate) = waiting.take().or_else(|| clock.try_recv()) {
+            let source = candidate.attachment.map(|a| a.source_gid);
+            match gate.admit(candidate.message.clock.nanoseconds(), source) {
+                Admission::Backwards => report.dropped.clock_backwards += 1,
+                Admission::Implausible => report.dropped.clock_jumps += 1,
+                Admission::Admitted => {
+                    let newer = tick.as_ref().is_none_or(|t| {
+                        t.message.clock.nanoseconds() < candidate.message.clock.nanoseconds()
+                    });
+                    if tick.is_some() {
+                        report.skipped += 1;
+                    }
+                    if newer {
+                        tick = Some(candidate);
+                    }
+                }
+            }
         }
-        // A tick before one already planned on (a replay, another clock): not acted on.
-        if last_tick.is_some_and(|last| tick.message.clock.nanoseconds() <= last.nanoseconds()) {
-            report.dropped.clock_backwards += 1;
+        let Some(tick) = tick else {
             continue;
-        }
+        };
         last_clock = Some(Instant::now());
-        last_tick = Some(tick.message.clock);
+        gate.planned(tick.message.clock.nanoseconds());
         let t = snap(tick.message.clock.seconds());
         // Everything published before this clock is already waiting in the channels.
         while let Some(sample) = mocap.try_recv() {
@@ -320,10 +405,12 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
         }
         while let Some(g) = goal_topic.try_recv() {
             let p = position(&g.message);
-            if finite(p) {
-                goal = p;
-            } else {
+            if !finite(p) {
                 report.dropped.non_finite += 1;
+            } else if !s.world.contains(&p) {
+                report.dropped.goal_outside_world += 1;
+            } else {
+                goal = p;
             }
         }
         report.dropped.malformed = mocap.malformed()
@@ -399,7 +486,7 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
                 let d = report.dropped;
                 status.put(&RosString {
                     data: format!(
-                        r#"{{"state": "flying", "robot": "{name}", "t_s": {t}, "solver_failed": {}, "planning_ms": {:.3}, "cpu_s": {:.3}, "dropped": {{"malformed": {}, "non_finite": {}, "out_of_window": {}, "clock_backwards": {}}}}}"#,
+                        r#"{{"state": "flying", "robot": "{name}", "t_s": {t}, "solver_failed": {}, "planning_ms": {:.3}, "cpu_s": {:.3}, "dropped": {{"malformed": {}, "non_finite": {}, "out_of_window": {}, "clock_backwards": {}, "clock_jumps": {}, "goal_outside_world": {}}}}}"#,
                         out.command.solver_failed,
                         out.command.planning_time_s * 1e3,
                         cpu_seconds(),
@@ -407,6 +494,8 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
                         d.non_finite,
                         d.out_of_window,
                         d.clock_backwards,
+                        d.clock_jumps,
+                        d.goal_outside_world,
                     ),
                 })?;
             }
@@ -440,5 +529,50 @@ impl Command {
             twist: *twist,
         })?;
         self.plain.put(twist)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: i64 = 50_000_000;
+
+    #[test]
+    fn the_gate_follows_a_clock_and_refuses_stale_and_far_future_ticks() {
+        let arena = Some([1u8; 16]);
+        let hostile = Some([2u8; 16]);
+        let mut gate = ClockGate::default();
+        // A hostile far-future tick cannot be the first planned on; a simulated clock from 0 is.
+        assert_eq!(
+            gate.admit(1_000_000 * 1_000_000_000, hostile),
+            Admission::Implausible
+        );
+        assert_eq!(gate.admit(0, arena), Admission::Admitted);
+        gate.planned(0);
+        assert_eq!(gate.admit(DT, arena), Admission::Admitted);
+        gate.planned(DT);
+        // Replays and far jumps are refused; the clock goes on.
+        assert_eq!(gate.admit(0, hostile), Admission::Backwards);
+        assert_eq!(gate.admit(DT, arena), Admission::Backwards);
+        assert_eq!(
+            gate.admit(DT + 2_000_000_000, hostile),
+            Admission::Implausible
+        );
+        assert_eq!(gate.admit(2 * DT, arena), Admission::Admitted);
+    }
+
+    #[test]
+    fn a_restarted_robot_joins_on_its_clocks_second_tick_or_a_system_clock() {
+        let arena = Some([1u8; 16]);
+        let mut gate = ClockGate::default();
+        let t = 12_350_000_000;
+        assert_eq!(gate.admit(t, arena), Admission::Implausible);
+        assert_eq!(gate.admit(t + DT, arena), Admission::Admitted);
+        let mut ros = ClockGate::default();
+        assert_eq!(
+            ros.admit(crate::ros::keys::wall_clock_ns(), None),
+            Admission::Admitted
+        );
     }
 }

@@ -393,19 +393,34 @@ pub fn encode<M: Message>(message: &M) -> Vec<u8> {
     out
 }
 
-/// Decodes a ROS 2 CDR payload (little-endian) of type `M`.
+/// Bytes a payload may carry after its message: the final alignment padding a CDR writer may
+/// add (XCDR's encapsulation options count up to 3; some writers pad to 8).
+pub const MAX_TRAILING_PADDING: usize = 7;
+
+/// Decodes a ROS 2 CDR payload (little-endian) of type `M`. A payload with more than
+/// [`MAX_TRAILING_PADDING`] bytes after the message is refused: it is not that message (a
+/// megabyte of zeros would otherwise read as a pose at the origin).
 pub fn decode<M: Message>(payload: &[u8]) -> Result<M, DecodeError> {
     if payload.len() < 4 || payload[..2] != CDR_LE_HEADER[..2] {
         return Err(DecodeError::Header(
             payload[..payload.len().min(4)].to_vec(),
         ));
     }
-    cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(&payload[4..])
-        .map(|(m, _)| m)
-        .map_err(|e| DecodeError::Body {
+    let body = &payload[4..];
+    let (message, used) =
+        cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(body).map_err(|e| {
+            DecodeError::Body {
+                type_name: M::TYPE_NAME,
+                reason: e.to_string(),
+            }
+        })?;
+    if body.len() - used.min(body.len()) > MAX_TRAILING_PADDING {
+        return Err(DecodeError::Body {
             type_name: M::TYPE_NAME,
-            reason: e.to_string(),
-        })
+            reason: format!("{} bytes after the message", body.len() - used),
+        });
+    }
+    Ok(message)
 }
 
 /// Whether `payload` decodes as the runtime's type `type_name` (false for a type it does not
@@ -448,6 +463,12 @@ mod tests {
         assert_eq!(&bytes[12..20], &(-0.5f64).to_le_bytes());
         assert_eq!(decode::<Twist>(&bytes).unwrap(), t);
         assert!(decode::<Twist>(&bytes[..20]).is_err());
+        // Padding is allowed; a message followed by more is not that message.
+        let mut padded = bytes.clone();
+        padded.extend_from_slice(&[0; 4]);
+        assert_eq!(decode::<Twist>(&padded).unwrap(), t);
+        padded.extend_from_slice(&[0; 1000]);
+        assert!(decode::<Twist>(&padded).is_err());
         assert!(decode::<Twist>(&[1, 0, 0, 0]).is_err());
     }
 
