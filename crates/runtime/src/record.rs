@@ -15,7 +15,7 @@ use zenoh::{Session, Wait};
 
 use crate::bag::{BagError, BagWriter};
 use crate::ros::keys::{self, Attachment};
-use crate::ros::{hash, msg};
+use crate::ros::msg;
 use crate::transport::{Result, RuntimeError};
 
 /// Samples waiting for the writer before the recorder drops new ones.
@@ -52,23 +52,6 @@ pub struct Recorder {
     writer: Option<JoinHandle<std::result::Result<RecordReport, BagError>>>,
     overflow: Arc<AtomicUsize>,
     unknown: Arc<AtomicUsize>,
-}
-
-/// `<domain>/<topic…>/<dds type>/<hash>` → (`/topic`, ROS type) when the type is one the runtime
-/// speaks and the hash is its own.
-fn parse_key(key: &str) -> Option<(String, String)> {
-    let mut chunks: Vec<&str> = key.split('/').collect();
-    let hash_chunk = chunks.pop()?;
-    let dds = chunks.pop()?;
-    if chunks.len() < 2 {
-        return None;
-    }
-    let type_name = hash::ros_type_name(dds)?;
-    if hash::described_types().all(|t| t != type_name) || hash::type_hash(&type_name) != hash_chunk
-    {
-        return None;
-    }
-    Some((format!("/{}", chunks[1..].join("/")), type_name))
 }
 
 fn write_all(
@@ -108,7 +91,8 @@ impl Recorder {
             .declare_subscriber(format!("{domain}/**"))
             .callback(move |sample| {
                 let log_ns = keys::wall_clock_ns().max(0) as u64;
-                let Some((topic, type_name)) = parse_key(sample.key_expr().as_str()) else {
+                let Some((topic, type_name)) = keys::parse_topic_key(sample.key_expr().as_str())
+                else {
                     unknown_types.fetch_add(1, Ordering::Relaxed);
                     return;
                 };
@@ -179,14 +163,14 @@ mod tests {
     fn keys_of_known_types_and_their_own_hash_are_recorded() {
         let key = keys::topic_key(0, "/robot_0/cmd_vel", "geometry_msgs/msg/Twist");
         assert_eq!(
-            parse_key(&key),
+            keys::parse_topic_key(&key),
             Some(("/robot_0/cmd_vel".into(), "geometry_msgs/msg/Twist".into()))
         );
         let humble = "0/robot_0/cmd_vel/geometry_msgs::msg::dds_::Twist_/TypeHashNotSupported";
-        assert_eq!(parse_key(humble), None);
+        assert_eq!(keys::parse_topic_key(humble), None);
         let unknown =
             keys::topic_key(0, "/x", "geometry_msgs/msg/Twist").replace("Twist_", "Wrench_");
-        assert_eq!(parse_key(&unknown), None);
-        assert_eq!(parse_key("0/short"), None);
+        assert_eq!(keys::parse_topic_key(&unknown), None);
+        assert_eq!(keys::parse_topic_key("0/short"), None);
     }
 }

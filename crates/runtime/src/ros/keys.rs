@@ -38,6 +38,23 @@ pub fn topic_key(domain: u32, topic: &str, type_name: &str) -> String {
     )
 }
 
+/// `<domain>/<topic…>/<dds type>/<hash>` → (`/topic`, ROS type) when the type is one the runtime
+/// speaks and the hash is its own; `None` for any other key.
+pub fn parse_topic_key(key: &str) -> Option<(String, String)> {
+    let mut chunks: Vec<&str> = key.split('/').collect();
+    let hash_chunk = chunks.pop()?;
+    let dds = chunks.pop()?;
+    if chunks.len() < 2 || chunks.iter().any(|c| c.is_empty()) {
+        return None;
+    }
+    let type_name = super::hash::ros_type_name(dds)?;
+    if super::hash::described_types().all(|t| t != type_name) || type_hash(&type_name) != hash_chunk
+    {
+        return None;
+    }
+    Some((format!("/{}", chunks[1..].join("/")), type_name))
+}
+
 /// Quality of service as the liveliness token encodes it (fields equal to `rmw_zenoh`'s
 /// defaults — reliable, volatile, keep-last 42, infinite deadline / lifespan / lease — are
 /// left empty).
