@@ -73,9 +73,16 @@ fn learn_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
 
 #[cfg(feature = "runtime")]
 fn runtime_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
+    use swarmcast_runtime::export::ExportError;
     matches!(
         e.downcast_ref::<swarmcast_runtime::RuntimeError>(),
         Some(swarmcast_runtime::RuntimeError::Invalid { .. })
+    ) || matches!(
+        e.downcast_ref::<ExportError>(),
+        Some(ExportError::Episode { .. })
+    ) || matches!(
+        e.downcast_ref::<swarmcast_runtime::bag::BagError>(),
+        Some(swarmcast_runtime::bag::BagError::Io { .. })
     )
 }
 

@@ -244,6 +244,7 @@ pub struct ExportArgs {
 pub fn export(a: ExportArgs) -> Result<()> {
     use swarmcast_runtime::export;
     export::check_separate(&a.episode, &a.rosbag2)?;
+    swarmcast_runtime::bag::check_new_folder(&a.rosbag2)?;
     let start = match a.start_time_ns {
         Some(ns) => ns,
         None => export::default_start_time_ns(&a.episode)?,

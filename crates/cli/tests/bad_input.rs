@@ -562,6 +562,29 @@ fn cases(exe: &Path) -> Vec<Case> {
             &["--startup-timeout"],
         ),
         case(
+            "arena --command-hold 0",
+            "arena --scenario symmetric-swap --command-hold 0 --out out",
+            &["--command-hold"],
+        ),
+        case(
+            "export of a missing episode",
+            "export --episode missing.npz --rosbag2 bag",
+            &["missing.npz"],
+        ),
+        case(
+            "export of a file that is not an episode",
+            "export --episode notes.npz --rosbag2 bag",
+            &["notes.npz"],
+        )
+        .file("notes.npz", "not a zip archive"),
+        case(
+            "export into a folder of other files",
+            "export --episode e.npz --rosbag2 bag",
+            &["bag", "not empty"],
+        )
+        .file("bag/mine.txt", "mine")
+        .file("e.npz", "PK"),
+        case(
             "robot --idle-timeout NaN (it would never expire)",
             "robot --scenario symmetric-swap --index 0 --idle-timeout NaN --lockstep",
             &["--idle-timeout"],

@@ -31,14 +31,13 @@ use swarmcast_core::metrics::{EpisodeMetrics, Percentiles};
 use swarmcast_core::model::Control;
 use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::{RobotCommand, Simulation, TeamPlanner, TeamView};
-use swarmcast_core::world::Vec3;
 use swarmcast_eval::{episode_seed, Episode};
 
 use crate::bebop::{check_bebop_flight, DriverSettings};
 use crate::record::{RecordReport, Recorder};
 use crate::ros::msg::{
-    Clock, Header, MarkerArray, Point, Pose, PoseStamped, Quaternion, RosString, TfMessage, Time,
-    Twist, TwistStamped, Vector3, Vector3Stamped,
+    Clock, Header, MarkerArray, PoseStamped, Quaternion, RosString, TfMessage, Time, Twist,
+    TwistStamped, Vector3, Vector3Stamped,
 };
 use crate::scene::{self, Body};
 use crate::topics;
@@ -158,27 +157,6 @@ pub const ABANDON_AFTER_S: f64 = 15.0;
 
 fn time_ns(t: f64) -> i64 {
     (t * 1e9).round() as i64
-}
-
-fn header(t: f64) -> Header {
-    Header {
-        stamp: Time::from_seconds(t),
-        frame_id: "world".to_string(),
-    }
-}
-
-fn pose(t: f64, p: Vec3, orientation: Quaternion) -> PoseStamped {
-    PoseStamped {
-        header: header(t),
-        pose: Pose {
-            position: Point {
-                x: p[0],
-                y: p[1],
-                z: p[2],
-            },
-            orientation,
-        },
-    }
 }
 
 /// A pose sample waiting out the motion-capture delay.
@@ -311,25 +289,25 @@ impl RemoteTeam {
                 self.pending.push_back(Pending {
                     step: view.step,
                     body: i,
-                    message: pose(t, *p, Quaternion::from_roll_pitch(x[6], x[7])),
+                    message: PoseStamped::world(t, *p, Quaternion::from_roll_pitch(x[6], x[7])),
                 });
             }
             self.attitude[i].put(&Vector3Stamped {
-                header: header(t),
+                header: Header::world(t),
                 vector: Vector3 {
                     x: x[6],
                     y: x[7],
                     z: 0.0,
                 },
             })?;
-            self.goal[i].put(&pose(t, view.goals[i], Quaternion::default()))?;
+            self.goal[i].put(&PoseStamped::world(t, view.goals[i], Quaternion::default()))?;
         }
         for (o, sample) in view.samples.obstacles.iter().enumerate() {
             if let Some(p) = sample {
                 self.pending.push_back(Pending {
                     step: view.step,
                     body: self.n + o,
-                    message: pose(t, *p, Quaternion::default()),
+                    message: PoseStamped::world(t, *p, Quaternion::default()),
                 });
             }
         }

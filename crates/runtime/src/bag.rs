@@ -91,20 +91,25 @@ fn io(path: &Path, e: impl std::fmt::Display) -> BagError {
     }
 }
 
+/// Checks that `dir` can take a new bag: it does not exist, or it is an empty folder.
+pub fn check_new_folder(dir: &Path) -> Result<(), BagError> {
+    if dir.exists() {
+        let mut entries = std::fs::read_dir(dir).map_err(|e| io(dir, e))?;
+        if entries.next().is_some() {
+            return Err(io(
+                dir,
+                "exists and is not empty; a bag needs a folder of its own",
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl BagWriter {
     /// Starts a bag in folder `dir`, which must not exist or be empty (as `ros2 bag record -o`).
     pub fn create(dir: &Path) -> Result<Self, BagError> {
-        if dir.exists() {
-            let mut entries = std::fs::read_dir(dir).map_err(|e| io(dir, e))?;
-            if entries.next().is_some() {
-                return Err(io(
-                    dir,
-                    "exists and is not empty; a bag needs a folder of its own",
-                ));
-            }
-        } else {
-            std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-        }
+        check_new_folder(dir)?;
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         let name = dir
             .file_name()
             .map_or_else(|| "bag".to_string(), |n| n.to_string_lossy().into_owned());

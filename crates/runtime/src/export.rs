@@ -14,8 +14,7 @@ use swarmcast_core::world::Vec3;
 use crate::bag::{BagSummary, BagWriter};
 use crate::bebop::DriverSettings;
 use crate::ros::msg::{
-    Clock, Header, Path as RosPath, Point, Pose, PoseStamped, Quaternion, Time, Vector3,
-    Vector3Stamped,
+    Clock, Header, Path as RosPath, PoseStamped, Quaternion, Time, Vector3, Vector3Stamped,
 };
 use crate::scene::{self, Body};
 use crate::topics;
@@ -126,27 +125,6 @@ fn read(path: &Path) -> Result<Episode, ExportError> {
     })
 }
 
-fn header(t: f64) -> Header {
-    Header {
-        stamp: Time::from_seconds(t),
-        frame_id: scene::WORLD_FRAME.into(),
-    }
-}
-
-fn pose(t: f64, p: Vec3, orientation: Quaternion) -> PoseStamped {
-    PoseStamped {
-        header: header(t),
-        pose: Pose {
-            position: Point {
-                x: p[0],
-                y: p[1],
-                z: p[2],
-            },
-            orientation,
-        },
-    }
-}
-
 /// Writes the episode in `episode` as a bag in `dir` (a new or empty folder), its first frame at
 /// `start_time_ns` (ns since the Unix epoch), `cmd_vel` as fractions of `driver`'s settings.
 pub fn export_episode(
@@ -155,6 +133,7 @@ pub fn export_episode(
     start_time_ns: u64,
     driver: &DriverSettings,
 ) -> Result<BagSummary, ExportError> {
+    crate::bag::check_new_folder(dir)?;
     let e = read(episode)?;
     let mut bag = BagWriter::create(dir)?;
     let n = e.position.dim().1;
@@ -199,7 +178,7 @@ pub fn export_episode(
         for body in robots.iter().chain(&people) {
             bag.write(
                 &topics::mocap(&body.name),
-                &pose(t, body.position_m, body.orientation),
+                &PoseStamped::world(t, body.position_m, body.orientation),
                 ns,
                 ns,
             )?;
@@ -208,7 +187,7 @@ pub fn export_episode(
             bag.write(
                 &topics::attitude(&body.name),
                 &Vector3Stamped {
-                    header: header(t),
+                    header: Header::world(t),
                     vector: Vector3 {
                         x: e.attitude[[k, i, 0]],
                         y: e.attitude[[k, i, 1]],
@@ -220,7 +199,7 @@ pub fn export_episode(
             )?;
             bag.write(
                 &topics::goal(&body.name),
-                &pose(t, goals[i], Quaternion::default()),
+                &PoseStamped::world(t, goals[i], Quaternion::default()),
                 ns,
                 ns,
             )?;
@@ -269,10 +248,10 @@ pub fn export_episode(
                 .collect();
             if !stages.is_empty() {
                 let path = RosPath {
-                    header: header(t),
+                    header: Header::world(t),
                     poses: stages
                         .iter()
-                        .map(|p| pose(t, *p, Quaternion::default()))
+                        .map(|p| PoseStamped::world(t, *p, Quaternion::default()))
                         .collect(),
                 };
                 bag.write(&topics::plan(&body.name), &path, ns, ns)?;

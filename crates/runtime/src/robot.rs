@@ -170,25 +170,11 @@ fn position(p: &PoseStamped) -> Vec3 {
 }
 
 fn path(t: f64, points: &[Vec3]) -> Path {
-    let header = crate::ros::msg::Header {
-        stamp: crate::ros::msg::Time::from_seconds(t),
-        frame_id: "world".into(),
-    };
     Path {
-        header: header.clone(),
+        header: crate::ros::msg::Header::world(t),
         poses: points
             .iter()
-            .map(|p| PoseStamped {
-                header: header.clone(),
-                pose: crate::ros::msg::Pose {
-                    position: crate::ros::msg::Point {
-                        x: p[0],
-                        y: p[1],
-                        z: p[2],
-                    },
-                    orientation: Quaternion::default(),
-                },
-            })
+            .map(|p| PoseStamped::world(t, *p, Quaternion::default()))
             .collect(),
     }
 }

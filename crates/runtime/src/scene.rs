@@ -6,12 +6,11 @@
 use swarmcast_core::world::Vec3;
 
 use crate::ros::msg::{
-    ColorRgba, Header, Marker, MarkerArray, Point, Pose, Quaternion, TfMessage, Time, Transform,
+    ColorRgba, Header, Marker, MarkerArray, Point, Pose, Quaternion, TfMessage, Transform,
     TransformStamped, Vector3,
 };
 
-/// The fixed frame everything is drawn in.
-pub const WORLD_FRAME: &str = "world";
+pub use crate::ros::msg::WORLD_FRAME;
 
 /// A body seen by motion capture, for the scene.
 #[derive(Clone, Debug)]
@@ -24,21 +23,6 @@ pub struct Body {
     pub orientation: Quaternion,
     /// Semi-axes of its ellipsoid (m); a robot's are its radius thrice.
     pub semi_axes_m: Vec3,
-}
-
-fn header(t_s: f64) -> Header {
-    Header {
-        stamp: Time::from_seconds(t_s),
-        frame_id: WORLD_FRAME.into(),
-    }
-}
-
-fn point(p: Vec3) -> Point {
-    Point {
-        x: p[0],
-        y: p[1],
-        z: p[2],
-    }
 }
 
 fn color(r: f32, g: f32, b: f32, a: f32) -> ColorRgba {
@@ -61,7 +45,7 @@ fn robot_color(i: usize, alpha: f32) -> ColorRgba {
 
 fn marker(t_s: f64, ns: &str, id: i32, kind: i32) -> Marker {
     Marker {
-        header: header(t_s),
+        header: Header::world(t_s),
         ns: ns.into(),
         id,
         kind,
@@ -78,7 +62,7 @@ pub fn arena_markers(t_s: f64, robots: &[Body], people: &[Body], goals: &[Vec3])
     for (i, body) in robots.iter().enumerate() {
         let mut m = marker(t_s, "robots", i as i32, Marker::SPHERE);
         m.pose = Pose {
-            position: point(body.position_m),
+            position: Point::from(body.position_m),
             orientation: body.orientation,
         };
         m.scale = diameters(body.semi_axes_m);
@@ -88,7 +72,7 @@ pub fn arena_markers(t_s: f64, robots: &[Body], people: &[Body], goals: &[Vec3])
     for (o, body) in people.iter().enumerate() {
         let mut m = marker(t_s, "people", o as i32, Marker::SPHERE);
         m.pose = Pose {
-            position: point(body.position_m),
+            position: Point::from(body.position_m),
             orientation: Quaternion::default(),
         };
         m.scale = diameters(body.semi_axes_m);
@@ -97,7 +81,7 @@ pub fn arena_markers(t_s: f64, robots: &[Body], people: &[Body], goals: &[Vec3])
     }
     for (i, goal) in goals.iter().enumerate() {
         let mut m = marker(t_s, "goals", i as i32, Marker::CUBE);
-        m.pose.position = point(*goal);
+        m.pose.position = Point::from(*goal);
         m.scale = Vector3 {
             x: 0.15,
             y: 0.15,
@@ -130,7 +114,7 @@ pub fn line_strip(
     let mut m = marker(t_s, ns, id, Marker::LINE_STRIP);
     m.scale.x = if prediction { 0.02 } else { 0.04 };
     m.color = robot_color(robot, if prediction { 0.5 } else { 1.0 });
-    m.points = points.iter().map(|p| point(*p)).collect();
+    m.points = points.iter().map(|p| Point::from(*p)).collect();
     m
 }
 
@@ -140,7 +124,7 @@ pub fn transforms(t_s: f64, bodies: &[Body]) -> TfMessage {
         transforms: bodies
             .iter()
             .map(|b| TransformStamped {
-                header: header(t_s),
+                header: Header::world(t_s),
                 child_frame_id: b.name.clone(),
                 transform: Transform {
                     translation: Vector3 {

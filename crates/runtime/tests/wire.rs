@@ -110,15 +110,7 @@ fn payloads_decode_with_an_independent_cdr_implementation() {
 
 #[test]
 fn keys_tokens_and_attachments_on_loopback_follow_rmw_zenoh() {
-    let port = swarmcast_runtime::launch::free_port().unwrap();
-    let listen = Endpoints {
-        listen: vec![format!("tcp/127.0.0.1:{port}")],
-        ..Endpoints::default()
-    };
-    let connect = Endpoints {
-        connect: vec![format!("tcp/127.0.0.1:{port}")],
-        ..Endpoints::default()
-    };
+    let (listen, connect) = loopback_pair();
     // A plain zenoh session (no runtime code) watches what the runtime's node puts on the wire.
     let observer = zenoh::open(listen.config().unwrap()).wait().unwrap();
     let twist_key = "0/robot_7/cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a";
@@ -190,15 +182,8 @@ fn keys_tokens_and_attachments_on_loopback_follow_rmw_zenoh() {
     );
 }
 
-fn wall_ns() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos() as i64
-}
-
-#[test]
-fn a_wildcard_subscription_announces_every_topic_it_covers() {
+/// Endpoints of an observer listening on a free loopback port, and of a node connecting to it.
+fn loopback_pair() -> (Endpoints, Endpoints) {
     let port = swarmcast_runtime::launch::free_port().unwrap();
     let listen = Endpoints {
         listen: vec![format!("tcp/127.0.0.1:{port}")],
@@ -208,6 +193,19 @@ fn a_wildcard_subscription_announces_every_topic_it_covers() {
         connect: vec![format!("tcp/127.0.0.1:{port}")],
         ..Endpoints::default()
     };
+    (listen, connect)
+}
+
+fn wall_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as i64
+}
+
+#[test]
+fn a_wildcard_subscription_announces_every_topic_it_covers() {
+    let (listen, connect) = loopback_pair();
     let observer = zenoh::open(listen.config().unwrap()).wait().unwrap();
     let mut node = Node::new(connect.open().unwrap(), 0, "swarmcast_arena").unwrap();
     let topics: Vec<String> = (0..3).map(|i| format!("/robot_{i}/cmd_vel")).collect();

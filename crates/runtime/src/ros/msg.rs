@@ -50,6 +50,42 @@ pub struct Header {
     pub frame_id: String,
 }
 
+/// The fixed frame every message of the runtime is in.
+pub const WORLD_FRAME: &str = "world";
+
+impl Header {
+    /// Stamped `t_s` (s) in the [`WORLD_FRAME`].
+    pub fn world(t_s: f64) -> Self {
+        Self {
+            stamp: Time::from_seconds(t_s),
+            frame_id: WORLD_FRAME.into(),
+        }
+    }
+}
+
+impl From<[f64; 3]> for Point {
+    fn from(p: [f64; 3]) -> Self {
+        Self {
+            x: p[0],
+            y: p[1],
+            z: p[2],
+        }
+    }
+}
+
+impl PoseStamped {
+    /// A pose at `position_m` with `orientation`, stamped `t_s` in the [`WORLD_FRAME`].
+    pub fn world(t_s: f64, position_m: [f64; 3], orientation: Quaternion) -> Self {
+        Self {
+            header: Header::world(t_s),
+            pose: Pose {
+                position: position_m.into(),
+                orientation,
+            },
+        }
+    }
+}
+
 /// `geometry_msgs/msg/Point` (m).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Point {
