@@ -87,22 +87,28 @@ def test_a_lockstep_launch_records_every_topic_as_a_rosbag2_bag(tmp_path):
     assert counts["/clock"] == steps
 
 
-def test_a_real_time_launch_and_an_exported_episode_are_bags_too(tmp_path):
-    scenario = rz.REPO / "examples" / "scenarios" / "lab-four.toml"
+def test_a_real_time_launch_and_exported_episodes_are_bags_too(tmp_path):
     bag = tmp_path / "live"
-    swarmcast("launch", "--scenario", str(scenario), "--planner", "cvm", "--record", str(bag),
+    swarmcast("launch", "--scenario", "asymmetric-swap", "--planner", "rnn", "--record", str(bag),
               "--out", str(tmp_path / "run"))
     t = np.load(tmp_path / "run" / "episode.npz")["t_s"]
-    check_bag(bag, robots=4, people=2, simulated_s=t[-1])
+    counts = check_bag(bag, robots=6, people=0, simulated_s=t[-1])
+    assert counts["/robot_5/markers"] >= 0.9 * (len(t) - 1), counts
+    # An episode with people, flown in process and exported.
+    scenario = rz.REPO / "examples" / "scenarios" / "lab-four.toml"
+    swarmcast("run", "--scenario", str(scenario), "--planner", "cvm", "--record",
+              str(tmp_path / "recorded"), "--out", str(tmp_path / "lab"))
+    t = np.load(tmp_path / "lab" / "episode.npz")["t_s"]
+    check_bag(tmp_path / "recorded", robots=4, people=2, simulated_s=t[-1])
     exported = tmp_path / "exported"
-    swarmcast("export", "--episode", str(tmp_path / "run" / "episode.npz"),
+    swarmcast("export", "--episode", str(tmp_path / "lab" / "episode.npz"),
               "--rosbag2", str(exported))
     counts = check_bag(exported, robots=4, people=2, simulated_s=t[-1])
     assert counts["/clock"] == len(t) and counts["/mocap/person_1/pose"] == len(t)
-    assert counts["/robot_3/cmd_vel"] == len(t) - 1
+    assert counts["/robot_3/cmd_vel"] == len(t) - 1 and counts["/robot_3/plan"] == len(t) - 1
     # A folder that already holds files is refused, and nothing is written into it.
     p = subprocess.run([rz.swarmcast_bin(), "export", "--episode",
-                        str(tmp_path / "run" / "episode.npz"), "--rosbag2", str(exported)],
+                        str(tmp_path / "lab" / "episode.npz"), "--rosbag2", str(exported)],
                        capture_output=True, text=True)
     assert p.returncode != 0 and "not empty" in p.stderr, p.stderr
     assert sorted(x.name for x in exported.iterdir()) == ["exported_0.mcap", "metadata.yaml"]
