@@ -11,7 +11,7 @@ fuzz_target!(|data: &[u8]| {
     let episode = dir.path().join("episode.npz");
     std::fs::write(&episode, data).expect("written");
     let bag = dir.path().join("bag");
-    match export_episode(&episode, &bag, 0, &DriverSettings::default()) {
+    match export_episode(&episode, &bag, Some(0), &DriverSettings::default()) {
         Ok(_) => assert!(bag.join("metadata.yaml").exists() && bag.join("bag_0.mcap").exists()),
         Err(e) => {
             assert!(e.to_string().contains("episode.npz") || e.to_string().contains("bag"), "{e}");

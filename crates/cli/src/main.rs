@@ -79,7 +79,10 @@ fn runtime_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
         Some(swarmcast_runtime::RuntimeError::Invalid { .. })
     ) || matches!(
         e.downcast_ref::<ExportError>(),
-        Some(ExportError::Episode { .. })
+        Some(
+            ExportError::Episode { .. }
+                | ExportError::Bag(swarmcast_runtime::bag::BagError::Io { .. })
+        )
     ) || matches!(
         e.downcast_ref::<swarmcast_runtime::bag::BagError>(),
         Some(swarmcast_runtime::bag::BagError::Io { .. })

@@ -242,14 +242,12 @@ pub struct ExportArgs {
 }
 
 pub fn export(a: ExportArgs) -> Result<()> {
-    use swarmcast_runtime::export;
-    export::check_separate(&a.episode, &a.rosbag2)?;
-    swarmcast_runtime::bag::check_new_folder(&a.rosbag2)?;
-    let start = match a.start_time_ns {
-        Some(ns) => ns,
-        None => export::default_start_time_ns(&a.episode)?,
-    };
-    let summary = export::export_episode(&a.episode, &a.rosbag2, start, &a.driver.settings())?;
+    let summary = swarmcast_runtime::export::export_episode(
+        &a.episode,
+        &a.rosbag2,
+        a.start_time_ns,
+        &a.driver.settings(),
+    )?;
     println!(
         "wrote a rosbag2 bag of {} messages on {} topics to {}",
         summary.messages,
@@ -268,7 +266,7 @@ pub fn record_episode(
     let summary = swarmcast_runtime::export::export_episode(
         episode,
         dir,
-        started_ns,
+        Some(started_ns),
         &DriverSettings::default(),
     )?;
     println!(

@@ -125,16 +125,23 @@ fn read(path: &Path) -> Result<Episode, ExportError> {
     })
 }
 
-/// Writes the episode in `episode` as a bag in `dir` (a new or empty folder), its first frame at
-/// `start_time_ns` (ns since the Unix epoch), `cmd_vel` as fractions of `driver`'s settings.
+/// Writes the episode in `episode` as a bag in `dir` (a new or empty folder, not the episode's
+/// own), its first frame at `start_time_ns` (ns since the Unix epoch; `None`: the file's
+/// modification time less the episode's length, i.e. about when it was flown), `cmd_vel` as
+/// fractions of `driver`'s settings.
 pub fn export_episode(
     episode: &Path,
     dir: &Path,
-    start_time_ns: u64,
+    start_time_ns: Option<u64>,
     driver: &DriverSettings,
 ) -> Result<BagSummary, ExportError> {
+    check_separate(episode, dir)?;
     crate::bag::check_new_folder(dir)?;
     let e = read(episode)?;
+    let start_time_ns = match start_time_ns {
+        Some(ns) => ns,
+        None => flown_at_ns(episode, &e)?,
+    };
     let mut bag = BagWriter::create(dir)?;
     let n = e.position.dim().1;
     let m = e.obstacle_position.dim().1;
@@ -261,10 +268,8 @@ pub fn export_episode(
     Ok(bag.finish()?)
 }
 
-/// The default start of an exported bag: the episode file's modification time less the
-/// episode's length, i.e. about when it was flown.
-pub fn default_start_time_ns(episode: &Path) -> Result<u64, ExportError> {
-    let e = read(episode)?;
+/// The modification time of the file `episode` (read as `e`) less the episode's length.
+fn flown_at_ns(episode: &Path, e: &Episode) -> Result<u64, ExportError> {
     let modified = std::fs::metadata(episode)
         .and_then(|m| m.modified())
         .map_err(|err| ExportError::Episode {
@@ -279,7 +284,7 @@ pub fn default_start_time_ns(episode: &Path) -> Result<u64, ExportError> {
 }
 
 /// The folder a bag is written to must not hold the episode it is made of.
-pub fn check_separate(episode: &Path, dir: &Path) -> Result<(), ExportError> {
+fn check_separate(episode: &Path, dir: &Path) -> Result<(), ExportError> {
     let inside = |p: &Path| -> PathBuf { std::fs::canonicalize(p).unwrap_or(p.to_path_buf()) };
     if let Some(parent) = inside(episode).parent() {
         if parent == inside(dir) {
@@ -302,7 +307,7 @@ mod tests {
         let garbage = dir.path().join("episode.npz");
         std::fs::write(&garbage, b"not a zip").unwrap();
         let bag = dir.path().join("bag");
-        let e = export_episode(&garbage, &bag, 0, &DriverSettings::default()).unwrap_err();
+        let e = export_episode(&garbage, &bag, Some(0), &DriverSettings::default()).unwrap_err();
         assert!(e.to_string().contains("episode.npz"), "{e}");
         assert!(
             !bag.exists(),
@@ -314,7 +319,7 @@ mod tests {
         let mut npz = ndarray_npy::NpzWriter::new(File::create(&partial).unwrap());
         npz.add_array("t_s", &ndarray::arr1(&[0.0, 0.05])).unwrap();
         npz.finish().unwrap();
-        let e = export_episode(&partial, &bag, 0, &DriverSettings::default()).unwrap_err();
+        let e = export_episode(&partial, &bag, Some(0), &DriverSettings::default()).unwrap_err();
         assert!(e.to_string().contains("robot_position_m"), "{e}");
         assert!(!bag.exists());
     }
