@@ -655,9 +655,15 @@ pub struct TrainArgs {
     pub keep_scaler: bool,
     /// Train and select on sensed inputs: in a fraction of the segments the network sees Kalman
     /// estimates of positions measured with this noise (std per axis, metres), as a robot with
-    /// `[sensing]` does; the targets stay the true future velocities. Off by default.
-    #[arg(long, value_name = "METRES")]
-    pub input_noise: Option<f64>,
+    /// `[sensing]` does; the targets stay the true future velocities. Several values: each
+    /// sensed segment draws one of them (0.0001 is exact positions seen through the filter).
+    /// Off by default.
+    #[arg(long, value_name = "METRES", num_args = 1..)]
+    pub input_noise: Vec<f64>,
+    /// Train a conditioned model: it is told each window's world (estimated or true states,
+    /// the noise level, the data set's command latency) as an input, and robots tell it theirs.
+    #[arg(long)]
+    pub conditioned: bool,
     /// Fraction of the segments (seeded) whose inputs are sensed with `--input-noise`.
     #[arg(long, default_value_t = 0.5, requires = "input_noise")]
     pub input_noise_fraction: f64,

@@ -136,10 +136,8 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 a.stride,
                 a.no_mpc,
                 swarmcast_eval::prediction::PredictionInputs {
-                    noise: a.input_noise.map(|std| swarmcast_io::sensed::InputNoise {
-                        position_std_m: std,
-                        fraction: 1.0,
-                        accel_psd: a.input_noise_psd,
+                    noise: a.input_noise.map(|std| {
+                        swarmcast_io::sensed::InputNoise::single(std, 1.0, a.input_noise_psd)
                     }),
                     seed: a.input_noise_seed,
                 },

@@ -38,11 +38,12 @@ pub fn train(a: TrainArgs) -> Result<()> {
         init_from: a.init_from,
         init_query_from: a.init_query_from,
         keep_scaler: a.keep_scaler,
-        input_noise: a.input_noise.map(|std| InputNoise {
-            position_std_m: std,
+        input_noise: (!a.input_noise.is_empty()).then(|| InputNoise {
+            levels_m: a.input_noise.clone(),
             fraction: a.input_noise_fraction,
             accel_psd: a.input_noise_psd,
         }),
+        conditioned: a.conditioned,
         ..TrainOptions::paper(a.data, a.valid, kind, a.out.clone())
     };
     let report = train(&opts)?;

@@ -237,7 +237,13 @@ impl PlanLog {
 }
 
 /// Turns one segment's episode log into a [`DemoLog`] (float32 arrays).
-fn to_demo(log: &EpisodeLog, segment: i64, semi_axes: &[[f64; 3]], seed: u64) -> DemoLog {
+fn to_demo(
+    log: &EpisodeLog,
+    segment: i64,
+    semi_axes: &[[f64; 3]],
+    seed: u64,
+    plant: PlantSpec,
+) -> DemoLog {
     let f = log.frames.len();
     let n = log.frames[0].states.len();
     let m = semi_axes.len();
@@ -288,6 +294,7 @@ fn to_demo(log: &EpisodeLog, segment: i64, semi_axes: &[[f64; 3]], seed: u64) ->
         segment_solver_failures: Array1::from_elem(1, failures),
         segment_collision_events: Array1::from_elem(1, log.collisions.len() as i64),
         plans: None,
+        plant,
     }
 }
 
@@ -450,6 +457,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                     k as i64,
                     &semi_axes_of(&scenario),
                     seed,
+                    scenario.plant,
                 ));
             }
             let mut planner = communicating_team(&scenario, simultaneous);
@@ -469,7 +477,13 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                 frame += 1;
                 task.inc(1);
             }
-            let mut demo = to_demo(&sim.into_log(), k as i64, &semi_axes_of(&scenario), seed);
+            let mut demo = to_demo(
+                &sim.into_log(),
+                k as i64,
+                &semi_axes_of(&scenario),
+                seed,
+                scenario.plant,
+            );
             demo.plans = plans.map(PlanLog::finish);
             Ok(demo)
         })

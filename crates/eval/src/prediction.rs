@@ -334,7 +334,7 @@ fn evaluate_dataset(
 
 /// What the predictors are fed in [`eval_prediction`]: the logged true states, or Kalman
 /// estimates of noisy positions (every segment, `fraction` ignored) drawn from `seed`.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct PredictionInputs {
     /// Sensing noise and filter, if any.
     pub noise: Option<InputNoise>,
@@ -404,7 +404,13 @@ pub fn prediction_curves(
     let noise = inputs.noise.map(|n| InputNoise { fraction: 1.0, ..n });
     if let Some(n) = &noise {
         n.check()
-            .map_err(|(flag, reason)| bad_option(flag, reason))?;
+            .map_err(|(field, reason)| bad_option(field, reason))?;
+        if n.levels_m.len() != 1 {
+            return Err(bad_option(
+                "input_noise.levels_m",
+                "give one noise level to evaluate with",
+            ));
+        }
     }
     let horizon = 20;
     let mut models = Vec::new();
@@ -431,13 +437,25 @@ pub fn prediction_curves(
     let mut dt = 0.05;
     for (index, (path, log)) in logs.iter().enumerate() {
         dt = log.dt_s;
-        let sensed = noise.map(|n| sensed_copy(log, &n, inputs.seed, index as u64));
+        let sensed = noise
+            .as_ref()
+            .map(|n| sensed_copy(log, n, inputs.seed, index as u64).log);
+        // A conditioned model is told the world of this data set: its plant, and the estimates'
+        // noise where the inputs are sensed.
+        let condition = swarmcast_lstm::Condition {
+            estimated: noise.is_some(),
+            position_std_m: noise.as_ref().map_or(0.0, |n| n.levels_m[0]),
+            command_delay_s: log.plant.command_delay_steps as f64 * log.dt_s,
+        };
         let name = path
             .file_stem()
             .map_or("data".into(), |s| s.to_string_lossy().into_owned());
         let mut methods = vec![Method::Cvm(ConstantVelocityPredictor)];
         for (label, p) in &models {
-            methods.push(Method::Lstm(label.clone(), Box::new(p.clone())));
+            methods.push(Method::Lstm(
+                label.clone(),
+                Box::new(p.clone().with_condition(condition)),
+            ));
         }
         if !no_mpc {
             let cfg = MpcConfig {
@@ -485,7 +503,7 @@ pub fn prediction_curves(
             ));
         }
         for c in result.iter_mut() {
-            c.input_noise_m = noise.map(|n| n.position_std_m);
+            c.input_noise_m = noise.as_ref().map(|n| n.levels_m[0]);
             progress.note(&curve_line(c));
         }
         curves.extend(result);
@@ -610,6 +628,7 @@ mod tests {
             segment_solver_failures: Array1::zeros(1),
             segment_collision_events: Array1::zeros(1),
             plans: None,
+            plant: Default::default(),
         }
     }
 
@@ -643,12 +662,8 @@ mod tests {
         assert_eq!(near.samples, 2 * expected_near);
         // Fed sensed inputs (2 cm noise, Kalman velocities), constant velocity is no longer
         // exact for the hovering robot; the splits still come from the true states.
-        let noise = InputNoise {
-            position_std_m: 0.02,
-            fraction: 1.0,
-            accel_psd: 1.0,
-        };
-        let sensed = sensed_copy(&log, &noise, 0, 0);
+        let noise = InputNoise::single(0.02, 1.0, 1.0);
+        let sensed = sensed_copy(&log, &noise, 0, 0).log;
         let noisy = evaluate_dataset("test", &log, &sensed, &mut methods, 1, 20, task.as_ref());
         let noisy_slow = &noisy[0].by_condition[0];
         assert_eq!(noisy_slow.samples, slow.samples);

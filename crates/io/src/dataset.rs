@@ -7,6 +7,9 @@
 //! - `segment` (F,) int64: the independent episode each frame belongs to (windows never cross one);
 //! - `dt_s`, `robot_radius_m` (scalars, float64); `seed` (scalar, uint64);
 //! - `segment_ids`, `segment_solver_failures`, `segment_collision_events` (S,) int64: per segment;
+//! - `command_delay_steps` (scalar, uint64) and `velocity_noise_std_mps` (scalar, float64): the
+//!   plant the demonstrations were flown with (files written before they were recorded have
+//!   neither and read as the ideal plant);
 //! - optional, the demonstrating planner's own plans: `plan_frames` (R,) int64, the frames whose
 //!   plans are logged (increasing), and `plan_positions` (R, n, N, 3) float32 (m), each robot's
 //!   planned positions at the N next frames, made from the state of that frame.
@@ -16,6 +19,7 @@ use std::path::Path;
 
 use ndarray::{arr0, Array0, Array1, Array2, Array3, Array4, Ix0, Ix1, Ix2, Ix3, Ix4};
 use ndarray_npy::{NpzReader, NpzWriter};
+use swarmcast_core::scenario::PlantSpec;
 
 use crate::atomic::write_atomic;
 use crate::OutputError;
@@ -51,6 +55,8 @@ pub struct DemoLog {
     pub segment_collision_events: Array1<i64>,
     /// The demonstrating planner's plans at some frames, if they were logged.
     pub plans: Option<LoggedPlans>,
+    /// The plant the demonstrations were flown with (command latency, velocity disturbances).
+    pub plant: PlantSpec,
 }
 
 /// The demonstrating planner's plans at some frames of a log.
@@ -138,6 +144,16 @@ impl DemoLog {
             npz.add_array("robot_radius_m", &arr0(self.robot_radius_m))
                 .map_err(err)?;
             npz.add_array("seed", &arr0(self.seed)).map_err(err)?;
+            npz.add_array(
+                "command_delay_steps",
+                &arr0(self.plant.command_delay_steps as u64),
+            )
+            .map_err(err)?;
+            npz.add_array(
+                "velocity_noise_std_mps",
+                &arr0(self.plant.velocity_noise_std_mps),
+            )
+            .map_err(err)?;
             npz.add_array("segment_ids", &self.segment_ids)
                 .map_err(err)?;
             npz.add_array("segment_solver_failures", &self.segment_solver_failures)
@@ -198,6 +214,42 @@ impl DemoLog {
         let segment_ids: Array1<i64> = get!("segment_ids", i64, Ix1);
         let segment_solver_failures: Array1<i64> = get!("segment_solver_failures", i64, Ix1);
         let segment_collision_events: Array1<i64> = get!("segment_collision_events", i64, Ix1);
+        let plant = PlantSpec {
+            command_delay_steps: if has("command_delay_steps") {
+                let steps: Array0<u64> = get!("command_delay_steps", u64, Ix0);
+                let steps = *steps.first().expect("0-d array");
+                if steps > PlantSpec::MAX_COMMAND_DELAY_STEPS as u64 {
+                    return Err(bad(
+                        "command_delay_steps",
+                        format!(
+                            "must be at most {}, got {steps}",
+                            PlantSpec::MAX_COMMAND_DELAY_STEPS
+                        ),
+                    ));
+                }
+                steps as usize
+            } else {
+                0
+            },
+            velocity_noise_std_mps: if has("velocity_noise_std_mps") {
+                let std: Array0<f64> = get!("velocity_noise_std_mps", f64, Ix0);
+                let std = *std.first().expect("0-d array");
+                if !(std.is_finite()
+                    && (0.0..=PlantSpec::MAX_VELOCITY_NOISE_STD_MPS).contains(&std))
+                {
+                    return Err(bad(
+                        "velocity_noise_std_mps",
+                        format!(
+                            "must be in [0, {}] m/s, got {std}",
+                            PlantSpec::MAX_VELOCITY_NOISE_STD_MPS
+                        ),
+                    ));
+                }
+                std
+            } else {
+                0.0
+            },
+        };
         let plans = if has("plan_frames") || has("plan_positions") {
             Some(LoggedPlans {
                 frames: get!("plan_frames", i64, Ix1),
@@ -305,6 +357,7 @@ impl DemoLog {
             segment_solver_failures,
             segment_collision_events,
             plans,
+            plant,
         })
     }
 
@@ -325,6 +378,16 @@ impl DemoLog {
                         part.robots(),
                         part.obstacles(),
                         part.dt_s
+                    ),
+                });
+            }
+            if part.plant != first.plant {
+                return Err(DatasetError::BadArray {
+                    file: name.clone(),
+                    array: "command_delay_steps".into(),
+                    reason: format!(
+                        "flown with {:?}; the first file with {:?}",
+                        part.plant, first.plant
                     ),
                 });
             }
@@ -395,6 +458,7 @@ impl DemoLog {
             segment_solver_failures: per_segment(|p| &p.segment_solver_failures),
             segment_collision_events: per_segment(|p| &p.segment_collision_events),
             plans,
+            plant: parts[0].plant,
         })
     }
 }

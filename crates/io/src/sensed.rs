@@ -19,10 +19,11 @@ use swarmcast_core::rng;
 use crate::dataset::DemoLog;
 
 /// How training inputs are sensed.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InputNoise {
-    /// Standard deviation of each position sample component (m).
-    pub position_std_m: f64,
+    /// Standard deviations of each position sample component (m): every sensed segment draws
+    /// one of them (uniformly), so that one data set holds several noise levels.
+    pub levels_m: Vec<f64>,
     /// Fraction of the segments whose inputs are sensed; the others keep the true states.
     pub fraction: f64,
     /// The filters' white-acceleration spectral density ((m/s²)²·s), as `[sensing]
@@ -30,51 +31,81 @@ pub struct InputNoise {
     pub accel_psd: f64,
 }
 
+/// Smallest position noise a level may have (m): the filter of the simulator and the robot
+/// runtime never assumes less (`SensingSpec::filter_settings`), so exact positions seen through
+/// the filter are this level.
+pub const MIN_LEVEL_M: f64 = 1e-4;
+
 impl InputNoise {
-    /// Checks the ranges; on error gives the command-line flag and why.
+    /// One noise level in `fraction` of the segments.
+    pub fn single(position_std_m: f64, fraction: f64, accel_psd: f64) -> Self {
+        Self {
+            levels_m: vec![position_std_m],
+            fraction,
+            accel_psd,
+        }
+    }
+
+    /// Checks the ranges; on error gives the field and why.
     pub fn check(&self) -> Result<(), (&'static str, String)> {
-        if !(self.position_std_m.is_finite()
-            && self.position_std_m > 0.0
-            && self.position_std_m <= 0.5)
-        {
+        if self.levels_m.is_empty() || self.levels_m.len() > 64 {
             return Err((
-                "--input-noise",
-                format!("must be in (0, 0.5] m, got {}", self.position_std_m),
+                "input_noise.levels_m",
+                format!("give 1 to 64 levels, got {}", self.levels_m.len()),
             ));
+        }
+        for &level in &self.levels_m {
+            if !(level.is_finite() && (MIN_LEVEL_M..=0.5).contains(&level)) {
+                return Err((
+                    "input_noise.levels_m",
+                    format!("each level must be in [{MIN_LEVEL_M}, 0.5] m, got {level}"),
+                ));
+            }
         }
         if !(self.fraction.is_finite() && self.fraction > 0.0 && self.fraction <= 1.0) {
             return Err((
-                "--input-noise-fraction",
+                "input_noise.fraction",
                 format!("must be in (0, 1], got {}", self.fraction),
             ));
         }
         if !(self.accel_psd.is_finite() && self.accel_psd > 0.0 && self.accel_psd <= 1e3) {
             return Err((
-                "--input-noise-psd",
+                "input_noise.accel_psd",
                 format!("must be in (0, 1000] (m/s²)²·s, got {}", self.accel_psd),
             ));
         }
         Ok(())
     }
 
-    fn filter_settings(&self) -> FilterSettings {
+    fn filter_settings(&self, position_std_m: f64) -> FilterSettings {
         FilterSettings {
-            position_std_m: self.position_std_m,
+            position_std_m,
             accel_psd: self.accel_psd,
             ..FilterSettings::default()
         }
     }
 }
 
+/// A log with sensed inputs: the copy and, per frame, the noise level its inputs were sensed
+/// with (none where the segment kept the true states).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensedLog {
+    /// The log with the estimates in place of the true states.
+    pub log: DemoLog,
+    /// Position noise of each frame's samples (m), none for the true states.
+    pub frame_std_m: Vec<Option<f32>>,
+}
+
 /// A copy of `log` whose robot and obstacle positions and velocities are, in a seeded fraction
 /// of its segments, the Kalman estimates of noisy samples of the true positions (goals, segment
-/// ids and everything else unchanged). `stream` separates the draws of different logs.
-pub fn sensed_copy(log: &DemoLog, noise: &InputNoise, seed: u64, stream: u64) -> DemoLog {
+/// ids and everything else unchanged); each sensed segment draws its noise level from
+/// `noise.levels_m`. `stream` separates the draws of different logs.
+pub fn sensed_copy(log: &DemoLog, noise: &InputNoise, seed: u64, stream: u64) -> SensedLog {
     let mut out = log.clone();
     let (f, n, m) = (log.frames(), log.robots(), log.obstacles());
-    let normal = Normal::new(0.0, noise.position_std_m).expect("checked finite std");
-    let settings = noise.filter_settings();
+    let mut frame_std_m = vec![None; f];
     let mut choose = rng::stream(seed, "input-noise-segments", stream);
+    let mut pick_level = rng::stream(seed, "input-noise-levels", stream);
     let mut draws = rng::stream(seed, "input-noise", stream);
     let mut start = 0;
     while start < f {
@@ -83,6 +114,14 @@ pub fn sensed_copy(log: &DemoLog, noise: &InputNoise, seed: u64, stream: u64) ->
             end += 1;
         }
         if choose.gen_bool(noise.fraction) {
+            // A single level draws nothing, so one-level copies are those of earlier versions.
+            let level = if noise.levels_m.len() == 1 {
+                noise.levels_m[0]
+            } else {
+                noise.levels_m[pick_level.gen_range(0..noise.levels_m.len())]
+            };
+            let normal = Normal::new(0.0, level).expect("checked finite std");
+            let settings = noise.filter_settings(level);
             let mut replay =
                 |pos: &mut ndarray::Array3<f32>, vel: &mut ndarray::Array3<f32>, bodies: usize| {
                     for b in 0..bodies {
@@ -102,10 +141,14 @@ pub fn sensed_copy(log: &DemoLog, noise: &InputNoise, seed: u64, stream: u64) ->
                 };
             replay(&mut out.position, &mut out.velocity, n);
             replay(&mut out.obstacle_position, &mut out.obstacle_velocity, m);
+            frame_std_m[start..end].fill(Some(level as f32));
         }
         start = end;
     }
-    out
+    SensedLog {
+        log: out,
+        frame_std_m,
+    }
 }
 
 #[cfg(test)]
@@ -139,20 +182,19 @@ mod tests {
             segment_solver_failures: Array1::zeros(2),
             segment_collision_events: Array1::zeros(2),
             plans: None,
+            plant: Default::default(),
         }
     }
 
     #[test]
     fn sensed_inputs_are_noisy_estimates_of_the_truth_and_reproducible() {
         let log = straight_flight();
-        let noise = InputNoise {
-            position_std_m: 0.02,
-            fraction: 1.0,
-            accel_psd: 1.0,
-        };
-        let a = sensed_copy(&log, &noise, 3, 0);
-        assert_eq!(a, sensed_copy(&log, &noise, 3, 0));
-        assert_ne!(a, sensed_copy(&log, &noise, 4, 0));
+        let noise = InputNoise::single(0.02, 1.0, 1.0);
+        let sensed = sensed_copy(&log, &noise, 3, 0);
+        assert_eq!(sensed, sensed_copy(&log, &noise, 3, 0));
+        assert_ne!(sensed, sensed_copy(&log, &noise, 4, 0));
+        assert!(sensed.frame_std_m.iter().all(|s| *s == Some(0.02)));
+        let a = sensed.log;
         // After the filter has converged (1 s into each segment) the velocity estimate is
         // unbiased with a spread of tenths of a m/s, and the position error is about the noise.
         let (mut sum_v, mut sum_v2, mut sum_p2, mut count) = (0.0, 0.0, 0.0, 0.0);
@@ -182,14 +224,16 @@ mod tests {
     #[test]
     fn a_fraction_of_the_segments_keeps_the_truth() {
         let log = straight_flight();
-        let noise = InputNoise {
-            position_std_m: 0.02,
-            fraction: 0.5,
-            accel_psd: 1.0,
-        };
+        let noise = InputNoise::single(0.02, 0.5, 1.0);
         let kept = (0..40)
             .map(|s| {
-                let a = sensed_copy(&log, &noise, s, 0);
+                let sensed = sensed_copy(&log, &noise, s, 0);
+                // The frames say which segments were sensed.
+                assert_eq!(
+                    sensed.frame_std_m[0].is_none(),
+                    sensed.log.velocity[[10, 0, 0]] == 1.0
+                );
+                let a = sensed.log;
                 (a.velocity.slice(ndarray::s![0..200, .., ..])
                     == log.velocity.slice(ndarray::s![0..200, .., ..])) as usize
                     + (a.velocity.slice(ndarray::s![200.., .., ..])
@@ -199,5 +243,40 @@ mod tests {
             .sum::<usize>();
         // 80 segments, each kept with probability 1/2.
         assert!((25..=55).contains(&kept), "{kept} of 80 segments kept");
+    }
+
+    #[test]
+    fn several_levels_are_drawn_per_segment() {
+        let mut log = straight_flight();
+        // 40 segments of 10 frames.
+        for k in 0..log.frames() {
+            log.segment[k] = (k / 10) as i64;
+        }
+        let noise = InputNoise {
+            levels_m: vec![1e-4, 0.04],
+            fraction: 1.0,
+            accel_psd: 1.0,
+        };
+        let sensed = sensed_copy(&log, &noise, 1, 0);
+        let fine = sensed
+            .frame_std_m
+            .iter()
+            .filter(|s| **s == Some(1e-4))
+            .count();
+        assert!(
+            (100..=300).contains(&fine),
+            "{fine} of 400 frames at 0.1 mm"
+        );
+        // Each segment has one level.
+        assert!(sensed
+            .frame_std_m
+            .chunks(10)
+            .all(|c| c.iter().all(|s| *s == c[0])));
+        assert!(noise.check().is_ok());
+        let bad = InputNoise {
+            levels_m: vec![0.0],
+            ..noise
+        };
+        assert!(bad.check().unwrap_err().0.contains("levels_m"));
     }
 }

@@ -4,6 +4,7 @@
 //! relative position and velocity and shared Dense(64, tanh) over each obstacle's current relative
 //! state, stacked and max-pooled (masked, so batches may mix team sizes) → z_e; [z_q, z_e] (128)
 //! repeated T_H times into LSTM(128) → Dense(64, tanh) → Dense(3): T_H future velocities (scaled).
+//! A conditioned model appends its condition inputs to [z_q, z_e] (`swarmcast_lstm::condition`).
 
 use candle_core::{DType, Device, Result, Tensor, D};
 use candle_nn::{rnn::LSTMConfig, Linear, Module, VarBuilder, LSTM, RNN};
@@ -22,6 +23,8 @@ pub struct Batch {
     pub obstacles: Tensor,
     /// (B, M)
     pub obstacles_mask: Tensor,
+    /// Condition inputs (B, C); C = 0 for an unconditioned model (`swarmcast_lstm::condition`).
+    pub condition: Tensor,
     /// Target velocities (B, T_H, 3).
     pub target: Tensor,
 }
@@ -29,6 +32,7 @@ pub struct Batch {
 /// The network.
 pub struct PredictorNet {
     kind: ModelKind,
+    conditioned: bool,
     horizon: usize,
     query: LSTM,
     others: Option<LSTM>,
@@ -49,7 +53,7 @@ impl PredictorNet {
         let a = cfg.architecture;
         let lstm_cfg = LSTMConfig::default();
         let query = candle_nn::lstm(3, a.query_hidden, lstm_cfg, vb.pp("query"))?;
-        let (others, obstacles, joint) = match cfg.kind {
+        let (others, obstacles) = match cfg.kind {
             ModelKind::Interaction => (
                 Some(candle_nn::lstm(
                     6,
@@ -58,15 +62,16 @@ impl PredictorNet {
                     vb.pp("others"),
                 )?),
                 Some(candle_nn::linear(6, a.others_hidden, vb.pp("obstacles"))?),
-                a.query_hidden + a.others_hidden,
             ),
-            ModelKind::QueryOnly => (None, None, a.query_hidden),
+            ModelKind::QueryOnly => (None, None),
         };
+        let joint = cfg.decoder_inputs();
         let decoder = candle_nn::lstm(joint, a.decoder_hidden, lstm_cfg, vb.pp("decoder"))?;
         let dense = candle_nn::linear(a.decoder_hidden, a.dense, vb.pp("dense"))?;
         let output = candle_nn::linear(a.dense, 3, vb.pp("output"))?;
         Ok(Self {
             kind: cfg.kind,
+            conditioned: cfg.conditioning.is_some(),
             horizon: cfg.horizon,
             query,
             others,
@@ -111,6 +116,12 @@ impl PredictorNet {
                 Tensor::cat(&[&z_q, &z_e], 1)?
             }
             _ => z_q,
+        };
+        // A conditioned model's decoder also reads the world it predicts in.
+        let joint = if self.conditioned {
+            Tensor::cat(&[&joint, &batch.condition], 1)?
+        } else {
+            joint
         };
         let width = joint.dim(1)?;
         let repeated = joint

@@ -25,6 +25,57 @@ fn interaction_only(name: &str) -> bool {
     name.starts_with("others.") || name.starts_with("obstacles.")
 }
 
+/// `tensor` as the variable `name` of shape `wanted` takes it: the decoder's input weights of a
+/// parent with fewer decoder inputs get zero columns for the new inputs (they are appended
+/// after the parent's), every other tensor is returned as it is.
+fn widen_decoder_input(name: &str, tensor: Tensor, wanted: &[usize]) -> Result<Tensor, LearnError> {
+    if name == DECODER_INPUT_WEIGHTS
+        && tensor.rank() == 2
+        && tensor.dims()[0] == wanted[0]
+        && tensor.dims()[1] < wanted[1]
+    {
+        let zeros = Tensor::zeros(
+            (wanted[0], wanted[1] - tensor.dims()[1]),
+            DType::F32,
+            &Device::Cpu,
+        )?;
+        Ok(Tensor::cat(&[&tensor, &zeros], 1)?)
+    } else {
+        Ok(tensor)
+    }
+}
+
+/// Loads every variable of `varmap` from the safetensors file `path` (a model or checkpoint of
+/// the same network). A parent without condition inputs may start a conditioned network: its
+/// decoder gets zero weights from them, so that the start predicts as the parent. Errors name
+/// the file and the tensor.
+pub fn load_widening(varmap: &VarMap, path: &Path) -> Result<(), LearnError> {
+    let tensors = candle_core::safetensors::load(path, &Device::Cpu)
+        .map_err(|e| LearnError::Data(format!("{}: {e}", path.display())))?;
+    for (name, var) in sorted_vars(varmap) {
+        let wanted = var.as_tensor().dims().to_vec();
+        let Some(tensor) = tensors.get(name.as_str()) else {
+            return Err(LearnError::Data(format!(
+                "{}: no tensor `{name}`",
+                path.display()
+            )));
+        };
+        let tensor = tensor.to_dtype(DType::F32)?;
+        check_finite(path, &name, &tensor)?;
+        let value = widen_decoder_input(&name, tensor, &wanted)?;
+        if value.dims() != wanted.as_slice() {
+            return Err(LearnError::Data(format!(
+                "{}: `{name}` has shape {:?}, expected {:?}",
+                path.display(),
+                value.dims(),
+                wanted
+            )));
+        }
+        var.set(&value)?;
+    }
+    Ok(())
+}
+
 /// Loads the query-only model in `dir` (`model.safetensors` + `config.json`) into the variables
 /// of an interaction network described by `cfg`, and takes over its query and target scalers
 /// (the copied layers only mean what they meant under those scalers). Errors name the file and
@@ -84,21 +135,9 @@ pub fn load_query_only(
         };
         let tensor = tensor.to_dtype(DType::F32)?;
         check_finite(&weights_path, &name, &tensor)?;
-        let value = if name == DECODER_INPUT_WEIGHTS
-            && tensor.rank() == 2
-            && tensor.dims()[0] == wanted[0]
-            && tensor.dims()[1] < wanted[1]
-        {
-            // Zero weights from the environment code: the decoder sees z_q exactly as before.
-            let zeros = Tensor::zeros(
-                (wanted[0], wanted[1] - tensor.dims()[1]),
-                DType::F32,
-                &Device::Cpu,
-            )?;
-            Tensor::cat(&[&tensor, &zeros], 1)?
-        } else {
-            tensor
-        };
+        // Zero weights from the environment code (and any condition inputs): the decoder sees
+        // z_q exactly as before.
+        let value = widen_decoder_input(&name, tensor, &wanted)?;
         if value.dims() != wanted.as_slice() {
             return Err(LearnError::Data(format!(
                 "{}: `{name}` has shape {:?}, expected {:?}",

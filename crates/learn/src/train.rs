@@ -14,13 +14,13 @@ use serde::{Deserialize, Serialize};
 use swarmcast_core::rng;
 use swarmcast_io::dataset::DemoLog;
 use swarmcast_lstm::features::write_features;
-use swarmcast_lstm::{Architecture, ModelConfig, ModelKind, Scaler};
+use swarmcast_lstm::{Architecture, Condition, ConditionScale, ModelConfig, ModelKind, Scaler};
 
 use crate::model::{l2_weights, mse, Batch, PredictorNet};
 use crate::LearnError;
 use swarmcast_io::windows::{fit_scaler, windows, LogHistory, Window};
 
-use swarmcast_io::sensed::{sensed_copy, InputNoise};
+use swarmcast_io::sensed::{sensed_copy, InputNoise, SensedLog};
 
 /// Training settings.
 #[derive(Clone, Debug)]
@@ -66,6 +66,12 @@ pub struct TrainOptions {
     /// Train (and select) on sensed inputs: Kalman estimates of noisy positions in a fraction
     /// of the segments, the true future velocities as targets (`swarmcast_io::sensed`).
     pub input_noise: Option<InputNoise>,
+    /// Train a conditioned model: the decoder also reads the world of each window (whether its
+    /// inputs are estimates, their noise level, the plant's command latency recorded in its
+    /// data set; `swarmcast_lstm::condition`). With `init_from` or `init_query_from`, an
+    /// unconditioned parent starts with zero weights from the condition inputs, so the start
+    /// predicts exactly as the parent.
+    pub conditioned: bool,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -138,7 +144,7 @@ impl TrainOptions {
         if let Some(noise) = &self.input_noise {
             noise
                 .check()
-                .map_err(|(flag, reason)| LearnError::Data(format!("{flag}: {reason}")))?;
+                .map_err(|(field, reason)| LearnError::Data(format!("{field}: {reason}")))?;
         }
         if self.data.is_empty() || self.valid.is_empty() {
             return bad("--data/--valid", "give at least one data set each".into());
@@ -166,6 +172,7 @@ impl TrainOptions {
             init_query_from: None,
             keep_scaler: false,
             input_noise: None,
+            conditioned: false,
             progress: true,
         }
     }
@@ -242,10 +249,13 @@ pub fn data_hash(paths: &[PathBuf]) -> Result<String, LearnError> {
 
 /// Builds a padded batch from windows of several logs: the network's inputs from `logs`, the
 /// targets (the query's future velocities) from `truths`, the same logs or their true states
-/// when `logs` are sensed copies (`swarmcast_io::sensed`).
+/// when `logs` are sensed copies (`swarmcast_io::sensed`). `frame_std_m[l]`, when given, holds
+/// the noise level of log l's sensed frames; a conditioned model's condition inputs come from it
+/// and from the plant recorded in the log.
 pub fn make_batch(
     logs: &[DemoLog],
     truths: &[DemoLog],
+    frame_std_m: Option<&[Vec<Option<f32>>]>,
     items: &[(usize, Window)],
     cfg: &ModelConfig,
     device: &Device,
@@ -268,7 +278,14 @@ pub fn make_batch(
     let mut obstacles = vec![0f32; b * m_max * 6];
     let mut obstacles_mask = vec![0f32; b * m_max];
     let mut target = vec![0f32; b * t_h * 3];
+    let c_len = cfg.condition_inputs();
+    let mut condition = vec![0f32; b * c_len];
     for (i, (l, w)) in items.iter().enumerate() {
+        if let Some(scale) = &cfg.conditioning {
+            let std = frame_std_m.and_then(|f| f[*l][w.t]);
+            let c = window_condition(&truths[*l], std);
+            condition[i * c_len..(i + 1) * c_len].copy_from_slice(&c.inputs(scale));
+        }
         let log = &logs[*l];
         let (k, m) = (log.robots() - 1, log.obstacles());
         let history = LogHistory { log, t: w.t };
@@ -302,8 +319,19 @@ pub fn make_batch(
         others_mask: Tensor::from_vec(others_mask, (b, k_max), device)?,
         obstacles: Tensor::from_vec(obstacles, (b, m_max, 6), device)?,
         obstacles_mask: Tensor::from_vec(obstacles_mask, (b, m_max), device)?,
+        condition: Tensor::from_vec(condition, (b, c_len), device)?,
         target: Tensor::from_vec(target, (b, t_h, 3), device)?,
     })
+}
+
+/// The world a training window was flown and sensed in: the plant recorded in its data set and,
+/// where its inputs were sensed, their noise level.
+pub fn window_condition(log: &DemoLog, sensed_std_m: Option<f32>) -> Condition {
+    Condition {
+        estimated: sensed_std_m.is_some(),
+        position_std_m: sensed_std_m.map_or(0.0, f64::from),
+        command_delay_s: log.plant.command_delay_steps as f64 * log.dt_s,
+    }
 }
 
 /// Re-initialises every variable from the seeded stream: U(−1/√fan, 1/√fan) for weights
@@ -343,6 +371,7 @@ pub fn paper_config(kind: ModelKind, scaler: Scaler, dt_s: f64) -> ModelConfig {
         horizon: 20,
         dt_s,
         scaler,
+        conditioning: None,
         training: serde_json::Value::Null,
     }
 }
@@ -352,6 +381,7 @@ pub fn validation_loss(
     net: &PredictorNet,
     logs: &[DemoLog],
     truths: &[DemoLog],
+    frame_std_m: Option<&[Vec<Option<f32>>]>,
     items: &[(usize, Window)],
     cfg: &ModelConfig,
     batch: usize,
@@ -360,7 +390,7 @@ pub fn validation_loss(
     let mut total = 0.0;
     let mut count = 0usize;
     for chunk in items.chunks(batch.max(1)) {
-        let b = make_batch(logs, truths, chunk, cfg, &device)?;
+        let b = make_batch(logs, truths, frame_std_m, chunk, cfg, &device)?;
         let loss = mse(&net.forward(&b)?, &b.target)?.to_scalar::<f32>()? as f64;
         total += loss * chunk.len() as f64;
         count += chunk.len();
@@ -411,7 +441,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     // What the network sees: the logs themselves, or their sensed copies (the scaler stays
     // fitted on the true states, so that clean and sensed models share their input ranges).
     // Without input noise the logs are their own inputs (no copy of the data).
-    let sensed = |logs: &[DemoLog], first_stream: u64| -> Option<Vec<DemoLog>> {
+    let sensed = |logs: &[DemoLog], first_stream: u64| -> Option<Vec<SensedLog>> {
         opts.input_noise.as_ref().map(|noise| {
             logs.iter()
                 .enumerate()
@@ -419,7 +449,16 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
                 .collect()
         })
     };
-    let (sensed_train, sensed_valid) = (sensed(&train_logs, 0), sensed(&valid_logs, 1 << 32));
+    let split = |sensed: Option<Vec<SensedLog>>| match sensed {
+        None => (None, None),
+        Some(v) => {
+            let (logs, std): (Vec<DemoLog>, Vec<Vec<Option<f32>>>) =
+                v.into_iter().map(|s| (s.log, s.frame_std_m)).unzip();
+            (Some(logs), Some(std))
+        }
+    };
+    let (sensed_train, train_std) = split(sensed(&train_logs, 0));
+    let (sensed_valid, valid_std) = split(sensed(&valid_logs, 1 << 32));
     let train_inputs = sensed_train.as_deref().unwrap_or(&train_logs);
     let valid_inputs = sensed_valid.as_deref().unwrap_or(&valid_logs);
     let dt_s = train_logs[0].dt_s;
@@ -442,6 +481,9 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         s
     };
     let mut cfg = paper_config(opts.kind, scaler, dt_s);
+    if opts.conditioned {
+        cfg.conditioning = Some(ConditionScale::default());
+    }
     if opts.keep_scaler {
         if let Some(init) = &opts.init_from {
             cfg.scaler = parent_scaler(init, &cfg)?;
@@ -474,10 +516,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let net = PredictorNet::new(&cfg, vb)?;
     seeded_init(&varmap, opts.seed)?;
     if let Some(init) = &opts.init_from {
-        let mut vm = varmap.clone();
-        vm.load(init)
-            .map_err(|e| LearnError::Data(format!("{}: {e}", init.display())))?;
-        check_finite_vars(&varmap, init)?;
+        crate::query_start::load_widening(&varmap, init)?;
     }
     if let Some(dir) = &opts.init_query_from {
         crate::query_start::load_query_only(&varmap, &mut cfg, dir)?;
@@ -536,6 +575,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             &net,
             valid_inputs,
             &valid_logs,
+            valid_std.as_deref(),
             &valid_items,
             cfg,
             opts.batch,
@@ -567,7 +607,14 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             let items: Vec<(usize, Window)> = (0..opts.batch)
                 .map(|_| train_windows[r.gen_range(0..train_windows.len())])
                 .collect();
-            let b = make_batch(train_inputs, &train_logs, &items, &cfg, &device)?;
+            let b = make_batch(
+                train_inputs,
+                &train_logs,
+                train_std.as_deref(),
+                &items,
+                &cfg,
+                &device,
+            )?;
             let data_loss = mse(&net.forward(&b)?, &b.target)?;
             let loss = if opts.l2 > 0.0 {
                 (&data_loss + (l2_weights(&named)? * opts.l2)?)?
@@ -692,6 +739,7 @@ fn training_record(
         "init_query_from": opts.init_query_from.as_ref().map(|p| p.display().to_string()),
         "keep_scaler": opts.keep_scaler,
         "input_noise": opts.input_noise,
+        "conditioned": opts.conditioned,
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,

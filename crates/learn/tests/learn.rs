@@ -55,6 +55,7 @@ fn constructed_log(frames: usize) -> DemoLog {
         segment_solver_failures: Array1::zeros(1),
         segment_collision_events: Array1::zeros(1),
         plans: None,
+        plant: Default::default(),
     }
 }
 
@@ -101,6 +102,19 @@ fn random_model(kind: ModelKind, seed: u64) -> (VarMap, PredictorNet, swarmcast_
     (varmap, net, cfg)
 }
 
+fn random_conditioned_model(
+    kind: ModelKind,
+    seed: u64,
+) -> (VarMap, PredictorNet, swarmcast_lstm::ModelConfig) {
+    let mut cfg = paper_config(kind, unit_scaler(), 0.05);
+    cfg.conditioning = Some(swarmcast_lstm::ConditionScale::default());
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+    let net = PredictorNet::new(&cfg, vb).unwrap();
+    seeded_init(&varmap, seed).unwrap();
+    (varmap, net, cfg)
+}
+
 fn random_inputs(b: usize, k: usize, m: usize, seed: u64) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     use rand::Rng;
     let mut r = swarmcast_core::rng::stream(seed, "inputs", 0);
@@ -113,8 +127,23 @@ fn random_inputs(b: usize, k: usize, m: usize, seed: u64) -> (Vec<f32>, Vec<f32>
 }
 
 fn batch(b: usize, k: usize, m: usize, q: &[f32], o: &[f32], ob: &[f32]) -> Batch {
+    conditioned_batch(b, k, m, q, o, ob, &[])
+}
+
+fn conditioned_batch(
+    b: usize,
+    k: usize,
+    m: usize,
+    q: &[f32],
+    o: &[f32],
+    ob: &[f32],
+    condition: &[f32],
+) -> Batch {
     let d = Device::Cpu;
+    let c = condition.len();
+    let repeated: Vec<f32> = (0..b).flat_map(|_| condition.iter().copied()).collect();
     Batch {
+        condition: Tensor::from_vec(repeated, (b, c), &d).unwrap(),
         query: Tensor::from_slice(q, (b, 20, 3), &d).unwrap(),
         others: Tensor::from_slice(o, (b, k, 20, 6), &d).unwrap(),
         others_mask: Tensor::ones((b, k), DType::F32, &d).unwrap(),
@@ -126,8 +155,23 @@ fn batch(b: usize, k: usize, m: usize, q: &[f32], o: &[f32], ob: &[f32]) -> Batc
 
 #[test]
 fn fast_inference_matches_candle() {
-    for kind in [ModelKind::Interaction, ModelKind::QueryOnly] {
-        let (varmap, net, cfg) = random_model(kind, 3);
+    for (kind, conditioned) in [
+        (ModelKind::Interaction, false),
+        (ModelKind::QueryOnly, false),
+        (ModelKind::Interaction, true),
+        (ModelKind::QueryOnly, true),
+    ] {
+        let (varmap, net, cfg) = if conditioned {
+            random_conditioned_model(kind, 3)
+        } else {
+            random_model(kind, 3)
+        };
+        // A world with noisy estimates and latency: inputs 1, 0.5, 1.
+        let condition: Vec<f32> = if conditioned {
+            vec![1.0, 0.5, 1.0]
+        } else {
+            vec![]
+        };
         let dir = tempfile::tempdir().unwrap();
         varmap.save(dir.path().join("model.safetensors")).unwrap();
         std::fs::write(
@@ -138,26 +182,39 @@ fn fast_inference_matches_candle() {
         let fast = Network::load_dir(dir.path()).unwrap();
         let (b, k, m) = (4, 5, 3);
         let (q, o, ob) = random_inputs(b, k, m, 9);
-        let reference = candle_forward(&net, &batch(b, k, m, &q, &o, &ob));
+        let reference = candle_forward(&net, &conditioned_batch(b, k, m, &q, &o, &ob, &condition));
         let mut ws = Workspace::default();
         let (k_in, m_in) = if kind == ModelKind::Interaction {
             (k, m)
         } else {
             (0, 0)
         };
-        let ours = fast.forward(&mut ws, b, &q, k_in, &o, m_in, &ob).to_vec();
+        let ours = fast
+            .forward(&mut ws, b, &q, k_in, &o, m_in, &ob, &condition)
+            .to_vec();
         assert_eq!(ours.len(), reference.len());
         let worst = ours
             .iter()
             .zip(&reference)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0f32, f32::max);
-        assert!(worst < 1e-5, "{kind:?}: max abs difference {worst}");
+        assert!(
+            worst < 1e-5,
+            "{kind:?} conditioned {conditioned}: max abs difference {worst}"
+        );
         // A second call of the same size reuses the buffers and gives the same numbers.
         assert_eq!(
-            fast.forward(&mut ws, b, &q, k_in, &o, m_in, &ob).to_vec(),
+            fast.forward(&mut ws, b, &q, k_in, &o, m_in, &ob, &condition)
+                .to_vec(),
             ours
         );
+        if conditioned {
+            // The condition is an input: another world, another prediction.
+            let other = fast
+                .forward(&mut ws, b, &q, k_in, &o, m_in, &ob, &[0.0, 0.0, 0.0])
+                .to_vec();
+            assert_ne!(other, ours);
+        }
     }
 }
 
@@ -238,18 +295,34 @@ fn short_training_lowers_the_validation_loss() {
     let initial_net = Network::from_bytes(&initial, "initial", tuned_net.config.clone()).unwrap();
     let mut ws = swarmcast_lstm::Workspace::default();
     let q = vec![0.1f32; 20 * 3];
-    let a = tuned_net.forward(&mut ws, 1, &q, 0, &[], 0, &[]).to_vec();
-    let b = initial_net.forward(&mut ws, 1, &q, 0, &[], 0, &[]).to_vec();
+    let a = tuned_net
+        .forward(&mut ws, 1, &q, 0, &[], 0, &[], &[])
+        .to_vec();
+    let b = initial_net
+        .forward(&mut ws, 1, &q, 0, &[], 0, &[], &[])
+        .to_vec();
     assert_eq!(a, b);
+    // A conditioned model started from the unconditioned one: zero weights from the condition
+    // inputs, so that before any step it predicts exactly as its parent, in every world.
+    let mut conditioned = fine.clone();
+    conditioned.out = dir.path().join("conditioned");
+    conditioned.conditioned = true;
+    conditioned.keep_scaler = true;
+    let start = train(&conditioned).unwrap();
+    assert_eq!(start.state.best_epoch, 0);
+    let conditioned_net = Network::load_dir(&conditioned.out).unwrap();
+    assert_eq!(conditioned_net.config.condition_inputs(), 3);
+    for world in [[0.0, 0.0, 0.0], [1.0, 2.0, 1.0]] {
+        let c = conditioned_net
+            .forward(&mut ws, 1, &q, 0, &[], 0, &[], &world)
+            .to_vec();
+        assert_eq!(c, b);
+    }
     // The same start judged on sensed inputs (5 cm noise, Kalman velocities) against the true
     // targets: the model trained on the truth does worse, and the run records its inputs.
     let mut sensed = fine.clone();
     sensed.out = dir.path().join("sensed");
-    sensed.input_noise = Some(swarmcast_io::sensed::InputNoise {
-        position_std_m: 0.05,
-        fraction: 1.0,
-        accel_psd: 1.0,
-    });
+    sensed.input_noise = Some(swarmcast_io::sensed::InputNoise::single(0.05, 1.0, 1.0));
     let on_sensed = train(&sensed).unwrap();
     let (clean, noisy) = (
         tuned.state.initial_valid.unwrap(),
@@ -259,7 +332,7 @@ fn short_training_lowers_the_validation_loss() {
     let record = swarmcast_lstm::ModelConfig::read(&sensed.out.join("config.json"))
         .unwrap()
         .training;
-    assert_eq!(record["input_noise"]["position_std_m"], 0.05);
+    assert_eq!(record["input_noise"]["levels_m"][0], 0.05);
 }
 
 #[test]
@@ -367,11 +440,11 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
     let mut ws = Workspace::default();
     let p_a = Network::load_dir(&a)
         .unwrap()
-        .forward(&mut ws, 2, &q, 3, &o, 2, &ob)
+        .forward(&mut ws, 2, &q, 3, &o, 2, &ob, &[])
         .to_vec();
     let p_same = Network::load_dir(&same)
         .unwrap()
-        .forward(&mut ws, 2, &q, 3, &o, 2, &ob)
+        .forward(&mut ws, 2, &q, 3, &o, 2, &ob, &[])
         .to_vec();
     assert_eq!(p_a, p_same);
 
@@ -504,6 +577,7 @@ fn yield_log(phases: usize, first_yields: bool) -> DemoLog {
         segment_solver_failures: Array1::zeros(phases),
         segment_collision_events: Array1::zeros(phases),
         plans: None,
+        plant: Default::default(),
     }
 }
 
@@ -571,7 +645,7 @@ fn loss_of(
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
     let net = PredictorNet::new(&cfg, vb).unwrap();
     varmap.load(dir.join("model.safetensors")).unwrap();
-    swarmcast_learn::train::validation_loss(&net, logs, logs, items, &cfg, 256).unwrap()
+    swarmcast_learn::train::validation_loss(&net, logs, logs, None, items, &cfg, 256).unwrap()
 }
 
 #[test]

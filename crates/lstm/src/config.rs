@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::condition::{ConditionScale, CONDITION_INPUTS};
 use crate::ModelError;
 
 /// Longest accepted history or horizon (steps).
@@ -127,6 +128,11 @@ pub struct ModelConfig {
     pub dt_s: f64,
     /// Feature scaling.
     pub scaler: Scaler,
+    /// A conditioned model's condition scales: the decoder then takes
+    /// [`crate::condition::CONDITION_INPUTS`] more inputs, the world it predicts in
+    /// ([`crate::condition`]). None for a model that is told nothing about its world.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conditioning: Option<ConditionScale>,
     /// Free-form training record (data set hash, command, metrics, wall time).
     #[serde(default)]
     pub training: serde_json::Value,
@@ -213,7 +219,32 @@ impl ModelConfig {
                 }
             }
         }
+        if let Some(scale) = &cfg.conditioning {
+            scale
+                .check()
+                .map_err(|(field, reason)| bad(field, reason))?;
+        }
         Ok(cfg)
+    }
+
+    /// Number of condition inputs the decoder takes (0 for an unconditioned model).
+    pub fn condition_inputs(&self) -> usize {
+        if self.conditioning.is_some() {
+            CONDITION_INPUTS
+        } else {
+            0
+        }
+    }
+
+    /// Width of the decoder's input: the query code, the environment code (interaction models)
+    /// and the condition inputs.
+    pub fn decoder_inputs(&self) -> usize {
+        let a = self.architecture;
+        let environment = match self.kind {
+            ModelKind::Interaction => a.others_hidden,
+            ModelKind::QueryOnly => 0,
+        };
+        a.query_hidden + environment + self.condition_inputs()
     }
 }
 

@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod activation;
+pub mod condition;
 pub mod config;
 pub mod features;
 pub mod kernel;
@@ -15,6 +16,7 @@ pub mod network;
 mod predictor;
 pub mod shipped;
 
+pub use condition::{Condition, ConditionScale};
 pub use config::{Architecture, MinMax, ModelConfig, ModelKind, Scaler};
 pub use network::{Network, Workspace};
 pub use predictor::LstmPredictor;

@@ -418,7 +418,7 @@ impl Network {
         })?;
         let a = config.architecture;
         let query = EncoderLstm::new(&load_lstm(&st, file, "query", 3, a.query_hidden)?);
-        let (others, obstacles, joint) = match config.kind {
+        let (others, obstacles) = match config.kind {
             ModelKind::Interaction => (
                 Some(EncoderLstm::new(&load_lstm(
                     &st,
@@ -428,10 +428,10 @@ impl Network {
                     a.others_hidden,
                 )?)),
                 Some(load_dense(&st, file, "obstacles", 6, a.others_hidden)?),
-                a.query_hidden + a.others_hidden,
             ),
-            ModelKind::QueryOnly => (None, None, a.query_hidden),
+            ModelKind::QueryOnly => (None, None),
         };
+        let joint = config.decoder_inputs();
         let decoder = DecoderLstm::new(&load_lstm(&st, file, "decoder", joint, a.decoder_hidden)?);
         let dense = load_dense(&st, file, "dense", a.decoder_hidden, a.dense)?;
         let output = load_dense(&st, file, "output", a.dense, 3)?;
@@ -448,7 +448,8 @@ impl Network {
 
     /// Forward pass for `queries` samples, each with `n_others` other robots and `n_obstacles`
     /// obstacles (scaled features, layouts of [`crate::features::write_features`], samples
-    /// concatenated). Returns the scaled future velocities (Q × T_H × 3) in `ws.output`.
+    /// concatenated) and `condition` as in [`Network::forward_ragged`]. Returns the scaled future
+    /// velocities (Q × T_H × 3) in `ws.output`.
     #[allow(clippy::too_many_arguments)]
     pub fn forward<'w>(
         &self,
@@ -459,6 +460,7 @@ impl Network {
         others_seq: &[f32],
         n_obstacles: usize,
         obstacles: &[f32],
+        condition: &[f32],
     ) -> &'w [f32] {
         let mut others_at = std::mem::take(&mut ws.others_at);
         let mut obstacles_at = std::mem::take(&mut ws.obstacles_at);
@@ -474,6 +476,7 @@ impl Network {
             others_seq,
             &obstacles_at,
             obstacles,
+            condition,
         );
         ws.others_at = others_at;
         ws.obstacles_at = obstacles_at;
@@ -483,7 +486,10 @@ impl Network {
     /// [`Network::forward`] with a neighbourhood of its own per sample: sample q's other robots
     /// are rows `others_at[q]..others_at[q + 1]` of `others_seq` (T_O·6 values each) and its
     /// obstacles rows `obstacles_at[q]..obstacles_at[q + 1]` of `obstacles` (6 each); both offset
-    /// lists have `queries + 1` entries, starting at 0.
+    /// lists have `queries + 1` entries, starting at 0. `condition` holds the condition inputs
+    /// of a conditioned model ([`crate::condition::Condition::inputs`], the same for every
+    /// sample) and is empty for any other.
+    #[allow(clippy::too_many_arguments)]
     pub fn forward_ragged<'w>(
         &self,
         ws: &'w mut Workspace,
@@ -493,7 +499,13 @@ impl Network {
         others_seq: &[f32],
         obstacles_at: &[usize],
         obstacles: &[f32],
+        condition: &[f32],
     ) -> &'w [f32] {
+        assert_eq!(
+            condition.len(),
+            self.config.condition_inputs(),
+            "condition inputs of this model"
+        );
         let t_o = self.config.history;
         let t_h = self.config.horizon;
         if queries == 0 {
@@ -527,7 +539,7 @@ impl Network {
                 obstacle_layer.apply(orows, obstacles, &mut ws.obstacle_code, he, true);
             }
             for q in 0..queries {
-                let pooled = &mut joint[q * joint_size + hq..(q + 1) * joint_size];
+                let pooled = &mut joint[q * joint_size + hq..q * joint_size + hq + he];
                 let (r0, r1) = (others_at[q], others_at[q + 1]);
                 let (o0, o1) = (obstacles_at[q], obstacles_at[q + 1]);
                 if r1 == r0 && o1 == o0 {
@@ -542,6 +554,13 @@ impl Network {
                         *p = p.max(*v);
                     }
                 }
+            }
+        }
+        // The condition inputs close every sample's joint code.
+        if !condition.is_empty() {
+            for q in 0..queries {
+                joint[(q + 1) * joint_size - condition.len()..(q + 1) * joint_size]
+                    .copy_from_slice(condition);
             }
         }
         // Decoder: the same joint code at every step, so its input product is taken once and

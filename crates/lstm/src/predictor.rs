@@ -9,6 +9,7 @@ use swarmcast_core::neighbourhood::{Candidate, Neighbourhood, Role, Selector};
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::Vec3;
 
+use crate::condition::Condition;
 use crate::config::ModelKind;
 use crate::features::{write_neighbour_features, write_query_features, History, MemoryHistory};
 use crate::network::{Network, Workspace};
@@ -36,6 +37,9 @@ pub struct LstmPredictor {
     chosen_obstacles: Vec<usize>,
     others_at: Vec<usize>,
     obstacles_at: Vec<usize>,
+    condition: Condition,
+    /// The condition's inputs for this network (empty for an unconditioned one).
+    condition_inputs: Vec<f32>,
 }
 
 impl LstmPredictor {
@@ -64,7 +68,31 @@ impl LstmPredictor {
             chosen_obstacles: Vec::new(),
             others_at: Vec::new(),
             obstacles_at: Vec::new(),
+            condition: Condition::TRUE_STATES,
+            condition_inputs: Vec::new(),
         }
+        .with_condition(Condition::TRUE_STATES)
+    }
+
+    /// The same predictor, told that it predicts in the world `condition` describes. A
+    /// conditioned model reads it as inputs ([`crate::condition`]); any other ignores it.
+    pub fn with_condition(mut self, condition: Condition) -> Self {
+        self.set_condition(condition);
+        self
+    }
+
+    /// Sets the world the predictor predicts in ([`LstmPredictor::with_condition`]).
+    pub fn set_condition(&mut self, condition: Condition) {
+        self.condition = condition;
+        self.condition_inputs = match &self.network.config.conditioning {
+            Some(scale) => condition.inputs(scale).to_vec(),
+            None => Vec::new(),
+        };
+    }
+
+    /// The world the predictor was told it predicts in.
+    pub fn condition(&self) -> Condition {
+        self.condition
     }
 
     /// The same predictor, each predicted robot encoding only its own `neighbourhood`.
@@ -180,6 +208,7 @@ impl LstmPredictor {
             &self.others_buf,
             &self.obstacles_at,
             &self.obstacles_buf,
+            &self.condition_inputs,
         );
         out.clear();
         out.extend(
