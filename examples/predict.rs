@@ -38,9 +38,14 @@ fn predict(model: &ModelSource) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
 }
 
 fn main() {
-    let model = std::env::args()
-        .nth(1)
-        .map_or_else(ModelSource::default, |dir| ModelSource::parse(&dir));
+    let model = match std::env::args().nth(1).map(|text| ModelSource::parse(&text)) {
+        None => ModelSource::default(),
+        Some(Ok(model)) => model,
+        Some(Err(e)) => {
+            eprintln!("predict: {e}");
+            std::process::exit(2);
+        }
+    };
     let (learned, cvm) = predict(&model);
     println!(
         "robot 1 in 1 s: model {:.2?} m, constant velocity {:.2?} m",

@@ -84,7 +84,7 @@ impl PyPredictor {
             });
         }
         let predictor = ModelSource::parse(model)
-            .predictor()
+            .and_then(|m| m.predictor())
             .map_err(errors::model)?;
         let cfg = &predictor.network().config;
         let (history, dt_s) = (cfg.history, cfg.dt_s);

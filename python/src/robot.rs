@@ -269,21 +269,15 @@ impl PyRobot {
         config: Option<&Bound<'_, PyAny>>,
         scenario: Option<&PyScenario>,
     ) -> PyResult<Self> {
-        let config_given = config.is_some_and(|c| !c.is_none());
         let mut config = robot_config(config)?;
         if let Some(name) = planner {
             config.planner = name
                 .parse::<PlannerKind>()
                 .map_err(|e| value_error(e.to_string()))?;
         }
-        match (model, scenario) {
-            (Some(model), _) => config.model = ModelSource::parse(model),
-            // Without a model or a config, a robot of a scenario flies the model the simulator's
-            // rnn robots fly in that scenario's world (its sensing and plant).
-            (None, Some(s)) if !config_given => {
-                config.model = ModelSource::default_for(&s.scenario.sensing, &s.scenario.plant)
-            }
-            _ => {}
+        // Without a model, the shipped default, as everywhere; a scenario tells it its world.
+        if let Some(model) = model {
+            config.model = ModelSource::parse(model).map_err(errors::model)?;
         }
         let mut builder = RobotController::builder(id, config.planner).config(config);
         if let Some(s) = scenario {

@@ -55,7 +55,10 @@ impl ArrayVisitor for DictVisitor<'_> {
 }
 
 fn team(planner: &str, model: Option<&str>) -> PyResult<TeamSpec> {
-    let model = model.map(ModelSource::parse);
+    let model = model
+        .map(ModelSource::parse)
+        .transpose()
+        .map_err(errors::model)?;
     TeamSpec::parse_with_model(planner, None, model.as_ref()).map_err(errors::eval)
 }
 

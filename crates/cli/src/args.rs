@@ -40,6 +40,8 @@ pub enum Command {
     Generate(GenerateArgs),
     /// Joins data-set shards → FILE.npz.
     Merge(MergeArgs),
+    /// Writes models/README.md, the shipped models' cards, from their folders.
+    ModelCards(ModelCardsArgs),
     /// Position error along the horizon of CVM, learned models and open-loop MPC, also split by the query's speed and nearest robot → DIR/prediction.{json,png}, DIR/prediction-conditions.png.
     EvalPrediction(EvalPredictionArgs),
     /// The paper's evaluation end to end → DIR/report.md (Tables I and II, Figs. 4 and 5, timing).
@@ -106,7 +108,10 @@ impl Command {
             Command::Arena(a) => ("arena", &a.out, Reuse::Fresh),
             Command::Soak(a) => ("soak", &a.out, Reuse::Fresh),
             // `launch` leaves its folder to the arena process it starts.
-            Command::Scenarios | Command::Generate(_) | Command::Merge(_) => return None,
+            Command::Scenarios
+            | Command::Generate(_)
+            | Command::Merge(_)
+            | Command::ModelCards(_) => return None,
             #[cfg(feature = "runtime")]
             Command::Robot(_) | Command::Launch(_) | Command::Export(_) => return None,
         })
@@ -121,9 +126,9 @@ pub fn planner_settings(file: Option<&std::path::Path>) -> Result<Option<Planner
     })
 }
 
-/// `--model`: a shipped model name (`interaction`, `query-only`, `interaction-d4`) or a folder.
+/// `--model`: a shipped model name or an existing folder.
 fn model_source(text: &str) -> std::result::Result<ModelSource, String> {
-    Ok(ModelSource::parse(text))
+    ModelSource::parse(text).map_err(|e| e.to_string())
 }
 
 /// Flags shared by `run` and `evaluate`: counts, plant, planner settings, compensation.
@@ -298,8 +303,7 @@ pub struct DemoArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Model: a shipped name or a folder (default: the planner's for true states and the ideal
-    /// plant, interaction-from-query-only).
+    /// Model: a shipped name or a folder (default: the shipped interaction-conditioned).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
 }
@@ -316,10 +320,8 @@ pub struct RunArgs {
     /// Mixed team: FAMILY:COUNT robots of another decentralized planner (e.g. `bvc:2`).
     #[arg(long)]
     pub mix: Option<String>,
-    /// Model of the rnn planner: a shipped name or a folder (default: per scenario, the
-    /// shipped model for its sensing and plant: `interaction-from-query-only` with the true
-    /// states and the ideal plant, `interaction` with estimated states, `interaction-sensed`
-    /// from 2 mm of position noise, `interaction-d4` with a non-ideal plant).
+    /// Model of the rnn planner: a shipped name or a folder (default: the shipped
+    /// interaction-conditioned, told each scenario's sensing and plant).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Instance index of a built-in scenario.
@@ -382,10 +384,8 @@ pub struct EvaluateArgs {
     /// Mixed teams for every planner: FAMILY:COUNT robots of another decentralized planner.
     #[arg(long)]
     pub mix: Option<String>,
-    /// Model of the rnn planner: a shipped name or a folder (default: per scenario, the
-    /// shipped model for its sensing and plant: `interaction-from-query-only` with the true
-    /// states and the ideal plant, `interaction` with estimated states, `interaction-sensed`
-    /// from 2 mm of position noise, `interaction-d4` with a non-ideal plant).
+    /// Model of the rnn planner: a shipped name or a folder (default: the shipped
+    /// interaction-conditioned, told each scenario's sensing and plant).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Instances per scenario.
@@ -514,6 +514,14 @@ pub struct GenerateArgs {
     pub model: Option<String>,
 }
 
+/// `swarmcast model-cards`.
+#[derive(Args, Debug)]
+pub struct ModelCardsArgs {
+    /// The models folder (its README.md is written).
+    #[arg(long, default_value = "models")]
+    pub dir: PathBuf,
+}
+
 /// `swarmcast merge`.
 #[derive(Args, Debug)]
 pub struct MergeArgs {
@@ -531,8 +539,8 @@ pub struct EvalPredictionArgs {
     /// Test data sets (.npz from `swarmcast generate`).
     #[arg(long, num_args = 1.., required = true)]
     pub data: Vec<PathBuf>,
-    /// Models: shipped names or folders (default: the shipped interaction,
-    /// interaction-from-query-only and query-only models).
+    /// Models: shipped names or folders (default: the shipped interaction-conditioned and
+    /// interaction models).
     #[arg(long, num_args = 1.., value_parser = model_source)]
     pub model: Vec<ModelSource>,
     /// Use every S-th time step of a data set (every robot is a query at each used step).
@@ -577,17 +585,19 @@ pub struct ReproduceArgs {
     /// Also generate the training data and train the three models (hours; minutes with --quick), instead of using the shipped ones.
     #[arg(long)]
     pub retrain: bool,
-    /// Interaction model: a shipped name or a folder (default: the shipped one).
+    /// Interaction model of the paper's recipe: a shipped name or a folder (default: the shipped
+    /// interaction).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
-    /// Query-only model (default: the shipped one).
+    /// The paper's query-only baseline for Fig. 4, a folder (none is shipped; see
+    /// models/README.md). Without it, Fig. 4 has no query-only curve unless --retrain.
     #[arg(long, value_parser = model_source)]
     pub query_model: Option<ModelSource>,
-    /// Interaction model started from the query-only one, beside the others in Fig. 4 (default:
-    /// the shipped interaction-from-query-only).
+    /// The default model beside the others in Fig. 4 (default: the shipped
+    /// interaction-conditioned).
     #[arg(long, value_parser = model_source)]
-    pub query_start_model: Option<ModelSource>,
-    /// Interaction model trained with the non-ideal plant (default: the shipped interaction-d4).
+    pub default_model: Option<ModelSource>,
+    /// The model flown with the non-ideal plant (default: the shipped default, told its plant).
     #[arg(long, value_parser = model_source)]
     pub plant_model: Option<ModelSource>,
     /// Instances per table cell (default 50, or 4 with --quick).

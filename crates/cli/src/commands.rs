@@ -104,6 +104,13 @@ fn execute(command: Command, force: bool) -> Result<()> {
             Ok(())
         }
         Command::Generate(a) => generate(a),
+        Command::ModelCards(a) => {
+            let page = swarmcast_eval::model_cards::model_cards(&a.dir)?;
+            let path = a.dir.join("README.md");
+            swarmcast_io::atomic::write_bytes_atomic(&path, page.as_bytes())?;
+            println!("wrote {}", path.display());
+            Ok(())
+        }
         Command::Merge(a) => {
             let merged = swarmcast_eval::generate::merge(&a.inputs, &a.out)?;
             println!("{}", describe(&merged, &a.out));
@@ -111,11 +118,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
         }
         Command::EvalPrediction(a) => {
             let models = if a.model.is_empty() {
-                vec![
-                    ModelSource::Shipped(ShippedModel::Interaction),
-                    ModelSource::Shipped(ShippedModel::InteractionFromQueryOnly),
-                    ModelSource::Shipped(ShippedModel::QueryOnly),
-                ]
+                ShippedModel::ALL.map(ModelSource::Shipped).to_vec()
             } else {
                 a.model
             };
@@ -156,8 +159,8 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 quick: a.quick,
                 retrain: a.retrain,
                 model: a.model.unwrap_or(defaults.model),
-                query_model: a.query_model.unwrap_or(defaults.query_model),
-                query_start_model: a.query_start_model.unwrap_or(defaults.query_start_model),
+                query_model: a.query_model.or(defaults.query_model),
+                default_model: a.default_model.unwrap_or(defaults.default_model),
                 plant_model: a.plant_model.or(defaults.plant_model),
                 instances: a.instances,
                 seed: a.seed,
@@ -243,11 +246,11 @@ fn soak(a: SoakArgs) -> Result<()> {
 
 fn demo(a: DemoArgs) -> Result<()> {
     let source = ScenarioSource::builtin(Generator::AsymmetricSwap);
-    // The paper's planner: decentralized RNN-MPC on the shipped model, by default the one for
-    // the demo's world, as in every other command.
+    // The paper's planner: decentralized RNN-MPC on the shipped default model, as in every
+    // other command.
     let team = TeamSpec::parse_with_model("rnn", None, a.model.as_ref())?;
     let model = team
-        .model_for(&source.instance(a.instance, a.seed))
+        .model_for()
         .map_or_else(String::new, |(_, model)| model.to_string());
     println!(
         "demo: 6-robot asymmetric swap (instance {}, seed {}) with the `{}` planner (model {model})",

@@ -169,8 +169,8 @@ pub struct RobotArgs {
     /// Planner: rnn, cvm, bvc or go-to-goal.
     #[arg(long, default_value = "rnn")]
     pub planner: String,
-    /// Model of the rnn planner: a shipped name or a folder (default: `interaction`, and
-    /// `interaction-sensed` when the scenario's `[sensing] position_std_m` is 2 mm or more).
+    /// Model of the rnn planner: a shipped name or a folder (default: the shipped
+    /// interaction-conditioned, told that it sees Kalman estimates of motion capture).
     #[arg(long)]
     pub model: Option<String>,
     /// Snap times to the Δt grid (use with `arena --lockstep`).
@@ -339,15 +339,17 @@ fn robot_planner(name: &str) -> Result<PlannerKind, RuntimeError> {
     )
 }
 
-/// The `--model` of a robot process: the flag's, else the default for the scenario's sensing
-/// and plant. A robot process always estimates its neighbours' states from motion capture
-/// (Kalman-filtered velocities), so it never flies the exact-state default.
-fn robot_model(flag: Option<&str>, scenario: &swarmcast_core::scenario::Scenario) -> ModelSource {
-    let mut sensing = scenario.sensing;
-    sensing.filter_velocities = true;
+/// The `--model` of a robot process: the flag's, else the shipped default (every robot
+/// process tells it that it sees Kalman estimates of motion capture, `swarmcast_runtime`).
+fn robot_model(flag: Option<&str>) -> Result<ModelSource, RuntimeError> {
     flag.map_or_else(
-        || ModelSource::default_for(&sensing, &scenario.plant),
-        ModelSource::parse,
+        || Ok(ModelSource::default()),
+        |text| {
+            ModelSource::parse(text).map_err(|e| RuntimeError::Invalid {
+                field: "--model".into(),
+                reason: e.to_string(),
+            })
+        },
     )
 }
 
@@ -364,7 +366,7 @@ pub fn robot(a: RobotArgs) -> Result<()> {
         (None, None) => unreachable!("clap requires one"),
     };
     let scenario = a.instance.scenario()?;
-    let model = robot_model(a.model.as_deref(), &scenario);
+    let model = robot_model(a.model.as_deref())?;
     let options = RobotOptions {
         index,
         scenario,
@@ -397,7 +399,7 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
     // Every robot process gets the same flags: check them once here, before any process starts.
     swarmcast_runtime::check_robot(&RobotOptions {
         index: 0,
-        model: robot_model(a.model.as_deref(), &scenario),
+        model: robot_model(a.model.as_deref())?,
         scenario,
         planner: robot_planner(&a.planner)?,
         endpoints: Default::default(),
@@ -469,34 +471,16 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use swarmcast_core::scenario::Generator;
     use swarmcast_lstm::ShippedModel;
 
     #[test]
-    fn a_robot_process_never_flies_the_exact_state_default() {
-        let shipped = ModelSource::Shipped;
-        let exact = ScenarioSource::builtin(Generator::PairwiseSwap).instance(0, 0);
-        // Its states are Kalman estimates of motion capture even when the scenario says nothing.
+    fn a_robot_process_flies_the_default_unless_told_and_refuses_unknown_models() {
+        assert_eq!(robot_model(None).unwrap(), ModelSource::default());
         assert_eq!(
-            robot_model(None, &exact),
-            shipped(ShippedModel::Interaction)
+            robot_model(Some("interaction")).unwrap(),
+            ModelSource::Shipped(ShippedModel::Interaction)
         );
-        let mut noisy = exact.clone();
-        noisy.sensing.position_std_m = 0.02;
-        assert_eq!(
-            robot_model(None, &noisy),
-            shipped(ShippedModel::InteractionSensed)
-        );
-        let mut late = exact.clone();
-        late.plant.command_delay_steps = 4;
-        assert_eq!(
-            robot_model(None, &late),
-            shipped(ShippedModel::InteractionPlant)
-        );
-        // A named model always wins.
-        assert_eq!(
-            robot_model(Some("interaction-from-query-only"), &exact),
-            shipped(ShippedModel::InteractionFromQueryOnly)
-        );
+        let err = robot_model(Some("interacton")).unwrap_err().to_string();
+        assert!(err.contains("--model") && err.contains("interaction-conditioned"), "{err}");
     }
 }

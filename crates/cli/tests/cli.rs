@@ -525,7 +525,7 @@ fn counts_are_refused_where_they_mean_nothing_and_shipped_models_load_by_name() 
             "--planner",
             "rnn",
             "--model",
-            "query-only",
+            "interaction",
             "--out",
             "ep",
         ],
@@ -536,10 +536,34 @@ fn counts_are_refused_where_they_mean_nothing_and_shipped_models_load_by_name() 
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The printed table and metrics.json name the model flown.
+    assert!(String::from_utf8_lossy(&out.stdout).contains("model interaction"));
     let metrics: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("ep/metrics.json")).unwrap())
             .unwrap();
-    assert_eq!(metrics["planner"], "query-only-rnn");
+    assert_eq!(metrics["planner"], "rnn");
+    assert_eq!(metrics["model"], "interaction");
+    // A typo of a shipped name that is no folder either: exit 2, the shipped names listed.
+    let out = swarmcast(
+        &[
+            "run",
+            "--scenario",
+            "pairwise-swap",
+            "--planner",
+            "rnn",
+            "--model",
+            "interacton",
+            "--out",
+            "ep2",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("interacton") && stderr.contains("interaction-conditioned, interaction"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -36,6 +36,9 @@ pub struct EpisodeMetrics {
     pub scenario: String,
     /// Planner name.
     pub planner: String,
+    /// The learned model the planner flew (rnn robots), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// Episode seed.
     pub seed: u64,
     /// Whether any collision happened.
@@ -229,6 +232,7 @@ impl EpisodeMetrics {
         Self {
             scenario: log.scenario.clone(),
             planner: log.planner.clone(),
+            model: None,
             seed: log.seed,
             collision: !log.collisions.is_empty(),
             robot_robot_collisions,

@@ -52,7 +52,8 @@ pub fn run_scenario(
 ) -> Result<Episode> {
     let mut planner = team.build(scenario, parallel)?;
     let log = Simulation::new(scenario, episode_seed).run(planner.as_mut());
-    let metrics = EpisodeMetrics::from_log(&log);
+    let mut metrics = EpisodeMetrics::from_log(&log);
+    metrics.model = team.model_for().map(|(_, m)| m.label());
     Ok(Episode {
         log,
         metrics,

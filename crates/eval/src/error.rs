@@ -27,6 +27,9 @@ pub enum EvalError {
     /// An output could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// An input file is unusable (the message names the file and why).
+    #[error("{0}")]
+    Input(String),
     /// A run went numerically wrong (a non-finite state or command); says where.
     #[error("{0}")]
     Diverged(String),
@@ -44,7 +47,8 @@ impl EvalError {
             | EvalError::Scenario(_)
             | EvalError::Model(_)
             | EvalError::Dataset(_)
-            | EvalError::Build(_) => true,
+            | EvalError::Build(_)
+            | EvalError::Input(_) => true,
             EvalError::Output(_) | EvalError::Diverged(_) => false,
             #[cfg(feature = "learn")]
             EvalError::Learn(e) => matches!(

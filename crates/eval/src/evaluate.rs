@@ -78,9 +78,7 @@ pub fn evaluate(
             // Every instance of a source shares its sensing, plant and team size.
             let first_instance = source.instance(0, seed);
             let mut summary = Summary::of(&source.label(), &team.name(), episodes);
-            summary.model = team
-                .model_for(&first_instance)
-                .map(|(_, model)| model.label());
+            summary.model = team.model_for().map(|(_, model)| model.label());
             if let Some((_, k)) = team.mix {
                 let n = first_instance.robots.len();
                 let mixed = TeamSpec::mixed_robots(n, k);

@@ -506,7 +506,12 @@ enum Demonstrator {
 
 /// The demonstrator `options.planner` names (the centralized planner by default).
 fn demonstrator(options: &GenerateOptions) -> Result<Demonstrator> {
-    let model = options.model.as_deref().map(ModelSource::parse);
+    let model = options
+        .model
+        .as_deref()
+        .map(ModelSource::parse)
+        .transpose()
+        .map_err(|e| bad_option("model", e.to_string()))?;
     let team = match &options.planner {
         Some(name) => Some(TeamSpec::parse_with_model(name, None, model.as_ref())?),
         None => None,

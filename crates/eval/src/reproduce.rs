@@ -31,15 +31,17 @@ pub struct ReproduceOptions {
     /// Also generate the training data and train the three models (hours; minutes with `quick`),
     /// instead of using the shipped ones.
     pub retrain: bool,
-    /// Interaction model (default: the shipped one).
+    /// Interaction model of the paper's recipe, the subject of the tables (default: the shipped
+    /// `interaction`).
     pub model: ModelSource,
-    /// Query-only model (default: the shipped one).
-    pub query_model: ModelSource,
-    /// The interaction model started from the query-only one, beside the others in Fig. 4
-    /// (default: the shipped `interaction-from-query-only`).
-    pub query_start_model: ModelSource,
-    /// Interaction model trained on demonstrations flown with the non-ideal plant (default: the
-    /// shipped `interaction-d4`); `None` leaves its rows out.
+    /// The paper's query-only baseline, beside the others in Fig. 4: a training output (see
+    /// `models/README.md`), none shipped; `None` leaves its curve out unless `retrain` trains it.
+    pub query_model: Option<ModelSource>,
+    /// The default model, beside the others in Fig. 4 (default: the shipped
+    /// `interaction-conditioned`).
+    pub default_model: ModelSource,
+    /// The model flown with the non-ideal plant, told its plant (default: the shipped default);
+    /// `None` leaves its rows out.
     pub plant_model: Option<ModelSource>,
     /// Instances per table cell (default 50, or 4 with `quick`).
     pub instances: Option<u64>,
@@ -53,9 +55,9 @@ impl Default for ReproduceOptions {
             quick: false,
             retrain: false,
             model: ModelSource::Shipped(ShippedModel::Interaction),
-            query_model: ModelSource::Shipped(ShippedModel::QueryOnly),
-            query_start_model: ModelSource::Shipped(ShippedModel::InteractionFromQueryOnly),
-            plant_model: Some(ModelSource::Shipped(ShippedModel::InteractionPlant)),
+            query_model: None,
+            default_model: ModelSource::default(),
+            plant_model: Some(ModelSource::default()),
             instances: None,
             seed: 0,
         }
@@ -298,19 +300,19 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     let start = Instant::now();
     let instances = a.instances.unwrap_or(if a.quick { 4 } else { 50 });
     let data_dir = out.join("data");
-    let (model_dir, query_dir, query_start_dir, selection) = if a.retrain {
+    let (model_dir, query_dir, default_dir, selection) = if a.retrain {
         let trained = retrain(out, a.seed, instances, a.quick, progress)?;
         (
             ModelSource::Dir(trained.interaction),
-            ModelSource::Dir(trained.query_only),
-            ModelSource::Dir(trained.from_query_only),
+            Some(ModelSource::Dir(trained.query_only)),
+            ModelSource::Dir(trained.default),
             trained.selection,
         )
     } else {
         (
             a.model.clone(),
             a.query_model.clone(),
-            a.query_start_model.clone(),
+            a.default_model.clone(),
             None,
         )
     };
@@ -488,7 +490,13 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
         progress,
     )?
     .summaries;
-    let (matched_rows, tube_rows, matched_mixes) = match &a.plant_model {
+    // Retrained, the plant's rows fly the retrained default.
+    let plant_model = if a.retrain {
+        Some(default_dir.clone())
+    } else {
+        a.plant_model.clone()
+    };
+    let (matched_rows, tube_rows, matched_mixes) = match &plant_model {
         Some(plant_model) => {
             let matched = TeamSpec::parse_with_model("rnn", None, Some(plant_model))?;
             let rows = evaluate(
@@ -527,8 +535,7 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
         }
         None => (Vec::new(), Vec::new(), Vec::new()),
     };
-    let plant_label = a
-        .plant_model
+    let plant_label = plant_model
         .as_ref()
         .map_or_else(|| "(none)".to_string(), |m| m.to_string());
     swarmcast_io::json::write_json(
@@ -636,11 +643,10 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
 
     // Fig. 4: prediction error along the horizon.
     let test_sets = prediction_sets(&data_dir, a.quick, a.retrain, a.seed, progress)?;
-    let models = vec![
-        model_dir.clone(),
-        query_start_dir.clone(),
-        query_dir.clone(),
-    ];
+    let models: Vec<ModelSource> = [Some(model_dir.clone()), Some(default_dir.clone()), query_dir]
+        .into_iter()
+        .flatten()
+        .collect();
     let stride = if a.quick { 20 } else { 10 };
     let curves = eval_prediction(
         &test_sets,
@@ -731,8 +737,8 @@ struct Retrained {
     interaction: PathBuf,
     /// The query-only model.
     query_only: PathBuf,
-    /// The interaction model started from the query-only one.
-    from_query_only: PathBuf,
+    /// The default model (the recipe of `models/README.md`).
+    default: PathBuf,
     /// How the interaction model's average was chosen.
     selection: Option<String>,
 }
@@ -832,7 +838,7 @@ fn retrain(
     Ok(Retrained {
         interaction: chosen,
         query_only: query_dir,
-        from_query_only,
+        default: from_query_only,
         selection: Some(crate::selection::selection_table(&selection)),
     })
 }

@@ -9,8 +9,13 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 /// A plain-text table of one episode: one row per robot, then the episode totals.
 pub fn episode_table(m: &EpisodeMetrics) -> String {
     let mut s = format!(
-        "scenario {}  planner {}  seed {}\n",
-        m.scenario, m.planner, m.seed
+        "scenario {}  planner {}{}  seed {}\n",
+        m.scenario,
+        m.planner,
+        m.model
+            .as_ref()
+            .map_or_else(String::new, |model| format!("  model {model}")),
+        m.seed
     );
     s.push_str("robot  reached  duration (s)  length (m)  avg speed (m/s)\n");
     for (i, r) in m.robots.iter().enumerate() {

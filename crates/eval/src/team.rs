@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use swarmcast_core::scenario::{PlantSpec, Scenario, SensingSpec};
+use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::TeamPlanner;
 use swarmcast_lstm::{LstmPredictor, ModelSource};
 use swarmcast_planners::{
@@ -23,10 +23,6 @@ pub struct TeamSpec {
     pub model: Option<Arc<LstmPredictor>>,
     /// Where that model came from.
     pub model_source: Option<ModelSource>,
-    /// Set when the model was left to its default: the shipped default of every kind of world
-    /// (exact or estimated states, sensing noise, a non-ideal plant), of which each scenario
-    /// flies the one [`ModelSource::default_for`] gives; `model` is then the exact-state one.
-    pub world_defaults: Vec<(Arc<LstmPredictor>, ModelSource)>,
     /// The cvm and rnn robots compensate the plant's command latency (they plan from their
     /// state predicted through their own commands in flight).
     pub compensate_latency: bool,
@@ -39,7 +35,6 @@ impl TeamSpec {
         mix: None,
         model: None,
         model_source: None,
-        world_defaults: Vec::new(),
         compensate_latency: false,
     };
 
@@ -97,46 +92,21 @@ impl TeamSpec {
         })
     }
 
-    /// [`TeamSpec::parse`], then the model from `model` when an `rnn` robot is part of the
-    /// team. Without one, the shipped defaults, chosen per scenario by its sensing and plant
-    /// ([`ModelSource::default_for`]).
+    /// [`TeamSpec::parse`], then the model from `model` (default: the shipped default,
+    /// [`ModelSource::default`]) when an `rnn` robot is part of the team. Every world flies
+    /// the same model; each robot tells it the world it is in (its scenario's `[sensing]` and
+    /// `[plant]`).
     pub fn parse_with_model(
         name: &str,
         mix: Option<&str>,
         model: Option<&ModelSource>,
     ) -> Result<Self> {
-        let spec = Self::parse(name, mix)?;
-        match model {
-            Some(source) => spec.with_model(source.clone()),
-            None => spec.with_default_models(),
-        }
+        Self::parse(name, mix)?.with_model(model.cloned().unwrap_or_default())
     }
 
-    /// Loads the shipped defaults of [`TeamSpec::parse_with_model`] if an `rnn` robot is part of
-    /// the team.
-    pub fn with_default_models(self) -> Result<Self> {
-        let exact = ModelSource::default_for(&SensingSpec::default(), &PlantSpec::default());
-        let mut spec = self.with_model(exact)?;
-        if spec.needs_model() {
-            spec.world_defaults = ModelSource::WORLD_DEFAULTS
-                .into_iter()
-                .map(|m| Ok((Arc::new(m.predictor()?), ModelSource::Shipped(m))))
-                .collect::<Result<_>>()?;
-        }
-        Ok(spec)
-    }
-
-    /// The model and its source that the team's `rnn` robots fly in `scenario`.
-    pub fn model_for(&self, scenario: &Scenario) -> Option<(&Arc<LstmPredictor>, &ModelSource)> {
-        let wanted = ModelSource::default_for(&scenario.sensing, &scenario.plant);
-        match self
-            .world_defaults
-            .iter()
-            .find(|(_, source)| *source == wanted)
-        {
-            Some((model, source)) => Some((model, source)),
-            None => self.model.as_ref().zip(self.model_source.as_ref()),
-        }
+    /// The model and its source that the team's `rnn` robots fly.
+    pub fn model_for(&self) -> Option<(&Arc<LstmPredictor>, &ModelSource)> {
+        self.model.as_ref().zip(self.model_source.as_ref())
     }
 
     /// Loads `source` if an `rnn` robot is part of the team (otherwise keeps nothing).
@@ -144,7 +114,6 @@ impl TeamSpec {
         if self.needs_model() {
             self.model = Some(Arc::new(source.predictor()?));
             self.model_source = Some(source);
-            self.world_defaults.clear();
         }
         Ok(self)
     }
@@ -222,7 +191,7 @@ impl TeamSpec {
                     .scenario(scenario)
                     .latency_compensation_steps(latency);
                 if kind.needs_model() {
-                    let model = self.model_for(scenario).map(|(m, _)| &**m).ok_or_else(|| {
+                    let model = self.model_for().map(|(m, _)| &**m).ok_or_else(|| {
                         bad_option(
                             "--model",
                             "an rnn team needs a model (TeamSpec::with_model)",
@@ -268,47 +237,19 @@ mod tests {
     }
 
     #[test]
-    fn the_default_model_follows_the_world_and_a_given_model_is_always_flown() {
-        let (clean, noisy, filtered) = (
-            swap(""),
-            swap("[sensing]\nposition_std_m = 0.02\n"),
-            swap("[sensing]\nfilter_velocities = true\n"),
-        );
-        let shipped = |m| ModelSource::Shipped(m);
+    fn every_world_flies_the_default_told_its_world_and_a_given_model_is_flown() {
+        let (clean, noisy) = (swap(""), swap("[sensing]\nposition_std_m = 0.02\n"));
         let team = TeamSpec::parse_with_model("rnn", None, None).unwrap();
-        let flown = |team: &TeamSpec, s: &Scenario| team.model_for(s).unwrap().1.clone();
-        // The true states and the ideal plant: the model most accurate on clean states.
         assert_eq!(
-            flown(&team, &clean),
-            shipped(ShippedModel::InteractionFromQueryOnly)
+            team.model_for().unwrap().1,
+            &ModelSource::Shipped(ShippedModel::InteractionConditioned)
         );
-        assert_eq!(
-            flown(&team, &noisy),
-            shipped(ShippedModel::InteractionSensed)
-        );
-        // Estimated states without noise, or noise below 2 mm: the paper recipe's model.
-        assert_eq!(flown(&team, &filtered), shipped(ShippedModel::Interaction));
-        let faint = swap("[sensing]\nposition_std_m = 0.001\n");
-        assert_eq!(flown(&team, &faint), shipped(ShippedModel::Interaction));
-        // A non-ideal plant, with or without sensing noise: the plant-matched model.
-        for world in [
-            "[plant]\ncommand_delay_steps = 4\nvelocity_noise_std_mps = 0.05\n",
-            "[plant]\ncommand_delay_steps = 1\n",
-            "[plant]\nvelocity_noise_std_mps = 0.01\n[sensing]\nposition_std_m = 0.02\n",
-        ] {
-            assert_eq!(
-                flown(&team, &swap(world)),
-                shipped(ShippedModel::InteractionPlant),
-                "{world}"
-            );
-        }
-        assert!(team.build(&noisy, false).is_ok());
-        let given = shipped(ShippedModel::QueryOnly);
+        assert!(team.build(&clean, false).is_ok() && team.build(&noisy, false).is_ok());
+        let given = ModelSource::Shipped(ShippedModel::Interaction);
         let team = TeamSpec::parse_with_model("rnn", None, Some(&given)).unwrap();
-        assert_eq!(flown(&team, &clean), given);
-        assert_eq!(flown(&team, &noisy), given);
+        assert_eq!(team.model_for().unwrap().1, &given);
         // Teams without an rnn robot load no model at all.
         let cvm = TeamSpec::parse_with_model("cvm", None, None).unwrap();
-        assert!(cvm.model_for(&noisy).is_none());
+        assert!(cvm.model_for().is_none());
     }
 }

@@ -56,6 +56,23 @@ impl Condition {
         }
     }
 
+    /// Checks the values; on error the field and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if !(self.position_std_m.is_finite() && (0.0..=0.5).contains(&self.position_std_m)) {
+            return Err((
+                "position_std_m",
+                format!("must be in [0, 0.5] m, got {}", self.position_std_m),
+            ));
+        }
+        if !(self.command_delay_s.is_finite() && (0.0..=10.0).contains(&self.command_delay_s)) {
+            return Err((
+                "command_delay_s",
+                format!("must be in [0, 10] s, got {}", self.command_delay_s),
+            ));
+        }
+        Ok(())
+    }
+
     /// The network's inputs under `scale`: [estimated (0 or 1), σ / scale, delay / scale], each
     /// clamped to [0, 4].
     pub fn inputs(&self, scale: &ConditionScale) -> [f32; CONDITION_INPUTS] {

@@ -20,7 +20,7 @@ pub use condition::{Condition, ConditionScale};
 pub use config::{Architecture, MinMax, ModelConfig, ModelKind, Scaler};
 pub use network::{Network, Workspace};
 pub use predictor::LstmPredictor;
-pub use shipped::{ModelSource, ShippedModel, SENSED_MODEL_MIN_NOISE_M};
+pub use shipped::{ModelSource, ShippedModel};
 
 /// Why a model could not be loaded.
 #[derive(Clone, Debug, thiserror::Error)]
@@ -32,6 +32,14 @@ pub enum ModelError {
         file: String,
         /// Reason.
         reason: String,
+    },
+    /// A model name that is neither a shipped model nor an existing folder.
+    #[error("model `{name}`: not a shipped model ({shipped}) nor an existing folder")]
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The shipped names.
+        shipped: String,
     },
     /// A field or tensor is missing or has the wrong type or shape.
     #[error("{file}: `{field}`: {reason}")]

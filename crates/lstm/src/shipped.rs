@@ -6,42 +6,29 @@ use std::sync::{Arc, OnceLock};
 
 use serde::{Deserialize, Serialize};
 
-use swarmcast_core::scenario::{PlantSpec, SensingSpec};
-
 use crate::config::ModelConfig;
 use crate::network::Network;
 use crate::{LstmPredictor, ModelError};
 
-/// One of the shipped models (`models/<name>/` in the repository).
+/// One of the shipped models (`crates/lstm/models/<name>/`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ShippedModel {
-    /// The interaction-aware model of the paper, trained by the paper's recipe: a random start,
-    /// two stages, their weight average. The reproduced baseline, and the default of robots
-    /// that estimate their neighbours' states without much noise ([`ModelSource::default_for`]).
+    /// The default everywhere: the interaction-aware network conditioned on its world
+    /// ([`crate::condition`]) and trained over true states, Kalman estimates of positions with
+    /// 0.1 mm to 4 cm of noise, and demonstrations flown with 200 ms of command latency. Each
+    /// robot tells it the world it flies in (its `[sensing]` and `[plant]`).
+    InteractionConditioned,
+    /// The interaction-aware model of the paper, trained by the paper's recipe (a random start,
+    /// two stages, their weight average): the reproduced baseline of `reproduce`.
     Interaction,
-    /// The same architecture started from the trained query-only model and fine-tuned with its
-    /// neighbour encoders: more accurate on demonstration data, less robust in closed loop under
-    /// sensing noise and latency (`docs/training.md`), hence the default only with the true
-    /// states and the ideal plant ([`ModelSource::default_for`]).
-    InteractionFromQueryOnly,
-    /// The paper's query-only baseline ("simple RNN").
-    QueryOnly,
-    /// The interaction model trained on demonstrations flown with 200 ms latency and 0.05 m/s
-    /// velocity disturbances (the non-ideal plant of `reproduce`): the default wherever the
-    /// plant is not ideal ([`ModelSource::default_for`]).
-    InteractionPlant,
-    /// The interaction model started from the query-only one and trained on sensed inputs
-    /// (half of the segments seen through 2 cm position noise and the Kalman filter): the
-    /// default of robots whose positions are measured with noise ([`ModelSource::default_for`]).
-    InteractionSensed,
 }
 
 macro_rules! model_file {
     ($dir:literal, $file:literal) => {
         include_bytes!(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../models/",
+            "/models/",
             $dir,
             "/",
             $file
@@ -50,24 +37,17 @@ macro_rules! model_file {
 }
 
 impl ShippedModel {
-    /// Every shipped model.
-    pub const ALL: [ShippedModel; 5] = [
+    /// Every shipped model, the default first.
+    pub const ALL: [ShippedModel; 2] = [
+        ShippedModel::InteractionConditioned,
         ShippedModel::Interaction,
-        ShippedModel::InteractionFromQueryOnly,
-        ShippedModel::QueryOnly,
-        ShippedModel::InteractionPlant,
-        ShippedModel::InteractionSensed,
     ];
 
-    /// The folder name in the repository (`interaction`, `interaction-from-query-only`,
-    /// `query-only`, `interaction-d4`, `interaction-sensed`).
+    /// The folder name (`interaction-conditioned`, `interaction`).
     pub fn name(self) -> &'static str {
         match self {
+            ShippedModel::InteractionConditioned => "interaction-conditioned",
             ShippedModel::Interaction => "interaction",
-            ShippedModel::InteractionFromQueryOnly => "interaction-from-query-only",
-            ShippedModel::QueryOnly => "query-only",
-            ShippedModel::InteractionPlant => "interaction-d4",
-            ShippedModel::InteractionSensed => "interaction-sensed",
         }
     }
 
@@ -76,31 +56,28 @@ impl ShippedModel {
         Self::ALL.into_iter().find(|m| m.name() == name)
     }
 
+    /// The shipped names, comma-separated (for messages).
+    pub fn names() -> String {
+        Self::ALL.map(|m| m.name()).join(", ")
+    }
+
     /// Its `model.safetensors` bytes.
     pub fn weights(self) -> &'static [u8] {
         match self {
+            ShippedModel::InteractionConditioned => {
+                model_file!("interaction-conditioned", "model.safetensors")
+            }
             ShippedModel::Interaction => model_file!("interaction", "model.safetensors"),
-            ShippedModel::InteractionFromQueryOnly => {
-                model_file!("interaction-from-query-only", "model.safetensors")
-            }
-            ShippedModel::QueryOnly => model_file!("query-only", "model.safetensors"),
-            ShippedModel::InteractionPlant => model_file!("interaction-d4", "model.safetensors"),
-            ShippedModel::InteractionSensed => {
-                model_file!("interaction-sensed", "model.safetensors")
-            }
         }
     }
 
     /// Its `config.json` text.
     pub fn config_json(self) -> &'static str {
         let bytes: &'static [u8] = match self {
-            ShippedModel::Interaction => model_file!("interaction", "config.json"),
-            ShippedModel::InteractionFromQueryOnly => {
-                model_file!("interaction-from-query-only", "config.json")
+            ShippedModel::InteractionConditioned => {
+                model_file!("interaction-conditioned", "config.json")
             }
-            ShippedModel::QueryOnly => model_file!("query-only", "config.json"),
-            ShippedModel::InteractionPlant => model_file!("interaction-d4", "config.json"),
-            ShippedModel::InteractionSensed => model_file!("interaction-sensed", "config.json"),
+            ShippedModel::Interaction => model_file!("interaction", "config.json"),
         };
         std::str::from_utf8(bytes).expect("shipped config.json is UTF-8")
     }
@@ -112,19 +89,14 @@ impl ShippedModel {
 
     /// The parsed network, shared.
     fn cached(self) -> &'static Result<Arc<Network>, ModelError> {
-        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; 5] = [
-            OnceLock::new(),
-            OnceLock::new(),
-            OnceLock::new(),
-            OnceLock::new(),
-            OnceLock::new(),
-        ];
+        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; 2] =
+            [OnceLock::new(), OnceLock::new()];
         let index = Self::ALL.iter().position(|m| *m == self).expect("listed");
         CACHE[index].get_or_init(|| {
-            let file = format!("(shipped) models/{}/model.safetensors", self.name());
+            let file = format!("(shipped) {}/model.safetensors", self.name());
             let config = ModelConfig::from_json_str(
                 self.config_json(),
-                &format!("(shipped) models/{}/config.json", self.name()),
+                &format!("(shipped) {}/config.json", self.name()),
             )?;
             Network::from_bytes(self.weights(), &file, config).map(Arc::new)
         })
@@ -137,15 +109,9 @@ impl ShippedModel {
     }
 }
 
-/// Position noise (std per axis, m) from which [`ModelSource::default_for`] picks the model
-/// trained on sensed inputs: on `test-10-10` at 1 s the paper recipe's model is 13 % better at
-/// 1 mm (0.271 against 0.310 m), the sensed one 7 % better at 2 mm and 56 % at 2 cm.
-pub const SENSED_MODEL_MIN_NOISE_M: f64 = 0.002;
-
 /// Where a model comes from: a shipped one by name, or a folder holding `model.safetensors` and
-/// `config.json`. Written as text, a shipped name (`interaction`, `interaction-from-query-only`,
-/// `query-only`, `interaction-d4`, `interaction-sensed`) is the shipped model and anything else
-/// is a folder path.
+/// `config.json`. Written as text, a shipped name is the shipped model and anything else must be
+/// an existing folder ([`ModelSource::parse`]).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum ModelSource {
     /// A model compiled into the binary.
@@ -155,52 +121,29 @@ pub enum ModelSource {
 }
 
 impl Default for ModelSource {
-    /// The shipped interaction-aware model of the paper's recipe: the one-robot API's default,
-    /// whose observations are the caller's estimates (for a world known to be simulated with
-    /// exact states, [`ModelSource::default_for`] picks per world).
+    /// The shipped default, `interaction-conditioned`, for every robot in every world: the
+    /// command line, the library's builder, Python and the robot processes all fly it unless
+    /// told otherwise.
     fn default() -> Self {
-        ModelSource::Shipped(ShippedModel::Interaction)
+        ModelSource::Shipped(ShippedModel::InteractionConditioned)
     }
 }
 
 impl ModelSource {
-    /// The shipped default for a robot that senses its world as `sensing` says and flies the
-    /// plant `plant`: each shipped model where it was measured best (`docs/training.md`,
-    /// "Which model a robot flies by default"):
-    /// - a non-ideal plant (command latency, velocity disturbances): `interaction-d4`, trained
-    ///   on demonstrations flown with such a plant (200 ms, 0.05 m/s);
-    /// - positions measured with noise of at least [`SENSED_MODEL_MIN_NOISE_M`]:
-    ///   `interaction-sensed`, trained on such estimates;
-    /// - any other estimated state (fainter noise, Kalman-filtered velocities of exact positions,
-    ///   dropped samples; the robot runtime's case): `interaction`, the paper recipe's model,
-    ///   the least sensitive to its inputs' small errors;
-    /// - the true states and the ideal plant: `interaction-from-query-only`, the most accurate on
-    ///   clean states.
-    pub fn default_for(sensing: &SensingSpec, plant: &PlantSpec) -> Self {
-        ModelSource::Shipped(if !plant.is_ideal() {
-            ShippedModel::InteractionPlant
-        } else if sensing.position_std_m >= SENSED_MODEL_MIN_NOISE_M {
-            ShippedModel::InteractionSensed
-        } else if !sensing.is_perfect() {
-            ShippedModel::Interaction
+    /// Reads the text form: a shipped name, else an existing folder. Anything else (a typo of
+    /// a shipped name, a folder that does not exist) is an error that lists the shipped names.
+    pub fn parse(text: &str) -> Result<Self, ModelError> {
+        if let Some(m) = ShippedModel::from_name(text) {
+            return Ok(ModelSource::Shipped(m));
+        }
+        let path = std::path::Path::new(text);
+        if path.is_dir() {
+            Ok(ModelSource::Dir(path.into()))
         } else {
-            ShippedModel::InteractionFromQueryOnly
-        })
-    }
-
-    /// Every model [`ModelSource::default_for`] can give.
-    pub const WORLD_DEFAULTS: [ShippedModel; 4] = [
-        ShippedModel::InteractionFromQueryOnly,
-        ShippedModel::Interaction,
-        ShippedModel::InteractionSensed,
-        ShippedModel::InteractionPlant,
-    ];
-
-    /// Reads the text form (see the type's docs).
-    pub fn parse(text: &str) -> Self {
-        match ShippedModel::from_name(text) {
-            Some(m) => ModelSource::Shipped(m),
-            None => ModelSource::Dir(text.into()),
+            Err(ModelError::Unknown {
+                name: text.to_string(),
+                shipped: ShippedModel::names(),
+            })
         }
     }
 
@@ -252,7 +195,7 @@ impl Serialize for ModelSource {
 
 impl<'de> Deserialize<'de> for ModelSource {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        Ok(ModelSource::parse(&String::deserialize(d)?))
+        ModelSource::parse(&String::deserialize(d)?).map_err(serde::de::Error::custom)
     }
 }
 
@@ -265,7 +208,7 @@ mod tests {
         for model in ShippedModel::ALL {
             let network = model.network().unwrap();
             let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../models")
+                .join("models")
                 .join(model.name());
             let from_disk = Network::load_dir(&dir).unwrap();
             assert_eq!(network.config, from_disk.config, "{}", model.name());
@@ -311,18 +254,30 @@ mod tests {
     }
 
     #[test]
-    fn sources_parse_names_and_paths() {
+    fn sources_parse_names_and_folders_and_refuse_anything_else() {
         assert_eq!(
-            ModelSource::parse("query-only"),
-            ModelSource::Shipped(ShippedModel::QueryOnly)
+            ModelSource::parse("interaction").unwrap(),
+            ModelSource::Shipped(ShippedModel::Interaction)
         );
+        assert_eq!(ModelSource::default(), ModelSource::parse("interaction-conditioned").unwrap());
+        let folder = concat!(env!("CARGO_MANIFEST_DIR"), "/models/interaction");
         assert_eq!(
-            ModelSource::parse("models/query-only"),
-            ModelSource::Dir("models/query-only".into())
+            ModelSource::parse(folder).unwrap(),
+            ModelSource::Dir(folder.into())
         );
-        let err = ModelSource::parse("/nonexistent/model")
+        // A typo is neither a shipped name nor a folder: the error lists the shipped names.
+        let err = ModelSource::parse("interacton").unwrap_err().to_string();
+        assert!(
+            err.contains("`interacton`")
+                && err.contains("interaction-conditioned, interaction"),
+            "{err}"
+        );
+        // A folder that lacks the files names the file.
+        let empty = std::env::temp_dir();
+        let err = ModelSource::parse(empty.to_str().unwrap())
+            .unwrap()
             .predictor()
             .unwrap_err();
-        assert!(err.to_string().contains("/nonexistent/model"), "{err}");
+        assert!(err.to_string().contains("config.json"), "{err}");
     }
 }

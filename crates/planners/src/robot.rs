@@ -38,7 +38,7 @@ use swarmcast_core::predict::ObservationMemory;
 use swarmcast_core::sim::RobotCommand;
 use swarmcast_core::world::{Vec3, WorldBox, DEFAULT_ROBOT_RADIUS_M};
 use swarmcast_lstm::config::MAX_STEPS as MAX_MODEL_STEPS;
-use swarmcast_lstm::{LstmPredictor, ModelError, ModelSource};
+use swarmcast_lstm::{Condition, LstmPredictor, ModelError, ModelSource};
 use swarmcast_mpc::SolveReport;
 
 use crate::{BufferedVoronoi, ConstantVelocityPredictor, GoToGoal, PlannerKind, PredictiveMpc};
@@ -173,6 +173,11 @@ pub struct RobotConfig {
     /// Steps of command latency to compensate (cvm and rnn): plan from the own state predicted
     /// through the commands still in flight. 0 = off.
     pub latency_compensation_steps: usize,
+    /// The world the robot predicts in, as it knows it (rnn): whether its observations are
+    /// filter estimates, their position noise, the plant's command latency. A conditioned
+    /// model reads it (`swarmcast_lstm::condition`); [`RobotBuilder::scenario`] sets it from the
+    /// scenario's `[sensing]` and `[plant]`. Default: the true states and the ideal plant.
+    pub condition: Condition,
 }
 
 impl Default for RobotConfig {
@@ -188,6 +193,7 @@ impl Default for RobotConfig {
             bvc: BvcSettings::default(),
             neighbourhood: Neighbourhood::default(),
             latency_compensation_steps: 0,
+            condition: Condition::TRUE_STATES,
         }
     }
 }
@@ -292,8 +298,15 @@ impl RobotBuilder {
         self
     }
 
+    /// The world the robot predicts in ([`RobotConfig::condition`]).
+    pub fn condition(mut self, condition: Condition) -> Self {
+        self.config.condition = condition;
+        self
+    }
+
     /// Everything a scenario fixes for its robots: Δt, radius, world, vehicle, the `[planner]`
-    /// settings, and room for its team and obstacles.
+    /// settings, the world its predictor is told it is in (`[sensing]`, `[plant]`), and room for
+    /// its team and obstacles.
     pub fn scenario(mut self, scenario: &swarmcast_core::scenario::Scenario) -> Self {
         let c = &mut self.config;
         c.dt_s = scenario.dt_s;
@@ -303,6 +316,7 @@ impl RobotBuilder {
         c.mpc = scenario.planner.mpc.clone();
         c.bvc = scenario.planner.bvc;
         c.neighbourhood = scenario.planner.neighbourhood;
+        c.condition = Condition::of_world(&scenario.sensing, &scenario.plant, scenario.dt_s);
         self.team_hint = (
             scenario.robots.len().saturating_sub(1),
             scenario.obstacles.len(),
@@ -355,6 +369,9 @@ impl RobotBuilder {
         c.neighbourhood
             .check()
             .map_err(|(f, r)| invalid(format!("neighbourhood.{f}"), r))?;
+        c.condition
+            .check()
+            .map_err(|(f, r)| invalid(format!("condition.{f}"), r))?;
         if c.latency_compensation_steps > 100 {
             return Err(invalid(
                 "latency_compensation_steps",
@@ -391,7 +408,9 @@ impl RobotBuilder {
                 memory_length = model.history;
                 Box::new(
                     PredictiveMpc::new(
-                        predictor.with_neighbourhood(near),
+                        predictor
+                            .with_neighbourhood(near)
+                            .with_condition(c.condition),
                         mpc,
                         robots + 1,
                         obstacles,

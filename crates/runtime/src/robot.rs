@@ -229,8 +229,17 @@ fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
     check_bebop_flight(s, &options.driver)?;
     check_timeout("--idle-timeout", options.idle_timeout_s, 3600.0)?;
     check_timeout("startup timeout", options.startup_timeout_s, 3600.0)?;
+    // A robot process estimates every state from motion capture (Kalman-filtered velocities),
+    // whatever the scenario says about sensing: its predictor is told so.
+    let sensing = swarmcast_core::scenario::SensingSpec {
+        filter_velocities: true,
+        ..s.sensing
+    };
     RobotController::builder(options.index as u64, options.planner)
         .scenario(s)
+        .condition(swarmcast_lstm::Condition::of_world(
+            &sensing, &s.plant, s.dt_s,
+        ))
         .model(options.model.clone())
         .build()
         .map_err(|e| match e {
