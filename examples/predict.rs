@@ -38,7 +38,10 @@ fn predict(model: &ModelSource) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
 }
 
 fn main() {
-    let model = match std::env::args().nth(1).map(|text| ModelSource::parse(&text)) {
+    let model = match std::env::args()
+        .nth(1)
+        .map(|text| ModelSource::parse(&text))
+    {
         None => ModelSource::default(),
         Some(Ok(model)) => model,
         Some(Err(e)) => {

@@ -481,6 +481,9 @@ mod tests {
             ModelSource::Shipped(ShippedModel::Interaction)
         );
         let err = robot_model(Some("interacton")).unwrap_err().to_string();
-        assert!(err.contains("--model") && err.contains("interaction-conditioned"), "{err}");
+        assert!(
+            err.contains("--model") && err.contains("interaction-conditioned"),
+            "{err}"
+        );
     }
 }

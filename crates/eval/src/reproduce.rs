@@ -643,10 +643,14 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
 
     // Fig. 4: prediction error along the horizon.
     let test_sets = prediction_sets(&data_dir, a.quick, a.retrain, a.seed, progress)?;
-    let models: Vec<ModelSource> = [Some(model_dir.clone()), Some(default_dir.clone()), query_dir]
-        .into_iter()
-        .flatten()
-        .collect();
+    let models: Vec<ModelSource> = [
+        Some(model_dir.clone()),
+        Some(default_dir.clone()),
+        query_dir,
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let stride = if a.quick { 20 } else { 10 };
     let curves = eval_prediction(
         &test_sets,

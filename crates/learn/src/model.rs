@@ -33,6 +33,8 @@ pub struct Batch {
 pub struct PredictorNet {
     kind: ModelKind,
     conditioned: bool,
+    /// The encoders read the condition at every step too.
+    conditioned_encoders: bool,
     horizon: usize,
     query: LSTM,
     others: Option<LSTM>,
@@ -52,11 +54,12 @@ impl PredictorNet {
     pub fn new(cfg: &ModelConfig, vb: VarBuilder) -> Result<Self> {
         let a = cfg.architecture;
         let lstm_cfg = LSTMConfig::default();
-        let query = candle_nn::lstm(3, a.query_hidden, lstm_cfg, vb.pp("query"))?;
+        let extra = cfg.encoder_condition_inputs();
+        let query = candle_nn::lstm(3 + extra, a.query_hidden, lstm_cfg, vb.pp("query"))?;
         let (others, obstacles) = match cfg.kind {
             ModelKind::Interaction => (
                 Some(candle_nn::lstm(
-                    6,
+                    6 + extra,
                     a.others_hidden,
                     lstm_cfg,
                     vb.pp("others"),
@@ -72,6 +75,7 @@ impl PredictorNet {
         Ok(Self {
             kind: cfg.kind,
             conditioned: cfg.conditioning.is_some(),
+            conditioned_encoders: extra > 0,
             horizon: cfg.horizon,
             query,
             others,
@@ -85,7 +89,22 @@ impl PredictorNet {
     /// Scaled future velocities (B, T_H, 3).
     pub fn forward(&self, batch: &Batch) -> Result<Tensor> {
         let b = batch.query.dim(0)?;
-        let z_q = last_hidden(&self.query, &batch.query)?;
+        // Conditioned encoders read the condition beside every step's inputs.
+        let with_condition = |x: &Tensor| -> Result<Tensor> {
+            if !self.conditioned_encoders {
+                return Ok(x.clone());
+            }
+            let (n, t, _) = x.dims3()?;
+            let c = batch.condition.dim(1)?;
+            let per_row = batch
+                .condition
+                .repeat((1, n / b))?
+                .reshape((n, 1, c))?
+                .broadcast_as((n, t, c))?
+                .contiguous()?;
+            Tensor::cat(&[x, &per_row], 2)
+        };
+        let z_q = last_hidden(&self.query, &with_condition(&batch.query)?)?;
         let joint = match (self.kind, &self.others, &self.obstacles) {
             (ModelKind::Interaction, Some(others), Some(obstacles)) => {
                 let (_, k, t, _) = batch.others.dims4()?;
@@ -95,7 +114,9 @@ impl PredictorNet {
                 let mut masks = Vec::new();
                 if k > 0 {
                     let flat = batch.others.reshape((b * k, t, 6))?;
-                    codes.push(last_hidden(others, &flat)?.reshape((b, k, hidden))?);
+                    codes.push(
+                        last_hidden(others, &with_condition(&flat)?)?.reshape((b, k, hidden))?,
+                    );
                     masks.push(batch.others_mask.clone());
                 }
                 if m > 0 {

@@ -25,11 +25,12 @@ fn interaction_only(name: &str) -> bool {
     name.starts_with("others.") || name.starts_with("obstacles.")
 }
 
-/// `tensor` as the variable `name` of shape `wanted` takes it: the decoder's input weights of a
-/// parent with fewer decoder inputs get zero columns for the new inputs (they are appended
-/// after the parent's), every other tensor is returned as it is.
+/// `tensor` as the variable `name` of shape `wanted` takes it: the input weights of an LSTM
+/// (the decoder's, or a conditioned encoder's) of a parent with fewer inputs get zero columns for
+/// the new inputs (they are appended after the parent's), every other tensor is returned as it
+/// is.
 fn widen_decoder_input(name: &str, tensor: Tensor, wanted: &[usize]) -> Result<Tensor, LearnError> {
-    if name == DECODER_INPUT_WEIGHTS
+    if (name == DECODER_INPUT_WEIGHTS || name.ends_with(".weight_ih_l0"))
         && tensor.rank() == 2
         && tensor.dims()[0] == wanted[0]
         && tensor.dims()[1] < wanted[1]

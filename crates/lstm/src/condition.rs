@@ -94,6 +94,10 @@ pub struct ConditionScale {
     pub position_std_m: f64,
     /// Command latency that reads as 1 (s).
     pub command_delay_s: f64,
+    /// The query and other-robot encoders also read the condition at every step (otherwise
+    /// only the decoder does).
+    #[serde(default)]
+    pub encoders: bool,
 }
 
 impl Default for ConditionScale {
@@ -102,6 +106,7 @@ impl Default for ConditionScale {
         Self {
             position_std_m: 0.02,
             command_delay_s: 0.2,
+            encoders: true,
         }
     }
 }

@@ -236,6 +236,15 @@ impl ModelConfig {
         }
     }
 
+    /// Number of condition inputs each encoder step takes (0 unless the condition reaches the
+    /// encoders, [`ConditionScale::encoders`]).
+    pub fn encoder_condition_inputs(&self) -> usize {
+        match &self.conditioning {
+            Some(s) if s.encoders => CONDITION_INPUTS,
+            _ => 0,
+        }
+    }
+
     /// Width of the decoder's input: the query code, the environment code (interaction models)
     /// and the condition inputs.
     pub fn decoder_inputs(&self) -> usize {

@@ -204,18 +204,23 @@ impl EncoderLstm {
         }
     }
 
-    /// Runs `batch` sequences of `steps` inputs (row b, step t at `x[(b·steps + t)·in ..]`) from a
-    /// zero state and writes the last hidden state of row b to `out[b·ldo ..][..H]`.
+    /// Runs `batch` sequences of `steps` inputs (row b, step t at `x[(b·steps + t)·w ..]`, w =
+    /// in − `extra.len()`, each step's inputs followed by the same `extra` values: a conditioned
+    /// encoder's condition) from a zero state and writes the last hidden state of row b to
+    /// `out[b·ldo ..][..H]`.
+    #[allow(clippy::too_many_arguments)]
     fn run_last(
         &self,
         ws: &mut Workspace,
         batch: usize,
         steps: usize,
         x: &[f32],
+        extra: &[f32],
         out: &mut [f32],
         ldo: usize,
     ) {
         let (input, hd) = (self.input, self.hidden);
+        let own = input - extra.len();
         if batch == 0 {
             return;
         }
@@ -234,8 +239,9 @@ impl EncoderLstm {
         let c = &mut ws.c;
         for t in 0..steps {
             for b in 0..batch {
-                let src = (b * steps + t) * input;
-                cur[b * width..b * width + input].copy_from_slice(&x[src..src + input]);
+                let src = (b * steps + t) * own;
+                cur[b * width..b * width + own].copy_from_slice(&x[src..src + own]);
+                cur[b * width + own..b * width + input].copy_from_slice(extra);
             }
             let mut epilogue = if t + 1 == steps {
                 CellOut {
@@ -417,14 +423,15 @@ impl Network {
             reason: format!("not a safetensors file: {e}"),
         })?;
         let a = config.architecture;
-        let query = EncoderLstm::new(&load_lstm(&st, file, "query", 3, a.query_hidden)?);
+        let extra = config.encoder_condition_inputs();
+        let query = EncoderLstm::new(&load_lstm(&st, file, "query", 3 + extra, a.query_hidden)?);
         let (others, obstacles) = match config.kind {
             ModelKind::Interaction => (
                 Some(EncoderLstm::new(&load_lstm(
                     &st,
                     file,
                     "others",
-                    6,
+                    6 + extra,
                     a.others_hidden,
                 )?)),
                 Some(load_dense(&st, file, "obstacles", 6, a.others_hidden)?),
@@ -518,11 +525,23 @@ impl Network {
         let a = self.config.architecture;
         let (hq, he) = (a.query_hidden, a.others_hidden);
         let joint_size = self.decoder.input_weights.inputs();
+        let encoder_extra = if self.config.encoder_condition_inputs() > 0 {
+            condition
+        } else {
+            &[]
+        };
         // Query encoder, straight into the first part of the joint code.
         let mut joint = std::mem::take(&mut ws.joint);
         grow(&mut joint, queries * joint_size);
-        self.query
-            .run_last(ws, queries, t_o, query_seq, &mut joint, joint_size);
+        self.query.run_last(
+            ws,
+            queries,
+            t_o,
+            query_seq,
+            encoder_extra,
+            &mut joint,
+            joint_size,
+        );
         // Environment encoder: shared LSTM over each other robot, shared Dense over each obstacle,
         // max-pooled together (zero when there is nothing to pool).
         if let (Some(others), Some(obstacle_layer)) = (&self.others, &self.obstacles) {
@@ -530,7 +549,7 @@ impl Network {
             let mut codes = std::mem::take(&mut ws.others_code);
             grow(&mut codes, rows * he);
             if rows > 0 {
-                others.run_last(ws, rows, t_o, others_seq, &mut codes, he);
+                others.run_last(ws, rows, t_o, others_seq, encoder_extra, &mut codes, he);
             }
             ws.others_code = codes;
             let orows = obstacles_at[queries];

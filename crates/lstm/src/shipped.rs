@@ -259,7 +259,10 @@ mod tests {
             ModelSource::parse("interaction").unwrap(),
             ModelSource::Shipped(ShippedModel::Interaction)
         );
-        assert_eq!(ModelSource::default(), ModelSource::parse("interaction-conditioned").unwrap());
+        assert_eq!(
+            ModelSource::default(),
+            ModelSource::parse("interaction-conditioned").unwrap()
+        );
         let folder = concat!(env!("CARGO_MANIFEST_DIR"), "/models/interaction");
         assert_eq!(
             ModelSource::parse(folder).unwrap(),
@@ -268,8 +271,7 @@ mod tests {
         // A typo is neither a shipped name nor a folder: the error lists the shipped names.
         let err = ModelSource::parse("interacton").unwrap_err().to_string();
         assert!(
-            err.contains("`interacton`")
-                && err.contains("interaction-conditioned, interaction"),
+            err.contains("`interacton`") && err.contains("interaction-conditioned, interaction"),
             "{err}"
         );
         // A folder that lacks the files names the file.
