@@ -64,7 +64,7 @@ def main() -> None:
     data = sc.load_dataset(args.data)
     print(f"{args.data}: {data['position'].shape[0]} frames, {data['position'].shape[1]} robots, "
           f"{data['obstacle_position'].shape[1]} obstacles")
-    predictors = {name: sc.Predictor(name, horizon=HORIZON) for name in ["interaction", "query-only", "cvm"]}
+    predictors = {name: sc.Predictor(name, horizon=HORIZON) for name in ["interaction-conditioned", "interaction", "cvm"]}
     curves, samples = error_curves(data, predictors, args.stride)
     print(f"{samples} query windows; mean position error (m)")
     print(f"{'predictor':<12} {'0.25 s':>7} {'0.5 s':>7} {'1 s':>7}")

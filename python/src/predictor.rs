@@ -16,8 +16,10 @@ use crate::errors::{self, value_error};
 const DEFAULT_CVM_HORIZON: usize = 20;
 
 /// Predicts robots' next positions from their recent history. `model` is a shipped model name
-/// (`interaction`, `interaction-from-query-only`, `query-only`, `interaction-d4`), a model
-/// folder, or `cvm` (constant velocity).
+/// (`interaction-conditioned`, the default, or `interaction`), a model folder, or `cvm`
+/// (constant velocity). A conditioned model is told the world of its inputs: `estimated` (Kalman
+/// estimates rather than the true states), `position_std_m` (their position noise, m) and
+/// `command_delay_s` (the plant's latency, s).
 #[pyclass(name = "Predictor", module = "swarmcast")]
 pub struct PyPredictor {
     // Behind a mutex: PyO3 classes must be `Sync`; the predictor reuses its buffers.
@@ -68,8 +70,22 @@ fn at(data: &[f64], k: usize, n: usize, i: usize) -> [f64; 3] {
 #[pymethods]
 impl PyPredictor {
     #[new]
-    #[pyo3(signature = (model="interaction", horizon=None))]
-    fn new(model: &str, horizon: Option<usize>) -> PyResult<Self> {
+    #[pyo3(signature = (model="interaction-conditioned", horizon=None, estimated=false, position_std_m=0.0, command_delay_s=0.0))]
+    fn new(
+        model: &str,
+        horizon: Option<usize>,
+        estimated: bool,
+        position_std_m: f64,
+        command_delay_s: f64,
+    ) -> PyResult<Self> {
+        let condition = swarmcast_lstm::Condition {
+            estimated,
+            position_std_m,
+            command_delay_s,
+        };
+        condition
+            .check()
+            .map_err(|(field, reason)| value_error(format!("{field}: {reason}")))?;
         if model == "cvm" {
             let horizon = horizon.unwrap_or(DEFAULT_CVM_HORIZON);
             if horizon == 0 {
@@ -85,7 +101,8 @@ impl PyPredictor {
         }
         let predictor = ModelSource::parse(model)
             .and_then(|m| m.predictor())
-            .map_err(errors::model)?;
+            .map_err(errors::model)?
+            .with_condition(condition);
         let cfg = &predictor.network().config;
         let (history, dt_s) = (cfg.history, cfg.dt_s);
         let kind = match cfg.kind {

@@ -144,9 +144,17 @@ class Robot:
     def dt_s(self) -> float: ...
 
 class Predictor:
-    """The learned (`interaction`, `query-only`, a model folder) or `cvm` predictor."""
+    """The learned (`interaction-conditioned`, `interaction`, a model folder) or `cvm` predictor,
+    told the world of its inputs (a conditioned model reads it)."""
 
-    def __init__(self, model: str = "interaction", horizon: Optional[int] = None) -> None: ...
+    def __init__(
+        self,
+        model: str = "interaction-conditioned",
+        horizon: Optional[int] = None,
+        estimated: bool = False,
+        position_std_m: float = 0.0,
+        command_delay_s: float = 0.0,
+    ) -> None: ...
     @property
     def history(self) -> int: ...
     @property

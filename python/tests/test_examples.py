@@ -35,7 +35,7 @@ def test_the_python_prediction_evaluation_equals_eval_prediction(tmp_path, cli):
     cli("eval-prediction", "--data", str(data), "--stride", "5", "--no-mpc", "--out", str(out))
     from_cli = {c["method"]: c for c in json.loads((out / "prediction.json").read_text())}
     compare = load("compare_predictors")
-    predictors = {name: sc.Predictor(name, horizon=20) for name in ["interaction", "query-only", "cvm"]}
+    predictors = {name: sc.Predictor(name, horizon=20) for name in ["interaction-conditioned", "interaction", "cvm"]}
     curves, samples = compare.error_curves(sc.load_dataset(data), predictors, stride=5)
     assert samples == from_cli["cvm"]["samples"] > 50
     for name, curve in curves.items():

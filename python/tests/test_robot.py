@@ -52,9 +52,9 @@ def test_robot_step_over_an_episode_reproduces_the_in_process_commands(planner, 
 def test_the_predictor_equals_the_robots_own_rust_predictions():
     scenario = sc.Scenario.builtin("asymmetric-swap", instance=0, seed=0)
     episode = sc.run(scenario, "rnn")
-    # A robot of a scenario with the true states flies that world's default model.
+    # A robot of a scenario with the true states flies the default model, told so.
     robot = sc.Robot(0, "rnn", scenario=scenario)
-    predictor = sc.Predictor("interaction-from-query-only")
+    predictor = sc.Predictor()
     assert (predictor.history, predictor.horizon, predictor.dt_s) == (20, 20, 0.05)
     for k in range(45):
         command = robot.step(observation(episode, k, 0))
@@ -76,19 +76,23 @@ def test_the_predictor_equals_the_robots_own_rust_predictions():
     assert np.abs(cvm - predicted).max() > 0.01
 
 
-def test_the_query_only_model_ignores_the_others():
+def test_the_default_model_reads_the_others_and_its_world():
     rng = np.random.default_rng(0)
     positions = rng.uniform(-3, 3, (20, 4, 3))
     velocities = rng.uniform(-1, 1, (20, 4, 3))
-    query_only = sc.Predictor("query-only")
-    alone = query_only.predict(positions[:, :1], velocities[:, :1])
-    crowd = query_only.predict(positions, velocities, queries=[0])
-    np.testing.assert_allclose(alone - positions[-1, 0], crowd - positions[-1, 0], atol=1e-12)
-    interaction = sc.Predictor("interaction")
+    default = sc.Predictor()
+    assert sc.shipped_models() == ["interaction-conditioned", "interaction"]
     assert np.abs(
-        interaction.predict(positions[:, :1], velocities[:, :1])
-        - interaction.predict(positions, velocities, queries=[0])
+        default.predict(positions[:, :1], velocities[:, :1])
+        - default.predict(positions, velocities, queries=[0])
     ).max() > 1e-4
+    # Told that its inputs are 2 cm estimates, the same model predicts otherwise.
+    noisy = sc.Predictor(estimated=True, position_std_m=0.02)
+    assert np.abs(noisy.predict(positions, velocities) - default.predict(positions, velocities)).max() > 1e-4
+    with pytest.raises(ValueError, match="position_std_m"):
+        sc.Predictor(position_std_m=-1.0)
+    with pytest.raises(ValueError, match="interaction-conditioned, interaction"):
+        sc.Predictor("interacton")
 
 
 def test_the_gil_is_released_during_a_long_evaluate():

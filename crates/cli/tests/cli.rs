@@ -330,6 +330,7 @@ fn quick_retrain_runs_the_whole_pipeline() {
     for model in [
         "query-only",
         "interaction-from-query-only",
+        "interaction-conditioned",
         "interaction-stage1",
         "interaction-stage2",
         "interaction",

@@ -764,14 +764,23 @@ fn retrain(
     use swarmcast_lstm::ModelKind;
 
     let data = out.join("data");
+    // The default model also learns from demonstrations flown with 200 ms of latency and
+    // 0.05 m/s disturbances (`-d4`).
+    let late = swarmcast_core::scenario::PlantSpec {
+        command_delay_steps: 4,
+        velocity_noise_std_mps: 0.05,
+    };
     for preset in ["train", "valid", "train-free", "valid-free"] {
-        let path = data.join(format!("{preset}.npz"));
-        if !path.exists() {
-            let options = GenerateOptions {
-                segment_steps: if quick { 1_000 } else { 5_000 },
-                ..GenerateOptions::preset(preset, quick.then_some(2_000), seed)
-            };
-            generate(&options, &path, progress)?;
+        for (suffix, plant) in [("", None), ("-d4", Some(late))] {
+            let path = data.join(format!("{preset}{suffix}.npz"));
+            if !path.exists() {
+                let options = GenerateOptions {
+                    segment_steps: if quick { 1_000 } else { 5_000 },
+                    plant,
+                    ..GenerateOptions::preset(preset, quick.then_some(2_000), seed)
+                };
+                generate(&options, &path, progress)?;
+            }
         }
     }
     let (epochs, windows_per_epoch, valid_windows) = if quick {
@@ -783,7 +792,14 @@ fn retrain(
     let train_sets = vec![data.join("train.npz"), data.join("train-free.npz")];
     let valid_sets = vec![data.join("valid.npz"), data.join("valid-free.npz")];
     let models = out.join("models");
-    let stage = |kind: ModelKind, dir: &Path, lr: f64, seed: u64, init: Init| {
+    let stage_on = |kind: ModelKind,
+                    dir: &Path,
+                    lr: f64,
+                    seed: u64,
+                    init: Init,
+                    train_sets: &[PathBuf],
+                    valid_sets: &[PathBuf],
+                    conditioned: bool| {
         progress.note(&format!("training {}", dir.display()));
         let options = TrainOptions {
             max_epochs: epochs,
@@ -803,14 +819,25 @@ fn retrain(
                 Init::QueryOnly(folder) => Some(folder.clone()),
                 _ => None,
             },
+            // The conditioned model: its parent's scalers, every world's inputs.
+            keep_scaler: conditioned,
+            conditioned,
+            input_noise: conditioned.then(|| swarmcast_io::sensed::InputNoise {
+                levels_m: DEFAULT_MODEL_NOISE_LEVELS_M.to_vec(),
+                fraction: DEFAULT_MODEL_SENSED_FRACTION,
+                accel_psd: 1.0,
+            }),
             ..TrainOptions::paper(
-                train_sets.clone(),
-                valid_sets.clone(),
+                train_sets.to_vec(),
+                valid_sets.to_vec(),
                 kind,
                 dir.to_path_buf(),
             )
         };
         train(&options).map(|_| ())
+    };
+    let stage = |kind: ModelKind, dir: &Path, lr: f64, seed: u64, init: Init| {
+        stage_on(kind, dir, lr, seed, init, &train_sets, &valid_sets, false)
     };
     let query_dir = models.join("query-only");
     stage(ModelKind::QueryOnly, &query_dir, 1e-3, seed, Init::Random)?;
@@ -821,6 +848,30 @@ fn retrain(
         3e-4,
         seed.wrapping_add(2),
         Init::QueryOnly(query_dir.clone()),
+    )?;
+    // The default: the model above told its world and trained over all of them.
+    let with_plant = |sets: &[PathBuf]| -> Vec<PathBuf> {
+        sets.iter()
+            .cloned()
+            .chain(sets.iter().map(|p| {
+                p.with_file_name(format!(
+                    "{}-d4.npz",
+                    p.file_stem()
+                        .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
+                ))
+            }))
+            .collect()
+    };
+    let default = models.join("interaction-conditioned");
+    stage_on(
+        ModelKind::Interaction,
+        &default,
+        3e-4,
+        seed.wrapping_add(3),
+        Init::Weights(from_query_only.join("model.safetensors")),
+        &with_plant(&train_sets),
+        &with_plant(&valid_sets),
+        true,
     )?;
     let first = models.join("interaction-stage1");
     let second = models.join("interaction-stage2");
@@ -842,10 +893,16 @@ fn retrain(
     Ok(Retrained {
         interaction: chosen,
         query_only: query_dir,
-        default: from_query_only,
+        default,
         selection: Some(crate::selection::selection_table(&selection)),
     })
 }
+
+/// The position noise levels (m) the default model's sensed training segments draw from: exact
+/// positions seen through the filter (0.1 mm) up to 4 cm.
+pub const DEFAULT_MODEL_NOISE_LEVELS_M: [f64; 6] = [1e-4, 0.002, 0.005, 0.01, 0.02, 0.04];
+/// The share of the default model's training segments whose inputs are sensed.
+pub const DEFAULT_MODEL_SENSED_FRACTION: f64 = 0.6;
 
 /// Where a training stage of `retrain` starts.
 #[cfg(feature = "learn")]
