@@ -46,6 +46,17 @@ pub fn train(a: TrainArgs) -> Result<()> {
         conditioned: a.conditioned,
         ..TrainOptions::paper(a.data, a.valid, kind, a.out.clone())
     };
+    // The library names its fields; the command line speaks of its flags.
+    if let Some(noise) = &opts.input_noise {
+        noise.check().map_err(|(field, reason)| {
+            let flag = match field {
+                "input_noise.fraction" => "--input-noise-fraction",
+                "input_noise.accel_psd" => "--input-noise-psd",
+                _ => "--input-noise",
+            };
+            bad_option(flag, reason)
+        })?;
+    }
     let report = train(&opts)?;
     println!(
         "trained {} epochs (best {} with validation MSE {:.5} on scaled velocities) in {:.0} s; {} training windows available; wrote {}/model.safetensors and {}/config.json",

@@ -12,7 +12,7 @@ mod common;
 use common::PAIR;
 
 fn shipped_model() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/interaction")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../lstm/models/interaction")
 }
 
 /// One malformed input: the files it writes, the command line, and what the message must name.
@@ -111,6 +111,19 @@ fn with_line(line: &str) -> String {
         "time_limit_s = 12.0",
         &format!("time_limit_s = 12.0\n{line}"),
     )
+}
+
+/// A data set whose segments (20 frames) are all shorter than a training window (40).
+fn short_segments_dataset(exe: &Path) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let status = Command::new(exe)
+        .args(["generate", "--robots", "3", "--steps", "60"])
+        .args(["--segment-steps", "20", "--out", "d.npz"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(status.status.success(), "{status:?}");
+    std::fs::read(dir.path().join("d.npz")).unwrap()
 }
 
 /// A small data set from the binary, as bytes.
@@ -588,6 +601,33 @@ fn cases(exe: &Path) -> Vec<Case> {
             "robot --idle-timeout NaN (it would never expire)",
             "robot --scenario symmetric-swap --index 0 --idle-timeout NaN --lockstep",
             &["--idle-timeout"],
+        ),
+        // The bad inputs of the newcomer issue.
+        case(
+            "goal inside a static obstacle",
+            run,
+            &["s.toml", "robots[1].goal_m", "static"],
+        )
+        .scenario(format!(
+            "{PAIR}\n[[obstacles]]\nposition_m = [2.0, 2.0, 1.2]\nvelocity_mps = [0.0, 0.0, 0.0]\n\
+             semi_axes_m = [0.3, 0.3, 1.0]\nmotion = {{ type = \"static\" }}\n"
+        )),
+        case(
+            "data set whose segments are all shorter than a window",
+            "train --data short.npz --valid short.npz --windows-per-epoch 8 --valid-windows 8 --out out",
+            &["short.npz", "segment"],
+        )
+        .file("short.npz", short_segments_dataset(exe)),
+        case(
+            "generate into a path under a regular file",
+            "generate --robots 2 --steps 10 --out f/d.npz",
+            &["f/d.npz", "is a file"],
+        )
+        .file("f", "a file"),
+        case(
+            "generate --shard 1/2 of a one-segment run",
+            "generate --robots 2 --steps 10 --shard 1/2 --out d.npz",
+            &["shard", "1 segment"],
         ),
         // Output folders.
         case(

@@ -597,6 +597,19 @@ impl Scenario {
                         format!("starts inside obstacles[{o}] (enlarged by the robot radius)"),
                     ));
                 }
+                // A static obstacle never leaves: a goal inside it cannot be reached.
+                if obs.motion == ObstacleMotion::Static
+                    && obstacle_omega_distance(&spec.goal_m, &obs.position_m, &obs.semi_axes_m, r)
+                        < 1.0
+                {
+                    return Err(bad(
+                        format!("robots[{i}].goal_m"),
+                        format!(
+                            "{:?} is inside the static obstacles[{o}] (enlarged by the robot radius): unreachable",
+                            spec.goal_m
+                        ),
+                    ));
+                }
             }
         }
         Ok(())

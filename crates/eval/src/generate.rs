@@ -398,9 +398,18 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             format!("need 0 ≤ I < N, got {shard}/{shards}"),
         ));
     }
+    swarmcast_io::atomic::check_target(out).map_err(|e| bad_option("out", e.to_string()))?;
     let segment_steps = options.segment_steps;
     let segments = steps.div_ceil(segment_steps);
     let mine: Vec<usize> = (0..segments).filter(|k| k % shards == shard).collect();
+    if mine.is_empty() {
+        return Err(bad_option(
+            "shard",
+            format!(
+                "shard {shard}/{shards} holds none of the run's {segments} segment(s) of ≤ {segment_steps} steps; use at most {segments} shard(s) or shorter segments"
+            ),
+        ));
+    }
     let my_steps: usize = mine
         .iter()
         .map(|&k| segment_steps.min(steps - k * segment_steps))

@@ -33,6 +33,35 @@ where
     persist_temp_path(temp, path)
 }
 
+/// Checks, before any work, that a file can be written at `path`: it is not a folder, and no
+/// folder on its way exists as something else (a regular file). Missing folders are fine (they
+/// are created). The error names `path` and what is in the way.
+pub fn check_target(path: &Path) -> Result<(), OutputError> {
+    let refuse = |reason: String| OutputError::Format {
+        file: path.display().to_string(),
+        reason,
+    };
+    if path.is_dir() {
+        return Err(refuse("is a folder; give a file name".into()));
+    }
+    for ancestor in path.ancestors().skip(1) {
+        if ancestor.as_os_str().is_empty() {
+            break;
+        }
+        match std::fs::metadata(ancestor) {
+            Ok(m) if m.is_dir() => break,
+            Ok(_) => {
+                return Err(refuse(format!(
+                    "`{}` is a file, not a folder",
+                    ancestor.display()
+                )))
+            }
+            Err(_) => continue,
+        }
+    }
+    Ok(())
+}
+
 /// Atomically writes the bytes `data` to `path`.
 pub fn write_bytes_atomic(path: &Path, data: &[u8]) -> Result<(), OutputError> {
     write_atomic(path, |w| {

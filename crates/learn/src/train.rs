@@ -499,13 +499,24 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             })
             .collect()
     };
+    // Every data set must hold at least one window: a file whose segments are all shorter than a
+    // window (or whose goals change too often) adds nothing and is named.
+    for (logs, paths) in [(&train_logs, &opts.data), (&valid_logs, &opts.valid)] {
+        for (log, path) in logs.iter().zip(paths) {
+            if windows(log, cfg.history, cfg.horizon).is_empty() {
+                return Err(LearnError::Data(format!(
+                    "{}: `segment`: no segment holds {} consecutive frames with one goal per robot \
+                     (a window: {} of history and {} of horizon)",
+                    path.display(),
+                    cfg.history + cfg.horizon,
+                    cfg.history,
+                    cfg.horizon
+                )));
+            }
+        }
+    }
     let train_windows = collect(&train_logs);
     let mut valid_all = collect(&valid_logs);
-    if train_windows.is_empty() || valid_all.is_empty() {
-        return Err(LearnError::Data(
-            "no complete 40-step window in the training or validation data".into(),
-        ));
-    }
     valid_all.shuffle(&mut rng::stream(opts.seed, "valid-subset", 0));
     let valid_items: Vec<(usize, Window)> =
         valid_all.iter().take(opts.valid_windows).copied().collect();
