@@ -29,6 +29,7 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod episode;
 pub mod estimation;
 pub mod metrics;
 pub mod model;

@@ -44,7 +44,6 @@ use std::collections::VecDeque;
 
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
-use rayon::prelude::*;
 
 use crate::estimation::Tracker;
 use crate::model::{Control, State, Vehicle, VehicleModel};
@@ -665,32 +664,6 @@ fn observe_obstacle(o: &ObstacleState) -> ObstacleObservation {
         },
         semi_axes: o.semi_axes,
     }
-}
-
-/// Runs one episode per scenario in parallel (rayon), each with a planner made by `make_planner`
-/// and the episode seed `seed_of(index)`. `on_done` is called once per finished episode.
-pub fn run_parallel<P, M, S, D>(
-    scenarios: &[Scenario],
-    make_planner: M,
-    seed_of: S,
-    on_done: D,
-) -> Vec<EpisodeLog>
-where
-    P: TeamPlanner,
-    M: Fn(usize, &Scenario) -> P + Sync,
-    S: Fn(usize) -> u64 + Sync,
-    D: Fn() + Sync,
-{
-    scenarios
-        .par_iter()
-        .enumerate()
-        .map(|(i, scenario)| {
-            let mut planner = make_planner(i, scenario);
-            let log = Simulation::new(scenario, seed_of(i)).run(&mut planner);
-            on_done();
-            log
-        })
-        .collect()
 }
 
 #[cfg(test)]

@@ -3,31 +3,15 @@
 use std::path::Path;
 
 use swarmcast_core::metrics::EpisodeMetrics;
-use swarmcast_core::rng::mix64;
 use swarmcast_core::scenario::Scenario;
-use swarmcast_core::sim::{EpisodeLog, Simulation};
-use swarmcast_core::world::WorldBox;
+use swarmcast_core::sim::Simulation;
 use swarmcast_io::{json::write_json, npz::write_episode_npz, plot};
 
 use crate::error::Result;
 use crate::scenarios::ScenarioSource;
 use crate::team::TeamSpec;
 
-/// Episode seed of instance `k` under the user seed: distinct per instance, reproducible.
-pub fn episode_seed(seed: u64, k: u64) -> u64 {
-    mix64(seed ^ mix64(k))
-}
-
-/// An episode's log and metrics.
-#[derive(Clone, Debug)]
-pub struct Episode {
-    /// Everything it produced.
-    pub log: EpisodeLog,
-    /// Its Table I metrics.
-    pub metrics: EpisodeMetrics,
-    /// The world it was flown in.
-    pub world: WorldBox,
-}
+pub use swarmcast_core::episode::{episode_seed, Episode};
 
 /// Runs instance `instance` of `source` under `seed` with `team` (robots planning in parallel
 /// within each step when `parallel`).

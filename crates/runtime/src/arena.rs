@@ -27,11 +27,11 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
+use swarmcast_core::episode::{episode_seed, Episode};
 use swarmcast_core::metrics::{EpisodeMetrics, Percentiles};
 use swarmcast_core::model::Control;
 use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::{RobotCommand, Simulation, TeamPlanner, TeamView};
-use swarmcast_eval::{episode_seed, Episode};
 
 use crate::bebop::{check_bebop_flight, DriverSettings};
 use crate::record::{RecordReport, Recorder};
