@@ -224,6 +224,19 @@ pub fn load_dataset<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, 
                 log.robot_radius_m.into_pyobject(py)?.into_any(),
             ),
             ("seed", log.seed.into_pyobject(py)?.into_any()),
+            (
+                "command_delay_steps",
+                (log.plant.command_delay_steps as u64)
+                    .into_pyobject(py)?
+                    .into_any(),
+            ),
+            (
+                "velocity_noise_std_mps",
+                log.plant
+                    .velocity_noise_std_mps
+                    .into_pyobject(py)?
+                    .into_any(),
+            ),
         ],
     )
 }
