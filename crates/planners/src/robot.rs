@@ -150,6 +150,7 @@ impl StepOutput {
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
 pub struct RobotConfig {
     /// Planner family (not `centralized`: it is not a per-robot planner).
     pub planner: PlannerKind,
