@@ -51,9 +51,19 @@ fn widen_decoder_input(name: &str, tensor: Tensor, wanted: &[usize]) -> Result<T
 /// decoder gets zero weights from them, so that the start predicts as the parent. Errors name
 /// the file and the tensor.
 pub fn load_widening(varmap: &VarMap, path: &Path) -> Result<(), LearnError> {
+    load_vars(varmap, path, |_| false)
+}
+
+/// Sets every variable of `varmap` whose name `keep` does not claim from the safetensors file
+/// `path`, each checked finite and widened to its variable's shape ([`widen_decoder_input`]);
+/// the error names the file and the tensor.
+fn load_vars(varmap: &VarMap, path: &Path, keep: impl Fn(&str) -> bool) -> Result<(), LearnError> {
     let tensors = candle_core::safetensors::load(path, &Device::Cpu)
         .map_err(|e| LearnError::Data(format!("{}: {e}", path.display())))?;
     for (name, var) in sorted_vars(varmap) {
+        if keep(&name) {
+            continue;
+        }
         let wanted = var.as_tensor().dims().to_vec();
         let Some(tensor) = tensors.get(name.as_str()) else {
             return Err(LearnError::Data(format!(
@@ -121,34 +131,9 @@ pub fn load_query_only(
             ),
         );
     }
-    let tensors = candle_core::safetensors::load(&weights_path, &Device::Cpu)
-        .map_err(|e| LearnError::Data(format!("{}: {e}", weights_path.display())))?;
-    for (name, var) in sorted_vars(varmap) {
-        if interaction_only(&name) {
-            continue;
-        }
-        let wanted = var.as_tensor().dims().to_vec();
-        let Some(tensor) = tensors.get(name.as_str()) else {
-            return Err(LearnError::Data(format!(
-                "{}: no tensor `{name}`",
-                weights_path.display()
-            )));
-        };
-        let tensor = tensor.to_dtype(DType::F32)?;
-        check_finite(&weights_path, &name, &tensor)?;
-        // Zero weights from the environment code (and any condition inputs): the decoder sees
-        // z_q exactly as before.
-        let value = widen_decoder_input(&name, tensor, &wanted)?;
-        if value.dims() != wanted.as_slice() {
-            return Err(LearnError::Data(format!(
-                "{}: `{name}` has shape {:?}, expected {:?}",
-                weights_path.display(),
-                value.dims(),
-                wanted
-            )));
-        }
-        var.set(&value)?;
-    }
+    // The decoder gets zero weights from the environment code (and any condition inputs), so
+    // it sees z_q exactly as before; the interaction-only layers keep their initialisation.
+    load_vars(varmap, &weights_path, interaction_only)?;
     cfg.scaler.query = source.scaler.query;
     cfg.scaler.target = source.scaler.target;
     Ok(())
