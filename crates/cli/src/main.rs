@@ -21,6 +21,10 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    if let Some(message) = std::env::args().nth(1).as_deref().and_then(not_built_in) {
+        eprintln!("swarmcast: {message}");
+        return ExitCode::from(2);
+    }
     let cli = args::Cli::parse();
     match commands::dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -35,6 +39,19 @@ fn main() -> ExitCode {
             ExitCode::from(exit_code(&err))
         }
     }
+}
+
+/// The reason a command of the full build is missing from this one, with how to get it.
+fn not_built_in(command: &str) -> Option<String> {
+    let feature = match command {
+        "train" | "average" | "select-average" if !cfg!(feature = "learn") => "learn",
+        "arena" | "robot" | "launch" | "export" if !cfg!(feature = "runtime") => "runtime",
+        _ => return None,
+    };
+    Some(format!(
+        "`{command}` is not built into this binary (cargo feature `{feature}`); \
+         install every command with `cargo install --path crates/cli --features full`"
+    ))
 }
 
 /// Exit code of an error: 2 for bad input (an option, a scenario, a model, a data set), 1 otherwise.

@@ -645,12 +645,27 @@ fn cases(exe: &Path) -> Vec<Case> {
     ]
 }
 
+/// Whether this build of the binary has `command` (the lean default build has neither training
+/// nor the robot runtime).
+fn compiled_in(command: &str) -> bool {
+    match command {
+        "train" | "average" | "select-average" => cfg!(feature = "learn"),
+        "arena" | "robot" | "launch" | "export" => cfg!(feature = "runtime"),
+        _ => true,
+    }
+}
+
 #[test]
 fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
     let mut failures = Vec::new();
-    let all = cases(exe);
-    assert!(all.len() >= 70, "the suite shrank: {}", all.len());
+    let all: Vec<Case> = cases(exe)
+        .into_iter()
+        .filter(|case| compiled_in(&case.args[0]))
+        .collect();
+    if cfg!(all(feature = "learn", feature = "runtime")) {
+        assert!(all.len() >= 70, "the suite shrank: {}", all.len());
+    }
     for case in all {
         let dir = tempfile::tempdir().unwrap();
         for (name, bytes) in &case.files {

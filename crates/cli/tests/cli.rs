@@ -267,6 +267,7 @@ fn sharded_generation_merges_into_the_unsharded_data_set() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cut.npz"));
 }
 
+#[cfg(feature = "learn")]
 #[test]
 fn average_of_the_shipped_model_with_itself_and_bad_weights() {
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/interaction");
@@ -306,6 +307,7 @@ fn average_of_the_shipped_model_with_itself_and_bad_weights() {
 
 /// The whole `--retrain` pipeline in its smoke-test size: data, the three models in their stages,
 /// the choice among the interaction stages' averages, and every table of the report.
+#[cfg(feature = "learn")]
 #[test]
 fn quick_retrain_runs_the_whole_pipeline() {
     let dir = tempfile::tempdir().unwrap();
