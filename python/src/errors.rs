@@ -24,10 +24,18 @@ pub fn scenario(e: ScenarioError) -> PyErr {
     }
 }
 
-/// The exception for an evaluation error.
+/// The exception for an evaluation error. An option the library names by its Rust field is
+/// named by the Python keyword that sets it.
 pub fn eval(e: EvalError) -> PyErr {
     match e {
         EvalError::Scenario(e) => scenario(e),
+        EvalError::BadOption(o) => {
+            let keyword = match o.option.as_str() {
+                "world_m" => "world_size",
+                other => other,
+            };
+            value_error(format!("{keyword}: {}", o.reason))
+        }
         e if e.is_bad_input() => value_error(e.to_string()),
         e => PyRuntimeError::new_err(e.to_string()),
     }

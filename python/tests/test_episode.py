@@ -93,7 +93,7 @@ def test_large_worlds_and_formations_from_python():
     # Antipodal: each goal is the start mirrored through the centre.
     assert np.allclose(goals[:, :2], -circle.starts[:, :2])
     assert sc.Scenario.builtin("city-block", robots=20).robots == 20
-    with pytest.raises(ValueError, match="--world-size"):
+    with pytest.raises(ValueError, match="world_size"):
         sc.Scenario.builtin("circle", world_size=30)
-    with pytest.raises(ValueError, match="--robots"):
+    with pytest.raises(ValueError, match="robots"):
         sc.Scenario.builtin("random-goals", robots=200, world_size=10)

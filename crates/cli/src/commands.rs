@@ -25,7 +25,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
     let folder = match RunFolder::claim(dir, name, &settings, reuse, cli.force) {
         Ok(folder) => folder,
         Err(RunFolderError::Output(e)) => return Err(e.into()),
-        Err(refused) => return Err(swarmcast_eval::error::bad_option("--out", refused).into()),
+        Err(refused) => return Err(anyhow::Error::new(refused).context("--out")),
     };
     // A panic is a bug, but even then the folder must not keep a half-written run: take its
     // files back, then let the panic go on (exit 101).
@@ -60,6 +60,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
             for generator in Generator::ALL {
                 println!("  {:<16} {}", generator.name(), generator.about());
             }
+            println!("  (sizes: --robots N, --obstacles M, --world-size METRES)");
             println!("\nPlanners:");
             for kind in PlannerKind::ALL {
                 println!("  {:<16} {}", kind.name(), kind.about());

@@ -4,14 +4,13 @@
 mod args;
 mod bars;
 mod commands;
+mod errors;
 #[cfg(feature = "learn")]
 mod learn;
 #[cfg(feature = "runtime")]
 mod runtime;
 
 use std::process::ExitCode;
-
-use clap::Parser;
 
 fn main() -> ExitCode {
     // Die quietly on a closed pipe (`swarmcast scenarios | head`) like other Unix tools, instead of
@@ -25,7 +24,12 @@ fn main() -> ExitCode {
         eprintln!("swarmcast: {message}");
         return ExitCode::from(2);
     }
-    let cli = args::Cli::parse();
+    let matches = <args::Cli as clap::CommandFactory>::command().get_matches();
+    let command = matches.subcommand_name().map(str::to_string);
+    let cli = match <args::Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(err) => err.exit(),
+    };
     match commands::dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
@@ -35,8 +39,8 @@ fn main() -> ExitCode {
                     return ExitCode::SUCCESS;
                 }
             }
-            eprintln!("swarmcast: {err:#}");
-            ExitCode::from(exit_code(&err))
+            eprintln!("swarmcast: {}", errors::message(&err, command.as_deref()));
+            ExitCode::from(errors::exit_code(&err))
         }
     }
 }
@@ -52,61 +56,4 @@ fn not_built_in(command: &str) -> Option<String> {
         "`{command}` is not built into this binary (cargo feature `{feature}`); \
          install every command with `cargo install --path crates/cli --features full`"
     ))
-}
-
-/// Exit code of an error: 2 for bad input (an option, a scenario, a model, a data set), 1 otherwise.
-fn exit_code(err: &anyhow::Error) -> u8 {
-    use swarmcast_eval::EvalError;
-    let bad_input = err.chain().any(|e| {
-        e.downcast_ref::<EvalError>()
-            .is_some_and(EvalError::is_bad_input)
-            || e.downcast_ref::<swarmcast_core::scenario::ScenarioError>()
-                .is_some()
-            || e.downcast_ref::<swarmcast_io::dataset::DatasetError>()
-                .is_some()
-            || e.downcast_ref::<swarmcast_lstm::ModelError>().is_some()
-            || learn_bad_input(e)
-            || runtime_bad_input(e)
-    });
-    if bad_input {
-        2
-    } else {
-        1
-    }
-}
-
-#[cfg(feature = "learn")]
-fn learn_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
-    matches!(
-        e.downcast_ref::<swarmcast_learn::LearnError>(),
-        Some(swarmcast_learn::LearnError::Dataset(_) | swarmcast_learn::LearnError::Data(_))
-    )
-}
-
-#[cfg(not(feature = "learn"))]
-fn learn_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
-    false
-}
-
-#[cfg(feature = "runtime")]
-fn runtime_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
-    use swarmcast_runtime::export::ExportError;
-    matches!(
-        e.downcast_ref::<swarmcast_runtime::RuntimeError>(),
-        Some(swarmcast_runtime::RuntimeError::Invalid { .. })
-    ) || matches!(
-        e.downcast_ref::<ExportError>(),
-        Some(
-            ExportError::Episode { .. }
-                | ExportError::Bag(swarmcast_runtime::bag::BagError::Io { .. })
-        )
-    ) || matches!(
-        e.downcast_ref::<swarmcast_runtime::bag::BagError>(),
-        Some(swarmcast_runtime::bag::BagError::Io { .. })
-    )
-}
-
-#[cfg(not(feature = "runtime"))]
-fn runtime_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
-    false
 }

@@ -35,8 +35,11 @@ pub mod metrics;
 pub mod model;
 pub mod neighbourhood;
 pub mod observation;
+pub mod option_error;
 pub mod predict;
 pub mod rng;
 pub mod scenario;
 pub mod sim;
 pub mod world;
+
+pub use option_error::OptionError;

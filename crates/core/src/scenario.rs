@@ -752,15 +752,16 @@ impl Generator {
         )
     }
 
-    /// Checks the counts of a `random-goals` world; on error names the flag and why.
+    /// Checks the counts of a `random-goals` world; on error names the field (`robots`,
+    /// `obstacles`, `world_m`) and why.
     pub fn check_random_goals(
         robots: usize,
         obstacles: usize,
         world_m: u32,
-    ) -> Result<(), (&'static str, String)> {
+    ) -> Result<(), crate::OptionError> {
         if !RANDOM_WORLD_RANGE_M.contains(&world_m) {
-            return Err((
-                "--world-size",
+            return Err(crate::OptionError::new(
+                "world_m",
                 format!(
                     "random-goals worlds are {}..={} m wide, got {world_m}",
                     RANDOM_WORLD_RANGE_M.start(),
@@ -770,14 +771,14 @@ impl Generator {
         }
         let (max_robots, max_obstacles) = Self::random_goals_capacity(world_m);
         if robots == 0 || robots > max_robots {
-            return Err((
-                "--robots",
+            return Err(crate::OptionError::new(
+                "robots",
                 format!("random-goals places 1..={max_robots} robots in a {world_m} m world, got {robots}"),
             ));
         }
         if obstacles > max_obstacles {
-            return Err((
-                "--obstacles",
+            return Err(crate::OptionError::new(
+                "obstacles",
                 format!(
                     "random-goals places 0..={max_obstacles} obstacles in a {world_m} m world, got {obstacles}"
                 ),
@@ -787,10 +788,10 @@ impl Generator {
     }
 
     /// Checks the robot count of `circle` and `city-block`.
-    pub fn check_formation(robots: usize) -> Result<(), (&'static str, String)> {
+    pub fn check_formation(robots: usize) -> Result<(), crate::OptionError> {
         if !(2..=MAX_FORMATION_ROBOTS).contains(&robots) {
-            return Err((
-                "--robots",
+            return Err(crate::OptionError::new(
+                "robots",
                 format!(
                     "circle and city-block fly 2..={MAX_FORMATION_ROBOTS} robots, got {robots}"
                 ),
@@ -830,9 +831,9 @@ impl Generator {
             Self::AsymmetricSwap => "as symmetric-swap on an irregular hexagon (vertex angle ±15°, radius ×0.8–1.2) — harder",
             Self::PairwiseSwap => "6 robots at random starts (≥ 1.2 m apart) in 3 pairs that swap positions",
             Self::RandomMoving => "6 robots from random starts to random goals",
-            Self::RandomGoals { .. } => "n robots (default 10, --robots) and m moving obstacles (default 10, --obstacles) in a square world (default 10 m, --world-size); each goal is re-drawn when reached",
-            Self::Circle { .. } => "n robots (default 24, --robots) on a horizontal circle 1.5 m apart fly to the antipodal point",
-            Self::CityBlock { .. } => "two crossing flows on a street grid (8 m blocks): n robots (default 32, --robots), half eastbound, half northbound, queued 2 m apart",
+            Self::RandomGoals { .. } => "n robots (default 10) and m moving obstacles (default 10) in a square world (default 10 m wide); each goal is re-drawn when reached",
+            Self::Circle { .. } => "n robots (default 24) on a horizontal circle 1.5 m apart fly to the antipodal point",
+            Self::CityBlock { .. } => "two crossing flows on a street grid (8 m blocks): n robots (default 32), half eastbound, half northbound, queued 2 m apart",
         }
     }
 
@@ -1328,8 +1329,8 @@ motion = { type = "static" }
         assert!(Generator::check_random_goals(51, 0, 10).is_err());
         assert!(Generator::check_random_goals(200, 40, 20).is_ok());
         assert_eq!(
-            Generator::check_random_goals(10, 0, 5).unwrap_err().0,
-            "--world-size"
+            Generator::check_random_goals(10, 0, 5).unwrap_err().option,
+            "world_m"
         );
     }
 

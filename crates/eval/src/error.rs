@@ -9,9 +9,9 @@ use swarmcast_planners::BuildError;
 /// Why an experiment could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
-    /// An option is out of range or inconsistent (the option is named).
-    #[error("{0}")]
-    BadOption(String),
+    /// An option is out of range or inconsistent (the option's field is named).
+    #[error(transparent)]
+    BadOption(#[from] swarmcast_core::OptionError),
     /// A scenario or planner-settings file (or generator) is unusable.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
@@ -51,10 +51,7 @@ impl EvalError {
             | EvalError::Input(_) => true,
             EvalError::Output(_) | EvalError::Diverged(_) => false,
             #[cfg(feature = "learn")]
-            EvalError::Learn(e) => matches!(
-                e,
-                swarmcast_learn::LearnError::Dataset(_) | swarmcast_learn::LearnError::Data(_)
-            ),
+            EvalError::Learn(e) => e.is_bad_input(),
         }
     }
 }
@@ -62,7 +59,7 @@ impl EvalError {
 /// Results of this crate.
 pub type Result<T, E = EvalError> = std::result::Result<T, E>;
 
-/// A [`EvalError::BadOption`] naming `option`.
+/// A [`EvalError::BadOption`] naming the field `option`.
 pub fn bad_option(option: &str, reason: impl std::fmt::Display) -> EvalError {
-    EvalError::BadOption(format!("{option}: {reason}"))
+    EvalError::BadOption(swarmcast_core::OptionError::new(option, reason))
 }

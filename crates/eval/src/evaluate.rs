@@ -39,7 +39,7 @@ pub fn evaluate(
 ) -> Result<Evaluation> {
     if instances == 0 || instances > MAX_INSTANCES {
         return Err(bad_option(
-            "--instances",
+            "instances",
             format!("must be in 1..={MAX_INSTANCES}, got {instances}"),
         ));
     }

@@ -183,7 +183,7 @@ impl GenerateOptions {
 pub fn parse_shard(text: &str) -> Result<(usize, usize)> {
     let bad = || {
         bad_option(
-            "--shard",
+            "shard",
             format!("expected I/N with 0 ≤ I < N, got `{text}`"),
         )
     };
@@ -304,7 +304,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
         None => None,
         Some(name) => Some(*PRESETS.iter().find(|p| p.name == name).ok_or_else(|| {
             bad_option(
-                "--preset",
+                "preset",
                 format!(
                     "unknown preset `{name}` (known: {})",
                     PRESETS
@@ -328,13 +328,13 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
         .unwrap_or(0.0);
     if !(goal_dwell_s.is_finite() && (0.0..=3600.0).contains(&goal_dwell_s)) {
         return Err(bad_option(
-            "--goal-dwell",
+            "goal_dwell_s",
             format!("must be in [0, 3600] s, got {goal_dwell_s}"),
         ));
     }
     if let Some(s) = options.respawn_lookahead_s {
         swarmcast_core::scenario::check_respawn_lookahead(s)
-            .map_err(|reason| bad_option("--respawn-lookahead", reason))?;
+            .map_err(|reason| bad_option("respawn_lookahead_s", reason))?;
     }
     let (team, simultaneous) = match demonstrator(options)? {
         Demonstrator::Team(team) => (Some(team), false),
@@ -342,23 +342,23 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
         Demonstrator::Communicating(kind) => (None, kind == PlannerKind::SharedPlans),
     };
     // Only the centralized planner has the team's plans to log.
-    let plan_stride =
-        match (&team, options.plan_stride) {
-            (Some(_), Some(stride)) if stride > 0 => return Err(bad_option(
-                "--log-plans",
-                "only the centralized demonstrator's plans can be logged; give 0 or drop --planner",
-            )),
-            (Some(_), _) => 0,
-            (None, stride) => stride.or(preset.and_then(|p| p.plan_stride)).unwrap_or(0),
-        };
+    let plan_stride = match (&team, options.plan_stride) {
+        (Some(_), Some(stride)) if stride > 0 => {
+            return Err(bad_option(
+                "plan_stride",
+                "only the centralized demonstrator's plans can be logged; give 0 or no planner",
+            ))
+        }
+        (Some(_), _) => 0,
+        (None, stride) => stride.or(preset.and_then(|p| p.plan_stride)).unwrap_or(0),
+    };
     if plan_stride > MAX_STEPS {
         return Err(bad_option(
-            "--log-plans",
+            "plan_stride",
             format!("must be in 0..={MAX_STEPS} frames, got {plan_stride}"),
         ));
     }
-    Generator::check_random_goals(robots, obstacles, 10)
-        .map_err(|(flag, reason)| bad_option(flag, reason))?;
+    Generator::check_random_goals(robots, obstacles, 10)?;
     if let Some(h) = options.goal_height_m {
         // Every segment's world has the first one's box and robot size; only the draws differ.
         let first = Generator::RandomGoals {
@@ -368,17 +368,17 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
         }
         .generate(0, 0);
         swarmcast_core::scenario::check_goal_height(&first.world, first.robot_radius_m, h)
-            .map_err(|reason| bad_option("--goal-height", reason))?;
+            .map_err(|reason| bad_option("goal_height_m", reason))?;
     }
     if steps == 0 || steps > MAX_STEPS {
         return Err(bad_option(
-            "--steps",
+            "steps",
             format!("must be in 1..={MAX_STEPS}, got {steps}"),
         ));
     }
     if options.segment_steps == 0 || options.segment_steps > MAX_STEPS {
         return Err(bad_option(
-            "--segment-steps",
+            "segment_steps",
             format!("must be in 1..={MAX_STEPS}, got {}", options.segment_steps),
         ));
     }
@@ -394,7 +394,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
     let (shard, shards) = options.shard.unwrap_or((0, 1));
     if shards == 0 || shard >= shards {
         return Err(bad_option(
-            "--shard",
+            "shard",
             format!("need 0 ≤ I < N, got {shard}/{shards}"),
         ));
     }
@@ -527,8 +527,8 @@ fn demonstrator(options: &GenerateOptions) -> Result<Demonstrator> {
     };
     if model.is_some() && !team.as_ref().is_some_and(TeamSpec::needs_model) {
         return Err(bad_option(
-            "--model",
-            "only a team with rnn robots flies a model; add --planner rnn",
+            "model",
+            "only a team with rnn robots flies a model; give planner rnn",
         ));
     }
     // A communicating planner is never mixed, so its kind says all.

@@ -140,7 +140,7 @@ impl Method {
 /// frame that the evaluation with `stride` uses; else why not.
 fn logged_plans_cover(log: &DemoLog, stride: usize, horizon: usize) -> Result<(), String> {
     let Some(plans) = &log.plans else {
-        return Err("no logged plans (generate with --log-plans)".into());
+        return Err("no logged plans (generate with a plan stride, `plan_stride`)".into());
     };
     if plans.stages() < horizon {
         return Err(format!(
@@ -154,7 +154,7 @@ fn logged_plans_cover(log: &DemoLog, stride: usize, horizon: usize) -> Result<()
         .find(|&t| t % stride == 0 && plans.row_of(t).is_none())
     {
         Some(t) => Err(format!(
-            "no logged plan at frame {t} (--stride must be a multiple of the logging stride)"
+            "no logged plan at frame {t} (the stride must be a multiple of the logging stride)"
         )),
         None => Ok(()),
     }
@@ -399,7 +399,7 @@ pub fn prediction_curves(
     progress: &dyn Progress,
 ) -> Result<(Vec<PredictionCurve>, f64)> {
     if stride == 0 {
-        return Err(bad_option("--stride", "must be at least 1"));
+        return Err(bad_option("stride", "must be at least 1"));
     }
     let noise = inputs.noise.map(|n| InputNoise { fraction: 1.0, ..n });
     if let Some(n) = &noise {
@@ -492,7 +492,7 @@ pub fn prediction_curves(
         drop(task);
         if result.first().is_none_or(|c| c.samples == 0) {
             return Err(bad_option(
-                "--stride",
+                "stride",
                 format!(
                     "{stride} leaves no prediction window in {} ({} frames; a window is {} \
                      consecutive frames of one segment, its last observed frame a multiple of the stride)",

@@ -917,7 +917,7 @@ enum Init {
 #[cfg(not(feature = "learn"))]
 fn retrain(_: &Path, _: u64, _: u64, _: bool, _: &dyn Progress) -> Result<Retrained> {
     Err(crate::error::bad_option(
-        "--retrain",
-        "needs the `learn` feature (build with default features)",
+        "retrain",
+        "needs the `learn` cargo feature, which this build lacks",
     ))
 }

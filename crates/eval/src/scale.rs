@@ -113,14 +113,13 @@ pub fn scale_scenario(options: &ScaleOptions, robots: usize) -> Result<Scenario>
     let world_m = side.max(10);
     if !RANDOM_WORLD_RANGE_M.contains(&world_m) {
         return Err(bad_option(
-            "--density",
+            "density_per_m2",
             format!("{robots} robots at this density need a {world_m} m world"),
         ));
     }
     let obstacles = (robots as f64 * options.obstacles_per_robot).round() as usize;
     let obstacles = obstacles.min(Generator::random_goals_capacity(world_m).1);
-    Generator::check_random_goals(robots, obstacles, world_m)
-        .map_err(|(flag, reason)| bad_option(flag, reason))?;
+    Generator::check_random_goals(robots, obstacles, world_m)?;
     let mut scenario = Generator::RandomGoals {
         robots,
         obstacles,
@@ -138,26 +137,23 @@ pub fn scale_scenario(options: &ScaleOptions, robots: usize) -> Result<Scenario>
 /// Runs every (team size, planner) episode and writes `out/scale.{json,md,png}`.
 pub fn scale(out: &Path, options: &ScaleOptions, progress: &dyn Progress) -> Result<Vec<ScaleRow>> {
     if options.robots.is_empty() || options.planners.is_empty() {
-        return Err(bad_option(
-            "--robots",
-            "needs at least one size and planner",
-        ));
+        return Err(bad_option("robots", "needs at least one size and planner"));
     }
     if !(options.duration_s.is_finite() && options.duration_s > 0.0 && options.duration_s <= 600.0)
     {
         return Err(bad_option(
-            "--duration",
+            "duration_s",
             format!("must be in (0, 600] s, got {}", options.duration_s),
         ));
     }
     if !(options.density_per_m2.is_finite() && options.density_per_m2 > 0.0) {
         return Err(bad_option(
-            "--density",
+            "density_per_m2",
             "must be a positive number of robots per m²",
         ));
     }
     if !(options.obstacles_per_robot.is_finite() && options.obstacles_per_robot >= 0.0) {
-        return Err(bad_option("--obstacles-per-robot", "must be ≥ 0"));
+        return Err(bad_option("obstacles_per_robot", "must be ≥ 0"));
     }
     let teams: Vec<TeamSpec> = options
         .planners

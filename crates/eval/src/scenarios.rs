@@ -116,7 +116,7 @@ impl ScenarioSource {
             return Ok(self);
         }
         let label = self.base_label();
-        let refuse = |flag: &str| Err(bad_option(flag, format!("is not a setting of `{label}`")));
+        let refuse = |field: &str| Err(bad_option(field, format!("is not a setting of `{label}`")));
         match &mut self.origin {
             Origin::Builtin(Generator::RandomGoals {
                 robots,
@@ -126,30 +126,28 @@ impl ScenarioSource {
                 let r = size.robots.unwrap_or(*robots);
                 let o = size.obstacles.unwrap_or(*obstacles);
                 let w = size.world_m.unwrap_or(*world_m);
-                Generator::check_random_goals(r, o, w)
-                    .map_err(|(flag, reason)| bad_option(flag, reason))?;
+                Generator::check_random_goals(r, o, w)?;
                 (*robots, *obstacles, *world_m) = (r, o, w);
             }
             Origin::Builtin(Generator::Circle { robots } | Generator::CityBlock { robots }) => {
                 if size.obstacles.is_some() {
-                    return refuse("--obstacles");
+                    return refuse("obstacles");
                 }
                 if size.world_m.is_some() {
-                    return refuse("--world-size");
+                    return refuse("world_m");
                 }
                 if let Some(r) = size.robots {
-                    Generator::check_formation(r)
-                        .map_err(|(flag, reason)| bad_option(flag, reason))?;
+                    Generator::check_formation(r)?;
                     *robots = r;
                 }
             }
             _ => {
                 return refuse(if size.robots.is_some() {
-                    "--robots"
+                    "robots"
                 } else if size.obstacles.is_some() {
-                    "--obstacles"
+                    "obstacles"
                 } else {
-                    "--world-size"
+                    "world_m"
                 })
             }
         }
@@ -252,12 +250,12 @@ impl ScenarioSource {
         scenario
     }
 
-    /// Checks the overrides against the scenario format's ranges (the flag is named).
+    /// Checks the overrides against the scenario format's ranges (the field is named).
     pub fn check(&self) -> Result<()> {
         if let Some(p) = self.overrides.solver_fault_probability {
             if !(0.0..=1.0).contains(&p) {
                 return Err(bad_option(
-                    "--inject-solver-faults",
+                    "overrides.solver_fault_probability",
                     format!("must be a fraction in [0, 1], got {p}"),
                 ));
             }

@@ -109,10 +109,10 @@ pub fn select_average(
     progress: &dyn Progress,
 ) -> Result<Selection> {
     if args.weights.is_empty() || args.weights.iter().any(|w| !(0.0..=1.0).contains(w)) {
-        return Err(bad_option("--weights", "give weights in [0, 1]"));
+        return Err(bad_option("weights", "give weights in [0, 1]"));
     }
     if !(args.max_slowdown.is_finite() && args.max_slowdown >= 0.0) {
-        return Err(bad_option("--max-slowdown", "must be a finite number ≥ 0"));
+        return Err(bad_option("max_slowdown", "must be a finite number ≥ 0"));
     }
     let sources: Vec<ScenarioSource> = if args.scenarios.is_empty() {
         // The paper's planners, as the selection of the shipped `interaction` flew them.

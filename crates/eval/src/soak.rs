@@ -165,14 +165,14 @@ pub fn soak(
 ) -> Result<SoakSummary> {
     if steps == 0 || steps > MAX_EPISODE_STEPS {
         return Err(bad_option(
-            "--steps",
+            "steps",
             format!("must be in 1..={MAX_EPISODE_STEPS}, got {steps}"),
         ));
     }
     if window == 0 || window > steps {
         return Err(bad_option(
-            "--window",
-            format!("must be in 1..=--steps ({steps}), got {window}"),
+            "window",
+            format!("must be in 1..=steps ({steps}), got {window}"),
         ));
     }
     let mut scenario = scenario.clone();

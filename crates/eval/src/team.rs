@@ -53,12 +53,12 @@ impl TeamSpec {
             Some((b, m)) => (b, Some(m)),
             None => (name, None),
         };
-        let kind: PlannerKind = base.parse().map_err(|e| bad_option("--planner", e))?;
+        let kind: PlannerKind = base.parse().map_err(|e| bad_option("planner", e))?;
         let mix_text = match (inline, mix) {
             (Some(_), Some(_)) => {
                 return Err(bad_option(
-                    "--mix",
-                    format!("--planner `{name}` already has a mix; drop --mix"),
+                    "mix",
+                    format!("planner `{name}` already has a mix; give no second one"),
                 ))
             }
             (a, b) => a.or(b),
@@ -68,17 +68,17 @@ impl TeamSpec {
             Some(text) => {
                 let (family, count) = text.split_once(':').ok_or_else(|| {
                     bad_option(
-                        "--mix",
+                        "mix",
                         format!("expected FAMILY:COUNT such as bvc:2, got `{text}`"),
                     )
                 })?;
-                let family: PlannerKind = family.parse().map_err(|e| bad_option("--mix", e))?;
+                let family: PlannerKind = family.parse().map_err(|e| bad_option("mix", e))?;
                 let count: usize = count
                     .parse()
-                    .map_err(|_| bad_option("--mix", format!("`{count}` is not a robot count")))?;
+                    .map_err(|_| bad_option("mix", format!("`{count}` is not a robot count")))?;
                 if let Some(k) = [kind, family].into_iter().find(|k| k.communicates()) {
                     return Err(bad_option(
-                        "--mix",
+                        "mix",
                         format!("the {k} planner communicates and cannot be mixed"),
                     ));
                 }
@@ -169,7 +169,7 @@ impl TeamSpec {
         let mixed = match self.mix {
             Some((_, k)) if k > n => {
                 return Err(bad_option(
-                    "--mix",
+                    "mix",
                     format!("{k} robots requested but the scenario has {n}"),
                 ))
             }
@@ -192,10 +192,7 @@ impl TeamSpec {
                     .latency_compensation_steps(latency);
                 if kind.needs_model() {
                     let model = self.model_for().map(|(m, _)| &**m).ok_or_else(|| {
-                        bad_option(
-                            "--model",
-                            "an rnn team needs a model (TeamSpec::with_model)",
-                        )
+                        bad_option("model", "an rnn team needs a model (TeamSpec::with_model)")
                     })?;
                     builder = builder.predictor(model.clone());
                 }

@@ -125,7 +125,7 @@ fn injected_solver_faults_are_counted_and_seeded() {
     let err = evaluate(&[bad], &teams, 1, 0, &NoProgress)
         .unwrap_err()
         .to_string();
-    assert!(err.contains("--inject-solver-faults"), "{err}");
+    assert!(err.contains("overrides.solver_fault_probability"), "{err}");
 }
 
 #[test]

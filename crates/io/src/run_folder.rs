@@ -43,7 +43,7 @@ pub enum RunFolderError {
     /// The folder holds files that no swarmcast run wrote.
     #[error(
         "{dir}: holds files that no swarmcast run wrote ({examples}); choose a new or empty \
-         folder, or pass --force to write beside them"
+         folder, or set `force` to write beside them"
     )]
     Foreign {
         /// The folder.

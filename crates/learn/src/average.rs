@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Device, Tensor};
 use serde_json::json;
+use swarmcast_core::OptionError;
 use swarmcast_lstm::ModelConfig;
 
 use crate::train::{check_finite, write_json_atomic, write_via_temp};
@@ -31,27 +32,21 @@ pub fn average_models(
     out: &Path,
 ) -> Result<(), LearnError> {
     if models.len() < 2 {
-        return Err(LearnError::Data(
-            "--model: give at least two models to average".into(),
-        ));
+        return Err(OptionError::new("models", "give at least two models to average").into());
     }
     if weights.len() != models.len() {
-        return Err(LearnError::Data(format!(
-            "--weight: {} weights for {} models",
-            weights.len(),
-            models.len()
-        )));
+        return Err(OptionError::new(
+            "weights",
+            format!("{} weights for {} models", weights.len(), models.len()),
+        )
+        .into());
     }
     if let Some(w) = weights.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
-        return Err(LearnError::Data(format!(
-            "--weight: {w} is not a finite weight ≥ 0"
-        )));
+        return Err(OptionError::new("weights", format!("{w} is not a finite weight ≥ 0")).into());
     }
     let sum: f64 = weights.iter().sum();
     if (sum - 1.0).abs() > WEIGHT_SUM_TOLERANCE {
-        return Err(LearnError::Data(format!(
-            "--weight: the weights sum to {sum}, not 1"
-        )));
+        return Err(OptionError::new("weights", format!("the weights sum to {sum}, not 1")).into());
     }
 
     let configs = models

@@ -18,6 +18,9 @@ pub enum LearnError {
     /// A data set could not be read.
     #[error(transparent)]
     Dataset(#[from] swarmcast_io::dataset::DatasetError),
+    /// An option is out of range or inconsistent (its field is named, e.g. `max_epochs`).
+    #[error(transparent)]
+    Option(#[from] swarmcast_core::OptionError),
     /// The data cannot be trained on.
     #[error("{0}")]
     Data(String),
@@ -30,4 +33,14 @@ pub enum LearnError {
     /// candle error.
     #[error("candle: {0}")]
     Candle(#[from] candle_core::Error),
+}
+
+impl LearnError {
+    /// True when the input (an option, a data set) is at fault, not the machine or the run.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            LearnError::Option(_) | LearnError::Dataset(_) | LearnError::Data(_)
+        )
+    }
 }

@@ -106,9 +106,11 @@ pub fn load_query_only(
         )))
     };
     if cfg.kind != ModelKind::Interaction {
-        return Err(LearnError::Data(
-            "--init-query-from: only an interaction model starts from a query-only model".into(),
-        ));
+        return Err(swarmcast_core::OptionError::new(
+            "init_query_from",
+            "only an interaction model starts from a query-only model",
+        )
+        .into());
     }
     if source.kind != ModelKind::QueryOnly {
         return field("kind", format!("{:?}, expected QueryOnly", source.kind));

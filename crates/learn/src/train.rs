@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
-use swarmcast_core::rng;
+use swarmcast_core::{rng, OptionError};
 use swarmcast_io::dataset::DemoLog;
 use swarmcast_lstm::features::write_features;
 use swarmcast_lstm::{Architecture, Condition, ConditionScale, ModelConfig, ModelKind, Scaler};
@@ -77,37 +77,34 @@ pub struct TrainOptions {
 }
 
 impl TrainOptions {
-    /// Checks the settings' ranges; the error names the command-line flag.
+    /// Checks the settings' ranges; the error names the field.
     pub fn check(&self) -> Result<(), LearnError> {
-        let bad = |flag: &str, reason: String| Err(LearnError::Data(format!("{flag}: {reason}")));
+        let bad = |field: &str, reason: String| Err(OptionError::new(field, reason).into());
         let in_range = |v: usize, lo: usize, hi: usize| (lo..=hi).contains(&v);
         if !in_range(self.max_epochs, 1, 10_000) {
             return bad(
-                "--epochs",
+                "max_epochs",
                 format!("must be in 1..=10000, got {}", self.max_epochs),
             );
         }
         if !in_range(self.patience, 1, 10_000) {
             return bad(
-                "--patience",
+                "patience",
                 format!("must be in 1..=10000, got {}", self.patience),
             );
         }
         if !in_range(self.batch, 1, 65_536) {
-            return bad(
-                "--batch",
-                format!("must be in 1..=65536, got {}", self.batch),
-            );
+            return bad("batch", format!("must be in 1..=65536, got {}", self.batch));
         }
         if !in_range(self.windows_per_epoch, 1, 100_000_000) {
             return bad(
-                "--windows-per-epoch",
+                "windows_per_epoch",
                 format!("must be in 1..=100000000, got {}", self.windows_per_epoch),
             );
         }
         if !in_range(self.valid_windows, 1, 100_000_000) {
             return bad(
-                "--valid-windows",
+                "valid_windows",
                 format!("must be in 1..=100000000, got {}", self.valid_windows),
             );
         }
@@ -116,38 +113,41 @@ impl TrainOptions {
             && self.learning_rate <= 1.0)
         {
             return bad(
-                "--lr",
+                "learning_rate",
                 format!("must be in (0, 1], got {}", self.learning_rate),
             );
         }
         if !(self.l2.is_finite() && (0.0..=1e3).contains(&self.l2)) {
-            return bad("--l2", format!("must be in [0, 1000], got {}", self.l2));
+            return bad("l2", format!("must be in [0, 1000], got {}", self.l2));
         }
         if self.init_from.is_some() && self.init_query_from.is_some() {
             return bad(
-                "--init-query-from",
-                "give either --init-from or --init-query-from, not both".into(),
+                "init_query_from",
+                "give either `init_from` or `init_query_from`, not both".into(),
             );
         }
         if self.keep_scaler && self.init_from.is_none() {
             return bad(
-                "--keep-scaler",
-                "keeps the scaler of the --init-from model; give --init-from".into(),
+                "keep_scaler",
+                "keeps the scaler of the `init_from` model; give `init_from`".into(),
             );
         }
         if self.init_query_from.is_some() && self.kind != ModelKind::Interaction {
             return bad(
-                "--init-query-from",
+                "init_query_from",
                 "only an interaction model starts from a query-only model".into(),
             );
         }
         if let Some(noise) = &self.input_noise {
             noise
                 .check()
-                .map_err(|(field, reason)| LearnError::Data(format!("{field}: {reason}")))?;
+                .map_err(|(field, reason)| OptionError::new(field, reason))?;
         }
         if self.data.is_empty() || self.valid.is_empty() {
-            return bad("--data/--valid", "give at least one data set each".into());
+            return bad(
+                "data",
+                "give at least one training and one validation data set (valid)".into(),
+            );
         }
         Ok(())
     }
@@ -184,10 +184,10 @@ impl TrainOptions {
 fn parent_scaler(weights: &Path, cfg: &ModelConfig) -> Result<Scaler, LearnError> {
     let path = weights.with_file_name("config.json");
     let parent =
-        ModelConfig::read(&path).map_err(|e| LearnError::Data(format!("--keep-scaler: {e}")))?;
+        ModelConfig::read(&path).map_err(|e| LearnError::Data(format!("keep_scaler: {e}")))?;
     let differs = |field: &str| {
         Err(LearnError::Data(format!(
-            "{}: `{field}` differs from the model being trained (--keep-scaler needs the same network)",
+            "{}: `{field}` differs from the model being trained (keep_scaler needs the same network)",
             path.display()
         )))
     };

@@ -448,7 +448,7 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
         .to_vec();
     assert_eq!(p_a, p_same);
 
-    // Bad inputs: a clear error naming the file or the flag, and nothing written.
+    // Bad inputs: a clear error naming the file or the field, and nothing written.
     let bad = root.path().join("bad");
     let err = |models: &[std::path::PathBuf], w: &[f64]| {
         average_models(models, w, None, &bad)
@@ -456,9 +456,9 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
             .to_string()
     };
     let e = err(&[a.clone(), b.clone()], &[0.5, 0.6]);
-    assert!(e.contains("--weight") && e.contains("sum"), "{e}");
+    assert!(e.contains("weights") && e.contains("sum"), "{e}");
     let e = err(&[a.clone(), b.clone()], &[1.5, -0.5]);
-    assert!(e.contains("--weight") && e.contains("-0.5"), "{e}");
+    assert!(e.contains("weights") && e.contains("-0.5"), "{e}");
     let e = err(std::slice::from_ref(&a), &[1.0]);
     assert!(e.contains("at least two"), "{e}");
     let q_only = root.path().join("q");
@@ -494,28 +494,28 @@ fn training_options_out_of_range_are_refused_before_anything_is_written() {
                 batch: 0,
                 ..base.clone()
             },
-            "--batch",
+            "batch",
         ),
         (
             TrainOptions {
                 max_epochs: 0,
                 ..base.clone()
             },
-            "--epochs",
+            "max_epochs",
         ),
         (
             TrainOptions {
                 learning_rate: f64::NAN,
                 ..base.clone()
             },
-            "--lr",
+            "learning_rate",
         ),
         (
             TrainOptions {
                 l2: -1.0,
                 ..base.clone()
             },
-            "--l2",
+            "l2",
         ),
     ] {
         let err = train(&options).err().expect("refused").to_string();
@@ -752,10 +752,7 @@ fn fine_tuning_keeps_the_parent_scaler_only_when_asked() {
     orphan.out = path("orphan");
     orphan.keep_scaler = true;
     let e = train(&orphan).unwrap_err().to_string();
-    assert!(
-        e.contains("--keep-scaler") && e.contains("--init-from"),
-        "{e}"
-    );
+    assert!(e.contains("keep_scaler") && e.contains("init_from"), "{e}");
     let mut wrong_kind = parent.clone();
     wrong_kind.kind = ModelKind::QueryOnly;
     wrong_kind.out = path("wrong");

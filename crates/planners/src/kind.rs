@@ -48,7 +48,7 @@ impl PlannerKind {
     /// One line on what it is.
     pub fn about(self) -> &'static str {
         match self {
-            PlannerKind::Rnn => "decentralized NMPC, neighbours predicted by the interaction-aware LSTM (the paper's Decen. RNN; shipped model unless --model DIR)",
+            PlannerKind::Rnn => "decentralized NMPC, neighbours predicted by the interaction-aware LSTM (the paper's Decen. RNN; the shipped default model unless another is given)",
             PlannerKind::Centralized => "centralized sequential NMPC with shared plans (the paper's Cen. Comm.; communicates)",
             PlannerKind::SharedPlans => "the same NMPC team planning at once against each other's previous plans, no order (communicates; not a planner of the paper)",
             PlannerKind::Cvm => "decentralized NMPC, neighbours predicted at constant velocity (the paper's Decen. CVM)",

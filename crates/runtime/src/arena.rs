@@ -463,12 +463,12 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
     scenario
         .validate("arena scenario")
         .map_err(|e| RuntimeError::Other(e.to_string()))?;
-    check_timeout("--command-timeout", options.command_timeout_s, 60.0)?;
-    check_timeout("--startup-timeout", options.startup_timeout_s, 3600.0)?;
-    check_timeout("--command-hold", options.command_hold_s, 60.0)?;
+    check_timeout("command_timeout_s", options.command_timeout_s, 60.0)?;
+    check_timeout("startup_timeout_s", options.startup_timeout_s, 3600.0)?;
+    check_timeout("command_hold_s", options.command_hold_s, 60.0)?;
     if options.mocap_delay_steps > 100 {
         return Err(RuntimeError::Invalid {
-            field: "--mocap-delay-steps".into(),
+            field: "mocap_delay_steps".into(),
             reason: format!("must be at most 100, got {}", options.mocap_delay_steps),
         });
     }

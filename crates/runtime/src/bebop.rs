@@ -34,11 +34,11 @@ impl Default for DriverSettings {
 }
 
 impl DriverSettings {
-    /// Checks the settings (the flag is named on error).
+    /// Checks the settings (the field is named on error).
     pub fn check(&self) -> Result<(), (&'static str, String)> {
         if !(self.max_tilt_rad.is_finite() && self.max_tilt_rad > 0.0 && self.max_tilt_rad <= 0.6) {
             return Err((
-                "--max-tilt-deg",
+                "driver.max_tilt_rad",
                 format!(
                     "must be in (0, 34] degrees, got {}",
                     self.max_tilt_rad.to_degrees()
@@ -50,7 +50,7 @@ impl DriverSettings {
             && self.max_vertical_speed_mps <= 6.0)
         {
             return Err((
-                "--max-vertical-speed",
+                "driver.max_vertical_speed_mps",
                 format!("must be in (0, 6] m/s, got {}", self.max_vertical_speed_mps),
             ));
         }
@@ -97,7 +97,7 @@ impl DriverSettings {
 }
 
 /// Checks that the arena and a robot process can fly `scenario` with `driver`: Bebop 2 drones
-/// (the commands are the Bebop driver's) and driver settings in range, the flag named on error.
+/// (the commands are the Bebop driver's) and driver settings in range, the field named on error.
 pub(crate) fn check_bebop_flight(
     scenario: &swarmcast_core::scenario::Scenario,
     driver: &DriverSettings,
@@ -107,7 +107,7 @@ pub(crate) fn check_bebop_flight(
         swarmcast_core::model::VehicleSpec::Bebop2(_)
     ) {
         return Err(RuntimeError::Invalid {
-            field: "--scenario".into(),
+            field: "scenario.vehicle".into(),
             reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
         });
     }

@@ -120,17 +120,17 @@ fn spawn(mut c: Command, what: &str) -> Result<Child> {
 /// Starts the arena and the robots, waits for the arena to finish the episode, and stops
 /// everything. Returns the arena's exit status (0 on success).
 pub fn launch(o: &LaunchOptions) -> Result<i32> {
-    check_timeout("--timeout", o.timeout_s, MAX_LAUNCH_TIMEOUT_S)?;
+    check_timeout("timeout_s", o.timeout_s, MAX_LAUNCH_TIMEOUT_S)?;
     match (o.restart_after_s, o.kill) {
         (Some(_), None) => {
             return Err(RuntimeError::Invalid {
-                field: "--restart-after".into(),
-                reason: "restarts the robot that --kill stops: give --kill too".into(),
+                field: "restart_after_s".into(),
+                reason: "restarts the robot that `kill` stops: give `kill` too".into(),
             })
         }
         (Some(s), Some(_)) if !(0.0..=MAX_LAUNCH_TIMEOUT_S).contains(&s) => {
             return Err(RuntimeError::Invalid {
-                field: "--restart-after".into(),
+                field: "restart_after_s".into(),
                 reason: format!("must be in [0, {MAX_LAUNCH_TIMEOUT_S}] s, got {s}"),
             })
         }

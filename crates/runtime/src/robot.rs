@@ -213,13 +213,13 @@ fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
     let n = s.robots.len();
     if options.index >= n {
         return Err(RuntimeError::Invalid {
-            field: "--name".into(),
+            field: "index".into(),
             reason: format!("robot {} of a {n}-robot scenario", options.index),
         });
     }
     if options.planner.communicates() {
         return Err(RuntimeError::Invalid {
-            field: "--planner".into(),
+            field: "planner".into(),
             reason: format!(
                 "the {} planner needs the others' plans; a robot process only observes",
                 options.planner
@@ -227,8 +227,8 @@ fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
         });
     }
     check_bebop_flight(s, &options.driver)?;
-    check_timeout("--idle-timeout", options.idle_timeout_s, 3600.0)?;
-    check_timeout("startup timeout", options.startup_timeout_s, 3600.0)?;
+    check_timeout("idle_timeout_s", options.idle_timeout_s, 3600.0)?;
+    check_timeout("startup_timeout_s", options.startup_timeout_s, 3600.0)?;
     // A robot process estimates every state from motion capture (Kalman-filtered velocities),
     // whatever the scenario says about sensing: its predictor is told so.
     let sensing = swarmcast_core::scenario::SensingSpec {
@@ -245,7 +245,7 @@ fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
         .map_err(|e| match e {
             BuildError::Invalid { field, reason } => RuntimeError::Invalid { field, reason },
             BuildError::Model(e) => RuntimeError::Invalid {
-                field: "--model".into(),
+                field: "model".into(),
                 reason: e.to_string(),
             },
         })

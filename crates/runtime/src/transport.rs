@@ -26,10 +26,10 @@ pub enum RuntimeError {
     /// zenoh refused (configuration, endpoint, session).
     #[error("zenoh: {0}")]
     Zenoh(String),
-    /// A setting is out of range; `field` names the flag or field.
+    /// A setting is out of range; `field` names the option's field (`idle_timeout_s`).
     #[error("{field}: {reason}")]
     Invalid {
-        /// The flag or field.
+        /// The option's field.
         field: String,
         /// What is wrong.
         reason: String,
@@ -80,8 +80,8 @@ impl Endpoints {
     pub fn config(&self) -> Result<zenoh::Config> {
         let mut config = match &self.config_file {
             Some(path) => zenoh::Config::from_file(path).map_err(|e| RuntimeError::Invalid {
-                field: format!("--zenoh-config {}", path.display()),
-                reason: e.to_string(),
+                field: "config_file".into(),
+                reason: format!("{}: {e}", path.display()),
             })?,
             None => {
                 let mut c = zenoh::Config::default();
