@@ -306,9 +306,11 @@ fn average_of_the_shipped_model_with_itself_and_bad_weights() {
 }
 
 /// The whole `--retrain` pipeline in its smoke-test size: data, the three models in their stages,
-/// the choice among the interaction stages' averages, and every table of the report.
+/// the choice among the interaction stages' averages, and every table of the report. Slow tier
+/// (about 3 minutes on 2 cores): run before each release with `-- --ignored`.
 #[cfg(feature = "learn")]
 #[test]
+#[ignore = "slow tier: cargo test --release --workspace --all-features -- --ignored"]
 fn quick_retrain_runs_the_whole_pipeline() {
     let dir = tempfile::tempdir().unwrap();
     let out = swarmcast(
