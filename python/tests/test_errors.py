@@ -45,7 +45,7 @@ def test_bad_arrays_and_names():
         sc.run("symmetric-swap", "rrn")
     with pytest.raises(ValueError, match="symmetric-swp"):
         sc.Scenario.builtin("symmetric-swp")
-    with pytest.raises(ValueError, match="robots: .*random-goals"):
+    with pytest.raises(ValueError, match="robots: is not a setting of `symmetric-swap`"):
         sc.Scenario.builtin("symmetric-swap", robots=3)
     with pytest.raises(ValueError, match="velocity_noise_std_mps"):
         sc.run("symmetric-swap", "cvm", plant={"velocity_noise_std_mps": -1.0})

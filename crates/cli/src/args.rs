@@ -38,7 +38,7 @@ pub enum Command {
     Bench(BenchArgs),
     /// Generates demonstration data with the centralized planner (or a decentralized team) → FILE.npz.
     Generate(GenerateArgs),
-    /// Joins data-set shards → FILE.npz.
+    /// Joins data-set shards → FILE.npz, or evaluation shards → DIR/summary.json as the unsharded run.
     Merge(MergeArgs),
     /// Writes models/README.md, the shipped models' cards, from their folders.
     ModelCards(ModelCardsArgs),
@@ -394,6 +394,10 @@ pub struct EvaluateArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Run only shard I of N (I/N, 0-based): every N-th episode, written to DIR/shard.json;
+    /// `swarmcast merge DIR_0 … DIR_N-1 --out DIR` joins the shards into the unsharded outputs.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -525,10 +529,11 @@ pub struct ModelCardsArgs {
 /// `swarmcast merge`.
 #[derive(Args, Debug)]
 pub struct MergeArgs {
-    /// Shard files to join.
+    /// Shards to join: data-set shards (`generate --shard`, .npz files) or evaluation shards
+    /// (`evaluate --shard`, their output folders).
     #[arg(required = true, num_args = 1..)]
     pub inputs: Vec<PathBuf>,
-    /// Output .npz.
+    /// The joined data set (.npz), or the folder of the joined evaluation.
     #[arg(long)]
     pub out: PathBuf,
 }

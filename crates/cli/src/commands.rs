@@ -5,9 +5,10 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use swarmcast_core::scenario::Generator;
 use swarmcast_eval::generate::{describe, GenerateOptions};
-use swarmcast_eval::tables::{episode_table, summary_markdown};
+use swarmcast_eval::tables::episode_table;
 use swarmcast_eval::{run_episode, write_episode_outputs, Episode, ScenarioSource, TeamSpec};
 use swarmcast_io::json::write_json;
+use swarmcast_io::results::Provenance;
 use swarmcast_lstm::{ModelSource, ShippedModel};
 use swarmcast_planners::PlannerKind;
 
@@ -87,13 +88,20 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 keep_episodes: a.episodes,
             };
             let rows = swarmcast_eval::scale::scale(&a.out, &options, &Bars)?;
-            print!("{}", swarmcast_eval::scale::table(&rows));
+            let table = swarmcast_eval::scale::table(&rows);
+            results_page(
+                &a.out,
+                "scale.md",
+                "Scale: the robot step against the team size",
+                &table,
+            )?;
+            print!("{table}");
             println!("wrote {}/scale.{{json,md,png}}", a.out.display());
             Ok(())
         }
         Command::Bench(a) => {
             let planner = planner_settings(a.planner_config.as_deref())?;
-            swarmcast_eval::bench::bench(
+            let bench = swarmcast_eval::bench::bench(
                 &a.out,
                 a.steps,
                 &a.model,
@@ -101,7 +109,10 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 planner.as_ref(),
                 &Bars,
             )?;
-            println!("wrote {}/bench.json", a.out.display());
+            let page = swarmcast_eval::bench::bench_markdown(&bench);
+            results_page(&a.out, "bench.md", "Benchmarks", &page)?;
+            print!("{page}");
+            println!("wrote {0}/bench.json and {0}/bench.md", a.out.display());
             Ok(())
         }
         Command::Generate(a) => generate(a),
@@ -111,6 +122,9 @@ fn execute(command: Command, force: bool) -> Result<()> {
             swarmcast_io::atomic::write_bytes_atomic(&path, page.as_bytes())?;
             println!("wrote {}", path.display());
             Ok(())
+        }
+        Command::Merge(a) if a.inputs.iter().all(|p| p.is_dir()) => {
+            merge_evaluation(&a.inputs, &a.out)
         }
         Command::Merge(a) => {
             let merged = swarmcast_eval::generate::merge(&a.inputs, &a.out)?;
@@ -133,7 +147,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
                     ..Default::default()
                 })
                 .collect();
-            swarmcast_eval::prediction::eval_prediction(
+            let curves = swarmcast_eval::prediction::eval_prediction(
                 &a.data,
                 &models,
                 &neighbourhoods,
@@ -148,8 +162,15 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 &a.out,
                 &Bars,
             )?;
+            let page = swarmcast_eval::prediction::curves_markdown(&curves);
+            results_page(
+                &a.out,
+                "prediction.md",
+                "Prediction error along the horizon",
+                &page,
+            )?;
             println!(
-                "wrote {0}/prediction.json, {0}/prediction.png and {0}/prediction-conditions.png",
+                "wrote {0}/prediction.{{json,md,png}} and {0}/prediction-conditions.png",
                 a.out.display()
             );
             Ok(())
@@ -165,6 +186,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 plant_model: a.plant_model.or(defaults.plant_model),
                 instances: a.instances,
                 seed: a.seed,
+                provenance: Some(Provenance::of(command_line())),
             };
             let report = swarmcast_eval::reproduce::reproduce(&options, &a.out, &Bars)?;
             println!("{report}");
@@ -186,6 +208,32 @@ fn execute(command: Command, force: bool) -> Result<()> {
         #[cfg(feature = "runtime")]
         Command::Export(a) => crate::runtime::export(a),
     }
+}
+
+/// The command line as typed, with the program named `swarmcast` (arguments with spaces quoted).
+fn command_line() -> String {
+    let args = std::env::args().skip(1).map(|a| {
+        if a.contains(char::is_whitespace) {
+            format!("'{a}'")
+        } else {
+            a
+        }
+    });
+    std::iter::once("swarmcast".to_string())
+        .chain(args)
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Writes `dir/file`, a results page under this run's header (command, commit, date, machine).
+fn results_page(dir: &Path, file: &str, title: &str, body: &str) -> Result<()> {
+    let provenance = Provenance::of(command_line());
+    Ok(swarmcast_io::results::write_page(
+        &dir.join(file),
+        &provenance,
+        title,
+        body,
+    )?)
 }
 
 fn print_episode(out: &Path, episode: &Episode, gif: bool) -> Result<()> {
@@ -224,24 +272,12 @@ fn soak(a: SoakArgs) -> Result<()> {
         .with_latency_compensation(a.counts.compensate_latency);
     let scenario = source.instance(0, a.seed);
     let s = swarmcast_eval::soak::soak(&a.out, &scenario, &team, a.steps, a.window, a.seed, &Bars)?;
+    results_page(&a.out, "soak.md", "Soak: one long episode", &s.markdown())?;
+    println!("{}", s.line());
     println!(
-        "soak: {} steps ({:.0} s simulated) of {} with {} in {:.0} s: {} windows; collision events {} robot–robot, {} robot–obstacle; min separation {:.3} m; solver failures {}; goals reached {}; longest team step {:.1} ms; memory {} → {} MB",
-        s.steps,
-        s.sim_time_s,
-        s.scenario,
-        s.planner,
-        s.wall_s,
-        s.windows,
-        s.collision_events[0],
-        s.collision_events[1],
-        s.min_separation_m,
-        s.solver_failures,
-        s.goals_reached,
-        s.max_team_step_ms,
-        s.memory_mb[0].map_or("?".into(), |m| format!("{m:.0}")),
-        s.memory_mb[1].map_or("?".into(), |m| format!("{m:.0}")),
+        "wrote {0}/soak.jsonl, {0}/soak.json and {0}/soak.md",
+        a.out.display()
     );
-    println!("wrote {0}/soak.jsonl and {0}/soak.json", a.out.display());
     Ok(())
 }
 
@@ -281,12 +317,33 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
                 .map(|t| t.with_latency_compensation(a.counts.compensate_latency))
         })
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some(text) = &a.shard {
+        let shard = swarmcast_eval::generate::parse_shard(text)?;
+        let part = swarmcast_eval::evaluate::evaluate_shard(
+            &sources,
+            &teams,
+            a.instances,
+            a.seed,
+            shard,
+            &Bars,
+        )?;
+        write_json(&a.out.join("shard.json"), &part)?;
+        println!(
+            "shard {}/{}: {} episodes → {}/shard.json; join all shards with `swarmcast merge DIR_0 … --out DIR`",
+            part.shard,
+            part.shards,
+            part.episodes.len(),
+            a.out.display()
+        );
+        return Ok(());
+    }
     let result = swarmcast_eval::evaluate(&sources, &teams, a.instances, a.seed, &Bars)?;
-    write_json(&a.out.join("episodes.json"), &result.episodes)?;
-    write_json(&a.out.join("summary.json"), &result.summaries)?;
-    let table = summary_markdown(&result.summaries);
-    swarmcast_io::atomic::write_bytes_atomic(&a.out.join("summary.md"), table.as_bytes())
-        .with_context(|| "writing summary.md")?;
+    print_evaluation(&a.out, &result)
+}
+
+/// Writes and prints an evaluation's outputs.
+fn print_evaluation(out: &Path, result: &swarmcast_eval::Evaluation) -> Result<()> {
+    let table = swarmcast_eval::evaluate::write_evaluation(out, result)?;
     print!("{table}");
     for s in &result.summaries {
         if let Some(own) = s.own_robot_collision_instances {
@@ -298,9 +355,21 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
     }
     println!(
         "wrote {0}/summary.json, {0}/summary.md, {0}/episodes.json",
-        a.out.display()
+        out.display()
     );
     Ok(())
+}
+
+/// `merge` of evaluation shards: every input is a folder holding a `shard.json`.
+fn merge_evaluation(inputs: &[std::path::PathBuf], out: &Path) -> Result<()> {
+    let shards = inputs
+        .iter()
+        .map(|dir| swarmcast_eval::evaluate::EvaluationShard::read(&dir.join("shard.json")))
+        .collect::<Result<Vec<_>, _>>()?;
+    let result = swarmcast_eval::evaluate::merge_shards(&shards)?;
+    swarmcast_io::atomic::check_target(out)?;
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    print_evaluation(out, &result)
 }
 
 fn generate(a: GenerateArgs) -> Result<()> {

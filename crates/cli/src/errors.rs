@@ -83,7 +83,8 @@ fn is_option_name(word: &str) -> bool {
 /// without its unit suffix (`goal_height_m` → `--goal-height`), except where the flag's name
 /// differs. A name that is already a flag stays as it is.
 fn flag(command: Option<&str>, field: &str) -> String {
-    if field.starts_with("--") {
+    // A flag already, or `merge`'s positional shard folders (`shards[2]`).
+    if field.starts_with("--") || (command == Some("merge") && field.starts_with("shards")) {
         return field.to_string();
     }
     let renamed = match (command, field) {

@@ -57,3 +57,28 @@ fn not_built_in(command: &str) -> Option<String> {
          install every command with `cargo install --path crates/cli --features full`"
     ))
 }
+
+/// `docs/guide/cli.md`, the reference of every command and flag, is generated from the command
+/// line itself (with every feature, so that it lists every command) and checked here for drift.
+#[cfg(all(test, feature = "learn", feature = "runtime", feature = "tls"))]
+mod reference {
+    #[test]
+    fn the_command_reference_is_current() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/guide/cli.md");
+        let generated = format!(
+            "<!-- Generated from the command line by `SWARMCAST_UPDATE_DOCS=1 cargo test -p swarmcast \
+             --all-features the_command_reference_is_current`; do not edit by hand. -->\n\n{}",
+            clap_markdown::help_markdown::<crate::args::Cli>()
+        );
+        if std::env::var_os("SWARMCAST_UPDATE_DOCS").is_some() {
+            std::fs::write(&path, &generated).unwrap();
+        }
+        let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            on_disk == generated,
+            "{} is out of date: run SWARMCAST_UPDATE_DOCS=1 cargo test --release -p swarmcast \
+             --all-features the_command_reference_is_current",
+            path.display()
+        );
+    }
+}

@@ -609,6 +609,23 @@ fn soak_streams_one_line_per_window_and_checks_its_flags() {
     assert_eq!(summary["collision_events"], serde_json::json!([0, 0]));
     assert!(summary["goals_reached"].as_u64().unwrap() > 0);
     assert!(summary["min_separation_m"].as_f64().unwrap() > 0.8);
+    // The results page carries the exact command, the commit, the date and the machine.
+    let page = std::fs::read_to_string(dir.path().join("s/soak.md")).unwrap();
+    assert!(page.starts_with("# Soak"), "{page}");
+    assert!(
+        page.contains(
+            "| command | `swarmcast soak --planner cvm --steps 400 --window 100 --out s` |"
+        ),
+        "{page}"
+    );
+    for row in [
+        "| commit | `",
+        "| date | 20",
+        "| machine | ",
+        "| steps (simulated time) | 400 (",
+    ] {
+        assert!(page.contains(row), "{row} in {page}");
+    }
     // Ranges are checked before anything runs.
     let bad = swarmcast(
         &["soak", "--steps", "100", "--window", "200", "--out", "b"],
@@ -617,4 +634,75 @@ fn soak_streams_one_line_per_window_and_checks_its_flags() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--window"));
     assert!(!dir.path().join("b/soak.json").exists());
+}
+
+/// `evaluate --shard i/n` runs every n-th episode; `merge` of the shard folders writes the
+/// unsharded run's summary and episodes (timings aside, which no two runs share), and refuses an
+/// incomplete set.
+#[test]
+fn sharded_evaluation_merges_into_the_unsharded_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "evaluate",
+            "--scenario",
+            "symmetric-swap",
+            "random-moving",
+            "--planner",
+            "go-to-goal",
+            "cvm",
+            "--instances",
+            "2",
+            "--seed",
+            "4",
+        ];
+        args.extend_from_slice(extra);
+        let out = swarmcast(&args, dir.path());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run(&["--out", "whole"]);
+    for i in 0..3 {
+        run(&["--shard", &format!("{i}/3"), "--out", &format!("part{i}")]);
+    }
+    let merged = swarmcast(
+        &["merge", "part0", "part1", "part2", "--out", "joined"],
+        dir.path(),
+    );
+    assert!(
+        merged.status.success(),
+        "{}",
+        String::from_utf8_lossy(&merged.stderr)
+    );
+    let read = |path: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.path().join(path)).unwrap()).unwrap()
+    };
+    let without_timings = |mut v: serde_json::Value| {
+        for row in v.as_array_mut().unwrap() {
+            let row = row.as_object_mut().unwrap();
+            for key in ["step_time_ms", "prediction_time_ms", "solve_time_ms"] {
+                row.remove(key);
+            }
+        }
+        v
+    };
+    let whole = without_timings(read("whole/summary.json"));
+    assert_eq!(whole.as_array().unwrap().len(), 4);
+    assert_eq!(whole, without_timings(read("joined/summary.json")));
+    assert_eq!(
+        without_timings(read("whole/episodes.json")),
+        without_timings(read("joined/episodes.json"))
+    );
+    // A shard missing is named, and nothing is written.
+    let short = swarmcast(&["merge", "part0", "part2", "--out", "short"], dir.path());
+    assert_eq!(short.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&short.stderr).contains("shards"),
+        "{}",
+        String::from_utf8_lossy(&short.stderr)
+    );
+    assert!(!dir.path().join("short").exists());
 }

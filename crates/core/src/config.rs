@@ -589,7 +589,7 @@ impl PlannerSettings {
     /// The defaults with a robot–robot clearance that grows by
     /// [`PlannerSettings::LATENCY_TUBE_GROWTH_MPS`] per second of look-ahead: the setting measured
     /// for 200 ms of command latency and 0.05 m/s disturbances with the plant-matched model
-    /// (`examples/planner/latency-200ms.toml`, `docs/reliability.md`), with the right-hand rule
+    /// (`examples/planner/latency-200ms.toml`, `docs/notes/reliability-log.md`), with the right-hand rule
     /// off as it was measured (with the rule the symmetric swap takes 1.11 × the centralized
     /// planner's duration).
     pub fn latency_tube() -> Self {

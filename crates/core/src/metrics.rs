@@ -16,6 +16,11 @@ use crate::scenario::GoalMode;
 use crate::sim::{CollisionKind, EpisodeLog, Frame};
 use crate::world::{distance, obstacle_omega_distance, Vec3};
 
+/// Reads a distance that JSON wrote as `null` because it was infinite.
+fn null_as_infinity<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+}
+
 /// Per-robot results of one episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotMetrics {
@@ -57,9 +62,13 @@ pub struct EpisodeMetrics {
     pub timeout: bool,
     /// Robot-steps where the planner's solver failed and its fallback was applied.
     pub solver_failures: usize,
-    /// Smallest centre distance between two robots over the episode (m); infinite with one robot.
+    /// Smallest centre distance between two robots over the episode (m); infinite with one robot
+    /// (JSON has no infinity: it is written `null` and read back as infinite).
+    #[serde(deserialize_with = "null_as_infinity")]
     pub min_separation_m: f64,
-    /// Smallest Ω-distance between a robot and an obstacle (1 = touching); infinite without obstacles.
+    /// Smallest Ω-distance between a robot and an obstacle (1 = touching); infinite without
+    /// obstacles (`null` in JSON).
+    #[serde(deserialize_with = "null_as_infinity")]
     pub min_obstacle_omega: f64,
     /// Simulated time (s).
     pub sim_time_s: f64,

@@ -52,7 +52,7 @@ impl Default for Neighbourhood {
     /// 12 m; 5 robots and 10 obstacles planned against (reachable ones beyond), 2 m contact;
     /// the 5 nearest predicted by the learned model; 6 robots and 10 obstacles encoded per
     /// prediction (chosen by measurement:
-    /// `docs/benchmarks.md`, scale). A 6-robot team is whole in it.
+    /// `docs/notes/benchmarks-log.md`, scale). A 6-robot team is whole in it.
     fn default() -> Self {
         Self {
             radius_m: 12.0,

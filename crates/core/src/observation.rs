@@ -149,7 +149,7 @@ impl EgoState {
 }
 
 /// Everything one robot observes at one instant: no other robot's plan, by construction.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub struct RobotObservation {
     /// Time of the observation (s); must increase from step to step. The planners expect one
@@ -163,6 +163,28 @@ pub struct RobotObservation {
     pub robots: Vec<TrackedRobot>,
     /// The obstacles it sees, any order, ids unique.
     pub obstacles: Vec<TrackedObstacle>,
+}
+
+// By hand so that `clone_from` reuses the track lists' memory: the controller copies every
+// observation into its own buffer, and a warm step must not allocate.
+impl Clone for RobotObservation {
+    fn clone(&self) -> Self {
+        Self {
+            time_s: self.time_s,
+            own: self.own,
+            goal_m: self.goal_m,
+            robots: self.robots.clone(),
+            obstacles: self.obstacles.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, source: &Self) {
+        self.time_s = source.time_s;
+        self.own = source.own;
+        self.goal_m = source.goal_m;
+        self.robots.clone_from(&source.robots);
+        self.obstacles.clone_from(&source.obstacles);
+    }
 }
 
 impl RobotObservation {

@@ -234,6 +234,25 @@ pub trait Predictor: Send {
     );
 }
 
+/// A boxed predictor predicts as the one it holds: a planner can take a predictor chosen at
+/// run time (`Box<dyn Predictor>`).
+impl<P: Predictor + ?Sized> Predictor for Box<P> {
+    fn name(&self) -> String {
+        (**self).name()
+    }
+
+    fn predict(
+        &mut self,
+        memory: &ObservationMemory,
+        ego: usize,
+        queries: &[usize],
+        horizon: usize,
+        out: &mut [Vec3],
+    ) {
+        (**self).predict(memory, ego, queries, horizon, out);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,6 +12,7 @@ use swarmcast_io::json::write_json;
 use swarmcast_lstm::ModelSource;
 
 use crate::error::Result;
+use crate::machine_reference::MachineReference;
 use crate::progress::Progress;
 use crate::team::TeamSpec;
 
@@ -174,6 +175,9 @@ pub(crate) fn time_prediction(
 /// Everything `bench` measured.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Bench {
+    /// The fixed reference workload, timed at the start and the end of the run (their mean):
+    /// every timing below is also reported as a multiple of its unit ([`bench_markdown`]).
+    pub reference: MachineReference,
     /// Learned prediction (absent when no model is found).
     pub predict_ms: Option<PredictTimes>,
     /// CPU and core count.
@@ -341,6 +345,77 @@ impl StepParts {
     }
 }
 
+/// The results page of a benchmark run: every timing in ms and as a multiple of the run's
+/// machine unit ([`MachineReference::unit_ms`]), so that runs on different machines, or in a
+/// virtual machine's fast and slow phases, compare as ratios.
+pub fn bench_markdown(b: &Bench) -> String {
+    use std::fmt::Write as _;
+    let r = &b.reference;
+    let mut t = format!(
+        "Machine unit: {:.3} ms, the geometric mean of a fixed 128³ f32 matrix product ({:.3} ms) \
+         and a chain of 2²¹ dependent f64 multiply-adds ({:.3} ms), timed at the start and the \
+         end of this run (`swarmcast_eval::machine_reference`). Ratios are timings divided by \
+         it; compare those across runs.\n\n\
+         | timing | p50 ms | p99 ms | p50 / unit | p99 / unit |\n|---|---|---|---|---|\n",
+        r.unit_ms(),
+        r.gemm_ms,
+        r.scalar_ms
+    );
+    let mut row = |name: &str, p: &Percentiles| {
+        let _ = writeln!(
+            t,
+            "| {name} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            p.p50,
+            p.p99,
+            r.ratio(p.p50),
+            r.ratio(p.p99)
+        );
+    };
+    if let Some(p) = &b.predict_ms {
+        row(
+            &format!("prediction of 5 neighbours (`{}`)", p.model),
+            &p.five_neighbours,
+        );
+        row(
+            &format!("prediction of 19 neighbours and 10 walkers (`{}`)", p.model),
+            &p.nineteen_neighbours_ten_obstacles,
+        );
+    }
+    if let Some(s) = &b.decentralized_rnn_step_ms {
+        row(&format!("{} robot step, 6-robot swap", s.planner), &s.step);
+        row("… of which prediction", &s.prediction);
+        row("… of which NMPC", &s.nmpc);
+    }
+    if b.simulation.steps > 0 {
+        row(
+            "NMPC solve, 6-robot swap (centralized, closed loop)",
+            &b.mpc_solve_ms,
+        );
+        row("NMPC solve, single start", &b.mpc_solve_ms_single_start);
+        row(
+            "NMPC solve, 10 robots and 10 walkers",
+            &b.mpc_solve_ms_random_goals,
+        );
+        row("centralized step, 6 robots", &b.centralized_step_ms);
+        row("cvm robot step, 6-robot swap", &b.decentralized_step_ms);
+        let _ = write!(
+            t,
+            "\nNMPC quality: {:.1} % of {} closed-loop solves within 1e-3 of a high-accuracy \
+             solve (relative cost; p99 gap {:.1e}); {} solver failures. Simulation: {} robots \
+             and {} walkers with {} at {:.1} × real time.\n",
+            100.0 * b.mpc_closed_loop_gap.share_within_1e3,
+            b.mpc_closed_loop_gap.samples,
+            b.mpc_closed_loop_gap.p99_relative_cost_gap,
+            b.solver_failures,
+            b.simulation.robots,
+            b.simulation.obstacles,
+            b.simulation.planner,
+            b.simulation.real_time_factor
+        );
+    }
+    t
+}
+
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -367,6 +442,7 @@ pub fn bench(
     settings: Option<&swarmcast_core::config::PlannerSettings>,
     progress: &dyn Progress,
 ) -> Result<Bench> {
+    let reference_at_start = MachineReference::measure();
     let with_settings = |mut scenario: swarmcast_core::scenario::Scenario| {
         if let Some(settings) = settings {
             scenario.planner = settings.clone();
@@ -409,12 +485,15 @@ pub fn bench(
         None => None,
     };
     if predict_only {
-        return Ok(Bench {
+        let bench = Bench {
+            reference: MachineReference::mean(reference_at_start, MachineReference::measure()),
             predict_ms,
             machine: machine(),
             decentralized_rnn_step_ms,
             ..Bench::default()
-        });
+        };
+        write_json(&out.join("bench.json"), &bench)?;
+        return Ok(bench);
     }
     let mut scenario = Generator::RandomGoals {
         robots: 6,
@@ -541,6 +620,7 @@ pub fn bench(
     ));
     let constraint_modes = compare_modes(&swaps, progress);
     let bench = Bench {
+        reference: MachineReference::mean(reference_at_start, MachineReference::measure()),
         predict_ms,
         machine: machine(),
         constraint_modes,

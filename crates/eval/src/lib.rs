@@ -33,6 +33,7 @@ pub mod episode;
 pub mod error;
 pub mod evaluate;
 pub mod generate;
+pub mod machine_reference;
 pub mod model_cards;
 pub mod prediction;
 pub mod progress;

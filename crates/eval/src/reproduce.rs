@@ -47,6 +47,9 @@ pub struct ReproduceOptions {
     pub instances: Option<u64>,
     /// Seed.
     pub seed: u64,
+    /// Where the report's numbers come from (the command line, commit, date, machine), written
+    /// as its header; absent: a header naming the equivalent `swarmcast reproduce` command.
+    pub provenance: Option<swarmcast_io::results::Provenance>,
 }
 
 impl Default for ReproduceOptions {
@@ -60,6 +63,7 @@ impl Default for ReproduceOptions {
             plant_model: Some(ModelSource::default()),
             instances: None,
             seed: 0,
+            provenance: None,
         }
     }
 }
@@ -318,12 +322,20 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     };
     let rnn = TeamSpec::parse_with_model("rnn", None, Some(&model_dir))?;
     let mut report = String::new();
-    let _ = writeln!(
-        report,
-        "# swarmcast reproduction report\n\nCommand: `swarmcast reproduce --out {}{}{}` (seed {}, {} instances per cell; NMPC on iteration caps only, so the numbers do not depend on machine load). Model: `{}`{}. Every number below was measured by this run; the paper's numbers are beside ours.\n",
+    let command = format!(
+        "swarmcast reproduce --out {}{}{}",
         out.display(),
         if a.quick { " --quick" } else { "" },
-        if a.retrain { " --retrain" } else { "" },
+        if a.retrain { " --retrain" } else { "" }
+    );
+    let page = a
+        .provenance
+        .clone()
+        .unwrap_or_else(|| swarmcast_io::results::Provenance::of(command));
+    report.push_str(&page.header("swarmcast reproduction report"));
+    let _ = writeln!(
+        report,
+        "Seed {}, {} instances per cell; NMPC on iteration caps only, so the numbers do not depend on machine load. Model: `{}`{}. Every number below was measured by this run; the paper's numbers are beside ours.\n",
         a.seed,
         instances,
         model_dir,
@@ -747,7 +759,7 @@ struct Retrained {
     selection: Option<String>,
 }
 
-/// Data and the three models of `docs/training.md`: the query-only model; the interaction model
+/// Data and the three models of `docs/notes/training-log.md`: the query-only model; the interaction model
 /// started from it (learning rate 3e-4); and the interaction model of the paper's recipe, the
 /// weight average of its two stages chosen on validation data and validation instances (seed
 /// `seed + 1`). With `quick`, a smoke test of the whole pipeline in minutes: 2,000-step data sets
@@ -788,7 +800,7 @@ fn retrain(
     } else {
         (50, 20_480, 4_096)
     };
-    // With and without obstacles, so that one model serves both (see docs/training.md).
+    // With and without obstacles, so that one model serves both (see docs/notes/training-log.md).
     let train_sets = vec![data.join("train.npz"), data.join("train-free.npz")];
     let valid_sets = vec![data.join("valid.npz"), data.join("valid-free.npz")];
     let models = out.join("models");

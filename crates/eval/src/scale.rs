@@ -16,6 +16,7 @@ use swarmcast_io::plot::{write_loglog_png, Curve};
 use swarmcast_lstm::ModelSource;
 
 use crate::error::{bad_option, Result};
+use crate::machine_reference::MachineReference;
 use crate::progress::Progress;
 use crate::team::TeamSpec;
 
@@ -95,10 +96,10 @@ pub struct ScaleRow {
     pub solver_failures: usize,
     /// Simulated time (s).
     pub sim_time_s: f64,
-    /// The machine's speed just before this episode: p50 of the learned prediction of 5
-    /// neighbours (ms, one thread; as `bench`'s `predict_ms`), so that rows measured in a slow
-    /// phase of a shared machine can be told apart.
-    pub reference_5_neighbours_ms: Option<f64>,
+    /// The machine unit measured just before this episode (ms; a fixed workload no change to
+    /// swarmcast touches, [`MachineReference`]), so that rows measured in a slow phase of a
+    /// shared machine can be told apart and timings compare as ratios to it.
+    pub machine_unit_ms: f64,
 }
 
 /// Side of the square around a robot in which its goals are drawn (m): the default world's
@@ -166,24 +167,20 @@ pub fn scale(out: &Path, options: &ScaleOptions, progress: &dyn Progress) -> Res
         .iter()
         .map(|&n| scale_scenario(options, n))
         .collect::<Result<_>>()?;
-    let reference = options.model.predictor().ok();
     let mut rows = Vec::new();
     for scenario in &scenarios {
         for team in &teams {
-            let reference_ms = reference
-                .as_ref()
-                .map(|p| crate::bench::time_prediction(p, 6, 0, 300).p50);
+            let unit_ms = MachineReference::measure().unit_ms();
             let folder = options
                 .keep_episodes
                 .then(|| out.join(format!("{}-{}", scenario.robots.len(), team.name())));
             let mut row = measure(scenario, team, folder.as_deref(), progress)?;
-            row.reference_5_neighbours_ms = reference_ms;
+            row.machine_unit_ms = unit_ms;
             progress.note(&row_line(&row));
             rows.push(row);
         }
     }
     write_json(&out.join("scale.json"), &rows)?;
-    swarmcast_io::atomic::write_bytes_atomic(&out.join("scale.md"), table(&rows).as_bytes())?;
     let curves: Vec<Curve> = teams
         .iter()
         .map(|t| {
@@ -280,12 +277,12 @@ fn row_of(
         goals_per_robot_minute: goals as f64 / n as f64 / (m.sim_time_s / 60.0),
         solver_failures: m.solver_failures,
         sim_time_s: m.sim_time_s,
-        reference_5_neighbours_ms: None,
+        machine_unit_ms: f64::NAN,
     }
 }
 
 /// The table's column headers, in the order of [`cells`].
-const COLUMNS: [&str; 13] = [
+const COLUMNS: [&str; 14] = [
     "robots",
     "world (m)",
     "obstacles",
@@ -298,10 +295,11 @@ const COLUMNS: [&str; 13] = [
     "collision events",
     "min separation (m)",
     "goals / robot-min",
-    "reference (ms)",
+    "machine unit (ms)",
+    "robot-step p50 / unit",
 ];
 
-fn cells(r: &ScaleRow) -> [String; 13] {
+fn cells(r: &ScaleRow) -> [String; 14] {
     let or_dash =
         |v: Option<f64>, digits: usize| v.map_or("–".into(), |m| format!("{m:.digits$}"));
     [
@@ -317,7 +315,8 @@ fn cells(r: &ScaleRow) -> [String; 13] {
         r.collision_events.to_string(),
         format!("{:.2}", r.min_separation_m),
         format!("{:.2}", r.goals_per_robot_minute),
-        or_dash(r.reference_5_neighbours_ms, 3),
+        format!("{:.3}", r.machine_unit_ms),
+        format!("{:.3}", r.step_ms.p50 / r.machine_unit_ms),
     ]
 }
 

@@ -94,6 +94,65 @@ pub struct SoakSummary {
     pub memory_mb: [Option<f64>; 2],
 }
 
+impl SoakSummary {
+    /// The summary as one line of text (the command line prints it).
+    pub fn line(&self) -> String {
+        format!(
+            "soak: {} steps ({:.0} s simulated) of {} with {} in {:.0} s: {} windows; collision events {} robot–robot, {} robot–obstacle; min separation {:.3} m; solver failures {}; goals reached {}; longest team step {:.1} ms; memory {} → {} MB",
+            self.steps,
+            self.sim_time_s,
+            self.scenario,
+            self.planner,
+            self.wall_s,
+            self.windows,
+            self.collision_events[0],
+            self.collision_events[1],
+            self.min_separation_m,
+            self.solver_failures,
+            self.goals_reached,
+            self.max_team_step_ms,
+            mb(self.memory_mb[0]),
+            mb(self.memory_mb[1]),
+        )
+    }
+
+    /// The results page body: one table of the run's figures.
+    pub fn markdown(&self) -> String {
+        format!(
+            "| | |\n|---|---|\n\
+             | scenario, planner | {}, {} |\n\
+             | steps (simulated time) | {} ({:.0} s) |\n\
+             | wall time | {:.0} s ({:.1} × real time) |\n\
+             | windows in `soak.jsonl` | {} |\n\
+             | collision events robot–robot / robot–walker | {} / {} |\n\
+             | smallest robot–robot distance | {:.3} m |\n\
+             | solver failures (robot-steps) | {} |\n\
+             | goals reached | {} |\n\
+             | longest team step | {:.1} ms |\n\
+             | resident memory after the first / last window | {} / {} MB |\n",
+            self.scenario,
+            self.planner,
+            self.steps,
+            self.sim_time_s,
+            self.wall_s,
+            self.sim_time_s / self.wall_s,
+            self.windows,
+            self.collision_events[0],
+            self.collision_events[1],
+            self.min_separation_m,
+            self.solver_failures,
+            self.goals_reached,
+            self.max_team_step_ms,
+            mb(self.memory_mb[0]),
+            mb(self.memory_mb[1]),
+        )
+    }
+}
+
+fn mb(m: Option<f64>) -> String {
+    m.map_or("?".into(), |m| format!("{m:.0}"))
+}
+
 /// The contacts of a drained log (a contact that spans two windows counts in both).
 fn contacts(log: &EpisodeLog, world: &swarmcast_core::world::WorldBox) -> Vec<Contact> {
     let mut runs: Vec<Contact> = Vec::new();

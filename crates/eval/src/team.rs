@@ -194,7 +194,7 @@ impl TeamSpec {
                     let model = self.model_for().map(|(m, _)| &**m).ok_or_else(|| {
                         bad_option("model", "an rnn team needs a model (TeamSpec::with_model)")
                     })?;
-                    builder = builder.predictor(model.clone());
+                    builder = builder.lstm(model.clone());
                 }
                 Ok(builder.build()?)
             })

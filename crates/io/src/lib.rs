@@ -11,6 +11,7 @@ pub mod dataset;
 pub mod json;
 pub mod npz;
 pub mod plot;
+pub mod results;
 pub mod run_folder;
 pub mod sensed;
 pub mod windows;

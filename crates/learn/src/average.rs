@@ -4,7 +4,7 @@
 //! Why: a model is chosen for two things at once, its prediction error and how the planner flies
 //! with it. Models along one training run lie in one basin of the loss, so their weighted average
 //! is a model too, and sweeping the weight trades the two criteria smoothly; the weight is then
-//! chosen on validation data and validation instances (see `docs/training.md`).
+//! chosen on validation data and validation instances (see `docs/notes/training-log.md`).
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

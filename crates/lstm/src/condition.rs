@@ -5,7 +5,7 @@
 //! trained on noisy estimates smooths away what the true states show. A conditioned model is told
 //! which world it is in — whether its inputs are filter estimates, the position noise the filter
 //! is configured with, the command latency of the team's plant — as three numbers appended to the
-//! decoder's input, and was trained over all of them (`docs/training.md`). These are settings a
+//! decoder's input, and was trained over all of them (`docs/notes/training-log.md`). These are settings a
 //! robot is configured with (motion capture's noise, its latency), never quantities measured
 //! from the states it predicts.
 

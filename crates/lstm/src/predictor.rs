@@ -40,6 +40,9 @@ pub struct LstmPredictor {
     condition: Condition,
     /// The condition's inputs for this network (empty for an unconditioned one).
     condition_inputs: Vec<f32>,
+    /// Predicted velocities of the last [`Predictor::predict`] call (m/s), kept so that a warm
+    /// call reuses its memory.
+    velocities: Vec<f32>,
 }
 
 impl LstmPredictor {
@@ -58,6 +61,7 @@ impl LstmPredictor {
         Self {
             network,
             workspace: Workspace::default(),
+            velocities: Vec::new(),
             query_buf: Vec::new(),
             others_buf: Vec::new(),
             obstacles_buf: Vec::new(),
@@ -239,7 +243,7 @@ impl Predictor for LstmPredictor {
         out: &mut [Vec3],
     ) {
         let history = MemoryHistory(memory);
-        let mut velocities = std::mem::take(&mut self.workspace.output);
+        let mut velocities = std::mem::take(&mut self.velocities);
         self.predict_velocities(&history, queries, &mut velocities);
         let t_h = self.network.config.horizon;
         let dt = memory.dt_s;
@@ -256,6 +260,6 @@ impl Predictor for LstmPredictor {
                 out[qi * horizon + k] = pos;
             }
         }
-        self.workspace.output = velocities;
+        self.velocities = velocities;
     }
 }

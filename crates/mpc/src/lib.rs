@@ -9,7 +9,7 @@
 //! penalty on the constraint, so PANOC on the penalised cost solves the paper's problem itself,
 //! not an approximation of it (one slack per constraint instead of the original's one slack shared
 //! per stage). The velocity and workspace bounds are treated the same way with large weights.
-//! See `docs/benchmarks.md` for the measured comparison with an augmented-Lagrangian outer loop.
+//! See `docs/notes/benchmarks-log.md` for the measured comparison with an augmented-Lagrangian outer loop.
 //!
 //! Costs follow the original code (spec §2.1): terminal goal term 8·‖p_g − p_N‖²/max(‖p_g − p_0‖², 1),
 //! input cost 0.1·‖u/u_max‖² at every stage (the original's bug that counts v_z,cmd twice and never

@@ -1,7 +1,7 @@
 //! A coarse global guide around static obstacles: the NMPC's one-second horizon cannot see
 //! around a pillar, and a robot that flies straight at one — exactly on the line through its
 //! centre, where the cost has no sideways gradient — stalls in front of it and climbs over it
-//! slowly (13.7 s for a 6 m flight that takes 4.1 s in free space, `docs/reliability.md`).
+//! slowly (13.7 s for a 6 m flight that takes 4.1 s in free space, `docs/notes/reliability-log.md`).
 //!
 //! The rule is stateless, evaluated every step: when the straight segment from the robot to its
 //! goal passes through a near-static obstacle enlarged by the robot radius, the NMPC aims instead

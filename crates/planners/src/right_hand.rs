@@ -6,7 +6,7 @@
 //! converge too, and with no shared convention each brakes and swerves on its own side. The
 //! centralized planner breaks that symmetry with its planning order (each robot gives way to the
 //! one planned before it, the same way round for all), which is worth about 7 % of the symmetric
-//! swap's duration (`docs/reproduction.md`). Turning right when blocked gives the decentralized
+//! swap's duration (`docs/notes/reproduction-log.md`). Turning right when blocked gives the decentralized
 //! robots the same convention without a message: they flow round the point like a roundabout.
 //!
 //! The rule is stateless, evaluated every step like the static-obstacle guide

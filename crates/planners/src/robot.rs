@@ -34,7 +34,7 @@ use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::observation::{
     AgentObservation, BodyId, ObservationError, ObstacleObservation, RobotObservation,
 };
-use swarmcast_core::predict::ObservationMemory;
+use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::sim::RobotCommand;
 use swarmcast_core::world::{Vec3, WorldBox, DEFAULT_ROBOT_RADIUS_M};
 use swarmcast_lstm::config::MAX_STEPS as MAX_MODEL_STEPS;
@@ -223,13 +223,32 @@ fn invalid(field: impl Into<String>, reason: impl Into<String>) -> BuildError {
 }
 
 /// Builds a [`RobotController`], checking the settings against each other.
-#[derive(Clone, Debug)]
 #[must_use]
 pub struct RobotBuilder {
     id: BodyId,
     config: RobotConfig,
-    predictor: Option<LstmPredictor>,
+    lstm: Option<LstmPredictor>,
+    custom_predictor: Option<(Box<dyn Predictor>, usize)>,
+    custom_planner: Option<(Box<dyn RobotPlanner>, usize)>,
     team_hint: (usize, usize),
+}
+
+impl std::fmt::Debug for RobotBuilder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RobotBuilder")
+            .field("id", &self.id)
+            .field("config", &self.config)
+            .field("lstm", &self.lstm.is_some())
+            .field(
+                "custom_predictor",
+                &self.custom_predictor.as_ref().map(|(p, _)| p.name()),
+            )
+            .field(
+                "custom_planner",
+                &self.custom_planner.as_ref().map(|(p, _)| p.name()),
+            )
+            .finish()
+    }
 }
 
 impl RobotBuilder {
@@ -245,9 +264,27 @@ impl RobotBuilder {
         self
     }
 
-    /// An already loaded predictor (rnn), instead of loading `model`: a team shares one load.
-    pub fn predictor(mut self, predictor: LstmPredictor) -> Self {
-        self.predictor = Some(predictor);
+    /// An already loaded learned predictor (rnn), instead of loading `model`: a team shares
+    /// one load.
+    pub fn lstm(mut self, predictor: LstmPredictor) -> Self {
+        self.lstm = Some(predictor);
+        self
+    }
+
+    /// Your own predictor of the neighbours, in place of the planner's (cvm or rnn robots): the
+    /// robot plans with the same NMPC, neighbourhood, memory and latency compensation, and asks
+    /// `predictor` for the neighbours it plans against. `history_steps` is how many past
+    /// observations the predictor reads from the memory (at least 1).
+    pub fn predictor(mut self, predictor: impl Predictor + 'static, history_steps: usize) -> Self {
+        self.custom_predictor = Some((Box::new(predictor), history_steps));
+        self
+    }
+
+    /// Your own planner, in place of `kind`'s: the controller keeps the memory of observations
+    /// (`history_steps` of them), checks each observation, stamps the step's timing and
+    /// compensates the latency as configured, and asks `planner` for the command.
+    pub fn planner(mut self, planner: impl RobotPlanner + 'static, history_steps: usize) -> Self {
+        self.custom_planner = Some((Box::new(planner), history_steps));
         self
     }
 
@@ -394,38 +431,78 @@ impl RobotBuilder {
         );
         let near = c.neighbourhood;
         let mut memory_length = MEMORY_LENGTH;
-        let planner: Box<dyn RobotPlanner> = match c.planner {
-            PlannerKind::Cvm => Box::new(
-                PredictiveMpc::new(ConstantVelocityPredictor, mpc, robots + 1, obstacles)
-                    .with_neighbourhood(near),
-            ),
-            PlannerKind::Rnn => {
-                let predictor = match self.predictor {
-                    Some(p) => p,
-                    None => c.model.predictor()?,
-                };
-                let model = &predictor.network().config;
-                check_model(model, c.dt_s, mpc.horizon)?;
-                memory_length = model.history;
-                Box::new(
-                    PredictiveMpc::new(
-                        predictor
-                            .with_neighbourhood(near)
-                            .with_condition(c.condition),
-                        mpc,
-                        robots + 1,
-                        obstacles,
-                    )
-                    .with_neighbourhood(near),
-                )
+        let history_range = |field: &str, steps: usize| {
+            if (1..=MAX_MODEL_STEPS).contains(&steps) {
+                Ok(steps)
+            } else {
+                Err(invalid(
+                    field,
+                    format!("history_steps must be in 1..={MAX_MODEL_STEPS}, got {steps}"),
+                ))
             }
-            PlannerKind::Bvc => Box::new(
-                BufferedVoronoi::new(mpc, c.bvc, robots + 1, obstacles).with_neighbourhood(near),
-            ),
-            PlannerKind::GoToGoal => Box::new(GoToGoal::new(vehicle)),
-            PlannerKind::Centralized | PlannerKind::SharedPlans => unreachable!("refused above"),
         };
-        let latency = if c.planner.predicts() {
+        if self.custom_predictor.is_some() && !c.planner.predicts() {
+            return Err(invalid(
+                "predictor",
+                format!(
+                    "a {} robot does not predict its neighbours; give cvm or rnn",
+                    c.planner
+                ),
+            ));
+        }
+        if self.custom_predictor.is_some() && self.custom_planner.is_some() {
+            return Err(invalid(
+                "planner",
+                "give either your own planner or your own predictor, not both",
+            ));
+        }
+        let own_planner = self.custom_planner.is_some();
+        let planner: Box<dyn RobotPlanner> = if let Some((planner, steps)) = self.custom_planner {
+            memory_length = history_range("planner", steps)?;
+            planner
+        } else if let Some((predictor, steps)) = self.custom_predictor {
+            memory_length = history_range("predictor", steps)?;
+            Box::new(
+                PredictiveMpc::new(predictor, mpc, robots + 1, obstacles).with_neighbourhood(near),
+            )
+        } else {
+            match c.planner {
+                PlannerKind::Cvm => Box::new(
+                    PredictiveMpc::new(ConstantVelocityPredictor, mpc, robots + 1, obstacles)
+                        .with_neighbourhood(near),
+                ),
+                PlannerKind::Rnn => {
+                    let predictor = match self.lstm {
+                        Some(p) => p,
+                        None => c.model.predictor()?,
+                    };
+                    let model = &predictor.network().config;
+                    check_model(model, c.dt_s, mpc.horizon)?;
+                    memory_length = model.history;
+                    Box::new(
+                        PredictiveMpc::new(
+                            predictor
+                                .with_neighbourhood(near)
+                                .with_condition(c.condition),
+                            mpc,
+                            robots + 1,
+                            obstacles,
+                        )
+                        .with_neighbourhood(near),
+                    )
+                }
+                PlannerKind::Bvc => Box::new(
+                    BufferedVoronoi::new(mpc, c.bvc, robots + 1, obstacles)
+                        .with_neighbourhood(near),
+                ),
+                PlannerKind::GoToGoal => Box::new(GoToGoal::new(vehicle)),
+                PlannerKind::Centralized | PlannerKind::SharedPlans => {
+                    unreachable!("refused above")
+                }
+            }
+        };
+        // Latency compensation predicts the own state forward; your own planner gets it too.
+        let latency = if c.planner.predicts() || own_planner {
             c.latency_compensation_steps
         } else {
             0
@@ -507,7 +584,9 @@ impl RobotController {
                 planner: kind,
                 ..RobotConfig::default()
             },
-            predictor: None,
+            lstm: None,
+            custom_predictor: None,
+            custom_planner: None,
             team_hint: (0, 0),
         }
     }

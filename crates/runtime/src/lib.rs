@@ -2,7 +2,7 @@
 //!
 //! The decentralized planner as a distributed system: every robot a separate process that only
 //! observes (motion capture in, a Bebop 2 command out), talking over zenoh in the layout of ROS 2's
-//! `rmw_zenoh`, so that ROS 2 tools and nodes see the same topics. See `docs/robots.md`.
+//! `rmw_zenoh`, so that ROS 2 tools and nodes see the same topics. See `docs/guide/robots.md`.
 //! - [`ros`]: the ROS 2 messages, type hashes, key expressions and liveliness tokens;
 //! - [`transport`]: zenoh sessions (peer mode, multicast scouting off, explicit endpoints) and
 //!   typed publishers / subscribers;

@@ -115,7 +115,7 @@ pub enum Admission {
 /// or follow its own publisher's previous tick by at most the jump (a robot restarted
 /// mid-episode joins on the arena's second tick). A publisher flooding far-future or stale
 /// ticks cannot capture or stall a robot; one that forges a plausible clock can, and only
-/// access control keeps it off the bus (`docs/robots.md`, "Security").
+/// access control keeps it off the bus (`docs/guide/robots.md`, "Security").
 #[derive(Clone, Debug, Default)]
 pub struct ClockGate {
     last_planned_ns: Option<i64>,

@@ -1,4 +1,4 @@
-//! Topic names (ROS 2 names; `docs/robots.md` lists them with types, rates and directions).
+//! Topic names (ROS 2 names; `docs/guide/robots.md` lists them with types, rates and directions).
 //!
 //! Bodies are named `robot_<i>` and `person_<o>` (robot and obstacle indices of the scenario).
 
