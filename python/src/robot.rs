@@ -133,6 +133,13 @@ impl PyCommand {
         )
     }
 
+    /// Control periods that passed without an observation before this one (0 when stepped once
+    /// per period).
+    #[getter]
+    fn skipped_periods(&self) -> u64 {
+        self.output.skipped_periods
+    }
+
     /// Commanded roll (rad).
     #[getter]
     fn roll_rad(&self) -> f64 {

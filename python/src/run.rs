@@ -124,26 +124,15 @@ pub fn run_episode<'py>(
     Ok((visitor.dict, to_python(py, &episode.metrics)?))
 }
 
-/// Evaluates every (scenario, planner) pair over `instances` instances under `seed`, episodes in
-/// parallel, and returns the Table I summary rows (dicts with the keys of the command line's
-/// `summary.json`: `scenario`, `planner`, `instances`, `collision_instances`, `timeouts`,
-/// `solver_failures`, `length_m`, `duration_s`, `speed_mps`, `min_separation_m`, timings).
-/// `scenarios` holds built-in names or `Scenario`s (a file scenario is the same every instance;
-/// its episodes differ by their random streams). Deterministic for a seed, whatever the thread
-/// count. The GIL is released while it runs.
-#[pyfunction]
-#[pyo3(signature = (scenarios, planners, instances=10, seed=0, model=None, plant=None, sensing=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn evaluate<'py>(
-    py: Python<'py>,
-    scenarios: Vec<Bound<'py, PyAny>>,
-    planners: Vec<String>,
+/// The sweep of an `evaluate` call: its scenarios (with the overrides) and teams, checked.
+fn sweep<'py>(
+    scenarios: &[Bound<'py, PyAny>],
+    planners: &[String],
     instances: u64,
-    seed: u64,
     model: Option<&str>,
     plant: Option<&Bound<'py, PyAny>>,
     sensing: Option<&Bound<'py, PyAny>>,
-) -> PyResult<Bound<'py, PyAny>> {
+) -> PyResult<(Vec<ScenarioSource>, Vec<TeamSpec>)> {
     if !(1..=swarmcast_eval::evaluate::MAX_INSTANCES).contains(&instances) {
         return Err(value_error(format!(
             "instances: must be in 1..={}, got {instances}",
@@ -174,9 +163,91 @@ pub fn evaluate<'py>(
         .iter()
         .map(|p| team(p, model))
         .collect::<PyResult<_>>()?;
+    Ok((sources, teams))
+}
+
+/// Evaluates every (scenario, planner) pair over `instances` instances under `seed`, episodes in
+/// parallel, and returns the Table I summary rows (dicts with the keys of the command line's
+/// `summary.json`: `scenario`, `planner`, `instances`, `collision_instances`, `timeouts`,
+/// `solver_failures`, `length_m`, `duration_s`, `speed_mps`, `min_separation_m`, timings).
+/// `scenarios` holds built-in names or `Scenario`s (a file scenario is the same every instance;
+/// its episodes differ by their random streams). Deterministic for a seed, whatever the thread
+/// count. The GIL is released while it runs. (`swarmcast.evaluate` adds `executor=`.)
+#[pyfunction]
+#[pyo3(signature = (scenarios, planners, instances=10, seed=0, model=None, plant=None, sensing=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate<'py>(
+    py: Python<'py>,
+    scenarios: Vec<Bound<'py, PyAny>>,
+    planners: Vec<String>,
+    instances: u64,
+    seed: u64,
+    model: Option<&str>,
+    plant: Option<&Bound<'py, PyAny>>,
+    sensing: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (sources, teams) = sweep(&scenarios, &planners, instances, model, plant, sensing)?;
     let result = py
         .detach(|| swarmcast_eval::evaluate(&sources, &teams, instances, seed, &NoProgress))
         .map_err(errors::eval)?;
+    to_python(py, &result.summaries)
+}
+
+/// Shard `shard` of `shards` of the evaluation `evaluate` runs whole: every `shards`-th
+/// episode, as the JSON text of the shard (what `swarmcast evaluate --shard` writes). A worker
+/// of an executor runs this; `_merge_evaluation` joins the shards.
+#[pyfunction]
+#[pyo3(name = "_evaluate_shard", signature = (scenarios, planners, instances, seed, model, plant, sensing, shard, shards))]
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_shard<'py>(
+    py: Python<'py>,
+    scenarios: Vec<Bound<'py, PyAny>>,
+    planners: Vec<String>,
+    instances: u64,
+    seed: u64,
+    model: Option<&str>,
+    plant: Option<&Bound<'py, PyAny>>,
+    sensing: Option<&Bound<'py, PyAny>>,
+    shard: usize,
+    shards: usize,
+) -> PyResult<String> {
+    let (sources, teams) = sweep(&scenarios, &planners, instances, model, plant, sensing)?;
+    // A thread pool of this call's own: an executor's worker may be a forked copy of a process
+    // whose global pool's threads did not survive the fork.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .build()
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+    let part = py
+        .detach(|| {
+            pool.install(|| {
+                swarmcast_eval::evaluate::evaluate_shard(
+                    &sources,
+                    &teams,
+                    instances,
+                    seed,
+                    (shard, shards),
+                    &NoProgress,
+                )
+            })
+        })
+        .map_err(errors::eval)?;
+    serde_json::to_string(&part).map_err(|e| value_error(e.to_string()))
+}
+
+/// Joins the shards of one evaluation (`_evaluate_shard`'s JSON texts, any order) into its
+/// summary rows, equal to `evaluate`'s.
+#[pyfunction]
+#[pyo3(name = "_merge_evaluation")]
+pub fn merge_evaluation<'py>(py: Python<'py>, shards: Vec<String>) -> PyResult<Bound<'py, PyAny>> {
+    let parts = shards
+        .iter()
+        .enumerate()
+        .map(|(i, text)| {
+            serde_json::from_str::<swarmcast_eval::evaluate::EvaluationShard>(text)
+                .map_err(|e| value_error(format!("shards[{i}]: {e}")))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let result = swarmcast_eval::evaluate::merge_shards(&parts).map_err(errors::eval)?;
     to_python(py, &result.summaries)
 }
 

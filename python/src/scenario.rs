@@ -243,6 +243,29 @@ impl PyScenario {
         self.scenario.to_toml_string()
     }
 
+    /// Rebuilds a pickled scenario (`__reduce__`).
+    #[staticmethod]
+    fn _unpickle(toml: &str, instance: u64, seed: u64) -> PyResult<Self> {
+        let scenario = Scenario::from_toml_str(toml, "<pickle>").map_err(errors::scenario)?;
+        Ok(Self {
+            scenario,
+            instance,
+            seed,
+        })
+    }
+
+    /// Pickles as its TOML text, so a scenario travels to the worker processes of an executor.
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String, u64, u64))> {
+        let rebuild = py.get_type::<PyScenario>().getattr("_unpickle")?;
+        Ok((
+            rebuild,
+            (self.scenario.to_toml_string(), self.instance, self.seed),
+        ))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scenario(name={:?}, robots={}, obstacles={}, instance={}, seed={})",

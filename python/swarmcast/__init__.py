@@ -12,6 +12,8 @@ scenarios, planners, shipped models and results.
   swarmcast's planner inside your own simulator.
 - :class:`Predictor` -- the learned (or constant-velocity) predictor on arrays of history.
 - :func:`load_dataset` -- the arrays of a ``swarmcast generate`` data set.
+- :class:`Tracker` -- per-body Kalman filters: motion-capture positions to velocities.
+- :func:`cmd_vel` / :func:`control_from_cmd_vel` -- the Bebop 2 driver's command convention.
 
 Units: metres, seconds, radians, m/s. Bad input raises ``ValueError`` with the Rust library's
 message (naming the file or argument and the field); unreadable files raise ``OSError``.
@@ -21,19 +23,25 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Any, Dict, Mapping, Optional, Union
+from concurrent.futures import Executor
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
+from ._swarmcast import evaluate as _evaluate_here
 from ._swarmcast import (
     Command,
     Observation,
     Predictor,
     Robot,
     Scenario,
+    Tracker,
     __version__,
+    _evaluate_shard,
+    _merge_evaluation,
     _run,
-    evaluate,
+    cmd_vel,
+    control_from_cmd_vel,
     load_dataset,
     planners,
     scenarios,
@@ -47,7 +55,10 @@ __all__ = [
     "Predictor",
     "Robot",
     "Scenario",
+    "Tracker",
     "__version__",
+    "cmd_vel",
+    "control_from_cmd_vel",
     "evaluate",
     "load_dataset",
     "planners",
@@ -146,3 +157,57 @@ def run(
         out=os.fspath(out) if out is not None else None,
     )
     return Episode(arrays=arrays, metrics=metrics)
+
+
+def _shard(*args: Any) -> str:
+    """One shard of a sweep, in a worker (a module-level function, so that executors pickle it
+    by name)."""
+    return _evaluate_shard(*args)
+
+
+def evaluate(
+    scenarios: Sequence[Union[str, Scenario]],
+    planners: Sequence[str],
+    instances: int = 10,
+    seed: int = 0,
+    model: Optional[str] = None,
+    plant: Optional[Mapping[str, Any]] = None,
+    sensing: Optional[Mapping[str, Any]] = None,
+    executor: Optional[Executor] = None,
+    shards: Optional[int] = None,
+) -> List[Dict[str, Any]]:
+    """Table I summary rows, one per (scenario, planner) pair: dicts with the keys of the command
+    line's ``summary.json``.
+
+    ``scenarios`` holds built-in names or :class:`Scenario` objects, ``planners`` planner names
+    (``"cvm+bvc:2"`` mixes teams). Without ``executor`` the episodes run here, in parallel on
+    every core, with the GIL released. With any :class:`concurrent.futures.Executor` (a
+    ``ProcessPoolExecutor``, a ``dask.distributed`` client's ``get_executor()``, Ray's or
+    Slurm's) the sweep is split into ``shards`` parts (default: 4 per worker the executor
+    reports, else 8) that run where the executor puts them and are merged here. The rows are the
+    same either way but for the timing columns: every episode's seed depends on ``seed``, the
+    scenario and the instance only, not on how the work is split.
+    """
+    if executor is None:
+        return _evaluate_here(scenarios, planners, instances, seed, model, plant, sensing)
+    if shards is None:
+        workers = getattr(executor, "_max_workers", None)
+        shards = 4 * workers if isinstance(workers, int) and workers > 0 else 8
+    if not isinstance(shards, int) or shards < 1:
+        raise ValueError(f"shards: must be a positive integer, got {shards!r}")
+    scenarios = list(scenarios)
+    planners = list(planners)
+    plant = dict(plant) if plant is not None else None
+    sensing = dict(sensing) if sensing is not None else None
+    futures = [
+        executor.submit(
+            _shard, scenarios, planners, instances, seed, model, plant, sensing, i, shards
+        )
+        for i in range(shards)
+    ]
+    return _merge_evaluation([f.result() for f in futures])
+
+
+def __dir__() -> list:
+    """The public API only (not the modules and typing names this file imports)."""
+    return sorted(__all__)

@@ -101,6 +101,9 @@ class Command:
     def control(self) -> np.ndarray:
         """(3,): roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)."""
     @property
+    def skipped_periods(self) -> int:
+        """Control periods without an observation before this one."""
+    @property
     def roll_rad(self) -> float: ...
     @property
     def pitch_rad(self) -> float: ...
@@ -198,3 +201,35 @@ def load_dataset(path: PathLike) -> Dict[str, Any]:
 def shipped_models() -> List[str]: ...
 def planners() -> List[Tuple[str, str]]: ...
 def scenarios() -> List[Tuple[str, str]]: ...
+
+class Tracker:
+    """One constant-velocity Kalman filter per body, by id (motion capture to velocities)."""
+
+    def __init__(
+        self,
+        position_std_m: Optional[float] = None,
+        accel_psd: Optional[float] = None,
+        initial_velocity_std_mps: Optional[float] = None,
+        replay_window_s: Optional[float] = None,
+        track_reset_m: Optional[float] = None,
+    ) -> None: ...
+    def update(self, id: int, time_s: float, position_m: ArrayLike) -> None:
+        """Folds in a position sample (m) at `time_s`; non-finite or too-late samples are counted."""
+    def estimates(self, time_s: float, max_age_s: float = 0.5) -> Dict[int, Dict[str, Any]]:
+        """id -> {time_s, position_m, velocity_mps, position_std_m, velocity_std_mps}."""
+    def prune(self, time_s: float, max_age_s: float) -> None: ...
+    def dropped(self, id: int) -> int: ...
+    def resets(self, id: int) -> int: ...
+
+def cmd_vel(
+    control: ArrayLike,
+    max_tilt_rad: Optional[float] = None,
+    max_vertical_speed_mps: Optional[float] = None,
+) -> Tuple[np.ndarray, np.ndarray]:
+    """The Bebop 2 `cmd_vel` (linear, angular) of (roll rad, pitch rad, vz m/s)."""
+def control_from_cmd_vel(
+    linear: ArrayLike,
+    max_tilt_rad: Optional[float] = None,
+    max_vertical_speed_mps: Optional[float] = None,
+) -> np.ndarray:
+    """The control a Bebop 2 flies for a `cmd_vel`'s linear fields."""

@@ -69,6 +69,10 @@ pub enum Command {
     /// An episode.npz as a rosbag2 bag (MCAP, ROS 2 Jazzy) → DIR/{metadata.yaml, DIR_0.mcap}.
     #[cfg(feature = "runtime")]
     Export(crate::runtime::ExportArgs),
+    /// One process of a `launch` (the arena or a robot), its options from the file it wrote.
+    #[cfg(feature = "runtime")]
+    #[command(hide = true)]
+    Child(crate::runtime::ChildArgs),
 }
 
 impl Command {
@@ -106,6 +110,10 @@ impl Command {
             Command::SelectAverage(a) => ("select-average", &a.out, Reuse::Fresh),
             #[cfg(feature = "runtime")]
             Command::Arena(a) => ("arena", &a.out, Reuse::Fresh),
+            #[cfg(feature = "runtime")]
+            Command::Child(crate::runtime::ChildArgs { out: Some(out), .. }) => {
+                ("arena", out, Reuse::Fresh)
+            }
             Command::Soak(a) => ("soak", &a.out, Reuse::Fresh),
             // `launch` leaves its folder to the arena process it starts.
             Command::Scenarios
@@ -113,7 +121,9 @@ impl Command {
             | Command::Merge(_)
             | Command::ModelCards(_) => return None,
             #[cfg(feature = "runtime")]
-            Command::Robot(_) | Command::Launch(_) | Command::Export(_) => return None,
+            Command::Robot(_) | Command::Launch(_) | Command::Export(_) | Command::Child(_) => {
+                return None
+            }
         })
     }
 }
@@ -216,8 +226,10 @@ impl ScenarioArgs {
                 .map_err(|reason| bad_option("--respawn-lookahead", reason))?;
         }
         if let Some(turn) = self.right_hand_turn {
-            let mut mpc = swarmcast_core::config::MpcConfig::default();
-            mpc.right_hand_turn_rad = turn;
+            let mpc = swarmcast_core::config::MpcConfig {
+                right_hand_turn_rad: turn,
+                ..Default::default()
+            };
             mpc.check()
                 .map_err(|(_, reason)| bad_option("--right-hand-turn", reason))?;
         }

@@ -207,6 +207,8 @@ fn execute(command: Command, force: bool) -> Result<()> {
         Command::Launch(a) => crate::runtime::launch(a, force),
         #[cfg(feature = "runtime")]
         Command::Export(a) => crate::runtime::export(a),
+        #[cfg(feature = "runtime")]
+        Command::Child(a) => crate::runtime::child(a),
     }
 }
 

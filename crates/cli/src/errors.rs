@@ -101,6 +101,7 @@ fn flag(command: Option<&str>, field: &str) -> String {
         (_, "driver.max_tilt_rad") => "--max-tilt-deg",
         (_, "scenario.vehicle") => "--scenario",
         (_, "config_file") => "--zenoh-config",
+        (_, "options_file") => "--options",
         (Some("average"), "weights") => "--weight",
         (Some("average"), "models") => "--model",
         _ => "",

@@ -224,6 +224,18 @@ pub struct LaunchArgs {
     pub out: PathBuf,
 }
 
+/// `swarmcast child` (hidden): one process of a `launch`, its options read from the file the
+/// launch wrote.
+#[derive(Args, Debug)]
+pub struct ChildArgs {
+    /// The options file the launch wrote.
+    #[arg(long, value_name = "FILE")]
+    pub options: PathBuf,
+    /// The arena's output folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
 /// `swarmcast export`.
 #[derive(Args, Debug)]
 pub struct ExportArgs {
@@ -278,7 +290,7 @@ pub fn record_episode(
     Ok(())
 }
 
-pub fn arena(a: ArenaArgs) -> Result<()> {
+fn arena_options(a: &ArenaArgs) -> Result<ArenaOptions> {
     let scenario = a.instance.scenario()?;
     let mut options = ArenaOptions::new(scenario, a.net.endpoints());
     options.instance = a.instance.instance;
@@ -290,10 +302,20 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
     options.command_hold_s = a.command_hold;
     options.record = a.record.clone();
     options.driver = a.net.driver.settings();
-    options.planner_label = a.planner_label;
+    options.planner_label = a.planner_label.clone();
+    Ok(options)
+}
+
+pub fn arena(a: ArenaArgs) -> Result<()> {
+    fly_arena(arena_options(&a)?, &a.out)
+}
+
+/// Runs the arena, writes its outputs into `out` and prints its report.
+fn fly_arena(options: ArenaOptions, out: &std::path::Path) -> Result<()> {
+    let record = options.record.clone();
     let run = swarmcast_runtime::run_arena(options)?;
-    write_episode_outputs(&a.out, &run.episode, false)?;
-    write_json(&a.out.join("runtime.json"), &run.runtime)?;
+    write_episode_outputs(out, &run.episode, false)?;
+    write_json(&out.join("runtime.json"), &run.runtime)?;
     print!("{}", episode_table(&run.episode.metrics));
     println!(
         "runtime ({}): {:.1} s wall for {} steps",
@@ -313,9 +335,9 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
     }
     println!(
         "wrote {}/{{episode.npz, metrics.json, trajectories.png, runtime.json}}",
-        a.out.display()
+        out.display()
     );
-    if let (Some(r), Some(dir)) = (&run.runtime.recording, &a.record) {
+    if let (Some(r), Some(dir)) = (&run.runtime.recording, &record) {
         println!(
             "recorded {} messages on {} topics as a rosbag2 bag in {} ({} samples of other types, {} malformed, {} dropped)",
             r.messages,
@@ -365,26 +387,42 @@ pub fn robot(a: RobotArgs) -> Result<()> {
         }
         (None, None) => unreachable!("clap requires one"),
     };
-    let scenario = a.instance.scenario()?;
-    let model = robot_model(a.model.as_deref())?;
-    let options = RobotOptions {
+    fly_robot(RobotOptions {
         index,
-        scenario,
+        scenario: a.instance.scenario()?,
         planner,
-        model,
+        model: robot_model(a.model.as_deref())?,
         endpoints: a.net.endpoints(),
         lockstep: a.lockstep,
         idle_timeout_s: a.idle_timeout,
         startup_timeout_s: ROBOT_STARTUP_TIMEOUT_S,
         driver: a.net.driver.settings(),
         publish_plans: !a.no_plans,
-    };
+    })
+}
+
+/// Runs a robot process and prints its report.
+fn fly_robot(options: RobotOptions) -> Result<()> {
     let report = swarmcast_runtime::run_robot(options)?;
     eprintln!(
         "{}: {} steps, {} clock ticks skipped (late), {} solver failures; {}",
         report.name, report.steps, report.skipped, report.solver_failures, report.stopped
     );
     Ok(())
+}
+
+/// `swarmcast child`: the process a launch started.
+pub fn child(a: ChildArgs) -> Result<()> {
+    match swarmcast_runtime::ChildOptions::read(&a.options)? {
+        swarmcast_runtime::ChildOptions::Arena(options) => {
+            let out = a.out.ok_or_else(|| RuntimeError::Invalid {
+                field: "--out".into(),
+                reason: "the arena needs an output folder".into(),
+            })?;
+            fly_arena(options, &out)
+        }
+        swarmcast_runtime::ChildOptions::Robot(options) => fly_robot(options),
+    }
 }
 
 /// A robot process's default `--idle-timeout` (s).
@@ -395,73 +433,60 @@ const ROBOT_STARTUP_TIMEOUT_S: f64 = 60.0;
 /// `force`: the global `--force`, passed on to the arena, which claims the output folder.
 pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
     let scenario = a.instance.scenario()?;
-    let robots = scenario.robots.len();
-    // Every robot process gets the same flags: check them once here, before any process starts.
-    swarmcast_runtime::check_robot(&RobotOptions {
+    let endpoints = Endpoints {
+        config_file: a.zenoh_config.clone(),
+        ..Endpoints::default()
+    };
+    let mut arena = ArenaOptions::new(scenario.clone(), endpoints.clone());
+    arena.instance = a.instance.instance;
+    arena.seed = a.instance.seed;
+    arena.lockstep = a.lockstep;
+    arena.driver = a.driver.settings();
+    arena.planner_label = a.planner.clone();
+    arena.record = a.record.clone();
+    let robot = RobotOptions {
         index: 0,
         model: robot_model(a.model.as_deref())?,
         scenario,
         planner: robot_planner(&a.planner)?,
-        endpoints: Default::default(),
+        endpoints,
         lockstep: a.lockstep,
-        // The robot processes' defaults (launch passes none of these flags on).
         idle_timeout_s: ROBOT_IDLE_TIMEOUT_S,
         startup_timeout_s: ROBOT_STARTUP_TIMEOUT_S,
         driver: a.driver.settings(),
         publish_plans: false,
-    })?;
-    let i = &a.instance;
-    let mut common_args = vec![
-        "--max-tilt-deg".to_string(),
-        a.driver.max_tilt_deg.to_string(),
-        "--max-vertical-speed".to_string(),
-        a.driver.max_vertical_speed.to_string(),
-    ];
-    for (flag, value) in [
-        ("--robots", i.robots.map(|v| v.to_string())),
-        ("--obstacles", i.obstacles.map(|v| v.to_string())),
-        ("--position-noise", i.position_noise.map(|v| v.to_string())),
-        ("--dropout", i.dropout.map(|v| v.to_string())),
-    ] {
-        if let Some(v) = value {
-            common_args.extend([flag.to_string(), v]);
-        }
-    }
-    if force {
-        common_args.push("--force".to_string());
-    }
+    };
     let kill = match &a.kill {
         None => None,
-        Some(text) => {
-            let parsed = text
-                .split_once('@')
+        Some(text) => Some(
+            text.split_once('@')
                 .and_then(|(i, s)| Some((i.parse::<usize>().ok()?, s.parse::<f64>().ok()?)))
-                .filter(|(i, s)| *i < robots && s.is_finite() && *s >= 0.0);
-            Some(parsed.ok_or_else(|| RuntimeError::Invalid {
-                field: "--kill".into(),
-                reason: format!("expected ROBOT@SECONDS with ROBOT < {robots}, got `{text}`"),
-            })?)
-        }
+                .ok_or_else(|| RuntimeError::Invalid {
+                    field: "--kill".into(),
+                    reason: format!("expected ROBOT@SECONDS, got `{text}`"),
+                })?,
+        ),
     };
     let options = LaunchOptions {
-        exe: swarmcast_runtime::launch::current_exe()?,
-        scenario: a.instance.scenario.clone(),
-        instance: a.instance.instance,
-        seed: a.instance.seed,
-        robots,
-        planner: a.planner,
-        model: a.model,
-        lockstep: a.lockstep,
-        out: a.out,
-        common_args,
+        arena,
+        robot,
         kill,
         restart_after_s: a.restart_after,
         timeout_s: a.timeout,
         router: a.router,
-        zenoh_config: a.zenoh_config,
-        record: a.record,
     };
-    let code = swarmcast_runtime::launch(&options)?;
+    let exe = swarmcast_runtime::launch::current_exe()?;
+    let code = swarmcast_runtime::launch(&options, |process, file| {
+        let mut c = std::process::Command::new(&exe);
+        c.arg("child").arg("--options").arg(file);
+        if process == swarmcast_runtime::Process::Arena {
+            c.arg("--out").arg(&a.out);
+            if force {
+                c.arg("--force");
+            }
+        }
+        c
+    })?;
     if code != 0 {
         anyhow::bail!("the arena exited with status {code}");
     }

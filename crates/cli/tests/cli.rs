@@ -705,4 +705,25 @@ fn sharded_evaluation_merges_into_the_unsharded_summary() {
         String::from_utf8_lossy(&short.stderr)
     );
     assert!(!dir.path().join("short").exists());
+    // The Slurm job-array script, here without Slurm: the same shards one after another.
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/slurm-evaluate.sh");
+    let slurm = Command::new("bash")
+        .arg(script)
+        .env("OUT", dir.path().join("slurm"))
+        .env("SHARDS", "2")
+        .env("SWARMCAST", env!("CARGO_BIN_EXE_swarmcast"))
+        .env(
+            "EVALUATE_ARGS",
+            "--scenario symmetric-swap random-moving --planner go-to-goal cvm --instances 2 --seed 4",
+        )
+        .env("PATH", "/usr/bin:/bin") // no `sbatch` here, whatever the machine has
+        .current_dir(dir.path())
+        .output()
+        .expect("bash runs");
+    assert!(
+        slurm.status.success(),
+        "{}",
+        String::from_utf8_lossy(&slurm.stderr)
+    );
+    assert_eq!(whole, without_timings(read("slurm/merged/summary.json")));
 }

@@ -48,6 +48,37 @@ impl Default for FilterSettings {
     }
 }
 
+impl FilterSettings {
+    /// Checks the settings; the error names the field.
+    pub fn check(&self) -> Result<(), crate::option_error::OptionError> {
+        let positive = [
+            ("position_std_m", self.position_std_m, "m"),
+            ("accel_psd", self.accel_psd, "(m/s²)²·s"),
+            (
+                "initial_velocity_std_mps",
+                self.initial_velocity_std_mps,
+                "m/s",
+            ),
+            ("track_reset_m", self.track_reset_m, "m"),
+        ];
+        for (field, value, unit) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(crate::option_error::OptionError::new(
+                    field,
+                    format!("must be a positive number of {unit}, got {value}"),
+                ));
+            }
+        }
+        if !(self.replay_window_s.is_finite() && self.replay_window_s >= 0.0) {
+            return Err(crate::option_error::OptionError::new(
+                "replay_window_s",
+                format!("must be ≥ 0 s, got {}", self.replay_window_s),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// One axis: mean [p, v] and covariance [[ppp, ppv], [ppv, pvv]].
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Axis {

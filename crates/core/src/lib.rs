@@ -28,6 +28,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod bebop;
 pub mod config;
 pub mod episode;
 pub mod estimation;

@@ -594,6 +594,82 @@ pub fn write_plot(path: &Path, curves: &[PredictionCurve], dt: f64) -> Result<()
     Ok(())
 }
 
+/// The results page body of a prediction evaluation: per data set, each method's mean position
+/// error at 0.25, 0.5 and 1 s (horizon steps 5, 10 and 20 at Δt = 0.05 s, or the nearest) and
+/// its ratio to CVM at the last step; then the same at the last step by the query's condition.
+pub fn curves_markdown(curves: &[PredictionCurve]) -> String {
+    use std::fmt::Write as _;
+    let mut t = String::new();
+    let mut datasets: Vec<&str> = curves.iter().map(|c| c.dataset.as_str()).collect();
+    datasets.dedup();
+    for dataset in datasets {
+        let mine: Vec<&PredictionCurve> = curves.iter().filter(|c| c.dataset == dataset).collect();
+        let horizon = mine.iter().map(|c| c.error_m.len()).max().unwrap_or(0);
+        if horizon == 0 {
+            continue;
+        }
+        let steps: Vec<usize> = [horizon / 4, horizon / 2, horizon]
+            .into_iter()
+            .map(|k| k.max(1))
+            .collect();
+        let cvm_last = mine
+            .iter()
+            .find(|c| c.method == "cvm")
+            .and_then(|c| c.error_m.last().copied());
+        let noise = mine[0].input_noise_m.map_or(String::new(), |n| {
+            format!(", inputs sensed with {n} m of position noise")
+        });
+        let _ = writeln!(
+            t,
+            "## `{dataset}`{noise}\n\n| method | samples | error at step {} (m) | step {} (m) | step {} (m) | last step / CVM |\n|---|---|---|---|---|---|",
+            steps[0], steps[1], steps[2]
+        );
+        for c in &mine {
+            let at = |k: usize| {
+                c.error_m
+                    .get(k - 1)
+                    .map_or("–".into(), |e| format!("{e:.3}"))
+            };
+            let ratio = match (c.error_m.last(), cvm_last) {
+                (Some(e), Some(cvm)) if cvm > 0.0 => format!("{:.2}", e / cvm),
+                _ => "–".into(),
+            };
+            let _ = writeln!(
+                t,
+                "| {} | {} | {} | {} | {} | {ratio} |",
+                c.method,
+                c.samples,
+                at(steps[0]),
+                at(steps[1]),
+                at(steps[2])
+            );
+        }
+        let _ = writeln!(
+            t,
+            "\nBy the query's state, error at the last step (m; samples):\n\n| method | {} |\n|---|{}",
+            Condition::ALL.map(Condition::label).join(" | "),
+            "---|".repeat(Condition::ALL.len())
+        );
+        for c in &mine {
+            let cells: Vec<String> = Condition::ALL
+                .iter()
+                .map(|cond| {
+                    c.by_condition
+                        .iter()
+                        .find(|b| b.condition == *cond)
+                        .map_or("–".into(), |b| {
+                            let e = b.error_m.last().copied().unwrap_or(f64::NAN);
+                            format!("{e:.3} ({})", b.samples)
+                        })
+                })
+                .collect();
+            let _ = writeln!(t, "| {} | {} |", c.method, cells.join(" | "));
+        }
+        t.push('\n');
+    }
+    t
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -708,80 +784,4 @@ mod tests {
             assert!((e - expected).abs() < 1e-6, "stage {k}: {e} vs {expected}");
         }
     }
-}
-
-/// The results page body of a prediction evaluation: per data set, each method's mean position
-/// error at 0.25, 0.5 and 1 s (horizon steps 5, 10 and 20 at Δt = 0.05 s, or the nearest) and
-/// its ratio to CVM at the last step; then the same at the last step by the query's condition.
-pub fn curves_markdown(curves: &[PredictionCurve]) -> String {
-    use std::fmt::Write as _;
-    let mut t = String::new();
-    let mut datasets: Vec<&str> = curves.iter().map(|c| c.dataset.as_str()).collect();
-    datasets.dedup();
-    for dataset in datasets {
-        let mine: Vec<&PredictionCurve> = curves.iter().filter(|c| c.dataset == dataset).collect();
-        let horizon = mine.iter().map(|c| c.error_m.len()).max().unwrap_or(0);
-        if horizon == 0 {
-            continue;
-        }
-        let steps: Vec<usize> = [horizon / 4, horizon / 2, horizon]
-            .into_iter()
-            .map(|k| k.max(1))
-            .collect();
-        let cvm_last = mine
-            .iter()
-            .find(|c| c.method == "cvm")
-            .and_then(|c| c.error_m.last().copied());
-        let noise = mine[0].input_noise_m.map_or(String::new(), |n| {
-            format!(", inputs sensed with {n} m of position noise")
-        });
-        let _ = writeln!(
-            t,
-            "## `{dataset}`{noise}\n\n| method | samples | error at step {} (m) | step {} (m) | step {} (m) | last step / CVM |\n|---|---|---|---|---|---|",
-            steps[0], steps[1], steps[2]
-        );
-        for c in &mine {
-            let at = |k: usize| {
-                c.error_m
-                    .get(k - 1)
-                    .map_or("–".into(), |e| format!("{e:.3}"))
-            };
-            let ratio = match (c.error_m.last(), cvm_last) {
-                (Some(e), Some(cvm)) if cvm > 0.0 => format!("{:.2}", e / cvm),
-                _ => "–".into(),
-            };
-            let _ = writeln!(
-                t,
-                "| {} | {} | {} | {} | {} | {ratio} |",
-                c.method,
-                c.samples,
-                at(steps[0]),
-                at(steps[1]),
-                at(steps[2])
-            );
-        }
-        let _ = writeln!(
-            t,
-            "\nBy the query's state, error at the last step (m; samples):\n\n| method | {} |\n|---|{}",
-            Condition::ALL.map(Condition::label).join(" | "),
-            "---|".repeat(Condition::ALL.len())
-        );
-        for c in &mine {
-            let cells: Vec<String> = Condition::ALL
-                .iter()
-                .map(|cond| {
-                    c.by_condition
-                        .iter()
-                        .find(|b| b.condition == *cond)
-                        .map_or("–".into(), |b| {
-                            let e = b.error_m.last().copied().unwrap_or(f64::NAN);
-                            format!("{e:.3} ({})", b.samples)
-                        })
-                })
-                .collect();
-            let _ = writeln!(t, "| {} | {} |", c.method, cells.join(" | "));
-        }
-        t.push('\n');
-    }
-    t
 }

@@ -68,9 +68,12 @@ impl Default for ReproduceOptions {
     }
 }
 
-/// The paper's Table I: (scenario, planner, collision instances, length mean, length std,
-/// duration mean, duration std, speed mean).
-const PAPER_TABLE_I: [(&str, &str, u32, f64, f64, f64, f64, f64); 16] = [
+/// One row of the paper's Table I: (scenario, planner, collision instances, length mean, length
+/// std, duration mean, duration std, speed mean).
+type PaperRow = (&'static str, &'static str, u32, f64, f64, f64, f64, f64);
+
+/// The paper's Table I.
+const PAPER_TABLE_I: [PaperRow; 16] = [
     (
         "symmetric-swap",
         "centralized",

@@ -518,7 +518,7 @@ fn training_options_out_of_range_are_refused_before_anything_is_written() {
             "l2",
         ),
     ] {
-        let err = train(&options).err().expect("refused").to_string();
+        let err = train(&options).expect_err("refused").to_string();
         assert!(err.contains(flag), "{err}");
         assert!(!out.exists(), "nothing is written for {flag}");
     }

@@ -306,7 +306,7 @@ fn state_cost(
             }
         }
     }
-    if let Some(g) = grad.as_deref_mut() {
+    if let Some(g) = grad.as_mut() {
         for i in 0..3 {
             g[i] += gp[i];
             g[3 + i] += gv[i];

@@ -307,9 +307,11 @@ mod tests {
     fn alm_makes_an_overlapping_constraint_hard() {
         // A neighbour parked right on the straight path: the soft penalty and ALM must both go
         // round, ALM to within its tolerance of contact at most.
-        let mut cfg = MpcConfig::default();
-        cfg.constraint_mode = ConstraintMode::alm();
-        cfg.max_solve_time_s = Some(0.5);
+        let cfg = MpcConfig {
+            constraint_mode: ConstraintMode::alm(),
+            max_solve_time_s: Some(0.5),
+            ..MpcConfig::default()
+        };
         let mut mpc = Nmpc::new(cfg, 1, 0);
         mpc.set_state_and_goal(
             &swarmcast_core::model::hover_state([0.0, 0.0, 1.0]),

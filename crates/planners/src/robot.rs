@@ -93,6 +93,11 @@ pub struct StepOutput {
     pub prediction_horizon: usize,
     /// The NMPC's report (`None` for planners without one).
     pub solve: Option<SolveReport>,
+    /// Control periods Δt that passed since the previous observation without one (0 when the
+    /// robot is stepped once per period). The time since then is rounded to whole periods; the
+    /// memory holds every body's last sample through them.
+    #[serde(default)]
+    pub skipped_periods: u64,
 }
 
 impl StepOutput {
@@ -121,6 +126,7 @@ impl StepOutput {
         self.predictions_m.clear();
         self.prediction_horizon = 0;
         self.solve = None;
+        self.skipped_periods = 0;
     }
 }
 
@@ -664,8 +670,11 @@ impl RobotController {
                     });
                 }
                 // Whole control periods since the last observation (at least one).
-                let periods = ((obs.time_s - previous) / self.dt_s).round().max(1.0);
-                self.step + periods.min(1e12) as u64
+                let periods = ((obs.time_s - previous) / self.dt_s)
+                    .round()
+                    .clamp(1.0, 1e12) as u64;
+                out.skipped_periods = periods - 1;
+                self.step + periods
             }
         };
         let own = AgentObservation {

@@ -82,6 +82,19 @@ fn observe(view: &TeamView<'_>, ego: usize, obs: &mut RobotObservation) {
     );
 }
 
+/// One robot's share of a team step: its index, controller, observation buffer, step output
+/// and the command it writes.
+type TeamSlot<'a> = (
+    usize,
+    (
+        (
+            (&'a mut RobotController, &'a mut RobotObservation),
+            &'a mut StepOutput,
+        ),
+        &'a mut RobotCommand,
+    ),
+);
+
 impl TeamPlanner for Decentralized {
     fn name(&self) -> String {
         let mut names: Vec<String> = self.robots.iter().map(|r| r.name()).collect();
@@ -95,16 +108,7 @@ impl TeamPlanner for Decentralized {
 
     fn plan_team(&mut self, view: &TeamView<'_>, out: &mut [RobotCommand]) {
         assert_eq!(self.robots.len(), out.len(), "one controller per robot");
-        let run = |(ego, (((robot, obs), output), command)): (
-            usize,
-            (
-                (
-                    (&mut RobotController, &mut RobotObservation),
-                    &mut StepOutput,
-                ),
-                &mut RobotCommand,
-            ),
-        )| {
+        let run = |(ego, (((robot, obs), output), command)): TeamSlot<'_>| {
             observe(view, ego, obs);
             let ok = robot.step_into(obs, output).is_ok();
             if ok {

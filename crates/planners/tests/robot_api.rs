@@ -147,3 +147,19 @@ fn a_robot_alone_plans_with_every_planner() {
         assert!(out.prediction_ids.is_empty());
     }
 }
+
+#[test]
+fn periods_without_an_observation_are_reported() {
+    let mut robot = RobotController::builder(0, PlannerKind::Cvm)
+        .build()
+        .unwrap();
+    let at = |t: f64| {
+        RobotObservation::new(t, EgoState::new([0.0, 0.0, 1.0], [0.0; 3]), [2.0, 0.0, 1.0])
+    };
+    assert_eq!(robot.step(at(0.0)).unwrap().skipped_periods, 0);
+    assert_eq!(robot.step(at(0.05)).unwrap().skipped_periods, 0);
+    // 0.2 s later: four periods, three of them without an observation.
+    assert_eq!(robot.step(at(0.25)).unwrap().skipped_periods, 3);
+    // A little early or late still counts as the next period.
+    assert_eq!(robot.step(at(0.29)).unwrap().skipped_periods, 0);
+}

@@ -46,7 +46,7 @@ use crate::transport::{
 };
 
 /// How the arena runs.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ArenaOptions {
     /// The scenario instance to fly.
     pub scenario: Scenario,
@@ -426,13 +426,13 @@ impl TeamPlanner for RemoteTeam {
             match self.latest[i] {
                 Some((stamp, twist)) if stamp == t_ns => {
                     stats.commands_on_time += 1;
-                    command.control = self.options.driver.to_control(&twist);
+                    command.control = crate::bebop::to_control(&self.options.driver, &twist);
                 }
                 Some((stamp, twist))
                     if !self.options.lockstep && stamp == previous_ns && view.step > 0 =>
                 {
                     stats.deadline_misses += 1;
-                    command.control = self.options.driver.to_control(&twist);
+                    command.control = crate::bebop::to_control(&self.options.driver, &twist);
                 }
                 // No stamped commands from this robot lately: a ROS 2 node's plain command.
                 _ if !within_hold(self.last_stamped_at[i])
@@ -440,7 +440,7 @@ impl TeamPlanner for RemoteTeam {
                 {
                     stats.plain_commands_flown += 1;
                     let (_, twist) = self.plain[i].expect("within the hold");
-                    command.control = self.options.driver.to_control(&twist);
+                    command.control = crate::bebop::to_control(&self.options.driver, &twist);
                 }
                 _ => {
                     stats.missing += 1;

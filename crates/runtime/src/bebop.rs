@@ -1,99 +1,45 @@
-//! The Parrot Bebop 2 command convention of the ROS driver (`bebop_autonomy`): `cmd_vel` is a
-//! `geometry_msgs/Twist` whose fields are fractions in [−1, 1] of the drone's settings —
-//! `linear.x` forward tilt (pitch, nose down > 0, accelerates along +x), `linear.y` leftward tilt
-//! (roll left > 0, accelerates along +y), `linear.z` vertical speed (up > 0), `angular.z` yaw
-//! rate (counter-clockwise > 0; swarmcast holds yaw, so 0). With swarmcast's convention
-//! (roll > 0 accelerates along −y, pitch > 0 along +x, in a world frame with yaw 0):
-//!
-//! `linear.x = pitch_cmd / max_tilt`, `linear.y = −roll_cmd / max_tilt`,
-//! `linear.z = vz_cmd / max_vertical_speed`, `angular.z = 0`.
+//! The Bebop 2 command convention on the bus: `swarmcast_core::bebop` converts between the
+//! NMPC's control and the driver's `cmd_vel` fields; this module puts those fields in the ROS 2
+//! `geometry_msgs/Twist` message.
 
-use serde::{Deserialize, Serialize};
+pub use swarmcast_core::bebop::{CmdVel, DriverSettings};
 use swarmcast_core::model::Control;
 
 use crate::ros::msg::{Twist, Vector3};
 use crate::transport::{Result, RuntimeError};
 
-/// The drone's own limits (its driver settings) that `cmd_vel` fractions refer to.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct DriverSettings {
-    /// Maximum tilt (rad), the driver's `PilotingSettingsMaxTiltCurrent` (degrees there).
-    pub max_tilt_rad: f64,
-    /// Maximum vertical speed (m/s), `SpeedSettingsMaxVerticalSpeedCurrent`.
-    pub max_vertical_speed_mps: f64,
-}
-
-impl Default for DriverSettings {
-    /// Equal to the NMPC's input bounds (12°, 1 m/s), so that its commands span [−1, 1].
-    fn default() -> Self {
-        Self {
-            max_tilt_rad: 12.0_f64.to_radians(),
-            max_vertical_speed_mps: 1.0,
-        }
+fn vector(v: [f64; 3]) -> Vector3 {
+    Vector3 {
+        x: v[0],
+        y: v[1],
+        z: v[2],
     }
 }
 
-impl DriverSettings {
-    /// Checks the settings (the field is named on error).
-    pub fn check(&self) -> Result<(), (&'static str, String)> {
-        if !(self.max_tilt_rad.is_finite() && self.max_tilt_rad > 0.0 && self.max_tilt_rad <= 0.6) {
-            return Err((
-                "driver.max_tilt_rad",
-                format!(
-                    "must be in (0, 34] degrees, got {}",
-                    self.max_tilt_rad.to_degrees()
-                ),
-            ));
-        }
-        if !(self.max_vertical_speed_mps.is_finite()
-            && self.max_vertical_speed_mps > 0.0
-            && self.max_vertical_speed_mps <= 6.0)
-        {
-            return Err((
-                "driver.max_vertical_speed_mps",
-                format!("must be in (0, 6] m/s, got {}", self.max_vertical_speed_mps),
-            ));
-        }
-        Ok(())
+/// The `Twist` of a `cmd_vel`.
+pub fn twist(cmd_vel: &CmdVel) -> Twist {
+    Twist {
+        linear: vector(cmd_vel.linear),
+        angular: vector(cmd_vel.angular),
     }
+}
 
-    /// The `cmd_vel` of `control` = `[roll_cmd rad, pitch_cmd rad, vz_cmd m/s]`, each field
-    /// clamped to [−1, 1] (non-finite values become 0: hover).
-    pub fn to_twist(&self, control: &Control) -> Twist {
-        let fraction = |v: f64, max: f64| {
-            let f = v / max;
-            if f.is_finite() {
-                f.clamp(-1.0, 1.0)
-            } else {
-                0.0
-            }
-        };
-        Twist {
-            linear: Vector3 {
-                x: fraction(control[1], self.max_tilt_rad),
-                y: fraction(-control[0], self.max_tilt_rad),
-                z: fraction(control[2], self.max_vertical_speed_mps),
-            },
-            angular: Vector3::default(),
-        }
+/// The `cmd_vel` fields of a `Twist`.
+pub fn cmd_vel_of(twist: &Twist) -> CmdVel {
+    CmdVel {
+        linear: [twist.linear.x, twist.linear.y, twist.linear.z],
+        angular: [twist.angular.x, twist.angular.y, twist.angular.z],
     }
+}
 
-    /// The control a drone with these settings flies for `twist` (fields clamped to [−1, 1];
-    /// non-finite fields read as 0).
-    pub fn to_control(&self, twist: &Twist) -> Control {
-        let unit = |f: f64| {
-            if f.is_finite() {
-                f.clamp(-1.0, 1.0)
-            } else {
-                0.0
-            }
-        };
-        Control::from([
-            -unit(twist.linear.y) * self.max_tilt_rad,
-            unit(twist.linear.x) * self.max_tilt_rad,
-            unit(twist.linear.z) * self.max_vertical_speed_mps,
-        ])
-    }
+/// The Bebop `Twist` of `control` under `driver` ([`DriverSettings::cmd_vel`]).
+pub fn to_twist(driver: &DriverSettings, control: &Control) -> Twist {
+    twist(&driver.cmd_vel(control))
+}
+
+/// The control a drone with `driver` flies for `twist` ([`DriverSettings::control`]).
+pub fn to_control(driver: &DriverSettings, twist: &Twist) -> Control {
+    driver.control(&cmd_vel_of(twist))
 }
 
 /// Checks that the arena and a robot process can fly `scenario` with `driver`: Bebop 2 drones
@@ -111,12 +57,10 @@ pub(crate) fn check_bebop_flight(
             reason: "the robot runtime flies Bebop 2 drones (`[vehicle] type = \"bebop2\"`): its commands are the Bebop driver's".into(),
         });
     }
-    driver
-        .check()
-        .map_err(|(field, reason)| RuntimeError::Invalid {
-            field: field.into(),
-            reason,
-        })
+    driver.check().map_err(|e| RuntimeError::Invalid {
+        field: format!("driver.{}", e.option),
+        reason: e.reason,
+    })
 }
 
 #[cfg(test)]
@@ -124,36 +68,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn signs_follow_the_driver_and_the_bounds_map_to_one() {
+    fn twists_carry_the_cmd_vel_fields_both_ways() {
         let s = DriverSettings::default();
-        let max = 12.0_f64.to_radians();
-        // Pitch forward (accelerate +x) → +linear.x; roll right (accelerate −y) → −linear.y.
-        let t = s.to_twist(&Control::from([max, max, 1.0]));
-        assert!((t.linear.x - 1.0).abs() < 1e-12 && (t.linear.y + 1.0).abs() < 1e-12);
-        assert!((t.linear.z - 1.0).abs() < 1e-12 && t.angular.z == 0.0);
-        let back = s.to_control(&s.to_twist(&Control::from([0.1, -0.05, 0.3])));
-        assert!((back - Control::from([0.1, -0.05, 0.3])).amax() < 1e-15);
-        // Beyond the settings: clamped; garbage: hover.
-        let big = s.to_twist(&Control::from([1.0, -1.0, 5.0]));
-        assert_eq!(
-            (big.linear.x, big.linear.y, big.linear.z),
-            (-1.0, -1.0, 1.0)
-        );
-        assert_eq!(
-            s.to_twist(&Control::from([f64::NAN, 0.0, 0.0])).linear.y,
-            0.0
-        );
-    }
-
-    #[test]
-    fn a_power_of_two_tilt_setting_round_trips_exactly() {
-        let s = DriverSettings {
-            max_tilt_rad: 0.25,
-            ..DriverSettings::default()
-        };
-        for u in [[0.123456789, -0.2, 0.77], [1e-9, 0.2094, -0.999]] {
-            let c = Control::from(u);
-            assert_eq!(s.to_control(&s.to_twist(&c)), c);
-        }
+        let c = Control::from([0.1, -0.05, 0.3]);
+        let t = to_twist(&s, &c);
+        assert_eq!([t.linear.x, t.linear.y, t.linear.z], s.cmd_vel(&c).linear);
+        assert_eq!(to_control(&s, &t), s.control(&s.cmd_vel(&c)));
     }
 }

@@ -239,7 +239,7 @@ pub fn export_episode(
             ]);
             bag.write(
                 &topics::cmd_vel(&body.name),
-                &driver.to_twist(&control),
+                &crate::bebop::to_twist(driver, &control),
                 ns,
                 ns,
             )?;

@@ -3,35 +3,24 @@
 //! kills what is still running when dropped).
 
 use std::net::TcpListener;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::transport::{check_timeout, Result, RuntimeError};
+use serde::{Deserialize, Serialize};
 
-/// What to launch.
+use crate::transport::{check_timeout, Result, RuntimeError};
+use crate::{ArenaOptions, RobotOptions};
+
+/// What to launch: the arena's options and every robot's (the same but for its index and, set
+/// here, its endpoints).
 #[derive(Clone, Debug)]
 pub struct LaunchOptions {
-    /// The `swarmcast` binary to start the processes from.
-    pub exe: PathBuf,
-    /// The scenario argument (a built-in name or a `.toml` file), as `run` takes it.
-    pub scenario: String,
-    /// Instance and seed.
-    pub instance: u64,
-    /// Seed.
-    pub seed: u64,
-    /// Number of robots in the scenario (one process each).
-    pub robots: usize,
-    /// Planner of every robot.
-    pub planner: String,
-    /// Model argument (rnn), passed on.
-    pub model: Option<String>,
-    /// Lockstep instead of real time.
-    pub lockstep: bool,
-    /// Output folder (the arena writes `metrics.json`, `episode.npz`, `runtime.json` there).
-    pub out: PathBuf,
-    /// Extra arguments for the arena and every robot alike (e.g. `--max-tilt-deg 14`).
-    pub common_args: Vec<String>,
+    /// The arena. Its endpoints are set by the launch: it listens on a free loopback port, or
+    /// connects to `router`; its `config_file` is kept.
+    pub arena: ArenaOptions,
+    /// Every robot: `index` is set per process, the endpoints as the arena's.
+    pub robot: RobotOptions,
     /// Kill robot `i` after `s` seconds of wall-clock time (a fault), and restart it after
     /// another `restart_after_s` seconds when given.
     pub kill: Option<(usize, f64)>,
@@ -42,10 +31,39 @@ pub struct LaunchOptions {
     /// zenoh endpoints of a router (e.g. `rmw_zenohd`'s `tcp/127.0.0.1:7447`) that the arena and
     /// every robot connect to, as ROS 2 nodes do; empty: the robots connect to the arena.
     pub router: Vec<String>,
-    /// A zenoh configuration file every process starts from.
-    pub zenoh_config: Option<PathBuf>,
-    /// The arena records every topic as a rosbag2 bag in this folder.
-    pub record: Option<PathBuf>,
+}
+
+/// One process of a launch, as it reads its options from the file the launch writes.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ChildOptions {
+    /// The arena.
+    Arena(ArenaOptions),
+    /// One robot.
+    Robot(RobotOptions),
+}
+
+impl ChildOptions {
+    /// Reads the options a launch wrote to `file`.
+    pub fn read(file: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(file).map_err(|e| RuntimeError::Invalid {
+            field: "options_file".into(),
+            reason: format!("{}: cannot read: {e}", file.display()),
+        })?;
+        serde_json::from_str(&text).map_err(|e| RuntimeError::Invalid {
+            field: "options_file".into(),
+            reason: format!("{}: {e}", file.display()),
+        })
+    }
+}
+
+/// Which process a launch is starting, for the caller's command line of it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Process {
+    /// The arena.
+    Arena,
+    /// Robot `i`.
+    Robot(usize),
 }
 
 /// The longest `timeout_s` and `restart_after_s` (s): a day.
@@ -75,41 +93,13 @@ pub fn free_port() -> Result<u16> {
         .map_err(|e| RuntimeError::Other(e.to_string()))
 }
 
-/// `--connect E` for each endpoint, and `--zenoh-config FILE`.
-fn network_args(c: &mut Command, o: &LaunchOptions, connect: &[String]) {
-    for e in connect {
-        c.args(["--connect", e]);
-    }
-    if let Some(file) = &o.zenoh_config {
-        c.arg("--zenoh-config").arg(file);
-    }
-}
-
-fn robot_command(o: &LaunchOptions, connect: &[String], i: usize) -> Command {
-    let mut c = Command::new(&o.exe);
-    c.args(["robot", "--scenario", &o.scenario])
-        .args([
-            "--instance",
-            &o.instance.to_string(),
-            "--seed",
-            &o.seed.to_string(),
-        ])
-        .args([
-            "--name",
-            &crate::topics::robot_name(i),
-            "--planner",
-            &o.planner,
-        ]);
-    network_args(&mut c, o, connect);
-    if let Some(m) = &o.model {
-        c.args(["--model", m]);
-    }
-    if o.lockstep {
-        c.arg("--lockstep");
-    }
-    c.args(&o.common_args);
-    c.stdout(Stdio::null()).stderr(Stdio::inherit());
-    c
+/// Writes `options` as the options file of one process.
+fn write_options(dir: &Path, name: &str, options: &ChildOptions) -> Result<PathBuf> {
+    let file = dir.join(format!("{name}.json"));
+    let text = serde_json::to_string(options).map_err(|e| RuntimeError::Other(e.to_string()))?;
+    std::fs::write(&file, text)
+        .map_err(|e| RuntimeError::Other(format!("{}: cannot write: {e}", file.display())))?;
+    Ok(file)
 }
 
 fn spawn(mut c: Command, what: &str) -> Result<Child> {
@@ -117,10 +107,21 @@ fn spawn(mut c: Command, what: &str) -> Result<Child> {
         .map_err(|e| RuntimeError::Other(format!("cannot start {what}: {e}")))
 }
 
-/// Starts the arena and the robots, waits for the arena to finish the episode, and stops
-/// everything. Returns the arena's exit status (0 on success).
-pub fn launch(o: &LaunchOptions) -> Result<i32> {
+/// Checks the options before any process starts: the robots' (once, for all of them), the
+/// fault's and the time limits.
+fn check_launch(o: &LaunchOptions) -> Result<()> {
     check_timeout("timeout_s", o.timeout_s, MAX_LAUNCH_TIMEOUT_S)?;
+    let robots = o.arena.scenario.robots.len();
+    if let Some((i, at)) = o.kill {
+        if i >= robots || !(at.is_finite() && at >= 0.0) {
+            return Err(RuntimeError::Invalid {
+                field: "kill".into(),
+                reason: format!(
+                    "robot {i} at {at} s: the robot must be one of the {robots} and the time ≥ 0 s"
+                ),
+            });
+        }
+    }
     match (o.restart_after_s, o.kill) {
         (Some(_), None) => {
             return Err(RuntimeError::Invalid {
@@ -136,43 +137,67 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
         }
         _ => {}
     }
-    let mut children = Children(Vec::new());
-    let mut arena = Command::new(&o.exe);
-    arena
-        .args(["arena", "--scenario", &o.scenario])
-        .args([
-            "--instance",
-            &o.instance.to_string(),
-            "--seed",
-            &o.seed.to_string(),
-        ])
-        .args(["--planner-label", &o.planner]);
-    // Through a router every process connects to it (and listens on a free loopback port, for
-    // its peers on this computer); without one the robots connect to the arena's endpoint.
-    let robots_connect = if o.router.is_empty() {
+    crate::check_robot(&RobotOptions {
+        index: 0,
+        ..o.robot.clone()
+    })
+}
+
+/// Starts the arena and the robots, waits for the arena to finish the episode, and stops
+/// everything. Each process reads its options from a file the launch writes
+/// ([`ChildOptions::read`]); `command` is the caller's command line of process `p` with options
+/// file `file` (the launch sets its standard streams). Returns the arena's exit status (0 on
+/// success).
+pub fn launch(o: &LaunchOptions, command: impl Fn(Process, &Path) -> Command) -> Result<i32> {
+    check_launch(o)?;
+    let robots = o.arena.scenario.robots.len();
+    let files = tempfile::Builder::new()
+        .prefix("swarmcast-launch-")
+        .tempdir()
+        .map_err(|e| RuntimeError::Other(format!("no folder for the processes' options: {e}")))?;
+    // Through a router every process connects to it; without one the robots connect to the
+    // arena's endpoint on a free loopback port.
+    let mut arena = o.arena.clone();
+    let mut robot = o.robot.clone();
+    robot.endpoints.listen.clear();
+    robot.endpoints.config_file = arena.endpoints.config_file.clone();
+    if o.router.is_empty() {
         let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
-        arena.args(["--listen", &endpoint]);
-        network_args(&mut arena, o, &[]);
-        vec![endpoint]
+        arena.endpoints.listen = vec![endpoint.clone()];
+        arena.endpoints.connect.clear();
+        robot.endpoints.connect = vec![endpoint];
     } else {
-        network_args(&mut arena, o, &o.router);
-        o.router.clone()
+        arena.endpoints.listen.clear();
+        arena.endpoints.connect = o.router.clone();
+        robot.endpoints.connect = o.router.clone();
+    }
+    let arena_file = write_options(files.path(), "arena", &ChildOptions::Arena(arena))?;
+    let robot_files = (0..robots)
+        .map(|i| {
+            let options = ChildOptions::Robot(RobotOptions {
+                index: i,
+                ..robot.clone()
+            });
+            write_options(files.path(), &crate::topics::robot_name(i), &options)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let robot_command = |i: usize| {
+        let mut c = command(Process::Robot(i), &robot_files[i]);
+        c.stdout(Stdio::null()).stderr(Stdio::inherit());
+        c
     };
-    if let Some(dir) = &o.record {
-        arena.arg("--record").arg(dir);
-    }
-    arena.arg("--out").arg(&o.out).args(&o.common_args);
-    if o.lockstep {
-        arena.arg("--lockstep");
-    }
-    arena.stdout(Stdio::inherit()).stderr(Stdio::inherit());
+    let mut children = Children(Vec::new());
+    let mut arena_command = command(Process::Arena, &arena_file);
+    arena_command
+        .stdout(Stdio::inherit())
+        .stderr(Stdio::inherit());
     children
         .0
-        .push(("arena".into(), spawn(arena, "the arena")?));
+        .push(("arena".into(), spawn(arena_command, "the arena")?));
     // Let the arena listen before the robots connect (they retry anyway).
     std::thread::sleep(Duration::from_millis(300));
-    for i in 0..o.robots {
-        let child = spawn(robot_command(o, &robots_connect, i), &format!("robot {i}"))?;
+    for i in 0..robots {
+        let child = spawn(robot_command(i), &format!("robot {i}"))?;
         children.0.push((format!("robot_{i}"), child));
     }
     let started = Instant::now();
@@ -203,7 +228,7 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
             )));
         }
         if let Some((i, at)) = o.kill {
-            if killed_at.is_none() && elapsed >= at && i < o.robots {
+            if killed_at.is_none() && elapsed >= at {
                 let (_, child) = &mut children.0[1 + i];
                 let _ = child.kill();
                 let _ = child.wait();
@@ -212,7 +237,7 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
             }
             if let (Some(k), Some(after), false) = (killed_at, o.restart_after_s, restarted) {
                 if k.elapsed().as_secs_f64() >= after {
-                    let child = spawn(robot_command(o, &robots_connect, i), &format!("robot {i}"))?;
+                    let child = spawn(robot_command(i), &format!("robot {i}"))?;
                     children.0[1 + i].1 = child;
                     restarted = true;
                     eprintln!("launch: restarted robot_{i}");
@@ -227,4 +252,34 @@ pub fn launch(o: &LaunchOptions) -> Result<i32> {
 pub fn current_exe() -> Result<PathBuf> {
     std::env::current_exe()
         .map_err(|e| RuntimeError::Other(format!("cannot find the swarmcast binary: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarmcast_core::scenario::Generator;
+
+    #[test]
+    fn a_process_reads_back_exactly_the_options_the_launch_wrote() {
+        let dir = tempfile::tempdir().unwrap();
+        // Generated positions have full-precision decimals: any rounding would show.
+        let scenario = Generator::AsymmetricSwap.generate(3, 11);
+        let mut arena = ArenaOptions::new(scenario, Default::default());
+        arena.seed = u64::MAX;
+        let file = write_options(dir.path(), "arena", &ChildOptions::Arena(arena.clone())).unwrap();
+        match ChildOptions::read(&file).unwrap() {
+            ChildOptions::Arena(back) => {
+                assert_eq!(back.scenario, arena.scenario);
+                assert_eq!(back.seed, u64::MAX);
+                assert_eq!(back.driver, arena.driver);
+            }
+            other => panic!("read back {other:?}"),
+        }
+        std::fs::write(&file, "{\"arena\": 3}").unwrap();
+        let err = ChildOptions::read(&file).unwrap_err().to_string();
+        assert!(
+            err.contains("options_file") && err.contains("arena.json"),
+            "{err}"
+        );
+    }
 }

@@ -28,6 +28,6 @@ pub mod topics;
 pub mod transport;
 
 pub use arena::{run_arena, ArenaOptions, ArenaRun, RuntimeReport};
-pub use launch::{launch, LaunchOptions};
+pub use launch::{launch, ChildOptions, LaunchOptions, Process};
 pub use robot::{check_robot, run_robot, RobotOptions, RobotReport};
 pub use transport::{Endpoints, RuntimeError};

@@ -31,7 +31,7 @@ use crate::topics;
 use crate::transport::{check_timeout, Endpoints, Node, Publisher, Result, RuntimeError, Traffic};
 
 /// How a robot process runs.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct RobotOptions {
     /// Its index in the scenario (its name is `robot_<index>`).
     pub index: usize,
@@ -444,7 +444,10 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
             }));
         match controller.step(observation) {
             Ok(out) => {
-                cmd.put(&options.driver.to_twist(&out.command.control), stamp)?;
+                cmd.put(
+                    &crate::bebop::to_twist(&options.driver, &out.command.control),
+                    stamp,
+                )?;
                 report.steps += 1;
                 report.solver_failures += out.command.solver_failed as usize;
                 if options.publish_plans {
@@ -469,9 +472,11 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
                     }
                     markers.put(&MarkerArray { markers: lines })?;
                     for (id, predicted) in out.predictions() {
-                        if !predictions.contains_key(&id) {
+                        if let std::collections::hash_map::Entry::Vacant(slot) =
+                            predictions.entry(id)
+                        {
                             let topic = topics::prediction(&name, &topics::robot_name(id as usize));
-                            predictions.insert(id, node.publisher(&topic, Traffic::Telemetry)?);
+                            slot.insert(node.publisher(&topic, Traffic::Telemetry)?);
                         }
                         if let Some(p) = predictions.get_mut(&id) {
                             p.put(&path(t, predicted))?;

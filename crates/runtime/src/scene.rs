@@ -157,7 +157,12 @@ mod tests {
             orientation: Quaternion::default(),
             semi_axes_m: [0.4, 0.4, 0.9],
         };
-        let scene = arena_markers(1.5, &[robot.clone()], &[person.clone()], &[[3.0, 0.0, 1.2]]);
+        let scene = arena_markers(
+            1.5,
+            std::slice::from_ref(&robot),
+            std::slice::from_ref(&person),
+            &[[3.0, 0.0, 1.2]],
+        );
         assert_eq!(scene.markers.len(), 3);
         assert_eq!(scene.markers[0].scale.x, 0.6);
         assert_eq!(scene.markers[1].scale.z, 1.8);
