@@ -1183,7 +1183,7 @@ pub fn try_random_points<R: Rng>(
         }
         tries += 1;
         // Crowded teams (e.g. 20 robots): relax the margin, never below 2r + 0.05 m.
-        if tries % 5000 == 0 {
+        if tries.is_multiple_of(5000) {
             separation = (separation - 0.05).max(floor);
         }
     }

@@ -479,7 +479,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             while !sim.finished() {
                 sim.step(&mut planner);
                 if let Some(log) = plans.as_mut() {
-                    if (first_frame + frame) % plan_stride == 0 {
+                    if (first_frame + frame).is_multiple_of(plan_stride) {
                         log.record(frame, planner.plans());
                     }
                 }

@@ -228,7 +228,7 @@ fn evaluate_dataset(
             queries.push(all[w].query);
             w += 1;
         }
-        if t % stride != 0 {
+        if !t.is_multiple_of(stride) {
             continue;
         }
         // The memory holds exactly the window's T_O samples (no padding in evaluation).

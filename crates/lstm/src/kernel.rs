@@ -76,7 +76,7 @@ impl PackedAffine {
         bias: impl Fn(usize) -> f32,
     ) -> Self {
         assert!(
-            columns % TILE == 0,
+            columns.is_multiple_of(TILE),
             "packed columns must be a multiple of {TILE}"
         );
         let panels = columns / TILE;

@@ -356,7 +356,7 @@ fn load_lstm(
     input: usize,
     hidden: usize,
 ) -> Result<LstmTensors, ModelError> {
-    if hidden == 0 || hidden % UNITS != 0 {
+    if hidden == 0 || !hidden.is_multiple_of(UNITS) {
         return Err(ModelError::Invalid {
             file: file.to_string(),
             field: format!("{prefix} hidden size"),
