@@ -454,7 +454,8 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
         idle_timeout_s: ROBOT_IDLE_TIMEOUT_S,
         startup_timeout_s: ROBOT_STARTUP_TIMEOUT_S,
         driver: a.driver.settings(),
-        publish_plans: false,
+        // As a robot process without `--no-plans`: plans and predictions for RViz and bags.
+        publish_plans: true,
     };
     let kill = match &a.kill {
         None => None,
