@@ -607,26 +607,29 @@ impl PlannerSettings {
 
     /// Parses a planner-settings TOML file's text (tables `[mpc]` and `[bvc]`); `file` names the
     /// source in errors, which name the field.
-    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, crate::scenario::ScenarioError> {
-        let settings: Self = crate::scenario::parse_toml(text, file)?;
-        settings
-            .check()
-            .map_err(|(field, reason)| crate::scenario::ScenarioError::Invalid {
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, crate::toml_input::ScenarioError> {
+        let settings: Self = crate::toml_input::parse_toml(text, file)?;
+        settings.check().map_err(
+            |(field, reason)| crate::toml_input::ScenarioError::Invalid {
                 file: file.to_string(),
                 field,
                 reason,
-            })?;
+            },
+        )?;
         Ok(settings)
     }
 
     /// Reads a planner-settings TOML file.
-    pub fn from_toml_file(path: &std::path::Path) -> Result<Self, crate::scenario::ScenarioError> {
+    pub fn from_toml_file(
+        path: &std::path::Path,
+    ) -> Result<Self, crate::toml_input::ScenarioError> {
         let file = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|reason| crate::scenario::ScenarioError::Io {
+        let text = std::fs::read_to_string(path).map_err(|reason| {
+            crate::toml_input::ScenarioError::Io {
                 file: file.clone(),
                 reason,
-            })?;
+            }
+        })?;
         Self::from_toml_str(&text, &file)
     }
 

@@ -41,6 +41,7 @@ pub mod predict;
 pub mod rng;
 pub mod scenario;
 pub mod sim;
+mod toml_input;
 pub mod world;
 
 pub use option_error::OptionError;

@@ -14,7 +14,8 @@ use serde_json::json;
 use swarmcast_core::OptionError;
 use swarmcast_lstm::ModelConfig;
 
-use crate::train::{check_finite, write_json_atomic, write_via_temp};
+use crate::train::{write_json_atomic, write_via_temp};
+use crate::weights::check_finite;
 use crate::LearnError;
 
 /// Largest accepted |Σ weights − 1|.

@@ -11,6 +11,7 @@ pub mod average;
 pub mod model;
 pub mod query_start;
 pub mod train;
+mod weights;
 
 /// Why training failed.
 #[derive(Debug, thiserror::Error)]

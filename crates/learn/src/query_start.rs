@@ -14,7 +14,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::VarMap;
 use swarmcast_lstm::{ModelConfig, ModelKind};
 
-use crate::train::{check_finite, sorted_vars};
+use crate::weights::{check_finite, sorted_vars};
 use crate::LearnError;
 
 /// The decoder's input weights: the only tensor whose shape differs between the two kinds.

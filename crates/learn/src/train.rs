@@ -17,6 +17,7 @@ use swarmcast_lstm::features::write_features;
 use swarmcast_lstm::{Architecture, Condition, ConditionScale, ModelConfig, ModelKind, Scaler};
 
 use crate::model::{l2_weights, mse, Batch, PredictorNet};
+use crate::weights::{check_finite_vars, sorted_vars};
 use crate::LearnError;
 use swarmcast_io::windows::{fit_scaler, windows, LogHistory, Window};
 
@@ -693,43 +694,6 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         train_windows: train_windows.len(),
         valid_windows: valid_items.len(),
     })
-}
-
-/// An error naming `file` and the tensor when a weight is NaN or infinite: such weights would
-/// poison every prediction and every later training step.
-pub(crate) fn check_finite(file: &Path, name: &str, tensor: &Tensor) -> Result<(), LearnError> {
-    let values = tensor
-        .flatten_all()?
-        .to_dtype(DType::F32)?
-        .to_vec1::<f32>()?;
-    match values.iter().position(|v| !v.is_finite()) {
-        Some(i) => Err(LearnError::Data(format!(
-            "{}: `{name}`: entry {i} is {} (weights must be finite)",
-            file.display(),
-            values[i]
-        ))),
-        None => Ok(()),
-    }
-}
-
-fn check_finite_vars(varmap: &VarMap, file: &Path) -> Result<(), LearnError> {
-    for (name, var) in sorted_vars(varmap) {
-        check_finite(file, &name, var.as_tensor())?;
-    }
-    Ok(())
-}
-
-/// The variables by name, in name order (handles: they share storage with the map).
-pub(crate) fn sorted_vars(varmap: &VarMap) -> Vec<(String, candle_core::Var)> {
-    let mut vars: Vec<(String, candle_core::Var)> = varmap
-        .data()
-        .lock()
-        .expect("the var map is not shared across a panic")
-        .iter()
-        .map(|(name, var)| (name.clone(), var.clone()))
-        .collect();
-    vars.sort_by(|a, b| a.0.cmp(&b.0));
-    vars
 }
 
 /// The `training` record of the config: data, settings, losses, wall time.

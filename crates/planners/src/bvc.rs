@@ -23,7 +23,7 @@ use swarmcast_mpc::{MpcConfig, Nmpc};
 
 use crate::neighbours::Neighbours;
 use crate::prediction::{add_cvm_obstacles, fill_command};
-use crate::robot::{PlanInput, RobotPlanner, StepOutput};
+use crate::robot_planner::{PlanInput, RobotPlanner, StepOutput};
 
 /// A BVC robot.
 pub struct BufferedVoronoi {

@@ -3,7 +3,7 @@
 
 use swarmcast_core::model::{Control, Vehicle, VehicleModel};
 
-use crate::robot::{PlanInput, RobotPlanner, StepOutput};
+use crate::robot_planner::{PlanInput, RobotPlanner, StepOutput};
 
 /// Cascade of a saturated position loop and a velocity loop that inverts the vehicle model.
 #[derive(Clone, Copy, Debug)]

@@ -29,6 +29,7 @@ pub mod prediction;
 mod predictive;
 pub mod right_hand;
 pub mod robot;
+mod robot_planner;
 mod team;
 
 pub use bvc::BufferedVoronoi;
@@ -38,8 +39,6 @@ pub use go_to_goal::GoToGoal;
 pub use kind::{PlannerKind, UnknownPlanner};
 pub use open_loop::OpenLoopMpcPredictor;
 pub use predictive::{latency_compensated_name, PredictiveMpc};
-pub use robot::{
-    BuildError, PlanInput, RobotBuilder, RobotConfig, RobotController, RobotPlanner, StepOutput,
-    MEMORY_LENGTH,
-};
+pub use robot::{BuildError, RobotBuilder, RobotConfig, RobotController};
+pub use robot_planner::{PlanInput, RobotPlanner, StepOutput, MEMORY_LENGTH};
 pub use team::Decentralized;

@@ -9,7 +9,7 @@ use swarmcast_mpc::{MpcConfig, Nmpc};
 
 use crate::neighbours::Neighbours;
 use crate::prediction::{add_cvm_obstacles_ahead, constant_velocity, fill_command};
-use crate::robot::{PlanInput, RobotPlanner, StepOutput};
+use crate::robot_planner::{PlanInput, RobotPlanner, StepOutput};
 
 /// The table and log name of a planner `base` with latency compensation on.
 pub fn latency_compensated_name(base: &str) -> String {

@@ -29,106 +29,18 @@
 
 use serde::{Deserialize, Serialize};
 use swarmcast_core::config::{BvcSettings, MpcConfig};
-use swarmcast_core::model::{Control, State, Vehicle, VehicleModel, VehicleSpec};
+use swarmcast_core::model::{Control, Vehicle, VehicleModel, VehicleSpec};
 use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::observation::{
     AgentObservation, BodyId, ObservationError, ObstacleObservation, RobotObservation,
 };
 use swarmcast_core::predict::{ObservationMemory, Predictor};
-use swarmcast_core::sim::RobotCommand;
-use swarmcast_core::world::{Vec3, WorldBox, DEFAULT_ROBOT_RADIUS_M};
+use swarmcast_core::world::{WorldBox, DEFAULT_ROBOT_RADIUS_M};
 use swarmcast_lstm::config::MAX_STEPS as MAX_MODEL_STEPS;
 use swarmcast_lstm::{Condition, LstmPredictor, ModelError, ModelSource};
-use swarmcast_mpc::SolveReport;
 
+use crate::robot_planner::{PlanInput, RobotPlanner, StepOutput, MEMORY_LENGTH};
 use crate::{BufferedVoronoi, ConstantVelocityPredictor, GoToGoal, PlannerKind, PredictiveMpc};
-
-/// Observation history length T_O of the CVM robots and the memory's default (samples).
-pub const MEMORY_LENGTH: usize = 20;
-
-/// What a [`RobotPlanner`] sees at one step: the checked observation (robots and obstacles in
-/// ascending id order) and the robot's memory, which already holds it.
-#[derive(Clone, Copy, Debug)]
-pub struct PlanInput<'a> {
-    /// This step's observation, sorted by id.
-    pub observation: &'a RobotObservation,
-    /// The robot's own full state.
-    pub state: State,
-    /// The robot's id-keyed history, this observation included.
-    pub memory: &'a ObservationMemory,
-    /// The robot's own index in `memory`.
-    pub ego_index: usize,
-    /// The robot's own commands issued but not yet acting (latency compensation), oldest first;
-    /// empty without compensation.
-    pub commands_in_flight: &'a [Control],
-    /// Control period Δt (s).
-    pub dt_s: f64,
-    /// Robot radius (m).
-    pub robot_radius_m: f64,
-}
-
-/// A planner for one robot that sees only its own observations (decentralized, no
-/// communication). It may keep its own memory.
-pub trait RobotPlanner: Send {
-    /// Short name for tables and logs.
-    fn name(&self) -> String;
-    /// Plans one step: must set `out.command.control`; may fill the plan, the predictions and the
-    /// solve report.
-    fn plan(&mut self, input: &PlanInput<'_>, out: &mut StepOutput);
-}
-
-/// What one step returns.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[non_exhaustive]
-pub struct StepOutput {
-    /// The command (`control`: `[roll_cmd (rad), pitch_cmd (rad), vz_cmd (m/s)]` for the Bebop,
-    /// `[a_x, a_y, a_z]` (m/s²) for the point mass), the plan (positions at t + kΔt, k = 1…N, m),
-    /// the solver-failure flag (the planner's fallback acted) and the time spent (s).
-    pub command: RobotCommand,
-    /// Ids of the neighbours predicted this step.
-    pub prediction_ids: Vec<BodyId>,
-    /// Their predicted positions (m), `prediction_horizon` per id, in the order of the ids.
-    pub predictions_m: Vec<Vec3>,
-    /// Stages per prediction.
-    pub prediction_horizon: usize,
-    /// The NMPC's report (`None` for planners without one).
-    pub solve: Option<SolveReport>,
-    /// Control periods Δt that passed since the previous observation without one (0 when the
-    /// robot is stepped once per period). The time since then is rounded to whole periods; the
-    /// memory holds every body's last sample through them.
-    #[serde(default)]
-    pub skipped_periods: u64,
-}
-
-impl StepOutput {
-    /// The predicted positions of neighbour `id` (m), if it was predicted.
-    pub fn prediction(&self, id: BodyId) -> Option<&[Vec3]> {
-        let i = self.prediction_ids.iter().position(|&x| x == id)?;
-        let h = self.prediction_horizon;
-        Some(&self.predictions_m[i * h..(i + 1) * h])
-    }
-
-    /// Every prediction as (id, positions).
-    pub fn predictions(&self) -> impl Iterator<Item = (BodyId, &[Vec3])> + '_ {
-        let h = self.prediction_horizon.max(1);
-        self.prediction_ids
-            .iter()
-            .copied()
-            .zip(self.predictions_m.chunks(h))
-    }
-
-    fn clear(&mut self) {
-        self.command.plan.clear();
-        self.command.solver_failed = false;
-        self.command.planning_time_s = 0.0;
-        self.command.prediction_time_s = 0.0;
-        self.prediction_ids.clear();
-        self.predictions_m.clear();
-        self.prediction_horizon = 0;
-        self.solve = None;
-        self.skipped_periods = 0;
-    }
-}
 
 /// A robot's whole configuration, as a file or a binding gives it. Every field has a default:
 /// the paper's planner (`rnn` on the shipped interaction model), the Bebop 2 at Δt = 0.05 s,

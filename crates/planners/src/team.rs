@@ -9,7 +9,8 @@ use swarmcast_core::observation::{
 };
 use swarmcast_core::sim::{RobotCommand, TeamPlanner, TeamView};
 
-use crate::robot::{RobotController, StepOutput};
+use crate::robot::RobotController;
+use crate::robot_planner::StepOutput;
 
 /// One [`RobotController`] per robot, no communication.
 pub struct Decentralized {
