@@ -5,8 +5,9 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 use swarmcast_core::config::PlannerSettings;
-use swarmcast_core::scenario::PlantSpec;
-use swarmcast_eval::error::{bad_option, Result};
+use swarmcast_core::scenario::{PlantSpec, SensingSpec};
+use swarmcast_core::settings::{Assignment, SettingError};
+use swarmcast_eval::error::Result;
 use swarmcast_eval::{Overrides, Size};
 use swarmcast_io::run_folder::Reuse;
 use swarmcast_lstm::ModelSource;
@@ -141,7 +142,7 @@ fn model_source(text: &str) -> std::result::Result<ModelSource, String> {
     ModelSource::parse(text).map_err(|e| e.to_string())
 }
 
-/// Flags shared by `run` and `evaluate`: counts, plant, planner settings, compensation.
+/// Flags shared by `run`, `soak` and `evaluate`: counts, plant, sensing, planner settings.
 #[derive(Args, Debug, Clone)]
 pub struct ScenarioArgs {
     /// Robots for `random-goals` (default 10), `circle` (24) and `city-block` (32).
@@ -155,14 +156,14 @@ pub struct ScenarioArgs {
     pub world_size: Option<u32>,
     #[command(flatten)]
     pub plant: PlantArgs,
+    /// Motion-capture noise: std (m) of each measured position, velocities from a Kalman filter
+    /// per body (replaces the scenario's `[sensing]`).
+    #[arg(long, value_name = "M")]
+    pub position_noise: Option<f64>,
     /// Planner settings (TOML with `[mpc]`, `[bvc]` and `[neighbourhood]` tables) replacing the
     /// scenario's `[planner]` table.
     #[arg(long, value_name = "FILE")]
     pub planner_config: Option<PathBuf>,
-    /// A wall-clock cap per NMPC solve (ms), as in real-time use; without it solves stop on their
-    /// iteration cap only and results do not depend on machine load.
-    #[arg(long, value_name = "MS")]
-    pub solve_time_cap_ms: Option<f64>,
     /// The cvm and rnn robots plan from their own state predicted through their commands still in
     /// flight (with --command-delay), neighbours and obstacles predicted as far ahead.
     #[arg(long)]
@@ -170,32 +171,30 @@ pub struct ScenarioArgs {
     /// Make this fraction of NMPC solves fail on purpose (seeded), so that the fallbacks act.
     #[arg(long, value_name = "P")]
     pub inject_solver_faults: Option<f64>,
-    /// Sensing noise: std (m) of each measured position; velocities then come from a Kalman
-    /// filter per body (replaces the scenario's `sensing.position_std_m`).
-    #[arg(long, value_name = "M")]
-    pub position_noise: Option<f64>,
-    /// Sensing dropouts: probability that a body's sample is missing at a step.
-    #[arg(long, value_name = "P")]
-    pub dropout: Option<f64>,
-    /// Velocities from the Kalman filter even without position noise, as the robot runtime's
-    /// processes see them (poses only from motion capture).
-    #[arg(long)]
-    pub filter_velocities: bool,
-    /// The velocity filters' acceleration spectral density ((m/s²)²·s; default 1): smaller is
-    /// smoother and lags more.
-    #[arg(long, value_name = "PSD")]
-    pub filter_accel_psd: Option<f64>,
-    /// A walker respawning at the world's wall, or starting on a walk into a robot, keeps its
-    /// walk over the next S seconds clear of every robot (replaces the scenario's
-    /// `obstacle_respawn_lookahead_s`; 0: only a respawn point is kept clear, as the data sets
-    /// and tables were flown).
-    #[arg(long, value_name = "S")]
-    pub respawn_lookahead: Option<f64>,
-    /// The cvm and rnn robots' right-hand rule: aim this far (rad) right of a goal whose
-    /// straight flight meets a neighbour's prediction (default 0.3, `[mpc] right_hand_turn_rad`;
-    /// 0: the paper's planners, each robot aims at its goal itself), over any planner settings.
-    #[arg(long, value_name = "RAD")]
-    pub right_hand_turn: Option<f64>,
+    #[command(flatten)]
+    pub set: SetArgs,
+}
+
+/// `--set KEY=VALUE`: any field of the scenario (or of the command's options) by its path.
+#[derive(Args, Debug, Clone, Default)]
+pub struct SetArgs {
+    /// Sets a field by its dotted path, as a line of a scenario file would (repeatable), e.g.
+    /// `--set sensing.dropout_probability=0.1`, `--set planner.mpc.right_hand_turn_rad=0`,
+    /// `--set obstacle_respawn_lookahead_s=2` (see docs/guide/scenarios.md).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub settings: Vec<String>,
+}
+
+impl SetArgs {
+    /// The settings, each parsed as `KEY=VALUE`.
+    pub fn assignments(&self) -> std::result::Result<Vec<Assignment>, SettingError> {
+        assignments(&self.settings)
+    }
+}
+
+/// Each `--set` as `KEY=VALUE`.
+pub fn assignments(texts: &[String]) -> std::result::Result<Vec<Assignment>, SettingError> {
+    texts.iter().map(|text| Assignment::parse(text)).collect()
 }
 
 impl ScenarioArgs {
@@ -208,63 +207,18 @@ impl ScenarioArgs {
         }
     }
 
-    /// The overrides these flags ask for.
+    /// The overrides these flags ask for (checked by the library).
     pub fn overrides(&self) -> Result<Overrides> {
-        let planner = planner_settings(self.planner_config.as_deref())?;
-        let solve_time_cap_s = match self.solve_time_cap_ms {
-            Some(ms) if ms.is_finite() && ms > 0.0 && ms <= 60_000.0 => Some(ms / 1e3),
-            Some(ms) => {
-                return Err(bad_option(
-                    "--solve-time-cap-ms",
-                    format!("must be in (0, 60000] ms, got {ms}"),
-                ))
-            }
-            None => None,
-        };
-        if let Some(s) = self.respawn_lookahead {
-            swarmcast_core::scenario::check_respawn_lookahead(s)
-                .map_err(|reason| bad_option("--respawn-lookahead", reason))?;
-        }
-        if let Some(turn) = self.right_hand_turn {
-            let mpc = swarmcast_core::config::MpcConfig {
-                right_hand_turn_rad: turn,
-                ..Default::default()
-            };
-            mpc.check()
-                .map_err(|(_, reason)| bad_option("--right-hand-turn", reason))?;
-        }
-        let sensing = if self.position_noise.is_none()
-            && self.dropout.is_none()
-            && !self.filter_velocities
-            && self.filter_accel_psd.is_none()
-        {
-            None
-        } else {
-            let defaults = swarmcast_core::scenario::SensingSpec::default();
-            let spec = swarmcast_core::scenario::SensingSpec {
-                position_std_m: self.position_noise.unwrap_or(0.0),
-                dropout_probability: self.dropout.unwrap_or(0.0),
-                filter_velocities: self.filter_velocities,
-                filter_accel_psd: self.filter_accel_psd.unwrap_or(defaults.filter_accel_psd),
-            };
-            spec.check().map_err(|(field, reason)| {
-                let flag = match field {
-                    "position_std_m" => "--position-noise",
-                    "filter_accel_psd" => "--filter-accel-psd",
-                    _ => "--dropout",
-                };
-                bad_option(flag, reason)
-            })?;
-            Some(spec)
-        };
         Ok(Overrides {
-            plant: self.plant.plant()?,
-            sensing,
-            planner,
-            solve_time_cap_s,
+            plant: self.plant.plant(),
+            sensing: self.position_noise.map(|std| SensingSpec {
+                position_std_m: std,
+                ..SensingSpec::default()
+            }),
+            planner: planner_settings(self.planner_config.as_deref())?,
             solver_fault_probability: self.inject_solver_faults,
-            respawn_lookahead_s: self.respawn_lookahead,
-            right_hand_turn_rad: self.right_hand_turn,
+            settings: self.set.assignments()?,
+            ..Overrides::default()
         })
     }
 }
@@ -284,22 +238,11 @@ pub struct PlantArgs {
 
 impl PlantArgs {
     /// The plant override (`None` when neither flag is given).
-    pub fn plant(&self) -> Result<Option<PlantSpec>> {
-        if self.velocity_noise.is_none() && self.command_delay.is_none() {
-            return Ok(None);
-        }
-        let plant = PlantSpec {
+    pub fn plant(&self) -> Option<PlantSpec> {
+        (self.velocity_noise.is_some() || self.command_delay.is_some()).then(|| PlantSpec {
             velocity_noise_std_mps: self.velocity_noise.unwrap_or(0.0),
             command_delay_steps: self.command_delay.unwrap_or(0),
-        };
-        plant.check().map_err(|(field, reason)| {
-            let flag = match field {
-                "velocity_noise_std_mps" => "--velocity-noise",
-                _ => "--command-delay",
-            };
-            bad_option(flag, reason)
-        })?;
-        Ok(Some(plant))
+        })
     }
 }
 
@@ -495,31 +438,11 @@ pub struct GenerateArgs {
     /// Demonstrations flown with a non-ideal plant (default: the ideal one).
     #[command(flatten)]
     pub plant: PlantArgs,
-    /// Seconds each robot hovers at a reached goal before its next goal is drawn.
-    #[arg(long, value_name = "S")]
-    pub goal_dwell: Option<f64>,
-    /// Draw every later goal at this height (m): a level world where robots meet at one height,
-    /// as in the swaps (default: any height of the random region).
-    #[arg(long, value_name = "M")]
-    pub goal_height: Option<f64>,
-    /// A walker respawning at the world's wall keeps its walk over the next S seconds clear of
-    /// every robot (default 0, as the shipped data sets were flown: only its respawn point is
-    /// kept clear).
-    #[arg(long, value_name = "S")]
-    pub respawn_lookahead: Option<f64>,
     /// Log the demonstrating planner's plans at every S-th frame of the data set, the privileged
     /// reference of `eval-prediction` (default: every 10th for the test presets, else none; 0:
     /// none).
     #[arg(long, value_name = "S")]
     pub log_plans: Option<usize>,
-    /// Fly the demonstrations with the NMPC's vertical starts (the planners' default; the shipped
-    /// data sets were flown without them, a single start per solve).
-    #[arg(long)]
-    pub vertical_starts: bool,
-    /// Fly the demonstrations with the NMPC's projected-gradient test (the planners' default;
-    /// the shipped data sets were flown with PANOC's own stopping test only).
-    #[arg(long)]
-    pub gradient_test: bool,
     /// The team that flies the demonstrations (default: centralized; `shared-plans` the same
     /// team without its order); a decentralized one such as `rnn` records how its robots move,
     /// data for training with the planner in the loop.
@@ -528,6 +451,10 @@ pub struct GenerateArgs {
     /// The model an `rnn` demonstrator flies (shipped name or folder; default: the planner's).
     #[arg(long)]
     pub model: Option<String>,
+    /// Any other option by its name, e.g. `--set goal_dwell_s=2`, `goal_height_m=1.5`,
+    /// `respawn_lookahead_s=2`, `vertical_starts=true`, `gradient_test=true` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub settings: Vec<String>,
 }
 
 /// `swarmcast model-cards`.

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use swarmcast_core::scenario::Generator;
+use swarmcast_core::settings::apply_all;
 use swarmcast_eval::generate::{describe, GenerateOptions};
 use swarmcast_eval::tables::episode_table;
 use swarmcast_eval::{run_episode, write_episode_outputs, Episode, ScenarioSource, TeamSpec};
@@ -387,16 +388,13 @@ fn generate(a: GenerateArgs) -> Result<()> {
             .as_deref()
             .map(swarmcast_eval::generate::parse_shard)
             .transpose()?,
-        plant: a.plant.plant()?,
-        goal_dwell_s: a.goal_dwell,
-        goal_height_m: a.goal_height,
-        respawn_lookahead_s: a.respawn_lookahead,
-        vertical_starts: a.vertical_starts,
-        gradient_test: a.gradient_test,
+        plant: a.plant.plant(),
         plan_stride: a.log_plans,
         planner: a.planner,
         model: a.model,
+        ..GenerateOptions::default()
     };
+    let options = apply_all(&options, &assignments(&a.settings)?)?;
     let log = swarmcast_eval::generate::generate(&options, &a.out, &Bars)?;
     println!("{}", describe(&log, &a.out));
     Ok(())

@@ -36,6 +36,9 @@ fn option_of(cause: &(dyn std::error::Error + 'static)) -> Option<(String, Strin
     if let Some(o) = cause.downcast_ref::<OptionError>() {
         return option(o);
     }
+    if let Some(s) = cause.downcast_ref::<swarmcast_core::settings::SettingError>() {
+        return Some((format!("settings[{}]", s.key), s.reason.clone()));
+    }
     match cause.downcast_ref::<swarmcast_eval::EvalError>() {
         Some(swarmcast_eval::EvalError::BadOption(o)) => return option(o),
         #[cfg(feature = "learn")]
@@ -80,19 +83,29 @@ fn is_option_name(word: &str) -> bool {
 }
 
 /// The flag that sets the library's option `field` in `command`: the field in kebab case
-/// without its unit suffix (`goal_height_m` → `--goal-height`), except where the flag's name
-/// differs. A name that is already a flag stays as it is.
+/// without its unit suffix (`goal_height_m` → `--goal-height`) where the command has that flag,
+/// else `--set FIELD` where it has `--set`, except where the flag's name differs. A name that is
+/// already a flag stays as it is.
 fn flag(command: Option<&str>, field: &str) -> String {
     // A flag already, or `merge`'s positional shard folders (`shards[2]`).
     if field.starts_with("--") || (command == Some("merge") && field.starts_with("shards")) {
         return field.to_string();
+    }
+    if let Some(key) = field
+        .strip_prefix("settings[")
+        .and_then(|k| k.strip_suffix(']'))
+    {
+        return format!("--set {key}");
     }
     let renamed = match (command, field) {
         (_, "world_m") => "--world-size",
         (_, "max_epochs") => "--epochs",
         (_, "learning_rate") => "--lr",
         (_, "plan_stride") => "--log-plans",
-        (_, "overrides.solver_fault_probability") => "--inject-solver-faults",
+        (_, "solver_fault_probability") => "--inject-solver-faults",
+        (_, "plant.velocity_noise_std_mps") => "--velocity-noise",
+        (_, "plant.command_delay_steps") => "--command-delay",
+        (_, "sensing.position_std_m") => "--position-noise",
         (_, "input_noise.levels_m") => "--input-noise",
         (_, "input_noise.accel_psd") => "--input-noise-psd",
         (_, "data") => "--data/--valid",
@@ -113,8 +126,19 @@ fn flag(command: Option<&str>, field: &str) -> String {
     let name = ["_mps", "_s", "_m"]
         .iter()
         .find_map(|unit| name.strip_suffix(unit))
-        .unwrap_or(name);
-    format!("--{}", name.replace('_', "-"))
+        .unwrap_or(name)
+        .replace('_', "-");
+    match command {
+        Some(c) if !has_flag(c, &name) && has_flag(c, "set") => format!("--set {field}"),
+        _ => format!("--{name}"),
+    }
+}
+
+/// Whether `command` takes the flag `--long`.
+fn has_flag(command: &str, long: &str) -> bool {
+    let cli = <crate::args::Cli as clap::CommandFactory>::command();
+    cli.find_subcommand(command)
+        .is_some_and(|c| c.get_arguments().any(|a| a.get_long() == Some(long)))
 }
 
 /// Exit code of an error: 2 for bad input (an option, a scenario, a model, a data set), 1 otherwise.
@@ -124,6 +148,8 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
         e.downcast_ref::<EvalError>()
             .is_some_and(EvalError::is_bad_input)
             || e.downcast_ref::<OptionError>().is_some()
+            || e.downcast_ref::<swarmcast_core::settings::SettingError>()
+                .is_some()
             || e.downcast_ref::<swarmcast_io::run_folder::RunFolderError>()
                 .is_some_and(|e| !matches!(e, swarmcast_io::run_folder::RunFolderError::Output(_)))
             || e.downcast_ref::<swarmcast_core::scenario::ScenarioError>()
@@ -181,7 +207,12 @@ mod tests {
 
     #[test]
     fn fields_become_the_flags_that_set_them() {
-        assert_eq!(flag(Some("run"), "goal_height_m"), "--goal-height");
+        assert_eq!(flag(Some("run"), "goal_height_m"), "--set goal_height_m");
+        assert_eq!(flag(Some("generate"), "robots"), "--robots");
+        assert_eq!(
+            flag(Some("run"), "settings[sensing.dropout_probability]"),
+            "--set sensing.dropout_probability"
+        );
         assert_eq!(flag(Some("robot"), "idle_timeout_s"), "--idle-timeout");
         assert_eq!(flag(Some("train"), "max_epochs"), "--epochs");
         assert_eq!(flag(Some("average"), "weights"), "--weight");

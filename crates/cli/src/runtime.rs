@@ -4,8 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+use swarmcast_core::scenario::SensingSpec;
 use swarmcast_eval::tables::episode_table;
-use swarmcast_eval::{write_episode_outputs, ScenarioSource};
+use swarmcast_eval::{write_episode_outputs, Overrides, ScenarioSource};
 use swarmcast_io::json::write_json;
 use swarmcast_lstm::ModelSource;
 use swarmcast_planners::PlannerKind;
@@ -80,42 +81,30 @@ pub struct InstanceArgs {
     /// Obstacles for `random-goals`.
     #[arg(long)]
     pub obstacles: Option<usize>,
-    /// Motion-capture position noise (m, std per axis), replacing the scenario's.
+    /// Motion-capture position noise (m, std per axis), replacing the scenario's `[sensing]`.
     #[arg(long, value_name = "M")]
     pub position_noise: Option<f64>,
-    /// Motion-capture sample loss probability, replacing the scenario's.
-    #[arg(long, value_name = "P")]
-    pub dropout: Option<f64>,
+    #[command(flatten)]
+    pub set: crate::args::SetArgs,
 }
 
 impl InstanceArgs {
     fn scenario(&self) -> Result<swarmcast_core::scenario::Scenario> {
-        let source = ScenarioSource::resolve(
-            &self.scenario,
-            swarmcast_eval::Size {
-                robots: self.robots,
-                obstacles: self.obstacles,
-                world_m: None,
-            },
-        )?;
-        let mut s = source.instance(self.instance, self.seed);
-        if let Some(std) = self.position_noise {
-            s.sensing.position_std_m = std;
-        }
-        if let Some(p) = self.dropout {
-            s.sensing.dropout_probability = p;
-        }
-        s.sensing
-            .check()
-            .map_err(|(field, reason)| RuntimeError::Invalid {
-                field: if field == "position_std_m" {
-                    "--position-noise".into()
-                } else {
-                    "--dropout".into()
-                },
-                reason,
-            })?;
-        Ok(s)
+        let size = swarmcast_eval::Size {
+            robots: self.robots,
+            obstacles: self.obstacles,
+            world_m: None,
+        };
+        let source = ScenarioSource::resolve(&self.scenario, size)?.with_overrides(&Overrides {
+            sensing: self.position_noise.map(|std| SensingSpec {
+                position_std_m: std,
+                ..SensingSpec::default()
+            }),
+            settings: self.set.assignments()?,
+            ..Overrides::default()
+        });
+        source.check()?;
+        Ok(source.instance(self.instance, self.seed))
     }
 }
 
@@ -177,7 +166,7 @@ pub struct RobotArgs {
     #[arg(long)]
     pub lockstep: bool,
     /// Exit after this many seconds without /clock once flying.
-    #[arg(long, default_value_t = ROBOT_IDLE_TIMEOUT_S)]
+    #[arg(long, default_value_t = swarmcast_runtime::robot::ROBOT_IDLE_TIMEOUT_S)]
     pub idle_timeout: f64,
     /// Do not publish the plan and predictions.
     #[arg(long)]
@@ -291,8 +280,7 @@ pub fn record_episode(
 }
 
 fn arena_options(a: &ArenaArgs) -> Result<ArenaOptions> {
-    let scenario = a.instance.scenario()?;
-    let mut options = ArenaOptions::new(scenario, a.net.endpoints());
+    let mut options = ArenaOptions::new(a.instance.scenario()?, a.net.endpoints());
     options.instance = a.instance.instance;
     options.seed = a.instance.seed;
     options.lockstep = a.lockstep;
@@ -312,102 +300,57 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
 
 /// Runs the arena, writes its outputs into `out` and prints its report.
 fn fly_arena(options: ArenaOptions, out: &std::path::Path) -> Result<()> {
-    let record = options.record.clone();
     let run = swarmcast_runtime::run_arena(options)?;
     write_episode_outputs(out, &run.episode, false)?;
     write_json(&out.join("runtime.json"), &run.runtime)?;
-    print!("{}", episode_table(&run.episode.metrics));
-    println!(
-        "runtime ({}): {:.1} s wall for {} steps",
-        run.runtime.mode, run.runtime.wall_s, run.runtime.steps
-    );
-    for r in &run.runtime.robots {
-        println!(
-            "  {:<9} commands {:>5}  on time {:>5}  late {:>4}  missing {:>4}  latency p50 {:.2} / p99 {:.2} / max {:.2} ms  cpu {:.2} s",
-            r.name, r.commands_received, r.commands_on_time, r.deadline_misses, r.missing, r.latency_ms.p50, r.latency_ms.p99, r.latency_max_ms, r.cpu_s
-        );
-        if r.plain_commands_flown > 0 || r.stale_or_future > 0 {
-            println!(
-                "  {:<9} plain cmd_vel {:>5} received, {:>5} steps flown on one; {} stamped dropped (stale or future)",
-                "", r.plain_commands_received, r.plain_commands_flown, r.stale_or_future
-            );
-        }
-    }
+    print!("{}{}", episode_table(&run.episode.metrics), run.runtime);
     println!(
         "wrote {}/{{episode.npz, metrics.json, trajectories.png, runtime.json}}",
         out.display()
     );
-    if let (Some(r), Some(dir)) = (&run.runtime.recording, &record) {
-        println!(
-            "recorded {} messages on {} topics as a rosbag2 bag in {} ({} samples of other types, {} malformed, {} dropped)",
-            r.messages,
-            r.topics,
-            dir.display(),
-            r.unknown_type,
-            r.malformed,
-            r.overflow
-        );
-    }
     Ok(())
 }
 
-/// The `--planner` of a robot process.
-fn robot_planner(name: &str) -> Result<PlannerKind, RuntimeError> {
-    name.parse().map_err(
-        |e: swarmcast_planners::UnknownPlanner| RuntimeError::Invalid {
-            field: "--planner".into(),
-            reason: e.to_string(),
-        },
-    )
+/// The planner and model of a robot process: the model's default is the shipped one (every robot
+/// process tells it that it sees Kalman estimates of motion capture, `swarmcast_runtime`).
+fn planner_and_model(planner: &str, model: Option<&str>) -> Result<(PlannerKind, ModelSource)> {
+    let kind = planner
+        .parse()
+        .map_err(|e: swarmcast_planners::UnknownPlanner| invalid("planner", e.to_string()))?;
+    let model = match model {
+        None => ModelSource::default(),
+        Some(text) => ModelSource::parse(text).map_err(|e| invalid("model", e.to_string()))?,
+    };
+    Ok((kind, model))
 }
 
-/// The `--model` of a robot process: the flag's, else the shipped default (every robot
-/// process tells it that it sees Kalman estimates of motion capture, `swarmcast_runtime`).
-fn robot_model(flag: Option<&str>) -> Result<ModelSource, RuntimeError> {
-    flag.map_or_else(
-        || Ok(ModelSource::default()),
-        |text| {
-            ModelSource::parse(text).map_err(|e| RuntimeError::Invalid {
-                field: "--model".into(),
-                reason: e.to_string(),
-            })
-        },
-    )
+fn invalid(field: &str, reason: String) -> RuntimeError {
+    RuntimeError::Invalid {
+        field: field.into(),
+        reason,
+    }
 }
 
 pub fn robot(a: RobotArgs) -> Result<()> {
-    let planner = robot_planner(&a.planner)?;
+    let (planner, model) = planner_and_model(&a.planner, a.model.as_deref())?;
     let index = match (&a.name, a.index) {
         (_, Some(i)) => i,
-        (Some(name), None) => {
-            swarmcast_runtime::topics::robot_index(name).ok_or_else(|| RuntimeError::Invalid {
-                field: "--name".into(),
-                reason: format!("expected robot_<INDEX>, got `{name}`"),
-            })?
-        }
+        (Some(name), None) => swarmcast_runtime::topics::robot_index(name)
+            .ok_or_else(|| invalid("index", format!("expected robot_<INDEX>, got `{name}`")))?,
         (None, None) => unreachable!("clap requires one"),
     };
-    fly_robot(RobotOptions {
-        index,
-        scenario: a.instance.scenario()?,
-        planner,
-        model: robot_model(a.model.as_deref())?,
-        endpoints: a.net.endpoints(),
-        lockstep: a.lockstep,
-        idle_timeout_s: a.idle_timeout,
-        startup_timeout_s: ROBOT_STARTUP_TIMEOUT_S,
-        driver: a.net.driver.settings(),
-        publish_plans: !a.no_plans,
-    })
+    let scenario = a.instance.scenario()?;
+    let mut options = RobotOptions::new(index, scenario, planner, model, a.net.endpoints());
+    options.lockstep = a.lockstep;
+    options.idle_timeout_s = a.idle_timeout;
+    options.driver = a.net.driver.settings();
+    options.publish_plans = !a.no_plans;
+    fly_robot(options)
 }
 
 /// Runs a robot process and prints its report.
 fn fly_robot(options: RobotOptions) -> Result<()> {
-    let report = swarmcast_runtime::run_robot(options)?;
-    eprintln!(
-        "{}: {} steps, {} clock ticks skipped (late), {} solver failures; {}",
-        report.name, report.steps, report.skipped, report.solver_failures, report.stopped
-    );
+    eprintln!("{}", swarmcast_runtime::run_robot(options)?);
     Ok(())
 }
 
@@ -415,24 +358,19 @@ fn fly_robot(options: RobotOptions) -> Result<()> {
 pub fn child(a: ChildArgs) -> Result<()> {
     match swarmcast_runtime::ChildOptions::read(&a.options)? {
         swarmcast_runtime::ChildOptions::Arena(options) => {
-            let out = a.out.ok_or_else(|| RuntimeError::Invalid {
-                field: "--out".into(),
-                reason: "the arena needs an output folder".into(),
-            })?;
+            let out = a
+                .out
+                .ok_or_else(|| invalid("out", "the arena needs an output folder".into()))?;
             fly_arena(options, &out)
         }
         swarmcast_runtime::ChildOptions::Robot(options) => fly_robot(options),
     }
 }
 
-/// A robot process's default `--idle-timeout` (s).
-const ROBOT_IDLE_TIMEOUT_S: f64 = 5.0;
-/// How long a robot process waits for the arena's first `/clock` (s).
-const ROBOT_STARTUP_TIMEOUT_S: f64 = 60.0;
-
 /// `force`: the global `--force`, passed on to the arena, which claims the output folder.
 pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
     let scenario = a.instance.scenario()?;
+    let (planner, model) = planner_and_model(&a.planner, a.model.as_deref())?;
     let endpoints = Endpoints {
         config_file: a.zenoh_config.clone(),
         ..Endpoints::default()
@@ -444,30 +382,10 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
     arena.driver = a.driver.settings();
     arena.planner_label = a.planner.clone();
     arena.record = a.record.clone();
-    let robot = RobotOptions {
-        index: 0,
-        model: robot_model(a.model.as_deref())?,
-        scenario,
-        planner: robot_planner(&a.planner)?,
-        endpoints,
-        lockstep: a.lockstep,
-        idle_timeout_s: ROBOT_IDLE_TIMEOUT_S,
-        startup_timeout_s: ROBOT_STARTUP_TIMEOUT_S,
-        driver: a.driver.settings(),
-        // As a robot process without `--no-plans`: plans and predictions for RViz and bags.
-        publish_plans: true,
-    };
-    let kill = match &a.kill {
-        None => None,
-        Some(text) => Some(
-            text.split_once('@')
-                .and_then(|(i, s)| Some((i.parse::<usize>().ok()?, s.parse::<f64>().ok()?)))
-                .ok_or_else(|| RuntimeError::Invalid {
-                    field: "--kill".into(),
-                    reason: format!("expected ROBOT@SECONDS, got `{text}`"),
-                })?,
-        ),
-    };
+    let mut robot = RobotOptions::new(0, scenario, planner, model, endpoints);
+    robot.lockstep = a.lockstep;
+    robot.driver = a.driver.settings();
+    let kill = a.kill.as_deref().map(parse_kill).transpose()?;
     let options = LaunchOptions {
         arena,
         robot,
@@ -494,6 +412,13 @@ pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
     Ok(())
 }
 
+/// `--kill I@S`: robot I after S seconds.
+fn parse_kill(text: &str) -> Result<(usize, f64), RuntimeError> {
+    text.split_once('@')
+        .and_then(|(i, s)| Some((i.parse().ok()?, s.parse().ok()?)))
+        .ok_or_else(|| invalid("kill", format!("expected ROBOT@SECONDS, got `{text}`")))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -501,14 +426,19 @@ mod tests {
 
     #[test]
     fn a_robot_process_flies_the_default_unless_told_and_refuses_unknown_models() {
-        assert_eq!(robot_model(None).unwrap(), ModelSource::default());
         assert_eq!(
-            robot_model(Some("interaction")).unwrap(),
+            planner_and_model("rnn", None).unwrap().1,
+            ModelSource::default()
+        );
+        assert_eq!(
+            planner_and_model("rnn", Some("interaction")).unwrap().1,
             ModelSource::Shipped(ShippedModel::Interaction)
         );
-        let err = robot_model(Some("interacton")).unwrap_err().to_string();
+        let err = planner_and_model("rnn", Some("interacton"))
+            .unwrap_err()
+            .to_string();
         assert!(
-            err.contains("--model") && err.contains("interaction-conditioned"),
+            err.contains("model") && err.contains("interaction-conditioned"),
             "{err}"
         );
     }

@@ -219,15 +219,33 @@ fn cases(exe: &Path) -> Vec<Case> {
         )
         .scenario(with_line("obstacle_respawn_lookahead_s = nan")),
         case(
-            "right-hand turn flag of 2 rad",
-            &format!("{run} --right-hand-turn 2"),
-            &["--right-hand-turn", "π/2"],
+            "right-hand turn setting of 2 rad",
+            &format!("{run} --set planner.mpc.right_hand_turn_rad=2"),
+            &["--set planner.mpc.right_hand_turn_rad", "π/2"],
         )
         .scenario(PAIR.to_string()),
         case(
-            "respawn look-ahead flag",
-            &format!("{run} --respawn-lookahead 20"),
-            &["--respawn-lookahead", "[0, 10]"],
+            "respawn look-ahead setting",
+            &format!("{run} --set obstacle_respawn_lookahead_s=20"),
+            &["--set obstacle_respawn_lookahead_s", "[0, 10]"],
+        )
+        .scenario(PAIR.to_string()),
+        case(
+            "a setting of a field that does not exist",
+            &format!("{run} --set sensing.dropout=0.1"),
+            &["--set sensing.dropout", "unknown field"],
+        )
+        .scenario(PAIR.to_string()),
+        case(
+            "a setting without a value",
+            &format!("{run} --set sensing.dropout_probability"),
+            &["--set", "KEY=VALUE"],
+        )
+        .scenario(PAIR.to_string()),
+        case(
+            "a setting of the wrong type",
+            &format!("{run} --set planner.mpc.horizon=long"),
+            &["--set planner.mpc.horizon", "invalid type"],
         )
         .scenario(PAIR.to_string()),
         case("dt 1e-300", run, &["s.toml", "dt_s"]).scenario(with_line("dt_s = 1e-300")),
@@ -305,8 +323,8 @@ fn cases(exe: &Path) -> Vec<Case> {
         .scenario(format!("{PAIR}\n[sensing]\nfilter_accel_psd = 0.0\n")),
         case(
             "filter density nan on the command line",
-            &format!("{run} --filter-accel-psd nan"),
-            &["--filter-accel-psd"],
+            &format!("{run} --set sensing.filter_accel_psd=nan"),
+            &["--set sensing.filter_accel_psd"],
         )
         .scenario(PAIR.to_string()),
         // Counts that used to loop for ever or mean nothing.
@@ -347,8 +365,8 @@ fn cases(exe: &Path) -> Vec<Case> {
         ),
         case(
             "goal height above the region",
-            "generate --robots 3 --steps 10 --goal-height 2.5 --out d.npz",
-            &["--goal-height"],
+            "generate --robots 3 --steps 10 --set goal_height_m=2.5 --out d.npz",
+            &["--set goal_height_m"],
         ),
         case(
             "goal height in a scenario file",
@@ -530,8 +548,8 @@ fn cases(exe: &Path) -> Vec<Case> {
         .file("d.npz", data[..data.len() / 2].to_vec()),
         case(
             "generate with a respawn look-ahead of 11 s",
-            "generate --robots 2 --steps 10 --respawn-lookahead 11 --out d.npz",
-            &["--respawn-lookahead"],
+            "generate --robots 2 --steps 10 --set respawn_lookahead_s=11 --out d.npz",
+            &["--set respawn_lookahead_s"],
         ),
         // The robot runtime: `launch` checks its robots' flags before it starts a process.
         case(

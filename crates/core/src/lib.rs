@@ -40,6 +40,7 @@ pub mod option_error;
 pub mod predict;
 pub mod rng;
 pub mod scenario;
+pub mod settings;
 pub mod sim;
 mod toml_input;
 pub mod world;

@@ -63,3 +63,10 @@ pub type Result<T, E = EvalError> = std::result::Result<T, E>;
 pub fn bad_option(option: &str, reason: impl std::fmt::Display) -> EvalError {
     EvalError::BadOption(swarmcast_core::OptionError::new(option, reason))
 }
+
+impl From<swarmcast_core::settings::SettingError> for EvalError {
+    /// A refused `KEY=VALUE` setting, as the option `settings[KEY]`.
+    fn from(e: swarmcast_core::settings::SettingError) -> Self {
+        bad_option(&format!("settings[{}]", e.key), e.reason)
+    }
+}

@@ -7,6 +7,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use swarmcast_core::config::PlannerSettings;
 use swarmcast_core::scenario::{Generator, PlantSpec, Scenario, ScenarioError, SensingSpec};
+use swarmcast_core::settings::{apply_all, Assignment};
 
 use crate::error::{bad_option, Result};
 
@@ -41,6 +42,9 @@ pub struct Overrides {
     /// `MpcConfig::right_hand_turn_rad`; 0: the paper's planners), applied over any planner
     /// settings.
     pub right_hand_turn_rad: Option<f64>,
+    /// Any other field of the scenario, set by its dotted path (`sensing.dropout_probability`,
+    /// `planner.mpc.horizon`) after the overrides above, in order.
+    pub settings: Vec<Assignment>,
 }
 
 impl Overrides {
@@ -53,7 +57,55 @@ impl Overrides {
             ..Self::default()
         }
     }
+
+    /// Checks every override against the scenario format's ranges; the error names the field
+    /// (`plant.velocity_noise_std_mps`, `solver_fault_probability`). The settings are checked
+    /// against a scenario by [`ScenarioSource::check`].
+    pub fn check(&self) -> Result<()> {
+        if let Some(plant) = &self.plant {
+            plant
+                .check()
+                .map_err(|(field, reason)| bad_option(&format!("plant.{field}"), reason))?;
+        }
+        if let Some(sensing) = &self.sensing {
+            sensing
+                .check()
+                .map_err(|(field, reason)| bad_option(&format!("sensing.{field}"), reason))?;
+        }
+        if let Some(cap) = self.solve_time_cap_s {
+            if !(cap.is_finite() && cap > 0.0 && cap <= MAX_SOLVE_TIME_CAP_S) {
+                return Err(bad_option(
+                    "solve_time_cap_s",
+                    format!("must be in (0, {MAX_SOLVE_TIME_CAP_S}] s, got {cap}"),
+                ));
+            }
+        }
+        if let Some(p) = self.solver_fault_probability {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(bad_option(
+                    "solver_fault_probability",
+                    format!("must be a fraction in [0, 1], got {p}"),
+                ));
+            }
+        }
+        if let Some(s) = self.respawn_lookahead_s {
+            swarmcast_core::scenario::check_respawn_lookahead(s)
+                .map_err(|reason| bad_option("respawn_lookahead_s", reason))?;
+        }
+        if let Some(turn) = self.right_hand_turn_rad {
+            let mpc = swarmcast_core::config::MpcConfig {
+                right_hand_turn_rad: turn,
+                ..Default::default()
+            };
+            mpc.check()
+                .map_err(|(_, reason)| bad_option("right_hand_turn_rad", reason))?;
+        }
+        Ok(())
+    }
 }
+
+/// Longest accepted wall-clock cap of one NMPC solve (s).
+pub const MAX_SOLVE_TIME_CAP_S: f64 = 60.0;
 
 /// The size settings of a built-in family (`--robots`, `--obstacles`, `--world-size`); `None`
 /// keeps the family's default.
@@ -177,6 +229,9 @@ impl ScenarioSource {
         if overrides.right_hand_turn_rad.is_some() {
             self.overrides.right_hand_turn_rad = overrides.right_hand_turn_rad;
         }
+        self.overrides
+            .settings
+            .extend(overrides.settings.iter().cloned());
         self
     }
 
@@ -214,6 +269,15 @@ impl ScenarioSource {
                 s.position_std_m, s.dropout_probability
             );
         }
+        if !self.overrides.settings.is_empty() {
+            let settings: Vec<String> = self
+                .overrides
+                .settings
+                .iter()
+                .map(|a| format!("{}={}", a.key, a.value))
+                .collect();
+            label = format!("{label} ({})", settings.join(", "));
+        }
         label
     }
 
@@ -247,18 +311,23 @@ impl ScenarioSource {
                 seed: swarmcast_core::rng::label_hash(&scenario.name) ^ seed,
             });
         }
-        scenario
+        // `check` refuses settings that do not apply; unchecked ones that fail are left out.
+        if self.overrides.settings.is_empty() {
+            return scenario;
+        }
+        apply_all(&scenario, &self.overrides.settings).unwrap_or(scenario)
     }
 
     /// Checks the overrides against the scenario format's ranges (the field is named).
+    /// Call it before flying a source's instances: [`ScenarioSource::instance`] leaves out
+    /// settings that do not apply.
     pub fn check(&self) -> Result<()> {
-        if let Some(p) = self.overrides.solver_fault_probability {
-            if !(0.0..=1.0).contains(&p) {
-                return Err(bad_option(
-                    "overrides.solver_fault_probability",
-                    format!("must be a fraction in [0, 1], got {p}"),
-                ));
-            }
+        self.overrides.check()?;
+        if !self.overrides.settings.is_empty() {
+            let mut unset = self.clone();
+            unset.overrides.settings.clear();
+            apply_all(&unset.instance(0, 0), &self.overrides.settings)
+                .map_err(|e| bad_option(&format!("settings[{}]", e.key), e.reason))?;
         }
         let scenario = self.instance(0, 0);
         scenario.validate("(overrides)").map_err(|e| match e {

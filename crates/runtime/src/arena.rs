@@ -144,6 +144,40 @@ pub struct RuntimeReport {
     pub recording: Option<RecordReport>,
 }
 
+impl std::fmt::Display for RuntimeReport {
+    /// The report as `swarmcast arena` prints it: the run, one line per robot, the recording.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "runtime ({}): {:.1} s wall for {} steps",
+            self.mode, self.wall_s, self.steps
+        )?;
+        for r in &self.robots {
+            writeln!(
+                f,
+                "  {:<9} commands {:>5}  on time {:>5}  late {:>4}  missing {:>4}  latency p50 {:.2} / p99 {:.2} / max {:.2} ms  cpu {:.2} s",
+                r.name, r.commands_received, r.commands_on_time, r.deadline_misses, r.missing,
+                r.latency_ms.p50, r.latency_ms.p99, r.latency_max_ms, r.cpu_s
+            )?;
+            if r.plain_commands_flown > 0 || r.stale_or_future > 0 {
+                writeln!(
+                    f,
+                    "  {:<9} plain cmd_vel {:>5} received, {:>5} steps flown on one; {} stamped dropped (stale or future)",
+                    "", r.plain_commands_received, r.plain_commands_flown, r.stale_or_future
+                )?;
+            }
+        }
+        if let Some(r) = &self.recording {
+            writeln!(
+                f,
+                "recorded {} messages on {} topics as a rosbag2 bag ({} samples of other types, {} malformed, {} dropped)",
+                r.messages, r.topics, r.unknown_type, r.malformed, r.overflow
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// The episode and the runtime counts.
 pub struct ArenaRun {
     /// The episode, as `swarmcast run` would log it.

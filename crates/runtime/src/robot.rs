@@ -55,6 +55,46 @@ pub struct RobotOptions {
     pub publish_plans: bool,
 }
 
+/// A robot process's default idle timeout (s): it exits this long after the last `/clock`.
+pub const ROBOT_IDLE_TIMEOUT_S: f64 = 5.0;
+/// How long a robot process waits for the arena's first `/clock` (s).
+pub const ROBOT_STARTUP_TIMEOUT_S: f64 = 60.0;
+
+impl RobotOptions {
+    /// Robot `index` of `scenario` flying `planner` (with `model` for rnn): real time, the
+    /// default timeouts and driver, plans and predictions published.
+    pub fn new(
+        index: usize,
+        scenario: Scenario,
+        planner: PlannerKind,
+        model: ModelSource,
+        endpoints: Endpoints,
+    ) -> Self {
+        Self {
+            index,
+            scenario,
+            planner,
+            model,
+            endpoints,
+            lockstep: false,
+            idle_timeout_s: ROBOT_IDLE_TIMEOUT_S,
+            startup_timeout_s: ROBOT_STARTUP_TIMEOUT_S,
+            driver: DriverSettings::default(),
+            publish_plans: true,
+        }
+    }
+}
+
+impl std::fmt::Display for RobotReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} steps, {} clock ticks skipped (late), {} solver failures; {}",
+            self.name, self.steps, self.skipped, self.solver_failures, self.stopped
+        )
+    }
+}
+
 /// What a robot process did.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct RobotReport {
