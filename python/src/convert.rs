@@ -92,27 +92,26 @@ pub fn ids(obj: Option<&Bound<'_, PyAny>>, count: usize, what: &str) -> PyResult
     Ok(ids)
 }
 
-/// Deserializes `obj` (a dict of plain values, as the TOML/JSON form of `T` would hold) into `T`;
-/// the error names `what` and the field, as the file loaders do.
+/// Deserializes `obj` (a dict of plain values, as the TOML/JSON form of `T` would hold) into `T`
+/// directly from the Python objects (`pythonize`): integers stay integers, NaN and infinities
+/// reach `T`'s own checks; the error names `what` and the field, as the file loaders do.
 pub fn from_python<T: DeserializeOwned>(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<T> {
-    let py = obj.py();
-    let json: String = py
-        .import("json")?
-        .call_method1("dumps", (obj,))
-        .map_err(|e| {
-            value_error(format!(
-                "{what}: not a plain dict of numbers and strings: {e}"
-            ))
-        })?
-        .extract()?;
-    serde_json::from_str(&json).map_err(|e| value_error(format!("{what}: {e}")))
+    let mut input = pythonize::Depythonizer::from_object(obj);
+    serde_path_to_error::deserialize(&mut input).map_err(|e| {
+        let path = e.path().to_string();
+        let reason = e.into_inner();
+        if path.is_empty() || path == "." {
+            value_error(format!("{what}: {reason}"))
+        } else {
+            value_error(format!("{what}: field `{path}`: {reason}"))
+        }
+    })
 }
 
-/// `value` as Python objects (dicts, lists, floats; non-finite floats become `None`, as in the
-/// JSON files the command line writes).
+/// `value` as Python objects (dicts, lists, ints, floats — NaN and infinities included — and
+/// strings), converted directly (`pythonize`).
 pub fn to_python<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
-    let json = serde_json::to_string(value).map_err(|e| value_error(e.to_string()))?;
-    py.import("json")?.call_method1("loads", (json,))
+    pythonize::pythonize(py, value).map_err(|e| value_error(e.to_string()))
 }
 
 /// A dict from name–object pairs.

@@ -1,6 +1,7 @@
 """Episodes from Python are the command line's episodes."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -33,7 +34,11 @@ def test_a_swap_run_from_python_equals_the_cli_run(tmp_path, cli, planner):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert set(episode.metrics) == set(metrics)
     for key in set(metrics) - TIMING_METRICS:
-        assert episode.metrics[key] == metrics[key], key
+        if metrics[key] is None:
+            # JSON has no infinity or NaN: the file writes null where Python keeps the float.
+            assert not math.isfinite(episode.metrics[key]), key
+        else:
+            assert episode.metrics[key] == metrics[key], key
     # Not vacuous: the robots flew the swap.
     assert not episode.collided
     assert np.linalg.norm(episode.positions_m[-1] - episode.positions_m[0], axis=1).min() > 3.0

@@ -89,3 +89,13 @@ def test_a_truncated_dataset_names_the_file(tmp_path, cli):
     cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     with pytest.raises(ValueError, match="cut.npz"):
         sc.load_dataset(cut)
+
+
+def test_dicts_reach_the_library_without_a_json_detour():
+    # A NaN reaches the library's own range check (JSON would have refused it earlier with a
+    # message about JSON), and an integer is read where a float is expected.
+    with pytest.raises(ValueError, match="dt_s"):
+        sc.Robot(0, "cvm", config={"dt_s": float("nan")})
+    sc.Robot(0, "cvm", config={"dt_s": 0.05, "robot_radius_m": 1})
+    with pytest.raises(ValueError, match="horizon"):
+        sc.Robot(0, "cvm", config={"mpc": {"horizon": 2.5}})

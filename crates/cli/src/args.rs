@@ -6,11 +6,12 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 use swarmcast_core::config::PlannerSettings;
 use swarmcast_core::scenario::{PlantSpec, SensingSpec};
-use swarmcast_core::settings::{Assignment, SettingError};
 use swarmcast_eval::error::Result;
 use swarmcast_eval::{Overrides, Size};
 use swarmcast_io::run_folder::Reuse;
 use swarmcast_lstm::ModelSource;
+
+pub use crate::set::{assignments, SetArgs};
 
 /// Communication-free multi-robot motion planning for quadrotors among moving obstacles.
 #[derive(Parser, Debug)]
@@ -173,28 +174,6 @@ pub struct ScenarioArgs {
     pub inject_solver_faults: Option<f64>,
     #[command(flatten)]
     pub set: SetArgs,
-}
-
-/// `--set KEY=VALUE`: any field of the scenario (or of the command's options) by its path.
-#[derive(Args, Debug, Clone, Default)]
-pub struct SetArgs {
-    /// Sets a field by its dotted path, as a line of a scenario file would (repeatable), e.g.
-    /// `--set sensing.dropout_probability=0.1`, `--set planner.mpc.right_hand_turn_rad=0`,
-    /// `--set obstacle_respawn_lookahead_s=2` (see docs/guide/scenarios.md).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub settings: Vec<String>,
-}
-
-impl SetArgs {
-    /// The settings, each parsed as `KEY=VALUE`.
-    pub fn assignments(&self) -> std::result::Result<Vec<Assignment>, SettingError> {
-        assignments(&self.settings)
-    }
-}
-
-/// Each `--set` as `KEY=VALUE`.
-pub fn assignments(texts: &[String]) -> std::result::Result<Vec<Assignment>, SettingError> {
-    texts.iter().map(|text| Assignment::parse(text)).collect()
 }
 
 impl ScenarioArgs {

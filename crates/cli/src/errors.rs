@@ -102,10 +102,14 @@ fn flag(command: Option<&str>, field: &str) -> String {
         (_, "max_epochs") => "--epochs",
         (_, "learning_rate") => "--lr",
         (_, "plan_stride") => "--log-plans",
-        (_, "solver_fault_probability") => "--inject-solver-faults",
-        (_, "plant.velocity_noise_std_mps") => "--velocity-noise",
-        (_, "plant.command_delay_steps") => "--command-delay",
-        (_, "sensing.position_std_m") => "--position-noise",
+        (_, "overrides.solver_fault_probability") => "--inject-solver-faults",
+        (_, "overrides.plant.velocity_noise_std_mps" | "plant.velocity_noise_std_mps") => {
+            "--velocity-noise"
+        }
+        (_, "overrides.plant.command_delay_steps" | "plant.command_delay_steps") => {
+            "--command-delay"
+        }
+        (_, "overrides.sensing.position_std_m") => "--position-noise",
         (_, "input_noise.levels_m") => "--input-noise",
         (_, "input_noise.accel_psd") => "--input-noise-psd",
         (_, "data") => "--data/--valid",
@@ -143,62 +147,18 @@ fn has_flag(command: &str, long: &str) -> bool {
 
 /// Exit code of an error: 2 for bad input (an option, a scenario, a model, a data set), 1 otherwise.
 pub fn exit_code(err: &anyhow::Error) -> u8 {
-    use swarmcast_eval::EvalError;
-    let bad_input = err.chain().any(|e| {
-        e.downcast_ref::<EvalError>()
-            .is_some_and(EvalError::is_bad_input)
-            || e.downcast_ref::<OptionError>().is_some()
-            || e.downcast_ref::<swarmcast_core::settings::SettingError>()
-                .is_some()
-            || e.downcast_ref::<swarmcast_io::run_folder::RunFolderError>()
-                .is_some_and(|e| !matches!(e, swarmcast_io::run_folder::RunFolderError::Output(_)))
-            || e.downcast_ref::<swarmcast_core::scenario::ScenarioError>()
-                .is_some()
-            || e.downcast_ref::<swarmcast_io::dataset::DatasetError>()
-                .is_some()
-            || e.downcast_ref::<swarmcast_lstm::ModelError>().is_some()
-            || learn_bad_input(e)
-            || runtime_bad_input(e)
-    });
+    #[cfg(feature = "runtime")]
+    let runtime = swarmcast_runtime::is_bad_input;
+    #[cfg(not(feature = "runtime"))]
+    let runtime = |_: &(dyn std::error::Error + 'static)| false;
+    let bad_input = err
+        .chain()
+        .any(|e| swarmcast_eval::error::is_bad_input(e) || runtime(e));
     if bad_input {
         2
     } else {
         1
     }
-}
-
-#[cfg(feature = "learn")]
-fn learn_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
-    e.downcast_ref::<swarmcast_learn::LearnError>()
-        .is_some_and(swarmcast_learn::LearnError::is_bad_input)
-}
-
-#[cfg(not(feature = "learn"))]
-fn learn_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
-    false
-}
-
-#[cfg(feature = "runtime")]
-fn runtime_bad_input(e: &(dyn std::error::Error + 'static)) -> bool {
-    use swarmcast_runtime::export::ExportError;
-    matches!(
-        e.downcast_ref::<swarmcast_runtime::RuntimeError>(),
-        Some(swarmcast_runtime::RuntimeError::Invalid { .. })
-    ) || matches!(
-        e.downcast_ref::<ExportError>(),
-        Some(
-            ExportError::Episode { .. }
-                | ExportError::Bag(swarmcast_runtime::bag::BagError::Io { .. })
-        )
-    ) || matches!(
-        e.downcast_ref::<swarmcast_runtime::bag::BagError>(),
-        Some(swarmcast_runtime::bag::BagError::Io { .. })
-    )
-}
-
-#[cfg(not(feature = "runtime"))]
-fn runtime_bad_input(_: &(dyn std::error::Error + 'static)) -> bool {
-    false
 }
 
 #[cfg(test)]

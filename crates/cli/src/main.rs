@@ -9,6 +9,7 @@ mod errors;
 mod learn;
 #[cfg(feature = "runtime")]
 mod runtime;
+mod set;
 
 use std::process::ExitCode;
 

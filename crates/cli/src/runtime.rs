@@ -85,7 +85,7 @@ pub struct InstanceArgs {
     #[arg(long, value_name = "M")]
     pub position_noise: Option<f64>,
     #[command(flatten)]
-    pub set: crate::args::SetArgs,
+    pub set: crate::set::SetArgs,
 }
 
 impl InstanceArgs {

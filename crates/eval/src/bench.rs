@@ -137,12 +137,9 @@ pub(crate) fn time_prediction(
     calls: usize,
 ) -> Percentiles {
     use swarmcast_core::predict::{ObservationMemory, Predictor};
-    let mut scenario = Generator::RandomGoals {
-        robots,
-        obstacles,
-        world_m: 10,
-    }
-    .generate(0, 0);
+    let mut scenario = Generator::random_goals(robots, obstacles, 10)
+        .expect("a valid size")
+        .generate(0, 0);
     scenario.time_limit_s = 1.0;
     let mut team = TeamSpec::uniform(swarmcast_planners::PlannerKind::GoToGoal)
         .build(&scenario, false)
@@ -495,12 +492,9 @@ pub fn bench(
         write_json(&out.join("bench.json"), &bench)?;
         return Ok(bench);
     }
-    let mut scenario = Generator::RandomGoals {
-        robots: 6,
-        obstacles: 10,
-        world_m: 10,
-    }
-    .generate(0, 0);
+    let mut scenario = Generator::random_goals(6, 10, 10)
+        .expect("a valid size")
+        .generate(0, 0);
     scenario.time_limit_s = steps as f64 * scenario.dt_s;
     let planner = TeamSpec::uniform(swarmcast_planners::PlannerKind::GoToGoal);
     let mut team = planner.build(&scenario, false).expect("fits");
@@ -525,12 +519,9 @@ pub fn bench(
     // NMPC: closed-loop centralized episodes, single-threaded.
     let centralized = planner_timings(&TeamSpec::CENTRALIZED, &swaps);
     let mut crowd = with_settings(
-        Generator::RandomGoals {
-            robots: 10,
-            obstacles: 10,
-            world_m: 10,
-        }
-        .generate(0, 0),
+        Generator::random_goals(10, 10, 10)
+            .expect("a valid size")
+            .generate(0, 0),
     );
     crowd.time_limit_s = 20.0;
     let crowd = planner_timings(&TeamSpec::CENTRALIZED, &[crowd]);

@@ -70,3 +70,30 @@ impl From<swarmcast_core::settings::SettingError> for EvalError {
         bad_option(&format!("settings[{}]", e.key), e.reason)
     }
 }
+
+/// True when `error` — any error of the experiment's layers, wherever it sits in a chain — says
+/// the input (an option, a setting, a file, a model, a data set, an output folder that may not
+/// be used) is at fault, not the machine: a command line exits 2 for it.
+pub fn is_bad_input(error: &(dyn std::error::Error + 'static)) -> bool {
+    use swarmcast_io::run_folder::RunFolderError;
+    if let Some(e) = error.downcast_ref::<EvalError>() {
+        return e.is_bad_input();
+    }
+    #[cfg(feature = "learn")]
+    if let Some(e) = error.downcast_ref::<swarmcast_learn::LearnError>() {
+        return e.is_bad_input();
+    }
+    error
+        .downcast_ref::<swarmcast_core::OptionError>()
+        .is_some()
+        || error
+            .downcast_ref::<swarmcast_core::settings::SettingError>()
+            .is_some()
+        || error.downcast_ref::<ScenarioError>().is_some()
+        || error.downcast_ref::<DatasetError>().is_some()
+        || error.downcast_ref::<ModelError>().is_some()
+        || error.downcast_ref::<BuildError>().is_some()
+        || error
+            .downcast_ref::<RunFolderError>()
+            .is_some_and(|e| !matches!(e, RunFolderError::Output(_)))
+}

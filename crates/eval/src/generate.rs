@@ -358,15 +358,10 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
             format!("must be in 0..={MAX_STEPS} frames, got {plan_stride}"),
         ));
     }
-    Generator::check_random_goals(robots, obstacles, 10)?;
+    let generator = Generator::random_goals(robots, obstacles, 10)?;
     if let Some(h) = options.goal_height_m {
         // Every segment's world has the first one's box and robot size; only the draws differ.
-        let first = Generator::RandomGoals {
-            robots,
-            obstacles,
-            world_m: 10,
-        }
-        .generate(0, 0);
+        let first = generator.generate(0, 0);
         swarmcast_core::scenario::check_goal_height(&first.world, first.robot_radius_m, h)
             .map_err(|reason| bad_option("goal_height_m", reason))?;
     }
@@ -422,12 +417,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
     let parts: Vec<DemoLog> = mine
         .par_iter()
         .map(|&k| {
-            let mut scenario = Generator::RandomGoals {
-                robots,
-                obstacles,
-                world_m: 10,
-            }
-            .generate(k as u64, seed);
+            let mut scenario = generator.generate(k as u64, seed);
             let seg_steps = segment_steps.min(steps - k * segment_steps);
             scenario.time_limit_s = seg_steps as f64 * scenario.dt_s;
             if let Some(plant) = options.plant {

@@ -120,14 +120,9 @@ pub fn scale_scenario(options: &ScaleOptions, robots: usize) -> Result<Scenario>
     }
     let obstacles = (robots as f64 * options.obstacles_per_robot).round() as usize;
     let obstacles = obstacles.min(Generator::random_goals_capacity(world_m).1);
-    Generator::check_random_goals(robots, obstacles, world_m)?;
-    let mut scenario = Generator::RandomGoals {
-        robots,
-        obstacles,
-        world_m,
-    }
-    .generate(0, options.seed)
-    .with_local_goals(GOAL_SQUARE_M, options.seed);
+    let mut scenario = Generator::random_goals(robots, obstacles, world_m)?
+        .generate(0, options.seed)
+        .with_local_goals(GOAL_SQUARE_M, options.seed);
     scenario.time_limit_s = options.duration_s;
     if let Some(planner) = &options.planner {
         scenario.planner = planner.clone();

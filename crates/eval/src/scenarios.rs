@@ -6,7 +6,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use swarmcast_core::config::PlannerSettings;
-use swarmcast_core::scenario::{Generator, PlantSpec, Scenario, ScenarioError, SensingSpec};
+use swarmcast_core::scenario::{
+    FormationSize, Generator, PlantSpec, RandomGoalsSize, Scenario, ScenarioError, SensingSpec,
+};
 use swarmcast_core::settings::{apply_all, Assignment};
 
 use crate::error::{bad_option, Result};
@@ -59,23 +61,23 @@ impl Overrides {
     }
 
     /// Checks every override against the scenario format's ranges; the error names the field
-    /// (`plant.velocity_noise_std_mps`, `solver_fault_probability`). The settings are checked
+    /// (`overrides.plant.velocity_noise_std_mps`, `overrides.solver_fault_probability`). The settings are checked
     /// against a scenario by [`ScenarioSource::check`].
     pub fn check(&self) -> Result<()> {
         if let Some(plant) = &self.plant {
-            plant
-                .check()
-                .map_err(|(field, reason)| bad_option(&format!("plant.{field}"), reason))?;
+            plant.check().map_err(|(field, reason)| {
+                bad_option(&format!("overrides.plant.{field}"), reason)
+            })?;
         }
         if let Some(sensing) = &self.sensing {
-            sensing
-                .check()
-                .map_err(|(field, reason)| bad_option(&format!("sensing.{field}"), reason))?;
+            sensing.check().map_err(|(field, reason)| {
+                bad_option(&format!("overrides.sensing.{field}"), reason)
+            })?;
         }
         if let Some(cap) = self.solve_time_cap_s {
             if !(cap.is_finite() && cap > 0.0 && cap <= MAX_SOLVE_TIME_CAP_S) {
                 return Err(bad_option(
-                    "solve_time_cap_s",
+                    "overrides.solve_time_cap_s",
                     format!("must be in (0, {MAX_SOLVE_TIME_CAP_S}] s, got {cap}"),
                 ));
             }
@@ -83,14 +85,14 @@ impl Overrides {
         if let Some(p) = self.solver_fault_probability {
             if !(0.0..=1.0).contains(&p) {
                 return Err(bad_option(
-                    "solver_fault_probability",
+                    "overrides.solver_fault_probability",
                     format!("must be a fraction in [0, 1], got {p}"),
                 ));
             }
         }
         if let Some(s) = self.respawn_lookahead_s {
             swarmcast_core::scenario::check_respawn_lookahead(s)
-                .map_err(|reason| bad_option("respawn_lookahead_s", reason))?;
+                .map_err(|reason| bad_option("overrides.respawn_lookahead_s", reason))?;
         }
         if let Some(turn) = self.right_hand_turn_rad {
             let mpc = swarmcast_core::config::MpcConfig {
@@ -98,7 +100,7 @@ impl Overrides {
                 ..Default::default()
             };
             mpc.check()
-                .map_err(|(_, reason)| bad_option("right_hand_turn_rad", reason))?;
+                .map_err(|(_, reason)| bad_option("overrides.right_hand_turn_rad", reason))?;
         }
         Ok(())
     }
@@ -170,18 +172,14 @@ impl ScenarioSource {
         let label = self.base_label();
         let refuse = |field: &str| Err(bad_option(field, format!("is not a setting of `{label}`")));
         match &mut self.origin {
-            Origin::Builtin(Generator::RandomGoals {
-                robots,
-                obstacles,
-                world_m,
-            }) => {
-                let r = size.robots.unwrap_or(*robots);
-                let o = size.obstacles.unwrap_or(*obstacles);
-                let w = size.world_m.unwrap_or(*world_m);
-                Generator::check_random_goals(r, o, w)?;
-                (*robots, *obstacles, *world_m) = (r, o, w);
+            Origin::Builtin(Generator::RandomGoals(current)) => {
+                *current = RandomGoalsSize::new(
+                    size.robots.unwrap_or(current.robots()),
+                    size.obstacles.unwrap_or(current.obstacles()),
+                    size.world_m.unwrap_or(current.world_m()),
+                )?;
             }
-            Origin::Builtin(Generator::Circle { robots } | Generator::CityBlock { robots }) => {
+            Origin::Builtin(Generator::Circle(current) | Generator::CityBlock(current)) => {
                 if size.obstacles.is_some() {
                     return refuse("obstacles");
                 }
@@ -189,8 +187,7 @@ impl ScenarioSource {
                     return refuse("world_m");
                 }
                 if let Some(r) = size.robots {
-                    Generator::check_formation(r)?;
-                    *robots = r;
+                    *current = FormationSize::new(r)?;
                 }
             }
             _ => {

@@ -52,12 +52,7 @@ fn fifty_rnn_robots_fly_a_short_episode_collision_free_and_fast() {
 fn a_neighbourhood_holding_the_whole_team_changes_nothing() {
     // 10 robots and 10 obstacles in the 10 m world: with 12 m and counts ≥ 9 / 10, every robot
     // keeps everyone, so the episode equals the paper's all-to-all one bit for bit.
-    let mut scenario = Generator::RandomGoals {
-        robots: 10,
-        obstacles: 10,
-        world_m: 10,
-    }
-    .generate(1, 5);
+    let mut scenario = Generator::random_goals(10, 10, 10).unwrap().generate(1, 5);
     scenario.time_limit_s = 1.5;
     let run = |near: Neighbourhood| {
         let mut s = scenario.clone();

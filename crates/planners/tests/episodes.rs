@@ -58,12 +58,7 @@ fn go_to_goal_reaches_both_goals_of_a_collision_free_pair() {
 
 #[test]
 fn same_seed_gives_bit_identical_episodes() {
-    let scenario = Generator::RandomGoals {
-        robots: 6,
-        obstacles: 10,
-        world_m: 10,
-    }
-    .generate(3, 11);
+    let scenario = Generator::random_goals(6, 10, 10).unwrap().generate(3, 11);
     let mut short = scenario.clone();
     short.time_limit_s = 15.0;
     let a = Simulation::new(&short, 99).run(&mut team(6));

@@ -31,3 +31,19 @@ pub use arena::{run_arena, ArenaOptions, ArenaRun, RuntimeReport};
 pub use launch::{launch, ChildOptions, LaunchOptions, Process};
 pub use robot::{check_robot, run_robot, RobotOptions, RobotReport};
 pub use transport::{Endpoints, RuntimeError};
+
+/// True when `error`, an error of this crate, says the input is at fault (an option out of
+/// range, an unusable episode file or bag folder), not the machine or the network.
+pub fn is_bad_input(error: &(dyn std::error::Error + 'static)) -> bool {
+    use export::ExportError;
+    matches!(
+        error.downcast_ref::<RuntimeError>(),
+        Some(RuntimeError::Invalid { .. })
+    ) || matches!(
+        error.downcast_ref::<ExportError>(),
+        Some(ExportError::Episode { .. } | ExportError::Bag(bag::BagError::Io { .. }))
+    ) || matches!(
+        error.downcast_ref::<bag::BagError>(),
+        Some(bag::BagError::Io { .. })
+    )
+}

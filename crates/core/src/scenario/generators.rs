@@ -28,25 +28,75 @@ pub enum Generator {
     RandomMoving,
     /// `robots` robots and `obstacles` moving obstacles in a `world_m` × `world_m` × 3 m world;
     /// goals re-drawn on reach.
-    RandomGoals {
-        /// Number of robots.
-        robots: usize,
-        /// Number of moving obstacles.
-        obstacles: usize,
-        /// Side of the square world (m); 10 is the paper's.
-        world_m: u32,
-    },
+    RandomGoals(RandomGoalsSize),
     /// `robots` robots on a horizontal circle, 1.5 m apart along it, fly to the antipodal point.
-    Circle {
-        /// Number of robots.
-        robots: usize,
-    },
+    Circle(FormationSize),
     /// Two crossing flows on a grid of streets: half the robots fly east along the east–west
     /// streets, half north along the north–south ones, queued 2 m apart, through every crossing.
-    CityBlock {
-        /// Number of robots.
-        robots: usize,
-    },
+    CityBlock(FormationSize),
+}
+
+/// The counts of a `random-goals` world, checked when made ([`RandomGoalsSize::new`]), so that
+/// every size a [`Generator`] holds can be placed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RandomGoalsSize {
+    robots: usize,
+    obstacles: usize,
+    world_m: u32,
+}
+
+impl RandomGoalsSize {
+    /// The paper's: 10 robots and 10 walkers in the 10 m world.
+    pub const PAPER: Self = Self {
+        robots: 10,
+        obstacles: 10,
+        world_m: 10,
+    };
+
+    /// `robots` robots and `obstacles` walkers in a square world of side `world_m` (m); the
+    /// error names the field (`robots`, `obstacles`, `world_m`) that does not fit.
+    pub fn new(robots: usize, obstacles: usize, world_m: u32) -> Result<Self, crate::OptionError> {
+        Generator::check_random_goals(robots, obstacles, world_m)?;
+        Ok(Self {
+            robots,
+            obstacles,
+            world_m,
+        })
+    }
+
+    /// Robots.
+    pub fn robots(&self) -> usize {
+        self.robots
+    }
+
+    /// Moving obstacles.
+    pub fn obstacles(&self) -> usize {
+        self.obstacles
+    }
+
+    /// Side of the square world (m).
+    pub fn world_m(&self) -> u32 {
+        self.world_m
+    }
+}
+
+/// The robot count of `circle` and `city-block`, checked when made ([`FormationSize::new`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FormationSize {
+    robots: usize,
+}
+
+impl FormationSize {
+    /// `robots` robots (2 to [`MAX_FORMATION_ROBOTS`]); the error names `robots`.
+    pub fn new(robots: usize) -> Result<Self, crate::OptionError> {
+        Generator::check_formation(robots)?;
+        Ok(Self { robots })
+    }
+
+    /// Robots.
+    pub fn robots(&self) -> usize {
+        self.robots
+    }
 }
 
 /// Most robots `random-goals` places in the default world's 8 × 8 × 1.4 m region (at ≥ 0.85 m
@@ -130,13 +180,9 @@ impl Generator {
         Self::AsymmetricSwap,
         Self::PairwiseSwap,
         Self::RandomMoving,
-        Self::RandomGoals {
-            robots: 10,
-            obstacles: 10,
-            world_m: 10,
-        },
-        Self::Circle { robots: 24 },
-        Self::CityBlock { robots: 32 },
+        Self::RandomGoals(RandomGoalsSize::PAPER),
+        Self::Circle(FormationSize { robots: 24 }),
+        Self::CityBlock(FormationSize { robots: 32 }),
     ];
 
     /// Looks up a built-in name (see [`Generator::ALL`]).
@@ -154,9 +200,9 @@ impl Generator {
             Self::AsymmetricSwap => "as symmetric-swap on an irregular hexagon (vertex angle ±15°, radius ×0.8–1.2) — harder",
             Self::PairwiseSwap => "6 robots at random starts (≥ 1.2 m apart) in 3 pairs that swap positions",
             Self::RandomMoving => "6 robots from random starts to random goals",
-            Self::RandomGoals { .. } => "n robots (default 10) and m moving obstacles (default 10) in a square world (default 10 m wide); each goal is re-drawn when reached",
-            Self::Circle { .. } => "n robots (default 24) on a horizontal circle 1.5 m apart fly to the antipodal point",
-            Self::CityBlock { .. } => "two crossing flows on a street grid (8 m blocks): n robots (default 32), half eastbound, half northbound, queued 2 m apart",
+            Self::RandomGoals(_) => "n robots (default 10) and m moving obstacles (default 10) in a square world (default 10 m wide); each goal is re-drawn when reached",
+            Self::Circle(_) => "n robots (default 24) on a horizontal circle 1.5 m apart fly to the antipodal point",
+            Self::CityBlock(_) => "two crossing flows on a street grid (8 m blocks): n robots (default 32), half eastbound, half northbound, queued 2 m apart",
         }
     }
 
@@ -167,13 +213,36 @@ impl Generator {
             Self::AsymmetricSwap => "asymmetric-swap",
             Self::PairwiseSwap => "pairwise-swap",
             Self::RandomMoving => "random-moving",
-            Self::RandomGoals { .. } => "random-goals",
-            Self::Circle { .. } => "circle",
-            Self::CityBlock { .. } => "city-block",
+            Self::RandomGoals(_) => "random-goals",
+            Self::Circle(_) => "circle",
+            Self::CityBlock(_) => "city-block",
         }
     }
 
-    /// Instance `instance` of this family under `seed`: always the same scenario for the same pair.
+    /// `random-goals` with `robots` robots and `obstacles` walkers in a `world_m` (m) world,
+    /// checked ([`RandomGoalsSize::new`]).
+    pub fn random_goals(
+        robots: usize,
+        obstacles: usize,
+        world_m: u32,
+    ) -> Result<Self, crate::OptionError> {
+        Ok(Self::RandomGoals(RandomGoalsSize::new(
+            robots, obstacles, world_m,
+        )?))
+    }
+
+    /// `circle` with `robots` robots, checked ([`FormationSize::new`]).
+    pub fn circle(robots: usize) -> Result<Self, crate::OptionError> {
+        Ok(Self::Circle(FormationSize::new(robots)?))
+    }
+
+    /// `city-block` with `robots` robots, checked ([`FormationSize::new`]).
+    pub fn city_block(robots: usize) -> Result<Self, crate::OptionError> {
+        Ok(Self::CityBlock(FormationSize::new(robots)?))
+    }
+
+    /// Instance `instance` of this family under `seed`: always the same scenario for the same
+    /// pair. It cannot fail: every size a generator holds was checked when it was made.
     pub fn generate(&self, instance: u64, seed: u64) -> Scenario {
         let mut rng = rng::stream(seed, self.name(), instance);
         let base = Scenario {
@@ -224,11 +293,11 @@ impl Generator {
                     .collect();
                 Scenario { robots, ..base }
             }
-            Self::RandomGoals {
+            Self::RandomGoals(RandomGoalsSize {
                 robots,
                 obstacles,
                 world_m,
-            } => {
+            }) => {
                 let world = square_world(world_m as f64);
                 let obstacle_specs: Vec<ObstacleSpec> = (0..obstacles)
                     .map(|_| random_walker(&mut rng, &world))
@@ -253,8 +322,9 @@ impl Generator {
                     ..base
                 }
             }
-            Self::Circle { robots: n } | Self::CityBlock { robots: n } => {
-                let (robots, world, longest_m) = if matches!(self, Self::Circle { .. }) {
+            Self::Circle(FormationSize { robots: n })
+            | Self::CityBlock(FormationSize { robots: n }) => {
+                let (robots, world, longest_m) = if matches!(self, Self::Circle(_)) {
                     circle_swap(&mut rng, n)
                 } else {
                     city_block(&mut rng, n)

@@ -79,11 +79,7 @@ fn the_largest_random_goals_world_is_always_placed() {
     for (world_m, instances) in [(10, 20), (20, 3), (40, 2)] {
         let (robots, obstacles) = Generator::random_goals_capacity(world_m);
         for k in 0..instances {
-            let g = Generator::RandomGoals {
-                robots,
-                obstacles,
-                world_m,
-            };
+            let g = Generator::random_goals(robots, obstacles, world_m).unwrap();
             let s = g.generate(k, 3);
             assert_eq!(s.robots.len(), robots);
             s.validate("largest").unwrap();
@@ -99,13 +95,10 @@ fn the_largest_random_goals_world_is_always_placed() {
 
 #[test]
 fn local_goals_stay_near_and_starts_leave_the_walkers_way() {
-    let s = Generator::RandomGoals {
-        robots: 150,
-        obstacles: 150,
-        world_m: 40,
-    }
-    .generate(0, 2)
-    .with_local_goals(8.0, 2);
+    let s = Generator::random_goals(150, 150, 40)
+        .unwrap()
+        .generate(0, 2)
+        .with_local_goals(8.0, 2);
     s.validate("local").unwrap();
     assert_eq!(s.goal_redraw_side_m, Some(8.0));
     for robot in &s.robots {
@@ -130,8 +123,8 @@ fn local_goals_stay_near_and_starts_leave_the_walkers_way() {
 fn formations_fit_their_worlds() {
     for robots in [2, 7, 24, 100, MAX_FORMATION_ROBOTS] {
         for g in [
-            Generator::Circle { robots },
-            Generator::CityBlock { robots },
+            Generator::circle(robots).unwrap(),
+            Generator::city_block(robots).unwrap(),
         ] {
             let s = g.generate(0, 1);
             assert_eq!(s.robots.len(), robots, "{}", g.name());
@@ -261,23 +254,11 @@ fn all_generators() -> Vec<Generator> {
         Generator::AsymmetricSwap,
         Generator::PairwiseSwap,
         Generator::RandomMoving,
-        Generator::RandomGoals {
-            robots: 10,
-            obstacles: 10,
-            world_m: 10,
-        },
-        Generator::RandomGoals {
-            robots: 20,
-            obstacles: 10,
-            world_m: 10,
-        },
-        Generator::RandomGoals {
-            robots: 60,
-            obstacles: 20,
-            world_m: 24,
-        },
-        Generator::Circle { robots: 12 },
-        Generator::CityBlock { robots: 20 },
+        Generator::random_goals(10, 10, 10).unwrap(),
+        Generator::random_goals(20, 10, 10).unwrap(),
+        Generator::random_goals(60, 20, 24).unwrap(),
+        Generator::circle(12).unwrap(),
+        Generator::city_block(20).unwrap(),
     ]
 }
 
@@ -327,4 +308,27 @@ fn swap_shapes() {
         assert_eq!(p.robots[0].goal_m, p.robots[1].start_m);
         assert_eq!(p.robots[5].goal_m, p.robots[4].start_m);
     }
+}
+
+#[test]
+fn a_generator_is_made_only_with_sizes_it_can_place() {
+    // What used to panic inside `generate` is refused when the generator is made, with the field.
+    let too_many = Generator::random_goals(10_000, 0, 10).unwrap_err();
+    assert_eq!(too_many.option, "robots");
+    assert_eq!(
+        Generator::random_goals(10, 10_000, 10).unwrap_err().option,
+        "obstacles"
+    );
+    assert_eq!(
+        Generator::random_goals(10, 0, 1).unwrap_err().option,
+        "world_m"
+    );
+    assert_eq!(Generator::circle(1).unwrap_err().option, "robots");
+    assert_eq!(Generator::city_block(100_000).unwrap_err().option, "robots");
+    // The largest accepted sizes are placed.
+    let (robots, obstacles) = Generator::random_goals_capacity(6);
+    let s = Generator::random_goals(robots, obstacles, 6)
+        .unwrap()
+        .generate(0, 0);
+    assert_eq!((s.robots.len(), s.obstacles.len()), (robots, obstacles));
 }
