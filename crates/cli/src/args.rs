@@ -629,7 +629,7 @@ pub struct SelectAverageArgs {
     #[arg(long, num_args = 2, required = true)]
     pub model: Vec<PathBuf>,
     /// Weights of B to try.
-    #[arg(long, num_args = 1.., default_values_t = swarmcast_eval::selection::DEFAULT_WEIGHTS)]
+    #[arg(long, num_args = 1.., default_values_t = swarmcast_reports::selection::DEFAULT_WEIGHTS)]
     pub weights: Vec<f64>,
     /// Validation data sets (.npz) for the prediction error.
     #[arg(long, num_args = 1.., required = true)]
@@ -646,10 +646,10 @@ pub struct SelectAverageArgs {
     pub seed: u64,
     /// Largest accepted slowdown of the RNN-MPC team against the centralized planner (fraction of
     /// its mean duration): the 5 % target less a margin for instance-to-instance variation.
-    #[arg(long, default_value_t = swarmcast_eval::selection::DEFAULT_MAX_SLOWDOWN)]
+    #[arg(long, default_value_t = swarmcast_reports::selection::DEFAULT_MAX_SLOWDOWN)]
     pub max_slowdown: f64,
     /// Use every S-th step of the validation data.
-    #[arg(long, default_value_t = swarmcast_eval::selection::DEFAULT_STRIDE)]
+    #[arg(long, default_value_t = swarmcast_reports::selection::DEFAULT_STRIDE)]
     pub stride: usize,
     /// Output folder: the chosen model (model.safetensors, config.json), selection.{md,json}.
     #[arg(long)]

@@ -77,7 +77,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
         Command::Soak(a) => soak(a),
         Command::Evaluate(a) => evaluate(a),
         Command::Bench(a) if a.scale => {
-            let options = swarmcast_eval::scale::ScaleOptions {
+            let options = swarmcast_reports::scale::ScaleOptions {
                 robots: a.robots.clone(),
                 planners: a.planners.clone(),
                 model: a.model.clone(),
@@ -88,8 +88,8 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 planner: planner_settings(a.planner_config.as_deref())?,
                 keep_episodes: a.episodes,
             };
-            let rows = swarmcast_eval::scale::scale(&a.out, &options, &Bars)?;
-            let table = swarmcast_eval::scale::table(&rows);
+            let rows = swarmcast_reports::scale::scale(&a.out, &options, &Bars)?;
+            let table = swarmcast_reports::scale::table(&rows);
             results_page(
                 &a.out,
                 "scale.md",
@@ -102,7 +102,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
         }
         Command::Bench(a) => {
             let planner = planner_settings(a.planner_config.as_deref())?;
-            let bench = swarmcast_eval::bench::bench(
+            let bench = swarmcast_reports::bench::bench(
                 &a.out,
                 a.steps,
                 &a.model,
@@ -110,7 +110,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 planner.as_ref(),
                 &Bars,
             )?;
-            let page = swarmcast_eval::bench::bench_markdown(&bench);
+            let page = swarmcast_reports::bench::bench_markdown(&bench);
             results_page(&a.out, "bench.md", "Benchmarks", &page)?;
             print!("{page}");
             println!("wrote {0}/bench.json and {0}/bench.md", a.out.display());
@@ -118,7 +118,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
         }
         Command::Generate(a) => generate(a),
         Command::ModelCards(a) => {
-            let page = swarmcast_eval::model_cards::model_cards(&a.dir)?;
+            let page = swarmcast_reports::model_cards::model_cards(&a.dir)?;
             let path = a.dir.join("README.md");
             swarmcast_io::atomic::write_bytes_atomic(&path, page.as_bytes())?;
             println!("wrote {}", path.display());
@@ -148,13 +148,13 @@ fn execute(command: Command, force: bool) -> Result<()> {
                     ..Default::default()
                 })
                 .collect();
-            let curves = swarmcast_eval::prediction::eval_prediction(
+            let curves = swarmcast_reports::prediction::eval_prediction(
                 &a.data,
                 &models,
                 &neighbourhoods,
                 a.stride,
                 a.no_mpc,
-                swarmcast_eval::prediction::PredictionInputs {
+                swarmcast_reports::prediction::PredictionInputs {
                     noise: a.input_noise.map(|std| {
                         swarmcast_io::sensed::InputNoise::single(std, 1.0, a.input_noise_psd)
                     }),
@@ -163,7 +163,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 &a.out,
                 &Bars,
             )?;
-            let page = swarmcast_eval::prediction::curves_markdown(&curves);
+            let page = swarmcast_reports::prediction::curves_markdown(&curves);
             results_page(
                 &a.out,
                 "prediction.md",
@@ -177,8 +177,8 @@ fn execute(command: Command, force: bool) -> Result<()> {
             Ok(())
         }
         Command::Reproduce(a) => {
-            let defaults = swarmcast_eval::reproduce::ReproduceOptions::default();
-            let options = swarmcast_eval::reproduce::ReproduceOptions {
+            let defaults = swarmcast_reports::reproduce::ReproduceOptions::default();
+            let options = swarmcast_reports::reproduce::ReproduceOptions {
                 quick: a.quick,
                 retrain: a.retrain,
                 model: a.model.unwrap_or(defaults.model),
@@ -189,7 +189,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 seed: a.seed,
                 provenance: Some(Provenance::of(command_line())),
             };
-            let report = swarmcast_eval::reproduce::reproduce(&options, &a.out, &Bars)?;
+            let report = swarmcast_reports::reproduce::reproduce(&options, &a.out, &Bars)?;
             println!("{report}");
             println!("wrote {}/report.md", a.out.display());
             Ok(())
@@ -274,7 +274,8 @@ fn soak(a: SoakArgs) -> Result<()> {
     let team = TeamSpec::parse_with_model(&a.planner, None, a.model.as_ref())?
         .with_latency_compensation(a.counts.compensate_latency);
     let scenario = source.instance(0, a.seed);
-    let s = swarmcast_eval::soak::soak(&a.out, &scenario, &team, a.steps, a.window, a.seed, &Bars)?;
+    let s =
+        swarmcast_reports::soak::soak(&a.out, &scenario, &team, a.steps, a.window, a.seed, &Bars)?;
     results_page(&a.out, "soak.md", "Soak: one long episode", &s.markdown())?;
     println!("{}", s.line());
     println!(

@@ -96,7 +96,7 @@ pub fn average(a: AverageArgs) -> Result<()> {
 
 /// `swarmcast select-average`.
 pub fn select_average(a: SelectAverageArgs) -> Result<()> {
-    use swarmcast_eval::selection::{select_average, selection_table, SelectOptions};
+    use swarmcast_reports::selection::{select_average, selection_table, SelectOptions};
     let [first, second]: [std::path::PathBuf; 2] = a
         .model
         .clone()

@@ -8,9 +8,10 @@
 //!   construction for a scenario.
 //! - [`episode`] and [`mod@evaluate`]: one episode, and many in parallel into Table I summaries —
 //!   deterministic for a seed whatever the load and thread count.
-//! - [`generate`]: demonstration data sets; [`prediction`]: the Fig. 4 evaluation;
-//!   [`selection`] (feature `learn`): choosing a weight average of two models;
-//!   [`reproduce`]: the whole paper; [`mod@bench`]: measured speeds; [`tables`]: Markdown tables.
+//! - [`generate`]: demonstration data sets; [`tables`]: Markdown tables.
+//!
+//! The report generators built on it (the paper's reproduction, benchmarks, prediction curves,
+//! model selection, soak runs, model cards) are the `swarmcast-reports` crate.
 //!
 //! Long calls report through a [`Progress`] ([`NoProgress`] stays silent).
 //!
@@ -28,21 +29,12 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod bench;
 pub mod episode;
 pub mod error;
 pub mod evaluate;
 pub mod generate;
-pub mod machine_reference;
-pub mod model_cards;
-pub mod prediction;
 pub mod progress;
-pub mod reproduce;
-pub mod scale;
 pub mod scenarios;
-#[cfg(feature = "learn")]
-pub mod selection;
-pub mod soak;
 pub mod tables;
 pub mod team;
 

@@ -12,14 +12,14 @@ use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_lstm::{ModelSource, ShippedModel};
 use swarmcast_planners::PlannerKind;
 
-use crate::episode::{run_episode, write_episode_outputs};
-use crate::error::Result;
-use crate::evaluate::evaluate;
-use crate::generate::{generate, GenerateOptions, PRESETS};
 use crate::prediction::{eval_prediction, PredictionCurve};
-use crate::progress::Progress;
-use crate::scenarios::{Overrides, ScenarioSource, TABLE_ONE};
-use crate::team::TeamSpec;
+use swarmcast_eval::episode::{run_episode, write_episode_outputs};
+use swarmcast_eval::error::Result;
+use swarmcast_eval::evaluate::evaluate;
+use swarmcast_eval::generate::{generate, GenerateOptions, PRESETS};
+use swarmcast_eval::progress::Progress;
+use swarmcast_eval::scenarios::{Overrides, ScenarioSource, TABLE_ONE};
+use swarmcast_eval::team::TeamSpec;
 
 /// What to reproduce.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -931,7 +931,7 @@ enum Init {
 
 #[cfg(not(feature = "learn"))]
 fn retrain(_: &Path, _: u64, _: u64, _: bool, _: &dyn Progress) -> Result<Retrained> {
-    Err(crate::error::bad_option(
+    Err(swarmcast_eval::error::bad_option(
         "retrain",
         "needs the `learn` cargo feature, which this build lacks",
     ))

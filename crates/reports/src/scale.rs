@@ -15,10 +15,10 @@ use swarmcast_io::json::write_json;
 use swarmcast_io::plot::{write_loglog_png, Curve};
 use swarmcast_lstm::ModelSource;
 
-use crate::error::{bad_option, Result};
 use crate::machine_reference::MachineReference;
-use crate::progress::Progress;
-use crate::team::TeamSpec;
+use swarmcast_eval::error::{bad_option, Result};
+use swarmcast_eval::progress::Progress;
+use swarmcast_eval::team::TeamSpec;
 
 /// What to measure.
 #[derive(Clone, Debug)]
@@ -229,12 +229,12 @@ fn measure(
             &dir.join("scenario.toml"),
             scenario.to_toml_string().as_bytes(),
         )?;
-        let episode = crate::Episode {
+        let episode = swarmcast_eval::Episode {
             log,
             metrics: m.clone(),
             world: scenario.world,
         };
-        crate::write_episode_outputs(dir, &episode, false)?;
+        swarmcast_eval::write_episode_outputs(dir, &episode, false)?;
     }
     Ok(row_of(
         scenario,

@@ -15,8 +15,8 @@ use swarmcast_lstm::{LstmPredictor, ModelSource};
 use swarmcast_mpc::MpcConfig;
 use swarmcast_planners::{ConstantVelocityPredictor, OpenLoopMpcPredictor};
 
-use crate::error::{bad_option, Result};
-use crate::progress::{Progress, Task};
+use swarmcast_eval::error::{bad_option, Result};
+use swarmcast_eval::progress::{Progress, Task};
 
 /// One curve of Fig. 4.
 #[derive(Clone, Debug, Serialize)]
@@ -712,7 +712,7 @@ mod tests {
     fn errors_are_split_by_the_querys_speed_and_its_nearest_robot() {
         let log = hover_and_pass(100, 0.05);
         let mut methods = vec![Method::Cvm(ConstantVelocityPredictor)];
-        let progress = crate::progress::NoProgress;
+        let progress = swarmcast_eval::progress::NoProgress;
         let task = progress.task("test", 1);
         let curves = evaluate_dataset("test", &log, &log, &mut methods, 1, 20, task.as_ref());
         let cvm = &curves[0];
@@ -774,7 +774,7 @@ mod tests {
             .unwrap_err()
             .contains("stages"));
         let mut methods = vec![Method::LoggedPlan];
-        let progress = crate::progress::NoProgress;
+        let progress = swarmcast_eval::progress::NoProgress;
         let task = progress.task("test", 1);
         let curves = evaluate_dataset("test", &log, &log, &mut methods, 10, 20, task.as_ref());
         assert_eq!(curves[0].method, LOGGED_PLAN);

@@ -17,9 +17,9 @@ use swarmcast_core::scenario::{Scenario, MAX_EPISODE_STEPS};
 use swarmcast_core::sim::{CollisionKind, EpisodeLog, Simulation};
 use swarmcast_io::json::write_json;
 
-use crate::error::{bad_option, EvalError, Result};
-use crate::progress::Progress;
-use crate::team::TeamSpec;
+use swarmcast_eval::error::{bad_option, EvalError, Result};
+use swarmcast_eval::progress::Progress;
+use swarmcast_eval::team::TeamSpec;
 
 /// One window of the soak.
 #[derive(Clone, Debug, Serialize)]

@@ -11,7 +11,7 @@ use serde::Deserialize;
 use swarmcast_core::metrics::Summary;
 use swarmcast_lstm::{ModelConfig, ShippedModel};
 
-use crate::error::{EvalError, Result};
+use swarmcast_eval::error::{EvalError, Result};
 
 /// What a model folder's `card.json` says.
 #[derive(Clone, Debug, Deserialize)]

@@ -14,12 +14,12 @@ use serde::{Deserialize, Serialize};
 use swarmcast_core::metrics::Summary;
 use swarmcast_lstm::ModelSource;
 
-use crate::error::{bad_option, Result};
-use crate::evaluate::evaluate;
 use crate::prediction::{prediction_curves, PredictionCurve};
-use crate::progress::Progress;
-use crate::scenarios::{Overrides, ScenarioSource, TABLE_ONE};
-use crate::team::TeamSpec;
+use swarmcast_eval::error::{bad_option, Result};
+use swarmcast_eval::evaluate::evaluate;
+use swarmcast_eval::progress::Progress;
+use swarmcast_eval::scenarios::{Overrides, ScenarioSource, TABLE_ONE};
+use swarmcast_eval::team::TeamSpec;
 
 /// Weights of model B tried by default.
 pub const DEFAULT_WEIGHTS: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
@@ -123,7 +123,7 @@ pub fn select_average(
     } else {
         args.scenarios
             .iter()
-            .map(|s| ScenarioSource::resolve(s, crate::Size::default()))
+            .map(|s| ScenarioSource::resolve(s, swarmcast_eval::Size::default()))
             .collect::<Result<_>>()?
     };
     let work = tempfile::tempdir().map_err(|e| {

@@ -8,9 +8,9 @@ use swarmcast_core::config::{PlanOrder, PlannerSettings};
 use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::scenario::Generator;
 use swarmcast_core::sim::Simulation;
-use swarmcast_eval::scale::{scale_scenario, ScaleOptions};
 use swarmcast_eval::TeamSpec;
 use swarmcast_lstm::ModelSource;
+use swarmcast_reports::scale::{scale_scenario, ScaleOptions};
 
 #[test]
 fn fifty_rnn_robots_fly_a_short_episode_collision_free_and_fast() {
