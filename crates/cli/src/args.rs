@@ -348,9 +348,10 @@ pub struct BenchArgs {
     /// Simulated steps for the simulation-speed measurement.
     #[arg(long, default_value_t = 20000)]
     pub steps: usize,
-    /// Model whose prediction is timed: a shipped name or a folder.
-    #[arg(long, value_parser = model_source, default_value = "interaction")]
-    pub model: ModelSource,
+    /// Model whose prediction is timed: a shipped name or a folder (default: the shipped
+    /// default, interaction-conditioned, as every planner flies it).
+    #[arg(long, value_parser = model_source)]
+    pub model: Option<ModelSource>,
     /// Only time the learned prediction.
     #[arg(long)]
     pub predict_only: bool,

@@ -80,7 +80,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
             let options = swarmcast_reports::scale::ScaleOptions {
                 robots: a.robots.clone(),
                 planners: a.planners.clone(),
-                model: a.model.clone(),
+                model: a.model.clone().unwrap_or_default(),
                 duration_s: a.duration,
                 density_per_m2: a.density,
                 obstacles_per_robot: a.obstacles_per_robot,
@@ -105,7 +105,7 @@ fn execute(command: Command, force: bool) -> Result<()> {
             let bench = swarmcast_reports::bench::bench(
                 &a.out,
                 a.steps,
-                &a.model,
+                &a.model.clone().unwrap_or_default(),
                 a.predict_only,
                 planner.as_ref(),
                 &Bars,

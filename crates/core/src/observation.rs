@@ -50,18 +50,32 @@ pub struct TrackedRobot {
     pub position_m: Vec3,
     /// Velocity (m/s).
     pub velocity_mps: Vec3,
+    /// When this track was measured (s), if not at the observation's time: a track up to
+    /// [`MAX_TRACK_AGE_S`] old is carried to the observation's time at its velocity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_time_s: Option<f64>,
 }
 
 impl TrackedRobot {
-    /// A robot `id` at `position_m` moving at `velocity_mps`.
+    /// A robot `id` at `position_m` moving at `velocity_mps`, measured at the observation's time.
     pub fn new(id: BodyId, position_m: Vec3, velocity_mps: Vec3) -> Self {
         Self {
             id,
             position_m,
             velocity_mps,
+            sample_time_s: None,
         }
     }
+
+    /// Measured at `time_s` (s) instead of the observation's time.
+    pub fn measured_at(mut self, time_s: f64) -> Self {
+        self.sample_time_s = Some(time_s);
+        self
+    }
 }
+
+/// The oldest track an observation takes (s before the observation's time).
+pub const MAX_TRACK_AGE_S: f64 = 1.0;
 
 /// An obstacle (an upright ellipsoid, e.g. a walking person), as observed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -75,6 +89,10 @@ pub struct TrackedObstacle {
     pub velocity_mps: Vec3,
     /// Semi-axes (a, b, c) (m).
     pub semi_axes_m: Vec3,
+    /// When this track was measured (s), if not at the observation's time (see
+    /// [`TrackedRobot::sample_time_s`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_time_s: Option<f64>,
 }
 
 impl TrackedObstacle {
@@ -85,7 +103,14 @@ impl TrackedObstacle {
             position_m,
             velocity_mps,
             semi_axes_m,
+            sample_time_s: None,
         }
+    }
+
+    /// Measured at `time_s` (s) instead of the observation's time.
+    pub fn measured_at(mut self, time_s: f64) -> Self {
+        self.sample_time_s = Some(time_s);
+        self
     }
 }
 
@@ -235,6 +260,9 @@ impl RobotObservation {
             if !finite(&r.position_m) || !finite(&r.velocity_mps) {
                 return non_finite(format!("robots[id {}]", r.id));
             }
+            check_age(self.time_s, r.sample_time_s, || {
+                format!("robots[id {}]", r.id)
+            })?;
         }
         duplicates(self.robots.iter().map(|r| r.id), "robot")?;
         for ob in &self.obstacles {
@@ -244,8 +272,32 @@ impl RobotObservation {
             if !ob.semi_axes_m.iter().all(|a| a.is_finite() && *a > 0.0) {
                 return Err(ObservationError::SemiAxes(ob.id));
             }
+            check_age(self.time_s, ob.sample_time_s, || {
+                format!("obstacles[id {}]", ob.id)
+            })?;
         }
         duplicates(self.obstacles.iter().map(|o| o.id), "obstacle")
+    }
+
+    /// Carries every track measured before the observation's time to that time at its velocity
+    /// (constant velocity over at most [`MAX_TRACK_AGE_S`]), so that the planners see one
+    /// instant; call after [`RobotObservation::validate`].
+    pub fn bring_tracks_to_time(&mut self) {
+        let now = self.time_s;
+        let advance = |p: &mut Vec3, v: &Vec3, t: &mut Option<f64>| {
+            if let Some(sampled) = t.take() {
+                let dt = now - sampled;
+                for i in 0..3 {
+                    p[i] += v[i] * dt;
+                }
+            }
+        };
+        for r in &mut self.robots {
+            advance(&mut r.position_m, &r.velocity_mps, &mut r.sample_time_s);
+        }
+        for o in &mut self.obstacles {
+            advance(&mut o.position_m, &o.velocity_mps, &mut o.sample_time_s);
+        }
     }
 
     /// Sorts robots and obstacles by id: the planners' canonical order, which makes their result
@@ -254,6 +306,27 @@ impl RobotObservation {
         self.robots.sort_unstable_by_key(|r| r.id);
         self.obstacles.sort_unstable_by_key(|o| o.id);
     }
+}
+
+/// A track's sample time must be finite, not after the observation and at most
+/// [`MAX_TRACK_AGE_S`] before it.
+fn check_age(
+    now_s: f64,
+    sample_time_s: Option<f64>,
+    field: impl Fn() -> String,
+) -> Result<(), ObservationError> {
+    let Some(t) = sample_time_s else {
+        return Ok(());
+    };
+    // A nanosecond of slack for times that went through other clocks' arithmetic.
+    if t.is_finite() && t <= now_s + 1e-9 && now_s - t <= MAX_TRACK_AGE_S {
+        return Ok(());
+    }
+    Err(ObservationError::TrackTime {
+        field: field(),
+        sample_time_s: t,
+        now_s,
+    })
 }
 
 /// The first id that occurs twice. Sorted lists (the planners sort before checking) are checked
@@ -300,6 +373,18 @@ pub enum ObservationError {
     /// An obstacle's semi-axes are not positive.
     #[error("observation: obstacle {0} needs positive semi-axes")]
     SemiAxes(BodyId),
+    /// A track's sample time is not finite, after the observation's, or too old.
+    #[error(
+        "observation field `{field}`: sample time {sample_time_s} s must lie within {MAX_TRACK_AGE_S} s before the observation's {now_s} s"
+    )]
+    TrackTime {
+        /// The track (`robots[id 3]`, `obstacles[id 1]`).
+        field: String,
+        /// Its sample time (s).
+        sample_time_s: f64,
+        /// The observation's time (s).
+        now_s: f64,
+    },
     /// The time did not increase.
     #[error("observation time {now_s} s is not after the previous one ({previous_s} s)")]
     TimeNotIncreasing {
@@ -313,6 +398,31 @@ pub enum ObservationError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn older_tracks_are_carried_to_the_observation_time_and_stale_ones_refused() {
+        let base = RobotObservation::new(2.0, EgoState::new([0.0; 3], [0.0; 3]), [1.0, 0.0, 1.0]);
+        let mut o = base
+            .clone()
+            .with_robots([TrackedRobot::new(3, [1.0, 0.0, 1.0], [1.0, 0.0, 0.0]).measured_at(1.8)])
+            .with_obstacles([
+                TrackedObstacle::new(4, [0.0; 3], [0.0, -0.5, 0.0], [0.4; 3]).measured_at(1.5),
+            ]);
+        assert!(o.validate(0).is_ok());
+        o.bring_tracks_to_time();
+        assert!((o.robots[0].position_m[0] - 1.2).abs() < 1e-12);
+        assert!((o.obstacles[0].position_m[1] + 0.25).abs() < 1e-12);
+        assert_eq!(o.robots[0].sample_time_s, None);
+        for t in [2.5, 0.5, f64::NAN] {
+            let stale = base
+                .clone()
+                .with_robots([TrackedRobot::new(3, [1.0; 3], [0.0; 3]).measured_at(t)]);
+            assert!(
+                matches!(stale.validate(0), Err(ObservationError::TrackTime { .. })),
+                "{t}"
+            );
+        }
+    }
 
     #[test]
     fn validation_names_what_is_wrong() {

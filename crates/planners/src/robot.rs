@@ -572,6 +572,7 @@ impl RobotController {
         // Sorting first makes the id checks allocation-free.
         obs.sort_by_id();
         obs.validate(self.id)?;
+        obs.bring_tracks_to_time();
         let step = match self.last_time_s {
             None => 0,
             Some(previous) => {

@@ -163,3 +163,34 @@ fn periods_without_an_observation_are_reported() {
     // A little early or late still counts as the next period.
     assert_eq!(robot.step(at(0.29)).unwrap().skipped_periods, 0);
 }
+
+/// A track measured earlier (per-track sample time) plans as the same track carried to the
+/// observation's time at its velocity.
+#[test]
+fn older_tracks_fly_as_their_extrapolation() {
+    let run = |late: bool| {
+        let mut robot = RobotController::builder(0, PlannerKind::Cvm).build().unwrap();
+        let mut last = None;
+        for k in 0..30 {
+            let t = k as f64 * 0.05;
+            let tracks = visible(k).into_iter().map(|id| {
+                if late {
+                    // Measured 0.15 s ago, at the scripted position of that time.
+                    let earlier = neighbour(id, k.saturating_sub(3));
+                    earlier.measured_at(t - 0.05 * k.min(3) as f64)
+                } else {
+                    neighbour(id, k)
+                }
+            });
+            let observation =
+                RobotObservation::new(t, EgoState::new([0.0, 0.0, 1.2], [0.0; 3]), [4.0, 0.0, 1.2])
+                    .with_robots(tracks);
+            last = Some(robot.step(observation).unwrap());
+        }
+        last.unwrap()
+    };
+    let (now, late) = (run(false), run(true));
+    for (a, b) in now.command.control.iter().zip(&late.command.control) {
+        assert!((a - b).abs() < 1e-9, "{:?} vs {:?}", now.command.control, late.command.control);
+    }
+}
