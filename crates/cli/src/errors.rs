@@ -25,7 +25,11 @@ pub fn message(err: &anyhow::Error, command: Option<&str>) -> String {
             ));
             break;
         }
-        parts.push(cause.to_string());
+        // An error that prints its source in its own message is not printed twice.
+        let text = cause.to_string();
+        if !parts.last().is_some_and(|p: &String| p.ends_with(&text)) {
+            parts.push(text);
+        }
     }
     parts.join(": ")
 }
@@ -164,6 +168,16 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::flag;
+
+    #[test]
+    fn a_source_printed_in_its_error_is_not_printed_twice() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder");
+        let err = anyhow::Error::new(swarmcast_io::OutputError::Io {
+            file: "/x/d.npz".into(),
+            source: io,
+        });
+        assert_eq!(super::message(&err, Some("generate")), "/x/d.npz: no such folder");
+    }
 
     #[test]
     fn fields_become_the_flags_that_set_them() {
