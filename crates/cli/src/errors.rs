@@ -176,7 +176,10 @@ mod tests {
             file: "/x/d.npz".into(),
             source: io,
         });
-        assert_eq!(super::message(&err, Some("generate")), "/x/d.npz: no such folder");
+        assert_eq!(
+            super::message(&err, Some("generate")),
+            "/x/d.npz: no such folder"
+        );
     }
 
     #[test]

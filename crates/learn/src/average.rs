@@ -54,7 +54,10 @@ pub fn average_models(
         .iter()
         .map(|m| ModelConfig::read(&m.join("config.json")))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| LearnError::Data(e.to_string()))?;
+        .map_err(|source| LearnError::Model {
+            context: String::new(),
+            source,
+        })?;
     let first = &configs[0];
     for (model, cfg) in models.iter().zip(&configs).skip(1) {
         let file = model.join("config.json");
@@ -84,8 +87,12 @@ pub fn average_models(
     let mut sum_tensors: HashMap<String, Tensor> = HashMap::new();
     for (k, (model, &w)) in models.iter().zip(weights).enumerate() {
         let file = model.join("model.safetensors");
-        let tensors = candle_core::safetensors::load(&file, &device)
-            .map_err(|e| LearnError::Data(format!("{}: {e}", file.display())))?;
+        let tensors = candle_core::safetensors::load(&file, &device).map_err(|source| {
+            LearnError::Weights {
+                path: file.clone(),
+                source,
+            }
+        })?;
         if k > 0 && tensors.len() != sum_tensors.len() {
             return Err(LearnError::Data(format!(
                 "{}: {} tensors, {} has {}",
@@ -129,7 +136,10 @@ pub fn average_models(
         }
     }
 
-    std::fs::create_dir_all(out).map_err(|e| LearnError::Io(format!("{}: {e}", out.display())))?;
+    std::fs::create_dir_all(out).map_err(|source| LearnError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
     write_via_temp(&out.join("model.safetensors"), |temp| {
         candle_core::safetensors::save(&sum_tensors, temp).map_err(LearnError::from)
     })?;

@@ -22,12 +22,40 @@ pub enum LearnError {
     /// An option is out of range or inconsistent (its field is named, e.g. `max_epochs`).
     #[error(transparent)]
     Option(#[from] swarmcast_core::OptionError),
-    /// The data cannot be trained on.
+    /// The data cannot be trained on, or a model file does not fit (the message names the file
+    /// and the field or tensor).
     #[error("{0}")]
     Data(String),
-    /// File-system error.
-    #[error("{0}")]
-    Io(String),
+    /// A model folder's `config.json` is unusable; `context` says which option named it.
+    #[error("{context}{source}")]
+    Model {
+        /// The option that named the model (`keep_scaler: `), or empty.
+        context: String,
+        /// Why the model folder is unusable.
+        #[source]
+        source: swarmcast_lstm::ModelError,
+    },
+    /// A weights file (`model.safetensors`, a checkpoint) cannot be read.
+    #[error("{path}: {source}")]
+    Weights {
+        /// The file.
+        path: std::path::PathBuf,
+        /// candle's reason.
+        #[source]
+        source: candle_core::Error,
+    },
+    /// File-system error reading or creating `path`.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// The operating system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An output file could not be written.
+    #[error(transparent)]
+    Output(#[from] swarmcast_io::OutputError),
     /// No epoch gave a finite validation loss (e.g. a learning rate far too large).
     #[error("training diverged: {0}")]
     Diverged(String),
@@ -41,7 +69,11 @@ impl LearnError {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            LearnError::Option(_) | LearnError::Dataset(_) | LearnError::Data(_)
+            LearnError::Option(_)
+                | LearnError::Dataset(_)
+                | LearnError::Data(_)
+                | LearnError::Model { .. }
+                | LearnError::Weights { .. }
         )
     }
 }

@@ -58,8 +58,12 @@ pub fn load_widening(varmap: &VarMap, path: &Path) -> Result<(), LearnError> {
 /// `path`, each checked finite and widened to its variable's shape ([`widen_decoder_input`]);
 /// the error names the file and the tensor.
 fn load_vars(varmap: &VarMap, path: &Path, keep: impl Fn(&str) -> bool) -> Result<(), LearnError> {
-    let tensors = candle_core::safetensors::load(path, &Device::Cpu)
-        .map_err(|e| LearnError::Data(format!("{}: {e}", path.display())))?;
+    let tensors = candle_core::safetensors::load(path, &Device::Cpu).map_err(|source| {
+        LearnError::Weights {
+            path: path.to_path_buf(),
+            source,
+        }
+    })?;
     for (name, var) in sorted_vars(varmap) {
         if keep(&name) {
             continue;
@@ -98,7 +102,10 @@ pub fn load_query_only(
 ) -> Result<(), LearnError> {
     let config_path = dir.join("config.json");
     let weights_path = dir.join("model.safetensors");
-    let source = ModelConfig::read(&config_path).map_err(|e| LearnError::Data(e.to_string()))?;
+    let source = ModelConfig::read(&config_path).map_err(|source| LearnError::Model {
+        context: String::new(),
+        source,
+    })?;
     let field = |name: &str, reason: String| {
         Err(LearnError::Data(format!(
             "{}: `{name}`: {reason}",

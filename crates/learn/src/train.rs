@@ -184,8 +184,10 @@ impl TrainOptions {
 /// architecture and window lengths of `cfg`. Errors name the file and the field.
 fn parent_scaler(weights: &Path, cfg: &ModelConfig) -> Result<Scaler, LearnError> {
     let path = weights.with_file_name("config.json");
-    let parent =
-        ModelConfig::read(&path).map_err(|e| LearnError::Data(format!("keep_scaler: {e}")))?;
+    let parent = ModelConfig::read(&path).map_err(|source| LearnError::Model {
+        context: "keep_scaler: ".into(),
+        source,
+    })?;
     let differs = |field: &str| {
         Err(LearnError::Data(format!(
             "{}: `{field}` differs from the model being trained (keep_scaler needs the same network)",
@@ -239,8 +241,10 @@ fn load_logs(paths: &[PathBuf]) -> Result<Vec<DemoLog>, LearnError> {
 pub fn data_hash(paths: &[PathBuf]) -> Result<String, LearnError> {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for p in paths {
-        let bytes =
-            std::fs::read(p).map_err(|e| LearnError::Io(format!("{}: {e}", p.display())))?;
+        let bytes = std::fs::read(p).map_err(|source| LearnError::Io {
+            path: p.clone(),
+            source,
+        })?;
         for b in bytes {
             h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01B3);
         }
@@ -409,17 +413,19 @@ pub(crate) fn write_via_temp(
     path: &Path,
     write: impl FnOnce(&Path) -> Result<(), LearnError>,
 ) -> Result<(), LearnError> {
-    let io = |e: swarmcast_io::OutputError| LearnError::Io(e.to_string());
-    let temp = swarmcast_io::atomic::temp_path_for(path).map_err(io)?;
+    let temp = swarmcast_io::atomic::temp_path_for(path)?;
     write(&temp)?;
     // Renamed with the usual permissions (temporary files are created owner-only).
-    swarmcast_io::atomic::persist_temp_path(temp, path).map_err(io)
+    Ok(swarmcast_io::atomic::persist_temp_path(temp, path)?)
 }
 
 pub(crate) fn write_json_atomic<T: Serialize>(value: &T, path: &Path) -> Result<(), LearnError> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| LearnError::Io(e.to_string()))?;
-    swarmcast_io::atomic::write_bytes_atomic(path, text.as_bytes())
-        .map_err(|e| LearnError::Io(e.to_string()))
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| LearnError::Data(format!("{}: {e}", path.display())))?;
+    Ok(swarmcast_io::atomic::write_bytes_atomic(
+        path,
+        text.as_bytes(),
+    )?)
 }
 
 /// Result of a training run.
@@ -535,8 +541,10 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     }
     let starts_trained = opts.init_from.is_some() || opts.init_query_from.is_some();
     // Created only once every input has been read and checked: a refused run leaves no folder.
-    std::fs::create_dir_all(&opts.out)
-        .map_err(|e| LearnError::Io(format!("{}: {e}", opts.out.display())))?;
+    std::fs::create_dir_all(&opts.out).map_err(|source| LearnError::Io {
+        path: opts.out.clone(),
+        source,
+    })?;
     let checkpoint = opts.out.join("checkpoint.safetensors");
     let state_path = opts.out.join("checkpoint.json");
     let mut state = TrainState {
@@ -547,8 +555,10 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         let mut vm = varmap.clone();
         vm.load(&checkpoint)?;
         check_finite_vars(&varmap, &checkpoint)?;
-        let text =
-            std::fs::read_to_string(&state_path).map_err(|e| LearnError::Io(e.to_string()))?;
+        let text = std::fs::read_to_string(&state_path).map_err(|source| LearnError::Io {
+            path: state_path.clone(),
+            source,
+        })?;
         state = serde_json::from_str(&text)
             .map_err(|e| LearnError::Data(format!("{}: {e}", state_path.display())))?;
         eprintln!(

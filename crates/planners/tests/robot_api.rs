@@ -169,7 +169,9 @@ fn periods_without_an_observation_are_reported() {
 #[test]
 fn older_tracks_fly_as_their_extrapolation() {
     let run = |late: bool| {
-        let mut robot = RobotController::builder(0, PlannerKind::Cvm).build().unwrap();
+        let mut robot = RobotController::builder(0, PlannerKind::Cvm)
+            .build()
+            .unwrap();
         let mut last = None;
         for k in 0..30 {
             let t = k as f64 * 0.05;
@@ -191,6 +193,11 @@ fn older_tracks_fly_as_their_extrapolation() {
     };
     let (now, late) = (run(false), run(true));
     for (a, b) in now.command.control.iter().zip(&late.command.control) {
-        assert!((a - b).abs() < 1e-9, "{:?} vs {:?}", now.command.control, late.command.control);
+        assert!(
+            (a - b).abs() < 1e-9,
+            "{:?} vs {:?}",
+            now.command.control,
+            late.command.control
+        );
     }
 }
