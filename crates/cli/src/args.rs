@@ -79,15 +79,15 @@ pub enum Command {
 
 impl Command {
     /// What decides whether a rerun may reuse the folder's cached files ([`Reuse::SameSettings`]):
-    /// for `reproduce` the settings its data sets and trained models depend on, else the whole
-    /// command line.
+    /// for `reproduce` the settings its data sets and trained models depend on, else the command
+    /// line as typed.
     pub fn settings_key(&self) -> String {
         match self {
             Command::Reproduce(a) => format!(
                 "reproduce seed={} quick={} retrain={} instances={:?}",
                 a.seed, a.quick, a.retrain, a.instances
             ),
-            other => format!("{other:?}"),
+            _ => std::env::args().skip(1).collect::<Vec<_>>().join(" "),
         }
     }
 

@@ -351,7 +351,7 @@ pub fn bench_markdown(b: &Bench) -> String {
     let mut t = format!(
         "Machine unit: {:.3} ms, the geometric mean of a fixed 128³ f32 matrix product ({:.3} ms) \
          and a chain of 2²¹ dependent f64 multiply-adds ({:.3} ms), timed at the start and the \
-         end of this run (`crate::machine_reference`). Ratios are timings divided by \
+         end of this run (`swarmcast_reports::machine_reference`). Ratios are timings divided by \
          it; compare those across runs.\n\n\
          | timing | p50 ms | p99 ms | p50 / unit | p99 / unit |\n|---|---|---|---|---|\n",
         r.unit_ms(),
