@@ -144,7 +144,7 @@ impl ModelConfig {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
             file: file.clone(),
-            reason: e.to_string(),
+            source: std::sync::Arc::new(e),
         })?;
         Self::from_json_str(&text, &file)
     }

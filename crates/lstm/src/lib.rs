@@ -26,12 +26,13 @@ pub use shipped::{ModelSource, ShippedModel};
 #[derive(Clone, Debug, thiserror::Error)]
 pub enum ModelError {
     /// The file could not be read.
-    #[error("{file}: cannot read: {reason}")]
+    #[error("{file}: cannot read: {source}")]
     Io {
         /// File path.
         file: String,
-        /// Reason.
-        reason: String,
+        /// The operating system's reason (shared, so that the error stays `Clone`).
+        #[source]
+        source: std::sync::Arc<std::io::Error>,
     },
     /// A model name that is neither a shipped model nor an existing folder.
     #[error("model `{name}`: not a shipped model ({shipped}) nor an existing folder")]

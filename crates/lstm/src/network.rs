@@ -410,7 +410,7 @@ impl Network {
         let file = weights.display().to_string();
         let bytes = std::fs::read(weights).map_err(|e| ModelError::Io {
             file: file.clone(),
-            reason: e.to_string(),
+            source: std::sync::Arc::new(e),
         })?;
         Self::from_bytes(&bytes, &file, config)
     }
