@@ -320,13 +320,14 @@ impl ScenarioSource {
     /// settings that do not apply.
     pub fn check(&self) -> Result<()> {
         self.overrides.check()?;
-        if !self.overrides.settings.is_empty() {
+        let scenario = if self.overrides.settings.is_empty() {
+            self.instance(0, 0)
+        } else {
+            // The settings applied here, where a refusal is reported (`instance` leaves them out).
             let mut unset = self.clone();
             unset.overrides.settings.clear();
-            apply_all(&unset.instance(0, 0), &self.overrides.settings)
-                .map_err(|e| bad_option(&format!("settings[{}]", e.key), e.reason))?;
-        }
-        let scenario = self.instance(0, 0);
+            apply_all(&unset.instance(0, 0), &self.overrides.settings)?
+        };
         scenario.validate("(overrides)").map_err(|e| match e {
             ScenarioError::Invalid { field, reason, .. } => bad_option(&field, reason),
             other => other.into(),
