@@ -1,17 +1,16 @@
-//! The command line: a near-literal record of the flags (clap), and their translation into the
-//! library's option types. No experiment logic lives here.
+//! The command line: a near-literal record of the flags (clap). A flag that sets a library
+//! option has that option's field name (`#[arg(long = "epochs")] max_epochs`), so that
+//! [`crate::set::options`] lays the flags over the library's defaults by name and an error in a
+//! field names the flag that set it. No experiment logic lives here.
 
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-use swarmcast_core::config::PlannerSettings;
-use swarmcast_core::scenario::{PlantSpec, SensingSpec};
-use swarmcast_eval::error::Result;
-use swarmcast_eval::{Overrides, Size};
-use swarmcast_io::run_folder::Reuse;
+use serde::Serialize;
 use swarmcast_lstm::ModelSource;
 
-pub use crate::set::{assignments, SetArgs};
+pub use crate::scenario_flags::{model_source, shard, PlantArgs, ScenarioArgs};
+pub use crate::set::SetArgs;
 
 /// Communication-free multi-robot motion planning for quadrotors among moving obstacles.
 #[derive(Parser, Debug)]
@@ -30,13 +29,13 @@ pub struct Cli {
 pub enum Command {
     /// Runs the RNN-MPC planner on the shipped model on a 6-robot asymmetric swap; writes metrics, figure and replay.
     Demo(DemoArgs),
-    /// Lists the built-in scenarios and planners.
+    /// Lists the built-in scenarios, planners and shipped models.
     Scenarios,
     /// Runs one episode → DIR/episode.npz, DIR/metrics.json, DIR/trajectories.png.
     Run(RunArgs),
     /// Runs many episodes → DIR/summary.json, DIR/summary.md (Table I layout).
     Evaluate(EvaluateArgs),
-    /// Measures NMPC, planner and simulation speed → DIR/bench.json.
+    /// Measures NMPC, planner and simulation speed → DIR/bench.{json,md}.
     Bench(BenchArgs),
     /// Generates demonstration data with the centralized planner (or a decentralized team) → FILE.npz.
     Generate(GenerateArgs),
@@ -44,7 +43,7 @@ pub enum Command {
     Merge(MergeArgs),
     /// Writes models/README.md, the shipped models' cards, from their folders.
     ModelCards(ModelCardsArgs),
-    /// Position error along the horizon of CVM, learned models and open-loop MPC, also split by the query's speed and nearest robot → DIR/prediction.{json,png}, DIR/prediction-conditions.png.
+    /// Position error along the horizon of CVM, learned models and open-loop MPC, also split by the query's speed and nearest robot → DIR/prediction.{json,md,png}.
     EvalPrediction(EvalPredictionArgs),
     /// The paper's evaluation end to end → DIR/report.md (Tables I and II, Figs. 4 and 5, timing).
     Reproduce(ReproduceArgs),
@@ -78,150 +77,20 @@ pub enum Command {
 }
 
 impl Command {
-    /// What decides whether a rerun may reuse the folder's cached files ([`Reuse::SameSettings`]):
+    /// What decides whether a rerun may reuse the folder's cached files (`Reuse::SameSettings`):
     /// for `reproduce` the settings its data sets and trained models depend on, else the command
     /// line as typed.
     pub fn settings_key(&self) -> String {
         match self {
             Command::Reproduce(a) => format!(
                 "reproduce seed={} quick={} retrain={} instances={:?}",
-                a.seed, a.quick, a.retrain, a.instances
+                a.seed.unwrap_or(0),
+                a.quick,
+                a.retrain,
+                a.instances
             ),
             _ => std::env::args().skip(1).collect::<Vec<_>>().join(" "),
         }
-    }
-
-    /// The command's name, the output folder it writes (commands that write one file, or none,
-    /// have none) and what a run may reuse of an earlier run's files there.
-    pub fn output_folder(&self) -> Option<(&'static str, &std::path::Path, Reuse)> {
-        Some(match self {
-            Command::Demo(a) => ("demo", &a.out, Reuse::Fresh),
-            Command::Run(a) => ("run", &a.out, Reuse::Fresh),
-            Command::Evaluate(a) => ("evaluate", &a.out, Reuse::Fresh),
-            Command::Bench(a) => ("bench", &a.out, Reuse::Fresh),
-            Command::EvalPrediction(a) => ("eval-prediction", &a.out, Reuse::Fresh),
-            // Its data sets and training stages are cached in the folder for a rerun.
-            Command::Reproduce(a) => ("reproduce", &a.out, Reuse::SameSettings),
-            #[cfg(feature = "learn")]
-            Command::Train(a) if a.resume => ("train", &a.out, Reuse::Always),
-            #[cfg(feature = "learn")]
-            Command::Train(a) => ("train", &a.out, Reuse::Fresh),
-            #[cfg(feature = "learn")]
-            Command::Average(a) => ("average", &a.out, Reuse::Fresh),
-            #[cfg(feature = "learn")]
-            Command::SelectAverage(a) => ("select-average", &a.out, Reuse::Fresh),
-            #[cfg(feature = "runtime")]
-            Command::Arena(a) => ("arena", &a.out, Reuse::Fresh),
-            #[cfg(feature = "runtime")]
-            Command::Child(crate::runtime::ChildArgs { out: Some(out), .. }) => {
-                ("arena", out, Reuse::Fresh)
-            }
-            Command::Soak(a) => ("soak", &a.out, Reuse::Fresh),
-            // `launch` leaves its folder to the arena process it starts.
-            Command::Scenarios
-            | Command::Generate(_)
-            | Command::Merge(_)
-            | Command::ModelCards(_) => return None,
-            #[cfg(feature = "runtime")]
-            Command::Robot(_) | Command::Launch(_) | Command::Export(_) | Command::Child(_) => {
-                return None
-            }
-        })
-    }
-}
-
-/// The planner settings of a `--planner-config` file, if one is given.
-pub fn planner_settings(file: Option<&std::path::Path>) -> Result<Option<PlannerSettings>> {
-    Ok(match file {
-        Some(path) => Some(PlannerSettings::from_toml_file(path)?),
-        None => None,
-    })
-}
-
-/// `--model`: a shipped model name or an existing folder.
-fn model_source(text: &str) -> std::result::Result<ModelSource, String> {
-    ModelSource::parse(text).map_err(|e| e.to_string())
-}
-
-/// Flags shared by `run`, `soak` and `evaluate`: counts, plant, sensing, planner settings.
-#[derive(Args, Debug, Clone)]
-pub struct ScenarioArgs {
-    /// Robots for `random-goals` (default 10), `circle` (24) and `city-block` (32).
-    #[arg(long)]
-    pub robots: Option<usize>,
-    /// Obstacles for `random-goals` (default 10).
-    #[arg(long)]
-    pub obstacles: Option<usize>,
-    /// Side of the square `random-goals` world (m, default 10).
-    #[arg(long, value_name = "M")]
-    pub world_size: Option<u32>,
-    #[command(flatten)]
-    pub plant: PlantArgs,
-    /// Motion-capture noise: std (m) of each measured position, velocities from a Kalman filter
-    /// per body (replaces the scenario's `[sensing]`).
-    #[arg(long, value_name = "M")]
-    pub position_noise: Option<f64>,
-    /// Planner settings (TOML with `[mpc]`, `[bvc]` and `[neighbourhood]` tables) replacing the
-    /// scenario's `[planner]` table.
-    #[arg(long, value_name = "FILE")]
-    pub planner_config: Option<PathBuf>,
-    /// The cvm and rnn robots plan from their own state predicted through their commands still in
-    /// flight (with --command-delay), neighbours and obstacles predicted as far ahead.
-    #[arg(long)]
-    pub compensate_latency: bool,
-    /// Make this fraction of NMPC solves fail on purpose (seeded), so that the fallbacks act.
-    #[arg(long, value_name = "P")]
-    pub inject_solver_faults: Option<f64>,
-    #[command(flatten)]
-    pub set: SetArgs,
-}
-
-impl ScenarioArgs {
-    /// The size of a built-in family these flags ask for.
-    pub fn size(&self) -> Size {
-        Size {
-            robots: self.robots,
-            obstacles: self.obstacles,
-            world_m: self.world_size,
-        }
-    }
-
-    /// The overrides these flags ask for (checked by the library).
-    pub fn overrides(&self) -> Result<Overrides> {
-        Ok(Overrides {
-            plant: self.plant.plant(),
-            sensing: self.position_noise.map(|std| SensingSpec {
-                position_std_m: std,
-                ..SensingSpec::default()
-            }),
-            planner: planner_settings(self.planner_config.as_deref())?,
-            solver_fault_probability: self.inject_solver_faults,
-            settings: self.set.assignments()?,
-            ..Overrides::default()
-        })
-    }
-}
-
-/// `--velocity-noise` / `--command-delay`: a plant that differs from the planners' model.
-#[derive(Args, Debug, Clone, Copy, Default)]
-pub struct PlantArgs {
-    /// Plant disturbance: std (m/s) of a random velocity change per axis and step, replacing the
-    /// scenario's `plant.velocity_noise_std_mps` (default: the scenario's, 0 for built-ins).
-    #[arg(long, allow_negative_numbers = true)]
-    pub velocity_noise: Option<f64>,
-    /// Plant latency: steps between a command and its effect, replacing the scenario's
-    /// `plant.command_delay_steps`.
-    #[arg(long)]
-    pub command_delay: Option<usize>,
-}
-
-impl PlantArgs {
-    /// The plant override (`None` when neither flag is given).
-    pub fn plant(&self) -> Option<PlantSpec> {
-        (self.velocity_noise.is_some() || self.command_delay.is_some()).then(|| PlantSpec {
-            velocity_noise_std_mps: self.velocity_noise.unwrap_or(0.0),
-            command_delay_steps: self.command_delay.unwrap_or(0),
-        })
     }
 }
 
@@ -237,9 +106,31 @@ pub struct DemoArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Model: a shipped name or a folder (default: the shipped interaction-conditioned).
+    /// Model: a shipped name or a folder (default: the shipped default).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
+}
+
+/// What `run`, `soak` and `evaluate` fly.
+#[derive(Args, Debug)]
+pub struct TeamArgs {
+    /// Mixed team: FAMILY:COUNT robots of another decentralized planner (e.g. `bvc:2`).
+    #[arg(long)]
+    pub mix: Option<String>,
+    /// Model of the rnn planner: a shipped name or a folder (default: the shipped default).
+    #[arg(long, value_parser = model_source)]
+    pub model: Option<ModelSource>,
+    /// cvm and rnn robots plan from their state predicted through the commands still in flight.
+    #[arg(long)]
+    pub compensate_latency: bool,
+    /// Seed of the scenario generator and of the episodes' randomness.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
 }
 
 /// `swarmcast run`.
@@ -251,22 +142,9 @@ pub struct RunArgs {
     /// Planner name (see `swarmcast scenarios`); `cvm+bvc:2` mixes in 2 BVC robots.
     #[arg(long)]
     pub planner: String,
-    /// Mixed team: FAMILY:COUNT robots of another decentralized planner (e.g. `bvc:2`).
-    #[arg(long)]
-    pub mix: Option<String>,
-    /// Model of the rnn planner: a shipped name or a folder (default: the shipped
-    /// interaction-conditioned, told each scenario's sensing and plant).
-    #[arg(long, value_parser = model_source)]
-    pub model: Option<ModelSource>,
     /// Instance index of a built-in scenario.
     #[arg(long, default_value_t = 0)]
     pub instance: u64,
-    /// Seed of the scenario generator and of the episode's randomness.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Output folder.
-    #[arg(long)]
-    pub out: PathBuf,
     /// Also write an animated replay (replay.gif).
     #[arg(long)]
     pub gif: bool,
@@ -275,7 +153,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
     #[command(flatten)]
-    pub counts: ScenarioArgs,
+    pub team: TeamArgs,
 }
 
 /// `swarmcast soak`.
@@ -287,23 +165,14 @@ pub struct SoakArgs {
     /// Planner name.
     #[arg(long, default_value = "rnn")]
     pub planner: String,
-    /// Model of the rnn planner: a shipped name or a folder.
-    #[arg(long, value_parser = model_source)]
-    pub model: Option<ModelSource>,
     /// Steps to run (Δt each; 100,000 = 83 simulated minutes at 20 Hz).
     #[arg(long, default_value_t = 100_000)]
     pub steps: usize,
-    /// Steps per summarised window (one line of soak.jsonl each; the log is dropped after it).
+    /// Steps per summarised window (one line of soak.jsonl each).
     #[arg(long, default_value_t = 1000)]
     pub window: usize,
-    /// Seed of the scenario generator and of the episode.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Output folder.
-    #[arg(long)]
-    pub out: PathBuf,
     #[command(flatten)]
-    pub counts: ScenarioArgs,
+    pub team: TeamArgs,
 }
 
 /// `swarmcast evaluate`.
@@ -315,83 +184,61 @@ pub struct EvaluateArgs {
     /// Planner names (repeat the flag or give several); `cvm+bvc:2` mixes in 2 BVC robots.
     #[arg(long, num_args = 1.., required = true)]
     pub planner: Vec<String>,
-    /// Mixed teams for every planner: FAMILY:COUNT robots of another decentralized planner.
-    #[arg(long)]
-    pub mix: Option<String>,
-    /// Model of the rnn planner: a shipped name or a folder (default: the shipped
-    /// interaction-conditioned, told each scenario's sensing and plant).
-    #[arg(long, value_parser = model_source)]
-    pub model: Option<ModelSource>,
     /// Instances per scenario.
     #[arg(long, default_value_t = 50)]
     pub instances: u64,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Run only shard I of N (I/N, 0-based): every N-th episode, written to DIR/shard.json;
-    /// `swarmcast merge DIR_0 … DIR_N-1 --out DIR` joins the shards into the unsharded outputs.
-    #[arg(long, value_name = "I/N")]
-    pub shard: Option<String>,
-    /// Output folder.
-    #[arg(long)]
-    pub out: PathBuf,
+    /// Run only shard I of N (0-based) → DIR/shard.json; `swarmcast merge` joins the shards.
+    #[arg(long, value_name = "I/N", value_parser = shard)]
+    pub shard: Option<(usize, usize)>,
     #[command(flatten)]
-    pub counts: ScenarioArgs,
+    pub team: TeamArgs,
 }
 
 /// `swarmcast bench`.
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Serialize)]
 pub struct BenchArgs {
     /// Output folder.
     #[arg(long)]
+    #[serde(skip)]
     pub out: PathBuf,
     /// Simulated steps for the simulation-speed measurement.
     #[arg(long, default_value_t = 20000)]
+    #[serde(skip)]
     pub steps: usize,
-    /// Model whose prediction is timed: a shipped name or a folder (default: the shipped
-    /// default, interaction-conditioned, as every planner flies it).
+    /// Model whose prediction is timed: a shipped name or a folder (default: the shipped default).
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
     /// Only time the learned prediction.
     #[arg(long)]
+    #[serde(skip)]
     pub predict_only: bool,
     /// The scale benchmark instead: one random-goals episode per team size and planner at equal
-    /// density, the team planned on every core → DIR/scale.{json,md,png}.
+    /// density → DIR/scale.{json,md,png}; `--set` sets any other field of its options
+    /// (`duration_s`, `density_per_m2`, `obstacles_per_robot`, `seed`, `keep_episodes`).
     #[arg(long)]
+    #[serde(skip)]
     pub scale: bool,
-    /// Team sizes of --scale.
-    #[arg(long, value_delimiter = ',', default_value = "10,20,50,100,200")]
+    /// Team sizes of --scale (default 10,20,50,100,200).
+    #[arg(long, value_delimiter = ',')]
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub robots: Vec<usize>,
-    /// Planners of --scale.
-    #[arg(long, value_delimiter = ',', default_value = "cvm,rnn")]
+    /// Planners of --scale (default cvm,rnn).
+    #[arg(long, value_delimiter = ',')]
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub planners: Vec<String>,
-    /// Simulated seconds per --scale episode.
-    #[arg(long, default_value_t = 10.0)]
-    pub duration: f64,
-    /// Robots (and, times --obstacles-per-robot, moving obstacles) per square metre in --scale.
-    #[arg(long, default_value_t = 0.1)]
-    pub density: f64,
-    /// Moving obstacles per robot in --scale.
-    #[arg(long, default_value_t = 1.0)]
-    pub obstacles_per_robot: f64,
-    /// Scenario seed of --scale.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Planner settings (TOML with `[mpc]`, `[bvc]`, `[neighbourhood]`) for every planner that
-    /// `bench` times, e.g. another NMPC setting, or another neighbourhood with --scale.
+    /// Planner settings (TOML with `[mpc]`, `[bvc]`, `[neighbourhood]`) for every planner timed.
     #[arg(long, value_name = "FILE")]
+    #[serde(skip)]
     pub planner_config: Option<PathBuf>,
-    /// --scale also writes each episode (scenario.toml, episode.npz, metrics.json,
-    /// trajectories.png) to DIR/ROBOTS-PLANNER/.
-    #[arg(long)]
-    pub episodes: bool,
+    #[command(flatten)]
+    pub set: SetArgs,
 }
 
-/// `swarmcast generate`.
-#[derive(Args, Debug)]
+/// `swarmcast generate` (the fields of `swarmcast_eval::generate::GenerateOptions`).
+#[derive(Args, Debug, Serialize)]
 pub struct GenerateArgs {
-    /// A preset (train, valid, train-free, valid-free, test-4, test-10, test-10-10, test-20, test-20-10, test-hover) sets robots,
-    /// obstacles, steps and the goal dwell time; explicit flags override it.
+    /// A preset (train, valid, train-free, valid-free, test-4, test-10, test-10-10, test-20,
+    /// test-20-10, test-hover): robots, obstacles, steps and goal dwell; flags override it.
     #[arg(long)]
     pub preset: Option<String>,
     /// Robots.
@@ -403,38 +250,37 @@ pub struct GenerateArgs {
     /// Simulated steps in all (split into independent segments).
     #[arg(long)]
     pub steps: Option<usize>,
-    /// Steps per independent segment (episode).
-    #[arg(long, default_value_t = 5000)]
-    pub segment_steps: usize,
-    /// Seed (a preset mixes its name in, so presets differ under one seed).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Generate only shard I of N (segments k with k mod N = I), e.g. `--shard 0/4`.
+    /// Steps per independent segment (default 5000).
     #[arg(long)]
-    pub shard: Option<String>,
+    pub segment_steps: Option<usize>,
+    /// Seed (a preset mixes its name in, so presets differ under one seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Generate only shard I of N (segments k with k mod N = I), e.g. `--shard 0/4`.
+    #[arg(long, value_name = "I/N", value_parser = shard)]
+    pub shard: Option<(usize, usize)>,
     /// Output .npz.
     #[arg(long)]
+    #[serde(skip)]
     pub out: PathBuf,
     /// Demonstrations flown with a non-ideal plant (default: the ideal one).
     #[command(flatten)]
     pub plant: PlantArgs,
-    /// Log the demonstrating planner's plans at every S-th frame of the data set, the privileged
-    /// reference of `eval-prediction` (default: every 10th for the test presets, else none; 0:
-    /// none).
-    #[arg(long, value_name = "S")]
-    pub log_plans: Option<usize>,
-    /// The team that flies the demonstrations (default: centralized; `shared-plans` the same
-    /// team without its order); a decentralized one such as `rnn` records how its robots move,
-    /// data for training with the planner in the loop.
+    /// Log the demonstrator's plans at every S-th frame, the privileged reference of
+    /// `eval-prediction` (default: every 10th for the test presets, else none; 0: none).
+    #[arg(long = "log-plans", value_name = "S")]
+    pub plan_stride: Option<usize>,
+    /// The team that flies the demonstrations (default: centralized); a decentralized one such
+    /// as `rnn` records how its robots move, data for training with the planner in the loop.
     #[arg(long)]
     pub planner: Option<String>,
-    /// The model an `rnn` demonstrator flies (shipped name or folder; default: the planner's).
+    /// The model an `rnn` demonstrator flies (shipped name or folder).
     #[arg(long)]
     pub model: Option<String>,
     /// Any other option by its name, e.g. `--set goal_dwell_s=2`, `goal_height_m=1.5`,
     /// `respawn_lookahead_s=2`, `vertical_starts=true`, `gradient_test=true` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub settings: Vec<String>,
+    #[command(flatten)]
+    pub set: SetArgs,
 }
 
 /// `swarmcast model-cards`.
@@ -448,8 +294,8 @@ pub struct ModelCardsArgs {
 /// `swarmcast merge`.
 #[derive(Args, Debug)]
 pub struct MergeArgs {
-    /// Shards to join: data-set shards (`generate --shard`, .npz files) or evaluation shards
-    /// (`evaluate --shard`, their output folders).
+    /// Shards to join: data-set shards (`generate --shard`, .npz) or evaluation shards
+    /// (`evaluate --shard`, their folders).
     #[arg(required = true, num_args = 1..)]
     pub inputs: Vec<PathBuf>,
     /// The joined data set (.npz), or the folder of the joined evaluation.
@@ -457,84 +303,69 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
-/// `swarmcast eval-prediction`.
-#[derive(Args, Debug)]
+/// `swarmcast eval-prediction` (the fields of `swarmcast_reports::prediction::PredictionOptions`).
+#[derive(Args, Debug, Serialize)]
 pub struct EvalPredictionArgs {
     /// Test data sets (.npz from `swarmcast generate`).
     #[arg(long, num_args = 1.., required = true)]
     pub data: Vec<PathBuf>,
-    /// Models: shipped names or folders (default: the shipped interaction-conditioned and
-    /// interaction models).
-    #[arg(long, num_args = 1.., value_parser = model_source)]
-    pub model: Vec<ModelSource>,
+    /// Models: shipped names or folders (default: every shipped model).
+    #[arg(long = "model", num_args = 1.., value_parser = model_source)]
+    pub models: Vec<ModelSource>,
     /// Use every S-th time step of a data set (every robot is a query at each used step).
-    #[arg(long, default_value_t = 10)]
-    pub stride: usize,
+    #[arg(long)]
+    pub stride: Option<usize>,
     /// Skip the open-loop MPC baseline (the slowest).
     #[arg(long)]
     pub no_mpc: bool,
     /// Also evaluate each model encoding only the K nearest robots of each query (within
-    /// --radius, and its 10 nearest obstacles; the robots' default is 6).
+    /// `radius_m`, default 12 m, and its 10 nearest obstacles).
     #[arg(long, value_delimiter = ',')]
     pub neighbours: Vec<usize>,
-    /// Radius of the --neighbours neighbourhoods (m).
-    #[arg(long, default_value_t = 12.0)]
-    pub radius: f64,
     /// Feed the predictors Kalman estimates of positions measured with this noise (std per
-    /// axis, metres), as a robot with `[sensing]` sees them; errors against the true positions.
-    #[arg(long, value_name = "METRES")]
-    pub input_noise: Option<f64>,
-    /// The sensing filters' white-acceleration density ((m/s²)²·s), as `[sensing]
-    /// filter_accel_psd`.
-    #[arg(long, default_value_t = 1.0, requires = "input_noise")]
-    pub input_noise_psd: f64,
-    /// Seed of the --input-noise draws.
-    #[arg(long, default_value_t = 0, requires = "input_noise")]
-    pub input_noise_seed: u64,
+    /// axis, m), as a robot with `[sensing]` sees them (also `--set input_noise_psd`,
+    /// `input_noise_seed`); errors against the true positions.
+    #[arg(long = "input-noise", value_name = "METRES")]
+    pub input_noise_m: Option<f64>,
     /// Output folder.
     #[arg(long)]
+    #[serde(skip)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub set: SetArgs,
 }
 
-/// `swarmcast reproduce`.
-#[derive(Args, Debug)]
+/// `swarmcast reproduce` (the fields of `swarmcast_reports::reproduce::ReproduceOptions`).
+#[derive(Args, Debug, Serialize)]
 pub struct ReproduceArgs {
     /// Output folder (report.md, figures, JSON).
     #[arg(long)]
+    #[serde(skip)]
     pub out: PathBuf,
-    /// A reduced run (4 instances per table cell, short test sets) that finishes in a few minutes;
+    /// A reduced run (4 instances per table cell, short test sets) that takes minutes;
     /// with --retrain a smoke test of the training pipeline (tiny data, 2 epochs per stage).
     #[arg(long)]
     pub quick: bool,
-    /// Also generate the training data and train the three models (hours; minutes with --quick), instead of using the shipped ones.
+    /// Also generate the training data and train the three models (hours; minutes with --quick).
     #[arg(long)]
     pub retrain: bool,
-    /// Interaction model of the paper's recipe: a shipped name or a folder (default: the shipped
-    /// interaction).
+    /// Interaction model of the paper's recipe (default: the shipped `interaction`); `--set`
+    /// names the others: `query_model`, `default_model`, `plant_model`.
     #[arg(long, value_parser = model_source)]
     pub model: Option<ModelSource>,
-    /// The paper's query-only baseline for Fig. 4, a folder (none is shipped; see
-    /// models/README.md). Without it, Fig. 4 has no query-only curve unless --retrain.
-    #[arg(long, value_parser = model_source)]
-    pub query_model: Option<ModelSource>,
-    /// The default model beside the others in Fig. 4 (default: the shipped
-    /// interaction-conditioned).
-    #[arg(long, value_parser = model_source)]
-    pub default_model: Option<ModelSource>,
-    /// The model flown with the non-ideal plant (default: the shipped default, told its plant).
-    #[arg(long, value_parser = model_source)]
-    pub plant_model: Option<ModelSource>,
     /// Instances per table cell (default 50, or 4 with --quick).
     #[arg(long)]
     pub instances: Option<u64>,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Seed (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub set: SetArgs,
 }
 
-/// `swarmcast train`.
+/// `swarmcast train` (the fields of `swarmcast_learn::train::TrainOptions`).
 #[cfg(feature = "learn")]
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Serialize)]
 pub struct TrainArgs {
     /// Training data sets (.npz from `swarmcast generate`).
     #[arg(long, num_args = 1.., required = true)]
@@ -543,75 +374,57 @@ pub struct TrainArgs {
     #[arg(long, num_args = 1.., required = true)]
     pub valid: Vec<PathBuf>,
     /// `interaction` (the paper's model) or `query-only` (the paper's simple RNN).
-    #[arg(long, default_value = "interaction")]
-    pub model: String,
+    #[arg(long = "model", default_value = "interaction")]
+    pub kind: String,
     /// Output folder, e.g. models/interaction.
     #[arg(long)]
     pub out: PathBuf,
-    /// L2 factor λ on the weight matrices (the paper states 0.01; the original code applied none).
-    #[arg(long, default_value_t = 0.0)]
-    pub l2: f64,
-    /// Adam learning rate (e.g. 1e-4 for a second, fine-tuning stage with `--init-from`).
-    #[arg(long, default_value_t = 1e-3)]
-    pub lr: f64,
-    /// Epoch cap.
-    #[arg(long, default_value_t = 50)]
-    pub epochs: usize,
-    /// Early-stopping patience.
-    #[arg(long, default_value_t = 4)]
-    pub patience: usize,
-    /// Batch size.
-    #[arg(long, default_value_t = 512)]
-    pub batch: usize,
-    /// Random windows per epoch.
-    #[arg(long, default_value_t = 20_480)]
-    pub windows_per_epoch: usize,
-    /// Validation windows.
-    #[arg(long, default_value_t = 4_096)]
-    pub valid_windows: usize,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Adam learning rate (default 1e-3; e.g. 1e-4 to fine-tune with --init-from).
+    #[arg(long = "lr")]
+    pub learning_rate: Option<f64>,
+    /// Epoch cap (default 50).
+    #[arg(long = "epochs")]
+    pub max_epochs: Option<usize>,
+    /// Early-stopping patience in epochs (default 4; also `--set batch`, `l2`, `windows_per_epoch`).
+    #[arg(long)]
+    pub patience: Option<usize>,
+    /// Seed (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Continue from DIR/checkpoint.* after an interruption.
     #[arg(long)]
     pub resume: bool,
-    /// Start from the weights of another model file (fine-tuning) instead of a random initialisation.
+    /// Start from the weights of another model file (fine-tuning).
     #[arg(long)]
     pub init_from: Option<PathBuf>,
-    /// Start an interaction model from a trained query-only model folder: its layers copied and
-    /// the decoder's weights from the neighbour code zero, so training starts at the query-only
-    /// model's error (the neighbour layers start at random).
+    /// Start an interaction model from a trained query-only model folder, at its error.
     #[arg(long, conflicts_with = "init_from")]
     pub init_query_from: Option<PathBuf>,
-    /// With --init-from: keep that model's scalers (from the config.json beside its weights)
-    /// instead of refitting them on --data, so the result can be averaged with it.
+    /// With --init-from: keep that model's scalers instead of refitting them, so that the
+    /// result can be averaged with it.
     #[arg(long, requires = "init_from")]
     pub keep_scaler: bool,
-    /// Train and select on sensed inputs: in a fraction of the segments the network sees Kalman
-    /// estimates of positions measured with this noise (std per axis, metres), as a robot with
-    /// `[sensing]` does; the targets stay the true future velocities. Several values: each
-    /// sensed segment draws one of them (0.0001 is exact positions seen through the filter).
-    /// Off by default.
-    #[arg(long, value_name = "METRES", num_args = 1..)]
-    pub input_noise: Vec<f64>,
-    /// Train a conditioned model: it is told each window's world (estimated or true states,
-    /// the noise level, the data set's command latency) as an input, and robots tell it theirs.
+    /// Train on sensed inputs: in a fraction of the segments the network sees Kalman estimates
+    /// of positions measured with one of these noises (std per axis, m); off by default.
+    #[arg(long = "input-noise", value_name = "METRES", num_args = 1..)]
+    #[serde(skip)]
+    pub input_noise_levels_m: Vec<f64>,
+    /// Fraction of the segments (seeded) whose inputs are sensed with --input-noise (default 0.5).
+    #[arg(long, requires = "input_noise_levels_m")]
+    #[serde(skip)]
+    pub input_noise_fraction: Option<f64>,
+    /// Train a model told each window's world (estimated or true states, noise, latency).
     #[arg(long)]
     pub conditioned: bool,
-    /// Fraction of the segments (seeded) whose inputs are sensed with `--input-noise`.
-    #[arg(long, default_value_t = 0.5, requires = "input_noise")]
-    pub input_noise_fraction: f64,
-    /// The sensing filters' white-acceleration density ((m/s²)²·s), as `[sensing]
-    /// filter_accel_psd`.
-    #[arg(long, default_value_t = 1.0, requires = "input_noise")]
-    pub input_noise_psd: f64,
+    #[command(flatten)]
+    pub set: SetArgs,
 }
 
 /// `swarmcast average`.
 #[cfg(feature = "learn")]
 #[derive(Args, Debug)]
 pub struct AverageArgs {
-    /// Model folders (model.safetensors + config.json), at least two, e.g. two stages of one run.
+    /// Model folders (model.safetensors + config.json), at least two.
     #[arg(long, num_args = 2.., required = true)]
     pub model: Vec<PathBuf>,
     /// One weight per model, ≥ 0, summing to 1 (default: equal weights).
@@ -622,37 +435,28 @@ pub struct AverageArgs {
     pub out: PathBuf,
 }
 
-/// `swarmcast select-average`.
+/// `swarmcast select-average` (the fields of `swarmcast_reports::selection::SelectOptions`).
 #[cfg(feature = "learn")]
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Serialize)]
 pub struct SelectAverageArgs {
     /// The two models A and B (weight 0 and weight 1), e.g. two stages of one training run.
-    #[arg(long, num_args = 2, required = true)]
-    pub model: Vec<PathBuf>,
-    /// Weights of B to try.
-    #[arg(long, num_args = 1.., default_values_t = swarmcast_reports::selection::DEFAULT_WEIGHTS)]
-    pub weights: Vec<f64>,
+    #[arg(long = "model", num_args = 2, required = true)]
+    #[serde(skip)]
+    pub models: Vec<PathBuf>,
     /// Validation data sets (.npz) for the prediction error.
     #[arg(long, num_args = 1.., required = true)]
+    #[serde(skip)]
     pub valid: Vec<PathBuf>,
-    /// Scenarios of the closed-loop runs (default: the four of Table I, flown by the paper's
-    /// planners: no right-hand rule).
-    #[arg(long, num_args = 1..)]
-    pub scenario: Vec<String>,
-    /// Instances per scenario.
-    #[arg(long, default_value_t = 50)]
-    pub instances: u64,
-    /// Seed of the validation instances (keep it apart from the seeds of reported results).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Largest accepted slowdown of the RNN-MPC team against the centralized planner (fraction of
-    /// its mean duration): the 5 % target less a margin for instance-to-instance variation.
-    #[arg(long, default_value_t = swarmcast_reports::selection::DEFAULT_MAX_SLOWDOWN)]
-    pub max_slowdown: f64,
-    /// Use every S-th step of the validation data.
-    #[arg(long, default_value_t = swarmcast_reports::selection::DEFAULT_STRIDE)]
-    pub stride: usize,
+    /// Instances per scenario (default 50; also `--set weights`, `scenarios`, `max_slowdown`, `stride`).
+    #[arg(long)]
+    pub instances: Option<u64>,
+    /// Seed of the validation instances (default 1: apart from reported results).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Output folder: the chosen model (model.safetensors, config.json), selection.{md,json}.
     #[arg(long)]
+    #[serde(skip)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub set: SetArgs,
 }

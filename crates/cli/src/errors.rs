@@ -1,8 +1,6 @@
 //! Errors in the command line's words: the libraries name the fields of their options
 //! (`max_epochs`, `world_m`); this layer alone speaks of flags, and decides the exit code.
 
-use swarmcast_core::OptionError;
-
 /// The one-line message for `err`: its chain joined by ": " (as `{:#}` prints it), with an
 /// option field the library names replaced by the flag of `command` that sets it.
 pub fn message(err: &anyhow::Error, command: Option<&str>) -> String {
@@ -36,30 +34,11 @@ pub fn message(err: &anyhow::Error, command: Option<&str>) -> String {
 
 /// The option field and reason of an option error, wherever a library wraps it.
 fn option_of(cause: &(dyn std::error::Error + 'static)) -> Option<(String, String)> {
-    let option = |o: &OptionError| Some((o.option.clone(), o.reason.clone()));
-    if let Some(o) = cause.downcast_ref::<OptionError>() {
-        return option(o);
-    }
-    if let Some(s) = cause.downcast_ref::<swarmcast_core::settings::SettingError>() {
-        return Some((format!("settings[{}]", s.key), s.reason.clone()));
-    }
-    match cause.downcast_ref::<swarmcast_eval::EvalError>() {
-        Some(swarmcast_eval::EvalError::BadOption(o)) => return option(o),
-        #[cfg(feature = "learn")]
-        Some(swarmcast_eval::EvalError::Learn(swarmcast_learn::LearnError::Option(o))) => {
-            return option(o)
-        }
-        _ => {}
-    }
-    #[cfg(feature = "learn")]
-    if let Some(swarmcast_learn::LearnError::Option(o)) = cause.downcast_ref() {
-        return option(o);
-    }
     #[cfg(feature = "runtime")]
-    if let Some(swarmcast_runtime::RuntimeError::Invalid { field, reason }) = cause.downcast_ref() {
-        return Some((field.clone(), reason.clone()));
+    if let Some(field) = swarmcast_runtime::option_field(cause) {
+        return Some(field);
     }
-    None
+    swarmcast_eval::error::option_field(cause)
 }
 
 /// `reason` with each other option it names in backticks (`` `init_from` ``) named by its flag.
@@ -86,67 +65,45 @@ fn is_option_name(word: &str) -> bool {
     snake && (word.contains('_') || ["kill", "force"].contains(&word))
 }
 
-/// The flag that sets the library's option `field` in `command`: the field in kebab case
-/// without its unit suffix (`goal_height_m` → `--goal-height`) where the command has that flag,
-/// else `--set FIELD` where it has `--set`, except where the flag's name differs. A name that is
-/// already a flag stays as it is.
+/// The flag that sets the library's option `field` in `command`. Flags are named as the fields
+/// they set (`#[arg(long = "epochs")] max_epochs`), so the flag is the command's argument whose
+/// id is the field, its last part or the field with its dots as underscores
+/// (`overrides.plant.command_delay_steps` → `--command-delay`); else `--set FIELD` where the
+/// command has `--set`. A name that is already a flag stays as it is.
 fn flag(command: Option<&str>, field: &str) -> String {
     // A flag already, or `merge`'s positional shard folders (`shards[2]`).
     if field.starts_with("--") || (command == Some("merge") && field.starts_with("shards")) {
         return field.to_string();
     }
-    if let Some(key) = field
+    let key = field
         .strip_prefix("settings[")
-        .and_then(|k| k.strip_suffix(']'))
-    {
-        return format!("--set {key}");
-    }
-    let renamed = match (command, field) {
-        (_, "world_m") => "--world-size",
-        (_, "max_epochs") => "--epochs",
-        (_, "learning_rate") => "--lr",
-        (_, "plan_stride") => "--log-plans",
-        (_, "overrides.solver_fault_probability") => "--inject-solver-faults",
-        (_, "overrides.plant.velocity_noise_std_mps" | "plant.velocity_noise_std_mps") => {
-            "--velocity-noise"
-        }
-        (_, "overrides.plant.command_delay_steps" | "plant.command_delay_steps") => {
-            "--command-delay"
-        }
-        (_, "overrides.sensing.position_std_m") => "--position-noise",
-        (_, "input_noise.levels_m") => "--input-noise",
-        (_, "input_noise.accel_psd") => "--input-noise-psd",
-        (_, "data") => "--data/--valid",
-        (_, "density_per_m2") => "--density",
-        (_, "index") => "--name",
-        (_, "driver.max_tilt_rad") => "--max-tilt-deg",
-        (_, "scenario.vehicle") => "--scenario",
-        (_, "config_file") => "--zenoh-config",
-        (_, "options_file") => "--options",
-        (Some("average"), "weights") => "--weight",
-        (Some("average"), "models") => "--model",
-        _ => "",
+        .and_then(|k| k.strip_suffix(']'));
+    let overridden = field.starts_with("overrides.");
+    let field = key.unwrap_or(field.strip_prefix("overrides.").unwrap_or(field));
+    // Fields whose flag takes another unit or form.
+    let odd = match field {
+        "driver.max_tilt_rad" => Some("max_tilt_deg"),
+        "scenario.vehicle" => Some("scenario"),
+        "sensing.position_std_m" if overridden => Some("sensing"),
+        "weights" if command == Some("average") => Some("weight"),
+        _ => None,
     };
-    if !renamed.is_empty() {
-        return renamed.to_string();
-    }
-    let name = field.rsplit('.').next().unwrap_or(field);
-    let name = ["_mps", "_s", "_m"]
-        .iter()
-        .find_map(|unit| name.strip_suffix(unit))
-        .unwrap_or(name)
-        .replace('_', "-");
-    match command {
-        Some(c) if !has_flag(c, &name) && has_flag(c, "set") => format!("--set {field}"),
-        _ => format!("--{name}"),
-    }
-}
-
-/// Whether `command` takes the flag `--long`.
-fn has_flag(command: &str, long: &str) -> bool {
+    let last = field.rsplit('.').next().unwrap_or(field);
+    let ids = [odd.unwrap_or(field), last, &field.replace('.', "_")];
     let cli = <crate::args::Cli as clap::CommandFactory>::command();
-    cli.find_subcommand(command)
-        .is_some_and(|c| c.get_arguments().any(|a| a.get_long() == Some(long)))
+    let command = command.and_then(|c| cli.find_subcommand(c));
+    let long = |id: &str| {
+        let arg = command?.get_arguments().find(|a| a.get_id() == id)?;
+        arg.get_long().map(|long| format!("--{long}"))
+    };
+    if let Some(flag) = ids.iter().find_map(|id| long(id)) {
+        return flag;
+    }
+    let has_set = command.is_some_and(|c| c.get_arguments().any(|a| a.get_id() == "settings"));
+    match key.is_some() || has_set {
+        true => format!("--set {field}"),
+        false => format!("--{}", last.replace('_', "-")),
+    }
 }
 
 /// Exit code of an error: 2 for bad input (an option, a scenario, a model, a data set), 1 otherwise.
@@ -155,13 +112,12 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
     let runtime = swarmcast_runtime::is_bad_input;
     #[cfg(not(feature = "runtime"))]
     let runtime = |_: &(dyn std::error::Error + 'static)| false;
-    let bad_input = err
+    match err
         .chain()
-        .any(|e| swarmcast_eval::error::is_bad_input(e) || runtime(e));
-    if bad_input {
-        2
-    } else {
-        1
+        .any(|e| swarmcast_eval::error::is_bad_input(e) || runtime(e))
+    {
+        true => 2,
+        false => 1,
     }
 }
 
@@ -193,9 +149,19 @@ mod tests {
         assert_eq!(flag(Some("robot"), "idle_timeout_s"), "--idle-timeout");
         assert_eq!(flag(Some("train"), "max_epochs"), "--epochs");
         assert_eq!(flag(Some("average"), "weights"), "--weight");
-        assert_eq!(flag(Some("select-average"), "weights"), "--weights");
+        assert_eq!(flag(Some("select-average"), "weights"), "--set weights");
+        assert_eq!(flag(Some("train"), "settings[kind]"), "--model");
         assert_eq!(
-            flag(None, "driver.max_vertical_speed_mps"),
+            flag(Some("train"), "input_noise.fraction"),
+            "--input-noise-fraction"
+        );
+        assert_eq!(
+            flag(Some("run"), "overrides.plant.command_delay_steps"),
+            "--command-delay"
+        );
+        assert_eq!(flag(Some("robot"), "driver.max_tilt_rad"), "--max-tilt-deg");
+        assert_eq!(
+            flag(Some("robot"), "driver.max_vertical_speed_mps"),
             "--max-vertical-speed"
         );
         assert_eq!(flag(None, "--out"), "--out");

@@ -9,9 +9,12 @@ mod errors;
 mod learn;
 #[cfg(feature = "runtime")]
 mod runtime;
+mod scenario_flags;
 mod set;
 
 use std::process::ExitCode;
+
+use clap::FromArgMatches;
 
 fn main() -> ExitCode {
     // Die quietly on a closed pipe (`swarmcast scenarios | head`) like other Unix tools, instead of
@@ -25,13 +28,20 @@ fn main() -> ExitCode {
         eprintln!("swarmcast: {message}");
         return ExitCode::from(2);
     }
-    let matches = <args::Cli as clap::CommandFactory>::command().get_matches();
-    let command = matches.subcommand_name().map(str::to_string);
-    let cli = match <args::Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
-        Ok(cli) => cli,
+    let parsed = <args::Cli as clap::CommandFactory>::command().try_get_matches();
+    let (cli, matches) = match parsed.and_then(|m| Ok((args::Cli::from_arg_matches(&m)?, m))) {
+        Ok(parsed) => parsed,
+        // A value its parser refused is one line, as the libraries' errors are.
+        Err(err) if err.kind() == clap::error::ErrorKind::ValueValidation => {
+            let text = err.render().to_string();
+            let line = text.lines().next().unwrap_or_default();
+            eprintln!("swarmcast: {}", line.trim_start_matches("error: "));
+            return ExitCode::from(2);
+        }
         Err(err) => err.exit(),
     };
-    match commands::dispatch(cli) {
+    let command = matches.subcommand_name().map(str::to_string);
+    match commands::dispatch(cli, &matches) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             // A closed pipe (e.g. `| head`) is not an error.

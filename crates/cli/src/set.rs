@@ -1,26 +1,34 @@
-//! `--set KEY=VALUE`: a field of the scenario, or of a command's options, by its dotted path.
+//! `--set KEY=VALUE`, and the flags laid over a library's options by their field names.
 
 use clap::Args;
-use swarmcast_core::settings::{Assignment, SettingError};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use swarmcast_core::settings::{overlay, Assignment, SettingError};
 
 /// `--set KEY=VALUE`: any field of the scenario (or of the command's options) by its path.
-#[derive(Args, Debug, Clone, Default)]
+/// It serializes to nothing: the settings are laid over options after their flags.
+#[derive(Args, Debug, Clone, Default, Serialize)]
 pub struct SetArgs {
-    /// Sets a field by its dotted path, as a line of a scenario file would (repeatable), e.g.
-    /// `--set sensing.dropout_probability=0.1`, `--set planner.mpc.right_hand_turn_rad=0`,
-    /// `--set obstacle_respawn_lookahead_s=2` (see docs/guide/scenarios.md).
+    /// Sets a field by its dotted path, as a line of a scenario (or options) file would
+    /// (repeatable), e.g. `--set sensing.dropout_probability=0.1` (see docs/guide/scenarios.md).
     #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[serde(skip)]
     pub settings: Vec<String>,
 }
 
 impl SetArgs {
     /// The settings, each parsed as `KEY=VALUE`.
-    pub fn assignments(&self) -> std::result::Result<Vec<Assignment>, SettingError> {
-        assignments(&self.settings)
+    pub fn assignments(&self) -> Result<Vec<Assignment>, SettingError> {
+        self.settings.iter().map(|t| Assignment::parse(t)).collect()
     }
 }
 
-/// Each `--set` as `KEY=VALUE`.
-pub fn assignments(texts: &[String]) -> std::result::Result<Vec<Assignment>, SettingError> {
-    texts.iter().map(|text| Assignment::parse(text)).collect()
+/// `base` with the flags `flags` (fields named as `T`'s) and then `set` laid over it, checked
+/// by `T`'s own deserialization.
+pub fn options<T: Serialize + DeserializeOwned>(
+    base: &T,
+    flags: &impl Serialize,
+    set: &SetArgs,
+) -> Result<T, SettingError> {
+    overlay(base, flags, &set.assignments()?)
 }

@@ -178,7 +178,7 @@ fn cases(exe: &Path) -> Vec<Case> {
     let shipped_config: serde_json::Value =
         serde_json::from_slice(&std::fs::read(shipped_model().join("config.json")).unwrap())
             .unwrap();
-    let train = "train --data d.npz --valid d.npz --windows-per-epoch 8 --valid-windows 8 \
+    let train = "train --data d.npz --valid d.npz --set windows_per_epoch=8 --set valid_windows=8 \
                  --out out";
     vec![
         // Scenario values that used to pass validation and fail later.
@@ -479,7 +479,7 @@ fn cases(exe: &Path) -> Vec<Case> {
         )
         .model("m", shipped_config.clone(), weights_with_a_nan()),
         // Training.
-        case("batch 0", &format!("{train} --batch 0"), &["--batch"]).file("d.npz", data.clone()),
+        case("batch 0", &format!("{train} --set batch=0"), &["--set batch"]).file("d.npz", data.clone()),
         case("epochs 0", &format!("{train} --epochs 0"), &["--epochs"]).file("d.npz", data.clone()),
         case("lr nan", &format!("{train} --lr nan"), &["--lr"]).file("d.npz", data.clone()),
         case(
@@ -632,7 +632,7 @@ fn cases(exe: &Path) -> Vec<Case> {
         )),
         case(
             "data set whose segments are all shorter than a window",
-            "train --data short.npz --valid short.npz --windows-per-epoch 8 --valid-windows 8 --out out",
+            "train --data short.npz --valid short.npz --set windows_per_epoch=8 --set valid_windows=8 --out out",
             &["short.npz", "segment"],
         )
         .file("short.npz", short_segments_dataset(exe)),
@@ -665,6 +665,7 @@ fn cases(exe: &Path) -> Vec<Case> {
 
 /// Whether this build of the binary has `command` (the lean default build has neither training
 /// nor the robot runtime).
+#[allow(clippy::match_like_matches_macro)] // which arms are `true` depends on the features
 fn compiled_in(command: &str) -> bool {
     match command {
         "train" | "average" | "select-average" => cfg!(feature = "learn"),

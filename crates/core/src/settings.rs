@@ -78,17 +78,83 @@ pub fn apply_all<T: Serialize + DeserializeOwned>(
     settings: &T,
     assignments: &[Assignment],
 ) -> Result<T, SettingError> {
+    let values: Vec<(String, toml::Value)> = assignments
+        .iter()
+        .map(|a| (a.key.clone(), value_of(&a.value)))
+        .collect();
+    apply_values(settings, &values)
+}
+
+/// `base` with every field that `fields` serializes written over it (a field that serializes
+/// to nothing, such as an option left `None`, is skipped; a nested table is written field by
+/// field), then `assignments`: how a command line's flags, each named as the option field it
+/// sets, and its `--set`s become one options value, checked by `T`'s own deserialization.
+///
+/// ```
+/// use swarmcast_core::settings::{overlay, Assignment};
+///
+/// #[derive(serde::Serialize, serde::Deserialize, Debug, PartialEq)]
+/// struct Options { epochs: usize, rate: f64 }
+/// #[derive(serde::Serialize)]
+/// struct Flags { epochs: Option<usize>, rate: Option<f64> }
+///
+/// let base = Options { epochs: 50, rate: 1e-3 };
+/// let flags = Flags { epochs: Some(3), rate: None };
+/// let set = [Assignment::parse("rate=0.01").unwrap()];
+/// assert_eq!(overlay(&base, &flags, &set).unwrap(), Options { epochs: 3, rate: 0.01 });
+/// ```
+pub fn overlay<T: Serialize + DeserializeOwned>(
+    base: &T,
+    fields: &impl Serialize,
+    assignments: &[Assignment],
+) -> Result<T, SettingError> {
+    let tree = toml::Value::try_from(fields).map_err(|e| SettingError {
+        key: String::new(),
+        reason: format!("these fields have no TOML form: {e}"),
+    })?;
+    let mut values = Vec::new();
+    leaves(&tree, "", &mut values);
+    values.extend(
+        assignments
+            .iter()
+            .map(|a| (a.key.clone(), value_of(&a.value))),
+    );
+    apply_values(base, &values)
+}
+
+/// Every non-table value of `tree` with its dotted path.
+fn leaves(tree: &toml::Value, prefix: &str, out: &mut Vec<(String, toml::Value)>) {
+    match tree.as_table() {
+        Some(table) => {
+            for (name, value) in table {
+                let key = if prefix.is_empty() {
+                    name.clone()
+                } else {
+                    format!("{prefix}.{name}")
+                };
+                leaves(value, &key, out);
+            }
+        }
+        None => out.push((prefix.to_string(), tree.clone())),
+    }
+}
+
+/// `settings` with each (path, value) written in order and read back through `T`.
+fn apply_values<T: Serialize + DeserializeOwned>(
+    settings: &T,
+    values: &[(String, toml::Value)],
+) -> Result<T, SettingError> {
     let mut tree = toml::Value::try_from(settings).map_err(|e| SettingError {
         key: String::new(),
         reason: format!("these settings have no TOML form: {e}"),
     })?;
     let mut result = None;
-    for a in assignments {
+    for (key, value) in values {
         let refuse = |reason: String| SettingError {
-            key: a.key.clone(),
+            key: key.clone(),
             reason,
         };
-        *slot(&mut tree, &a.key).map_err(refuse)? = value_of(&a.value);
+        *slot(&mut tree, key).map_err(refuse)? = value.clone();
         let read: T = tree
             .clone()
             .try_into()

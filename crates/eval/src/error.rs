@@ -71,6 +71,27 @@ impl From<swarmcast_core::settings::SettingError> for EvalError {
     }
 }
 
+/// The option field that `error` names and why it was refused, wherever the experiment's layers
+/// wrap it: an [`OptionError`](swarmcast_core::OptionError), alone, in an [`EvalError`] or in a
+/// learning error, or a refused setting (as the option `settings[KEY]`).
+pub fn option_field(error: &(dyn std::error::Error + 'static)) -> Option<(String, String)> {
+    let option = |o: &swarmcast_core::OptionError| Some((o.option.clone(), o.reason.clone()));
+    if let Some(s) = error.downcast_ref::<swarmcast_core::settings::SettingError>() {
+        return Some((format!("settings[{}]", s.key), s.reason.clone()));
+    }
+    match error.downcast_ref::<EvalError>() {
+        Some(EvalError::BadOption(o)) => return option(o),
+        #[cfg(feature = "learn")]
+        Some(EvalError::Learn(swarmcast_learn::LearnError::Option(o))) => return option(o),
+        _ => {}
+    }
+    #[cfg(feature = "learn")]
+    if let Some(swarmcast_learn::LearnError::Option(o)) = error.downcast_ref() {
+        return option(o);
+    }
+    error.downcast_ref().and_then(option)
+}
+
 /// True when `error` — any error of the experiment's layers, wherever it sits in a chain — says
 /// the input (an option, a setting, a file, a model, a data set, an output folder that may not
 /// be used) is at fault, not the machine: a command line exits 2 for it.

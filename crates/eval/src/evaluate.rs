@@ -182,6 +182,15 @@ impl EvaluationShard {
     }
 }
 
+/// [`merge_shards`] of the shards in these folders (each `DIR/shard.json`, as `evaluate --shard`
+/// writes them).
+pub fn merge_shard_folders(dirs: &[std::path::PathBuf]) -> Result<Evaluation> {
+    let shards = (dirs.iter())
+        .map(|dir| EvaluationShard::read(&dir.join("shard.json")))
+        .collect::<Result<Vec<_>>>()?;
+    merge_shards(&shards)
+}
+
 /// Joins the shards of one evaluation into its summaries and episodes, equal to those of the
 /// unsharded run. The shards must be of the same evaluation and hold every episode once.
 pub fn merge_shards(shards: &[EvaluationShard]) -> Result<Evaluation> {

@@ -334,3 +334,22 @@ impl ScenarioSource {
         })
     }
 }
+
+/// The built-in scenarios, the planners and the shipped models, one per line with what it is
+/// (`swarmcast scenarios`).
+pub fn catalogue() -> String {
+    let mut text = String::from("Built-in scenarios:\n");
+    for generator in Generator::ALL {
+        text += &format!("  {:<16} {}\n", generator.name(), generator.about());
+    }
+    text += "  (random-goals, circle and city-block take a size: robots, obstacles, world side)\n";
+    text += "\nPlanners:\n";
+    for kind in swarmcast_planners::PlannerKind::ALL {
+        text += &format!("  {:<16} {}\n", kind.name(), kind.about());
+    }
+    text += "\nShipped models (a name, or a model folder):\n";
+    for model in swarmcast_lstm::ShippedModel::ALL {
+        text += &format!("  {}\n", model.name());
+    }
+    text
+}

@@ -188,8 +188,9 @@ impl RunFolder {
     }
 
     /// Marks the run complete: removes the earlier run's files that this run did not rewrite
-    /// (unless they were reused) and records the files of the folder's run.
-    pub fn finish(mut self) -> Result<(), OutputError> {
+    /// (unless they were reused) and records the files of the folder's run. Returns the files
+    /// this run wrote (paths relative to the folder, sorted).
+    pub fn finish(mut self) -> Result<Vec<String>, OutputError> {
         if !self.reuse_earlier {
             for file in &self.earlier {
                 let path = self.dir.join(file);
@@ -203,7 +204,10 @@ impl RunFolder {
             .into_iter()
             .collect();
         self.manifest.status = Status::Complete;
-        write_manifest(&self.dir.join(MANIFEST), &self.manifest)
+        write_manifest(&self.dir.join(MANIFEST), &self.manifest)?;
+        let files = self.manifest.files.iter();
+        let wrote = files.filter(|f| self.written_by_this_run(&self.dir.join(f)));
+        Ok(wrote.cloned().collect())
     }
 
     /// Undoes a failed run as described in the module docs.

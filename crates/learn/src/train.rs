@@ -24,7 +24,8 @@ use swarmcast_io::windows::{fit_scaler, windows, LogHistory, Window};
 use swarmcast_io::sensed::{sensed_copy, InputNoise, SensedLog};
 
 /// Training settings.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TrainOptions {
     /// Training logs.
     pub data: Vec<PathBuf>,

@@ -342,6 +342,93 @@ pub struct PredictionInputs {
     pub seed: u64,
 }
 
+/// What `eval-prediction` measures: the data, the methods and what they are fed.
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PredictionOptions {
+    /// Test data sets (`.npz` of `generate`).
+    pub data: Vec<PathBuf>,
+    /// The learned models (empty: every shipped model).
+    pub models: Vec<ModelSource>,
+    /// Use every `stride`-th time step of a data set (every robot is a query at each).
+    pub stride: usize,
+    /// Leave out the open-loop MPC baseline (the slowest).
+    pub no_mpc: bool,
+    /// Also evaluate each model encoding only the K nearest robots of each query, for each K
+    /// here (within `radius_m`, and its 10 nearest obstacles).
+    pub neighbours: Vec<usize>,
+    /// Radius of those neighbourhoods (m).
+    pub radius_m: f64,
+    /// Feed the predictors Kalman estimates of positions measured with this noise (std per
+    /// axis, m), as a robot with `[sensing]` sees them; errors stay against the true positions.
+    pub input_noise_m: Option<f64>,
+    /// The sensing filters' white-acceleration density ((m/s²)²·s), as `[sensing]
+    /// filter_accel_psd`.
+    pub input_noise_psd: f64,
+    /// Seed of the input-noise draws.
+    pub input_noise_seed: u64,
+}
+
+impl Default for PredictionOptions {
+    /// Every shipped model, every 10th step, with the MPC baseline, true states.
+    fn default() -> Self {
+        Self {
+            data: Vec::new(),
+            models: Vec::new(),
+            stride: 10,
+            no_mpc: false,
+            neighbours: Vec::new(),
+            radius_m: 12.0,
+            input_noise_m: None,
+            input_noise_psd: 1.0,
+            input_noise_seed: 0,
+        }
+    }
+}
+
+/// Runs `options` ([`eval_prediction`]) and also writes `out/prediction.md`, a results page under
+/// `provenance`.
+pub fn eval_prediction_page(
+    options: &PredictionOptions,
+    out: &Path,
+    provenance: &swarmcast_io::results::Provenance,
+    progress: &dyn Progress,
+) -> Result<Vec<PredictionCurve>> {
+    let models = if options.models.is_empty() {
+        swarmcast_lstm::ShippedModel::ALL
+            .map(ModelSource::Shipped)
+            .to_vec()
+    } else {
+        options.models.clone()
+    };
+    let neighbourhoods: Vec<_> = (options.neighbours.iter())
+        .map(|&k| Neighbourhood {
+            radius_m: options.radius_m,
+            encoded_robots: k,
+            ..Default::default()
+        })
+        .collect();
+    let inputs = PredictionInputs {
+        noise: (options.input_noise_m)
+            .map(|std| InputNoise::single(std, 1.0, options.input_noise_psd)),
+        seed: options.input_noise_seed,
+    };
+    let curves = eval_prediction(
+        &options.data,
+        &models,
+        &neighbourhoods,
+        options.stride,
+        options.no_mpc,
+        inputs,
+        out,
+        progress,
+    )?;
+    let page = curves_markdown(&curves);
+    let title = "Prediction error along the horizon";
+    swarmcast_io::results::write_page(&out.join("prediction.md"), provenance, title, &page)?;
+    Ok(curves)
+}
+
 /// Evaluates CVM, every model in `models` and (unless `no_mpc`) the open-loop MPC on every data
 /// set (every robot a query at every `stride`-th step) and writes `out/prediction.{json,png}`.
 /// Each model encodes every robot and obstacle, and once more per entry of `neighbourhoods`

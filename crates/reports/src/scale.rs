@@ -21,7 +21,8 @@ use swarmcast_eval::progress::Progress;
 use swarmcast_eval::team::TeamSpec;
 
 /// What to measure.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ScaleOptions {
     /// Team sizes.
     pub robots: Vec<usize>,

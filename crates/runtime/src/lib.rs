@@ -32,6 +32,14 @@ pub use launch::{launch, ChildOptions, LaunchOptions, Process};
 pub use robot::{check_robot, run_robot, RobotOptions, RobotReport};
 pub use transport::{Endpoints, RuntimeError};
 
+/// The option field that `error` names and why it was refused (a [`RuntimeError::Invalid`]).
+pub fn option_field(error: &(dyn std::error::Error + 'static)) -> Option<(String, String)> {
+    match error.downcast_ref::<RuntimeError>() {
+        Some(RuntimeError::Invalid { field, reason }) => Some((field.clone(), reason.clone())),
+        _ => None,
+    }
+}
+
 /// True when `error`, an error of this crate, says the input is at fault (an option out of
 /// range, an unusable episode file or bag folder), not the machine or the network.
 pub fn is_bad_input(error: &(dyn std::error::Error + 'static)) -> bool {
