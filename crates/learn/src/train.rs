@@ -76,6 +76,12 @@ pub struct TrainOptions {
     pub conditioned: bool,
     /// Show a progress bar.
     pub progress: bool,
+    /// Threads of the rayon pool that training runs in (default 1: this network's matrix
+    /// products are too small to gain from more). candle also splits each product into
+    /// `RAYON_NUM_THREADS` parts (default: one per core), which `swarmcast train` sets to 1; on
+    /// a 2-core machine the two together train about 3× faster than two threads
+    /// (`docs/notes/build-and-ci.md`).
+    pub threads: usize,
 }
 
 impl TrainOptions {
@@ -118,6 +124,9 @@ impl TrainOptions {
                 "learning_rate",
                 format!("must be in (0, 1], got {}", self.learning_rate),
             );
+        }
+        if !in_range(self.threads, 1, 1024) {
+            return bad("threads", format!("must be in 1..=1024, got {}", self.threads));
         }
         if !(self.l2.is_finite() && (0.0..=1e3).contains(&self.l2)) {
             return bad("l2", format!("must be in [0, 1000], got {}", self.l2));
@@ -176,6 +185,7 @@ impl TrainOptions {
             input_noise: None,
             conditioned: false,
             progress: true,
+            threads: 1,
         }
     }
 }
@@ -443,6 +453,17 @@ pub struct TrainReport {
 /// Trains and writes `out/model.safetensors` + `out/config.json` (the best epoch).
 pub fn train(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     opts.check()?;
+    // candle splits each matrix product over the threads of the rayon pool it runs in; this
+    // network's products are small enough that one thread is fastest.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| LearnError::Option(OptionError::new("threads", e.to_string())))?;
+    pool.install(|| train_in_this_pool(opts))
+}
+
+/// [`train`] on the current rayon pool.
+fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let start = Instant::now();
     let train_logs = load_logs(&opts.data)?;
     let valid_logs = load_logs(&opts.valid)?;

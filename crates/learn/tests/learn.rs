@@ -11,6 +11,15 @@ use swarmcast_learn::train::{paper_config, seeded_init, train, TrainOptions};
 use swarmcast_lstm::features::write_features;
 use swarmcast_lstm::{MinMax, ModelKind, Network, Scaler, Workspace};
 
+/// candle reads `RAYON_NUM_THREADS` at each matrix product: one thread trains these small
+/// networks about 3× faster than two on a 2-core machine (`swarmcast train` sets it too), and
+/// this file's tests run side by side. Every test calls this first.
+fn one_candle_thread() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| std::env::set_var("RAYON_NUM_THREADS", "1"));
+}
+
+
 fn unit_scaler() -> Scaler {
     Scaler {
         query: MinMax::unit(3),
@@ -71,6 +80,7 @@ fn candle_forward(net: &PredictorNet, batch: &Batch) -> Vec<f32> {
 
 #[test]
 fn windows_skip_goal_changes_and_features_are_relative() {
+    one_candle_thread();
     let log = constructed_log(100);
     let ws = windows(&log, 20, 20);
     // Robot 1 (fixed goal): every t in 19..80. Robot 0: windows whose 40 frames avoid the change at
@@ -155,6 +165,7 @@ fn conditioned_batch(
 
 #[test]
 fn fast_inference_matches_candle() {
+    one_candle_thread();
     for (kind, conditioned) in [
         (ModelKind::Interaction, false),
         (ModelKind::QueryOnly, false),
@@ -220,6 +231,7 @@ fn fast_inference_matches_candle() {
 
 #[test]
 fn padded_batch_gives_the_unpadded_output() {
+    one_candle_thread();
     let (_, net, _) = random_model(ModelKind::Interaction, 4);
     let (b, k, m) = (3, 2, 1);
     let (q, o, ob) = random_inputs(b, k, m, 5);
@@ -251,6 +263,7 @@ fn padded_batch_gives_the_unpadded_output() {
 
 #[test]
 fn short_training_lowers_the_validation_loss() {
+    one_candle_thread();
     let dir = tempfile::tempdir().unwrap();
     let (train_path, valid_path) = (dir.path().join("train.npz"), dir.path().join("valid.npz"));
     // Demonstrations: the constructed motions, shifted per segment so that they vary.
@@ -337,6 +350,7 @@ fn short_training_lowers_the_validation_loss() {
 
 #[test]
 fn bad_model_and_data_files_give_clear_errors() {
+    one_candle_thread();
     let (varmap, _, cfg) = random_model(ModelKind::Interaction, 1);
     let dir = tempfile::tempdir().unwrap();
     varmap.save(dir.path().join("model.safetensors")).unwrap();
@@ -398,6 +412,7 @@ fn saved_model(kind: ModelKind, seed: u64, dir: &std::path::Path) -> swarmcast_l
 
 #[test]
 fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
+    one_candle_thread();
     use swarmcast_learn::average::average_models;
     let root = tempfile::tempdir().unwrap();
     let (a, b, out) = (
@@ -479,6 +494,7 @@ fn weight_average_is_the_convex_combination_and_checks_its_inputs() {
 
 #[test]
 fn training_options_out_of_range_are_refused_before_anything_is_written() {
+    one_candle_thread();
     use swarmcast_learn::train::{train, TrainOptions};
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("never");
@@ -583,6 +599,7 @@ fn yield_log(phases: usize, first_yields: bool) -> DemoLog {
 
 #[test]
 fn the_interaction_model_learns_a_yield_the_query_only_model_cannot_see() {
+    one_candle_thread();
     let dir = tempfile::tempdir().unwrap();
     let (train_path, valid_path) = (dir.path().join("train.npz"), dir.path().join("valid.npz"));
     yield_log(16, true).write(&train_path).unwrap();
@@ -650,6 +667,7 @@ fn loss_of(
 
 #[test]
 fn an_interaction_network_started_from_a_query_only_model_computes_its_prediction() {
+    one_candle_thread();
     use swarmcast_learn::query_start::load_query_only;
     let dir = tempfile::tempdir().unwrap();
     let source = dir.path().join("query-only");
@@ -695,6 +713,7 @@ fn an_interaction_network_started_from_a_query_only_model_computes_its_predictio
 
 #[test]
 fn fine_tuning_keeps_the_parent_scaler_only_when_asked() {
+    one_candle_thread();
     use swarmcast_learn::average::average_models;
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name);
