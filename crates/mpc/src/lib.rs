@@ -404,10 +404,13 @@ mod tests {
             gradient_tolerance: 0.0,
             ..MpcConfig::default()
         };
-        let (plain, refined) = (
-            crate::reference::reference_check(&panoc_only, 20, 5, 2, 7),
-            crate::reference::reference_check(&MpcConfig::default(), 20, 5, 2, 7),
-        );
+        // The two checks are independent and long (their reference solves): side by side.
+        let (plain, refined) = std::thread::scope(|scope| {
+            let plain = scope.spawn(|| crate::reference::reference_check(&panoc_only, 20, 5, 2, 7));
+            let default = MpcConfig::default();
+            let refined = crate::reference::reference_check(&default, 20, 5, 2, 7);
+            (plain.join().expect("the check does not panic"), refined)
+        });
         let within = |gaps: &[crate::reference::ReferenceGap]| {
             gaps.iter().filter(|g| g.best_known_gap <= 1e-3).count()
         };
