@@ -126,7 +126,10 @@ impl TrainOptions {
             );
         }
         if !in_range(self.threads, 1, 1024) {
-            return bad("threads", format!("must be in 1..=1024, got {}", self.threads));
+            return bad(
+                "threads",
+                format!("must be in 1..=1024, got {}", self.threads),
+            );
         }
         if !(self.l2.is_finite() && (0.0..=1e3).contains(&self.l2)) {
             return bad("l2", format!("must be in [0, 1000], got {}", self.l2));

@@ -19,7 +19,6 @@ fn one_candle_thread() {
     ONCE.call_once(|| std::env::set_var("RAYON_NUM_THREADS", "1"));
 }
 
-
 fn unit_scaler() -> Scaler {
     Scaler {
         query: MinMax::unit(3),
