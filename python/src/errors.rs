@@ -6,8 +6,8 @@ use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::PyErr;
 use swarmcast_core::observation::ObservationError;
 use swarmcast_core::scenario::ScenarioError;
+use swarmcast_data::dataset::DatasetError;
 use swarmcast_eval::EvalError;
-use swarmcast_io::dataset::DatasetError;
 use swarmcast_lstm::ModelError;
 use swarmcast_planners::BuildError;
 

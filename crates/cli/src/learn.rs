@@ -1,7 +1,7 @@
 //! The training subcommands (feature `learn`): flags → `swarmcast-learn` / `swarmcast-reports`.
 
 use anyhow::Result;
-use swarmcast_io::sensed::InputNoise;
+use swarmcast_data::sensed::InputNoise;
 use swarmcast_learn::train::TrainOptions;
 use swarmcast_lstm::ModelKind;
 use swarmcast_reports::selection::{selection_table, SelectOptions};

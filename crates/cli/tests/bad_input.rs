@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use swarmcast_io::dataset::DemoLog;
+use swarmcast_data::dataset::DemoLog;
 
 mod common;
 use common::PAIR;
@@ -163,7 +163,7 @@ fn dataset_with_unordered_plans(data: &[u8]) -> Vec<u8> {
     let path = dir.path().join("d.npz");
     std::fs::write(&path, data).unwrap();
     let mut log = DemoLog::read(&path).unwrap();
-    log.plans = Some(swarmcast_io::dataset::LoggedPlans {
+    log.plans = Some(swarmcast_data::dataset::LoggedPlans {
         frames: ndarray::Array1::from(vec![5i64, 2]),
         positions: ndarray::Array4::zeros((2, log.robots(), 20, 3)),
     });

@@ -227,8 +227,8 @@ fn sharded_generation_merges_into_the_unsharded_data_set() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let full = swarmcast_io::dataset::DemoLog::read(&dir.path().join("full.npz")).unwrap();
-    let merged = swarmcast_io::dataset::DemoLog::read(&dir.path().join("merged.npz")).unwrap();
+    let full = swarmcast_data::dataset::DemoLog::read(&dir.path().join("full.npz")).unwrap();
+    let merged = swarmcast_data::dataset::DemoLog::read(&dir.path().join("merged.npz")).unwrap();
     assert_eq!(full.frames(), 3 * 81);
     assert_eq!(
         full, merged,

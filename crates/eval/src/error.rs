@@ -1,7 +1,7 @@
 //! One error type for the experiments, that says whether the input was at fault.
 
 use swarmcast_core::scenario::ScenarioError;
-use swarmcast_io::dataset::DatasetError;
+use swarmcast_data::dataset::DatasetError;
 use swarmcast_io::OutputError;
 use swarmcast_lstm::ModelError;
 use swarmcast_planners::BuildError;

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use swarmcast_core::rng::{label_hash, mix64};
 use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_core::sim::{EpisodeLog, Simulation};
-use swarmcast_io::dataset::{DemoLog, LoggedPlans};
+use swarmcast_data::dataset::{DemoLog, LoggedPlans};
 use swarmcast_lstm::ModelSource;
 use swarmcast_planners::PlannerKind;
 

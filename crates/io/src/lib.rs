@@ -1,20 +1,17 @@
 //! # swarmcast-io
 //!
-//! Episode outputs: `.npz` logs ([`npz`]), JSON ([`json`]) and figures ([`plot`]). Every file is
-//! written to a temporary name in its folder and renamed ([`atomic`]), so no half-written output
-//! is ever left behind. Demonstration data sets ([`dataset`]), the predictor's training windows
-//! cut from them ([`windows`]) and their sensed copies ([`sensed`]).
+//! Outputs: episode `.npz` logs ([`npz`]), JSON ([`json`]), figures ([`plot`]), results pages
+//! ([`results`]) and run folders ([`run_folder`]). Every file is written to a temporary name in
+//! its folder and renamed ([`atomic`]), so no half-written output is ever left behind. The
+//! learning data (data sets, training windows, their sensed copies) is `swarmcast-data`'s.
 #![warn(missing_docs)]
 
 pub mod atomic;
-pub mod dataset;
 pub mod json;
 pub mod npz;
 pub mod plot;
 pub mod results;
 pub mod run_folder;
-pub mod sensed;
-pub mod windows;
 
 use std::path::Path;
 

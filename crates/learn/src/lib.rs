@@ -1,7 +1,7 @@
 //! # swarmcast-learn
 //!
 //! Training of the interaction-aware LSTM (and the query-only baseline) with candle: training
-//! windows cut from demonstration logs (`swarmcast_io::windows`), the network ([`model`]), the
+//! windows cut from demonstration logs (`swarmcast_data::windows`), the network ([`model`]), the
 //! training loop ([`train`]), the start of an interaction model from a query-only one
 //! ([`query_start`]) and weight averaging of trained models ([`average`]). The trained
 //! weights are served by the DL-free `swarmcast-lstm` crate.
@@ -18,7 +18,7 @@ mod weights;
 pub enum LearnError {
     /// A data set could not be read.
     #[error(transparent)]
-    Dataset(#[from] swarmcast_io::dataset::DatasetError),
+    Dataset(#[from] swarmcast_data::dataset::DatasetError),
     /// An option is out of range or inconsistent (its field is named, e.g. `max_epochs`).
     #[error(transparent)]
     Option(#[from] swarmcast_core::OptionError),

@@ -12,16 +12,16 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use swarmcast_core::{rng, OptionError};
-use swarmcast_io::dataset::DemoLog;
+use swarmcast_data::dataset::DemoLog;
 use swarmcast_lstm::features::write_features;
 use swarmcast_lstm::{Architecture, Condition, ConditionScale, ModelConfig, ModelKind, Scaler};
 
 use crate::model::{l2_weights, mse, Batch, PredictorNet};
 use crate::weights::{check_finite_vars, sorted_vars};
 use crate::LearnError;
-use swarmcast_io::windows::{fit_scaler, windows, LogHistory, Window};
+use swarmcast_data::windows::{fit_scaler, windows, LogHistory, Window};
 
-use swarmcast_io::sensed::{sensed_copy, InputNoise, SensedLog};
+use swarmcast_data::sensed::{sensed_copy, InputNoise, SensedLog};
 
 /// Training settings.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -66,7 +66,7 @@ pub struct TrainOptions {
     /// parent (`crate::average` needs one scaler).
     pub keep_scaler: bool,
     /// Train (and select) on sensed inputs: Kalman estimates of noisy positions in a fraction
-    /// of the segments, the true future velocities as targets (`swarmcast_io::sensed`).
+    /// of the segments, the true future velocities as targets (`swarmcast_data::sensed`).
     pub input_noise: Option<InputNoise>,
     /// Train a conditioned model: the decoder also reads the world of each window (whether its
     /// inputs are estimates, their noise level, the plant's command latency recorded in its
@@ -268,7 +268,7 @@ pub fn data_hash(paths: &[PathBuf]) -> Result<String, LearnError> {
 
 /// Builds a padded batch from windows of several logs: the network's inputs from `logs`, the
 /// targets (the query's future velocities) from `truths`, the same logs or their true states
-/// when `logs` are sensed copies (`swarmcast_io::sensed`). `frame_std_m[l]`, when given, holds
+/// when `logs` are sensed copies (`swarmcast_data::sensed`). `frame_std_m[l]`, when given, holds
 /// the noise level of log l's sensed frames; a conditioned model's condition inputs come from it
 /// and from the plant recorded in the log.
 pub fn make_batch(

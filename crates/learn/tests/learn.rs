@@ -4,8 +4,8 @@
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use ndarray::{Array1, Array2, Array3};
-use swarmcast_io::dataset::DemoLog;
-use swarmcast_io::windows::{windows, LogHistory};
+use swarmcast_data::dataset::DemoLog;
+use swarmcast_data::windows::{windows, LogHistory};
 use swarmcast_learn::model::{Batch, PredictorNet};
 use swarmcast_learn::train::{paper_config, seeded_init, train, TrainOptions};
 use swarmcast_lstm::features::write_features;
@@ -334,7 +334,7 @@ fn short_training_lowers_the_validation_loss() {
     // targets: the model trained on the truth does worse, and the run records its inputs.
     let mut sensed = fine.clone();
     sensed.out = dir.path().join("sensed");
-    sensed.input_noise = Some(swarmcast_io::sensed::InputNoise::single(0.05, 1.0, 1.0));
+    sensed.input_noise = Some(swarmcast_data::sensed::InputNoise::single(0.05, 1.0, 1.0));
     let on_sensed = train(&sensed).unwrap();
     let (clean, noisy) = (
         tuned.state.initial_valid.unwrap(),
@@ -639,7 +639,7 @@ fn the_interaction_model_learns_a_yield_the_query_only_model_cannot_see() {
     // … and learns what the neighbour tells, on the windows whose query history cannot tell it
     // (robot 0, ending before frame 40 of a phase): 0.43 × the query-only error when written.
     let valid = vec![DemoLog::read(&valid_path).unwrap()];
-    let ambiguous: Vec<(usize, swarmcast_io::windows::Window)> = windows(&valid[0], 20, 20)
+    let ambiguous: Vec<(usize, swarmcast_data::windows::Window)> = windows(&valid[0], 20, 20)
         .into_iter()
         .filter(|w| w.query == 0 && w.t % 80 < 40)
         .map(|w| (0, w))
@@ -654,7 +654,7 @@ fn the_interaction_model_learns_a_yield_the_query_only_model_cannot_see() {
 fn loss_of(
     dir: &std::path::Path,
     logs: &[DemoLog],
-    items: &[(usize, swarmcast_io::windows::Window)],
+    items: &[(usize, swarmcast_data::windows::Window)],
 ) -> f64 {
     let cfg = swarmcast_lstm::ModelConfig::read(&dir.join("config.json")).unwrap();
     let mut varmap = VarMap::new();

@@ -8,9 +8,9 @@ use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::sim::{AgentObservation, ObstacleObservation};
 use swarmcast_core::world::Vec3;
-use swarmcast_io::dataset::DemoLog;
-use swarmcast_io::sensed::{sensed_copy, InputNoise};
-use swarmcast_io::windows::windows;
+use swarmcast_data::dataset::DemoLog;
+use swarmcast_data::sensed::{sensed_copy, InputNoise};
+use swarmcast_data::windows::windows;
 use swarmcast_lstm::{LstmPredictor, ModelSource};
 use swarmcast_mpc::MpcConfig;
 use swarmcast_planners::{ConstantVelocityPredictor, OpenLoopMpcPredictor};
@@ -849,7 +849,7 @@ mod tests {
                 }
             }
         }
-        log.plans = Some(swarmcast_io::dataset::LoggedPlans {
+        log.plans = Some(swarmcast_data::dataset::LoggedPlans {
             frames: frames.iter().map(|&t| t as i64).collect(),
             positions,
         });

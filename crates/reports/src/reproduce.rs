@@ -837,7 +837,7 @@ fn retrain(
             // The conditioned model: its parent's scalers, every world's inputs.
             keep_scaler: conditioned,
             conditioned,
-            input_noise: conditioned.then(|| swarmcast_io::sensed::InputNoise {
+            input_noise: conditioned.then(|| swarmcast_data::sensed::InputNoise {
                 levels_m: DEFAULT_MODEL_NOISE_LEVELS_M.to_vec(),
                 fraction: DEFAULT_MODEL_SENSED_FRACTION,
                 accel_psd: 1.0,

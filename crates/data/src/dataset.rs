@@ -21,8 +21,8 @@ use ndarray::{arr0, Array0, Array1, Array2, Array3, Array4, Ix0, Ix1, Ix2, Ix3, 
 use ndarray_npy::{NpzReader, NpzWriter};
 use swarmcast_core::scenario::PlantSpec;
 
-use crate::atomic::write_atomic;
-use crate::OutputError;
+use swarmcast_io::atomic::write_atomic;
+use swarmcast_io::OutputError;
 
 /// A demonstration log (one or more segments).
 #[derive(Clone, Debug, PartialEq)]
