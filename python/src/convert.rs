@@ -92,6 +92,28 @@ pub fn ids(obj: Option<&Bound<'_, PyAny>>, count: usize, what: &str) -> PyResult
     Ok(ids)
 }
 
+/// One optional number per body (`None`: no numbers, every body takes its default); the count
+/// must match. The values are checked where they are used.
+pub fn per_body(
+    obj: Option<&Bound<'_, PyAny>>,
+    count: usize,
+    what: &str,
+) -> PyResult<Vec<Option<f64>>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(vec![None; count]);
+    };
+    let values: Vec<f64> = obj
+        .extract()
+        .map_err(|_| value_error(format!("{what}: expected a sequence of numbers")))?;
+    if values.len() != count {
+        return Err(value_error(format!(
+            "{what}: {} values for {count} bodies",
+            values.len()
+        )));
+    }
+    Ok(values.into_iter().map(Some).collect())
+}
+
 /// Deserializes `obj` (a dict of plain values, as the TOML/JSON form of `T` would hold) into `T`
 /// directly from the Python objects (`pythonize`): integers stay integers, NaN and infinities
 /// reach `T`'s own checks; the error names `what` and the field, as the file loaders do.

@@ -10,7 +10,7 @@ use swarmcast_lstm::ModelSource;
 use swarmcast_planners::{PlannerKind, RobotConfig, RobotController, StepOutput};
 
 use crate::convert::{
-    array, from_python, ids, is_toml_path, points, points_array, to_python, vec3,
+    array, from_python, ids, is_toml_path, per_body, points, points_array, to_python, vec3,
 };
 use crate::errors::{self, value_error};
 use crate::scenario::PyScenario;
@@ -32,7 +32,7 @@ pub struct PyObservation {
 #[pymethods]
 impl PyObservation {
     #[new]
-    #[pyo3(signature = (time_s, position, velocity, goal, roll=0.0, pitch=0.0, robot_ids=None, robot_positions=None, robot_velocities=None, obstacle_ids=None, obstacle_positions=None, obstacle_velocities=None, obstacle_semi_axes=None))]
+    #[pyo3(signature = (time_s, position, velocity, goal, roll=0.0, pitch=0.0, robot_ids=None, robot_positions=None, robot_velocities=None, obstacle_ids=None, obstacle_positions=None, obstacle_velocities=None, obstacle_semi_axes=None, robot_radii=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         time_s: f64,
@@ -48,6 +48,7 @@ impl PyObservation {
         obstacle_positions: Option<&Bound<'_, PyAny>>,
         obstacle_velocities: Option<&Bound<'_, PyAny>>,
         obstacle_semi_axes: Option<&Bound<'_, PyAny>>,
+        robot_radii: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let own = EgoState::new(vec3(position, "position")?, vec3(velocity, "velocity")?)
             .with_attitude(roll, pitch);
@@ -58,6 +59,7 @@ impl PyObservation {
             "robot_velocities",
         )?;
         let rid = ids(robot_ids, rp.len(), "robot_ids")?;
+        let radii = per_body(robot_radii, rp.len(), "robot_radii")?;
         let op = points(obstacle_positions, "obstacle_positions")?;
         let ov = same_rows(
             points(obstacle_velocities, "obstacle_velocities")?,
@@ -71,7 +73,11 @@ impl PyObservation {
         )?;
         let oid = ids(obstacle_ids, op.len(), "obstacle_ids")?;
         let observation = RobotObservation::new(time_s, own, vec3(goal, "goal")?)
-            .with_robots((0..rp.len()).map(|j| TrackedRobot::new(rid[j], rp[j], rv[j])))
+            .with_robots((0..rp.len()).map(|j| {
+                let mut robot = TrackedRobot::new(rid[j], rp[j], rv[j]);
+                robot.radius_m = radii[j];
+                robot
+            }))
             .with_obstacles(
                 (0..op.len()).map(|o| TrackedObstacle::new(oid[o], op[o], ov[o], oa[o])),
             );

@@ -86,6 +86,7 @@ class Observation:
         obstacle_positions: Optional[ArrayLike] = None,
         obstacle_velocities: Optional[ArrayLike] = None,
         obstacle_semi_axes: Optional[ArrayLike] = None,
+        robot_radii: Optional[Sequence[float]] = None,
     ) -> None: ...
     @property
     def time_s(self) -> float: ...

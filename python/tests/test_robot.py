@@ -142,3 +142,27 @@ def test_a_robot_describes_itself_with_its_defaults():
     assert repr(robot) == 'Robot(id=0, planner="cvm")'
     assert "Command(" in repr(robot.step(sc.Observation(0.0, [0, 0, 1], [0, 0, 0], [1, 0, 1])))
 
+
+
+def test_a_neighbours_radius_reaches_the_planner_and_a_bad_one_is_named():
+    # The closed-loop effect (a larger neighbour kept at the sum of the radii) is tested in Rust
+    # (crates/planners/tests/robot_api.rs); here: the radius reaches the planner.
+    def plan(radii):
+        obs = sc.Observation(0.0, [-3.0, 0.0, 1.2], [1.0, 0.0, 0.0], [3.0, 0.0, 1.2],
+                             robot_ids=[7], robot_positions=[[-2.0, 0.7, 1.2]],
+                             robot_velocities=[[0.0, 0.0, 0.0]], robot_radii=radii)
+        return np.asarray(sc.Robot(planner="cvm").step(obs).plan_m)
+
+    own = plan(None)
+    np.testing.assert_array_equal(plan([0.4]), own)  # the robot's own radius
+    beside = np.array([-2.0, 0.7, 1.2])
+    closest = lambda p: float(np.min(np.linalg.norm(p - beside, axis=1)))  # noqa: E731
+    assert closest(plan([0.9])) > closest(own) + 0.01
+    with pytest.raises(ValueError, match="robot_radii"):
+        sc.Observation(0.0, [0, 0, 1], [0, 0, 0], [1, 0, 1], robot_ids=[7],
+                       robot_positions=[[1, 0, 1]], robot_velocities=[[0, 0, 0]],
+                       robot_radii=[0.4, 0.5])
+    with pytest.raises(Exception, match="radius_m"):
+        sc.Robot(planner="cvm").step(sc.Observation(
+            0.0, [0, 0, 1], [0, 0, 0], [1, 0, 1], robot_ids=[7], robot_positions=[[1, 0, 1]],
+            robot_velocities=[[0, 0, 0]], robot_radii=[-1.0]))

@@ -54,22 +54,38 @@ pub struct TrackedRobot {
     /// [`MAX_TRACK_AGE_S`] old is carried to the observation's time at its velocity.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample_time_s: Option<f64>,
+    /// Its radius (m), where it differs from the observer's own (a team of different drones):
+    /// the planners keep the two radii (and the safety margin) between the centres. `None`: the
+    /// observer's own radius.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
 }
 
+/// The largest radius a tracked robot may have (m).
+pub const MAX_TRACKED_RADIUS_M: f64 = 10.0;
+
 impl TrackedRobot {
-    /// A robot `id` at `position_m` moving at `velocity_mps`, measured at the observation's time.
+    /// A robot `id` at `position_m` moving at `velocity_mps`, measured at the observation's time,
+    /// of the observer's own radius.
     pub fn new(id: BodyId, position_m: Vec3, velocity_mps: Vec3) -> Self {
         Self {
             id,
             position_m,
             velocity_mps,
             sample_time_s: None,
+            radius_m: None,
         }
     }
 
     /// Measured at `time_s` (s) instead of the observation's time.
     pub fn measured_at(mut self, time_s: f64) -> Self {
         self.sample_time_s = Some(time_s);
+        self
+    }
+
+    /// Of radius `radius_m` (m) instead of the observer's own.
+    pub fn with_radius(mut self, radius_m: f64) -> Self {
+        self.radius_m = Some(radius_m);
         self
     }
 }
@@ -263,6 +279,12 @@ impl RobotObservation {
             check_age(self.time_s, r.sample_time_s, || {
                 format!("robots[id {}]", r.id)
             })?;
+            if let Some(radius_m) = r.radius_m {
+                if !(radius_m.is_finite() && radius_m > 0.0 && radius_m <= MAX_TRACKED_RADIUS_M) {
+                    let field = format!("robots[id {}].radius_m", r.id);
+                    return Err(ObservationError::Radius { field, radius_m });
+                }
+            }
         }
         duplicates(self.robots.iter().map(|r| r.id), "robot")?;
         for ob in &self.obstacles {
@@ -277,6 +299,15 @@ impl RobotObservation {
             })?;
         }
         duplicates(self.obstacles.iter().map(|o| o.id), "obstacle")
+    }
+
+    /// The radius of the tracked robot `id` (m): its own, if the observation gives one.
+    pub fn robot_radius_m(&self, id: BodyId) -> Option<f64> {
+        let found = self.robots.binary_search_by_key(&id, |r| r.id);
+        let index = found
+            .ok()
+            .or_else(|| self.robots.iter().position(|r| r.id == id))?;
+        self.robots[index].radius_m
     }
 
     /// Carries every track measured before the observation's time to that time at its velocity
@@ -384,6 +415,16 @@ pub enum ObservationError {
         sample_time_s: f64,
         /// The observation's time (s).
         now_s: f64,
+    },
+    /// A track's radius is not a positive number up to [`MAX_TRACKED_RADIUS_M`].
+    #[error(
+        "observation field `{field}`: must be in (0, {MAX_TRACKED_RADIUS_M}] m, got {radius_m}"
+    )]
+    Radius {
+        /// The track's radius field (`robots[id 3].radius_m`).
+        field: String,
+        /// The radius given (m).
+        radius_m: f64,
     },
     /// The time did not increase.
     #[error("observation time {now_s} s is not after the previous one ({previous_s} s)")]

@@ -213,6 +213,16 @@ impl Nmpc {
     /// Adds another robot's trajectory: exactly N positions for stages 1…N (m). Call after
     /// [`Nmpc::set_state_and_goal`]: the closing-speed margin uses the state.
     pub fn add_robot(&mut self, trajectory: impl IntoIterator<Item = Vec3>) {
+        self.add_robot_of_radius(trajectory, self.cfg.robot_radius_m);
+    }
+
+    /// [`Nmpc::add_robot`] for a robot of radius `radius_m` (m) instead of the own: the two
+    /// radii and the margin are kept between the centres.
+    pub fn add_robot_of_radius(
+        &mut self,
+        trajectory: impl IntoIterator<Item = Vec3>,
+        radius_m: f64,
+    ) {
         let before = self.data.robots.len();
         self.data.robots.extend(trajectory);
         assert_eq!(
@@ -220,15 +230,16 @@ impl Nmpc {
             self.cfg.horizon,
             "one position per stage"
         );
-        let axis = self.robot_axis(&self.data.robots[before..]);
+        let axis = self.robot_axis(&self.data.robots[before..], radius_m);
         self.data.robot_axes.push(axis);
     }
 
-    /// 2r + margin, plus the closing-speed margin for a neighbour with these predicted positions:
+    /// r + r_j + margin, plus the closing-speed margin for a neighbour of radius r_j with these
+    /// predicted positions:
     /// the closing speed between the own current velocity and the neighbour's predicted one over
     /// its first two stages, along the line between the two at stage 1 (own position extrapolated).
-    fn robot_axis(&self, trajectory: &[Vec3]) -> f64 {
-        let base = 2.0 * self.cfg.robot_radius_m + self.cfg.safety_margin_m;
+    fn robot_axis(&self, trajectory: &[Vec3], radius_m: f64) -> f64 {
+        let base = self.cfg.robot_radius_m + radius_m + self.cfg.safety_margin_m;
         let tau = self.cfg.closing_speed_margin_s;
         if tau == 0.0 || trajectory.len() < 2 {
             return base;

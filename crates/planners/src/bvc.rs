@@ -64,7 +64,7 @@ impl BufferedVoronoi {
         cell_faces(
             positions.iter().copied(),
             ego,
-            buffer,
+            |_| buffer,
             self.settings.right_hand_rule_rad,
             |n, b| faces.push((n, b)),
         );
@@ -73,11 +73,12 @@ impl BufferedVoronoi {
 }
 
 /// Calls `face(a, b)` for the half-space aᵀp ≤ b of every robot j ≠ `ego`: the plane between the
-/// two robots (rotated by `rotation_rad` about the vertical), moved towards the ego by `buffer` (m).
+/// two robots (rotated by `rotation_rad` about the vertical), moved towards the ego by `buffer(j)`
+/// (m).
 fn cell_faces(
     positions: impl Iterator<Item = [f64; 3]> + Clone,
     ego: usize,
-    buffer: f64,
+    buffer: impl Fn(usize) -> f64,
     rotation_rad: f64,
     mut face: impl FnMut([f64; 3], f64),
 ) {
@@ -97,7 +98,7 @@ fn cell_faces(
             (p[1] + q[1]) / 2.0,
             (p[2] + q[2]) / 2.0,
         ];
-        face(a, a[0] * mid[0] + a[1] * mid[1] + a[2] * mid[2] - buffer);
+        face(a, a[0] * mid[0] + a[1] * mid[1] + a[2] * mid[2] - buffer(j));
     }
 }
 
@@ -138,11 +139,22 @@ impl RobotPlanner for BufferedVoronoi {
                 .iter()
                 .map(|&j| memory.robot(0, j).position),
         );
+        // A neighbour of another radius r_j moves the plane by (r + r_j)/2 from the midpoint, so
+        // that the two cells keep r + r_j between the centres (r for equal radii).
+        let (near, observation) = (&self.near.robots, input.observation);
+        let face_buffer =
+            |index: usize| match index.checked_sub(1).map(|q| memory.robot_id(near[q])) {
+                Some(id) => match observation.robot_radius_m(id) {
+                    Some(r_j) => (input.robot_radius_m + r_j) / 2.0 + self.settings.extra_buffer_m,
+                    None => buffer,
+                },
+                None => buffer,
+            };
         let mpc = &mut self.mpc;
         cell_faces(
             self.positions.iter().copied(),
             0,
-            buffer,
+            face_buffer,
             self.settings.right_hand_rule_rad,
             |a, b| mpc.add_halfspace(a, b),
         );

@@ -166,8 +166,12 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
         for (q, &j) in self.near.robots.iter().enumerate() {
             let first = q * span + ahead;
             let stages = &self.predictions[first..first + horizon];
-            self.mpc.add_robot(stages.iter().copied());
-            out.prediction_ids.push(memory.robot_id(j));
+            let id = memory.robot_id(j);
+            let radius_m = input.observation.robot_radius_m(id);
+            let radius_m = radius_m.unwrap_or(input.robot_radius_m);
+            self.mpc
+                .add_robot_of_radius(stages.iter().copied(), radius_m);
+            out.prediction_ids.push(id);
             out.predictions_m.extend_from_slice(stages);
         }
         add_cvm_obstacles_ahead(&mut self.mpc, &self.near.obstacles, input.dt_s, ahead);

@@ -201,3 +201,56 @@ fn older_tracks_fly_as_their_extrapolation() {
         );
     }
 }
+
+/// The closest the ego (radius 0.4 m) comes to a hovering neighbour 0.6 m beside its straight
+/// path to the goal, flying `kind` for 140 steps; `radius_m`: the neighbour's tracked radius.
+fn closest_pass(kind: PlannerKind, radius_m: Option<f64>) -> f64 {
+    let mut robot = RobotController::builder(0, kind).build().unwrap();
+    let vehicle = VehicleModel::default();
+    let mut state = State::from([-3.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let beside = [0.0, 0.6, 1.2];
+    let mut closest = f64::INFINITY;
+    for k in 0..140 {
+        let mut neighbour = TrackedRobot::new(7, beside, [0.0; 3]);
+        neighbour.radius_m = radius_m;
+        let observation = RobotObservation::new(
+            k as f64 * 0.05,
+            EgoState::from_state(&state),
+            [3.0, 0.0, 1.2],
+        )
+        .with_robots([neighbour]);
+        let out = robot.step(observation).unwrap();
+        state = vehicle.step(&state, &out.command.control);
+        let d = (0..3).map(|i| (state[i] - beside[i]).powi(2)).sum::<f64>();
+        closest = closest.min(d.sqrt());
+    }
+    closest
+}
+
+#[test]
+fn a_neighbour_of_another_radius_is_kept_at_the_sum_of_the_radii() {
+    for kind in [PlannerKind::Cvm, PlannerKind::Rnn, PlannerKind::Bvc] {
+        // A 0.9 m neighbour is kept 1.3 m away (0.4 + 0.9) …
+        let big = closest_pass(kind, Some(0.9));
+        assert!(big > 1.25, "{kind:?}: {big}");
+        // … where the predictive planners pass one of their own size closer (the BVC robot
+        // swerves wide of any neighbour).
+        if kind != PlannerKind::Bvc {
+            let same = closest_pass(kind, None);
+            assert!(
+                same < 1.2 && big > same + 0.1,
+                "{kind:?}: {same} against {big}"
+            );
+        }
+    }
+    // A radius that is no number is refused, naming the track.
+    let mut robot = RobotController::builder(0, PlannerKind::Cvm)
+        .build()
+        .unwrap();
+    let own = EgoState::new([0.0, 0.0, 1.2], [0.0; 3]);
+    let bad = TrackedRobot::new(7, [1.0, 0.0, 1.2], [0.0; 3]).with_radius(-0.1);
+    let err = robot
+        .step(RobotObservation::new(0.0, own, [3.0, 0.0, 1.2]).with_robots([bad]))
+        .unwrap_err();
+    assert!(err.to_string().contains("robots[id 7].radius_m"), "{err}");
+}
