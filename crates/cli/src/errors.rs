@@ -41,8 +41,12 @@ fn option_of(cause: &(dyn std::error::Error + 'static)) -> Option<(String, Strin
     swarmcast_eval::error::option_field(cause)
 }
 
-/// `reason` with each other option it names in backticks (`` `init_from` ``) named by its flag.
+/// `reason` with each other option it names in backticks (`` `init_from` ``) named by its flag;
+/// a list of the field names a settings type has (an unknown field's) stays as it is.
 fn flags_in(command: Option<&str>, reason: &str) -> String {
+    if reason.contains("expected one of") {
+        return reason.to_string();
+    }
     // Splitting at backticks, the odd pieces are the quoted ones.
     let mut out = String::new();
     for (i, piece) in reason.split('`').enumerate() {
@@ -169,5 +173,7 @@ mod tests {
             super::flags_in(Some("train"), "give `init_from`, not `interaction`"),
             "give --init-from, not `interaction`"
         );
+        let unknown = "unknown field `x`, expected one of `seed`, `duration_s`";
+        assert_eq!(super::flags_in(Some("bench"), unknown), unknown);
     }
 }

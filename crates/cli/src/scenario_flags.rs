@@ -39,7 +39,11 @@ pub struct ScenarioArgs {
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Motion-capture noise: std (m) of each position, velocities from a Kalman filter per body.
-    #[arg(long = "position-noise", value_name = "M")]
+    #[arg(
+        long = "position-noise",
+        value_name = "M",
+        allow_negative_numbers = true
+    )]
     pub sensing: Option<PositionNoise>,
     /// Planner settings (TOML with `[mpc]`, `[bvc]`, `[neighbourhood]`) replacing the scenario's `[planner]`.
     #[arg(long, value_name = "FILE")]
