@@ -303,11 +303,7 @@ impl RobotObservation {
 
     /// The radius of the tracked robot `id` (m): its own, if the observation gives one.
     pub fn robot_radius_m(&self, id: BodyId) -> Option<f64> {
-        let found = self.robots.binary_search_by_key(&id, |r| r.id);
-        let index = found
-            .ok()
-            .or_else(|| self.robots.iter().position(|r| r.id == id))?;
-        self.robots[index].radius_m
+        self.robots.iter().find(|r| r.id == id)?.radius_m
     }
 
     /// Carries every track measured before the observation's time to that time at its velocity

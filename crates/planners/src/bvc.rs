@@ -142,14 +142,15 @@ impl RobotPlanner for BufferedVoronoi {
         // A neighbour of another radius r_j moves the plane by (r + r_j)/2 from the midpoint, so
         // that the two cells keep r + r_j between the centres (r for equal radii).
         let (near, observation) = (&self.near.robots, input.observation);
-        let face_buffer =
-            |index: usize| match index.checked_sub(1).map(|q| memory.robot_id(near[q])) {
-                Some(id) => match observation.robot_radius_m(id) {
-                    Some(r_j) => (input.robot_radius_m + r_j) / 2.0 + self.settings.extra_buffer_m,
-                    None => buffer,
-                },
-                None => buffer,
-            };
+        let face_buffer = |index: usize| {
+            let id = |q: usize| memory.robot_id(near[q]);
+            let r_j = index
+                .checked_sub(1)
+                .and_then(|q| observation.robot_radius_m(id(q)));
+            r_j.map_or(buffer, |r_j| {
+                (input.robot_radius_m + r_j) / 2.0 + self.settings.extra_buffer_m
+            })
+        };
         let mpc = &mut self.mpc;
         cell_faces(
             self.positions.iter().copied(),
