@@ -14,7 +14,7 @@ use swarmcast_reports::{bench, prediction, reproduce, scale};
 
 use crate::args::*;
 use crate::bars::Bars;
-use crate::scenario_flags::{planner_settings, scenario_source};
+use crate::scenario_flags::{planner_settings, scenario_sources};
 use crate::set::options;
 
 /// The output folder a command claims (its `--out`, named by the command) and what a rerun may
@@ -203,9 +203,7 @@ fn sources_and_teams(
     planners: &[String],
     a: &TeamArgs,
 ) -> Result<(Vec<ScenarioSource>, Vec<TeamSpec>)> {
-    let sources = (names.iter())
-        .map(|name| scenario_source(name, &a.scenario))
-        .collect::<Result<Vec<_>>>()?;
+    let sources = scenario_sources(names, &a.scenario)?;
     let teams = (planners.iter())
         .map(|p| {
             Ok(

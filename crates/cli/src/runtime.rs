@@ -72,7 +72,8 @@ pub struct InstanceArgs {
 
 impl InstanceArgs {
     fn scenario(&self) -> Result<swarmcast_core::scenario::Scenario> {
-        let source = crate::scenario_flags::scenario_source(&self.scenario, &self.flags)?;
+        let names = std::slice::from_ref(&self.scenario);
+        let source = crate::scenario_flags::scenario_sources(names, &self.flags)?.remove(0);
         Ok(source.instance(self.instance, self.seed))
     }
 }

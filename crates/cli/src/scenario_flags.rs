@@ -83,8 +83,9 @@ pub struct PlantArgs {
     pub command_delay_steps: Option<usize>,
 }
 
-/// The scenario `name` (built-in or file) with the flags' size and overrides, checked.
-pub fn scenario_source(name: &str, s: &ScenarioArgs) -> Result<ScenarioSource> {
+/// The scenarios `names` (built-in or files) with the flags' size and overrides (read once for
+/// all of them), each checked.
+pub fn scenario_sources(names: &[String], s: &ScenarioArgs) -> Result<Vec<ScenarioSource>> {
     let mut overrides = options(&Overrides::default(), s, &SetArgs::default())?;
     overrides.planner = planner_settings(s.planner_config.as_deref())?;
     overrides.settings = s.set.assignments()?;
@@ -93,9 +94,12 @@ pub fn scenario_source(name: &str, s: &ScenarioArgs) -> Result<ScenarioSource> {
         obstacles: s.obstacles,
         world_m: s.world_m,
     };
-    let source = ScenarioSource::resolve(name, size)?.with_overrides(&overrides);
-    source.check()?;
-    Ok(source)
+    let resolve = |name: &String| {
+        let source = ScenarioSource::resolve(name, size)?.with_overrides(&overrides);
+        source.check()?;
+        Ok(source)
+    };
+    names.iter().map(resolve).collect()
 }
 
 /// The planner settings of a `--planner-config` file, if one is given.
