@@ -220,8 +220,8 @@ fn cases(exe: &Path) -> Vec<Case> {
         .scenario(with_line("obstacle_respawn_lookahead_s = nan")),
         case(
             "right-hand turn setting of 2 rad",
-            &format!("{run} --set planner.mpc.right_hand_turn_rad=2"),
-            &["--set planner.mpc.right_hand_turn_rad", "π/2"],
+            &format!("{run} --set planner.guide.right_hand_turn_rad=2"),
+            &["--set planner.guide.right_hand_turn_rad", "π/2"],
         )
         .scenario(PAIR.to_string()),
         case(
@@ -298,7 +298,7 @@ fn cases(exe: &Path) -> Vec<Case> {
             run,
             &["s.toml", "right_hand_turn_rad"],
         )
-        .scenario(format!("{PAIR}\n[planner.mpc]\nright_hand_turn_rad = 1.5708\n")),
+        .scenario(format!("{PAIR}\n[planner.guide]\nright_hand_turn_rad = 1.5708\n")),
         case(
             "10,000 Gauss-Newton steps",
             run,

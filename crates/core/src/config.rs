@@ -11,7 +11,6 @@
 //! closing_speed_margin_s = 0.0   # more clearance from robots closing in: this many s × closing speed
 //! margin_growth_mps = 0.0        # more clearance from robots at later stages: this × look-ahead time
 //! vertical_starts = true         # also start PANOC climbing and descending, keep the best plan
-//! right_hand_turn_rad = 0.3      # decentralized robots: aim this far right of a blocked goal (0: off)
 //! tolerance = 1e-4           # PANOC fixed-point residual
 //! gradient_tolerance = 1e-3  # and the projected gradient (0: PANOC's test only)
 //! max_refine_iterations = 50 # iterations the gradient test may add
@@ -23,6 +22,9 @@
 //! goal_terminal = 8.0
 //! [planner.mpc.constraint_mode]
 //! type = "slack-penalty"     # or "augmented-lagrangian" (with its own fields)
+//! [planner.guide]
+//! static_obstacles = true        # aim past a pillar that blocks the way to the goal
+//! right_hand_turn_rad = 0.3      # decentralized robots: aim this far right of a blocked goal (0: off)
 //! [planner.bvc]
 //! right_hand_rule_rad = 0.2618
 //! [planner.centralized]
@@ -33,9 +35,6 @@
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
-
-use crate::model::VehicleModel;
-use crate::world::{WorldBox, DEFAULT_ROBOT_RADIUS_M};
 
 /// Cost weights (spec §2.1; the original's `initialize.m`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -117,22 +116,15 @@ impl ConstraintMode {
     }
 }
 
-/// Everything that defines one robot's NMPC.
-///
-/// In files (the `[planner.mpc]` table) only the solver settings appear: `model`,
-/// `robot_radius_m` and `world` are not part of the format, they come from the scenario or the
-/// robot's own config.
+/// The NMPC's settings, as the `[planner.mpc]` table holds them: horizon, margins, weights,
+/// potentials and solver limits. Plain data: the vehicle model, the robot's radius and the world
+/// box the solver also needs come from the scenario or the robot's config, and
+/// `swarmcast_mpc::MpcConfig` joins them with these settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct MpcConfig {
+pub struct MpcSettings {
     /// Horizon N (stages 1…N are planned positions at t + kΔt).
     pub horizon: usize,
-    /// Vehicle model (its Δt is the stage length).
-    #[serde(skip)]
-    pub model: VehicleModel,
-    /// Robot radius r (m).
-    #[serde(skip)]
-    pub robot_radius_m: f64,
     /// Extra clearance added to every collision constraint (m), so that a plan on the boundary of a
     /// constraint is still clear of the strict collision test.
     pub safety_margin_m: f64,
@@ -155,9 +147,6 @@ pub struct MpcConfig {
     /// height poses a problem symmetric in z whose gradient has no vertical component, so a single
     /// start never leaves the plane even where passing over or under is faster.
     pub vertical_starts: bool,
-    /// Box the robot's centre must stay in (the world shrunk by r is used).
-    #[serde(skip)]
-    pub world: WorldBox,
     /// Cost weights.
     pub weights: Weights,
     /// Soft (slack penalty, the default) or hard (ALM) collision constraints.
@@ -191,35 +180,27 @@ pub struct MpcConfig {
     /// PANOC iteration cap per solve.
     pub max_iterations: usize,
     /// Wall-clock cap per solve (s); `None` (the default) stops on the iteration cap only, so that
-    /// results do not depend on machine load. Real-time use sets it (see [`MpcConfig::real_time`]).
+    /// results do not depend on machine load. Real-time use sets it (see [`MpcSettings::real_time`]).
     pub max_solve_time_s: Option<f64>,
     /// L-BFGS memory.
     pub lbfgs_memory: usize,
     /// Largest constraint violation (normalised distance units) of an unconverged iterate that is
     /// still applied; beyond it the solve counts as failed and the fallback runs.
     pub accept_violation: f64,
-    /// Aim beside and past a near-static obstacle that blocks the straight line to the goal (the
-    /// planners' coarse global guide, `swarmcast_planners::guide`); off: the goal itself, as in
-    /// the paper.
-    pub static_obstacle_guide: bool,
-    /// The decentralized predictive planners' right-hand rule (rad, in [0, π/2); 0: off, the
-    /// paper's planner): when the straight flight to the goal would meet a neighbour's
-    /// prediction, aim at the goal turned this far to the right about the robot (unless the
-    /// turned flight meets an obstacle), so that robots converging on one point all give way the
-    /// same way round (`swarmcast_planners::right_hand`).
-    pub right_hand_turn_rad: f64,
     /// Test harness: make a seeded fraction of solves fail on purpose, so that the fallback is
-    /// exercised in closed loop. Not part of the file format.
-    #[serde(skip)]
+    /// exercised in closed loop (absent: none). Each robot draws its own faults from `seed`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fault_injection: Option<FaultInjection>,
 }
 
 /// A seeded fraction of NMPC solves that fail on purpose (the fallback then acts).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FaultInjection {
     /// Probability that a solve fails, in [0, 1].
     pub probability: f64,
     /// Seed of the draws (mixed with the robot's index by the planners).
+    #[serde(default)]
     pub seed: u64,
 }
 
@@ -234,19 +215,16 @@ impl FaultInjection {
     }
 }
 
-impl Default for MpcConfig {
-    /// The paper's N = 20, Δt = 0.05 s, r = 0.4 m and the original's weights; iteration caps only.
+impl Default for MpcSettings {
+    /// The paper's N = 20 and the original's weights; iteration caps only.
     fn default() -> Self {
         Self {
             horizon: 20,
-            model: VehicleModel::default(),
-            robot_radius_m: DEFAULT_ROBOT_RADIUS_M,
             safety_margin_m: 0.02,
             obstacle_margin_m: 0.0,
             closing_speed_margin_s: 0.0,
             margin_growth_mps: 0.0,
             vertical_starts: true,
-            world: WorldBox::default(),
             weights: Weights::default(),
             constraint_mode: ConstraintMode::SlackPenalty,
             robot_potential: Sigmoid {
@@ -266,8 +244,6 @@ impl Default for MpcConfig {
             max_solve_time_s: None,
             lbfgs_memory: 10,
             accept_violation: 0.02,
-            static_obstacle_guide: true,
-            right_hand_turn_rad: 0.3,
             fault_injection: None,
         }
     }
@@ -276,11 +252,11 @@ impl Default for MpcConfig {
 /// Largest accepted NMPC horizon (stages).
 pub const MAX_HORIZON: usize = 500;
 
-impl MpcConfig {
+impl MpcSettings {
     /// The wall-clock cap of real-time use (20 ms per solve, under the 50 ms control period).
     pub const REAL_TIME_CAP_S: f64 = 0.02;
 
-    /// The defaults with the real-time wall-clock cap of [`MpcConfig::REAL_TIME_CAP_S`].
+    /// The defaults with the real-time wall-clock cap of [`MpcSettings::REAL_TIME_CAP_S`].
     pub fn real_time() -> Self {
         Self {
             max_solve_time_s: Some(Self::REAL_TIME_CAP_S),
@@ -408,13 +384,13 @@ impl MpcConfig {
                 format!("must be a finite number ≥ 0, got {}", self.accept_violation),
             );
         }
-        if !(finite_nonneg(self.right_hand_turn_rad)
-            && self.right_hand_turn_rad < std::f64::consts::FRAC_PI_2)
-        {
-            return err(
-                "right_hand_turn_rad",
-                format!("must be in [0, π/2) rad, got {}", self.right_hand_turn_rad),
-            );
+        if let Some(f) = self.fault_injection {
+            if !(0.0..=1.0).contains(&f.probability) {
+                return err(
+                    "fault_injection.probability",
+                    format!("must be in [0, 1], got {}", f.probability),
+                );
+            }
         }
         let w = &self.weights;
         for (name, v) in [
@@ -463,6 +439,48 @@ impl MpcConfig {
                     "augmented-lagrangian needs initial_penalty > 0, growth ≥ 1, 1 ≤ max_outer_iterations ≤ 1000, tolerance > 0".into(),
                 );
             }
+        }
+        Ok(())
+    }
+}
+
+/// Where the MPC-based planners aim: the goal itself (the paper) or a point the planner picks on
+/// the way, to go round a pillar or give way to the right. These are the planners' rules, not
+/// the NMPC's: the solver only sees the point it is given.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GuideSettings {
+    /// Aim beside and past a near-static obstacle that blocks the straight line to the goal (the
+    /// planners' coarse global guide, `swarmcast_planners::guide`); off: the goal itself, as in
+    /// the paper.
+    pub static_obstacles: bool,
+    /// The decentralized predictive planners' right-hand rule (rad, in [0, π/2); 0: off, the
+    /// paper's planner): when the straight flight to the goal would meet a neighbour's
+    /// prediction, aim at the goal turned this far to the right about the robot (unless the
+    /// turned flight meets an obstacle), so that robots converging on one point all give way the
+    /// same way round (`swarmcast_planners::right_hand`).
+    pub right_hand_turn_rad: f64,
+}
+
+impl Default for GuideSettings {
+    /// The guide round static obstacles on, the right-hand rule at 0.3 rad.
+    fn default() -> Self {
+        Self {
+            static_obstacles: true,
+            right_hand_turn_rad: 0.3,
+        }
+    }
+}
+
+impl GuideSettings {
+    /// Checks the values; on error gives the offending field's name and why.
+    pub fn check(&self) -> Result<(), (String, String)> {
+        let turn = self.right_hand_turn_rad;
+        if !(turn.is_finite() && (0.0..std::f64::consts::FRAC_PI_2).contains(&turn)) {
+            return Err((
+                "right_hand_turn_rad".into(),
+                format!("must be in [0, π/2) rad, got {turn}"),
+            ));
         }
         Ok(())
     }
@@ -573,7 +591,9 @@ impl CentralizedSettings {
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerSettings {
     /// The NMPC of every MPC-based planner.
-    pub mpc: MpcConfig,
+    pub mpc: MpcSettings,
+    /// Where the MPC-based planners aim (round static obstacles, the right-hand rule).
+    pub guide: GuideSettings,
     /// The buffered Voronoi cells.
     pub bvc: BvcSettings,
     /// Which robots and obstacles each decentralized robot plans against and predicts from.
@@ -599,9 +619,9 @@ impl PlannerSettings {
     }
 
     /// The same settings with the decentralized planners as the paper flew them: no right-hand
-    /// rule ([`MpcConfig::right_hand_turn_rad`] = 0), so that each robot aims at its goal itself.
+    /// rule ([`GuideSettings::right_hand_turn_rad`] = 0), so that each robot aims at its goal itself.
     pub fn without_right_hand_rule(mut self) -> Self {
-        self.mpc.right_hand_turn_rad = 0.0;
+        self.guide.right_hand_turn_rad = 0.0;
         self
     }
 
@@ -636,6 +656,9 @@ impl PlannerSettings {
     /// Checks both tables; the field is named with its table (`mpc.horizon`).
     pub fn check(&self) -> Result<(), (String, String)> {
         self.mpc.check().map_err(|(f, r)| (format!("mpc.{f}"), r))?;
+        self.guide
+            .check()
+            .map_err(|(f, r)| (format!("guide.{f}"), r))?;
         self.bvc.check().map_err(|(f, r)| (format!("bvc.{f}"), r))?;
         self.neighbourhood
             .check()

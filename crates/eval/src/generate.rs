@@ -460,7 +460,7 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                 ));
             }
             let mut planner = communicating_team(&scenario, simultaneous);
-            let stages = scenario.mpc_config().horizon;
+            let stages = scenario.planner.mpc.horizon;
             // Plans are logged where the merged data set's frame index is a multiple of the
             // stride: segment k starts at frame k · (segment_steps + 1) of the whole set.
             let first_frame = k * (segment_steps + 1);

@@ -41,7 +41,7 @@ pub struct Overrides {
     /// `obstacle_respawn_lookahead_s`).
     pub respawn_lookahead_s: Option<f64>,
     /// Another turn of the decentralized robots' right-hand rule (rad,
-    /// `MpcConfig::right_hand_turn_rad`; 0: the paper's planners), applied over any planner
+    /// `GuideSettings::right_hand_turn_rad`; 0: the paper's planners), applied over any planner
     /// settings.
     pub right_hand_turn_rad: Option<f64>,
     /// Any other field of the scenario, set by its dotted path (`sensing.dropout_probability`,
@@ -95,11 +95,12 @@ impl Overrides {
                 .map_err(|reason| bad_option("overrides.respawn_lookahead_s", reason))?;
         }
         if let Some(turn) = self.right_hand_turn_rad {
-            let mpc = swarmcast_core::config::MpcConfig {
+            let guide = swarmcast_core::config::GuideSettings {
                 right_hand_turn_rad: turn,
                 ..Default::default()
             };
-            mpc.check()
+            guide
+                .check()
                 .map_err(|(_, reason)| bad_option("overrides.right_hand_turn_rad", reason))?;
         }
         Ok(())
@@ -300,7 +301,7 @@ impl ScenarioSource {
             scenario.obstacle_respawn_lookahead_s = lookahead;
         }
         if let Some(turn) = self.overrides.right_hand_turn_rad {
-            scenario.planner.mpc.right_hand_turn_rad = turn;
+            scenario.planner.guide.right_hand_turn_rad = turn;
         }
         if let Some(p) = self.overrides.solver_fault_probability.filter(|p| *p > 0.0) {
             scenario.planner.mpc.fault_injection = Some(swarmcast_core::config::FaultInjection {

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::TeamPlanner;
 use swarmcast_lstm::{LstmPredictor, ModelSource};
+use swarmcast_mpc::MpcConfig;
 use swarmcast_planners::{
     latency_compensated_name, Centralized, Decentralized, PlannerKind, RobotController,
 };
@@ -209,15 +210,19 @@ impl TeamSpec {
 /// (`shared-plans`).
 pub(crate) fn communicating_team(scenario: &Scenario, simultaneous: bool) -> Centralized {
     let (cfg, robots, obstacles) = (
-        scenario.mpc_config(),
+        MpcConfig::for_scenario(scenario),
         scenario.robots.len(),
         scenario.obstacles.len(),
     );
+    let guide = scenario.planner.guide;
     if simultaneous {
-        return Centralized::simultaneous(cfg, robots, obstacles);
+        return Centralized::simultaneous(cfg, robots, obstacles).with_guide(guide);
     }
     let starts: Vec<_> = scenario.robots.iter().map(|r| r.start_m).collect();
-    Centralized::new(cfg, robots, obstacles).with_order(scenario.planner.centralized.order(&starts))
+    let order = scenario.planner.centralized.order(&starts);
+    Centralized::new(cfg, robots, obstacles)
+        .with_order(order)
+        .with_guide(guide)
 }
 
 #[cfg(test)]

@@ -26,7 +26,7 @@ fn the_right_hand_rule_lets_converging_robots_through_the_symmetric_swap_sooner(
     for k in 0..3 {
         let scenario = Generator::SymmetricSwap.generate(k, 1);
         assert!(
-            scenario.planner.mpc.right_hand_turn_rad > 0.0,
+            scenario.planner.guide.right_hand_turn_rad > 0.0,
             "on by default"
         );
         let mut paper = scenario.clone();

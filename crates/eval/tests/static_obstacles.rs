@@ -58,7 +58,7 @@ fn a_pillar_in_the_way_costs_at_most_half_the_free_flight_again() {
     }
     // Without the guide the NMPC stalls in front of the pillar (13.7 s measured).
     let mut unguided = scenario(1, 1);
-    unguided.planner.mpc.static_obstacle_guide = false;
+    unguided.planner.guide.static_obstacles = false;
     let m = fly("cvm", &unguided);
     assert!(m.sim_time_s > 2.0 * free, "unguided: {} s", m.sim_time_s);
 }

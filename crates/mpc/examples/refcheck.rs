@@ -1,13 +1,13 @@
 //! Prints the optimality gaps of the default NMPC for a few tolerances (development aid).
-use swarmcast_mpc::{reference::reference_check, MpcConfig};
+use swarmcast_mpc::{reference::reference_check, MpcConfig, MpcSettings};
 fn main() {
     for tol in [1e-4, 1e-5, 1e-6] {
         for iters in [200, 1000] {
-            let cfg = MpcConfig {
+            let cfg = MpcConfig::with_settings(MpcSettings {
                 tolerance: tol,
                 max_iterations: iters,
-                ..MpcConfig::default()
-            };
+                ..MpcSettings::default()
+            });
             let t = std::time::Instant::now();
             let gaps = reference_check(&cfg, 10, 5, 2, 3);
             let mut rel: Vec<f64> = gaps.iter().map(|g| g.relative_cost_gap).collect();

@@ -52,14 +52,14 @@ impl ProblemData {
         self.robot_axes
             .get(j)
             .copied()
-            .unwrap_or(2.0 * cfg.robot_radius_m + cfg.safety_margin_m)
+            .unwrap_or(2.0 * cfg.robot_radius_m + cfg.settings.safety_margin_m)
     }
 
     /// The combined radius of robot `j`'s collision constraint at stage `k` (1…N), grown by
     /// `MpcConfig::margin_growth_mps` per second of look-ahead (m).
     #[inline]
     pub fn robot_axis_at(&self, cfg: &MpcConfig, j: usize, k: usize) -> f64 {
-        self.robot_axis(cfg, j) + cfg.margin_growth_mps * k as f64 * cfg.model.dt_s()
+        self.robot_axis(cfg, j) + cfg.settings.margin_growth_mps * k as f64 * cfg.model.dt_s()
     }
 
     /// Number of other robots.
@@ -151,7 +151,7 @@ fn constraint_term(cfg: &MpcConfig, data: &ProblemData, index: usize) -> Constra
             mu: data.multipliers[index],
         }
     } else {
-        ConstraintTerm::Slack(cfg.weights.collision_slack)
+        ConstraintTerm::Slack(cfg.settings.weights.collision_slack)
     }
 }
 
@@ -200,8 +200,8 @@ fn state_cost(
     mut grad: Option<&mut State>,
     mut curvature: Option<&mut StageCurvature>,
 ) -> f64 {
-    let n = cfg.horizon;
-    let w = &cfg.weights;
+    let n = cfg.settings.horizon;
+    let w = &cfg.settings.weights;
     let p = [x[0], x[1], x[2]];
     let mut cost = 0.0;
     let mut gp = [0.0; 3];
@@ -221,7 +221,7 @@ fn state_cost(
         let q = &data.robots[j * n + k - 1];
         let (d, dd) = scaled_distance(&p, q, &inv);
         let term = constraint_term(cfg, data, (k - 1) * pairs + j);
-        let (c, slope, bend) = pair_cost(d, &cfg.robot_potential, w_c, term);
+        let (c, slope, bend) = pair_cost(d, &cfg.settings.robot_potential, w_c, term);
         cost += c;
         if slope != 0.0 {
             for i in 0..3 {
@@ -237,7 +237,7 @@ fn state_cost(
         let q = &data.obstacles[o * n + k - 1];
         let (d, dd) = scaled_distance(&p, q, &inverse_squares(axes));
         let term = constraint_term(cfg, data, (k - 1) * pairs + n_robots + o);
-        let (c, slope, bend) = pair_cost(d, &cfg.obstacle_potential, w_c, term);
+        let (c, slope, bend) = pair_cost(d, &cfg.settings.obstacle_potential, w_c, term);
         cost += c;
         if slope != 0.0 {
             for i in 0..3 {
@@ -350,7 +350,7 @@ fn cost_with<V: Vehicle>(
     u: &[f64],
     rollout: &mut Rollout,
 ) -> f64 {
-    let n = cfg.horizon;
+    let n = cfg.settings.horizon;
     let scale = input_scale(model);
     let vmax = model.max_velocity_mps();
     let mut total = 0.0;
@@ -358,7 +358,7 @@ fn cost_with<V: Vehicle>(
     for k in 0..n {
         let uk = control_at(u, k);
         for i in 0..3 {
-            total += cfg.weights.input * uk[i] * uk[i] * scale[i];
+            total += cfg.settings.weights.input * uk[i] * uk[i] * scale[i];
         }
         rollout.states[k + 1] = model.step(&rollout.states[k], &uk);
         total += state_cost(cfg, data, k + 1, &rollout.states[k + 1], &vmax, None, None);
@@ -392,21 +392,21 @@ fn cost_and_gradient_with<V: Vehicle>(
     rollout: &mut Rollout,
     mut buffers: Option<&mut GaussNewtonBuffers>,
 ) -> f64 {
-    let n = cfg.horizon;
+    let n = cfg.settings.horizon;
     let scale = input_scale(model);
     let vmax = model.max_velocity_mps();
     let mut total = 0.0;
     if let Some(b) = buffers.as_deref_mut() {
         for (curvature, s) in b.input_curvature.iter_mut().zip(scale) {
-            *curvature = 2.0 * cfg.weights.input * s;
+            *curvature = 2.0 * cfg.settings.weights.input * s;
         }
     }
     rollout.states[0] = data.x0;
     for k in 0..n {
         let uk = control_at(u, k);
         for i in 0..3 {
-            total += cfg.weights.input * uk[i] * uk[i] * scale[i];
-            grad[3 * k + i] = 2.0 * cfg.weights.input * uk[i] * scale[i];
+            total += cfg.settings.weights.input * uk[i] * uk[i] * scale[i];
+            grad[3 * k + i] = 2.0 * cfg.settings.weights.input * uk[i] * scale[i];
         }
         let (next, a, b) = model.step_with_jacobians(&rollout.states[k], &uk);
         rollout.states[k + 1] = next;
@@ -498,7 +498,7 @@ pub fn gauss_newton_step(
     buffers: &mut GaussNewtonBuffers,
     rollout: &Rollout,
 ) -> bool {
-    let n = cfg.horizon;
+    let n = cfg.settings.horizon;
     // P and p of the cost-to-go in δx_{k+1}.
     let mut p = SMatrix::<f64, NX, NX>::zeros();
     let mut pv = State::zeros();
@@ -550,7 +550,7 @@ pub(crate) fn gauss_newton_matrix(
     data: &ProblemData,
     u: &[f64],
 ) -> nalgebra::DMatrix<f64> {
-    let n = cfg.horizon;
+    let n = cfg.settings.horizon;
     let nu = 3 * n;
     let mut rollout = Rollout::new(n);
     let mut buffers = GaussNewtonBuffers::new(n);
@@ -592,7 +592,7 @@ fn for_each_collision_constraint(
     mut visit: impl FnMut(usize, usize, f64),
     mut at_stage: impl FnMut(&Vec3),
 ) {
-    let n = cfg.horizon;
+    let n = cfg.settings.horizon;
     let n_robots = data.robots.len() / n;
     rollout.states[0] = data.x0;
     for k in 0..n {
@@ -627,7 +627,7 @@ pub fn level_and_nearest(
     tolerance_m: f64,
 ) -> (bool, f64) {
     let z0 = data.x0[2];
-    let n_robots = data.robots.len() / cfg.horizon;
+    let n_robots = data.robots.len() / cfg.settings.horizon;
     let mut level = data.robots.iter().all(|q| (q[2] - z0).abs() <= tolerance_m);
     let mut nearest = f64::INFINITY;
     for_each_collision_constraint(
@@ -655,7 +655,7 @@ pub fn collision_constraints(
     rollout: &mut Rollout,
     out: &mut [f64],
 ) {
-    let pairs = data.robots.len() / cfg.horizon + data.obstacle_axes.len();
+    let pairs = data.robots.len() / cfg.settings.horizon + data.obstacle_axes.len();
     for_each_collision_constraint(
         &cfg.model,
         cfg,
@@ -675,7 +675,7 @@ pub fn max_collision_violation(
     u: &[f64],
     rollout: &mut Rollout,
 ) -> f64 {
-    let s = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
+    let s = 2.0 * cfg.robot_radius_m + cfg.settings.safety_margin_m;
     let mut worst = f64::NEG_INFINITY;
     let mut cells = f64::NEG_INFINITY;
     for_each_collision_constraint(

@@ -43,7 +43,7 @@ mod newton;
 pub mod reference;
 mod solver;
 
-pub use config::{ConstraintMode, MpcConfig, Sigmoid, Weights};
+pub use config::{ConstraintMode, FaultInjection, MpcConfig, MpcSettings, Sigmoid, Weights};
 pub use cost::ProblemData;
 pub use solver::{FailureReason, Fallback, Nmpc, SolveReport, SolveStatus};
 
@@ -54,7 +54,7 @@ mod tests {
     use swarmcast_core::model::{State, Vehicle};
 
     fn busy_problem(cfg: &MpcConfig) -> ProblemData {
-        let n = cfg.horizon;
+        let n = cfg.settings.horizon;
         let mut data = ProblemData {
             x0: State::from([0.1, -0.2, 1.3, 0.9, -0.3, 0.1, 0.05, 0.08]),
             goal: [3.0, 1.0, 1.6],
@@ -105,9 +105,9 @@ mod tests {
     fn gradient_matches_central_differences() {
         let cfg = MpcConfig::default();
         let data = busy_problem(&cfg);
-        let mut rollout = Rollout::new(cfg.horizon);
+        let mut rollout = Rollout::new(cfg.settings.horizon);
         // Inputs inside the box, varied per stage, including velocity-bound and collision activity.
-        let u: Vec<f64> = (0..cfg.n_vars())
+        let u: Vec<f64> = (0..cfg.settings.n_vars())
             .map(|i| 0.15 * ((i as f64) * 0.7).sin())
             .collect();
         let mut grad = vec![0.0; u.len()];
@@ -145,18 +145,18 @@ mod tests {
     ) {
         let cfg = MpcConfig::default();
         let data = busy_problem(&cfg);
-        let u = (0..cfg.n_vars())
+        let u = (0..cfg.settings.n_vars())
             .map(|i| 0.15 * ((i as f64) * 0.7).sin())
             .collect();
-        let rollout = Rollout::new(cfg.horizon);
-        let buffers = cost::GaussNewtonBuffers::new(cfg.horizon);
+        let rollout = Rollout::new(cfg.settings.horizon);
+        let buffers = cost::GaussNewtonBuffers::new(cfg.settings.horizon);
         (cfg, data, u, rollout, buffers)
     }
 
     #[test]
     fn the_linearisation_has_the_adjoint_gradient_and_a_positive_semi_definite_matrix() {
         let (cfg, data, u, mut rollout, mut buffers) = busy_linearisation();
-        let nu = cfg.n_vars();
+        let nu = cfg.settings.n_vars();
         let (mut adjoint, mut linearised) = (vec![0.0; nu], vec![0.0; nu]);
         let j_adjoint = cost_and_gradient(&cfg, &data, &u, &mut adjoint, &mut rollout);
         let j = cost::linearise(&cfg, &data, &u, &mut linearised, &mut buffers, &mut rollout);
@@ -179,7 +179,7 @@ mod tests {
     #[test]
     fn the_riccati_step_solves_the_dense_gauss_newton_system_with_held_inputs() {
         let (cfg, data, u, mut rollout, mut buffers) = busy_linearisation();
-        let nu = cfg.n_vars();
+        let nu = cfg.settings.n_vars();
         let mut grad = vec![0.0; nu];
         cost::linearise(&cfg, &data, &u, &mut grad, &mut buffers, &mut rollout);
         // Every fifth input held (as at a bound), the rest free.
@@ -239,8 +239,8 @@ mod tests {
             goal: [4.0, 1.0, 1.2],
             ..Default::default()
         };
-        let nu = cfg.n_vars();
-        let mut rollout = Rollout::new(cfg.horizon);
+        let nu = cfg.settings.n_vars();
+        let mut rollout = Rollout::new(cfg.settings.horizon);
         let u: Vec<f64> = (0..nu)
             .map(|i| 0.4 + 0.2 * ((i as f64) * 0.9).sin())
             .collect();
@@ -276,13 +276,13 @@ mod tests {
     fn alm_gradient_matches_central_differences() {
         let cfg = MpcConfig::default();
         let mut data = busy_problem(&cfg);
-        let pairs = data.n_robots(cfg.horizon) + data.n_obstacles();
+        let pairs = data.n_robots(cfg.settings.horizon) + data.n_obstacles();
         data.alm_penalty = 300.0;
-        data.multipliers = (0..cfg.horizon * pairs)
+        data.multipliers = (0..cfg.settings.horizon * pairs)
             .map(|i| (i % 7) as f64 * 0.3)
             .collect();
-        let mut rollout = Rollout::new(cfg.horizon);
-        let u: Vec<f64> = (0..cfg.n_vars())
+        let mut rollout = Rollout::new(cfg.settings.horizon);
+        let u: Vec<f64> = (0..cfg.settings.n_vars())
             .map(|i| 0.15 * ((i as f64) * 0.7).sin())
             .collect();
         let mut grad = vec![0.0; u.len()];
@@ -307,11 +307,11 @@ mod tests {
     fn alm_makes_an_overlapping_constraint_hard() {
         // A neighbour parked right on the straight path: the soft penalty and ALM must both go
         // round, ALM to within its tolerance of contact at most.
-        let cfg = MpcConfig {
+        let cfg = MpcConfig::with_settings(MpcSettings {
             constraint_mode: ConstraintMode::alm(),
             max_solve_time_s: Some(0.5),
-            ..MpcConfig::default()
-        };
+            ..MpcSettings::default()
+        });
         let mut mpc = Nmpc::new(cfg, 1, 0);
         mpc.set_state_and_goal(
             &swarmcast_core::model::hover_state([0.0, 0.0, 1.0]),
@@ -331,7 +331,7 @@ mod tests {
         x0[3] = 1.5;
         mpc.set_state_and_goal(&x0, [5.0, 0.0, 1.2]);
         let dt = cfg.model.dt_s();
-        mpc.add_robot((1..=cfg.horizon).map(|k| [2.4 - 1.5 * dt * k as f64, 0.05, 1.2]));
+        mpc.add_robot((1..=cfg.settings.horizon).map(|k| [2.4 - 1.5 * dt * k as f64, 0.05, 1.2]));
         mpc
     }
 
@@ -346,11 +346,11 @@ mod tests {
     fn vertical_starts_leave_the_plane_of_a_level_head_on_encounter() {
         // PANOC alone: the Gauss-Newton steps, which do not stop at a saddle, would leave this
         // plane too, but only through the round-off (1e-9 m) of the level solution.
-        let single = MpcConfig {
+        let single = MpcConfig::with_settings(MpcSettings {
             vertical_starts: false,
             gauss_newton_steps: 0,
-            ..MpcConfig::default()
-        };
+            ..MpcSettings::default()
+        });
         let mut level = level_head_on(&single);
         let one = level.solve();
         assert!(
@@ -358,10 +358,10 @@ mod tests {
             "one start stays level: {}",
             largest_climb(&level)
         );
-        let multi = MpcConfig {
+        let multi = MpcConfig::with_settings(MpcSettings {
             vertical_starts: true,
-            ..MpcConfig::default()
-        };
+            ..MpcSettings::default()
+        });
         let mut mpc = level_head_on(&multi);
         let three = mpc.solve();
         assert!(!three.failed(), "{three:?}");
@@ -381,8 +381,11 @@ mod tests {
         // ill-conditioned optimum; the warm start of later steps refines it), and the same run
         // from the level solution stays in the plane, above it.
         let exact = MpcConfig {
-            tolerance: 1e-10,
-            max_iterations: 20_000,
+            settings: MpcSettings {
+                tolerance: 1e-10,
+                max_iterations: 20_000,
+                ..single.settings.clone()
+            },
             ..single.clone()
         };
         let mut reference = level_head_on(&exact);
@@ -400,10 +403,10 @@ mod tests {
 
     #[test]
     fn the_gradient_test_runs_on_where_panocs_own_test_stops_early() {
-        let panoc_only = MpcConfig {
+        let panoc_only = MpcConfig::with_settings(MpcSettings {
             gradient_tolerance: 0.0,
-            ..MpcConfig::default()
-        };
+            ..MpcSettings::default()
+        });
         // The two checks are independent and long (their reference solves): side by side.
         let (plain, refined) = std::thread::scope(|scope| {
             let plain = scope.spawn(|| crate::reference::reference_check(&panoc_only, 20, 5, 2, 7));
@@ -438,18 +441,18 @@ mod tests {
         // A hovering neighbour 0.9 m away: clear of 2r + margin = 0.82 m at every stage, but not
         // of a tube that grows by 0.5 m/s × kΔt (0.845 m at stage 1, 1.32 m at stage 20).
         let fixed = MpcConfig::default();
-        let growing = MpcConfig {
+        let growing = MpcConfig::with_settings(MpcSettings {
             margin_growth_mps: 0.5,
-            ..MpcConfig::default()
-        };
+            ..MpcSettings::default()
+        });
         let mut data = ProblemData {
             x0: swarmcast_core::model::hover_state([0.0, 0.0, 1.2]),
             goal: [0.0, 0.0, 1.2],
             ..Default::default()
         };
-        data.robots = vec![[0.9, 0.0, 1.2]; fixed.horizon];
-        let hover = vec![0.0; fixed.n_vars()];
-        let mut rollout = Rollout::new(fixed.horizon);
+        data.robots = vec![[0.9, 0.0, 1.2]; fixed.settings.horizon];
+        let hover = vec![0.0; fixed.settings.n_vars()];
+        let mut rollout = Rollout::new(fixed.settings.horizon);
         let violation = |cfg: &MpcConfig, rollout: &mut Rollout| {
             cost::max_collision_violation(cfg, &data, &hover, rollout)
         };
@@ -469,10 +472,10 @@ mod tests {
         // inside the constraint with 0.1 m more from obstacles; a robot as close stays clear.
         let axes = swarmcast_core::world::DEFAULT_OBSTACLE_SEMI_AXES_M;
         let with = |obstacle_margin_m: f64, obstacle: bool| {
-            let cfg = MpcConfig {
+            let cfg = MpcConfig::with_settings(MpcSettings {
                 obstacle_margin_m,
-                ..MpcConfig::default()
-            };
+                ..MpcSettings::default()
+            });
             let mut mpc = Nmpc::new(cfg.clone(), 1, 1);
             mpc.set_state_and_goal(
                 &swarmcast_core::model::hover_state([0.0, 0.0, 0.9]),
@@ -480,12 +483,12 @@ mod tests {
             );
             let at = [axes[0] + 0.4 + 0.07, 0.0, 0.9];
             if obstacle {
-                mpc.add_obstacle(axes, vec![at; cfg.horizon]);
+                mpc.add_obstacle(axes, vec![at; cfg.settings.horizon]);
             } else {
-                mpc.add_robot(vec![[0.87, 0.0, 0.9]; cfg.horizon]);
+                mpc.add_robot(vec![[0.87, 0.0, 0.9]; cfg.settings.horizon]);
             }
-            let hover = vec![0.0; cfg.n_vars()];
-            let mut rollout = Rollout::new(cfg.horizon);
+            let hover = vec![0.0; cfg.settings.n_vars()];
+            let mut rollout = Rollout::new(cfg.settings.horizon);
             cost::max_collision_violation(&cfg, mpc.data(), &hover, &mut rollout)
         };
         assert!(with(0.0, true) < 0.0);
@@ -495,15 +498,15 @@ mod tests {
 
     #[test]
     fn the_closing_speed_margin_grows_for_an_approaching_robot_only() {
-        let cfg = MpcConfig {
+        let cfg = MpcConfig::with_settings(MpcSettings {
             closing_speed_margin_s: 0.2,
-            ..MpcConfig::default()
-        };
+            ..MpcSettings::default()
+        });
         let mut mpc = level_head_on(&cfg);
         let dt = cfg.model.dt_s();
         // A second neighbour flying away at the ego's speed.
-        mpc.add_robot((1..=cfg.horizon).map(|k| [-2.0 - 1.5 * dt * k as f64, 0.0, 1.2]));
-        let base = 2.0 * cfg.robot_radius_m + cfg.safety_margin_m;
+        mpc.add_robot((1..=cfg.settings.horizon).map(|k| [-2.0 - 1.5 * dt * k as f64, 0.0, 1.2]));
+        let base = 2.0 * cfg.robot_radius_m + cfg.settings.safety_margin_m;
         let axes = &mpc.data().robot_axes;
         // Closing at 3 m/s: 0.2 s × 3 m/s = 0.6 m more (nearly: the neighbour is a little off line).
         assert!((axes[0] - base - 0.6).abs() < 0.01, "{axes:?}");
@@ -532,10 +535,10 @@ mod tests {
     #[test]
     fn injected_faults_fail_a_seeded_fraction_of_solves() {
         let run = |probability: f64, seed: u64| {
-            let cfg = MpcConfig {
+            let cfg = MpcConfig::with_settings(MpcSettings {
                 fault_injection: Some(swarmcast_core::config::FaultInjection { probability, seed }),
-                ..MpcConfig::default()
-            };
+                ..MpcSettings::default()
+            });
             let mut mpc = Nmpc::new(cfg, 0, 0);
             let x0 = swarmcast_core::model::hover_state([0.0, 0.0, 1.0]);
             (0..200)
@@ -573,7 +576,10 @@ mod tests {
         // Out of time: a zero wall-clock cap.
         let mut strict = Nmpc::new(
             MpcConfig {
-                max_solve_time_s: Some(0.0),
+                settings: MpcSettings {
+                    max_solve_time_s: Some(0.0),
+                    ..cfg.settings.clone()
+                },
                 ..cfg
             },
             0,

@@ -12,7 +12,7 @@ use serde::Serialize;
 use swarmcast_core::model::State;
 use swarmcast_core::rng;
 
-use crate::config::MpcConfig;
+use crate::config::{MpcConfig, MpcSettings};
 use crate::cost::{self, Rollout};
 use crate::Nmpc;
 
@@ -35,7 +35,7 @@ pub struct ReferenceGap {
 /// `robots` neighbours 1–3 m away moving at up to 1 m/s, `obstacles` walkers 1.5–3.5 m away.
 pub fn random_instance(mpc: &mut Nmpc, robots: usize, obstacles: usize, seed: u64, index: u64) {
     let mut rng = rng::stream(seed, "mpc-reference", index);
-    let horizon = mpc.config().horizon;
+    let horizon = mpc.config().settings.horizon;
     let dt = mpc.config().model.dt_s();
     let angle: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
     let speed: f64 = rng.gen_range(0.0..1.2);
@@ -101,12 +101,15 @@ pub fn reference_check(
     seed: u64,
 ) -> Vec<ReferenceGap> {
     let long = MpcConfig {
-        tolerance: 1e-10,
-        max_iterations: 20_000,
-        max_solve_time_s: Some(10.0),
+        settings: MpcSettings {
+            tolerance: 1e-10,
+            max_iterations: 20_000,
+            max_solve_time_s: Some(10.0),
+            ..cfg.settings.clone()
+        },
         ..cfg.clone()
     };
-    let mut rollout = Rollout::new(cfg.horizon);
+    let mut rollout = Rollout::new(cfg.settings.horizon);
     (0..instances as u64)
         .map(|index| {
             let mut fast = Nmpc::new(cfg.clone(), robots, obstacles);

@@ -133,8 +133,8 @@ impl Nmpc {
     /// Builds the controller and its solver memory. Reserves room for `max_robots` other robots
     /// and `max_obstacles` obstacles (more are accepted, at the cost of one reallocation).
     pub fn new(cfg: MpcConfig, max_robots: usize, max_obstacles: usize) -> Self {
-        let n = cfg.horizon;
-        let nu = cfg.n_vars();
+        let n = cfg.settings.horizon;
+        let nu = cfg.settings.n_vars();
         let max = cfg.model.max_control();
         let upper: Vec<f64> = (0..nu).map(|i| max[i % 3]).collect();
         let lower: Vec<f64> = upper.iter().map(|v| -v).collect();
@@ -150,7 +150,7 @@ impl Nmpc {
             multipliers: Vec::with_capacity(n * (max_robots + max_obstacles)),
         };
         Self {
-            cache: PANOCCache::new(nu, cfg.tolerance, cfg.lbfgs_memory),
+            cache: PANOCCache::new(nu, cfg.settings.tolerance, cfg.settings.lbfgs_memory),
             lower,
             upper,
             u: vec![0.0; nu],
@@ -169,7 +169,7 @@ impl Nmpc {
             plan: vec![[0.0; 3]; n],
             control: Control::zeros(),
             constraint_values: Vec::with_capacity(n * (max_robots + max_obstacles)),
-            faults: cfg.fault_injection.map(|f| {
+            faults: cfg.settings.fault_injection.map(|f| {
                 (
                     f.probability,
                     swarmcast_core::rng::stream(f.seed, "solver-faults", 0),
@@ -227,7 +227,7 @@ impl Nmpc {
         self.data.robots.extend(trajectory);
         assert_eq!(
             self.data.robots.len() - before,
-            self.cfg.horizon,
+            self.cfg.settings.horizon,
             "one position per stage"
         );
         let axis = self.robot_axis(&self.data.robots[before..], radius_m);
@@ -239,8 +239,8 @@ impl Nmpc {
     /// the closing speed between the own current velocity and the neighbour's predicted one over
     /// its first two stages, along the line between the two at stage 1 (own position extrapolated).
     fn robot_axis(&self, trajectory: &[Vec3], radius_m: f64) -> f64 {
-        let base = self.cfg.robot_radius_m + radius_m + self.cfg.safety_margin_m;
-        let tau = self.cfg.closing_speed_margin_s;
+        let base = self.cfg.robot_radius_m + radius_m + self.cfg.settings.safety_margin_m;
+        let tau = self.cfg.settings.closing_speed_margin_s;
         if tau == 0.0 || trajectory.len() < 2 {
             return base;
         }
@@ -271,10 +271,12 @@ impl Nmpc {
         self.data.obstacles.extend(trajectory);
         assert_eq!(
             self.data.obstacles.len() - before,
-            self.cfg.horizon,
+            self.cfg.settings.horizon,
             "one position per stage"
         );
-        let grow = self.cfg.robot_radius_m + self.cfg.safety_margin_m + self.cfg.obstacle_margin_m;
+        let grow = self.cfg.robot_radius_m
+            + self.cfg.settings.safety_margin_m
+            + self.cfg.settings.obstacle_margin_m;
         self.data.obstacle_axes.push([
             semi_axes[0] + grow,
             semi_axes[1] + grow,
@@ -328,7 +330,7 @@ impl Nmpc {
     /// [`Nmpc::plan`] hold the result (or the fallback's).
     pub fn solve(&mut self) -> SolveReport {
         let start = Instant::now();
-        let n = self.cfg.horizon;
+        let n = self.cfg.settings.horizon;
         // Warm start: the last accepted plan shifted by the steps since, last stage repeated.
         if let Some(age) = self.accepted_age.as_mut() {
             *age += 1;
@@ -346,14 +348,14 @@ impl Nmpc {
             Some((p, rng)) => rand::Rng::gen_bool(rng, p.clamp(0.0, 1.0)),
             None => false,
         };
-        let outcome = match self.cfg.constraint_mode {
+        let outcome = match self.cfg.settings.constraint_mode {
             _ if injected => Err(SolverError::Cost("injected fault")),
             ConstraintMode::SlackPenalty => {
                 self.data.alm_penalty = 0.0;
-                let outcome = if self.cfg.vertical_starts && !self.data.robots.is_empty() {
+                let outcome = if self.cfg.settings.vertical_starts && !self.data.robots.is_empty() {
                     self.run_vertical_starts(start)
                 } else {
-                    self.run_panoc(self.cfg.max_duration())
+                    self.run_panoc(self.cfg.settings.max_duration())
                 };
                 outcome.map(|result| self.refine(start, result))
             }
@@ -372,7 +374,7 @@ impl Nmpc {
                         SolveStatus::Failed(FailureReason::OutOfTime)
                     }
                     ExitStatus::NotConvergedIterations
-                        if violation <= self.cfg.accept_violation =>
+                        if violation <= self.cfg.settings.accept_violation =>
                     {
                         SolveStatus::AcceptedUnconverged
                     }
@@ -420,11 +422,11 @@ impl Nmpc {
             growth,
             max_outer_iterations,
             tolerance,
-        } = self.cfg.constraint_mode
+        } = self.cfg.settings.constraint_mode
         else {
             unreachable!("called in ALM mode only")
         };
-        let n = self.cfg.horizon;
+        let n = self.cfg.settings.horizon;
         let size = n * (self.data.n_robots(n) + self.data.n_obstacles());
         self.data.multipliers.clear();
         self.data.multipliers.resize(size, 0.0);
@@ -437,6 +439,7 @@ impl Nmpc {
         for _ in 0..max_outer_iterations.max(1) {
             let left = self
                 .cfg
+                .settings
                 .max_duration()
                 .map(|cap| cap.saturating_sub(start.elapsed()));
             self.data.alm_penalty = rho;
@@ -492,8 +495,8 @@ impl Nmpc {
         self.panoc_with(
             false,
             budget,
-            self.cfg.tolerance,
-            self.cfg.max_iterations,
+            self.cfg.settings.tolerance,
+            self.cfg.settings.max_iterations,
             None,
         )
     }
@@ -526,31 +529,32 @@ impl Nmpc {
             exit,
             ExitStatus::Converged | ExitStatus::NotConvergedIterations
         );
-        if !refinable || self.cfg.gradient_tolerance == 0.0 {
+        if !refinable || self.cfg.settings.gradient_tolerance == 0.0 {
             return result;
         }
         // An iterate at the iteration cap is refined too: where the stiff penalties held PANOC
         // back, the Gauss-Newton steps often finish it, and it then counts as converged.
         let mut passed = false;
-        let mut tolerance = self.cfg.tolerance;
-        let cap = iterations + self.cfg.max_refine_iterations;
+        let mut tolerance = self.cfg.settings.tolerance;
+        let cap = iterations + self.cfg.settings.max_refine_iterations;
         // A stiff problem's line search backtracks about ten times per iteration: the budget
         // in evaluations is what bounds the time.
-        let evaluations =
-            std::cell::Cell::new(REFINE_EVALUATIONS_PER_ITERATION * self.cfg.max_refine_iterations);
+        let evaluations = std::cell::Cell::new(
+            REFINE_EVALUATIONS_PER_ITERATION * self.cfg.settings.max_refine_iterations,
+        );
         // The projected gradient at `u` where the Gauss-Newton run has already evaluated it.
         let mut known_gradient = None;
-        if self.cfg.gauss_newton_steps > 0 {
+        if self.cfg.settings.gauss_newton_steps > 0 {
             let newton = self.newton.run(
                 &self.cfg,
                 &self.data,
                 &mut self.rollout.borrow_mut(),
                 &mut self.u,
                 (&self.lower, &self.upper),
-                self.cfg.gradient_tolerance,
-                self.cfg.gauss_newton_steps,
+                self.cfg.settings.gradient_tolerance,
+                self.cfg.settings.gauss_newton_steps,
                 &evaluations,
-                self.cfg.max_duration().map(|cap| start + cap),
+                self.cfg.settings.max_duration().map(|cap| start + cap),
             );
             self.newton_steps = newton.steps;
             if newton.cost.is_finite() && newton.cost <= value {
@@ -558,7 +562,7 @@ impl Nmpc {
             }
             if newton
                 .projected_gradient
-                .is_some_and(|g| g <= self.cfg.gradient_tolerance)
+                .is_some_and(|g| g <= self.cfg.settings.gradient_tolerance)
             {
                 return (ExitStatus::Converged, iterations, value);
             }
@@ -570,7 +574,7 @@ impl Nmpc {
                 None => self.projected_gradient_norm(),
             };
             // Tightening stops where f64 does (a residual of 1e-12 on inputs of order 1).
-            if gradient <= self.cfg.gradient_tolerance {
+            if gradient <= self.cfg.settings.gradient_tolerance {
                 passed = true;
                 break;
             }
@@ -579,6 +583,7 @@ impl Nmpc {
             }
             let left = match self
                 .cfg
+                .settings
                 .max_duration()
                 .map(|cap| cap.checked_sub(start.elapsed()))
             {
@@ -586,13 +591,19 @@ impl Nmpc {
                 Some(Some(left)) => Some(left),
                 None => None,
             };
-            tolerance *= (self.cfg.gradient_tolerance / gradient).min(0.5);
+            tolerance *= (self.cfg.settings.gradient_tolerance / gradient).min(0.5);
             self.refined.copy_from_slice(&self.u);
             // The softened problem's valley is crossed in long steps; the stiff penalties then
             // only correct its small violations.
-            if self.cfg.refine_penalty_scale < 1.0 && iterations + 10 < cap {
+            if self.cfg.settings.refine_penalty_scale < 1.0 && iterations + 10 < cap {
                 let half = (cap - iterations) / 2;
-                match self.panoc_with(true, left, self.cfg.tolerance, half, Some(&evaluations)) {
+                match self.panoc_with(
+                    true,
+                    left,
+                    self.cfg.settings.tolerance,
+                    half,
+                    Some(&evaluations),
+                ) {
                     Ok((_, its, _)) => iterations += its,
                     Err(_) => {
                         self.u.copy_from_slice(&self.refined);
@@ -715,7 +726,7 @@ impl Nmpc {
         start: Instant,
     ) -> Result<(ExitStatus, usize, f64), SolverError> {
         self.warm.copy_from_slice(&self.u);
-        let mut best = self.run_panoc(self.cfg.max_duration());
+        let mut best = self.run_panoc(self.cfg.settings.max_duration());
         let mut iterations = best.as_ref().map_or(0, |b| b.1);
         // Only a plan that stays level near another robot can be stuck in the plane: once the
         // problem is not symmetric in z, its gradient leads out of the plane by itself.
@@ -729,7 +740,7 @@ impl Nmpc {
         self.best.copy_from_slice(&self.u);
         let push = 0.5 * self.upper[2];
         for sign in [1.0, -1.0] {
-            let budget = match self.cfg.max_duration() {
+            let budget = match self.cfg.settings.max_duration() {
                 Some(cap) => match cap.checked_sub(start.elapsed()) {
                     Some(left) if !left.is_zero() => Some(left),
                     _ => break,
@@ -763,7 +774,7 @@ impl Nmpc {
 
     /// Replaces `u` by the fallback sequence and says which one it was.
     fn apply_fallback(&mut self) -> Fallback {
-        let n = self.cfg.horizon;
+        let n = self.cfg.settings.horizon;
         match self.accepted_age {
             Some(age) if age < n => {
                 for k in 0..n {
@@ -797,7 +808,7 @@ impl Nmpc {
 
     fn fill_plan(&mut self) {
         let mut x = self.data.x0;
-        for k in 0..self.cfg.horizon {
+        for k in 0..self.cfg.settings.horizon {
             x = self.cfg.model.step(
                 &x,
                 &Control::new(self.u[3 * k], self.u[3 * k + 1], self.u[3 * k + 2]),

@@ -52,7 +52,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn solves_do_not_allocate() {
     let cfg = MpcConfig::default();
-    let n = cfg.horizon;
+    let n = cfg.settings.horizon;
     let dt = cfg.model.dt_s();
     let mut mpc = Nmpc::new(cfg, 5, 3);
     let mut x = hover_state([-3.0, 0.0, 1.2]);

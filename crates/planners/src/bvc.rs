@@ -17,7 +17,7 @@
 //! were chosen on instances 0–9 of the swap scenarios: with the plane rotation alone 6–10 of 10
 //! symmetric swaps time out; with the goal rule alone 1–2 of 10 still do; with both, none.
 
-use swarmcast_core::config::BvcSettings;
+use swarmcast_core::config::{BvcSettings, GuideSettings};
 use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_mpc::{MpcConfig, Nmpc};
 
@@ -30,6 +30,7 @@ pub struct BufferedVoronoi {
     mpc: Nmpc,
     /// The cell and deadlock rules.
     pub settings: BvcSettings,
+    guide: GuideSettings,
     near: Neighbours,
     positions: Vec<[f64; 3]>,
 }
@@ -40,6 +41,7 @@ impl BufferedVoronoi {
         Self {
             mpc: Nmpc::new(cfg, robots.saturating_sub(1), obstacles),
             settings,
+            guide: GuideSettings::default(),
             near: Neighbours::new(robots, obstacles),
             positions: Vec::with_capacity(robots),
         }
@@ -49,6 +51,13 @@ impl BufferedVoronoi {
     /// default).
     pub fn with_neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
         self.near.settings = neighbourhood;
+        self
+    }
+
+    /// The same robot, aiming round static obstacles as `guide` says (on by default; its
+    /// right-hand rule is the predictive planners', BVC has its own in `settings`).
+    pub fn with_guide(mut self, guide: GuideSettings) -> Self {
+        self.guide = guide;
         self
     }
 
@@ -115,8 +124,9 @@ impl RobotPlanner for BufferedVoronoi {
         let to_goal = [goal_m[0] - p[0], goal_m[1] - p[1], goal_m[2] - p[2]];
         let distance = (to_goal[0].powi(2) + to_goal[1].powi(2) + to_goal[2].powi(2)).sqrt();
         let speed = (v[0].powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt();
-        let goal_m =
-            crate::guide::goal_for(self.mpc.config(), &input.state, goal_m, memory.obstacles());
+        let radius_m = self.mpc.config().robot_radius_m;
+        let obstacles = memory.obstacles();
+        let goal_m = crate::guide::goal_for(&self.guide, radius_m, &input.state, goal_m, obstacles);
         let goal = if distance > 0.5 && speed < self.settings.deadlock_speed_mps {
             // Right of the goal direction, seen from above, 1 m out.
             let (ex, ey) = (to_goal[0] / distance, to_goal[1] / distance);
@@ -127,7 +137,7 @@ impl RobotPlanner for BufferedVoronoi {
         self.mpc.set_state_and_goal(&input.state, goal);
         self.mpc.clear_neighbours();
         let buffer = input.robot_radius_m + self.settings.extra_buffer_m;
-        let horizon_s = self.mpc.config().horizon as f64 * input.dt_s;
+        let horizon_s = self.mpc.config().horizon() as f64 * input.dt_s;
         self.near.select(memory, input.ego_index, horizon_s);
         // The ego first, then its neighbours in index order (the faces' order of a full team).
         self.positions.clear();

@@ -6,6 +6,7 @@
 //! their stage k + 1 is the position at the ego's stage k (the last stage is extrapolated
 //! linearly). At the first step, robots without a plan are predicted at constant velocity.
 
+use swarmcast_core::config::GuideSettings;
 use swarmcast_core::sim::{RobotCommand, TeamPlanner, TeamView};
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
@@ -25,6 +26,7 @@ pub struct Centralized {
     /// Report of each robot's last solve.
     pub last_reports: Vec<Option<SolveReport>>,
     probe: Option<ReferenceProbe>,
+    guide: GuideSettings,
 }
 
 /// Robot 0's problem re-solved by a high-accuracy solver at every `every`-th step.
@@ -38,15 +40,18 @@ struct ReferenceProbe {
 impl Centralized {
     /// One NMPC per robot for a team of `robots` among up to `obstacles` obstacles.
     pub fn new(cfg: MpcConfig, robots: usize, obstacles: usize) -> Self {
-        let n = cfg.horizon;
+        let n = cfg.horizon();
         Self {
             controllers: (0..robots)
                 .map(|i| {
-                    let mut cfg = cfg.clone();
-                    cfg.fault_injection = cfg.fault_injection.map(|f| f.for_robot(i as u64));
-                    Nmpc::new(cfg, robots.saturating_sub(1), obstacles)
+                    Nmpc::new(
+                        cfg.clone().for_robot(i as u64),
+                        robots.saturating_sub(1),
+                        obstacles,
+                    )
                 })
                 .collect(),
+            guide: GuideSettings::default(),
             plans: vec![vec![[0.0; 3]; n]; robots],
             planned_this_step: vec![false; robots],
             has_plan: vec![false; robots],
@@ -61,7 +66,7 @@ impl Centralized {
     /// the others' previous-step plans (time-shifted), none sees a plan of this step, so no robot
     /// has priority. The plans still travel between robots: it communicates.
     pub fn simultaneous(cfg: MpcConfig, robots: usize, obstacles: usize) -> Self {
-        let n = cfg.horizon;
+        let n = cfg.horizon();
         Self {
             next_plans: Some(vec![vec![[0.0; 3]; n]; robots]),
             ..Self::new(cfg, robots, obstacles)
@@ -89,6 +94,13 @@ impl Centralized {
             "plan order {order:?} is not a permutation"
         );
         self.order = order;
+        self
+    }
+
+    /// The same team, aiming round static obstacles as `guide` says (on by default; the
+    /// right-hand rule is the decentralized planners' and does not apply here).
+    pub fn with_guide(mut self, guide: GuideSettings) -> Self {
+        self.guide = guide;
         self
     }
 
@@ -150,10 +162,11 @@ impl TeamPlanner for Centralized {
             let i = self.order[step];
             let start = std::time::Instant::now();
             let mpc = &mut self.controllers[i];
-            let horizon = mpc.config().horizon;
+            let horizon = mpc.config().horizon();
             let dt = view.dt_s;
             let goal = crate::guide::goal_for(
-                mpc.config(),
+                &self.guide,
+                mpc.config().robot_radius_m,
                 &view.states[i],
                 view.goals[i],
                 view.obstacles,

@@ -12,7 +12,7 @@
 //! the real goal returns. Moving obstacles (walkers) are left to the NMPC's
 //! predictions, as in the paper.
 
-use swarmcast_core::config::MpcConfig;
+use swarmcast_core::config::GuideSettings;
 use swarmcast_core::model::State;
 use swarmcast_core::observation::ObstacleObservation;
 use swarmcast_core::world::Vec3;
@@ -39,21 +39,22 @@ pub struct GuideObstacle {
     pub semi_axes_m: Vec3,
 }
 
-/// The goal an NMPC with `cfg` should aim at from `state` (position first) among `obstacles`:
-/// [`guided_goal`] when `cfg.static_obstacle_guide` is on, else `goal_m`.
+/// The goal a robot of radius `robot_radius_m` (m) should aim at from `state` (position first)
+/// among `obstacles`: [`guided_goal`] when `guide.static_obstacles` is on, else `goal_m`.
 pub fn goal_for(
-    cfg: &MpcConfig,
+    guide: &GuideSettings,
+    robot_radius_m: f64,
     state: &State,
     goal_m: Vec3,
     obstacles: &[ObstacleObservation],
 ) -> Vec3 {
-    if !cfg.static_obstacle_guide || obstacles.is_empty() {
+    if !guide.static_obstacles || obstacles.is_empty() {
         return goal_m;
     }
     guided_goal(
         [state[0], state[1], state[2]],
         goal_m,
-        cfg.robot_radius_m,
+        robot_radius_m,
         obstacles.iter().map(|o| GuideObstacle {
             position_m: o.position,
             velocity_mps: o.velocity,

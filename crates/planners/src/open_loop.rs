@@ -48,7 +48,7 @@ impl Predictor for OpenLoopMpcPredictor {
         out: &mut [Vec3],
     ) {
         let dt = memory.dt_s;
-        let n_mpc = self.mpc.config().horizon;
+        let n_mpc = self.mpc.config().horizon();
         for (qi, &q) in queries.iter().enumerate() {
             let r = memory.robot(0, q);
             let x0 = State::from([

@@ -41,7 +41,7 @@ pub fn add_cvm_obstacles_ahead(
     dt: f64,
     ahead: usize,
 ) {
-    let horizon = mpc.config().horizon;
+    let horizon = mpc.config().horizon();
     for o in obstacles {
         mpc.add_obstacle(
             o.semi_axes,

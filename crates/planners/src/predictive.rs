@@ -1,6 +1,7 @@
 //! A decentralized robot: a [`Predictor`] for its neighbours and its own NMPC. No plan ever
 //! reaches it: its only input is its own [`PlanInput`].
 
+use swarmcast_core::config::GuideSettings;
 use swarmcast_core::model::Vehicle;
 use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::predict::{ObservationMemory, Predictor};
@@ -33,14 +34,16 @@ pub struct PredictiveMpc<P: Predictor> {
     ranked: Vec<(f64, usize)>,
     learned: Vec<usize>,
     learned_predictions: Vec<Vec3>,
+    guide: GuideSettings,
 }
 
 impl<P: Predictor> PredictiveMpc<P> {
     /// A robot among up to `robots` robots (itself included) and `obstacles` obstacles (room is
     /// reserved for them; more are accepted).
     pub fn new(predictor: P, cfg: MpcConfig, robots: usize, obstacles: usize) -> Self {
-        let horizon = cfg.horizon;
+        let horizon = cfg.horizon();
         Self {
+            guide: GuideSettings::default(),
             predictor,
             mpc: Nmpc::new(cfg, robots.saturating_sub(1), obstacles),
             near: Neighbours::new(robots, obstacles),
@@ -49,6 +52,13 @@ impl<P: Predictor> PredictiveMpc<P> {
             learned: Vec::with_capacity(robots),
             learned_predictions: Vec::with_capacity(robots * horizon),
         }
+    }
+
+    /// The same robot, aiming where `guide` says: round static obstacles and by the right-hand
+    /// rule (both on by default).
+    pub fn with_guide(mut self, guide: GuideSettings) -> Self {
+        self.guide = guide;
+        self
     }
 
     /// The same robot, predicting and planning against only its `neighbourhood` (everyone by
@@ -117,7 +127,7 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
 
     fn plan(&mut self, input: &PlanInput<'_>, out: &mut StepOutput) {
         let memory = input.memory;
-        let horizon = self.mpc.config().horizon;
+        let horizon = self.mpc.config().horizon();
         let ahead = input.commands_in_flight.len();
         let span = ahead + horizon;
         let horizon_s = (ahead + horizon) as f64 * input.dt_s;
@@ -135,15 +145,16 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
                 start_state = model.step(&start_state, control);
             }
         }
+        let radius_m = self.mpc.config().robot_radius_m;
         let goal = crate::guide::goal_for(
-            self.mpc.config(),
+            &self.guide,
+            radius_m,
             &start_state,
             input.observation.goal_m,
             memory.obstacles(),
         );
         // The right-hand rule where the guide left the goal alone (a detour round a pillar keeps
         // the side the guide chose).
-        let cfg = self.mpc.config();
         let goal = if goal == input.observation.goal_m {
             crate::right_hand::right_hand_goal(
                 [start_state[0], start_state[1], start_state[2]],
@@ -154,8 +165,8 @@ impl<P: Predictor> RobotPlanner for PredictiveMpc<P> {
                 &self.near.obstacles,
                 ahead,
                 input.dt_s,
-                cfg.robot_radius_m,
-                cfg.right_hand_turn_rad,
+                radius_m,
+                self.guide.right_hand_turn_rad,
             )
         } else {
             goal

@@ -28,7 +28,7 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
-use swarmcast_core::config::{BvcSettings, MpcConfig};
+use swarmcast_core::config::{BvcSettings, GuideSettings, MpcSettings};
 use swarmcast_core::model::{Control, Vehicle, VehicleModel, VehicleSpec};
 use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::observation::{
@@ -38,6 +38,7 @@ use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::{WorldBox, DEFAULT_ROBOT_RADIUS_M};
 use swarmcast_lstm::config::MAX_STEPS as MAX_MODEL_STEPS;
 use swarmcast_lstm::{Condition, LstmPredictor, ModelError, ModelSource};
+use swarmcast_mpc::MpcConfig;
 
 use crate::robot_planner::{PlanInput, RobotPlanner, StepOutput, MEMORY_LENGTH};
 use crate::{BufferedVoronoi, ConstantVelocityPredictor, GoToGoal, PlannerKind, PredictiveMpc};
@@ -82,8 +83,10 @@ pub struct RobotConfig {
     pub robot_radius_m: f64,
     /// The box the robot must stay in (m).
     pub world: WorldBox,
-    /// NMPC settings (`model`, `robot_radius_m` and `world` come from the fields above).
-    pub mpc: MpcConfig,
+    /// NMPC settings (the NMPC's vehicle, radius and world are the fields above).
+    pub mpc: MpcSettings,
+    /// Where the MPC-based planners aim: round static obstacles, the right-hand rule.
+    pub guide: GuideSettings,
     /// Buffered-Voronoi-cell settings (`bvc` planner).
     pub bvc: BvcSettings,
     /// The robots and obstacles it predicts and plans against (cvm, rnn, bvc), and those its
@@ -108,7 +111,8 @@ impl Default for RobotConfig {
             dt_s: 0.05,
             robot_radius_m: DEFAULT_ROBOT_RADIUS_M,
             world: WorldBox::default(),
-            mpc: MpcConfig::default(),
+            mpc: MpcSettings::default(),
+            guide: GuideSettings::default(),
             bvc: BvcSettings::default(),
             neighbourhood: Neighbourhood::default(),
             latency_compensation_steps: 0,
@@ -207,8 +211,14 @@ impl RobotBuilder {
     }
 
     /// NMPC settings.
-    pub fn mpc(mut self, mpc: MpcConfig) -> Self {
+    pub fn mpc(mut self, mpc: MpcSettings) -> Self {
         self.config.mpc = mpc;
+        self
+    }
+
+    /// Where the MPC-based planners aim (round static obstacles, the right-hand rule).
+    pub fn guide(mut self, guide: GuideSettings) -> Self {
+        self.config.guide = guide;
         self
     }
 
@@ -270,6 +280,7 @@ impl RobotBuilder {
         c.world = scenario.world;
         c.vehicle = scenario.vehicle;
         c.mpc = scenario.planner.mpc.clone();
+        c.guide = scenario.planner.guide;
         c.bvc = scenario.planner.bvc;
         c.neighbourhood = scenario.planner.neighbourhood;
         c.condition = Condition::of_world(&scenario.sensing, &scenario.plant, scenario.dt_s);
@@ -319,6 +330,9 @@ impl RobotBuilder {
         c.mpc
             .check()
             .map_err(|(f, r)| invalid(format!("mpc.{f}"), r))?;
+        c.guide
+            .check()
+            .map_err(|(f, r)| invalid(format!("guide.{f}"), r))?;
         c.bvc
             .check()
             .map_err(|(f, r)| invalid(format!("bvc.{f}"), r))?;
@@ -335,13 +349,9 @@ impl RobotBuilder {
             ));
         }
         let vehicle = VehicleModel::from_spec(&c.vehicle, c.dt_s);
-        let mut mpc = MpcConfig {
-            model: vehicle,
-            robot_radius_m: c.robot_radius_m,
-            world: c.world,
-            ..c.mpc.clone()
-        };
-        mpc.fault_injection = mpc.fault_injection.map(|f| f.for_robot(self.id));
+        let mpc =
+            MpcConfig::new(c.mpc.clone(), vehicle, c.robot_radius_m, c.world).for_robot(self.id);
+        let guide = c.guide;
         // Room for the neighbourhood (and a few reachable beyond it), not the whole team.
         let (robots, obstacles) = (
             self.team_hint.0.min(2 * c.neighbourhood.max_robots),
@@ -381,13 +391,16 @@ impl RobotBuilder {
         } else if let Some((predictor, steps)) = self.custom_predictor {
             memory_length = history_range("predictor", steps)?;
             Box::new(
-                PredictiveMpc::new(predictor, mpc, robots + 1, obstacles).with_neighbourhood(near),
+                PredictiveMpc::new(predictor, mpc, robots + 1, obstacles)
+                    .with_neighbourhood(near)
+                    .with_guide(guide),
             )
         } else {
             match c.planner {
                 PlannerKind::Cvm => Box::new(
                     PredictiveMpc::new(ConstantVelocityPredictor, mpc, robots + 1, obstacles)
-                        .with_neighbourhood(near),
+                        .with_neighbourhood(near)
+                        .with_guide(guide),
                 ),
                 PlannerKind::Rnn => {
                     let predictor = match self.lstm {
@@ -395,7 +408,7 @@ impl RobotBuilder {
                         None => c.model.predictor()?,
                     };
                     let model = &predictor.network().config;
-                    check_model(model, c.dt_s, mpc.horizon)?;
+                    check_model(model, c.dt_s, mpc.horizon())?;
                     memory_length = model.history;
                     Box::new(
                         PredictiveMpc::new(
@@ -406,12 +419,14 @@ impl RobotBuilder {
                             robots + 1,
                             obstacles,
                         )
-                        .with_neighbourhood(near),
+                        .with_neighbourhood(near)
+                        .with_guide(guide),
                     )
                 }
                 PlannerKind::Bvc => Box::new(
                     BufferedVoronoi::new(mpc, c.bvc, robots + 1, obstacles)
-                        .with_neighbourhood(near),
+                        .with_neighbourhood(near)
+                        .with_guide(guide),
                 ),
                 PlannerKind::GoToGoal => Box::new(GoToGoal::new(vehicle)),
                 PlannerKind::Centralized | PlannerKind::SharedPlans => {
@@ -658,13 +673,13 @@ mod tests {
         let err = |b: RobotBuilder| b.build().err().expect("must fail").to_string();
         assert!(err(RobotController::builder(0, PlannerKind::Centralized)).contains("planner"));
         assert!(err(RobotController::builder(0, PlannerKind::Rnn).dt_s(0.1)).contains("model.dt_s"));
-        let long = MpcConfig::default().with_horizon(30);
+        let long = MpcSettings::default().with_horizon(30);
         assert!(
             err(RobotController::builder(0, PlannerKind::Rnn).mpc(long)).contains("model.horizon")
         );
-        let bad = MpcConfig {
+        let bad = MpcSettings {
             tolerance: f64::NAN,
-            ..MpcConfig::default()
+            ..MpcSettings::default()
         };
         assert!(
             err(RobotController::builder(0, PlannerKind::Cvm).mpc(bad)).contains("mpc.tolerance")

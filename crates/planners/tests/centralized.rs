@@ -3,7 +3,7 @@
 use swarmcast_core::metrics::EpisodeMetrics;
 use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::Simulation;
-use swarmcast_mpc::MpcConfig;
+use swarmcast_mpc::{MpcConfig, MpcSettings};
 use swarmcast_planners::Centralized;
 
 const HEAD_ON: &str = r#"
@@ -70,10 +70,10 @@ fn robot_crossing_a_moving_obstacle_avoids_it() {
 #[test]
 fn forced_solver_failures_fall_back_and_are_counted() {
     // A zero wall-clock cap makes every solve run out of time.
-    let cfg = MpcConfig {
+    let cfg = MpcConfig::with_settings(MpcSettings {
         max_solve_time_s: Some(0.0),
-        ..MpcConfig::default()
-    };
+        ..MpcSettings::default()
+    });
     let m = run(HEAD_ON, cfg);
     assert_eq!(m.solver_failures, 2 * m.steps, "every robot-step failed");
     // With no accepted plan the fallback brakes: the robots hover at their starts, time out,
@@ -86,20 +86,23 @@ fn forced_solver_failures_fall_back_and_are_counted() {
 fn the_reference_probe_re_solves_exactly_the_planners_problem() {
     let scenario = Scenario::from_toml_str(HEAD_ON, "test.toml").unwrap();
     let run_with = |reference: MpcConfig| {
-        let mut planner =
-            Centralized::new(scenario.mpc_config(), 2, 0).with_reference_probe(10, reference);
+        let mut planner = Centralized::new(MpcConfig::for_scenario(&scenario), 2, 0)
+            .with_reference_probe(10, reference);
         let log = Simulation::new(&scenario, 5).run(&mut planner);
         (log.commands.len(), planner.reference_gaps().to_vec())
     };
     // The same settings from the same warm start: the very same solve, a gap of exactly 0.
-    let (steps, same) = run_with(scenario.mpc_config());
+    let (steps, same) = run_with(MpcConfig::for_scenario(&scenario));
     assert_eq!(same.len(), steps.div_ceil(10), "{same:?}");
     assert!(same.iter().all(|g| *g == 0.0), "{same:?}");
     // A far more accurate solve of the same problem never ends far above the planner's.
     let (_, tight) = run_with(MpcConfig {
-        tolerance: 1e-10,
-        max_iterations: 20_000,
-        ..scenario.mpc_config()
+        settings: MpcSettings {
+            tolerance: 1e-10,
+            max_iterations: 20_000,
+            ..MpcConfig::for_scenario(&scenario).settings.clone()
+        },
+        ..MpcConfig::for_scenario(&scenario)
     });
     assert!(tight.iter().all(|g| *g > -1e-3), "{tight:?}");
 }
@@ -134,11 +137,11 @@ fn simultaneous_robots_plan_without_priority() {
     let first_plans = head_on_plans_at_0_85_s;
     // Sequential: robot 1 reads robot 0's fresh plan, robot 0 only robot 1's previous one;
     // their problems differ.
-    let sequential = first_plans(Centralized::new(scenario.mpc_config(), 2, 0));
+    let sequential = first_plans(Centralized::new(MpcConfig::for_scenario(&scenario), 2, 0));
     assert!(mirrored_gap_m(&sequential) > 0.05, "{sequential:?}");
     // Simultaneous: nobody sees a plan of this step, so the mirror-image problems give
     // mirror-image plans.
-    let simultaneous = Centralized::simultaneous(scenario.mpc_config(), 2, 0);
+    let simultaneous = Centralized::simultaneous(MpcConfig::for_scenario(&scenario), 2, 0);
     assert!(simultaneous.is_simultaneous());
     let simultaneous = first_plans(simultaneous);
     assert!(mirrored_gap_m(&simultaneous) < 1e-3, "{simultaneous:?}");
@@ -148,8 +151,9 @@ fn simultaneous_robots_plan_without_priority() {
 fn the_plan_order_decides_who_gives_way() {
     let scenario = Scenario::from_toml_str(HEAD_ON, "test.toml").unwrap();
     let plans_after_17_steps = head_on_plans_at_0_85_s;
-    let by_index = plans_after_17_steps(Centralized::new(scenario.mpc_config(), 2, 0));
-    let reversed = Centralized::new(scenario.mpc_config(), 2, 0).with_order(vec![1, 0]);
+    let by_index = plans_after_17_steps(Centralized::new(MpcConfig::for_scenario(&scenario), 2, 0));
+    let reversed =
+        Centralized::new(MpcConfig::for_scenario(&scenario), 2, 0).with_order(vec![1, 0]);
     assert_eq!(reversed.order(), [1, 0]);
     let reversed = plans_after_17_steps(reversed);
     // The swap is its own mirror image with the robots exchanged: robot 1 planning first does
@@ -172,7 +176,7 @@ fn simultaneous_robots_swap_without_collision() {
     // Off the axis by 0.2 m: an exactly mirrored swap would stay mirrored for ever.
     let text = HEAD_ON.replacen("[-2.5, 0.0, 1.2]", "[-2.5, 0.2, 1.2]", 1);
     let scenario = Scenario::from_toml_str(&text, "test.toml").unwrap();
-    let mut planner = Centralized::simultaneous(scenario.mpc_config(), 2, 0);
+    let mut planner = Centralized::simultaneous(MpcConfig::for_scenario(&scenario), 2, 0);
     let m = EpisodeMetrics::from_log(&Simulation::new(&scenario, 5).run(&mut planner));
     assert!(!m.collision && !m.timeout, "{m:?}");
     assert!(m.min_separation_m >= 0.8, "{}", m.min_separation_m);

@@ -72,11 +72,14 @@ pub struct ClosedLoopGap {
 fn closed_loop_gap(scenarios: &[swarmcast_core::scenario::Scenario]) -> ClosedLoopGap {
     let mut gaps = Vec::new();
     for (k, scenario) in scenarios.iter().enumerate() {
-        let cfg = scenario.mpc_config();
+        let cfg = swarmcast_mpc::MpcConfig::for_scenario(scenario);
         let reference = swarmcast_mpc::MpcConfig {
-            tolerance: 1e-10,
-            max_iterations: 20_000,
-            max_solve_time_s: None,
+            settings: swarmcast_mpc::MpcSettings {
+                tolerance: 1e-10,
+                max_iterations: 20_000,
+                max_solve_time_s: None,
+                ..cfg.settings.clone()
+            },
             ..cfg.clone()
         };
         let mut planner = swarmcast_planners::Centralized::new(
@@ -84,6 +87,7 @@ fn closed_loop_gap(scenarios: &[swarmcast_core::scenario::Scenario]) -> ClosedLo
             scenario.robots.len(),
             scenario.obstacles.len(),
         )
+        .with_guide(scenario.planner.guide)
         .with_reference_probe(10, reference);
         Simulation::new(scenario, k as u64).run(&mut planner);
         gaps.extend_from_slice(planner.reference_gaps());
@@ -220,11 +224,10 @@ fn compare_modes(
             let mut times = Vec::new();
             let mut episodes = Vec::new();
             for (k, scenario) in scenarios.iter().enumerate() {
-                let cfg = swarmcast_mpc::MpcConfig {
-                    constraint_mode: mode,
-                    ..scenario.mpc_config()
-                };
-                let mut planner = swarmcast_planners::Centralized::new(cfg, scenario.robots.len(), scenario.obstacles.len());
+                let mut cfg = swarmcast_mpc::MpcConfig::for_scenario(scenario);
+                cfg.settings.constraint_mode = mode;
+                let mut planner = swarmcast_planners::Centralized::new(cfg, scenario.robots.len(), scenario.obstacles.len())
+                    .with_guide(scenario.planner.guide);
                 let log = Simulation::new(scenario, k as u64).run(&mut planner);
                 times.extend(log.commands.iter().flat_map(|s| s.iter().map(|c| c.planning_time_s * 1e3)));
                 episodes.push(EpisodeMetrics::from_log(&log));
@@ -574,7 +577,9 @@ pub fn bench(
         ));
     }
     let gaps = swarmcast_mpc::reference::reference_check(
-        &settings.map_or_else(swarmcast_mpc::MpcConfig::default, |p| p.mpc.clone()),
+        &swarmcast_mpc::MpcConfig::with_settings(
+            settings.map(|p| p.mpc.clone()).unwrap_or_default(),
+        ),
         20,
         5,
         2,

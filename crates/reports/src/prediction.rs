@@ -12,7 +12,7 @@ use swarmcast_data::dataset::DemoLog;
 use swarmcast_data::sensed::{sensed_copy, InputNoise};
 use swarmcast_data::windows::windows;
 use swarmcast_lstm::{LstmPredictor, ModelSource};
-use swarmcast_mpc::MpcConfig;
+use swarmcast_mpc::{MpcConfig, MpcSettings};
 use swarmcast_planners::{ConstantVelocityPredictor, OpenLoopMpcPredictor};
 
 use swarmcast_eval::error::{bad_option, Result};
@@ -545,13 +545,16 @@ pub fn prediction_curves(
             ));
         }
         if !no_mpc {
+            // The demonstrating planner's settings (see `generate`).
+            let settings = MpcSettings {
+                vertical_starts: false,
+                gradient_tolerance: 0.0,
+                ..MpcSettings::default()
+            };
             let cfg = MpcConfig {
                 model: swarmcast_core::model::VehicleModel::bebop(log.dt_s),
                 robot_radius_m: log.robot_radius_m,
-                // The demonstrating planner's settings (see `generate`).
-                vertical_starts: false,
-                gradient_tolerance: 0.0,
-                ..MpcConfig::default()
+                ..MpcConfig::with_settings(settings)
             };
             methods.push(Method::OpenLoop(Box::new(OpenLoopMpcPredictor::new(
                 cfg,

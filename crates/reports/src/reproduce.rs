@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use swarmcast_core::config::{MpcConfig, PlanOrder, PlannerSettings};
+use swarmcast_core::config::{GuideSettings, PlanOrder, PlannerSettings};
 use swarmcast_core::metrics::{EpisodeMetrics, Percentiles, Summary};
 use swarmcast_core::scenario::{Generator, PlantSpec};
 use swarmcast_lstm::{ModelSource, ShippedModel};
@@ -451,8 +451,8 @@ pub fn reproduce(a: &ReproduceOptions, out: &Path, progress: &dyn Progress) -> R
     swarmcast_io::json::write_json(&out.join("table1_right_hand.json"), &right_hand)?;
     let _ = writeln!(
         report,
-        "\n## Table I with the right-hand rule (the decentralized planners' default)\n\nThe same instances with `[planner.mpc] right_hand_turn_rad = {}` (the default of `evaluate` and `run`; the tables above fly the paper's planners, with 0): a robot whose straight flight to its goal meets a neighbour's prediction aims at its goal turned that far to its right.\n\n{}",
-        MpcConfig::default().right_hand_turn_rad,
+        "\n## Table I with the right-hand rule (the decentralized planners' default)\n\nThe same instances with `[planner.guide] right_hand_turn_rad = {}` (the default of `evaluate` and `run`; the tables above fly the paper's planners, with 0): a robot whose straight flight to its goal meets a neighbour's prediction aims at its goal turned that far to its right.\n\n{}",
+        GuideSettings::default().right_hand_turn_rad,
         table_one(&right_hand)
     );
     let _ = writeln!(report, "RNN versus centralized mean duration:\n");

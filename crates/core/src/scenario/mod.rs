@@ -59,7 +59,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{MpcConfig, PlannerSettings};
+use crate::config::PlannerSettings;
 use crate::model::{VehicleModel, VehicleSpec};
 use crate::toml_input::parse_toml;
 use crate::world::{
@@ -330,17 +330,6 @@ impl Scenario {
     /// The robots' vehicle with the scenario's sampling time.
     pub fn vehicle_model(&self) -> VehicleModel {
         VehicleModel::from_spec(&self.vehicle, self.dt_s)
-    }
-
-    /// The NMPC settings of this scenario's robots: the `[planner.mpc]` table with the scenario's
-    /// vehicle, Δt, robot radius and world.
-    pub fn mpc_config(&self) -> MpcConfig {
-        MpcConfig {
-            model: self.vehicle_model(),
-            robot_radius_m: self.robot_radius_m,
-            world: self.world,
-            ..self.planner.mpc.clone()
-        }
     }
 
     /// Reads, parses and validates a scenario file.
