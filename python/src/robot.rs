@@ -284,15 +284,21 @@ impl PyRobot {
     ) -> PyResult<Self> {
         let mut config = robot_config(config)?;
         if let Some(name) = planner {
-            config.planner = name
+            let kind = name
                 .parse::<PlannerKind>()
                 .map_err(|e| value_error(e.to_string()))?;
+            // The config's NMPC, guide and neighbourhood settings carry over to the planner named.
+            config.planner = config.planner.with_kind(kind).ok_or_else(|| {
+                value_error(format!(
+                    "planner: `{kind}` plans the whole team with shared plans; a Robot flies rnn, cvm, bvc or go-to-goal"
+                ))
+            })?;
         }
+        let mut builder = RobotController::builder(id, config.planner.kind()).config(config);
         // Without a model, the shipped default, as everywhere; a scenario tells it its world.
         if let Some(model) = model {
-            config.model = ModelSource::parse(model).map_err(errors::model)?;
+            builder = builder.model(ModelSource::parse(model).map_err(errors::model)?);
         }
-        let mut builder = RobotController::builder(id, config.planner).config(config);
         if let Some(s) = scenario {
             builder = builder.scenario(&s.scenario);
         }

@@ -57,7 +57,16 @@ def test_bad_arrays_and_names():
 
 def test_bad_robot_configs_and_observations():
     with pytest.raises(ValueError, match="horizn"):
-        sc.Robot(0, "cvm", config={"mpc": {"horizn": 20}})
+        sc.Robot(0, "cvm", config={"planner": {"kind": "cvm", "mpc": {"horizn": 20}}})
+    # The planner table holds only its own planner's settings, and never a communicating one.
+    with pytest.raises(ValueError, match="model"):
+        sc.Robot(0, config={"planner": {"kind": "cvm", "model": "interaction"}})
+    with pytest.raises(ValueError, match="model"):
+        sc.Robot(0, "bvc", model="interaction")
+    with pytest.raises(ValueError, match="whole team"):
+        sc.Robot(0, config={"planner": "centralized"})
+    with pytest.raises(ValueError, match="whole team"):
+        sc.Robot(0, "centralized")
     with pytest.raises(ValueError, match="dt_s"):
         sc.Robot(0, "cvm", config="dt_s = -1.0")
     with pytest.raises(ValueError, match="no-such-model"):
@@ -98,4 +107,7 @@ def test_dicts_reach_the_library_without_a_json_detour():
         sc.Robot(0, "cvm", config={"dt_s": float("nan")})
     sc.Robot(0, "cvm", config={"dt_s": 0.05, "robot_radius_m": 1})
     with pytest.raises(ValueError, match="horizon"):
-        sc.Robot(0, "cvm", config={"mpc": {"horizon": 2.5}})
+        sc.Robot(0, config={"planner": {"kind": "cvm", "mpc": {"horizon": 2.5}}})
+    # The planner named carries the config's NMPC settings over.
+    with pytest.raises(ValueError, match="planner.mpc.horizon"):
+        sc.Robot(0, "bvc", config={"planner": {"kind": "cvm", "mpc": {"horizon": 0}}})

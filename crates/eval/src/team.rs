@@ -188,9 +188,10 @@ impl TeamSpec {
                     Some((family, _)) if mixed.contains(&i) => family,
                     _ => self.kind,
                 };
-                let mut builder = RobotController::builder(i as u64, kind)
-                    .scenario(scenario)
-                    .latency_compensation_steps(latency);
+                let mut builder = RobotController::builder(i as u64, kind).scenario(scenario);
+                if kind.predicts() {
+                    builder = builder.latency_compensation_steps(latency);
+                }
                 if kind.needs_model() {
                     let model = self.model_for().map(|(m, _)| &**m).ok_or_else(|| {
                         bad_option("model", "an rnn team needs a model (TeamSpec::with_model)")

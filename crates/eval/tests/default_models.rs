@@ -5,7 +5,7 @@
 use swarmcast_core::scenario::{Generator, PlantSpec, SensingSpec};
 use swarmcast_eval::{evaluate, NoProgress, Overrides, ScenarioSource, TeamSpec};
 use swarmcast_lstm::{Condition, ModelSource};
-use swarmcast_planners::RobotConfig;
+use swarmcast_planners::{RobotConfig, RobotPlannerConfig};
 
 #[test]
 fn every_world_flies_the_one_default_and_the_summary_names_it() {
@@ -38,8 +38,11 @@ fn every_world_flies_the_one_default_and_the_summary_names_it() {
     let default = Some("interaction-conditioned");
     assert_eq!(models, [default, None, default, None, default, None]);
     // The library's one-robot config flies the same default.
-    assert_eq!(RobotConfig::default().model, ModelSource::default());
-    assert_eq!(RobotConfig::default().condition, Condition::TRUE_STATES);
+    let RobotPlannerConfig::Rnn(rnn) = RobotConfig::default().planner else {
+        panic!("the default robot flies rnn")
+    };
+    assert_eq!(rnn.model, ModelSource::default());
+    assert_eq!(rnn.condition, Condition::TRUE_STATES);
 }
 
 #[test]

@@ -29,6 +29,7 @@ pub mod prediction;
 mod predictive;
 pub mod right_hand;
 pub mod robot;
+mod robot_config;
 mod robot_planner;
 mod team;
 
@@ -39,6 +40,9 @@ pub use go_to_goal::GoToGoal;
 pub use kind::{PlannerKind, UnknownPlanner};
 pub use open_loop::OpenLoopMpcPredictor;
 pub use predictive::{latency_compensated_name, PredictiveMpc};
-pub use robot::{BuildError, RobotBuilder, RobotConfig, RobotController};
+pub use robot::{
+    BuildError, BvcRobotSettings, GoToGoalSettings, PredictiveSettings, RnnSettings, RobotBuilder,
+    RobotConfig, RobotController, RobotPlannerConfig,
+};
 pub use robot_planner::{PlanInput, RobotPlanner, StepOutput, MEMORY_LENGTH};
 pub use team::Decentralized;

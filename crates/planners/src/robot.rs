@@ -27,7 +27,6 @@
 //! fn eavesdrop(o: &RobotObservation) -> usize { o.published.len() } // no such field
 //! ```
 
-use serde::{Deserialize, Serialize};
 use swarmcast_core::config::{BvcSettings, GuideSettings, MpcSettings};
 use swarmcast_core::model::{Control, Vehicle, VehicleModel, VehicleSpec};
 use swarmcast_core::neighbourhood::Neighbourhood;
@@ -35,91 +34,17 @@ use swarmcast_core::observation::{
     AgentObservation, BodyId, ObservationError, ObstacleObservation, RobotObservation,
 };
 use swarmcast_core::predict::{ObservationMemory, Predictor};
-use swarmcast_core::world::{WorldBox, DEFAULT_ROBOT_RADIUS_M};
+use swarmcast_core::world::WorldBox;
 use swarmcast_lstm::config::MAX_STEPS as MAX_MODEL_STEPS;
 use swarmcast_lstm::{Condition, LstmPredictor, ModelError, ModelSource};
 use swarmcast_mpc::MpcConfig;
 
+pub use crate::robot_config::{
+    BvcRobotSettings, GoToGoalSettings, PredictiveSettings, RnnSettings, RobotConfig,
+    RobotPlannerConfig,
+};
 use crate::robot_planner::{PlanInput, RobotPlanner, StepOutput, MEMORY_LENGTH};
 use crate::{BufferedVoronoi, ConstantVelocityPredictor, GoToGoal, PlannerKind, PredictiveMpc};
-
-/// A robot's whole configuration, as a file or a binding gives it. Every field has a default:
-/// the paper's planner (`rnn` on the shipped interaction model), the Bebop 2 at Δt = 0.05 s,
-/// r = 0.4 m, the paper's 10 × 10 × 3 m world and NMPC, no latency compensation.
-/// ```toml
-/// planner = "cvm"              # rnn | cvm | bvc | go-to-goal
-/// model = "interaction"        # a shipped model or a folder (rnn only)
-/// dt_s = 0.05
-/// robot_radius_m = 0.4
-/// latency_compensation_steps = 0
-/// [vehicle]
-/// type = "bebop2"
-/// [world]
-/// min_m = [-5.0, -5.0, 0.0]
-/// max_m = [5.0, 5.0, 3.0]
-/// [mpc]
-/// horizon = 20
-/// max_solve_time_s = 0.02      # a wall-clock cap for real-time use
-/// [bvc]
-/// extra_buffer_m = 0.02
-/// [neighbourhood]               # who it predicts and plans against
-/// radius_m = 12.0
-/// max_robots = 5
-/// encoded_robots = 6
-/// ```
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-#[non_exhaustive]
-pub struct RobotConfig {
-    /// Planner family (not `centralized`: it is not a per-robot planner).
-    pub planner: PlannerKind,
-    /// The learned model of the `rnn` planner.
-    pub model: ModelSource,
-    /// Vehicle model.
-    pub vehicle: VehicleSpec,
-    /// Control period Δt (s); the vehicle model's step and the model's sampling time.
-    pub dt_s: f64,
-    /// Robot radius r (m).
-    pub robot_radius_m: f64,
-    /// The box the robot must stay in (m).
-    pub world: WorldBox,
-    /// NMPC settings (the NMPC's vehicle, radius and world are the fields above).
-    pub mpc: MpcSettings,
-    /// Where the MPC-based planners aim: round static obstacles, the right-hand rule.
-    pub guide: GuideSettings,
-    /// Buffered-Voronoi-cell settings (`bvc` planner).
-    pub bvc: BvcSettings,
-    /// The robots and obstacles it predicts and plans against (cvm, rnn, bvc), and those its
-    /// learned predictor encodes around each predicted robot (rnn).
-    pub neighbourhood: Neighbourhood,
-    /// Steps of command latency to compensate (cvm and rnn): plan from the own state predicted
-    /// through the commands still in flight. 0 = off.
-    pub latency_compensation_steps: usize,
-    /// The world the robot predicts in, as it knows it (rnn): whether its observations are
-    /// filter estimates, their position noise, the plant's command latency. A conditioned
-    /// model reads it (`swarmcast_lstm::condition`); [`RobotBuilder::scenario`] sets it from the
-    /// scenario's `[sensing]` and `[plant]`. Default: the true states and the ideal plant.
-    pub condition: Condition,
-}
-
-impl Default for RobotConfig {
-    fn default() -> Self {
-        Self {
-            planner: PlannerKind::Rnn,
-            model: ModelSource::default(),
-            vehicle: VehicleSpec::default(),
-            dt_s: 0.05,
-            robot_radius_m: DEFAULT_ROBOT_RADIUS_M,
-            world: WorldBox::default(),
-            mpc: MpcSettings::default(),
-            guide: GuideSettings::default(),
-            bvc: BvcSettings::default(),
-            neighbourhood: Neighbourhood::default(),
-            latency_compensation_steps: 0,
-            condition: Condition::TRUE_STATES,
-        }
-    }
-}
 
 /// Why a controller could not be built.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -153,6 +78,9 @@ pub struct RobotBuilder {
     custom_predictor: Option<(Box<dyn Predictor>, usize)>,
     custom_planner: Option<(Box<dyn RobotPlanner>, usize)>,
     team_hint: (usize, usize),
+    /// A setting given that the planner does not have (or a communicating planner), refused
+    /// by `build`.
+    refused: Option<BuildError>,
 }
 
 impl std::fmt::Debug for RobotBuilder {
@@ -174,21 +102,36 @@ impl std::fmt::Debug for RobotBuilder {
 }
 
 impl RobotBuilder {
-    /// Replaces the whole config (the planner kind included).
+    /// Replaces the whole config (the planner included).
     pub fn config(mut self, config: RobotConfig) -> Self {
         self.config = config;
+        self.refused = None;
+        self
+    }
+
+    /// Refuses, at `build`, a setting the planner does not have.
+    fn refuse(mut self, field: &str) -> Self {
+        let kind = self.config.planner.kind();
+        self.refused
+            .get_or_insert_with(|| invalid(field, format!("a {kind} robot has no such setting")));
         self
     }
 
     /// The learned model (rnn).
     pub fn model(mut self, model: ModelSource) -> Self {
-        self.config.model = model;
+        match &mut self.config.planner {
+            RobotPlannerConfig::Rnn(rnn) => rnn.model = model,
+            _ => return self.refuse("model"),
+        }
         self
     }
 
     /// An already loaded learned predictor (rnn), instead of loading `model`: a team shares
     /// one load.
     pub fn lstm(mut self, predictor: LstmPredictor) -> Self {
+        if self.config.planner.kind() != PlannerKind::Rnn {
+            return self.refuse("model");
+        }
         self.lstm = Some(predictor);
         self
     }
@@ -210,27 +153,39 @@ impl RobotBuilder {
         self
     }
 
-    /// NMPC settings.
+    /// NMPC settings (rnn, cvm, bvc).
     pub fn mpc(mut self, mpc: MpcSettings) -> Self {
-        self.config.mpc = mpc;
+        match self.config.planner.mpc_parts_mut() {
+            Some((m, _, _)) => *m = mpc,
+            None => return self.refuse("mpc"),
+        }
         self
     }
 
     /// Where the MPC-based planners aim (round static obstacles, the right-hand rule).
     pub fn guide(mut self, guide: GuideSettings) -> Self {
-        self.config.guide = guide;
+        match self.config.planner.mpc_parts_mut() {
+            Some((_, g, _)) => *g = guide,
+            None => return self.refuse("guide"),
+        }
         self
     }
 
-    /// BVC settings.
+    /// BVC settings (bvc).
     pub fn bvc(mut self, bvc: BvcSettings) -> Self {
-        self.config.bvc = bvc;
+        match &mut self.config.planner {
+            RobotPlannerConfig::Bvc(s) => s.bvc = bvc,
+            _ => return self.refuse("bvc"),
+        }
         self
     }
 
-    /// Neighbourhood settings.
+    /// Neighbourhood settings (rnn, cvm, bvc).
     pub fn neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
-        self.config.neighbourhood = neighbourhood;
+        match self.config.planner.mpc_parts_mut() {
+            Some((_, _, n)) => *n = neighbourhood,
+            None => return self.refuse("neighbourhood"),
+        }
         self
     }
 
@@ -258,32 +213,42 @@ impl RobotBuilder {
         self
     }
 
-    /// Steps of command latency to compensate (cvm, rnn; ignored by the other planners).
+    /// Steps of command latency to compensate (cvm, rnn and your own planner; the others
+    /// refuse a non-zero count at `build`).
     pub fn latency_compensation_steps(mut self, steps: usize) -> Self {
         self.config.latency_compensation_steps = steps;
         self
     }
 
-    /// The world the robot predicts in ([`RobotConfig::condition`]).
+    /// The world the robot predicts in ([`RnnSettings::condition`]; rnn).
     pub fn condition(mut self, condition: Condition) -> Self {
-        self.config.condition = condition;
+        match &mut self.config.planner {
+            RobotPlannerConfig::Rnn(rnn) => rnn.condition = condition,
+            _ => return self.refuse("condition"),
+        }
         self
     }
 
     /// Everything a scenario fixes for its robots: Δt, radius, world, vehicle, the `[planner]`
-    /// settings, the world its predictor is told it is in (`[sensing]`, `[plant]`), and room for
-    /// its team and obstacles.
+    /// settings the robot's planner has, the world an rnn robot's predictor is told it is in
+    /// (`[sensing]`, `[plant]`), and room for its team and obstacles.
     pub fn scenario(mut self, scenario: &swarmcast_core::scenario::Scenario) -> Self {
         let c = &mut self.config;
         c.dt_s = scenario.dt_s;
         c.robot_radius_m = scenario.robot_radius_m;
         c.world = scenario.world;
         c.vehicle = scenario.vehicle;
-        c.mpc = scenario.planner.mpc.clone();
-        c.guide = scenario.planner.guide;
-        c.bvc = scenario.planner.bvc;
-        c.neighbourhood = scenario.planner.neighbourhood;
-        c.condition = Condition::of_world(&scenario.sensing, &scenario.plant, scenario.dt_s);
+        let settings = &scenario.planner;
+        if let Some((mpc, guide, near)) = c.planner.mpc_parts_mut() {
+            (*mpc, *guide, *near) = (settings.mpc.clone(), settings.guide, settings.neighbourhood);
+        }
+        match &mut c.planner {
+            RobotPlannerConfig::Bvc(s) => s.bvc = settings.bvc,
+            RobotPlannerConfig::Rnn(s) => {
+                s.condition = Condition::of_world(&scenario.sensing, &scenario.plant, scenario.dt_s)
+            }
+            _ => {}
+        }
         self.team_hint = (
             scenario.robots.len().saturating_sub(1),
             scenario.obstacles.len(),
@@ -299,16 +264,11 @@ impl RobotBuilder {
 
     /// Checks the settings, loads the model if needed and builds the controller.
     pub fn build(self) -> Result<RobotController, BuildError> {
-        let c = &self.config;
-        if c.planner.communicates() {
-            return Err(invalid(
-                "planner",
-                format!(
-                    "`{}` plans the whole team with shared plans; it is not a per-robot planner",
-                    c.planner
-                ),
-            ));
+        if let Some(refused) = self.refused {
+            return Err(refused);
         }
+        let c = &self.config;
+        let kind = c.planner.kind();
         if !(c.dt_s.is_finite() && c.dt_s > 0.0 && c.dt_s <= 1.0) {
             return Err(invalid(
                 "dt_s",
@@ -327,38 +287,23 @@ impl RobotBuilder {
         c.vehicle
             .check()
             .map_err(|(f, r)| invalid(format!("vehicle.{f}"), r))?;
-        c.mpc
-            .check()
-            .map_err(|(f, r)| invalid(format!("mpc.{f}"), r))?;
-        c.guide
-            .check()
-            .map_err(|(f, r)| invalid(format!("guide.{f}"), r))?;
-        c.bvc
-            .check()
-            .map_err(|(f, r)| invalid(format!("bvc.{f}"), r))?;
-        c.neighbourhood
-            .check()
-            .map_err(|(f, r)| invalid(format!("neighbourhood.{f}"), r))?;
-        c.condition
-            .check()
-            .map_err(|(f, r)| invalid(format!("condition.{f}"), r))?;
+        check_planner(&c.planner)?;
+        let own_planner = self.custom_planner.is_some();
         if c.latency_compensation_steps > 100 {
             return Err(invalid(
                 "latency_compensation_steps",
                 format!("must be at most 100, got {}", c.latency_compensation_steps),
             ));
         }
+        if c.latency_compensation_steps > 0 && !(kind.predicts() || own_planner) {
+            return Err(invalid(
+                "latency_compensation_steps",
+                format!(
+                    "a {kind} robot does not compensate latency (cvm, rnn and your own planner do)"
+                ),
+            ));
+        }
         let vehicle = VehicleModel::from_spec(&c.vehicle, c.dt_s);
-        let mpc =
-            MpcConfig::new(c.mpc.clone(), vehicle, c.robot_radius_m, c.world).for_robot(self.id);
-        let guide = c.guide;
-        // Room for the neighbourhood (and a few reachable beyond it), not the whole team.
-        let (robots, obstacles) = (
-            self.team_hint.0.min(2 * c.neighbourhood.max_robots),
-            self.team_hint.1.min(2 * c.neighbourhood.max_obstacles),
-        );
-        let near = c.neighbourhood;
-        let mut memory_length = MEMORY_LENGTH;
         let history_range = |field: &str, steps: usize| {
             if (1..=MAX_MODEL_STEPS).contains(&steps) {
                 Ok(steps)
@@ -369,82 +314,78 @@ impl RobotBuilder {
                 ))
             }
         };
-        if self.custom_predictor.is_some() && !c.planner.predicts() {
+        if self.custom_predictor.is_some() && !kind.predicts() {
             return Err(invalid(
                 "predictor",
-                format!(
-                    "a {} robot does not predict its neighbours; give cvm or rnn",
-                    c.planner
-                ),
+                format!("a {kind} robot does not predict its neighbours; give cvm or rnn"),
             ));
         }
-        if self.custom_predictor.is_some() && self.custom_planner.is_some() {
+        if self.custom_predictor.is_some() && own_planner {
             return Err(invalid(
                 "planner",
                 "give either your own planner or your own predictor, not both",
             ));
         }
-        let own_planner = self.custom_planner.is_some();
+        let mut memory_length = MEMORY_LENGTH;
         let planner: Box<dyn RobotPlanner> = if let Some((planner, steps)) = self.custom_planner {
             memory_length = history_range("planner", steps)?;
             planner
-        } else if let Some((predictor, steps)) = self.custom_predictor {
-            memory_length = history_range("predictor", steps)?;
-            Box::new(
-                PredictiveMpc::new(predictor, mpc, robots + 1, obstacles)
-                    .with_neighbourhood(near)
-                    .with_guide(guide),
-            )
+        } else if let RobotPlannerConfig::GoToGoal(_) = c.planner {
+            Box::new(GoToGoal::new(vehicle))
         } else {
-            match c.planner {
-                PlannerKind::Cvm => Box::new(
-                    PredictiveMpc::new(ConstantVelocityPredictor, mpc, robots + 1, obstacles)
-                        .with_neighbourhood(near)
-                        .with_guide(guide),
-                ),
-                PlannerKind::Rnn => {
+            let (settings, guide, near) = c.planner.mpc_parts().expect("an MPC-based planner");
+            let mpc = MpcConfig::new(settings.clone(), vehicle, c.robot_radius_m, c.world)
+                .for_robot(self.id);
+            // Room for the neighbourhood (and a few reachable beyond it), not the whole team.
+            let (robots, obstacles) = (
+                self.team_hint.0.min(2 * near.max_robots) + 1,
+                self.team_hint.1.min(2 * near.max_obstacles),
+            );
+            let (guide, near) = (*guide, *near);
+            match (&c.planner, self.custom_predictor) {
+                (_, Some((predictor, steps))) => {
+                    memory_length = history_range("predictor", steps)?;
+                    Box::new(
+                        PredictiveMpc::new(predictor, mpc, robots, obstacles)
+                            .with_neighbourhood(near)
+                            .with_guide(guide),
+                    )
+                }
+                (RobotPlannerConfig::Rnn(rnn), None) => {
                     let predictor = match self.lstm {
                         Some(p) => p,
-                        None => c.model.predictor()?,
+                        None => rnn.model.predictor()?,
                     };
                     let model = &predictor.network().config;
                     check_model(model, c.dt_s, mpc.horizon())?;
                     memory_length = model.history;
-                    Box::new(
-                        PredictiveMpc::new(
-                            predictor
-                                .with_neighbourhood(near)
-                                .with_condition(c.condition),
-                            mpc,
-                            robots + 1,
-                            obstacles,
-                        )
+                    let predictor = predictor
                         .with_neighbourhood(near)
-                        .with_guide(guide),
+                        .with_condition(rnn.condition);
+                    Box::new(
+                        PredictiveMpc::new(predictor, mpc, robots, obstacles)
+                            .with_neighbourhood(near)
+                            .with_guide(guide),
                     )
                 }
-                PlannerKind::Bvc => Box::new(
-                    BufferedVoronoi::new(mpc, c.bvc, robots + 1, obstacles)
+                (RobotPlannerConfig::Bvc(bvc), None) => Box::new(
+                    BufferedVoronoi::new(mpc, bvc.bvc, robots, obstacles)
                         .with_neighbourhood(near)
                         .with_guide(guide),
                 ),
-                PlannerKind::GoToGoal => Box::new(GoToGoal::new(vehicle)),
-                PlannerKind::Centralized | PlannerKind::SharedPlans => {
-                    unreachable!("refused above")
-                }
+                _ => Box::new(
+                    PredictiveMpc::new(ConstantVelocityPredictor, mpc, robots, obstacles)
+                        .with_neighbourhood(near)
+                        .with_guide(guide),
+                ),
             }
         };
-        // Latency compensation predicts the own state forward; your own planner gets it too.
-        let latency = if c.planner.predicts() || own_planner {
-            c.latency_compensation_steps
-        } else {
-            0
-        };
+        let latency = c.latency_compensation_steps;
         let mut memory = ObservationMemory::new(memory_length);
         memory.dt_s = c.dt_s;
         Ok(RobotController {
             id: self.id,
-            kind: c.planner,
+            kind,
             planner,
             memory,
             vehicle,
@@ -455,6 +396,26 @@ impl RobotBuilder {
             step: 0,
             current: RobotObservation::new(0.0, Default::default(), [0.0; 3]),
         })
+    }
+}
+
+/// Checks the planner's own settings; the field is named with its table (`planner.mpc.horizon`).
+fn check_planner(planner: &RobotPlannerConfig) -> Result<(), BuildError> {
+    let within = |table: &str, check: Result<(), (String, String)>| {
+        check.map_err(|(f, r)| invalid(format!("planner.{table}.{f}"), r))
+    };
+    if let Some((mpc, guide, near)) = planner.mpc_parts() {
+        within("mpc", mpc.check())?;
+        within("guide", guide.check())?;
+        within("neighbourhood", near.check())?;
+    }
+    match planner {
+        RobotPlannerConfig::Bvc(s) => within("bvc", s.bvc.check()),
+        RobotPlannerConfig::Rnn(s) => within(
+            "condition",
+            s.condition.check().map_err(|(f, r)| (f.to_string(), r)),
+        ),
+        _ => Ok(()),
     }
 }
 
@@ -511,22 +472,27 @@ pub struct RobotController {
 impl RobotController {
     /// A builder for robot `id` with planner `kind` and every other setting at its default.
     pub fn builder(id: BodyId, kind: PlannerKind) -> RobotBuilder {
+        let planner = RobotPlannerConfig::of_kind(kind);
+        let refused = planner.is_none().then(|| {
+            invalid(
+                "planner",
+                format!("`{kind}` plans the whole team with shared plans; it is not a per-robot planner"),
+            )
+        });
         RobotBuilder {
             id,
-            config: RobotConfig {
-                planner: kind,
-                ..RobotConfig::default()
-            },
+            config: RobotConfig::with_planner(planner.unwrap_or_default()),
             lstm: None,
             custom_predictor: None,
             custom_planner: None,
             team_hint: (0, 0),
+            refused,
         }
     }
 
     /// Builds robot `id` from a whole config.
     pub fn from_config(id: BodyId, config: &RobotConfig) -> Result<Self, BuildError> {
-        Self::builder(id, config.planner)
+        Self::builder(id, config.planner.kind())
             .config(config.clone())
             .build()
     }
@@ -687,7 +653,7 @@ mod tests {
         assert!(RobotController::builder(0, PlannerKind::Rnn)
             .build()
             .is_ok());
-        let text = "planner = \"bvc\"\n[mpc]\nhorizon = 15\n";
+        let text = "[planner]\nkind = \"bvc\"\n[planner.mpc]\nhorizon = 15\n";
         let config: RobotConfig = toml::from_str(text).unwrap();
         let robot = RobotController::from_config(3, &config).unwrap();
         assert_eq!(

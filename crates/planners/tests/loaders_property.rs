@@ -107,7 +107,7 @@ fn mutated_scenarios_never_panic() {
 #[test]
 fn mutated_planner_and_robot_configs_never_panic() {
     let planner = "[mpc]\nhorizon = 15\ntolerance = 1e-4\nmax_solve_time_s = 0.02\n[mpc.weights]\ngoal_terminal = 8.0\n[bvc]\nextra_buffer_m = 0.02\n";
-    let robot = "planner = \"cvm\"\ndt_s = 0.05\nrobot_radius_m = 0.4\n[mpc]\nhorizon = 12\n[world]\nmin_m = [-5.0, -5.0, 0.0]\nmax_m = [5.0, 5.0, 3.0]\n";
+    let robot = "dt_s = 0.05\nrobot_radius_m = 0.4\n[planner]\nkind = \"cvm\"\n[planner.mpc]\nhorizon = 12\n[world]\nmin_m = [-5.0, -5.0, 0.0]\nmax_m = [5.0, 5.0, 3.0]\n";
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
     let mut built = 0;
     for _ in 0..3000 {

@@ -275,20 +275,18 @@ fn robot_controller(options: &RobotOptions) -> Result<RobotController> {
         filter_velocities: true,
         ..s.sensing
     };
-    RobotController::builder(options.index as u64, options.planner)
-        .scenario(s)
-        .condition(swarmcast_lstm::Condition::of_world(
-            &sensing, &s.plant, s.dt_s,
-        ))
-        .model(options.model.clone())
-        .build()
-        .map_err(|e| match e {
-            BuildError::Invalid { field, reason } => RuntimeError::Invalid { field, reason },
-            BuildError::Model(e) => RuntimeError::Invalid {
-                field: "model".into(),
-                reason: e.to_string(),
-            },
-        })
+    let mut builder = RobotController::builder(options.index as u64, options.planner).scenario(s);
+    if options.planner.needs_model() {
+        let condition = swarmcast_lstm::Condition::of_world(&sensing, &s.plant, s.dt_s);
+        builder = builder.condition(condition).model(options.model.clone());
+    }
+    builder.build().map_err(|e| match e {
+        BuildError::Invalid { field, reason } => RuntimeError::Invalid { field, reason },
+        BuildError::Model(e) => RuntimeError::Invalid {
+            field: "model".into(),
+            reason: e.to_string(),
+        },
+    })
 }
 
 /// Runs one robot until the arena stops.
