@@ -217,45 +217,80 @@ impl RobotPlannerConfig {
     }
 }
 
-/// The tagged table itself (`[planner] kind = "cvm" …`), as serde derives it.
+/// The `[planner]` table as written: its kind and whichever settings are given. Read as a plain
+/// struct (not a buffered tagged enum), so that an error deep in a table keeps its field path.
 #[derive(Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
-enum Tagged {
-    Rnn(RnnSettings),
-    Cvm(PredictiveSettings),
-    Bvc(BvcRobotSettings),
-    GoToGoal(GoToGoalSettings),
+#[serde(deny_unknown_fields)]
+struct Table {
+    kind: PlannerKind,
+    model: Option<ModelSource>,
+    condition: Option<Condition>,
+    mpc: Option<MpcSettings>,
+    guide: Option<GuideSettings>,
+    neighbourhood: Option<Neighbourhood>,
+    bvc: Option<BvcSettings>,
+}
+
+impl Table {
+    /// The planner of `kind` with the given settings; a setting it does not have is named.
+    fn planner(self) -> Result<RobotPlannerConfig, String> {
+        let kind = self.kind;
+        let mut planner = RobotPlannerConfig::of_kind(kind).ok_or_else(|| whole_team(kind))?;
+        let refuse = |field: &str| format!("`{field}`: a {kind} robot has no such setting");
+        match planner.mpc_parts_mut() {
+            Some((mpc, guide, near)) => {
+                *mpc = self.mpc.unwrap_or_default();
+                *guide = self.guide.unwrap_or_default();
+                *near = self.neighbourhood.unwrap_or_default();
+            }
+            None if self.mpc.is_some() => return Err(refuse("mpc")),
+            None if self.guide.is_some() => return Err(refuse("guide")),
+            None if self.neighbourhood.is_some() => return Err(refuse("neighbourhood")),
+            None => {}
+        }
+        match &mut planner {
+            RobotPlannerConfig::Rnn(rnn) => {
+                rnn.model = self.model.unwrap_or_default();
+                rnn.condition = self.condition.unwrap_or_default();
+            }
+            _ if self.model.is_some() => return Err(refuse("model")),
+            _ if self.condition.is_some() => return Err(refuse("condition")),
+            _ => {}
+        }
+        match &mut planner {
+            RobotPlannerConfig::Bvc(s) => s.bvc = self.bvc.unwrap_or_default(),
+            _ if self.bvc.is_some() => return Err(refuse("bvc")),
+            _ => {}
+        }
+        Ok(planner)
+    }
+}
+
+/// Why a communicating planner is refused.
+fn whole_team(kind: PlannerKind) -> String {
+    format!("`{kind}` plans the whole team with shared plans; a robot flies rnn, cvm, bvc or go-to-goal")
 }
 
 impl<'de> Deserialize<'de> for RobotPlannerConfig {
     /// A `[planner]` table tagged by `kind`, or a planner's name alone (its defaults).
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
         struct Either;
         impl<'de> serde::de::Visitor<'de> for Either {
             type Value = RobotPlannerConfig;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
                 f.write_str("a planner name (rnn, cvm, bvc, go-to-goal) or a table with `kind`")
             }
-            fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<Self::Value, E> {
+            fn visit_str<E: Error>(self, name: &str) -> Result<Self::Value, E> {
                 let kind: PlannerKind = name.parse().map_err(E::custom)?;
-                RobotPlannerConfig::of_kind(kind).ok_or_else(|| {
-                    E::custom(format!(
-                        "`{kind}` plans the whole team with shared plans; a robot flies rnn, cvm, bvc or go-to-goal"
-                    ))
-                })
+                RobotPlannerConfig::of_kind(kind).ok_or_else(|| E::custom(whole_team(kind)))
             }
             fn visit_map<A: serde::de::MapAccess<'de>>(
                 self,
                 map: A,
             ) -> Result<Self::Value, A::Error> {
-                let tagged =
-                    Tagged::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
-                Ok(match tagged {
-                    Tagged::Rnn(s) => RobotPlannerConfig::Rnn(s),
-                    Tagged::Cvm(s) => RobotPlannerConfig::Cvm(s),
-                    Tagged::Bvc(s) => RobotPlannerConfig::Bvc(s),
-                    Tagged::GoToGoal(s) => RobotPlannerConfig::GoToGoal(s),
-                })
+                let table = Table::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                table.planner().map_err(A::Error::custom)
             }
         }
         deserializer.deserialize_any(Either)
