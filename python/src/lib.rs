@@ -11,6 +11,7 @@
 mod convert;
 mod errors;
 mod predictor;
+mod python_predictor;
 mod robot;
 mod run;
 mod scenario;

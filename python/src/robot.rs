@@ -1,7 +1,7 @@
 //! The one-robot API: `swarmcast.Observation` in, `swarmcast.Command` out of a
 //! `swarmcast.Robot` — swarmcast's planner inside someone else's simulator or robot.
 
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -13,6 +13,7 @@ use crate::convert::{
     array, from_python, ids, is_toml_path, per_body, points, points_array, to_python, vec3,
 };
 use crate::errors::{self, value_error};
+use crate::python_predictor::PythonPredictor;
 use crate::scenario::PyScenario;
 
 /// What one robot observes at one instant: its own state and goal, and the other robots and
@@ -233,13 +234,20 @@ impl PyCommand {
 /// id; no neighbour in an observation may carry it. `planner` is `rnn` (default), `cvm`,
 /// `bvc` or `go-to-goal`; `model` a shipped model name or a model folder (rnn); `config` a dict,
 /// TOML text or `.toml` path with the robot-config fields (`dt_s`, `robot_radius_m`, `world`,
-/// `vehicle`, `mpc`, `bvc`, `latency_compensation_steps`, …); `scenario` takes Δt, radius,
-/// world, vehicle and planner settings from a scenario (as the simulator's robots do).
+/// `vehicle`, `latency_compensation_steps`, `planner`: a name or a table tagged by `kind`);
+/// `scenario` takes Δt, radius, world, vehicle and planner settings from a scenario (as the
+/// simulator's robots do). `predictor` is your own predictor of the neighbours in place of the
+/// planner's (cvm or rnn robots): a callable called with keyword arguments `query_ids` (k,),
+/// `ids` (n,), `positions` and `velocities` (n, history_steps, 3; oldest first, m and m/s),
+/// `obstacle_ids`, `obstacle_positions`, `obstacle_velocities`, `obstacle_semi_axes`, `horizon`
+/// and `dt_s`, returning the queries' positions at the next `horizon` steps, (k, horizon, 3).
 #[pyclass(name = "Robot", module = "swarmcast")]
 pub struct PyRobot {
     // A mutex makes the class shareable between Python threads (PyO3 requires `Sync`); one
     // robot still plans one step at a time.
     controller: Mutex<RobotController>,
+    /// The first error a Python predictor raised during a step, raised by `step`.
+    predictor_failure: Arc<Mutex<Option<PyErr>>>,
 }
 
 fn robot_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<RobotConfig> {
@@ -274,13 +282,15 @@ impl PyRobot {
 #[pymethods]
 impl PyRobot {
     #[new]
-    #[pyo3(signature = (id=0, planner=None, model=None, config=None, scenario=None))]
+    #[pyo3(signature = (id=0, planner=None, model=None, config=None, scenario=None, predictor=None, history_steps=20))]
     fn new(
         id: u64,
         planner: Option<&str>,
         model: Option<&str>,
         config: Option<&Bound<'_, PyAny>>,
         scenario: Option<&PyScenario>,
+        predictor: Option<Bound<'_, PyAny>>,
+        history_steps: usize,
     ) -> PyResult<Self> {
         let mut config = robot_config(config)?;
         if let Some(name) = planner {
@@ -302,20 +312,36 @@ impl PyRobot {
         if let Some(s) = scenario {
             builder = builder.scenario(&s.scenario);
         }
+        let predictor_failure = Arc::new(Mutex::new(None));
+        if let Some(callable) = predictor.filter(|p| !p.is_none()) {
+            let failure = Arc::clone(&predictor_failure);
+            let predictor = PythonPredictor::new(callable, history_steps, failure)?;
+            builder = builder.predictor(predictor, history_steps);
+        }
         let controller = builder.build().map_err(errors::build)?;
         Ok(Self {
             controller: Mutex::new(controller),
+            predictor_failure,
         })
     }
 
     /// Plans one step (the GIL is released while it plans). Raises `ValueError` for an
-    /// observation it cannot use (non-finite values, duplicate ids, time not increasing).
+    /// observation it cannot use (non-finite values, duplicate ids, time not increasing), and
+    /// whatever your `predictor` raised (or `ValueError` for an answer of the wrong shape).
     fn step(&self, py: Python<'_>, observation: &PyObservation) -> PyResult<PyCommand> {
         let observation = observation.observation.clone();
         let output = py
             .detach(|| self.controller().step(observation))
             .map_err(errors::observation)?;
-        Ok(PyCommand { output })
+        let failure = self
+            .predictor_failure
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take();
+        match failure {
+            Some(err) => Err(err),
+            None => Ok(PyCommand { output }),
+        }
     }
 
     /// The robot's id.

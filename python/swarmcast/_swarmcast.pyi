@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -137,9 +137,16 @@ class Robot:
         model: Optional[str] = None,
         config: Union[None, Mapping[str, Any], str] = None,
         scenario: Optional[Scenario] = None,
-    ) -> None: ...
+        predictor: Optional[Callable[..., Any]] = None,
+        history_steps: int = 20,
+    ) -> None:
+        """`predictor`: your own predictor of the neighbours (cvm or rnn robots), called with
+        keyword arguments query_ids (k,), ids (n,), positions and velocities (n, history_steps, 3,
+        oldest first), obstacle_ids, obstacle_positions, obstacle_velocities, obstacle_semi_axes,
+        horizon and dt_s; it returns the queries' positions (k, horizon, 3) in metres."""
     def step(self, observation: Observation) -> Command:
-        """Plans one step (GIL released); ValueError for an unusable observation."""
+        """Plans one step (GIL released); ValueError for an unusable observation; what your
+        predictor raised, or ValueError for an answer of the wrong shape."""
     @property
     def id(self) -> int: ...
     @property

@@ -166,3 +166,45 @@ def test_a_neighbours_radius_reaches_the_planner_and_a_bad_one_is_named():
         sc.Robot(planner="cvm").step(sc.Observation(
             0.0, [0, 0, 1], [0, 0, 0], [1, 0, 1], robot_ids=[7], robot_positions=[[1, 0, 1]],
             robot_velocities=[[0, 0, 0]], robot_radii=[-1.0]))
+
+
+def test_your_own_predictor_plans_as_the_built_in_one_it_mimics_and_its_errors_surface():
+    scenario = sc.Scenario.builtin("random-moving", instance=2, seed=0)
+    episode = sc.run(scenario, "cvm")
+    seen = []
+
+    def constant_velocity(query_ids, ids, positions, velocities, horizon, dt_s, **bodies):
+        # The same arithmetic as the built-in constant-velocity predictor.
+        seen.append((list(query_ids), list(ids), positions.shape, len(bodies["obstacle_ids"])))
+        rows = [list(ids).index(q) for q in query_ids]
+        t = np.arange(1, horizon + 1) * dt_s
+        return positions[rows, -1, None, :] + t[None, :, None] * velocities[rows, -1, None, :]
+
+    built_in = sc.Robot(0, "cvm", scenario=scenario)
+    yours = sc.Robot(0, "cvm", scenario=scenario, predictor=constant_velocity, history_steps=5)
+    assert yours.planner == "constant_velocity"
+    for k in range(40):
+        obs = observation(episode, k, 0)
+        mine, theirs = yours.step(obs), built_in.step(obs)
+        np.testing.assert_array_equal(mine.control, theirs.control, err_msg=f"step {k}")
+        np.testing.assert_array_equal(mine.predictions_m, theirs.predictions_m)
+    # It was shown the robots by id (itself, 0, included), 5 samples each, and the walkers.
+    n = scenario.robots
+    assert seen[0][1] == list(range(n)) and seen[0][2] == (n, 5, 3)
+    assert 0 not in seen[0][0] and seen[0][3] == episode.arrays["obstacle_position_m"].shape[1]
+
+    def broken(**_):
+        raise RuntimeError("my model is not loaded")
+
+    def misshapen(query_ids, horizon, **_):
+        return np.zeros((len(query_ids), horizon))
+
+    obs = observation(episode, 0, 0)
+    with pytest.raises(RuntimeError, match="not loaded"):
+        sc.Robot(0, "cvm", scenario=scenario, predictor=broken).step(obs)
+    with pytest.raises(ValueError, match="shape"):
+        sc.Robot(0, "rnn", scenario=scenario, predictor=misshapen).step(obs)
+    with pytest.raises(ValueError, match="predictor"):
+        sc.Robot(0, "bvc", predictor=constant_velocity)
+    with pytest.raises(ValueError, match="callable"):
+        sc.Robot(0, "cvm", predictor=3)

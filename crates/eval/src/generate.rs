@@ -130,7 +130,7 @@ pub struct GenerateOptions {
     /// Solve with the NMPC's vertical starts (default off: the shipped data sets were flown with
     /// a single start per solve and regenerate bit for bit only so).
     pub vertical_starts: bool,
-    /// Solve with the NMPC's projected-gradient test (`MpcConfig::gradient_tolerance`; default
+    /// Solve with the NMPC's projected-gradient test (`MpcSettings::gradient_tolerance`; default
     /// off: the shipped data sets were flown with PANOC's own test only and regenerate bit for
     /// bit only so).
     pub gradient_test: bool,

@@ -56,7 +56,7 @@ impl ProblemData {
     }
 
     /// The combined radius of robot `j`'s collision constraint at stage `k` (1…N), grown by
-    /// `MpcConfig::margin_growth_mps` per second of look-ahead (m).
+    /// `MpcSettings::margin_growth_mps` per second of look-ahead (m).
     #[inline]
     pub fn robot_axis_at(&self, cfg: &MpcConfig, j: usize, k: usize) -> f64 {
         self.robot_axis(cfg, j) + cfg.settings.margin_growth_mps * k as f64 * cfg.model.dt_s()

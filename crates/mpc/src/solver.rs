@@ -38,7 +38,7 @@ pub enum FailureReason {
     Infeasible,
     /// Non-finite numbers or another solver error.
     Numerical,
-    /// Made to fail on purpose (`MpcConfig::fault_injection`).
+    /// Made to fail on purpose (`MpcSettings::fault_injection`).
     Injected,
 }
 
@@ -84,7 +84,7 @@ impl SolveReport {
 }
 
 /// Cost or gradient evaluations the refinement may spend per iteration of
-/// `MpcConfig::max_refine_iterations`.
+/// `MpcSettings::max_refine_iterations`.
 const REFINE_EVALUATIONS_PER_ITERATION: usize = 4;
 /// A plan and its neighbours within this height of the start (m) count as level.
 const LEVEL_M: f64 = 0.01;
@@ -651,7 +651,7 @@ impl Nmpc {
 
     /// ‖u − Π(u − ∇J(u))‖₂ of the current inputs (after a solve: its solution, or the fallback's):
     /// the projected gradient with unit step, zero at a stationary point of the cost J on the
-    /// input box; the quantity of `MpcConfig::gradient_tolerance`.
+    /// input box; the quantity of `MpcSettings::gradient_tolerance`.
     pub fn projected_gradient_norm(&mut self) -> f64 {
         let mut rollout = self.rollout.borrow_mut();
         cost::cost_and_gradient(
