@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::Vec3;
+use swarmcast_planners::ConstantVelocityPredictor;
 
 use crate::convert::{array, floats};
 use crate::errors::value_error;
@@ -124,7 +125,7 @@ impl Predictor for PythonPredictor {
     fn predict(
         &mut self,
         memory: &ObservationMemory,
-        _ego: usize,
+        ego: usize,
         queries: &[usize],
         horizon: usize,
         out: &mut [Vec3],
@@ -133,14 +134,7 @@ impl Predictor for PythonPredictor {
         if let Err(err) = outcome {
             // The step goes on at constant velocity; `Robot.step` raises the error instead of
             // returning that command.
-            for (q, &j) in queries.iter().enumerate() {
-                let now = memory.robot(0, j);
-                for k in 0..horizon {
-                    let t = (k + 1) as f64 * memory.dt_s;
-                    out[q * horizon + k] =
-                        std::array::from_fn(|d| now.position[d] + now.velocity[d] * t);
-                }
-            }
+            ConstantVelocityPredictor.predict(memory, ego, queries, horizon, out);
             let mut failure = self.failure.lock().unwrap_or_else(|e| e.into_inner());
             failure.get_or_insert(err);
         }

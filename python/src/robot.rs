@@ -344,32 +344,34 @@ impl PyRobot {
         }
     }
 
+    // The getters wait for the controller with the GIL released: a step in another thread may
+    // hold the controller while its Python predictor waits for the GIL.
+
     /// The robot's id.
     #[getter]
-    fn id(&self) -> u64 {
-        self.controller().id()
+    fn id(&self, py: Python<'_>) -> u64 {
+        py.detach(|| self.controller().id())
     }
 
-    /// Planner name (`rnn`, `cvm`, …).
+    /// Planner name (`rnn`, `cvm`, …; your predictor's name with `predictor=`).
     #[getter]
-    fn planner(&self) -> String {
-        self.controller().name()
+    fn planner(&self, py: Python<'_>) -> String {
+        py.detach(|| self.controller().name())
     }
 
     /// Control period Δt (s).
     #[getter]
-    fn dt_s(&self) -> f64 {
-        self.controller().dt_s()
+    fn dt_s(&self, py: Python<'_>) -> f64 {
+        py.detach(|| self.controller().dt_s())
     }
 
-    fn __repr__(&self) -> String {
-        // One guard: a second lock in the same expression would wait for the first forever.
-        let controller = self.controller();
-        format!(
-            "Robot(id={}, planner={:?})",
-            controller.id(),
-            controller.name()
-        )
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let (id, name) = py.detach(|| {
+            // One guard: a second lock in the same expression would wait for the first forever.
+            let controller = self.controller();
+            (controller.id(), controller.name())
+        });
+        format!("Robot(id={id}, planner={name:?})")
     }
 }
 

@@ -1,5 +1,8 @@
 """The one-robot API and the predictor from Python reproduce the in-process planners."""
 
+import subprocess
+import sys
+import textwrap
 import threading
 import time
 
@@ -208,3 +211,32 @@ def test_your_own_predictor_plans_as_the_built_in_one_it_mimics_and_its_errors_s
         sc.Robot(0, "bvc", predictor=constant_velocity)
     with pytest.raises(ValueError, match="callable"):
         sc.Robot(0, "cvm", predictor=3)
+
+
+def test_a_python_predictor_and_another_thread_reading_the_robot_do_not_deadlock():
+    # In a child process, so that a deadlock fails the test by its timeout instead of hanging it.
+    script = textwrap.dedent("""
+        import threading, time
+        import numpy as np
+        import swarmcast as sc
+        started = threading.Event()
+
+        def slow_constant_velocity(query_ids, ids, positions, velocities, horizon, dt_s, **_):
+            started.set()
+            time.sleep(0.05)  # the GIL is free meanwhile: the main thread reads the robot
+            rows = [list(ids).index(q) for q in query_ids]
+            t = np.arange(1, horizon + 1) * dt_s
+            return positions[rows, -1, None, :] + t[None, :, None] * velocities[rows, -1, None, :]
+
+        robot = sc.Robot(0, "cvm", predictor=slow_constant_velocity)
+        obs = lambda k: sc.Observation(0.05 * k, [0, 0, 1], [0, 0, 0], [3, 0, 1], robot_ids=[5],
+                                       robot_positions=[[1, 0.5, 1]], robot_velocities=[[0, 0, 0]])
+        worker = threading.Thread(target=lambda: [robot.step(obs(k)) for k in range(3)])
+        worker.start()
+        assert started.wait(10)
+        assert (robot.id, robot.planner) == (0, "slow_constant_velocity")
+        worker.join()
+        print("ok")
+    """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert done.stdout.strip() == "ok", done.stderr

@@ -94,6 +94,10 @@ pub enum RobotPlannerConfig {
     GoToGoal(GoToGoalSettings),
 }
 
+// Each planner's settings repeat the tables they share rather than flatten a common struct:
+// serde's `flatten` cannot be combined with `deny_unknown_fields`, and a misspelt key must be
+// refused.
+
 /// The `rnn` planner's settings.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
