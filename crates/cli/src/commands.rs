@@ -275,9 +275,9 @@ fn evaluate(a: EvaluateArgs) -> Result<()> {
         shard,
         &Bars,
     )?;
-    swarmcast_io::json::write_json(&out.join("shard.json"), &part)?;
+    let file = part.write_into(out)?;
     let (i, n, k) = (part.shard, part.shards, part.episodes.len());
-    println!("shard {i}/{n}: {k} episodes → {}/shard.json; join all shards with `swarmcast merge DIR_0 … --out DIR`", out.display());
+    println!("shard {i}/{n}: {k} episodes → {}; join all shards with `swarmcast merge DIR_0 … --out DIR`", file.display());
     Ok(())
 }
 

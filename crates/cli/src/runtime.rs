@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
-use swarmcast_eval::write_episode_outputs;
 use swarmcast_lstm::ModelSource;
 use swarmcast_planners::PlannerKind;
 use swarmcast_runtime::bebop::DriverSettings;
@@ -259,8 +258,7 @@ pub fn arena(a: ArenaArgs) -> Result<()> {
 /// Runs the arena, writes its outputs into `out` and prints its report.
 fn fly_arena(options: ArenaOptions, out: &Path) -> Result<()> {
     let run = swarmcast_runtime::run_arena(options)?;
-    write_episode_outputs(out, &run.episode, false)?;
-    swarmcast_io::json::write_json(&out.join("runtime.json"), &run.runtime)?;
+    run.write_outputs(out)?;
     print!(
         "{}{}",
         swarmcast_eval::tables::episode_table(&run.episode.metrics),

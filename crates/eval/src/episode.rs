@@ -1,17 +1,15 @@
 //! One episode: run, measure, write.
 
-use std::path::Path;
-
 use swarmcast_core::metrics::EpisodeMetrics;
 use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::Simulation;
-use swarmcast_io::{json::write_json, npz::write_episode_npz, plot};
 
 use crate::error::Result;
 use crate::scenarios::ScenarioSource;
 use crate::team::TeamSpec;
 
 pub use swarmcast_core::episode::{episode_seed, Episode};
+pub use swarmcast_io::episode::write_episode_outputs;
 
 /// Runs instance `instance` of `source` under `seed` with `team` (robots planning in parallel
 /// within each step when `parallel`).
@@ -43,16 +41,4 @@ pub fn run_scenario(
         metrics,
         world: scenario.world,
     })
-}
-
-/// Writes `DIR/episode.npz`, `DIR/metrics.json`, `DIR/trajectories.png` (and `DIR/replay.gif`
-/// with `gif`), each to a temporary name first.
-pub fn write_episode_outputs(out: &Path, episode: &Episode, gif: bool) -> Result<()> {
-    write_episode_npz(&out.join("episode.npz"), &episode.log)?;
-    write_json(&out.join("metrics.json"), &episode.metrics)?;
-    plot::write_trajectory_png(&out.join("trajectories.png"), &episode.log, &episode.world)?;
-    if gif {
-        plot::write_replay_gif(&out.join("replay.gif"), &episode.log, &episode.world, 4)?;
-    }
-    Ok(())
 }

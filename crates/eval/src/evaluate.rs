@@ -171,7 +171,18 @@ pub fn evaluate_shard(
 }
 
 impl EvaluationShard {
-    /// Reads a shard that [`evaluate_shard`] wrote (`DIR/shard.json`); errors name the file.
+    /// The file a shard's folder holds it in.
+    pub const FILE: &'static str = "shard.json";
+
+    /// Writes the shard into its folder `dir` (`DIR/shard.json`), where
+    /// [`merge_shard_folders`] reads it; returns the file written.
+    pub fn write_into(&self, dir: &std::path::Path) -> Result<std::path::PathBuf> {
+        let path = dir.join(Self::FILE);
+        swarmcast_io::json::write_json(&path, self)?;
+        Ok(path)
+    }
+
+    /// Reads a shard that [`EvaluationShard::write_into`] wrote; errors name the file.
     pub fn read(path: &std::path::Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| {
             crate::EvalError::Input(format!("{}: cannot read: {e}", path.display()))
@@ -186,7 +197,7 @@ impl EvaluationShard {
 /// writes them).
 pub fn merge_shard_folders(dirs: &[std::path::PathBuf]) -> Result<Evaluation> {
     let shards = (dirs.iter())
-        .map(|dir| EvaluationShard::read(&dir.join("shard.json")))
+        .map(|dir| EvaluationShard::read(&dir.join(EvaluationShard::FILE)))
         .collect::<Result<Vec<_>>>()?;
     merge_shards(&shards)
 }

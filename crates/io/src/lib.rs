@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod episode;
 pub mod json;
 pub mod npz;
 pub mod plot;

@@ -186,6 +186,15 @@ pub struct ArenaRun {
     pub runtime: RuntimeReport,
 }
 
+impl ArenaRun {
+    /// Writes the episode's files (`episode.npz`, `metrics.json`, `trajectories.png`) and
+    /// `runtime.json` into `out`.
+    pub fn write_outputs(&self, out: &std::path::Path) -> Result<(), swarmcast_io::OutputError> {
+        swarmcast_io::episode::write_episode_outputs(out, &self.episode, false)?;
+        swarmcast_io::json::write_json(&out.join("runtime.json"), &self.runtime)
+    }
+}
+
 /// The arena gives up when no robot has answered for this long (s).
 pub const ABANDON_AFTER_S: f64 = 15.0;
 
