@@ -391,6 +391,12 @@ impl MpcSettings {
                     format!("must be in [0, 1], got {}", f.probability),
                 );
             }
+            if f.seed > i64::MAX as u64 {
+                return err(
+                    "fault_injection.seed",
+                    format!("must be below 2^63 (a TOML integer), got {}", f.seed),
+                );
+            }
         }
         let w = &self.weights;
         for (name, v) in [

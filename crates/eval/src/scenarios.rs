@@ -306,7 +306,8 @@ impl ScenarioSource {
         if let Some(p) = self.overrides.solver_fault_probability.filter(|p| *p > 0.0) {
             scenario.planner.mpc.fault_injection = Some(swarmcast_core::config::FaultInjection {
                 probability: p,
-                seed: swarmcast_core::rng::label_hash(&scenario.name) ^ seed,
+                // 63 bits: a scenario that carries it still writes to TOML (i64 integers).
+                seed: (swarmcast_core::rng::label_hash(&scenario.name) ^ seed) >> 1,
             });
         }
         // `check` refuses settings that do not apply; unchecked ones that fail are left out.

@@ -175,6 +175,32 @@ fn parses_a_good_file_with_defaults() {
     // Round trip.
     let again = Scenario::from_toml_str(&s.to_toml_string(), "again.toml").unwrap();
     assert_eq!(again, s);
+    // The planner tables too, the injected solver faults and the aiming rules included.
+    let mut with_faults = s.clone();
+    with_faults.planner.mpc.fault_injection = Some(crate::config::FaultInjection {
+        probability: 0.05,
+        seed: i64::MAX as u64,
+    });
+    with_faults.planner.guide.right_hand_turn_rad = 0.0;
+    let text = with_faults.to_toml_string();
+    assert!(
+        text.contains("[planner.guide]") && text.contains("fault_injection"),
+        "{text}"
+    );
+    assert_eq!(
+        Scenario::from_toml_str(&text, "again.toml").unwrap(),
+        with_faults
+    );
+    // A seed TOML cannot hold is refused up front, not when the scenario is written.
+    with_faults
+        .planner
+        .mpc
+        .fault_injection
+        .as_mut()
+        .unwrap()
+        .seed = u64::MAX;
+    let refused = with_faults.planner.check().unwrap_err();
+    assert_eq!(refused.0, "mpc.fault_injection.seed");
 }
 
 #[test]
