@@ -5,7 +5,10 @@ equations as swarmcast's model, but integrated with RK4 at 200 Hz rather than sw
 scheme), a walking person, and a 20 Hz control loop. Each robot is a `swarmcast.Robot` that
 sees the others and the person by id, and returns roll/pitch/vertical-speed commands.
 
-Run: python python/examples/tiny_sim.py [--planner rnn|cvm|bvc]
+With `--own-predictor` the robots fly swarmcast's NMPC against the predictions of a predictor
+written here (`constant_acceleration`), as a lab would plug in the motion model of its own stack.
+
+Run: python python/examples/tiny_sim.py [--planner rnn|cvm|bvc] [--own-predictor]
 """
 
 from __future__ import annotations
@@ -42,13 +45,25 @@ def rk4(x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def fly(planner: str = "rnn", time_limit_s: float = 20.0) -> dict:
-    """Three robots with ids of your choosing cross a room while a person walks through it."""
+def constant_acceleration(query_ids, ids, positions, velocities, horizon, dt_s, **_bodies):
+    """Your own predictor: each neighbour keeps the acceleration of its last two velocity samples
+    (capped at 2 m/s²). Arrays by body: positions and velocities (n, history, 3), oldest first;
+    returns the queries' positions at the next `horizon` steps, (k, horizon, 3)."""
+    rows = [list(ids).index(q) for q in query_ids]
+    p, v = positions[rows, -1], velocities[rows, -1]
+    a = np.clip((velocities[rows, -1] - velocities[rows, -2]) / dt_s, -2.0, 2.0)
+    t = (np.arange(1, horizon + 1) * dt_s)[None, :, None]
+    return p[:, None, :] + v[:, None, :] * t + 0.5 * a[:, None, :] * t**2
+
+
+def fly(planner: str = "rnn", time_limit_s: float = 20.0, predictor=None) -> dict:
+    """Three robots with ids of your choosing cross a room while a person walks through it;
+    `predictor` (a callable like `constant_acceleration`) replaces the planner's own."""
     dt, substeps = 0.05, 10
     ids = [11, 42, 7]
     starts = np.array([[-3.0, 0.0, 1.2], [2.0, -2.5, 1.2], [2.0, 2.5, 1.2]])
     goals = np.array([[3.0, 0.0, 1.2], [-2.0, 2.5, 1.2], [-2.0, -2.5, 1.2]])
-    robots = [sc.Robot(i, planner) for i in ids]
+    robots = [sc.Robot(i, planner, predictor=predictor, history_steps=2) for i in ids]
     x = np.zeros((3, 8))
     x[:, :3] = starts
     person_p, person_v, person_axes = np.array([0.0, -4.0, 0.9]), np.array([0.0, 0.8, 0.0]), [0.4, 0.4, 0.9]
@@ -74,14 +89,18 @@ def fly(planner: str = "rnn", time_limit_s: float = 20.0) -> dict:
         for i in range(3):
             for j in range(i + 1, 3):
                 closest = min(closest, float(np.linalg.norm(x[i, :3] - x[j, :3])))
-    return {"goals_reached": int(reached.sum()), "closest_m": closest, "time_s": t}
+    return {"goals_reached": int(reached.sum()), "closest_m": closest, "time_s": t,
+            "planner": robots[0].planner}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--planner", default="rnn", choices=["rnn", "cvm", "bvc"])
-    result = fly(parser.parse_args().planner)
-    print(f"{result['goals_reached']}/3 goals reached in {result['time_s']:.2f} s; "
+    parser.add_argument("--own-predictor", action="store_true",
+                        help="predict the neighbours with constant_acceleration (cvm or rnn)")
+    args = parser.parse_args()
+    result = fly(args.planner, predictor=constant_acceleration if args.own_predictor else None)
+    print(f"{result['planner']}: {result['goals_reached']}/3 goals reached in {result['time_s']:.2f} s; "
           f"closest approach {result['closest_m']:.2f} m (2r = 0.8 m)")
 
 

@@ -27,6 +27,14 @@ def test_robots_in_a_python_simulator_reach_their_goals_without_collision():
     assert result["closest_m"] >= 0.8, result
 
 
+def test_robots_with_a_predictor_written_in_python_reach_their_goals_without_collision():
+    example = load("tiny_sim")
+    result = example.fly("cvm", predictor=example.constant_acceleration)
+    assert result["planner"] == "constant_acceleration"
+    assert result["goals_reached"] == 3
+    assert result["closest_m"] >= 0.8, result
+
+
 def test_the_python_prediction_evaluation_equals_eval_prediction(tmp_path, cli):
     data = tmp_path / "d.npz"
     cli("generate", "--robots", "4", "--obstacles", "2", "--steps", "400", "--segment-steps", "200",
