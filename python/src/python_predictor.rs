@@ -56,8 +56,8 @@ impl PythonPredictor {
         out: &mut [Vec3],
     ) -> PyResult<()> {
         let (n, t) = (memory.robots(), self.history_steps);
-        let (mut positions, mut velocities) = (Vec::with_capacity(n * t * 3), Vec::new());
-        velocities.reserve(n * t * 3);
+        let mut positions = Vec::with_capacity(n * t * 3);
+        let mut velocities = Vec::with_capacity(n * t * 3);
         for j in 0..n {
             for s in 0..t {
                 let sample = memory.robot(t - 1 - s, j);

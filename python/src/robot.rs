@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use swarmcast_core::observation::{EgoState, RobotObservation, TrackedObstacle, TrackedRobot};
 use swarmcast_lstm::ModelSource;
-use swarmcast_planners::{PlannerKind, RobotConfig, RobotController, StepOutput};
+use swarmcast_planners::{not_per_robot, PlannerKind, RobotConfig, RobotController, StepOutput};
 
 use crate::convert::{
     array, from_python, ids, is_toml_path, per_body, points, points_array, to_python, vec3,
@@ -298,11 +298,8 @@ impl PyRobot {
                 .parse::<PlannerKind>()
                 .map_err(|e| value_error(e.to_string()))?;
             // The config's NMPC, guide and neighbourhood settings carry over to the planner named.
-            config.planner = config.planner.with_kind(kind).ok_or_else(|| {
-                value_error(format!(
-                    "planner: `{kind}` plans the whole team with shared plans; a Robot flies rnn, cvm, bvc or go-to-goal"
-                ))
-            })?;
+            config.planner = (config.planner.with_kind(kind))
+                .ok_or_else(|| value_error(format!("planner: {}", not_per_robot(kind))))?;
         }
         let mut builder = RobotController::builder(id, config.planner.kind()).config(config);
         // Without a model, the shipped default, as everywhere; a scenario tells it its world.

@@ -44,5 +44,6 @@ pub use robot::{
     BuildError, BvcRobotSettings, GoToGoalSettings, PredictiveSettings, RnnSettings, RobotBuilder,
     RobotConfig, RobotController, RobotPlannerConfig,
 };
+pub use robot_config::not_per_robot;
 pub use robot_planner::{PlanInput, RobotPlanner, StepOutput, MEMORY_LENGTH};
 pub use team::Decentralized;

@@ -39,6 +39,7 @@ use swarmcast_lstm::config::MAX_STEPS as MAX_MODEL_STEPS;
 use swarmcast_lstm::{Condition, LstmPredictor, ModelError, ModelSource};
 use swarmcast_mpc::MpcConfig;
 
+use crate::robot_config::not_per_robot;
 pub use crate::robot_config::{
     BvcRobotSettings, GoToGoalSettings, PredictiveSettings, RnnSettings, RobotConfig,
     RobotPlannerConfig,
@@ -473,12 +474,9 @@ impl RobotController {
     /// A builder for robot `id` with planner `kind` and every other setting at its default.
     pub fn builder(id: BodyId, kind: PlannerKind) -> RobotBuilder {
         let planner = RobotPlannerConfig::of_kind(kind);
-        let refused = planner.is_none().then(|| {
-            invalid(
-                "planner",
-                format!("`{kind}` plans the whole team with shared plans; it is not a per-robot planner"),
-            )
-        });
+        let refused = planner
+            .is_none()
+            .then(|| invalid("planner", not_per_robot(kind)));
         RobotBuilder {
             id,
             config: RobotConfig::with_planner(planner.unwrap_or_default()),

@@ -239,7 +239,7 @@ impl Table {
     /// The planner of `kind` with the given settings; a setting it does not have is named.
     fn planner(self) -> Result<RobotPlannerConfig, String> {
         let kind = self.kind;
-        let mut planner = RobotPlannerConfig::of_kind(kind).ok_or_else(|| whole_team(kind))?;
+        let mut planner = RobotPlannerConfig::of_kind(kind).ok_or_else(|| not_per_robot(kind))?;
         let refuse = |field: &str| format!("`{field}`: a {kind} robot has no such setting");
         match planner.mpc_parts_mut() {
             Some((mpc, guide, near)) => {
@@ -270,8 +270,8 @@ impl Table {
     }
 }
 
-/// Why a communicating planner is refused.
-fn whole_team(kind: PlannerKind) -> String {
+/// Why `kind` cannot be a robot's planner (a communicating planner plans the whole team).
+pub fn not_per_robot(kind: PlannerKind) -> String {
     format!("`{kind}` plans the whole team with shared plans; a robot flies rnn, cvm, bvc or go-to-goal")
 }
 
@@ -287,7 +287,7 @@ impl<'de> Deserialize<'de> for RobotPlannerConfig {
             }
             fn visit_str<E: Error>(self, name: &str) -> Result<Self::Value, E> {
                 let kind: PlannerKind = name.parse().map_err(E::custom)?;
-                RobotPlannerConfig::of_kind(kind).ok_or_else(|| E::custom(whole_team(kind)))
+                RobotPlannerConfig::of_kind(kind).ok_or_else(|| E::custom(not_per_robot(kind)))
             }
             fn visit_map<A: serde::de::MapAccess<'de>>(
                 self,
