@@ -16,7 +16,7 @@ use swarmcast_planners::PlannerKind;
 
 use crate::error::{bad_option, Result};
 use crate::progress::Progress;
-use crate::team::{communicating_team, TeamSpec};
+use crate::team::TeamSpec;
 
 /// A data-set preset of the paper: name, robots, obstacles, steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -459,7 +459,8 @@ pub fn generate(options: &GenerateOptions, out: &Path, progress: &dyn Progress) 
                     scenario.plant,
                 ));
             }
-            let mut planner = communicating_team(&scenario, simultaneous);
+            let mut planner =
+                swarmcast_planners::Centralized::for_scenario(&scenario, simultaneous);
             let stages = scenario.planner.mpc.horizon;
             // Plans are logged where the merged data set's frame index is a multiple of the
             // stride: segment k starts at frame k · (segment_steps + 1) of the whole set.

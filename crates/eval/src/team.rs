@@ -6,7 +6,6 @@ use std::sync::Arc;
 use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::TeamPlanner;
 use swarmcast_lstm::{LstmPredictor, ModelSource};
-use swarmcast_mpc::MpcConfig;
 use swarmcast_planners::{
     latency_compensated_name, Centralized, Decentralized, PlannerKind, RobotController,
 };
@@ -161,10 +160,8 @@ impl TeamSpec {
     /// several threads within a step (off when episodes already run in parallel, and for timing).
     pub fn build(&self, scenario: &Scenario, parallel: bool) -> Result<Box<dyn TeamPlanner>> {
         if self.kind.communicates() {
-            return Ok(Box::new(communicating_team(
-                scenario,
-                self.kind == PlannerKind::SharedPlans,
-            )));
+            let simultaneous = self.kind == PlannerKind::SharedPlans;
+            return Ok(Box::new(Centralized::for_scenario(scenario, simultaneous)));
         }
         let n = scenario.robots.len();
         let mixed = match self.mix {
@@ -204,26 +201,6 @@ impl TeamSpec {
         let team = Decentralized::new(robots);
         Ok(Box::new(if parallel { team } else { team.sequential() }))
     }
-}
-
-/// The communicating team for `scenario`: the centralized planner in the order of its
-/// `[planner.centralized]` table, or, `simultaneous`, the same team with no order
-/// (`shared-plans`).
-pub(crate) fn communicating_team(scenario: &Scenario, simultaneous: bool) -> Centralized {
-    let (cfg, robots, obstacles) = (
-        MpcConfig::for_scenario(scenario),
-        scenario.robots.len(),
-        scenario.obstacles.len(),
-    );
-    let guide = scenario.planner.guide;
-    if simultaneous {
-        return Centralized::simultaneous(cfg, robots, obstacles).with_guide(guide);
-    }
-    let starts: Vec<_> = scenario.robots.iter().map(|r| r.start_m).collect();
-    let order = scenario.planner.centralized.order(&starts);
-    Centralized::new(cfg, robots, obstacles)
-        .with_order(order)
-        .with_guide(guide)
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 //! linearly). At the first step, robots without a plan are predicted at constant velocity.
 
 use swarmcast_core::config::GuideSettings;
+use swarmcast_core::scenario::Scenario;
 use swarmcast_core::sim::{RobotCommand, TeamPlanner, TeamView};
 use swarmcast_core::world::Vec3;
 use swarmcast_mpc::{MpcConfig, Nmpc, SolveReport};
@@ -60,6 +61,26 @@ impl Centralized {
             last_reports: vec![None; robots],
             probe: None,
         }
+    }
+
+    /// The team of `scenario`, with everything its `[planner]` table says: its NMPC
+    /// (`[planner.mpc]`, with the scenario's vehicle, radius and world), its aiming rules
+    /// (`[planner.guide]`) and its order (`[planner.centralized]`); or, `simultaneous`, the same
+    /// team with no order (`shared-plans`).
+    pub fn for_scenario(scenario: &Scenario, simultaneous: bool) -> Self {
+        let (cfg, robots, obstacles) = (
+            MpcConfig::for_scenario(scenario),
+            scenario.robots.len(),
+            scenario.obstacles.len(),
+        );
+        let team = if simultaneous {
+            Self::simultaneous(cfg, robots, obstacles)
+        } else {
+            let starts: Vec<_> = scenario.robots.iter().map(|r| r.start_m).collect();
+            Self::new(cfg, robots, obstacles)
+                .with_order(scenario.planner.centralized.order(&starts))
+        };
+        team.with_guide(scenario.planner.guide)
     }
 
     /// The same team planning **simultaneously** ("shared-plans"): every robot solves against

@@ -82,13 +82,8 @@ fn closed_loop_gap(scenarios: &[swarmcast_core::scenario::Scenario]) -> ClosedLo
             },
             ..cfg.clone()
         };
-        let mut planner = swarmcast_planners::Centralized::new(
-            cfg,
-            scenario.robots.len(),
-            scenario.obstacles.len(),
-        )
-        .with_guide(scenario.planner.guide)
-        .with_reference_probe(10, reference);
+        let mut planner = swarmcast_planners::Centralized::for_scenario(scenario, false)
+            .with_reference_probe(10, reference);
         Simulation::new(scenario, k as u64).run(&mut planner);
         gaps.extend_from_slice(planner.reference_gaps());
     }
@@ -224,11 +219,10 @@ fn compare_modes(
             let mut times = Vec::new();
             let mut episodes = Vec::new();
             for (k, scenario) in scenarios.iter().enumerate() {
-                let mut cfg = swarmcast_mpc::MpcConfig::for_scenario(scenario);
-                cfg.settings.constraint_mode = mode;
-                let mut planner = swarmcast_planners::Centralized::new(cfg, scenario.robots.len(), scenario.obstacles.len())
-                    .with_guide(scenario.planner.guide);
-                let log = Simulation::new(scenario, k as u64).run(&mut planner);
+                let mut scenario = scenario.clone();
+                scenario.planner.mpc.constraint_mode = mode;
+                let mut planner = swarmcast_planners::Centralized::for_scenario(&scenario, false);
+                let log = Simulation::new(&scenario, k as u64).run(&mut planner);
                 times.extend(log.commands.iter().flat_map(|s| s.iter().map(|c| c.planning_time_s * 1e3)));
                 episodes.push(EpisodeMetrics::from_log(&log));
             }
