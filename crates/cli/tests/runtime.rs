@@ -56,7 +56,14 @@ fn arrays(path: &Path) -> Vec<(String, ArrayD<f64>)> {
     names
         .into_iter()
         .filter_map(|name| {
-            let a: ArrayD<f64> = npz.by_name(&name).ok()?;
+            // Flags (`solver_failed`, uint8) compare as numbers too.
+            let a: ArrayD<f64> = match npz.by_name(&name) {
+                Ok(a) => a,
+                Err(_) => npz
+                    .by_name::<ndarray::OwnedRepr<u8>, _>(&name)
+                    .ok()?
+                    .mapv(f64::from),
+            };
             Some((name, a))
         })
         .collect()
@@ -109,6 +116,10 @@ fn a_lockstep_distributed_swap_is_the_in_process_run() {
             "--lockstep",
             "--max-tilt-deg",
             EXACT_TILT_DEG,
+            // Failed solves (seeded per robot) and their fallbacks are the same in both runs,
+            // and the arena learns of them from the robots' status.
+            "--inject-solver-faults",
+            "0.1",
             "--timeout",
             "240",
             "--out",
@@ -126,6 +137,8 @@ fn a_lockstep_distributed_swap_is_the_in_process_run() {
             "rnn",
             "--set",
             "sensing.filter_velocities=true",
+            "--inject-solver-faults",
+            "0.1",
             "--out",
             in_process.to_str().unwrap(),
         ],
@@ -160,15 +173,20 @@ fn a_lockstep_distributed_swap_is_the_in_process_run() {
         "min_separation_m",
         "robots",
         "planner",
+        "solver_failures",
     ] {
         assert_eq!(m[key], n[key], "{key}");
     }
     let runtime = json(&distributed.join("runtime.json"));
     let steps = m["steps"].as_u64().unwrap();
+    let mut reported = 0;
     for robot in runtime["robots"].as_array().unwrap() {
         assert_eq!(robot["commands_on_time"].as_u64(), Some(steps), "{robot}");
         assert_eq!(robot["missing"].as_u64(), Some(0), "{robot}");
+        reported += robot["solver_failures"].as_u64().unwrap();
     }
+    assert!(reported > 0, "no injected fault reached the arena");
+    assert_eq!(m["solver_failures"].as_u64(), Some(reported));
 }
 
 #[test]

@@ -123,6 +123,9 @@ pub struct RobotRuntime {
     pub latency_max_ms: f64,
     /// CPU time the robot process reported at its last step (s).
     pub cpu_s: f64,
+    /// Steps whose solve failed, so that the robot flew its fallback (from its status; also
+    /// counted in the episode's `solver_failures`).
+    pub solver_failures: usize,
     #[serde(skip)]
     latencies: Vec<f64>,
 }
@@ -229,6 +232,8 @@ struct RemoteTeam {
     /// Newest plain command per robot and when it arrived.
     plain: Vec<Option<(Instant, Twist)>>,
     responsive: Vec<bool>,
+    /// Per robot, the steps whose solve it reported failed.
+    failed_steps: Vec<Vec<usize>>,
     pending: VecDeque<Pending>,
     stats: Vec<RobotRuntime>,
     started: Option<Instant>,
@@ -288,17 +293,26 @@ impl RemoteTeam {
 
     fn drain_status(&mut self) {
         while let Some(s) = self.robot_status.try_recv() {
-            if let Some(i) = topics::robot_of_topic(&s.topic) {
-                if i < self.n && s.message.data.contains("\"ready\"") {
-                    self.responsive[i] = true;
-                }
-                if let Some(cpu) = serde_json::from_str::<serde_json::Value>(&s.message.data)
-                    .ok()
-                    .and_then(|v| v["cpu_s"].as_f64())
-                {
-                    if i < self.n {
-                        self.stats[i].cpu_s = cpu;
-                    }
+            let Some(i) = topics::robot_of_topic(&s.topic).filter(|i| *i < self.n) else {
+                continue;
+            };
+            let Ok(status) = serde_json::from_str::<serde_json::Value>(&s.message.data) else {
+                continue;
+            };
+            if status["state"] == "ready" {
+                self.responsive[i] = true;
+            }
+            if let Some(cpu) = status["cpu_s"].as_f64() {
+                self.stats[i].cpu_s = cpu;
+            }
+            // A failed solve of the step at `t_s` (the robot flew its fallback).
+            if let (Some(true), Some(t)) =
+                (status["solver_failed"].as_bool(), status["t_s"].as_f64())
+            {
+                let step = t / self.options.scenario.dt_s;
+                if step.is_finite() && step >= 0.0 {
+                    self.failed_steps[i].push(step.round() as usize);
+                    self.stats[i].solver_failures += 1;
                 }
             }
         }
@@ -557,6 +571,7 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
         last_stamped_at: vec![None; n],
         plain: vec![None; n],
         responsive: vec![false; n],
+        failed_steps: vec![Vec::new(); n],
         pending: VecDeque::new(),
         stats: (0..n)
             .map(|i| RobotRuntime {
@@ -591,6 +606,15 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
             ),
         });
         std::thread::sleep(Duration::from_millis(20));
+    }
+    // The robots' last statuses, then their failed solves into the log, at the step each was for.
+    team.drain_status();
+    for (i, steps) in team.failed_steps.iter().enumerate() {
+        for &k in steps {
+            if let Some(command) = log.commands.get_mut(k).and_then(|step| step.get_mut(i)) {
+                command.solver_failed = true;
+            }
+        }
     }
     let metrics = EpisodeMetrics::from_log(&log);
     let mut robots = std::mem::take(&mut team.stats);
