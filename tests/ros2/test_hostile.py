@@ -1,7 +1,7 @@
 """A bus that hostile publishers cannot break: while four robot processes fly the lab swap in real
 time, a ROS 2 node floods motion capture at 10 kHz (malformed CDR, NaN poses, stale, future and
 duplicated samples), sends 1 MB payloads and NaN goals, and publishes `/clock` backwards and far
-into the future. The robots keep planning at their rate, drop what is bad (counted in their
+into the future. The robots start at once, keep planning at their rate, drop what is bad (counted in their
 status), never fly towards a NaN, and the episode ends without a collision."""
 
 from __future__ import annotations
@@ -79,6 +79,9 @@ def test_hostile_publishers_do_not_break_the_robots(tmp_path, processes):  # noq
     runtime = json.loads((tmp_path / "run" / "runtime.json").read_text())
     assert not metrics["collision"] and not metrics["timeout"], out
     steps = runtime["steps"]
+    # A hostile /clock tick before the arena's first one must not silence the robots' "ready":
+    # the arena would then wait out its 30 s start-up timeout (it did, 36 s for a 6 s flight).
+    assert runtime["wall_s"] < 20, runtime["wall_s"]
     for robot in runtime["robots"]:
         # Planning at its rate: an answer on time for nearly every step.
         assert robot["commands_on_time"] >= 0.9 * steps, (robot, rate)

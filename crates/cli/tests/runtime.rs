@@ -209,7 +209,12 @@ fn four_robot_processes_fly_the_lab_swap_in_real_time() {
 #[test]
 fn a_killed_robot_process_hovers_and_the_others_avoid_it() {
     let dir = tempfile::tempdir().unwrap();
-    let (runtime, m) = launch_lab(&dir.path().join("kill"), &["--kill", "1@2"]);
+    // The live robots arrive in about 6 s; the dead one never does, so the episode runs to its
+    // time limit, 12 s here instead of the scenario's 25 s.
+    let (runtime, m) = launch_lab(
+        &dir.path().join("kill"),
+        &["--kill", "1@2", "--set", "time_limit_s=12"],
+    );
     let robots = runtime["robots"].as_array().unwrap();
     let steps = runtime["steps"].as_u64().unwrap();
     assert!(

@@ -346,9 +346,12 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
     let started = Instant::now();
     let mut last_clock: Option<Instant> = None;
     let mut last_ready = Instant::now() - Duration::from_secs(1);
+    // Whether a step has been planned. Until then the robot says it is ready: a first clock tick
+    // alone does not end that, since anyone on the bus can publish `/clock` before the arena
+    // starts, and the arena waits for every robot's word before its first step.
+    let mut planned_a_step = false;
     loop {
-        // Until the first clock (and after a restart), say we are ready.
-        if last_clock.is_none() && last_ready.elapsed() > Duration::from_millis(100) {
+        if !planned_a_step && last_ready.elapsed() > Duration::from_millis(100) {
             status.put(&RosString {
                 data: format!(r#"{{"state": "ready", "robot": "{name}"}}"#),
             })?;
@@ -487,6 +490,7 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
                     stamp,
                 )?;
                 report.steps += 1;
+                planned_a_step = true;
                 report.solver_failures += out.command.solver_failed as usize;
                 if options.publish_plans {
                     plan.put(&path(t, &out.command.plan))?;
