@@ -610,8 +610,8 @@ fn the_interaction_model_learns_a_yield_the_query_only_model_cannot_see() {
             kind,
             dir.path().join(out),
         );
-        o.max_epochs = 6;
-        o.patience = 6;
+        o.max_epochs = 4;
+        o.patience = 4;
         o.batch = 64;
         o.learning_rate = 3e-3;
         o.windows_per_epoch = 1536;
@@ -637,7 +637,8 @@ fn the_interaction_model_learns_a_yield_the_query_only_model_cannot_see() {
         .unwrap();
     assert!((recorded - initial).abs() <= 1e-9 * initial);
     // … and learns what the neighbour tells, on the windows whose query history cannot tell it
-    // (robot 0, ending before frame 40 of a phase): 0.43 × the query-only error when written.
+    // (robot 0, ending before frame 40 of a phase): 0.44 × the query-only error after 4 epochs
+    // each (0.43 after 6; 3 are too few to pass).
     let valid = vec![DemoLog::read(&valid_path).unwrap()];
     let ambiguous: Vec<(usize, swarmcast_data::windows::Window)> = windows(&valid[0], 20, 20)
         .into_iter()
