@@ -232,8 +232,9 @@ struct RemoteTeam {
     /// Newest plain command per robot and when it arrived.
     plain: Vec<Option<(Instant, Twist)>>,
     responsive: Vec<bool>,
-    /// Per robot, the steps whose solve it reported failed.
-    failed_steps: Vec<Vec<usize>>,
+    /// Per robot, the steps whose solve it reported failed (each once, within the episode, so
+    /// that a flood of forged statuses can neither inflate the count nor grow the set unbounded).
+    failed_steps: Vec<std::collections::BTreeSet<usize>>,
     pending: VecDeque<Pending>,
     stats: Vec<RobotRuntime>,
     started: Option<Instant>,
@@ -309,10 +310,11 @@ impl RemoteTeam {
             if let (Some(true), Some(t)) =
                 (status["solver_failed"].as_bool(), status["t_s"].as_f64())
             {
-                let step = t / self.options.scenario.dt_s;
-                if step.is_finite() && step >= 0.0 {
-                    self.failed_steps[i].push(step.round() as usize);
-                    self.stats[i].solver_failures += 1;
+                let dt = self.options.scenario.dt_s;
+                let step = (t / dt).round();
+                if step >= 0.0 && step <= (self.options.scenario.time_limit_s / dt).ceil() {
+                    self.failed_steps[i].insert(step as usize);
+                    self.stats[i].solver_failures = self.failed_steps[i].len();
                 }
             }
         }
@@ -571,7 +573,7 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
         last_stamped_at: vec![None; n],
         plain: vec![None; n],
         responsive: vec![false; n],
-        failed_steps: vec![Vec::new(); n],
+        failed_steps: vec![Default::default(); n],
         pending: VecDeque::new(),
         stats: (0..n)
             .map(|i| RobotRuntime {
