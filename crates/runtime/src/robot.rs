@@ -346,12 +346,14 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
     let started = Instant::now();
     let mut last_clock: Option<Instant> = None;
     let mut last_ready = Instant::now() - Duration::from_secs(1);
-    // Whether a step has been planned. Until then the robot says it is ready: a first clock tick
-    // alone does not end that, since anyone on the bus can publish `/clock` before the arena
-    // starts, and the arena waits for every robot's word before its first step.
-    let mut planned_a_step = false;
+    // When a step was last planned. While none is planned the robot says it is ready, every
+    // 100 ms: a clock tick alone does not end that, since anyone on the bus can publish `/clock`
+    // (and stale poses) before the arena starts, and the arena waits for every robot's word
+    // before its first step.
+    let mut last_planned: Option<Instant> = None;
     loop {
-        if !planned_a_step && last_ready.elapsed() > Duration::from_millis(100) {
+        let idle = last_planned.is_none_or(|t| t.elapsed() > Duration::from_millis(200));
+        if idle && last_ready.elapsed() > Duration::from_millis(100) {
             status.put(&RosString {
                 data: format!(r#"{{"state": "ready", "robot": "{name}"}}"#),
             })?;
@@ -490,7 +492,7 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
                     stamp,
                 )?;
                 report.steps += 1;
-                planned_a_step = true;
+                last_planned = Some(Instant::now());
                 report.solver_failures += out.command.solver_failed as usize;
                 if options.publish_plans {
                     plan.put(&path(t, &out.command.plan))?;
