@@ -6,7 +6,7 @@
 //! - [`reproduce`]: the paper's evaluation end to end (Tables I and II, Figs. 4 and 5).
 //! - [`mod@bench`] and [`scale`]: measured speeds, each beside a fixed [`machine_reference`].
 //! - [`prediction`]: position error along the horizon (Fig. 4), split by condition.
-//! - [`selection`] (feature `learn`): choosing a weight average of two trained models.
+//! - `selection` (feature `learn`): choosing a weight average of two trained models.
 //! - [`soak`]: one very long episode checked for failures, stalls and leaks.
 //! - [`model_cards`]: `models/README.md` from the model folders.
 #![warn(missing_docs)]
