@@ -86,30 +86,16 @@ fn execute(command: Command, force: bool) -> Result<()> {
                 planner,
                 ..Default::default()
             };
-            let options = options(&base, &a, &a.set)?;
-            let table = scale::table(&scale::scale(&a.out, &options, &Bars)?);
-            results_page(
-                &a.out.join("scale.md"),
-                "Scale: the robot step against the team size",
-                &table,
-            )?;
-            print!("{table}");
+            let rows = scale::scale(&a.out, &options(&base, &a, &a.set)?, &Bars)?;
+            print!("{}", scale::write_page(&a.out, &rows, &provenance())?);
             Ok(())
         }
         Command::Bench(a) => {
             let planner = planner_settings(a.planner_config.as_deref())?;
             let model = a.model.clone().unwrap_or_default();
-            let run = bench::bench(
-                &a.out,
-                a.steps,
-                &model,
-                a.predict_only,
-                planner.as_ref(),
-                &Bars,
-            )?;
-            let page = bench::bench_markdown(&run);
-            results_page(&a.out.join("bench.md"), "Benchmarks", &page)?;
-            print!("{page}");
+            let (out, steps, only) = (&a.out, a.steps, a.predict_only);
+            let run = bench::bench(out, steps, &model, only, planner.as_ref(), &Bars)?;
+            print!("{}", bench::write_page(out, &run, &provenance())?);
             Ok(())
         }
         Command::Generate(a) => {
@@ -181,16 +167,6 @@ fn provenance() -> Provenance {
     )
 }
 
-/// Writes the results page `path` under this run's header.
-fn results_page(path: &Path, title: &str, body: &str) -> Result<()> {
-    Ok(swarmcast_io::results::write_page(
-        path,
-        &provenance(),
-        title,
-        body,
-    )?)
-}
-
 fn print_episode(out: &Path, episode: &Episode, gif: bool) -> Result<()> {
     write_episode_outputs(out, episode, gif)?;
     print!("{}", episode_table(&episode.metrics));
@@ -234,11 +210,7 @@ fn soak(a: SoakArgs) -> Result<()> {
     let scenario = sources[0].instance(0, seed);
     let s =
         swarmcast_reports::soak::soak(out, &scenario, &teams[0], a.steps, a.window, seed, &Bars)?;
-    results_page(
-        &out.join("soak.md"),
-        "Soak: one long episode",
-        &s.markdown(),
-    )?;
+    s.write_page(out, &provenance())?;
     println!("{}", s.line());
     Ok(())
 }
@@ -287,11 +259,5 @@ fn print_evaluation(out: &Path, result: &swarmcast_eval::Evaluation) -> Result<(
         "{}",
         swarmcast_eval::evaluate::write_evaluation(out, result)?
     );
-    for s in &result.summaries {
-        if let Some(own) = s.own_robot_collision_instances {
-            let (n, any) = (s.instances, s.collision_instances);
-            println!("{} / {}: {own} of {n} instances with a collision of the team's own robots ({any} with any)", s.scenario, s.planner);
-        }
-    }
     Ok(())
 }

@@ -42,7 +42,8 @@ pub fn episode_table(m: &EpisodeMetrics) -> String {
     s
 }
 
-/// Table I in Markdown: one row per (scenario, planner).
+/// Table I in Markdown: one row per (scenario, planner); below it, for each mixed team, how
+/// many instances had a collision of the team's own robots.
 pub fn summary_markdown(rows: &[Summary]) -> String {
     let mut s = String::from(
         "| Scenario | Planner | Instances | Coll. instances | Time-outs | Solver failures | Length min (m) | Length mean ± std (m) | Length max (m) | Duration min (s) | Duration mean ± std (s) | Duration max (s) | Avg speed (m/s) | Min sep. (m) | Step time p50 / p99 / max (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
@@ -82,6 +83,13 @@ pub fn summary_markdown(rows: &[Summary]) -> String {
             r.step_time_ms.p99,
             r.step_time_ms.max
         ));
+    }
+    // A mixed team's own robots, apart from the robots of the other planner.
+    for r in rows {
+        if let Some(own) = r.own_robot_collision_instances {
+            let (n, any) = (r.instances, r.collision_instances);
+            s.push_str(&format!("\n{} / {}: {own} of {n} instances with a collision of the team's own robots ({any} with any)\n", r.scenario, r.planner));
+        }
     }
     s
 }

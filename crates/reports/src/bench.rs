@@ -9,6 +9,7 @@ use swarmcast_core::metrics::Percentiles;
 use swarmcast_core::scenario::Generator;
 use swarmcast_core::sim::Simulation;
 use swarmcast_io::json::write_json;
+use swarmcast_io::results::Provenance;
 use swarmcast_lstm::ModelSource;
 
 use crate::machine_reference::MachineReference;
@@ -337,6 +338,13 @@ impl StepParts {
             self.nmpc.p50
         )
     }
+}
+
+/// Writes `out/bench.md`, the results page of `run` under `provenance`, and returns its body.
+pub fn write_page(out: &Path, run: &Bench, provenance: &Provenance) -> Result<String> {
+    let page = bench_markdown(run);
+    swarmcast_io::results::write_page(&out.join("bench.md"), provenance, "Benchmarks", &page)?;
+    Ok(page)
 }
 
 /// The results page of a benchmark run: every timing in ms and as a multiple of the run's

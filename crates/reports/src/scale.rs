@@ -13,6 +13,7 @@ use swarmcast_core::scenario::{Generator, Scenario, RANDOM_WORLD_RANGE_M};
 use swarmcast_core::sim::Simulation;
 use swarmcast_io::json::write_json;
 use swarmcast_io::plot::{write_loglog_png, Curve};
+use swarmcast_io::results::Provenance;
 use swarmcast_lstm::ModelSource;
 
 use crate::machine_reference::MachineReference;
@@ -131,7 +132,8 @@ pub fn scale_scenario(options: &ScaleOptions, robots: usize) -> Result<Scenario>
     Ok(scenario)
 }
 
-/// Runs every (team size, planner) episode and writes `out/scale.{json,md,png}`.
+/// Runs every (team size, planner) episode and writes `out/scale.{json,png}` ([`write_page`]
+/// writes `scale.md`).
 pub fn scale(out: &Path, options: &ScaleOptions, progress: &dyn Progress) -> Result<Vec<ScaleRow>> {
     if options.robots.is_empty() || options.planners.is_empty() {
         return Err(bad_option("robots", "needs at least one size and planner"));
@@ -324,6 +326,14 @@ fn row_line(r: &ScaleRow) -> String {
         .map(|(h, c)| format!("{h} {c}"))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// Writes `out/scale.md`, the results page of `rows` under `provenance`, and returns its body.
+pub fn write_page(out: &Path, rows: &[ScaleRow], provenance: &Provenance) -> Result<String> {
+    let page = table(rows);
+    let title = "Scale: the robot step against the team size";
+    swarmcast_io::results::write_page(&out.join("scale.md"), provenance, title, &page)?;
+    Ok(page)
 }
 
 /// The rows as a Markdown table.

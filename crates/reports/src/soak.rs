@@ -116,6 +116,16 @@ impl SoakSummary {
         )
     }
 
+    /// Writes `out/soak.md`, the results page of this run under `provenance`.
+    pub fn write_page(
+        &self,
+        out: &Path,
+        provenance: &swarmcast_io::results::Provenance,
+    ) -> Result<(), swarmcast_io::OutputError> {
+        let title = "Soak: one long episode";
+        swarmcast_io::results::write_page(&out.join("soak.md"), provenance, title, &self.markdown())
+    }
+
     /// The results page body: one table of the run's figures.
     pub fn markdown(&self) -> String {
         format!(
