@@ -294,28 +294,18 @@ pub fn child(a: ChildArgs) -> Result<()> {
 
 /// `force`: the global `--force`, passed on to the arena, which claims the output folder.
 pub fn launch(a: LaunchArgs, force: bool) -> Result<()> {
-    let scenario = a.instance.scenario()?;
     let endpoints = Endpoints {
         config_file: a.config_file.clone(),
         ..Endpoints::default()
     };
-    let mut arena = ArenaOptions::new(scenario.clone(), endpoints.clone());
-    (arena.instance, arena.seed) = (a.instance.instance, a.instance.seed);
-    (arena.lockstep, arena.driver) = (a.lockstep, a.driver.settings());
-    (arena.planner_label, arena.record) = (a.planner.name().to_string(), a.record.clone());
     let model = a.model.clone().unwrap_or_default();
-    let mut robot = RobotOptions::new(0, scenario, a.planner, model, endpoints);
-    (robot.lockstep, robot.driver) = (a.lockstep, a.driver.settings());
-    let (kill, restart_after_s, timeout_s, router) =
-        (a.kill, a.restart_after_s, a.timeout_s, a.router);
-    let options = LaunchOptions {
-        arena,
-        robot,
-        kill,
-        restart_after_s,
-        timeout_s,
-        router,
-    };
+    let mut options = LaunchOptions::new(a.instance.scenario()?, a.planner, model, endpoints)
+        .with_instance(a.instance.instance, a.instance.seed)
+        .with_lockstep(a.lockstep)
+        .with_driver(a.driver.settings());
+    options.arena.record = a.record.clone();
+    (options.kill, options.restart_after_s) = (a.kill, a.restart_after_s);
+    (options.timeout_s, options.router) = (a.timeout_s, a.router);
     let exe = swarmcast_runtime::launch::current_exe()?;
     let code = swarmcast_runtime::launch(&options, |process, file| {
         let mut c = std::process::Command::new(&exe);

@@ -9,8 +9,13 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
+use swarmcast_core::bebop::DriverSettings;
+use swarmcast_core::scenario::Scenario;
+use swarmcast_lstm::ModelSource;
+use swarmcast_planners::PlannerKind;
+
 use crate::transport::{check_timeout, Result, RuntimeError};
-use crate::{ArenaOptions, RobotOptions};
+use crate::{ArenaOptions, Endpoints, RobotOptions};
 
 /// What to launch: the arena's options and every robot's (the same but for its index and, set
 /// here, its endpoints).
@@ -31,6 +36,47 @@ pub struct LaunchOptions {
     /// zenoh endpoints of a router (e.g. `rmw_zenohd`'s `tcp/127.0.0.1:7447`) that the arena and
     /// every robot connect to, as ROS 2 nodes do; empty: the robots connect to the arena.
     pub router: Vec<String>,
+}
+
+impl LaunchOptions {
+    /// A launch of `planner` robots (the rnn planner flying `model`) in `scenario`: the arena
+    /// labels its log with the planner's name, and every process starts from `endpoints` (its
+    /// `config_file`; the launch sets the rest). Real time, no fault, a 600 s limit.
+    pub fn new(
+        scenario: Scenario,
+        planner: PlannerKind,
+        model: ModelSource,
+        endpoints: Endpoints,
+    ) -> Self {
+        let mut arena = ArenaOptions::new(scenario.clone(), endpoints.clone());
+        arena.planner_label = planner.name().to_string();
+        Self {
+            arena,
+            robot: RobotOptions::new(0, scenario, planner, model, endpoints),
+            kill: None,
+            restart_after_s: None,
+            timeout_s: 600.0,
+            router: Vec::new(),
+        }
+    }
+
+    /// Flies `instance` of the scenario with `seed` (the episode's random stream).
+    pub fn with_instance(mut self, instance: u64, seed: u64) -> Self {
+        (self.arena.instance, self.arena.seed) = (instance, seed);
+        self
+    }
+
+    /// Lockstep (deterministic) or real time, for the arena and every robot alike.
+    pub fn with_lockstep(mut self, lockstep: bool) -> Self {
+        (self.arena.lockstep, self.robot.lockstep) = (lockstep, lockstep);
+        self
+    }
+
+    /// The drones' driver settings, which the arena's and the robots' `cmd_vel` share.
+    pub fn with_driver(mut self, driver: DriverSettings) -> Self {
+        (self.arena.driver, self.robot.driver) = (driver, driver);
+        self
+    }
 }
 
 /// One process of a launch, as it reads its options from the file the launch writes.
