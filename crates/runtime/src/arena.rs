@@ -314,7 +314,6 @@ impl RemoteTeam {
                 let step = (t / dt).round();
                 if step >= 0.0 && step <= (self.options.scenario.time_limit_s / dt).ceil() {
                     self.failed_steps[i].insert(step as usize);
-                    self.stats[i].solver_failures = self.failed_steps[i].len();
                 }
             }
         }
@@ -620,7 +619,8 @@ pub fn run_arena(options: ArenaOptions) -> Result<ArenaRun> {
     }
     let metrics = EpisodeMetrics::from_log(&log);
     let mut robots = std::mem::take(&mut team.stats);
-    for r in &mut robots {
+    for (r, failed) in robots.iter_mut().zip(&team.failed_steps) {
+        r.solver_failures = failed.len();
         r.latency_ms = Percentiles::of(&r.latencies);
         r.latency_max_ms = r.latencies.iter().copied().fold(0.0, f64::max);
     }

@@ -346,10 +346,10 @@ pub fn run_robot(options: RobotOptions) -> Result<RobotReport> {
     let started = Instant::now();
     let mut last_clock: Option<Instant> = None;
     let mut last_ready = Instant::now() - Duration::from_secs(1);
-    // When a step was last planned. While none is planned the robot says it is ready, every
-    // 100 ms: a clock tick alone does not end that, since anyone on the bus can publish `/clock`
-    // (and stale poses) before the arena starts, and the arena waits for every robot's word
-    // before its first step.
+    // When a step was last planned. While it has planned none for 200 ms the robot says it is
+    // ready, every 100 ms: a clock tick alone does not end that, since anyone on the bus can
+    // publish `/clock` (and stale poses) before the arena starts, and the arena waits for every
+    // robot's word before its first step.
     let mut last_planned: Option<Instant> = None;
     loop {
         let idle = last_planned.is_none_or(|t| t.elapsed() > Duration::from_millis(200));
