@@ -385,7 +385,8 @@ pub struct TrainArgs {
     /// Epoch cap (default 50).
     #[arg(long = "epochs")]
     pub max_epochs: Option<usize>,
-    /// Early-stopping patience in epochs (default 4; also `--set batch`, `l2`, `windows_per_epoch`).
+    /// Early-stopping patience in epochs (default 4; also `--set batch`, `l2`,
+    /// `windows_per_epoch`, `balance_worlds=true`).
     #[arg(long)]
     pub patience: Option<usize>,
     /// Seed (default 0).

@@ -8,6 +8,8 @@
 #![warn(missing_docs)]
 
 pub mod average;
+pub mod balance;
+pub mod batch;
 pub mod model;
 pub mod query_start;
 pub mod train;

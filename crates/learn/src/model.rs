@@ -42,6 +42,9 @@ pub struct PredictorNet {
     decoder: LSTM,
     dense: Linear,
     output: Linear,
+    /// The constant-velocity gate (`ModelConfig::cvm_blend`) and the per-axis map (a, b) from a
+    /// scaled query velocity to the target's scale, each (1, 1, 3).
+    blend: Option<(Linear, Tensor, Tensor)>,
 }
 
 fn last_hidden(lstm: &LSTM, x: &Tensor) -> Result<Tensor> {
@@ -72,6 +75,16 @@ impl PredictorNet {
         let decoder = candle_nn::lstm(joint, a.decoder_hidden, lstm_cfg, vb.pp("decoder"))?;
         let dense = candle_nn::linear(a.decoder_hidden, a.dense, vb.pp("dense"))?;
         let output = candle_nn::linear(a.dense, 3, vb.pp("output"))?;
+        let blend = if cfg.cvm_blend {
+            let layer = candle_nn::linear(a.decoder_hidden, 1, vb.pp("blend"))?;
+            let map = cfg.query_to_target();
+            let device = vb.device();
+            let scale = Tensor::new(map.map(|m| m.0).as_slice(), device)?.reshape((1, 1, 3))?;
+            let offset = Tensor::new(map.map(|m| m.1).as_slice(), device)?.reshape((1, 1, 3))?;
+            Some((layer, scale, offset))
+        } else {
+            None
+        };
         Ok(Self {
             kind: cfg.kind,
             conditioned: cfg.conditioning.is_some(),
@@ -83,6 +96,7 @@ impl PredictorNet {
             decoder,
             dense,
             output,
+            blend,
         })
     }
 
@@ -152,7 +166,21 @@ impl PredictorNet {
         let states = self.decoder.seq(&repeated)?;
         let h = self.decoder.states_to_tensor(&states)?;
         let d = self.dense.forward(&h)?.tanh()?;
-        self.output.forward(&d)
+        let out = self.output.forward(&d)?;
+        let Some((gate, scale, offset)) = &self.blend else {
+            return Ok(out);
+        };
+        // v̂ = c + g (o − c) with c the query's current velocity in the target's scale and
+        // g = 2 σ(−u), u = w · h + b; written o − tanh(u/2) (o − c), which is exactly o at a
+        // zero start.
+        let t_o = batch.query.dim(1)?;
+        let current = batch
+            .query
+            .narrow(1, t_o - 1, 1)?
+            .broadcast_mul(scale)?
+            .broadcast_add(offset)?;
+        let closing = (gate.forward(&h)? * 0.5)?.tanh()?;
+        out.broadcast_sub(&out.broadcast_sub(&current)?.broadcast_mul(&closing)?)
     }
 }
 

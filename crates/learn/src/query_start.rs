@@ -48,7 +48,8 @@ fn widen_decoder_input(name: &str, tensor: Tensor, wanted: &[usize]) -> Result<T
 
 /// Loads every variable of `varmap` from the safetensors file `path` (a model or checkpoint of
 /// the same network). A parent without condition inputs may start a conditioned network: its
-/// decoder gets zero weights from them, so that the start predicts as the parent. Errors name
+/// decoder gets zero weights from them, so that the start predicts as the parent; so may a
+/// parent without the constant-velocity gate (`blend.*`, which then stays zero). Errors name
 /// the file and the tensor.
 pub fn load_widening(varmap: &VarMap, path: &Path) -> Result<(), LearnError> {
     load_vars(varmap, path, |_| false)
@@ -70,6 +71,10 @@ fn load_vars(varmap: &VarMap, path: &Path, keep: impl Fn(&str) -> bool) -> Resul
         }
         let wanted = var.as_tensor().dims().to_vec();
         let Some(tensor) = tensors.get(name.as_str()) else {
+            if name.starts_with("blend.") {
+                // A parent without the constant-velocity gate: the gate keeps its zero start.
+                continue;
+            }
             return Err(LearnError::Data(format!(
                 "{}: no tensor `{name}`",
                 path.display()

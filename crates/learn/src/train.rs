@@ -13,13 +13,14 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use swarmcast_core::{rng, OptionError};
 use swarmcast_data::dataset::DemoLog;
-use swarmcast_lstm::features::write_features;
-use swarmcast_lstm::{Architecture, Condition, ConditionScale, ModelConfig, ModelKind, Scaler};
+use swarmcast_lstm::{Architecture, ConditionScale, ModelConfig, ModelKind, Scaler};
 
-use crate::model::{l2_weights, mse, Batch, PredictorNet};
+use crate::balance::{weighted_mse, WindowSource, WorldWeights};
+pub use crate::batch::{make_batch, window_condition};
+use crate::model::{l2_weights, mse, PredictorNet};
 use crate::weights::{check_finite_vars, sorted_vars};
 use crate::LearnError;
-use swarmcast_data::windows::{fit_scaler, windows, LogHistory, Window};
+use swarmcast_data::windows::{fit_scaler, windows, Window};
 
 use swarmcast_data::sensed::{sensed_copy, InputNoise, SensedLog};
 
@@ -74,6 +75,16 @@ pub struct TrainOptions {
     /// unconditioned parent starts with zero weights from the condition inputs, so the start
     /// predicts exactly as the parent.
     pub conditioned: bool,
+    /// Weigh each window's error by the inverse of the starting model's mean error in its world
+    /// (noise level and latency; `crate::balance`), so that true-state windows are not outweighed
+    /// by sensed ones. Needs trained starting weights (`init_from` or `init_query_from`).
+    #[serde(default)]
+    pub balance_worlds: bool,
+    /// Blend each predicted velocity with constant velocity through a learned gate
+    /// (`swarmcast_lstm::ModelConfig::cvm_blend`). The gate starts at zero weights, so that
+    /// a start from a model without it (`init_from`) predicts exactly as that model.
+    #[serde(default)]
+    pub cvm_blend: bool,
     /// Show a progress bar.
     pub progress: bool,
     /// Threads of the rayon pool that training runs in (default 1: this network's matrix
@@ -152,6 +163,14 @@ impl TrainOptions {
                 "only an interaction model starts from a query-only model".into(),
             );
         }
+        if self.balance_worlds && self.init_from.is_none() && self.init_query_from.is_none() {
+            return bad(
+                "balance_worlds",
+                "weighs the worlds by the starting model's error; give `init_from` or \
+                 `init_query_from`"
+                    .into(),
+            );
+        }
         if let Some(noise) = &self.input_noise {
             noise
                 .check()
@@ -187,6 +206,8 @@ impl TrainOptions {
             keep_scaler: false,
             input_noise: None,
             conditioned: false,
+            balance_worlds: false,
+            cvm_blend: false,
             progress: true,
             threads: 1,
         }
@@ -242,6 +263,9 @@ pub struct TrainState {
     /// (`init_from`, `init_query_from`); none for a random start.
     #[serde(default)]
     pub initial_valid: Option<f64>,
+    /// The loss weights of `balance_worlds`, measured once on the starting weights.
+    #[serde(default)]
+    pub world_weights: Option<WorldWeights>,
 }
 
 fn load_logs(paths: &[PathBuf]) -> Result<Vec<DemoLog>, LearnError> {
@@ -266,93 +290,6 @@ pub fn data_hash(paths: &[PathBuf]) -> Result<String, LearnError> {
     Ok(format!("{h:016x}"))
 }
 
-/// Builds a padded batch from windows of several logs: the network's inputs from `logs`, the
-/// targets (the query's future velocities) from `truths`, the same logs or their true states
-/// when `logs` are sensed copies (`swarmcast_data::sensed`). `frame_std_m[l]`, when given, holds
-/// the noise level of log l's sensed frames; a conditioned model's condition inputs come from it
-/// and from the plant recorded in the log.
-pub fn make_batch(
-    logs: &[DemoLog],
-    truths: &[DemoLog],
-    frame_std_m: Option<&[Vec<Option<f32>>]>,
-    items: &[(usize, Window)],
-    cfg: &ModelConfig,
-    device: &Device,
-) -> candle_core::Result<Batch> {
-    let (t_o, t_h) = (cfg.history, cfg.horizon);
-    let b = items.len();
-    let k_max = items
-        .iter()
-        .map(|(l, _)| logs[*l].robots() - 1)
-        .max()
-        .unwrap_or(0);
-    let m_max = items
-        .iter()
-        .map(|(l, _)| logs[*l].obstacles())
-        .max()
-        .unwrap_or(0);
-    let mut query = vec![0f32; b * t_o * 3];
-    let mut others = vec![0f32; b * k_max * t_o * 6];
-    let mut others_mask = vec![0f32; b * k_max];
-    let mut obstacles = vec![0f32; b * m_max * 6];
-    let mut obstacles_mask = vec![0f32; b * m_max];
-    let mut target = vec![0f32; b * t_h * 3];
-    let c_len = cfg.condition_inputs();
-    let mut condition = vec![0f32; b * c_len];
-    for (i, (l, w)) in items.iter().enumerate() {
-        if let Some(scale) = &cfg.conditioning {
-            let std = frame_std_m.and_then(|f| f[*l][w.t]);
-            let c = window_condition(&truths[*l], std);
-            condition[i * c_len..(i + 1) * c_len].copy_from_slice(&c.inputs(scale));
-        }
-        let log = &logs[*l];
-        let (k, m) = (log.robots() - 1, log.obstacles());
-        let history = LogHistory { log, t: w.t };
-        write_features(
-            &history,
-            w.query,
-            t_o,
-            &cfg.scaler,
-            &mut query[i * t_o * 3..(i + 1) * t_o * 3],
-            &mut others[i * k_max * t_o * 6..(i * k_max + k) * t_o * 6],
-            &mut obstacles[i * m_max * 6..(i * m_max + m) * 6],
-        );
-        others_mask[i * k_max..i * k_max + k]
-            .iter_mut()
-            .for_each(|v| *v = 1.0);
-        obstacles_mask[i * m_max..i * m_max + m]
-            .iter_mut()
-            .for_each(|v| *v = 1.0);
-        for s in 0..t_h {
-            for d in 0..3 {
-                target[(i * t_h + s) * 3 + d] = cfg
-                    .scaler
-                    .target
-                    .scale(d, truths[*l].velocity[[w.t + 1 + s, w.query, d]]);
-            }
-        }
-    }
-    Ok(Batch {
-        query: Tensor::from_vec(query, (b, t_o, 3), device)?,
-        others: Tensor::from_vec(others, (b, k_max, t_o, 6), device)?,
-        others_mask: Tensor::from_vec(others_mask, (b, k_max), device)?,
-        obstacles: Tensor::from_vec(obstacles, (b, m_max, 6), device)?,
-        obstacles_mask: Tensor::from_vec(obstacles_mask, (b, m_max), device)?,
-        condition: Tensor::from_vec(condition, (b, c_len), device)?,
-        target: Tensor::from_vec(target, (b, t_h, 3), device)?,
-    })
-}
-
-/// The world a training window was flown and sensed in: the plant recorded in its data set and,
-/// where its inputs were sensed, their noise level.
-pub fn window_condition(log: &DemoLog, sensed_std_m: Option<f32>) -> Condition {
-    Condition {
-        estimated: sensed_std_m.is_some(),
-        position_std_m: sensed_std_m.map_or(0.0, f64::from),
-        command_delay_s: log.plant.command_delay_steps as f64 * log.dt_s,
-    }
-}
-
 /// Re-initialises every variable from the seeded stream: U(−1/√fan, 1/√fan) for weights
 /// (fan = the layer's hidden size for LSTMs, its input size for Dense layers, as PyTorch), zero
 /// biases. candle's own initialiser draws from an unseeded generator.
@@ -364,7 +301,8 @@ pub fn seeded_init(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
         let var = &data[*name];
         let shape = var.as_tensor().dims().to_vec();
         let count: usize = shape.iter().product();
-        let values: Vec<f32> = if name.contains("bias") {
+        // The constant-velocity gate starts closed on the network's own output (gate 1).
+        let values: Vec<f32> = if name.contains("bias") || name.starts_with("blend.") {
             vec![0.0; count]
         } else {
             let fan = if name.contains("weight_hh") || name.contains("weight_ih") {
@@ -391,26 +329,39 @@ pub fn paper_config(kind: ModelKind, scaler: Scaler, dt_s: f64) -> ModelConfig {
         dt_s,
         scaler,
         conditioning: None,
+        cvm_blend: false,
         training: serde_json::Value::Null,
     }
 }
 
-/// Mean validation MSE (scaled units) over `items`, in batches.
+/// Mean validation MSE (scaled units) over `items`, in batches; with `weights`, each window's
+/// error weighed by its world's weight (`crate::balance`).
 pub fn validation_loss(
     net: &PredictorNet,
-    logs: &[DemoLog],
-    truths: &[DemoLog],
-    frame_std_m: Option<&[Vec<Option<f32>>]>,
+    source: WindowSource<'_>,
     items: &[(usize, Window)],
     cfg: &ModelConfig,
     batch: usize,
+    weights: Option<&WorldWeights>,
 ) -> Result<f64, LearnError> {
     let device = Device::Cpu;
     let mut total = 0.0;
     let mut count = 0usize;
     for chunk in items.chunks(batch.max(1)) {
-        let b = make_batch(logs, truths, frame_std_m, chunk, cfg, &device)?;
-        let loss = mse(&net.forward(&b)?, &b.target)?.to_scalar::<f32>()? as f64;
+        let b = make_batch(
+            source.inputs,
+            source.truths,
+            source.frame_std_m,
+            chunk,
+            cfg,
+            &device,
+        )?;
+        let prediction = net.forward(&b)?;
+        let loss = match weights {
+            Some(w) => weighted_mse(&prediction, &b.target, &w.tensor(source, chunk)?)?,
+            None => mse(&prediction, &b.target)?,
+        };
+        let loss = loss.to_scalar::<f32>()? as f64;
         total += loss * chunk.len() as f64;
         count += chunk.len();
     }
@@ -516,6 +467,7 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     if opts.conditioned {
         cfg.conditioning = Some(ConditionScale::default());
     }
+    cfg.cvm_blend = opts.cvm_blend;
     if opts.keep_scaler {
         if let Some(init) = &opts.init_from {
             cfg.scaler = parent_scaler(init, &cfg)?;
@@ -591,6 +543,38 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             state.epoch, state.best_valid, state.best_epoch
         );
     }
+    let train_source = WindowSource {
+        inputs: train_inputs,
+        truths: &train_logs,
+        frame_std_m: train_std.as_deref(),
+    };
+    let valid_source = WindowSource {
+        inputs: valid_inputs,
+        truths: &valid_logs,
+        frame_std_m: valid_std.as_deref(),
+    };
+    if opts.balance_worlds && state.world_weights.is_none() {
+        // Measured on the starting weights (a resumed run keeps those of its first epoch).
+        let weights = WorldWeights::measure(
+            &net,
+            train_source,
+            &train_windows,
+            &cfg,
+            opts.batch,
+            opts.seed,
+        )?;
+        for w in &weights.worlds {
+            eprintln!(
+                "world: noise {:>7} m, latency {} steps: {:>5} windows, reference MSE {:.5}, weight {:.3}",
+                w.position_std_m.map_or("none".into(), |s| format!("{s}")),
+                w.command_delay_steps,
+                w.windows,
+                w.reference_mse,
+                w.weight
+            );
+        }
+        state.world_weights = Some(weights);
+    }
     let named = sorted_vars(&varmap);
     let mut optimizer = AdamW::new(
         named.iter().map(|(_, v)| v.clone()).collect(),
@@ -617,15 +601,15 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             )?;
             write_json_atomic(cfg, &opts.out.join("config.json"))
         };
+    let world_weights = state.world_weights.clone();
     let validate = |cfg: &swarmcast_lstm::ModelConfig| {
         validation_loss(
             &net,
-            valid_inputs,
-            &valid_logs,
-            valid_std.as_deref(),
+            valid_source,
             &valid_items,
             cfg,
             opts.batch,
+            world_weights.as_ref(),
         )
     };
     if starts_trained && state.epoch == 0 {
@@ -662,7 +646,11 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
                 &cfg,
                 &device,
             )?;
-            let data_loss = mse(&net.forward(&b)?, &b.target)?;
+            let prediction = net.forward(&b)?;
+            let data_loss = match &world_weights {
+                Some(w) => weighted_mse(&prediction, &b.target, &w.tensor(train_source, &items)?)?,
+                None => mse(&prediction, &b.target)?,
+            };
             let loss = if opts.l2 > 0.0 {
                 (&data_loss + (l2_weights(&named)? * opts.l2)?)?
             } else {
@@ -750,6 +738,8 @@ fn training_record(
         "keep_scaler": opts.keep_scaler,
         "input_noise": opts.input_noise,
         "conditioned": opts.conditioned,
+        "balance_worlds": state.world_weights,
+        "cvm_blend": opts.cvm_blend,
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,

@@ -229,6 +229,96 @@ fn fast_inference_matches_candle() {
 }
 
 #[test]
+fn the_constant_velocity_gate_matches_candle_and_starts_as_the_network_without_it() {
+    one_candle_thread();
+    // Query and target velocities scaled differently, so that the gate's constant velocity
+    // must be carried from one scale to the other.
+    let mut scaler = unit_scaler();
+    scaler.query = MinMax {
+        min: vec![-2.0, -1.0, -0.5],
+        max: vec![2.0, 3.0, 0.5],
+    };
+    scaler.target = MinMax {
+        min: vec![-1.5, -2.0, -1.0],
+        max: vec![2.5, 2.0, 0.6],
+    };
+    let mut cfg = paper_config(ModelKind::Interaction, scaler, 0.05);
+    cfg.conditioning = Some(swarmcast_lstm::ConditionScale::default());
+    cfg.cvm_blend = true;
+    let varmap = VarMap::new();
+    let net = PredictorNet::new(
+        &cfg,
+        VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
+    )
+    .unwrap();
+    seeded_init(&varmap, 4).unwrap();
+    let (b, k, m) = (3, 4, 2);
+    let (q, o, ob) = random_inputs(b, k, m, 11);
+    let condition = [1.0, 0.5, 0.0];
+    let save = |cfg: &swarmcast_lstm::ModelConfig, name: &str| {
+        let dir = tempfile::tempdir().unwrap().keep().join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        varmap.save(dir.join("model.safetensors")).unwrap();
+        std::fs::write(dir.join("config.json"), serde_json::to_string(cfg).unwrap()).unwrap();
+        Network::load_dir(&dir).unwrap()
+    };
+    let mut ws = Workspace::default();
+    let mut fast = |net: &Network| {
+        net.forward(&mut ws, b, &q, k, &o, m, &ob, &condition)
+            .to_vec()
+    };
+    // A zero gate (the seeded start): the prediction of the same network without the gate.
+    let mut plain_cfg = cfg.clone();
+    plain_cfg.cvm_blend = false;
+    let start = fast(&save(&cfg, "start"));
+    assert_eq!(start, fast(&save(&plain_cfg, "plain")));
+    // A gate that opens fully (a large bias): constant velocity, the query's last velocity in
+    // the target's scale, at every step.
+    let data = varmap.data().lock().unwrap().clone();
+    let set = |name: &str, values: Vec<f32>, shape: &[usize]| {
+        data[name]
+            .set(&Tensor::from_vec(values, shape, &Device::Cpu).unwrap())
+            .unwrap()
+    };
+    set("blend.bias", vec![30.0], &[1]);
+    let constant = fast(&save(&cfg, "constant"));
+    for i in 0..b {
+        for t in 0..20 {
+            for d in 0..3 {
+                let current = scaler_velocity(&cfg, d, q[(i * 20 + 19) * 3 + d]);
+                let v = constant[(i * 20 + t) * 3 + d];
+                assert!(
+                    (v - current).abs() < 1e-5,
+                    "sample {i} step {t}: {v} vs {current}"
+                );
+            }
+        }
+    }
+    // A gate that depends on the hidden state: the fast path computes what candle does.
+    let w: Vec<f32> = (0..128)
+        .map(|j| ((j * 37 % 17) as f32 - 8.0) * 0.05)
+        .collect();
+    set("blend.weight", w, &[1, 128]);
+    set("blend.bias", vec![-0.3], &[1]);
+    let ours = fast(&save(&cfg, "gated"));
+    let reference = candle_forward(&net, &conditioned_batch(b, k, m, &q, &o, &ob, &condition));
+    let worst = ours
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-5, "max abs difference {worst}");
+    assert_ne!(ours, start);
+}
+
+/// A scaled query velocity component carried to the target's scale.
+fn scaler_velocity(cfg: &swarmcast_lstm::ModelConfig, d: usize, scaled: f32) -> f32 {
+    cfg.scaler
+        .target
+        .scale(d, cfg.scaler.query.unscale(d, scaled))
+}
+
+#[test]
 fn padded_batch_gives_the_unpadded_output() {
     one_candle_thread();
     let (_, net, _) = random_model(ModelKind::Interaction, 4);
@@ -345,6 +435,73 @@ fn short_training_lowers_the_validation_loss() {
         .unwrap()
         .training;
     assert_eq!(record["input_noise"]["levels_m"][0], 0.05);
+    // Balanced worlds: each world weighed by the inverse of the start's error in it, the
+    // weights' mean over the sampled windows 1, kept by a resumed run and recorded.
+    let mut segmented = constructed_log(480);
+    segmented.segment = Array1::from_iter((0..480).map(|k| (k / 60) as i64));
+    segmented.segment_ids = Array1::from_iter(0..8);
+    segmented.segment_solver_failures = Array1::zeros(8);
+    segmented.segment_collision_events = Array1::zeros(8);
+    let segmented_path = dir.path().join("segmented.npz");
+    segmented.write(&segmented_path).unwrap();
+    let mut balanced = sensed.clone();
+    balanced.data = vec![segmented_path];
+    balanced.out = dir.path().join("balanced");
+    balanced.input_noise = Some(swarmcast_data::sensed::InputNoise {
+        levels_m: vec![0.01, 0.05],
+        fraction: 0.6,
+        accel_psd: 1.0,
+    });
+    balanced.balance_worlds = true;
+    let report = train(&balanced).unwrap();
+    let weights = report.state.world_weights.clone().expect("measured");
+    assert!(weights.worlds.len() >= 2, "{weights:?}");
+    assert!(weights.worlds.iter().any(|w| w.position_std_m.is_none()));
+    let windows: usize = weights.worlds.iter().map(|w| w.windows).sum();
+    let mean: f64 = weights
+        .worlds
+        .iter()
+        .map(|w| w.weight * w.windows as f64)
+        .sum::<f64>()
+        / windows as f64;
+    assert!((mean - 1.0).abs() < 1e-9, "mean weight {mean}");
+    let products: Vec<f64> = weights
+        .worlds
+        .iter()
+        .map(|w| w.weight * w.reference_mse)
+        .collect();
+    assert!(
+        products
+            .iter()
+            .all(|p| (p / products[0] - 1.0).abs() < 1e-9),
+        "weight × error is one number: {products:?}"
+    );
+    let clean = weights.worlds.iter().find(|w| w.position_std_m.is_none());
+    let noisiest = weights
+        .worlds
+        .iter()
+        .find(|w| w.position_std_m == Some(0.05));
+    if let (Some(c), Some(n)) = (clean, noisiest) {
+        assert!(c.weight > n.weight, "{weights:?}");
+    }
+    let mut resumed = balanced.clone();
+    resumed.resume = true;
+    resumed.max_epochs = 2;
+    assert_eq!(train(&resumed).unwrap().state.world_weights, Some(weights));
+    let record = swarmcast_lstm::ModelConfig::read(&balanced.out.join("config.json"))
+        .unwrap()
+        .training;
+    assert!(record["balance_worlds"]["worlds"].is_array());
+    // Without trained starting weights there is no error to weigh by.
+    let mut unstarted = opts.clone();
+    unstarted.out = dir.path().join("unstarted");
+    unstarted.resume = false;
+    unstarted.balance_worlds = true;
+    let e = train(&unstarted).unwrap_err().to_string();
+    assert!(
+        e.contains("balance_worlds") && e.contains("init_from"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -662,7 +819,12 @@ fn loss_of(
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
     let net = PredictorNet::new(&cfg, vb).unwrap();
     varmap.load(dir.join("model.safetensors")).unwrap();
-    swarmcast_learn::train::validation_loss(&net, logs, logs, None, items, &cfg, 256).unwrap()
+    let source = swarmcast_learn::balance::WindowSource {
+        inputs: logs,
+        truths: logs,
+        frame_std_m: None,
+    };
+    swarmcast_learn::train::validation_loss(&net, source, items, &cfg, 256, None).unwrap()
 }
 
 #[test]

@@ -133,6 +133,15 @@ pub struct ModelConfig {
     /// ([`crate::condition`]). None for a model that is told nothing about its world.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conditioning: Option<ConditionScale>,
+    /// Blend each predicted velocity with constant velocity: v̂ₛ = c + gₛ (oₛ − c), where c is
+    /// the query's current velocity (its last history step), oₛ the output layer's velocity and
+    /// gₛ = 2 σ(−uₛ), uₛ = w · hₛ + b, a gate computed from the decoder's hidden state hₛ (tensors
+    /// `blend.weight`, 1 × decoder hidden, and `blend.bias`). With w = 0 and b = 0 the gate is 1
+    /// and the network predicts exactly as it would without it (v̂ₛ = oₛ − tanh(uₛ/2) (oₛ − c));
+    /// the gate learns where constant velocity is the better guess (the first steps, hovering
+    /// robots).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub cvm_blend: bool,
     /// Free-form training record (data set hash, command, metrics, wall time).
     #[serde(default)]
     pub training: serde_json::Value,
@@ -225,6 +234,23 @@ impl ModelConfig {
                 .map_err(|(field, reason)| bad(field, reason))?;
         }
         Ok(cfg)
+    }
+
+    /// The affine map, per axis, from a scaled query velocity to the same velocity in the
+    /// target's scale: `(a, b)` with target = a · query + b ([`ModelConfig::cvm_blend`]).
+    pub fn query_to_target(&self) -> [(f32, f32); 3] {
+        std::array::from_fn(|d| {
+            let b = self
+                .scaler
+                .target
+                .scale(d, self.scaler.query.unscale(d, 0.0));
+            let a = self
+                .scaler
+                .target
+                .scale(d, self.scaler.query.unscale(d, 1.0))
+                - b;
+            (a, b)
+        })
     }
 
     /// Number of condition inputs the decoder takes (0 for an unconditioned model).

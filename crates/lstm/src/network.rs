@@ -80,6 +80,8 @@ pub struct Network {
     decoder: DecoderLstm,
     dense: Dense,
     output: Dense,
+    /// The gate of [`ModelConfig::cvm_blend`]: w (decoder hidden) and b.
+    blend: Option<(Vec<f32>, f32)>,
 }
 
 /// Reusable buffers of the forward pass.
@@ -442,6 +444,13 @@ impl Network {
         let decoder = DecoderLstm::new(&load_lstm(&st, file, "decoder", joint, a.decoder_hidden)?);
         let dense = load_dense(&st, file, "dense", a.decoder_hidden, a.dense)?;
         let output = load_dense(&st, file, "output", a.dense, 3)?;
+        let blend = if config.cvm_blend {
+            let w = tensor(&st, file, "blend.weight", &[1, a.decoder_hidden])?;
+            let b = tensor(&st, file, "blend.bias", &[1])?;
+            Some((w, b[0]))
+        } else {
+            None
+        };
         Ok(Self {
             config,
             query,
@@ -450,6 +459,7 @@ impl Network {
             decoder,
             dense,
             output,
+            blend,
         })
     }
 
@@ -630,6 +640,21 @@ impl Network {
             // Row q's step t lands at (q·T_H + t)·3.
             self.output
                 .apply(queries, &ws.dense, &mut ws.output[t * 3..], t_h * 3, false);
+            if let Some((w, b)) = &self.blend {
+                let map = self.config.query_to_target();
+                for q in 0..queries {
+                    let hidden = &h[q * hd..(q + 1) * hd];
+                    let u = b + hidden.iter().zip(w).map(|(x, y)| x * y).sum::<f32>();
+                    // g − 1 = 2σ(−u) − 1 = −tanh(u/2): exactly 0 at a zero gate.
+                    let closing = (0.5 * u).tanh();
+                    let current = &query_seq[(q * t_o + t_o - 1) * 3..(q * t_o + t_o) * 3];
+                    let out = &mut ws.output[(q * t_h + t) * 3..(q * t_h + t + 1) * 3];
+                    for d in 0..3 {
+                        let c = map[d].0 * current[d] + map[d].1;
+                        out[d] -= closing * (out[d] - c);
+                    }
+                }
+            }
         }
         &ws.output[..queries * t_h * 3]
     }

@@ -762,8 +762,10 @@ struct Retrained {
     selection: Option<String>,
 }
 
-/// Data and the three models of `docs/notes/training-log.md`: the query-only model; the interaction model
-/// started from it (learning rate 3e-4); and the interaction model of the paper's recipe, the
+/// Data and the models of `docs/notes/training-log.md` and the default's card: the query-only
+/// model; the interaction model started from it (learning rate 3e-4); the default, that model
+/// told its world and trained over every world, first on the mean squared error and then with
+/// the worlds balanced; and the interaction model of the paper's recipe, the
 /// weight average of its two stages chosen on validation data and validation instances (seed
 /// `seed + 1`). With `quick`, a smoke test of the whole pipeline in minutes: 2,000-step data sets
 /// and 2 short epochs per stage (the models are then far from trained).
@@ -814,7 +816,8 @@ fn retrain(
                     init: Init,
                     train_sets: &[PathBuf],
                     valid_sets: &[PathBuf],
-                    conditioned: bool| {
+                    worlds: Worlds| {
+        let conditioned = worlds != Worlds::One;
         progress.note(&format!("training {}", dir.display()));
         let options = TrainOptions {
             max_epochs: epochs,
@@ -842,6 +845,7 @@ fn retrain(
                 fraction: DEFAULT_MODEL_SENSED_FRACTION,
                 accel_psd: 1.0,
             }),
+            balance_worlds: worlds == Worlds::Balanced,
             ..TrainOptions::paper(
                 train_sets.to_vec(),
                 valid_sets.to_vec(),
@@ -852,7 +856,16 @@ fn retrain(
         train(&options).map(|_| ())
     };
     let stage = |kind: ModelKind, dir: &Path, lr: f64, seed: u64, init: Init| {
-        stage_on(kind, dir, lr, seed, init, &train_sets, &valid_sets, false)
+        stage_on(
+            kind,
+            dir,
+            lr,
+            seed,
+            init,
+            &train_sets,
+            &valid_sets,
+            Worlds::One,
+        )
     };
     let query_dir = models.join("query-only");
     stage(ModelKind::QueryOnly, &query_dir, 1e-3, seed, Init::Random)?;
@@ -877,16 +890,29 @@ fn retrain(
             }))
             .collect()
     };
-    let default = models.join("interaction-conditioned");
+    let conditioned = models.join("interaction-conditioned-mse");
     stage_on(
         ModelKind::Interaction,
-        &default,
+        &conditioned,
         3e-4,
         seed.wrapping_add(3),
         Init::Weights(from_query_only.join("model.safetensors")),
         &with_plant(&train_sets),
         &with_plant(&valid_sets),
-        true,
+        Worlds::All,
+    )?;
+    // Then each window's error relative to that model's in its world, so that the true-state
+    // windows count as much as the sensed ones (`swarmcast_learn::balance`).
+    let default = models.join("interaction-conditioned");
+    stage_on(
+        ModelKind::Interaction,
+        &default,
+        3e-4,
+        seed.wrapping_add(4),
+        Init::Weights(conditioned.join("model.safetensors")),
+        &with_plant(&train_sets),
+        &with_plant(&valid_sets),
+        Worlds::Balanced,
     )?;
     let first = models.join("interaction-stage1");
     let second = models.join("interaction-stage2");
@@ -918,6 +944,18 @@ fn retrain(
 pub const DEFAULT_MODEL_NOISE_LEVELS_M: [f64; 6] = [1e-4, 0.002, 0.005, 0.01, 0.02, 0.04];
 /// The share of the default model's training segments whose inputs are sensed.
 pub const DEFAULT_MODEL_SENSED_FRACTION: f64 = 0.6;
+
+/// The worlds a training stage of `retrain` learns.
+#[cfg(feature = "learn")]
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Worlds {
+    /// True states of the data sets' own plant; an unconditioned model.
+    One,
+    /// Every world, told to a conditioned model; mean squared error.
+    All,
+    /// Every world, each window's error relative to the starting model's in its world.
+    Balanced,
+}
 
 /// Where a training stage of `retrain` starts.
 #[cfg(feature = "learn")]
