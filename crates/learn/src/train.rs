@@ -24,6 +24,10 @@ use swarmcast_data::windows::{fit_scaler, windows, Window};
 
 use swarmcast_data::sensed::{sensed_copy, InputNoise, SensedLog};
 
+/// How much faster than the other weights the constant-velocity gate learns
+/// (`TrainOptions::cvm_blend`).
+pub const GATE_LEARNING_RATE_FACTOR: f64 = 30.0;
+
 /// Training settings.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -82,7 +86,8 @@ pub struct TrainOptions {
     pub balance_worlds: bool,
     /// Blend each predicted velocity with constant velocity through a learned gate
     /// (`swarmcast_lstm::ModelConfig::cvm_blend`). The gate starts at zero weights, so that
-    /// a start from a model without it (`init_from`) predicts exactly as that model.
+    /// a start from a model without it (`init_from`) predicts exactly as that model, and learns
+    /// at [`GATE_LEARNING_RATE_FACTOR`] × `learning_rate`.
     #[serde(default)]
     pub cvm_blend: bool,
     /// Show a progress bar.
@@ -576,14 +581,25 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         state.world_weights = Some(weights);
     }
     let named = sorted_vars(&varmap);
-    let mut optimizer = AdamW::new(
-        named.iter().map(|(_, v)| v.clone()).collect(),
-        ParamsAdamW {
-            lr: opts.learning_rate,
-            weight_decay: 0.0,
-            ..Default::default()
-        },
-    )?;
+    // The constant-velocity gate starts at zero and has to travel several units, a fine-tuning
+    // rate would take it thousands of steps: it learns at its own, faster rate.
+    let is_gate = |name: &str| name.starts_with("blend.");
+    let adam = |lr: f64, gate: bool| {
+        AdamW::new(
+            named
+                .iter()
+                .filter(|(n, _)| is_gate(n) == gate)
+                .map(|(_, v)| v.clone())
+                .collect(),
+            ParamsAdamW {
+                lr,
+                weight_decay: 0.0,
+                ..Default::default()
+            },
+        )
+    };
+    let mut optimizer = adam(opts.learning_rate, false)?;
+    let mut gate_optimizer = adam(opts.learning_rate * GATE_LEARNING_RATE_FACTOR, true)?;
     let batches = opts.windows_per_epoch.div_ceil(opts.batch).max(1);
     let hash = data_hash(&opts.data)?;
     // The best model so far and its config (which travels with every best model, so an
@@ -656,7 +672,9 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             } else {
                 data_loss.clone()
             };
-            optimizer.backward_step(&loss)?;
+            let grads = loss.backward()?;
+            optimizer.step(&grads)?;
+            gate_optimizer.step(&grads)?;
             let value = data_loss.to_scalar::<f32>()? as f64;
             running += value;
             bar.set_message(format!("{:.5}", running / (i + 1) as f64));

@@ -104,7 +104,7 @@ fn card_section(page: &mut String, model: ShippedModel, folder: &Path) -> Result
     let a = config.architecture;
     let _ = writeln!(
         page,
-        "Network: {:?}, LSTM {} / {} / decoder {} / Dense {}, history {} and horizon {} steps of {} s{}.\n",
+        "Network: {:?}, LSTM {} / {} / decoder {} / Dense {}, history {} and horizon {} steps of {} s{}{}.\n",
         config.kind,
         a.query_hidden,
         a.others_hidden,
@@ -119,6 +119,11 @@ fn card_section(page: &mut String, model: ShippedModel, folder: &Path) -> Result
                 s.position_std_m, s.command_delay_s
             ),
             None => String::new(),
+        },
+        if config.cvm_blend {
+            "; each predicted velocity blended with constant velocity by a learned gate"
+        } else {
+            ""
         }
     );
     let record = &config.training;
