@@ -764,12 +764,11 @@ struct Retrained {
 
 /// Data and the models of `docs/notes/training-log.md` and the default's card: the query-only
 /// model; the interaction model started from it (learning rate 3e-4); the default, that model
-/// told its world and trained over every world, first on the mean squared error, then with the
-/// worlds balanced and last with the constant-velocity gate; and the interaction model of the
-/// paper's recipe, the weight average of its two stages chosen on validation data and
-/// validation instances (seed `seed + 1`). With `quick`, a smoke test of the whole pipeline in
-/// minutes: 2,000-step data sets and 2 short epochs per stage (the models are then far from
-/// trained).
+/// told its world and trained over every world, first on the mean squared error and then with
+/// the worlds balanced; and the interaction model of the paper's recipe, the weight average of
+/// its two stages chosen on validation data and validation instances (seed `seed + 1`). With
+/// `quick`, a smoke test of the whole pipeline in minutes: 2,000-step data sets and 2 short
+/// epochs per stage (the models are then far from trained).
 #[cfg(feature = "learn")]
 fn retrain(
     out: &Path,
@@ -846,8 +845,7 @@ fn retrain(
                 fraction: DEFAULT_MODEL_SENSED_FRACTION,
                 accel_psd: 1.0,
             }),
-            balance_worlds: matches!(worlds, Worlds::Balanced | Worlds::BalancedWithGate),
-            cvm_blend: worlds == Worlds::BalancedWithGate,
+            balance_worlds: worlds == Worlds::Balanced,
             ..TrainOptions::paper(
                 train_sets.to_vec(),
                 valid_sets.to_vec(),
@@ -904,29 +902,17 @@ fn retrain(
         Worlds::All,
     )?;
     // Then each window's error relative to that model's in its world, so that the true-state
-    // windows count as much as the sensed ones (`swarmcast_learn::balance`), and last with the
-    // constant-velocity gate.
-    let balanced = models.join("interaction-conditioned-balanced");
+    // windows count as much as the sensed ones (`swarmcast_learn::balance`).
+    let default = models.join("interaction-conditioned");
     stage_on(
         ModelKind::Interaction,
-        &balanced,
+        &default,
         3e-4,
         seed.wrapping_add(4),
         Init::Weights(conditioned.join("model.safetensors")),
         &with_plant(&train_sets),
         &with_plant(&valid_sets),
         Worlds::Balanced,
-    )?;
-    let default = models.join("interaction-conditioned");
-    stage_on(
-        ModelKind::Interaction,
-        &default,
-        3e-4,
-        seed.wrapping_add(5),
-        Init::Weights(balanced.join("model.safetensors")),
-        &with_plant(&train_sets),
-        &with_plant(&valid_sets),
-        Worlds::BalancedWithGate,
     )?;
     let first = models.join("interaction-stage1");
     let second = models.join("interaction-stage2");
@@ -969,8 +955,6 @@ enum Worlds {
     All,
     /// Every world, each window's error relative to the starting model's in its world.
     Balanced,
-    /// As `Balanced`, with the constant-velocity gate (`TrainOptions::cvm_blend`).
-    BalancedWithGate,
 }
 
 /// Where a training stage of `retrain` starts.
