@@ -12,11 +12,10 @@ use candle_core::{Device, Tensor};
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use swarmcast_core::rng;
-use swarmcast_data::dataset::DemoLog;
 use swarmcast_data::windows::Window;
 use swarmcast_lstm::ModelConfig;
 
-use crate::batch::make_batch;
+pub use crate::batch::WindowSource;
 use crate::model::{per_sample_mse, PredictorNet};
 use crate::LearnError;
 
@@ -45,26 +44,6 @@ pub struct WorldWeights {
     pub worlds: Vec<WorldWeight>,
 }
 
-/// Where the windows' inputs come from: the logs the network reads, their true states, and the
-/// noise level of each sensed frame (none: every frame is a true state).
-#[derive(Clone, Copy)]
-pub struct WindowSource<'a> {
-    /// What the network reads (the logs or their sensed copies).
-    pub inputs: &'a [DemoLog],
-    /// The true states (the targets).
-    pub truths: &'a [DemoLog],
-    /// Per log and frame, the noise level of its sensed inputs.
-    pub frame_std_m: Option<&'a [Vec<Option<f32>>]>,
-}
-
-impl WindowSource<'_> {
-    fn world(&self, item: &(usize, Window)) -> (Option<f32>, usize) {
-        let (l, w) = item;
-        let std = self.frame_std_m.and_then(|f| f[*l][w.t]);
-        (std, self.truths[*l].plant.command_delay_steps)
-    }
-}
-
 impl WorldWeights {
     /// Measures `net`'s error in each world on up to [`REFERENCE_WINDOWS`] of `items` (a seeded
     /// sample) and weighs each world by its inverse.
@@ -81,14 +60,7 @@ impl WorldWeights {
         sample.truncate(REFERENCE_WINDOWS);
         let mut worlds: Vec<WorldWeight> = Vec::new();
         for chunk in sample.chunks(batch.max(1)) {
-            let b = make_batch(
-                source.inputs,
-                source.truths,
-                source.frame_std_m,
-                chunk,
-                cfg,
-                &Device::Cpu,
-            )?;
+            let b = source.batch(chunk, cfg)?;
             let errors = per_sample_mse(&net.forward(&b)?, &b.target)?.to_vec1::<f32>()?;
             for (item, e) in chunk.iter().zip(errors) {
                 let (std, delay) = source.world(item);

@@ -95,3 +95,41 @@ pub fn window_condition(log: &DemoLog, sensed_std_m: Option<f32>) -> Condition {
         command_delay_s: log.plant.command_delay_steps as f64 * log.dt_s,
     }
 }
+
+/// Where the windows' inputs come from: the logs the network reads, their true states, and the
+/// noise level of each sensed frame (none: every frame is a true state).
+#[derive(Clone, Copy)]
+pub struct WindowSource<'a> {
+    /// What the network reads (the logs or their sensed copies).
+    pub inputs: &'a [DemoLog],
+    /// The true states (the targets).
+    pub truths: &'a [DemoLog],
+    /// Per log and frame, the noise level of its sensed inputs.
+    pub frame_std_m: Option<&'a [Vec<Option<f32>>]>,
+}
+
+impl WindowSource<'_> {
+    /// The batch of `items` ([`make_batch`]).
+    pub fn batch(
+        &self,
+        items: &[(usize, Window)],
+        cfg: &ModelConfig,
+    ) -> candle_core::Result<Batch> {
+        make_batch(
+            self.inputs,
+            self.truths,
+            self.frame_std_m,
+            items,
+            cfg,
+            &Device::Cpu,
+        )
+    }
+
+    /// The world of `item`: its inputs' noise level (none: true states) and its plant's latency
+    /// (steps).
+    pub(crate) fn world(&self, item: &(usize, Window)) -> (Option<f32>, usize) {
+        let (l, w) = item;
+        let std = self.frame_std_m.and_then(|f| f[*l][w.t]);
+        (std, self.truths[*l].plant.command_delay_steps)
+    }
+}

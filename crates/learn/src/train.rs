@@ -349,18 +349,10 @@ pub fn validation_loss(
     batch: usize,
     weights: Option<&WorldWeights>,
 ) -> Result<f64, LearnError> {
-    let device = Device::Cpu;
     let mut total = 0.0;
     let mut count = 0usize;
     for chunk in items.chunks(batch.max(1)) {
-        let b = make_batch(
-            source.inputs,
-            source.truths,
-            source.frame_std_m,
-            chunk,
-            cfg,
-            &device,
-        )?;
+        let b = source.batch(chunk, cfg)?;
         let prediction = net.forward(&b)?;
         let loss = match weights {
             Some(w) => weighted_mse(&prediction, &b.target, &w.tensor(source, chunk)?)?,
@@ -654,14 +646,7 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             let items: Vec<(usize, Window)> = (0..opts.batch)
                 .map(|_| train_windows[r.gen_range(0..train_windows.len())])
                 .collect();
-            let b = make_batch(
-                train_inputs,
-                &train_logs,
-                train_std.as_deref(),
-                &items,
-                &cfg,
-                &device,
-            )?;
+            let b = train_source.batch(&items, &cfg)?;
             let prediction = net.forward(&b)?;
             let data_loss = match &world_weights {
                 Some(w) => weighted_mse(&prediction, &b.target, &w.tensor(train_source, &items)?)?,
