@@ -16,7 +16,7 @@ use swarmcast_data::windows::Window;
 use swarmcast_lstm::ModelConfig;
 
 pub use crate::batch::WindowSource;
-use crate::model::{per_sample_mse, PredictorNet};
+use crate::model::{compared, per_sample_mse, PredictorNet};
 use crate::LearnError;
 
 /// Training windows sampled to measure the starting model's error in each world.
@@ -46,7 +46,8 @@ pub struct WorldWeights {
 
 impl WorldWeights {
     /// Measures `net`'s error in each world on up to [`REFERENCE_WINDOWS`] of `items` (a seeded
-    /// sample) and weighs each world by its inverse.
+    /// sample; on positions with `position_loss`, [`compared`]) and weighs each world by its
+    /// inverse.
     pub fn measure(
         net: &PredictorNet,
         source: WindowSource<'_>,
@@ -54,6 +55,7 @@ impl WorldWeights {
         cfg: &ModelConfig,
         batch: usize,
         seed: u64,
+        position_loss: bool,
     ) -> Result<Self, LearnError> {
         let mut sample = items.to_vec();
         sample.shuffle(&mut rng::stream(seed, "world-weights", 0));
@@ -61,7 +63,11 @@ impl WorldWeights {
         let mut worlds: Vec<WorldWeight> = Vec::new();
         for chunk in sample.chunks(batch.max(1)) {
             let b = source.batch(chunk, cfg)?;
-            let errors = per_sample_mse(&net.forward(&b)?, &b.target)?.to_vec1::<f32>()?;
+            let errors = per_sample_mse(
+                &compared(&net.forward(&b)?, position_loss)?,
+                &compared(&b.target, position_loss)?,
+            )?
+            .to_vec1::<f32>()?;
             for (item, e) in chunk.iter().zip(errors) {
                 let (std, delay) = source.world(item);
                 let at = worlds

@@ -205,6 +205,18 @@ pub fn mse(prediction: &Tensor, target: &Tensor) -> Result<Tensor> {
     (prediction - target)?.sqr()?.mean_all()
 }
 
+/// What the loss compares: the scaled velocities themselves, or (`positions`) their running
+/// sums along the horizon, which differ between prediction and target by the position error
+/// over the time step in each axis's scale, so that an early step's error counts at every later
+/// step as it does in the predicted positions.
+pub fn compared(velocities: &Tensor, positions: bool) -> Result<Tensor> {
+    if positions {
+        velocities.cumsum(1)
+    } else {
+        Ok(velocities.clone())
+    }
+}
+
 /// Per-sample MSE (B,).
 pub fn per_sample_mse(prediction: &Tensor, target: &Tensor) -> Result<Tensor> {
     (prediction - target)?

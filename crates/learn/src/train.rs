@@ -17,7 +17,7 @@ use swarmcast_lstm::{Architecture, ConditionScale, ModelConfig, ModelKind, Scale
 
 use crate::balance::{weighted_mse, WindowSource, WorldWeights};
 pub use crate::batch::{make_batch, window_condition};
-use crate::model::{l2_weights, mse, PredictorNet};
+use crate::model::{compared, l2_weights, mse, PredictorNet};
 use crate::weights::{check_finite_vars, sorted_vars};
 use crate::LearnError;
 use swarmcast_data::windows::{fit_scaler, windows, Window};
@@ -90,6 +90,10 @@ pub struct TrainOptions {
     /// at [`GATE_LEARNING_RATE_FACTOR`] × `learning_rate`.
     #[serde(default)]
     pub cvm_blend: bool,
+    /// Compare predicted and true positions instead of velocities (`crate::model::compared`):
+    /// an error at an early step then counts at every later one.
+    #[serde(default)]
+    pub position_loss: bool,
     /// Show a progress bar.
     pub progress: bool,
     /// Threads of the rayon pool that training runs in (default 1: this network's matrix
@@ -213,6 +217,7 @@ impl TrainOptions {
             conditioned: false,
             balance_worlds: false,
             cvm_blend: false,
+            position_loss: false,
             progress: true,
             threads: 1,
         }
@@ -348,15 +353,17 @@ pub fn validation_loss(
     cfg: &ModelConfig,
     batch: usize,
     weights: Option<&WorldWeights>,
+    position_loss: bool,
 ) -> Result<f64, LearnError> {
     let mut total = 0.0;
     let mut count = 0usize;
     for chunk in items.chunks(batch.max(1)) {
         let b = source.batch(chunk, cfg)?;
-        let prediction = net.forward(&b)?;
+        let prediction = compared(&net.forward(&b)?, position_loss)?;
+        let target = compared(&b.target, position_loss)?;
         let loss = match weights {
-            Some(w) => weighted_mse(&prediction, &b.target, &w.tensor(source, chunk)?)?,
-            None => mse(&prediction, &b.target)?,
+            Some(w) => weighted_mse(&prediction, &target, &w.tensor(source, chunk)?)?,
+            None => mse(&prediction, &target)?,
         };
         let loss = loss.to_scalar::<f32>()? as f64;
         total += loss * chunk.len() as f64;
@@ -559,6 +566,7 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             &cfg,
             opts.batch,
             opts.seed,
+            opts.position_loss,
         )?;
         for w in &weights.worlds {
             eprintln!(
@@ -618,6 +626,7 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             cfg,
             opts.batch,
             world_weights.as_ref(),
+            opts.position_loss,
         )
     };
     if starts_trained && state.epoch == 0 {
@@ -647,10 +656,11 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
                 .map(|_| train_windows[r.gen_range(0..train_windows.len())])
                 .collect();
             let b = train_source.batch(&items, &cfg)?;
-            let prediction = net.forward(&b)?;
+            let prediction = compared(&net.forward(&b)?, opts.position_loss)?;
+            let target = compared(&b.target, opts.position_loss)?;
             let data_loss = match &world_weights {
-                Some(w) => weighted_mse(&prediction, &b.target, &w.tensor(train_source, &items)?)?,
-                None => mse(&prediction, &b.target)?,
+                Some(w) => weighted_mse(&prediction, &target, &w.tensor(train_source, &items)?)?,
+                None => mse(&prediction, &target)?,
             };
             let loss = if opts.l2 > 0.0 {
                 (&data_loss + (l2_weights(&named)? * opts.l2)?)?
@@ -743,6 +753,7 @@ fn training_record(
         "conditioned": opts.conditioned,
         "balance_worlds": state.world_weights,
         "cvm_blend": opts.cvm_blend,
+        "position_loss": opts.position_loss,
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,

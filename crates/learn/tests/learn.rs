@@ -311,6 +311,35 @@ fn the_constant_velocity_gate_matches_candle_and_starts_as_the_network_without_i
     assert_ne!(ours, start);
 }
 
+#[test]
+fn the_position_loss_counts_an_early_error_at_every_later_step() {
+    use swarmcast_learn::model::{compared, mse};
+    let d = Device::Cpu;
+    // One sample, three steps: velocity 1 at the first step only (x), else zero.
+    let mut v = vec![0f32; 9];
+    v[0] = 1.0;
+    let prediction = Tensor::from_vec(v, (1, 3, 3), &d).unwrap();
+    let target = Tensor::zeros((1, 3, 3), DType::F32, &d).unwrap();
+    let sums = compared(&prediction, true)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap();
+    assert_eq!(sums, vec![1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
+    let loss = |positions: bool| {
+        mse(
+            &compared(&prediction, positions).unwrap(),
+            &compared(&target, positions).unwrap(),
+        )
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+    };
+    assert!((loss(false) - 1.0 / 9.0).abs() < 1e-7);
+    assert!((loss(true) - 3.0 / 9.0).abs() < 1e-7);
+}
+
 /// A scaled query velocity component carried to the target's scale.
 fn scaler_velocity(cfg: &swarmcast_lstm::ModelConfig, d: usize, scaled: f32) -> f32 {
     cfg.scaler
@@ -824,7 +853,7 @@ fn loss_of(
         truths: logs,
         frame_std_m: None,
     };
-    swarmcast_learn::train::validation_loss(&net, source, items, &cfg, 256, None).unwrap()
+    swarmcast_learn::train::validation_loss(&net, source, items, &cfg, 256, None, false).unwrap()
 }
 
 #[test]
