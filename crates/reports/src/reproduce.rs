@@ -764,11 +764,12 @@ struct Retrained {
 
 /// Data and the models of `docs/notes/training-log.md` and the default's card: the query-only
 /// model; the interaction model started from it (learning rate 3e-4); the default, that model
-/// told its world and trained over every world, first on the mean squared error and then with
-/// the worlds balanced; and the interaction model of the paper's recipe, the weight average of
-/// its two stages chosen on validation data and validation instances (seed `seed + 1`). With
-/// `quick`, a smoke test of the whole pipeline in minutes: 2,000-step data sets and 2 short
-/// epochs per stage (the models are then far from trained).
+/// told its world and trained over every world, on the mean squared error, with the worlds
+/// balanced, with the constant-velocity gate and last on positions; and the interaction model
+/// of the paper's recipe, the weight average of its two stages chosen on validation data and
+/// validation instances (seed `seed + 1`). With `quick`, a smoke test of the whole pipeline in
+/// minutes: 2,000-step data sets and 2 short epochs per stage (the models are then far from
+/// trained).
 #[cfg(feature = "learn")]
 fn retrain(
     out: &Path,
@@ -845,7 +846,12 @@ fn retrain(
                 fraction: DEFAULT_MODEL_SENSED_FRACTION,
                 accel_psd: 1.0,
             }),
-            balance_worlds: worlds == Worlds::Balanced,
+            balance_worlds: matches!(
+                worlds,
+                Worlds::Balanced | Worlds::Gated | Worlds::GatedPositions
+            ),
+            cvm_blend: matches!(worlds, Worlds::Gated | Worlds::GatedPositions),
+            position_loss: worlds == Worlds::GatedPositions,
             ..TrainOptions::paper(
                 train_sets.to_vec(),
                 valid_sets.to_vec(),
@@ -902,18 +908,28 @@ fn retrain(
         Worlds::All,
     )?;
     // Then each window's error relative to that model's in its world, so that the true-state
-    // windows count as much as the sensed ones (`swarmcast_learn::balance`).
-    let default = models.join("interaction-conditioned");
-    stage_on(
-        ModelKind::Interaction,
-        &default,
-        3e-4,
-        seed.wrapping_add(4),
-        Init::Weights(conditioned.join("model.safetensors")),
-        &with_plant(&train_sets),
-        &with_plant(&valid_sets),
-        Worlds::Balanced,
-    )?;
+    // windows count as much as the sensed ones (`swarmcast_learn::balance`); then with the
+    // constant-velocity gate; last on the predicted positions.
+    let mut parent = conditioned;
+    for (name, worlds, offset) in [
+        ("interaction-conditioned-balanced", Worlds::Balanced, 4),
+        ("interaction-conditioned-gated", Worlds::Gated, 5),
+        ("interaction-conditioned", Worlds::GatedPositions, 6),
+    ] {
+        let dir = models.join(name);
+        stage_on(
+            ModelKind::Interaction,
+            &dir,
+            3e-4,
+            seed.wrapping_add(offset),
+            Init::Weights(parent.join("model.safetensors")),
+            &with_plant(&train_sets),
+            &with_plant(&valid_sets),
+            worlds,
+        )?;
+        parent = dir;
+    }
+    let default = parent;
     let first = models.join("interaction-stage1");
     let second = models.join("interaction-stage2");
     stage(ModelKind::Interaction, &first, 1e-3, seed, Init::Random)?;
@@ -955,6 +971,10 @@ enum Worlds {
     All,
     /// Every world, each window's error relative to the starting model's in its world.
     Balanced,
+    /// As `Balanced`, with the constant-velocity gate (`TrainOptions::cvm_blend`).
+    Gated,
+    /// As `Gated`, the loss on the predicted positions (`TrainOptions::position_loss`).
+    GatedPositions,
 }
 
 /// Where a training stage of `retrain` starts.
