@@ -1,8 +1,9 @@
 //! # swarmcast-learn
 //!
 //! Training of the interaction-aware LSTM (and the query-only baseline) with candle: training
-//! windows cut from demonstration logs (`swarmcast_data::windows`), the network ([`model`]), the
-//! training loop ([`train`]), the start of an interaction model from a query-only one
+//! windows cut from demonstration logs (`swarmcast_data::windows`) and their batches
+//! ([`batch`]), the network ([`model`]), the training loop ([`train`]) and its world-balanced
+//! loss ([`balance`]), the start of an interaction model from a query-only one
 //! ([`query_start`]) and weight averaging of trained models ([`average`]). The trained
 //! weights are served by the DL-free `swarmcast-lstm` crate.
 #![warn(missing_docs)]

@@ -1,6 +1,7 @@
-//! The training loop: min-max scaling fitted on the training set, MSE on scaled velocities
-//! (+ optional L2 on the weight matrices), Adam, early stopping on the validation loss, a checkpoint
-//! every epoch and `resume`, the best model written as safetensors + JSON config.
+//! The training loop: min-max scaling fitted on the training set, MSE on scaled velocities (or
+//! their running sums, `position_loss`; optionally each world balanced, `balance_worlds`; + optional
+//! L2 on the weight matrices), Adam, early stopping on the validation loss, a checkpoint every
+//! epoch and `resume`, the best model written as safetensors + JSON config.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
