@@ -37,6 +37,12 @@ pub struct WorldWeight {
     pub weight: f64,
 }
 
+impl WorldWeight {
+    fn is(&self, position_std_m: Option<f32>, command_delay_steps: usize) -> bool {
+        self.position_std_m == position_std_m && self.command_delay_steps == command_delay_steps
+    }
+}
+
 /// The weight of every world met in the training windows.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct WorldWeights {
@@ -70,9 +76,7 @@ impl WorldWeights {
             .to_vec1::<f32>()?;
             for (item, e) in chunk.iter().zip(errors) {
                 let (std, delay) = source.world(item);
-                let at = worlds
-                    .iter()
-                    .position(|w| w.position_std_m == std && w.command_delay_steps == delay);
+                let at = worlds.iter().position(|w| w.is(std, delay));
                 let world = match at {
                     Some(i) => &mut worlds[i],
                     None => {
@@ -118,7 +122,7 @@ impl WorldWeights {
         let (std, delay) = source.world(item);
         self.worlds
             .iter()
-            .find(|w| w.position_std_m == std && w.command_delay_steps == delay)
+            .find(|w| w.is(std, delay))
             .map_or(1.0, |w| w.weight as f32)
     }
 

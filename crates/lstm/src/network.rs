@@ -80,8 +80,17 @@ pub struct Network {
     decoder: DecoderLstm,
     dense: Dense,
     output: Dense,
-    /// The gate of [`ModelConfig::cvm_blend`]: w (decoder hidden) and b.
-    blend: Option<(Vec<f32>, f32)>,
+    /// The gate of [`ModelConfig::cvm_blend`].
+    blend: Option<CvmGate>,
+}
+
+/// The constant-velocity gate: u = w · h + b from the decoder state h, and the per-axis map
+/// from a scaled query velocity to the target's scale, taken once from the config.
+#[derive(Clone, Debug)]
+struct CvmGate {
+    weight: Vec<f32>,
+    bias: f32,
+    query_to_target: [(f32, f32); 3],
 }
 
 /// Reusable buffers of the forward pass.
@@ -445,9 +454,11 @@ impl Network {
         let dense = load_dense(&st, file, "dense", a.decoder_hidden, a.dense)?;
         let output = load_dense(&st, file, "output", a.dense, 3)?;
         let blend = if config.cvm_blend {
-            let w = tensor(&st, file, "blend.weight", &[1, a.decoder_hidden])?;
-            let b = tensor(&st, file, "blend.bias", &[1])?;
-            Some((w, b[0]))
+            Some(CvmGate {
+                weight: tensor(&st, file, "blend.weight", &[1, a.decoder_hidden])?,
+                bias: tensor(&st, file, "blend.bias", &[1])?[0],
+                query_to_target: config.query_to_target(),
+            })
         } else {
             None
         };
@@ -640,11 +651,16 @@ impl Network {
             // Row q's step t lands at (q·T_H + t)·3.
             self.output
                 .apply(queries, &ws.dense, &mut ws.output[t * 3..], t_h * 3, false);
-            if let Some((w, b)) = &self.blend {
-                let map = self.config.query_to_target();
+            if let Some(gate) = &self.blend {
+                let map = &gate.query_to_target;
                 for q in 0..queries {
                     let hidden = &h[q * hd..(q + 1) * hd];
-                    let u = b + hidden.iter().zip(w).map(|(x, y)| x * y).sum::<f32>();
+                    let u = gate.bias
+                        + hidden
+                            .iter()
+                            .zip(&gate.weight)
+                            .map(|(x, y)| x * y)
+                            .sum::<f32>();
                     // g − 1 = 2σ(−u) − 1 = −tanh(u/2): exactly 0 at a zero gate.
                     let closing = (0.5 * u).tanh();
                     let current = &query_seq[(q * t_o + t_o - 1) * 3..(q * t_o + t_o) * 3];
