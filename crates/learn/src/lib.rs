@@ -3,7 +3,8 @@
 //! Training of the interaction-aware LSTM (and the query-only baseline) with candle: training
 //! windows cut from demonstration logs (`swarmcast_data::windows`) and their batches
 //! ([`batch`]), the network ([`model`]), the training loop ([`train`]) and its world-balanced
-//! loss ([`balance`]), the start of an interaction model from a query-only one
+//! loss ([`balance`]), the per-step blend with constant velocity fitted after it
+//! ([`calibrate`]), the start of an interaction model from a query-only one
 //! ([`query_start`]) and weight averaging of trained models ([`average`]). The trained
 //! weights are served by the DL-free `swarmcast-lstm` crate.
 #![warn(missing_docs)]
@@ -11,6 +12,7 @@
 pub mod average;
 pub mod balance;
 pub mod batch;
+pub mod calibrate;
 pub mod model;
 pub mod query_start;
 pub mod train;

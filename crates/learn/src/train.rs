@@ -95,6 +95,17 @@ pub struct TrainOptions {
     /// an error at an early step then counts at every later one.
     #[serde(default)]
     pub position_loss: bool,
+    /// A conditioned model reads filter estimates of positions sampled with at most this noise
+    /// (m) as the true states, in training and in prediction
+    /// (`swarmcast_lstm::ConditionScale::exact_below_m`; 0: never).
+    #[serde(default)]
+    pub exact_below_m: f64,
+    /// After training, fit the per-step blend with constant velocity on training windows
+    /// (`crate::calibrate`) and write it into the model's `config.json`
+    /// (`swarmcast_lstm::ModelConfig::step_calibration`). The validation loss that chooses the
+    /// epoch is the network's own.
+    #[serde(default)]
+    pub calibrate_steps: bool,
     /// Show a progress bar.
     pub progress: bool,
     /// Threads of the rayon pool that training runs in (default 1: this network's matrix
@@ -181,6 +192,18 @@ impl TrainOptions {
                     .into(),
             );
         }
+        if !(self.exact_below_m.is_finite() && (0.0..=0.01).contains(&self.exact_below_m)) {
+            return bad(
+                "exact_below_m",
+                format!("must be in [0, 0.01] m, got {}", self.exact_below_m),
+            );
+        }
+        if self.exact_below_m > 0.0 && !self.conditioned {
+            return bad(
+                "exact_below_m",
+                "applies to a conditioned model's inputs; set `conditioned`".into(),
+            );
+        }
         if let Some(noise) = &self.input_noise {
             noise
                 .check()
@@ -219,6 +242,8 @@ impl TrainOptions {
             balance_worlds: false,
             cvm_blend: false,
             position_loss: false,
+            exact_below_m: 0.0,
+            calibrate_steps: false,
             progress: true,
             threads: 1,
         }
@@ -341,6 +366,7 @@ pub fn paper_config(kind: ModelKind, scaler: Scaler, dt_s: f64) -> ModelConfig {
         scaler,
         conditioning: None,
         cvm_blend: false,
+        step_calibration: None,
         training: serde_json::Value::Null,
     }
 }
@@ -470,7 +496,10 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     };
     let mut cfg = paper_config(opts.kind, scaler, dt_s);
     if opts.conditioned {
-        cfg.conditioning = Some(ConditionScale::default());
+        cfg.conditioning = Some(ConditionScale {
+            exact_below_m: opts.exact_below_m,
+            ..ConditionScale::default()
+        });
     }
     cfg.cvm_blend = opts.cvm_blend;
     if opts.keep_scaler {
@@ -726,11 +755,58 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         &hash,
     )?;
     write_json_atomic(&cfg, &opts.out.join("config.json"))?;
+    if opts.calibrate_steps {
+        calibrate_written(&mut cfg, opts, train_source, &train_windows)?;
+    }
     Ok(TrainReport {
         state,
         train_windows: train_windows.len(),
         valid_windows: valid_items.len(),
     })
+}
+
+/// Fits the step calibration of the model just written to `opts.out` on
+/// [`crate::calibrate::CALIBRATION_WINDOWS`] training windows (seeded) and writes it into its
+/// `config.json`.
+fn calibrate_written(
+    cfg: &mut ModelConfig,
+    opts: &TrainOptions,
+    source: WindowSource,
+    train_windows: &[(usize, Window)],
+) -> Result<(), LearnError> {
+    let network =
+        swarmcast_lstm::Network::load_dir(&opts.out).map_err(|source| LearnError::Model {
+            context: String::new(),
+            source,
+        })?;
+    let mut r = rng::stream(opts.seed, "step-calibration", 0);
+    let items: Vec<(usize, Window)> = (0..crate::calibrate::CALIBRATION_WINDOWS)
+        .map(|_| train_windows[r.gen_range(0..train_windows.len())])
+        .collect();
+    let fit = crate::calibrate::fit(swarmcast_lstm::LstmPredictor::new(network), source, &items);
+    let first = |v: &[f64]| {
+        v.iter()
+            .take(3)
+            .map(|e| format!("{e:.4}"))
+            .collect::<Vec<_>>()
+    };
+    eprintln!(
+        "step calibration on {} windows: RMS velocity error of the first steps {:?} → {:?} m/s \
+         (constant velocity {:?}); at the last step {:.4} → {:.4} m/s",
+        items.len(),
+        first(&fit.rms_before_mps),
+        first(&fit.rms_after_mps),
+        first(&fit.rms_cvm_mps),
+        fit.rms_before_mps.last().copied().unwrap_or(0.0),
+        fit.rms_after_mps.last().copied().unwrap_or(0.0),
+    );
+    cfg.step_calibration = Some(fit.calibration);
+    cfg.training["step_calibration_rms_mps"] = serde_json::json!({
+        "network": fit.rms_before_mps,
+        "calibrated": fit.rms_after_mps,
+        "cvm": fit.rms_cvm_mps,
+    });
+    write_json_atomic(&*cfg, &opts.out.join("config.json"))
 }
 
 /// The `training` record of the config: data, settings, losses, wall time.
@@ -755,6 +831,8 @@ fn training_record(
         "balance_worlds": state.world_weights,
         "cvm_blend": opts.cvm_blend,
         "position_loss": opts.position_loss,
+        "exact_below_m": opts.exact_below_m,
+        "calibrate_steps": opts.calibrate_steps,
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,

@@ -534,6 +534,80 @@ fn short_training_lowers_the_validation_loss() {
 }
 
 #[test]
+fn the_step_calibration_is_fitted_after_training_and_served_by_the_predictor() {
+    one_candle_thread();
+    let dir = tempfile::tempdir().unwrap();
+    let (train_path, valid_path) = (dir.path().join("train.npz"), dir.path().join("valid.npz"));
+    // Constant velocities: constant velocity is exact here, and a briefly trained network is not.
+    constructed_log(120).write(&train_path).unwrap();
+    constructed_log(100).write(&valid_path).unwrap();
+    let mut opts = TrainOptions::paper(
+        vec![train_path],
+        vec![valid_path],
+        ModelKind::Interaction,
+        dir.path().join("model"),
+    );
+    opts.max_epochs = 1;
+    opts.batch = 32;
+    opts.windows_per_epoch = 64;
+    opts.valid_windows = 64;
+    opts.progress = false;
+    opts.calibrate_steps = true;
+    train(&opts).unwrap();
+    let cfg = swarmcast_lstm::ModelConfig::read(&opts.out.join("config.json")).unwrap();
+    let calibration = cfg.step_calibration.clone().expect("fitted");
+    assert_eq!(calibration.coefficients.len(), cfg.horizon);
+    let rms = &cfg.training["step_calibration_rms_mps"];
+    for s in 0..cfg.horizon {
+        let (network, calibrated, cvm) = (
+            rms["network"][s].as_f64().unwrap(),
+            rms["calibrated"][s].as_f64().unwrap(),
+            rms["cvm"][s].as_f64().unwrap(),
+        );
+        assert!(cvm < 1e-4, "constant velocity is exact here: {cvm}");
+        assert!(
+            network > 1e-3,
+            "step {s}: the network alone errs: {network}"
+        );
+        assert!(
+            calibrated < 0.05 * network,
+            "step {s}: {network} → {calibrated}"
+        );
+    }
+    // The predictor applies the blend: the calibrated model predicts each robot's constant
+    // velocity, the same weights without the calibration do not.
+    let calibrated = swarmcast_lstm::LstmPredictor::load_dir(&opts.out).unwrap();
+    let mut plain_cfg = cfg.clone();
+    plain_cfg.step_calibration = None;
+    let weights = std::fs::read(opts.out.join("model.safetensors")).unwrap();
+    let plain = swarmcast_lstm::LstmPredictor::new(
+        Network::from_bytes(&weights, "model", plain_cfg).unwrap(),
+    );
+    let log = constructed_log(100);
+    let history = LogHistory { log: &log, t: 30 };
+    let (mut with, mut without) = (Vec::new(), Vec::new());
+    for (predictor, out) in [(calibrated, &mut with), (plain, &mut without)] {
+        let mut predictor = predictor;
+        predictor.predict_velocities(&history, &[0, 1], out);
+    }
+    let worst = |v: &[f32]| {
+        v.chunks_exact(3)
+            .enumerate()
+            .map(|(i, x)| {
+                let truth = if i < cfg.horizon { 1.0 } else { 0.0 };
+                (x[0] - truth).abs().max(x[1].abs()).max(x[2].abs())
+            })
+            .fold(0f32, f32::max)
+    };
+    assert!(
+        worst(&with) < 0.05 * worst(&without),
+        "{} against {}",
+        worst(&with),
+        worst(&without)
+    );
+}
+
+#[test]
 fn bad_model_and_data_files_give_clear_errors() {
     one_candle_thread();
     let (varmap, _, cfg) = random_model(ModelKind::Interaction, 1);
@@ -717,6 +791,21 @@ fn training_options_out_of_range_are_refused_before_anything_is_written() {
                 ..base.clone()
             },
             "l2",
+        ),
+        (
+            TrainOptions {
+                exact_below_m: 0.001,
+                ..base.clone()
+            },
+            "exact_below_m",
+        ),
+        (
+            TrainOptions {
+                exact_below_m: -1.0,
+                conditioned: true,
+                ..base.clone()
+            },
+            "exact_below_m",
         ),
     ] {
         let err = train(&options).expect_err("refused").to_string();

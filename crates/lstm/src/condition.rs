@@ -75,11 +75,18 @@ impl Condition {
 
     /// The network's inputs under `scale`: [estimated (0 or 1), σ / scale, delay / scale], each
     /// clamped to [0, 4].
+    /// Estimates of positions sampled with at most [`ConditionScale::exact_below_m`] of noise
+    /// are read as the true states (flag and noise 0).
     pub fn inputs(&self, scale: &ConditionScale) -> [f32; CONDITION_INPUTS] {
         let scaled = |v: f64, s: f64| (v / s).clamp(0.0, MAX_SCALED) as f32;
+        let estimated = self.estimated && self.position_std_m > scale.exact_below_m;
         [
-            if self.estimated { 1.0 } else { 0.0 },
-            scaled(self.position_std_m, scale.position_std_m),
+            if estimated { 1.0 } else { 0.0 },
+            if estimated {
+                scaled(self.position_std_m, scale.position_std_m)
+            } else {
+                0.0
+            },
             scaled(self.command_delay_s, scale.command_delay_s),
         ]
     }
@@ -98,6 +105,12 @@ pub struct ConditionScale {
     /// only the decoder does).
     #[serde(default)]
     pub encoders: bool,
+    /// Filter estimates of positions sampled with at most this noise (m) are read as the true
+    /// states, in training and in prediction alike (0: never). Below about half a millimetre the
+    /// filter's velocities are as good as exact, and a model told "true states" predicts them
+    /// better (`docs/notes/one-model.md`, "Filtered exact positions").
+    #[serde(default)]
+    pub exact_below_m: f64,
 }
 
 impl Default for ConditionScale {
@@ -107,13 +120,21 @@ impl Default for ConditionScale {
             position_std_m: 0.02,
             command_delay_s: 0.2,
             encoders: true,
+            exact_below_m: 0.0,
         }
     }
 }
 
 impl ConditionScale {
-    /// Checks that both scales are positive and finite; on error the field and why.
+    /// Checks that both scales are positive and finite and the exact-state threshold in
+    /// [0, 0.01] m; on error the field and why.
     pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if !(self.exact_below_m.is_finite() && (0.0..=0.01).contains(&self.exact_below_m)) {
+            return Err((
+                "conditioning.exact_below_m",
+                format!("must be in [0, 0.01] m, got {}", self.exact_below_m),
+            ));
+        }
         for (field, v) in [
             ("conditioning.position_std_m", self.position_std_m),
             ("conditioning.command_delay_s", self.command_delay_s),
@@ -157,5 +178,31 @@ mod tests {
             command_delay_s: 5.0,
         };
         assert_eq!(absurd.inputs(&scale)[1..], [4.0, 4.0]);
+    }
+
+    #[test]
+    fn estimates_below_the_exact_threshold_read_as_true_states() {
+        let scale = ConditionScale {
+            exact_below_m: 5e-4,
+            ..ConditionScale::default()
+        };
+        let delayed = |std_m: f64| Condition {
+            estimated: true,
+            position_std_m: std_m,
+            command_delay_s: 0.2,
+        };
+        assert_eq!(delayed(1e-4).inputs(&scale), [0.0, 0.0, 1.0]);
+        assert_eq!(delayed(5e-4).inputs(&scale), [0.0, 0.0, 1.0]);
+        let above = delayed(1e-3).inputs(&scale);
+        assert_eq!(above[0], 1.0);
+        assert!((above[1] - 0.05).abs() < 1e-6);
+        // Without a threshold every estimate reads as one.
+        assert_eq!(delayed(1e-4).inputs(&ConditionScale::default())[0], 1.0);
+        assert!(ConditionScale {
+            exact_below_m: -1.0,
+            ..scale
+        }
+        .check()
+        .is_err());
     }
 }

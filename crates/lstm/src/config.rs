@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::calibration::StepCalibration;
 use crate::condition::{ConditionScale, CONDITION_INPUTS};
 use crate::ModelError;
 
@@ -142,6 +143,10 @@ pub struct ModelConfig {
     /// robots).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub cvm_blend: bool,
+    /// A per-step blend of the predicted velocities with constant velocity, fitted after
+    /// training ([`crate::calibration`]); none: the network's velocities as they are.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_calibration: Option<StepCalibration>,
     /// Free-form training record (data set hash, command, metrics, wall time).
     #[serde(default)]
     pub training: serde_json::Value,
@@ -231,6 +236,11 @@ impl ModelConfig {
         if let Some(scale) = &cfg.conditioning {
             scale
                 .check()
+                .map_err(|(field, reason)| bad(field, reason))?;
+        }
+        if let Some(calibration) = &cfg.step_calibration {
+            calibration
+                .check(cfg.horizon)
                 .map_err(|(field, reason)| bad(field, reason))?;
         }
         Ok(cfg)

@@ -3,11 +3,13 @@
 //! The interaction-aware LSTM predictor of the paper without a deep-learning framework, so that
 //! the control loop pays no framework overhead: feature extraction shared with training
 //! ([`features`]), the model config and scaler ([`config`]), safetensors loading and an f32 forward
-//! pass ([`network`]) over weights packed once for its fused products ([`kernel`]), the core's
+//! pass ([`network`]) over weights packed once for its fused products ([`kernel`]), a per-step
+//! blend with constant velocity fitted after training ([`calibration`]), the core's
 //! `Predictor` ([`LstmPredictor`]) and the trained models compiled in ([`ShippedModel`]).
 #![warn(missing_docs)]
 
 pub mod activation;
+pub mod calibration;
 pub mod condition;
 pub mod config;
 pub mod features;
@@ -16,6 +18,7 @@ pub mod network;
 mod predictor;
 pub mod shipped;
 
+pub use calibration::StepCalibration;
 pub use condition::{Condition, ConditionScale};
 pub use config::{Architecture, MinMax, ModelConfig, ModelKind, Scaler};
 pub use network::{Network, Workspace};

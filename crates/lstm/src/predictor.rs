@@ -221,6 +221,13 @@ impl LstmPredictor {
                 .enumerate()
                 .map(|(i, s)| self.network.config.scaler.target.unscale(i % 3, *s)),
         );
+        if let Some(calibration) = &cfg.step_calibration {
+            for (qi, &q) in queries.iter().enumerate() {
+                let (_, current) = history.robot(0, q);
+                let phi = crate::calibration::features(&self.condition_inputs, current);
+                calibration.apply(&phi, current, &mut out[qi * t_h * 3..(qi + 1) * t_h * 3]);
+            }
+        }
         debug_assert_eq!(out.len(), q_count * t_h * 3);
     }
 }

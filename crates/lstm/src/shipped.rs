@@ -16,8 +16,9 @@ use crate::{LstmPredictor, ModelError};
 pub enum ShippedModel {
     /// The default everywhere: the interaction-aware network conditioned on its world
     /// ([`crate::condition`]) and trained over true states, Kalman estimates of positions with
-    /// 0.1 mm to 4 cm of noise, and demonstrations flown with 200 ms of command latency. Each
-    /// robot tells it the world it flies in (its `[sensing]` and `[plant]`).
+    /// 0.1 mm to 4 cm of noise, and demonstrations flown with 200 ms of command latency, with its
+    /// per-step blend with constant velocity ([`crate::calibration`]). Each robot tells it the
+    /// world it flies in (its `[sensing]` and `[plant]`).
     InteractionConditioned,
     /// The interaction-aware model of the paper, trained by the paper's recipe (a random start,
     /// two stages, their weight average): the reproduced baseline of `reproduce`.
@@ -247,6 +248,30 @@ mod tests {
             let text = model.config_json().replace(from, to);
             assert_ne!(text, model.config_json(), "{from} not found");
             let err = ModelConfig::from_json_str(&text, "c.json")
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("c.json") && err.contains(field), "{err}");
+        }
+        // The default's calibration needs a row per horizon step, its threshold a sane size.
+        let text = ShippedModel::InteractionConditioned.config_json();
+        for (edit, field) in [
+            (
+                (|v: &mut serde_json::Value| {
+                    v["step_calibration"]["coefficients"]
+                        .as_array_mut()
+                        .unwrap()
+                        .pop();
+                }) as fn(&mut serde_json::Value),
+                "step_calibration.coefficients",
+            ),
+            (
+                |v| v["conditioning"]["exact_below_m"] = serde_json::json!(1.0),
+                "conditioning.exact_below_m",
+            ),
+        ] {
+            let mut value: serde_json::Value = serde_json::from_str(text).unwrap();
+            edit(&mut value);
+            let err = ModelConfig::from_json_str(&value.to_string(), "c.json")
                 .unwrap_err()
                 .to_string();
             assert!(err.contains("c.json") && err.contains(field), "{err}");
