@@ -74,6 +74,17 @@ struct Curve {
     input_noise_m: Option<f64>,
     samples: usize,
     error_m: Vec<f64>,
+    /// The same error over subsets of the queries (`slow`: slower than 0.25 m/s).
+    #[serde(default)]
+    by_condition: Vec<ConditionCurve>,
+}
+
+/// One subset's error along the horizon.
+#[derive(Clone, Debug, Deserialize)]
+struct ConditionCurve {
+    condition: String,
+    samples: usize,
+    error_m: Vec<f64>,
 }
 
 /// The page for the models in `dir` (one folder per shipped model, the default first).
@@ -185,6 +196,68 @@ fn prediction_table(page: &mut String, curves: &[Curve]) {
             c.method,
             c.samples,
             cvm.map_or_else(|| "—".into(), |v| format!("{:.2}", last / v))
+        );
+    }
+    page.push('\n');
+    near_hover_table(page, curves);
+}
+
+/// For the true states: the near-hover queries' error at the first steps and the last, and the
+/// horizon steps at which each model is above constant velocity there.
+fn near_hover_table(page: &mut String, curves: &[Curve]) {
+    let slow = |c: &Curve| {
+        c.by_condition
+            .iter()
+            .find(|s| s.condition == "slow")
+            .cloned()
+    };
+    let clean: Vec<(&Curve, ConditionCurve)> = curves
+        .iter()
+        .filter(|c| c.input_noise_m.is_none())
+        .filter_map(|c| slow(c).map(|s| (c, s)))
+        .collect();
+    if clean.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        page,
+        "Near-hover queries (slower than 0.25 m/s), true states:\n\n| data set | method | samples | error at step 1 (mm) | step 2 (mm) | step 5 (mm) | 1 s (m) | steps above CVM |\n|---|---|---|---|---|---|---|---|"
+    );
+    for (c, s) in &clean {
+        let cvm = clean
+            .iter()
+            .find(|(x, _)| x.dataset == c.dataset && x.method == "cvm")
+            .map(|(_, s)| s.error_m.clone());
+        let above = match (&cvm, c.method.as_str()) {
+            (_, "cvm") => "—".to_string(),
+            (Some(reference), _) => {
+                let steps: Vec<String> = s
+                    .error_m
+                    .iter()
+                    .zip(reference)
+                    .enumerate()
+                    .filter(|(_, (e, r))| e > r)
+                    .map(|(k, _)| (k + 1).to_string())
+                    .collect();
+                if steps.is_empty() {
+                    "none".into()
+                } else {
+                    steps.join(", ")
+                }
+            }
+            (None, _) => "—".into(),
+        };
+        let at = |k: usize| s.error_m.get(k).copied().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            page,
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {above} |",
+            c.dataset,
+            c.method,
+            s.samples,
+            1e3 * at(0),
+            1e3 * at(1),
+            1e3 * at(4),
+            s.error_m.last().copied().unwrap_or(f64::NAN),
         );
     }
     page.push('\n');

@@ -848,10 +848,19 @@ fn retrain(
             }),
             balance_worlds: matches!(
                 worlds,
-                Worlds::Balanced | Worlds::Gated | Worlds::GatedPositions
+                Worlds::Balanced | Worlds::Gated | Worlds::GatedPositions | Worlds::Calibrated
             ),
-            cvm_blend: matches!(worlds, Worlds::Gated | Worlds::GatedPositions),
-            position_loss: worlds == Worlds::GatedPositions,
+            cvm_blend: matches!(
+                worlds,
+                Worlds::Gated | Worlds::GatedPositions | Worlds::Calibrated
+            ),
+            position_loss: matches!(worlds, Worlds::GatedPositions | Worlds::Calibrated),
+            exact_below_m: if worlds == Worlds::Calibrated {
+                DEFAULT_MODEL_EXACT_BELOW_M
+            } else {
+                0.0
+            },
+            calibrate_steps: worlds == Worlds::Calibrated,
             ..TrainOptions::paper(
                 train_sets.to_vec(),
                 valid_sets.to_vec(),
@@ -909,12 +918,18 @@ fn retrain(
     )?;
     // Then each window's error relative to that model's in its world, so that the true-state
     // windows count as much as the sensed ones (`swarmcast_learn::balance`); then with the
-    // constant-velocity gate; last on the predicted positions.
+    // constant-velocity gate; then on the predicted positions; last with near-exact estimates
+    // read as true states and the per-step blend with constant velocity fitted.
     let mut parent = conditioned;
     for (name, worlds, offset) in [
         ("interaction-conditioned-balanced", Worlds::Balanced, 4),
         ("interaction-conditioned-gated", Worlds::Gated, 5),
-        ("interaction-conditioned", Worlds::GatedPositions, 6),
+        (
+            "interaction-conditioned-positions",
+            Worlds::GatedPositions,
+            6,
+        ),
+        ("interaction-conditioned", Worlds::Calibrated, 7),
     ] {
         let dir = models.join(name);
         stage_on(
@@ -958,6 +973,9 @@ fn retrain(
 /// The position noise levels (m) the default model's sensed training segments draw from: exact
 /// positions seen through the filter (0.1 mm) up to 4 cm.
 pub const DEFAULT_MODEL_NOISE_LEVELS_M: [f64; 6] = [1e-4, 0.002, 0.005, 0.01, 0.02, 0.04];
+/// The noise (m) up to which the default model reads the filter's estimates as the true states
+/// (`swarmcast_lstm::ConditionScale::exact_below_m`).
+pub const DEFAULT_MODEL_EXACT_BELOW_M: f64 = 5e-4;
 /// The share of the default model's training segments whose inputs are sensed.
 pub const DEFAULT_MODEL_SENSED_FRACTION: f64 = 0.6;
 
@@ -975,6 +993,10 @@ enum Worlds {
     Gated,
     /// As `Gated`, the loss on the predicted positions (`TrainOptions::position_loss`).
     GatedPositions,
+    /// As `GatedPositions`, near-exact estimates read as true states
+    /// (`TrainOptions::exact_below_m`) and the step calibration fitted at the end
+    /// (`TrainOptions::calibrate_steps`).
+    Calibrated,
 }
 
 /// Where a training stage of `retrain` starts.
