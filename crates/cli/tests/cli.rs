@@ -347,6 +347,19 @@ fn quick_retrain_runs_the_whole_pipeline() {
             "{model}"
         );
     }
+    // The default's last stage: near-exact estimates read as true states, the step blend fitted.
+    let default: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(r.join("models/interaction-conditioned/config.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(default["conditioning"]["exact_below_m"], 5e-4);
+    assert_eq!(
+        default["step_calibration"]["coefficients"]
+            .as_array()
+            .unwrap()
+            .len(),
+        20
+    );
     let chosen: serde_json::Value = serde_json::from_slice(
         &std::fs::read(r.join("models/interaction/selection.json")).unwrap(),
     )
