@@ -99,7 +99,16 @@ def test_hostile_publishers_do_not_break_the_robots(tmp_path, processes):  # noq
         assert d["malformed"] > 0 and d["non_finite"] > 0 and d["out_of_window"] > 0, d
         assert d["clock_backwards"] > 0 and d["clock_jumps"] > 0, d
     # robot_1 also refused the megabyte goals (zeros after a valid message) and the infinite ones.
-    assert dropped["robot_1"]["malformed"] > dropped["robot_0"]["malformed"] + 100, dropped
-    assert dropped["robot_1"]["non_finite"] > dropped["robot_0"]["non_finite"] + 100, dropped
+    # Each count is the robot's last status, sent at its own moment of a flood of thousands of
+    # samples a second, so counts are compared per pose refused for being out of its window
+    # (stale or future poses, which only the mocap flood sends): robot_1 has the goals on top.
+    def excess(robot: str, reason: str) -> float:
+        d, ref = dropped[robot], dropped["robot_0"]
+        return d[reason] - d["out_of_window"] * ref[reason] / ref["out_of_window"]
+
+    for reason in ("malformed", "non_finite"):
+        assert excess("robot_1", reason) > 100, (reason, dropped)
+        # The comparison itself: a robot that got no goals has no excess.
+        assert abs(excess("robot_2", reason)) < 100, (reason, dropped)
     print(f"hostile samples: {sent['samples']} at {rate:.0f}/s; dropped: {dropped}")
     r.close()

@@ -379,11 +379,15 @@ fn padded_batch_gives_the_unpadded_output() {
     assert!(worst < 1e-6, "padding changed the output by {worst}");
 }
 
-#[test]
-fn short_training_lowers_the_validation_loss() {
-    one_candle_thread();
-    let dir = tempfile::tempdir().unwrap();
-    let (train_path, valid_path) = (dir.path().join("train.npz"), dir.path().join("valid.npz"));
+/// A small training run of an interaction model on constructed logs written into `dir`
+/// (`train.npz`, `valid.npz`), its output in `dir/model`.
+fn constructed_training(
+    dir: &std::path::Path,
+    epochs: usize,
+    windows_per_epoch: usize,
+    valid_windows: usize,
+) -> TrainOptions {
+    let (train_path, valid_path) = (dir.join("train.npz"), dir.join("valid.npz"));
     // Demonstrations: the constructed motions, shifted per segment so that they vary.
     constructed_log(120).write(&train_path).unwrap();
     constructed_log(100).write(&valid_path).unwrap();
@@ -391,13 +395,21 @@ fn short_training_lowers_the_validation_loss() {
         vec![train_path],
         vec![valid_path],
         ModelKind::Interaction,
-        dir.path().join("model"),
+        dir.join("model"),
     );
-    opts.max_epochs = 4;
+    opts.max_epochs = epochs;
     opts.batch = 32;
-    opts.windows_per_epoch = 256;
-    opts.valid_windows = 128;
+    opts.windows_per_epoch = windows_per_epoch;
+    opts.valid_windows = valid_windows;
     opts.progress = false;
+    opts
+}
+
+#[test]
+fn short_training_lowers_the_validation_loss() {
+    one_candle_thread();
+    let dir = tempfile::tempdir().unwrap();
+    let mut opts = constructed_training(dir.path(), 4, 256, 128);
     let report = train(&opts).unwrap();
     let first = report.state.history[0].1;
     let best = report.state.best_valid;
@@ -537,21 +549,8 @@ fn short_training_lowers_the_validation_loss() {
 fn the_step_calibration_is_fitted_after_training_and_served_by_the_predictor() {
     one_candle_thread();
     let dir = tempfile::tempdir().unwrap();
-    let (train_path, valid_path) = (dir.path().join("train.npz"), dir.path().join("valid.npz"));
     // Constant velocities: constant velocity is exact here, and a briefly trained network is not.
-    constructed_log(120).write(&train_path).unwrap();
-    constructed_log(100).write(&valid_path).unwrap();
-    let mut opts = TrainOptions::paper(
-        vec![train_path],
-        vec![valid_path],
-        ModelKind::Interaction,
-        dir.path().join("model"),
-    );
-    opts.max_epochs = 1;
-    opts.batch = 32;
-    opts.windows_per_epoch = 64;
-    opts.valid_windows = 64;
-    opts.progress = false;
+    let mut opts = constructed_training(dir.path(), 1, 64, 64);
     opts.calibrate_steps = true;
     train(&opts).unwrap();
     let cfg = swarmcast_lstm::ModelConfig::read(&opts.out.join("config.json")).unwrap();

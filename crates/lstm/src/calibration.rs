@@ -5,15 +5,17 @@
 //! step a trained model is about 2× constant velocity's error, although it is 2× better at 1 s.
 //! The loss hardly sees those millimetres, so the network does not learn them away. The
 //! calibration does it in closed form: each step s gets its blend v̂ₛ ← c + αₛ (v̂ₛ − c), with
-//! αₛ = θₛ · φ linear in the features φ = [1, the condition inputs, the query's speed], fitted by
-//! least squares on training windows (`swarmcast_learn::calibrate`).
+//! αₛ = θₛ · φ linear in the features φ ([`features`]: a constant, the condition inputs and three
+//! terms of the query's speed), fitted by least squares on training windows against each step's
+//! true displacement (`swarmcast_learn::calibrate`).
 
 use serde::{Deserialize, Serialize};
 
 use crate::condition::CONDITION_INPUTS;
 
-/// Number of features of a step's blend: a constant, the condition inputs, the query's speed and
-/// the speed of an estimated query (the product of the speed and the first condition input).
+/// Number of features of a step's blend: a constant, the condition inputs, a hover term and a
+/// speed term of the query's speed, and the speed term of an estimated query (its product with
+/// the first condition input).
 pub const FEATURES: usize = 4 + CONDITION_INPUTS;
 
 /// Speed at which the speed feature saturates (m/s): it tells a slow query from a moving one,

@@ -75,6 +75,7 @@ impl Condition {
 
     /// The network's inputs under `scale`: [estimated (0 or 1), σ / scale, delay / scale], each
     /// clamped to [0, 4].
+    ///
     /// Estimates of positions sampled with at most [`ConditionScale::exact_below_m`] of noise
     /// are read as the true states (flag and noise 0).
     pub fn inputs(&self, scale: &ConditionScale) -> [f32; CONDITION_INPUTS] {

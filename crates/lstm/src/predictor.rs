@@ -121,7 +121,8 @@ impl LstmPredictor {
     }
 
     /// Predicts the scaled-back velocities of `queries` from any [`History`] into `out`
-    /// (Q × T_H × 3, m/s).
+    /// (Q × T_H × 3, m/s), blended with each query's current velocity where the model has a
+    /// step calibration ([`crate::calibration`]).
     pub fn predict_velocities<H: History + ?Sized>(
         &mut self,
         history: &H,
