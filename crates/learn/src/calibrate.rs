@@ -51,19 +51,14 @@ pub fn fit(
     source: WindowSource,
     items: &[(usize, Window)],
 ) -> CalibrationFit {
-    let cfg = predictor.network().config.clone();
-    let t_h = cfg.horizon;
-    debug_assert!(cfg.step_calibration.is_none());
+    let t_h = predictor.network().config.horizon;
+    debug_assert!(predictor.network().config.step_calibration.is_none());
     let mut samples = Vec::with_capacity(items.len());
     let mut predicted = Vec::new();
     for &(l, w) in items {
         let std = source.frame_std_m.and_then(|f| f[l][w.t]);
         let condition = window_condition(&source.truths[l], std);
         predictor.set_condition(condition);
-        let condition_inputs = match &cfg.conditioning {
-            Some(scale) => condition.inputs(scale).to_vec(),
-            None => Vec::new(),
-        };
         let history = LogHistory {
             log: &source.inputs[l],
             t: w.t,
@@ -83,7 +78,7 @@ pub fn fit(
             })
             .collect();
         samples.push(Sample {
-            phi: features(&condition_inputs, current),
+            phi: features(predictor.condition_inputs(), current),
             current,
             predicted: predicted.clone(),
             truth,

@@ -99,6 +99,11 @@ impl LstmPredictor {
         self.condition
     }
 
+    /// The condition as this network reads it (empty for an unconditioned one).
+    pub fn condition_inputs(&self) -> &[f32] {
+        &self.condition_inputs
+    }
+
     /// The same predictor, each predicted robot encoding only its own `neighbourhood`.
     pub fn with_neighbourhood(mut self, neighbourhood: Neighbourhood) -> Self {
         self.neighbourhood = neighbourhood;

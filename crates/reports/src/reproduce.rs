@@ -846,15 +846,10 @@ fn retrain(
                 fraction: DEFAULT_MODEL_SENSED_FRACTION,
                 accel_psd: 1.0,
             }),
-            balance_worlds: matches!(
-                worlds,
-                Worlds::Balanced | Worlds::Gated | Worlds::GatedPositions | Worlds::Calibrated
-            ),
-            cvm_blend: matches!(
-                worlds,
-                Worlds::Gated | Worlds::GatedPositions | Worlds::Calibrated
-            ),
-            position_loss: matches!(worlds, Worlds::GatedPositions | Worlds::Calibrated),
+            // Each stage keeps what the ones before it added.
+            balance_worlds: worlds >= Worlds::Balanced,
+            cvm_blend: worlds >= Worlds::Gated,
+            position_loss: worlds >= Worlds::GatedPositions,
             exact_below_m: if worlds == Worlds::Calibrated {
                 DEFAULT_MODEL_EXACT_BELOW_M
             } else {
@@ -979,9 +974,10 @@ pub const DEFAULT_MODEL_EXACT_BELOW_M: f64 = 5e-4;
 /// The share of the default model's training segments whose inputs are sensed.
 pub const DEFAULT_MODEL_SENSED_FRACTION: f64 = 0.6;
 
-/// The worlds a training stage of `retrain` learns.
+/// The worlds a training stage of `retrain` learns, in the order of the default's stages (each
+/// adds to the one before it).
 #[cfg(feature = "learn")]
-#[derive(Clone, Copy, PartialEq, Eq)]
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Worlds {
     /// True states of the data sets' own plant; an unconditioned model.
     One,
