@@ -18,6 +18,7 @@ use swarmcast_lstm::{Architecture, ConditionScale, ModelConfig, ModelKind, Scale
 
 use crate::balance::{weighted_mse, WindowSource, WorldWeights};
 pub use crate::batch::{make_batch, window_condition};
+use crate::distill::{with_teacher_targets, Teacher};
 use crate::model::{compared, l2_weights, mse, PredictorNet};
 use crate::weights::{check_finite_vars, sorted_vars};
 use crate::LearnError;
@@ -106,6 +107,13 @@ pub struct TrainOptions {
     /// epoch is the network's own.
     #[serde(default)]
     pub calibrate_steps: bool,
+    /// Layer sizes of the network trained (default: the paper's; each a multiple of 8).
+    pub architecture: Architecture,
+    /// Distil this trained model folder: the network learns to predict what it predicts,
+    /// reading its inputs as it does (its scaler and condition inputs; `crate::distill`), usually
+    /// with smaller `architecture` sizes. The validation loss that chooses the epoch stays
+    /// against the recorded futures.
+    pub distill_from: Option<PathBuf>,
     /// Show a progress bar.
     pub progress: bool,
     /// Threads of the rayon pool that training runs in (default 1: this network's matrix
@@ -204,6 +212,28 @@ impl TrainOptions {
                 "applies to a conditioned model's inputs; set `conditioned`".into(),
             );
         }
+        let a = self.architecture;
+        for (field, size) in [
+            ("architecture.query_hidden", a.query_hidden),
+            ("architecture.others_hidden", a.others_hidden),
+            ("architecture.decoder_hidden", a.decoder_hidden),
+            ("architecture.dense", a.dense),
+        ] {
+            if size == 0 || size > 1024 || !size.is_multiple_of(8) {
+                return bad(
+                    field,
+                    format!("must be a multiple of 8 in 8..=1024, got {size}"),
+                );
+            }
+        }
+        if self.distill_from.is_some() && self.keep_scaler {
+            return bad(
+                "keep_scaler",
+                "a distilled network reads its inputs with the `distill_from` model's scaler; \
+                 leave `keep_scaler` out"
+                    .into(),
+            );
+        }
         if let Some(noise) = &self.input_noise {
             noise
                 .check()
@@ -244,6 +274,8 @@ impl TrainOptions {
             position_loss: false,
             exact_below_m: 0.0,
             calibrate_steps: false,
+            architecture: Architecture::default(),
+            distill_from: None,
             progress: true,
             threads: 1,
         }
@@ -502,6 +534,15 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
         });
     }
     cfg.cvm_blend = opts.cvm_blend;
+    cfg.architecture = opts.architecture;
+    let teacher = match &opts.distill_from {
+        Some(dir) => {
+            let teacher = Teacher::load(dir)?;
+            teacher.adopt_inputs(&mut cfg, dir)?;
+            Some(teacher)
+        }
+        None => None,
+    };
     if opts.keep_scaler {
         if let Some(init) = &opts.init_from {
             cfg.scaler = parent_scaler(init, &cfg)?;
@@ -685,7 +726,7 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
             let items: Vec<(usize, Window)> = (0..opts.batch)
                 .map(|_| train_windows[r.gen_range(0..train_windows.len())])
                 .collect();
-            let b = train_source.batch(&items, &cfg)?;
+            let b = with_teacher_targets(train_source.batch(&items, &cfg)?, teacher.as_ref())?;
             let prediction = compared(&net.forward(&b)?, opts.position_loss)?;
             let target = compared(&b.target, opts.position_loss)?;
             let data_loss = match &world_weights {
@@ -833,6 +874,7 @@ fn training_record(
         "position_loss": opts.position_loss,
         "exact_below_m": opts.exact_below_m,
         "calibrate_steps": opts.calibrate_steps,
+        "distill_from": opts.distill_from.as_ref().map(|p| p.display().to_string()),
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,

@@ -806,6 +806,25 @@ fn training_options_out_of_range_are_refused_before_anything_is_written() {
             },
             "exact_below_m",
         ),
+        (
+            TrainOptions {
+                architecture: swarmcast_lstm::Architecture {
+                    dense: 12,
+                    ..Default::default()
+                },
+                ..base.clone()
+            },
+            "architecture.dense",
+        ),
+        (
+            TrainOptions {
+                distill_from: Some(dir.path().join("teacher")),
+                init_from: Some(dir.path().join("parent.safetensors")),
+                keep_scaler: true,
+                ..base.clone()
+            },
+            "keep_scaler",
+        ),
     ] {
         let err = train(&options).expect_err("refused").to_string();
         assert!(err.contains(flag), "{err}");
@@ -1061,4 +1080,70 @@ fn fine_tuning_keeps_the_parent_scaler_only_when_asked() {
     assert!(e.contains("donor/config.json") && e.contains("kind"), "{e}");
     // A refused run creates no output folder.
     assert!(!path("orphan").exists() && !path("wrong").exists());
+}
+
+/// The mean squared difference of two predictors' velocities for both robots of the constructed
+/// log at several moments.
+fn prediction_gap(a: &std::path::Path, b: &std::path::Path) -> f32 {
+    let log = constructed_log(100);
+    let predict = |dir: &std::path::Path, t: usize| {
+        let mut predictor = swarmcast_lstm::LstmPredictor::load_dir(dir).unwrap();
+        let mut out = Vec::new();
+        predictor.predict_velocities(&LogHistory { log: &log, t }, &[0, 1], &mut out);
+        out
+    };
+    let mut sum = 0.0;
+    let mut n = 0;
+    for t in [25, 40, 60, 80] {
+        for (x, y) in predict(a, t).iter().zip(predict(b, t)) {
+            sum += (x - y) * (x - y);
+            n += 1;
+        }
+    }
+    sum / n as f32
+}
+
+#[test]
+fn a_distilled_network_learns_what_its_teacher_predicts() {
+    one_candle_thread();
+    let dir = tempfile::tempdir().unwrap();
+    // A teacher whose predictions are far from the recorded motion: random weights.
+    let teacher_cfg = saved_model(ModelKind::Interaction, 3, &dir.path().join("teacher"));
+    let small = swarmcast_lstm::Architecture {
+        query_hidden: 8,
+        others_hidden: 8,
+        decoder_hidden: 16,
+        dense: 8,
+    };
+    let mut opts = constructed_training(dir.path(), 3, 512, 128);
+    opts.architecture = small;
+    opts.out = dir.path().join("on-truth");
+    train(&opts).unwrap();
+    opts.distill_from = Some(dir.path().join("teacher"));
+    opts.out = dir.path().join("distilled");
+    train(&opts).unwrap();
+    let cfg = swarmcast_lstm::ModelConfig::read(&opts.out.join("config.json")).unwrap();
+    assert_eq!(cfg.architecture, small);
+    // The student reads its inputs with the teacher's scaler, not one fitted on the data.
+    assert_eq!(cfg.scaler, teacher_cfg.scaler);
+    assert!(cfg.training["distill_from"]
+        .as_str()
+        .unwrap()
+        .ends_with("teacher"));
+    let distilled = prediction_gap(&opts.out, &dir.path().join("teacher"));
+    let on_truth = prediction_gap(&dir.path().join("on-truth"), &dir.path().join("teacher"));
+    assert!(
+        distilled < 0.3 * on_truth,
+        "gap to the teacher: distilled {distilled}, trained on the truth {on_truth}"
+    );
+    // A teacher of another kind is refused, naming its config and the field.
+    saved_model(ModelKind::QueryOnly, 4, &dir.path().join("query-teacher"));
+    opts.distill_from = Some(dir.path().join("query-teacher"));
+    opts.out = dir.path().join("never");
+    let e = train(&opts).unwrap_err().to_string();
+    assert!(
+        e.contains("query-teacher/config.json") && e.contains("`kind`"),
+        "{e}"
+    );
+    assert!(!opts.out.exists());
 }

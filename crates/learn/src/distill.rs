@@ -1,0 +1,89 @@
+//! Distillation: a network of other (usually smaller) layer sizes trained to predict what a
+//! trained teacher predicts, window by window, instead of the recorded futures. The student
+//! reads its inputs exactly as the teacher does (the teacher's scaler, window lengths and
+//! condition inputs), so one batch serves both and the teacher's outputs are the targets.
+
+use std::path::Path;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use swarmcast_lstm::ModelConfig;
+
+use crate::model::{Batch, PredictorNet};
+use crate::LearnError;
+
+/// A trained model whose predictions are the training targets.
+pub struct Teacher {
+    net: PredictorNet,
+    // The teacher's weights; the network's layers borrow them from here.
+    _weights: VarMap,
+    /// The teacher's config (scaler, conditioning, window lengths).
+    pub config: ModelConfig,
+}
+
+impl Teacher {
+    /// Loads the model folder `dir` (`config.json` + `model.safetensors`); the error names the
+    /// folder's file and says that `distill_from` named it.
+    pub fn load(dir: &Path) -> Result<Self, LearnError> {
+        let config =
+            ModelConfig::read(&dir.join("config.json")).map_err(|source| LearnError::Model {
+                context: "distill_from: ".into(),
+                source,
+            })?;
+        let weights = VarMap::new();
+        let vb = VarBuilder::from_varmap(&weights, DType::F32, &Device::Cpu);
+        let net = PredictorNet::new(&config, vb)?;
+        crate::query_start::load_widening(&weights, &dir.join("model.safetensors"))?;
+        Ok(Self {
+            net,
+            _weights: weights,
+            config,
+        })
+    }
+
+    /// Makes `student` read its inputs as the teacher does: the teacher's scaler and condition
+    /// inputs. The student keeps its own layer sizes and output gate. Refuses a student of
+    /// another kind, window lengths or time step, naming the teacher's `config.json`.
+    pub fn adopt_inputs(&self, student: &mut ModelConfig, dir: &Path) -> Result<(), LearnError> {
+        let differs = |field: &str| {
+            Err(LearnError::Data(format!(
+                "{}: `{field}` differs from the model being trained (distill_from needs a \
+                 teacher of the same kind, windows and time step)",
+                dir.join("config.json").display()
+            )))
+        };
+        let t = &self.config;
+        if t.kind != student.kind {
+            return differs("kind");
+        }
+        if t.history != student.history || t.horizon != student.horizon {
+            return differs("history/horizon");
+        }
+        if t.dt_s != student.dt_s {
+            return differs("dt_s");
+        }
+        if t.conditioning.is_some() != student.conditioning.is_some() {
+            return differs("conditioning");
+        }
+        student.scaler = t.scaler.clone();
+        student.conditioning = t.conditioning;
+        Ok(())
+    }
+
+    /// The teacher's predictions for `batch`, in the targets' scale (B, T_H, 3), outside the
+    /// gradient graph.
+    pub fn targets(&self, batch: &Batch) -> Result<Tensor, LearnError> {
+        Ok(self.net.forward(batch)?.detach())
+    }
+}
+
+/// `batch` with its targets replaced by `teacher`'s predictions, or as it is without a teacher.
+pub fn with_teacher_targets(
+    mut batch: Batch,
+    teacher: Option<&Teacher>,
+) -> Result<Batch, LearnError> {
+    if let Some(teacher) = teacher {
+        batch.target = teacher.targets(&batch)?;
+    }
+    Ok(batch)
+}
