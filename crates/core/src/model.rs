@@ -192,14 +192,27 @@ impl Bebop {
         let k1 = self.derivative(x, u);
         let mid = x + k1 * (0.5 * self.dt);
         let next = x + self.derivative(&mid, u) * self.dt;
+        let (a, b) = self.jacobians_at(x, &mid);
+        (next, a, b)
+    }
+
+    /// The step's Jacobians `(∂x⁺/∂x, ∂x⁺/∂u)` alone, as [`Bebop::step_with_jacobians`] gives
+    /// them, without the step itself.
+    pub fn jacobians(&self, x: &State, u: &Control) -> (StateJacobian, ControlJacobian) {
+        let mid = x + self.derivative(x, u) * (0.5 * self.dt);
+        self.jacobians_at(x, &mid)
+    }
+
+    /// The Jacobians from the step's start `x` and its midpoint `mid`.
+    fn jacobians_at(&self, x: &State, mid: &State) -> (StateJacobian, ControlJacobian) {
         let f_x = self.derivative_state_jacobian(x);
-        let f_mid = self.derivative_state_jacobian(&mid);
+        let f_mid = self.derivative_state_jacobian(mid);
         let g = self.derivative_control_jacobian();
         let half = 0.5 * self.dt;
         let a =
             StateJacobian::identity() + f_mid * (StateJacobian::identity() + f_x * half) * self.dt;
         let b = (f_mid * g * half + g) * self.dt;
-        (next, a, b)
+        (a, b)
     }
 }
 
@@ -220,6 +233,11 @@ impl Vehicle for Bebop {
         u: &Control,
     ) -> (State, StateJacobian, ControlJacobian) {
         Bebop::step_with_jacobians(self, x, u)
+    }
+
+    #[inline]
+    fn jacobians(&self, x: &State, u: &Control) -> (StateJacobian, ControlJacobian) {
+        Bebop::jacobians(self, x, u)
     }
 
     /// |roll_cmd|, |pitch_cmd| ≤ 12°, |vz_cmd| ≤ 1 m/s.
@@ -262,6 +280,12 @@ pub trait Vehicle {
         x: &State,
         u: &Control,
     ) -> (State, StateJacobian, ControlJacobian);
+    /// The Jacobians `(∂x⁺/∂x, ∂x⁺/∂u)` of [`Vehicle::step_with_jacobians`] alone, for a step
+    /// whose result is already known; a vehicle may compute them without the step.
+    fn jacobians(&self, x: &State, u: &Control) -> (StateJacobian, ControlJacobian) {
+        let (_, a, b) = self.step_with_jacobians(x, u);
+        (a, b)
+    }
     /// The input box is |u_i| ≤ `max_control()[i]` (each entry > 0).
     fn max_control(&self) -> Control;
     /// Velocity bounds |v_x|, |v_y|, |v_z| (m/s) the NMPC keeps (soft state constraints).

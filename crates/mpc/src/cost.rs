@@ -79,6 +79,23 @@ pub struct Rollout {
     pub states: Vec<State>,
     a: Vec<StateJacobian>,
     b: Vec<ControlJacobian>,
+    last: LastCost,
+}
+
+/// What the last [`cost`] evaluation found at each stage: PANOC evaluates the cost and then the
+/// gradient at each trial point, and [`cost_and_gradient_after_cost`] reuses these instead of
+/// evaluating every stage cost a second time.
+#[derive(Clone, Debug)]
+struct LastCost {
+    /// Whether the fields hold an evaluation that may be reused ([`Rollout::forget`] clears it).
+    valid: bool,
+    /// The input it was evaluated at.
+    u: Vec<f64>,
+    /// States x_0…x_N of that rollout.
+    states: Vec<State>,
+    /// ℓ_k(x_k) and ∇ℓ_k(x_k) of stages 1…N.
+    stage_cost: Vec<f64>,
+    stage_gradient: Vec<State>,
 }
 
 impl Rollout {
@@ -88,7 +105,20 @@ impl Rollout {
             states: vec![State::zeros(); horizon + 1],
             a: vec![StateJacobian::zeros(); horizon],
             b: vec![ControlJacobian::zeros(); horizon],
+            last: LastCost {
+                valid: false,
+                u: vec![0.0; 3 * horizon],
+                states: vec![State::zeros(); horizon + 1],
+                stage_cost: vec![0.0; horizon],
+                stage_gradient: vec![State::zeros(); horizon],
+            },
         }
+    }
+
+    /// Forgets the last cost evaluation, so that no gradient reuses it: call it whenever the
+    /// problem (its data or settings) may have changed since.
+    pub fn forget(&mut self) {
+        self.last.valid = false;
     }
 }
 
@@ -355,14 +385,26 @@ fn cost_with<V: Vehicle>(
     let vmax = model.max_velocity_mps();
     let mut total = 0.0;
     rollout.states[0] = data.x0;
+    let last = &mut rollout.last;
+    last.states[0] = data.x0;
     for k in 0..n {
         let uk = control_at(u, k);
         for i in 0..3 {
             total += cfg.settings.weights.input * uk[i] * uk[i] * scale[i];
         }
-        rollout.states[k + 1] = model.step(&rollout.states[k], &uk);
-        total += state_cost(cfg, data, k + 1, &rollout.states[k + 1], &vmax, None, None);
+        let x = model.step(&rollout.states[k], &uk);
+        rollout.states[k + 1] = x;
+        last.states[k + 1] = x;
+        // The stage gradient costs little beside the stage cost and spares the gradient that
+        // follows at this point a second evaluation of it.
+        let mut gx = State::zeros();
+        let c = state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut gx), None);
+        last.stage_cost[k] = c;
+        last.stage_gradient[k] = gx;
+        total += c;
     }
+    last.u.copy_from_slice(u);
+    last.valid = total.is_finite();
     total
 }
 
@@ -379,6 +421,59 @@ pub fn cost_and_gradient(
         cfg.model,
         cost_and_gradient_with(cfg, data, u, grad, rollout, None)
     )
+}
+
+/// [`cost_and_gradient`], reusing the stage costs and gradients of the last [`cost`] evaluation
+/// when it was at this same `u` and the rollout was not told to [`Rollout::forget`] it since.
+/// The result is the same as [`cost_and_gradient`]'s, bit for bit.
+pub fn cost_and_gradient_after_cost(
+    cfg: &MpcConfig,
+    data: &ProblemData,
+    u: &[f64],
+    grad: &mut [f64],
+    rollout: &mut Rollout,
+) -> f64 {
+    if !(rollout.last.valid && rollout.last.u == u) {
+        return cost_and_gradient(cfg, data, u, grad, rollout);
+    }
+    with_vehicle!(cfg.model, gradient_from_last_cost(cfg, u, grad, rollout))
+}
+
+/// The adjoint pass over the states, stage costs and stage gradients of the last cost
+/// evaluation, summed in [`cost_and_gradient_with`]'s order.
+fn gradient_from_last_cost<V: Vehicle>(
+    model: &V,
+    cfg: &MpcConfig,
+    u: &[f64],
+    grad: &mut [f64],
+    rollout: &mut Rollout,
+) -> f64 {
+    let n = cfg.settings.horizon;
+    let scale = input_scale(model);
+    let mut total = 0.0;
+    let last = &rollout.last;
+    for k in 0..n {
+        let uk = control_at(u, k);
+        for i in 0..3 {
+            total += cfg.settings.weights.input * uk[i] * uk[i] * scale[i];
+            grad[3 * k + i] = 2.0 * cfg.settings.weights.input * uk[i] * scale[i];
+        }
+        let (a, b) = model.jacobians(&last.states[k], &uk);
+        rollout.a[k] = a;
+        rollout.b[k] = b;
+    }
+    rollout.states.copy_from_slice(&last.states);
+    let mut lambda = State::zeros();
+    for k in (0..n).rev() {
+        total += last.stage_cost[k];
+        lambda += last.stage_gradient[k];
+        let gu = rollout.b[k].transpose() * lambda;
+        for i in 0..3 {
+            grad[3 * k + i] += gu[i];
+        }
+        lambda = rollout.a[k].transpose() * lambda;
+    }
+    total
 }
 
 /// The adjoint pass; with `buffers`, it also keeps each stage's gradient and Gauss-Newton

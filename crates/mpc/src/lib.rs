@@ -135,6 +135,45 @@ mod tests {
         assert!(cost(&cfg, &data, &u, &mut rollout) > cost(&cfg, &far, &u, &mut rollout) + 1.0);
     }
 
+    #[test]
+    fn the_gradient_after_a_cost_at_the_same_input_is_the_gradient_bit_for_bit() {
+        let cfg = MpcConfig::default();
+        let data = busy_problem(&cfg);
+        let n = cfg.settings.n_vars();
+        let at = |phase: f64| -> Vec<f64> {
+            (0..n)
+                .map(|i| 0.15 * ((i as f64) * 0.7 + phase).sin())
+                .collect()
+        };
+        let (u, other) = (at(0.0), at(1.0));
+        let mut fresh = Rollout::new(cfg.settings.horizon);
+        let mut expected = vec![0.0; n];
+        let j = cost_and_gradient(&cfg, &data, &u, &mut expected, &mut fresh);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut rollout = Rollout::new(cfg.settings.horizon);
+        let mut grad = vec![0.0; n];
+        // After a cost at the same input: reused, and equal to the full evaluation.
+        cost(&cfg, &data, &u, &mut rollout);
+        let reused = cost::cost_and_gradient_after_cost(&cfg, &data, &u, &mut grad, &mut rollout);
+        assert_eq!(reused.to_bits(), j.to_bits());
+        assert_eq!(bits(&grad), bits(&expected));
+        assert_eq!(rollout.states, fresh.states);
+        // After a cost at another input, or after `forget` (the problem changed: here its
+        // goal), the gradient is evaluated afresh for the problem it is given.
+        cost(&cfg, &data, &other, &mut rollout);
+        cost::cost_and_gradient_after_cost(&cfg, &data, &u, &mut grad, &mut rollout);
+        assert_eq!(bits(&grad), bits(&expected));
+        let mut moved = data.clone();
+        moved.goal[0] += 1.0;
+        let mut expected_moved = vec![0.0; n];
+        cost_and_gradient(&cfg, &moved, &u, &mut expected_moved, &mut fresh);
+        cost(&cfg, &data, &u, &mut rollout);
+        rollout.forget();
+        cost::cost_and_gradient_after_cost(&cfg, &moved, &u, &mut grad, &mut rollout);
+        assert_eq!(bits(&grad), bits(&expected_moved));
+        assert_ne!(bits(&expected_moved), bits(&expected));
+    }
+
     /// The busy problem at varied inputs, with the buffers of a linearisation.
     fn busy_linearisation() -> (
         MpcConfig,

@@ -692,9 +692,12 @@ impl Nmpc {
         };
         let df = |u: &[f64], g: &mut [f64]| {
             spend()?;
-            cost::cost_and_gradient(cfg, data, u, g, &mut rollout.borrow_mut());
+            cost::cost_and_gradient_after_cost(cfg, data, u, g, &mut rollout.borrow_mut());
             Ok(())
         };
+        // An evaluation of an earlier run may have been of another problem (softened, other
+        // multipliers): only this run's own cost evaluations are reused.
+        rollout.borrow_mut().forget();
         let problem = Problem::new(&bounds, df, f);
         let optimizer = PANOCOptimizer::new(problem, &mut self.cache)
             .with_tolerance(tolerance)
