@@ -5,7 +5,8 @@
 //! ([`batch`]), the network ([`model`]), the training loop ([`train`]) and its world-balanced
 //! loss ([`balance`]), the per-step blend with constant velocity fitted after it
 //! ([`calibrate`]), the start of an interaction model from a query-only one
-//! ([`query_start`]), distillation of a trained model into other layer sizes ([`distill`]) and
+//! ([`query_start`]), distillation of a trained model into other layer sizes ([`distill`]) from a pruned
+//! start ([`prune`]) and
 //! weight averaging of trained models ([`average`]). The trained
 //! weights are served by the DL-free `swarmcast-lstm` crate.
 #![warn(missing_docs)]
@@ -16,6 +17,7 @@ pub mod batch;
 pub mod calibrate;
 pub mod distill;
 pub mod model;
+pub mod prune;
 pub mod query_start;
 pub mod train;
 mod weights;

@@ -36,6 +36,8 @@ pub struct PredictorNet {
     /// The encoders read the condition at every step too.
     conditioned_encoders: bool,
     horizon: usize,
+    /// Width of the pooled code z_e (the other-robots LSTM's and the obstacle layer's).
+    others_hidden: usize,
     query: LSTM,
     others: Option<LSTM>,
     obstacles: Option<Linear>,
@@ -90,6 +92,7 @@ impl PredictorNet {
             conditioned: cfg.conditioning.is_some(),
             conditioned_encoders: extra > 0,
             horizon: cfg.horizon,
+            others_hidden: a.others_hidden,
             query,
             others,
             obstacles,
@@ -123,7 +126,7 @@ impl PredictorNet {
             (ModelKind::Interaction, Some(others), Some(obstacles)) => {
                 let (_, k, t, _) = batch.others.dims4()?;
                 let m = batch.obstacles.dim(1)?;
-                let hidden = z_q.dim(1)?;
+                let hidden = self.others_hidden;
                 let mut codes = Vec::new();
                 let mut masks = Vec::new();
                 if k > 0 {

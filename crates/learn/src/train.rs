@@ -114,6 +114,10 @@ pub struct TrainOptions {
     /// with smaller `architecture` sizes. The validation loss that chooses the epoch stays
     /// against the recorded futures.
     pub distill_from: Option<PathBuf>,
+    /// With `distill_from`: start from the teacher's weights cut to `architecture`'s sizes,
+    /// each layer keeping the teacher's units whose outgoing weights are largest
+    /// (`crate::prune`), instead of a random start.
+    pub prune_init: bool,
     /// Show a progress bar.
     pub progress: bool,
     /// Threads of the rayon pool that training runs in (default 1: this network's matrix
@@ -234,6 +238,18 @@ impl TrainOptions {
                     .into(),
             );
         }
+        if self.prune_init && self.distill_from.is_none() {
+            return bad(
+                "prune_init",
+                "starts from the `distill_from` model's weights; give `distill_from`".into(),
+            );
+        }
+        if self.prune_init && (self.init_from.is_some() || self.init_query_from.is_some()) {
+            return bad(
+                "prune_init",
+                "a pruned start replaces `init_from` and `init_query_from`; give only one".into(),
+            );
+        }
         if let Some(noise) = &self.input_noise {
             noise
                 .check()
@@ -276,6 +292,7 @@ impl TrainOptions {
             calibrate_steps: false,
             architecture: Architecture::default(),
             distill_from: None,
+            prune_init: false,
             progress: true,
             threads: 1,
         }
@@ -585,13 +602,29 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
     let net = PredictorNet::new(&cfg, vb)?;
     seeded_init(&varmap, opts.seed)?;
+    if let (true, Some(teacher), Some(dir)) = (opts.prune_init, &teacher, &opts.distill_from) {
+        let kept = crate::prune::start_pruned(
+            &varmap,
+            &cfg,
+            &teacher.config,
+            &dir.join("model.safetensors"),
+        )?;
+        eprintln!(
+            "pruned start: kept {} / {} / {} / {} units of the teacher's layers",
+            kept.query.len(),
+            kept.others.len(),
+            kept.decoder.len(),
+            kept.dense.len()
+        );
+    }
     if let Some(init) = &opts.init_from {
         crate::query_start::load_widening(&varmap, init)?;
     }
     if let Some(dir) = &opts.init_query_from {
         crate::query_start::load_query_only(&varmap, &mut cfg, dir)?;
     }
-    let starts_trained = opts.init_from.is_some() || opts.init_query_from.is_some();
+    let starts_trained =
+        opts.init_from.is_some() || opts.init_query_from.is_some() || opts.prune_init;
     // Created only once every input has been read and checked: a refused run leaves no folder.
     std::fs::create_dir_all(&opts.out).map_err(|source| LearnError::Io {
         path: opts.out.clone(),
@@ -875,6 +908,7 @@ fn training_record(
         "exact_below_m": opts.exact_below_m,
         "calibrate_steps": opts.calibrate_steps,
         "distill_from": opts.distill_from.as_ref().map(|p| p.display().to_string()),
+        "prune_init": opts.prune_init,
         "optimizer": "Adam",
         "learning_rate": opts.learning_rate,
         "batch": opts.batch,

@@ -1147,3 +1147,73 @@ fn a_distilled_network_learns_what_its_teacher_predicts() {
     );
     assert!(!opts.out.exists());
 }
+
+#[test]
+fn a_pruned_start_keeps_the_teachers_weights_between_the_kept_units() {
+    one_candle_thread();
+    let dir = tempfile::tempdir().unwrap();
+    let teacher_cfg = saved_model(ModelKind::Interaction, 5, &dir.path().join("teacher"));
+    let weights = dir.path().join("teacher/model.safetensors");
+    let (q, o, ob) = random_inputs(4, 3, 2, 9);
+    let input = batch(4, 3, 2, &q, &o, &ob);
+    let (_, teacher, _) = random_model(ModelKind::Interaction, 5);
+    // Pruned to its own sizes, every unit is kept in order: the teacher itself.
+    let (whole, whole_net, _) = random_model(ModelKind::Interaction, 6);
+    let kept =
+        swarmcast_learn::prune::start_pruned(&whole, &teacher_cfg, &teacher_cfg, &weights).unwrap();
+    assert_eq!(kept.decoder, (0..128).collect::<Vec<u32>>());
+    assert_eq!(
+        candle_forward(&whole_net, &input),
+        candle_forward(&teacher, &input)
+    );
+    // Pruned to half its sizes: each kept weight is the teacher's weight between kept units.
+    let mut half_cfg = teacher_cfg.clone();
+    half_cfg.architecture = swarmcast_lstm::Architecture {
+        query_hidden: 32,
+        others_hidden: 32,
+        decoder_hidden: 64,
+        dense: 32,
+    };
+    let half = VarMap::new();
+    let vb = VarBuilder::from_varmap(&half, DType::F32, &Device::Cpu);
+    PredictorNet::new(&half_cfg, vb).unwrap();
+    let kept =
+        swarmcast_learn::prune::start_pruned(&half, &half_cfg, &teacher_cfg, &weights).unwrap();
+    assert_eq!(kept.dense.len(), 32);
+    let tensors = candle_core::safetensors::load(&weights, &Device::Cpu).unwrap();
+    let teacher_dense = tensors["dense.weight"].to_vec2::<f32>().unwrap();
+    let student_dense = half.data().lock().unwrap()["dense.weight"]
+        .as_tensor()
+        .to_vec2::<f32>()
+        .unwrap();
+    for (r, &row) in kept.dense.iter().enumerate() {
+        for (c, &column) in kept.decoder.iter().enumerate() {
+            assert_eq!(
+                student_dense[r][c],
+                teacher_dense[row as usize][column as usize]
+            );
+        }
+    }
+    // The decoder's forget gate of its first kept unit comes from the teacher's rows 128 + unit.
+    let teacher_hh = tensors["decoder.weight_hh_l0"].to_vec2::<f32>().unwrap();
+    let student_hh = half.data().lock().unwrap()["decoder.weight_hh_l0"]
+        .as_tensor()
+        .to_vec2::<f32>()
+        .unwrap();
+    let (u, v) = (kept.decoder[0] as usize, kept.decoder[1] as usize);
+    assert_eq!(student_hh[64][1], teacher_hh[128 + u][v]);
+    // Larger than the teacher, or without a teacher to distil, is refused by name.
+    let mut wide = half_cfg.clone();
+    wide.architecture.dense = 72;
+    let e = swarmcast_learn::prune::start_pruned(&half, &wide, &teacher_cfg, &weights)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("architecture.dense"), "{e}");
+    let mut opts = constructed_training(dir.path(), 1, 64, 64);
+    opts.prune_init = true;
+    let e = train(&opts).unwrap_err().to_string();
+    assert!(
+        e.contains("prune_init") && e.contains("distill_from"),
+        "{e}"
+    );
+}
