@@ -165,16 +165,33 @@ fn conditioned_batch(
 #[test]
 fn fast_inference_matches_candle() {
     one_candle_thread();
-    for (kind, conditioned) in [
-        (ModelKind::Interaction, false),
-        (ModelKind::QueryOnly, false),
-        (ModelKind::Interaction, true),
-        (ModelKind::QueryOnly, true),
+    // Other layer sizes too (each a multiple of 8; the two encoders of different widths).
+    let small = swarmcast_lstm::Architecture {
+        query_hidden: 24,
+        others_hidden: 40,
+        decoder_hidden: 48,
+        dense: 16,
+    };
+    for (kind, conditioned, sizes) in [
+        (ModelKind::Interaction, false, None),
+        (ModelKind::QueryOnly, false, None),
+        (ModelKind::Interaction, true, None),
+        (ModelKind::QueryOnly, true, None),
+        (ModelKind::Interaction, true, Some(small)),
     ] {
-        let (varmap, net, cfg) = if conditioned {
-            random_conditioned_model(kind, 3)
-        } else {
-            random_model(kind, 3)
+        let (varmap, net, cfg) = match (conditioned, sizes) {
+            (_, Some(sizes)) => {
+                let mut cfg = paper_config(kind, unit_scaler(), 0.05);
+                cfg.conditioning = Some(swarmcast_lstm::ConditionScale::default());
+                cfg.architecture = sizes;
+                let varmap = VarMap::new();
+                let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+                let net = PredictorNet::new(&cfg, vb).unwrap();
+                seeded_init(&varmap, 3).unwrap();
+                (varmap, net, cfg)
+            }
+            (true, None) => random_conditioned_model(kind, 3),
+            (false, None) => random_model(kind, 3),
         };
         // A world with noisy estimates and latency: inputs 1, 0.5, 1.
         let condition: Vec<f32> = if conditioned {
@@ -210,7 +227,7 @@ fn fast_inference_matches_candle() {
             .fold(0.0f32, f32::max);
         assert!(
             worst < 1e-5,
-            "{kind:?} conditioned {conditioned}: max abs difference {worst}"
+            "{kind:?} conditioned {conditioned} {sizes:?}: max abs difference {worst}"
         );
         // A second call of the same size reuses the buffers and gives the same numbers.
         assert_eq!(
