@@ -151,24 +151,7 @@ pub fn start_pruned(
 }
 
 fn check_sizes(student: &Architecture, teacher: &Architecture) -> Result<(), LearnError> {
-    for (field, s, t) in [
-        (
-            "architecture.query_hidden",
-            student.query_hidden,
-            teacher.query_hidden,
-        ),
-        (
-            "architecture.others_hidden",
-            student.others_hidden,
-            teacher.others_hidden,
-        ),
-        (
-            "architecture.decoder_hidden",
-            student.decoder_hidden,
-            teacher.decoder_hidden,
-        ),
-        ("architecture.dense", student.dense, teacher.dense),
-    ] {
+    for ((field, s), (_, t)) in student.named_sizes().into_iter().zip(teacher.named_sizes()) {
         if s > t {
             return Err(OptionError::new(
                 field,

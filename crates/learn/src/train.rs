@@ -216,13 +216,7 @@ impl TrainOptions {
                 "applies to a conditioned model's inputs; set `conditioned`".into(),
             );
         }
-        let a = self.architecture;
-        for (field, size) in [
-            ("architecture.query_hidden", a.query_hidden),
-            ("architecture.others_hidden", a.others_hidden),
-            ("architecture.decoder_hidden", a.decoder_hidden),
-            ("architecture.dense", a.dense),
-        ] {
+        for (field, size) in self.architecture.named_sizes() {
             if size == 0 || size > 1024 || !size.is_multiple_of(8) {
                 return bad(
                     field,

@@ -42,6 +42,19 @@ pub struct Architecture {
     pub dense: usize,
 }
 
+impl Architecture {
+    /// Each layer size with its field's path in a model's `config.json`
+    /// (`architecture.query_hidden`, …), for checks that name the field.
+    pub fn named_sizes(&self) -> [(&'static str, usize); 4] {
+        [
+            ("architecture.query_hidden", self.query_hidden),
+            ("architecture.others_hidden", self.others_hidden),
+            ("architecture.decoder_hidden", self.decoder_hidden),
+            ("architecture.dense", self.dense),
+        ]
+    }
+}
+
 impl Default for Architecture {
     fn default() -> Self {
         Self {
@@ -202,13 +215,7 @@ impl ModelConfig {
                 format!("must be in (0, 1] s, got {}", cfg.dt_s),
             ));
         }
-        let a = cfg.architecture;
-        for (field, v) in [
-            ("architecture.query_hidden", a.query_hidden),
-            ("architecture.others_hidden", a.others_hidden),
-            ("architecture.decoder_hidden", a.decoder_hidden),
-            ("architecture.dense", a.dense),
-        ] {
+        for (field, v) in cfg.architecture.named_sizes() {
             if v == 0 || v > MAX_LAYER {
                 return Err(bad(field, format!("must be in 1..={MAX_LAYER}, got {v}")));
             }
