@@ -41,9 +41,9 @@ impl Teacher {
         })
     }
 
-    /// Makes `student` read its inputs as the teacher does: the teacher's scaler and condition
-    /// inputs. The student keeps its own layer sizes and output gate. Refuses a student of
-    /// another kind, window lengths or time step, naming the teacher's `config.json`.
+    /// Makes `student` read its inputs as the teacher does: with the teacher's scaler. The
+    /// student keeps its own layer sizes and output gate. Refuses a student of another kind,
+    /// window lengths, time step or condition inputs, naming the teacher's `config.json`.
     pub fn adopt_inputs(&self, student: &mut ModelConfig, dir: &Path) -> Result<(), LearnError> {
         let differs = |field: &str| {
             Err(LearnError::Data(format!(
@@ -62,11 +62,16 @@ impl Teacher {
         if t.dt_s != student.dt_s {
             return differs("dt_s");
         }
-        if t.conditioning.is_some() != student.conditioning.is_some() {
-            return differs("conditioning");
+        if t.conditioning != student.conditioning {
+            return Err(LearnError::Data(format!(
+                "{}: `conditioning` {:?} differs from the model being trained ({:?}): give \
+                 `conditioned` and `exact_below_m` as the teacher has them",
+                dir.join("config.json").display(),
+                t.conditioning,
+                student.conditioning
+            )));
         }
         student.scaler = t.scaler.clone();
-        student.conditioning = t.conditioning;
         Ok(())
     }
 

@@ -108,15 +108,19 @@ pub struct TrainOptions {
     #[serde(default)]
     pub calibrate_steps: bool,
     /// Layer sizes of the network trained (default: the paper's; each a multiple of 8).
+    #[serde(default)]
     pub architecture: Architecture,
     /// Distil this trained model folder: the network learns to predict what it predicts,
-    /// reading its inputs as it does (its scaler and condition inputs; `crate::distill`), usually
+    /// reading its inputs as it does (with its scaler; `conditioned` and `exact_below_m` must
+    /// match its condition inputs; `crate::distill`), usually
     /// with smaller `architecture` sizes. The validation loss that chooses the epoch stays
     /// against the recorded futures.
+    #[serde(default)]
     pub distill_from: Option<PathBuf>,
     /// With `distill_from`: start from the teacher's weights cut to `architecture`'s sizes,
     /// each layer keeping the teacher's units whose outgoing weights are largest
     /// (`crate::prune`), instead of a random start.
+    #[serde(default)]
     pub prune_init: bool,
     /// Show a progress bar.
     pub progress: bool,

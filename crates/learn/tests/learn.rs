@@ -1153,6 +1153,15 @@ fn a_distilled_network_learns_what_its_teacher_predicts() {
         distilled < 0.3 * on_truth,
         "gap to the teacher: distilled {distilled}, trained on the truth {on_truth}"
     );
+    // A student told of other condition inputs than its teacher reads is refused.
+    opts.conditioned = true;
+    opts.out = dir.path().join("never");
+    let e = train(&opts).unwrap_err().to_string();
+    assert!(
+        e.contains("teacher/config.json") && e.contains("`conditioning`"),
+        "{e}"
+    );
+    opts.conditioned = false;
     // A teacher of another kind is refused, naming its config and the field.
     saved_model(ModelKind::QueryOnly, 4, &dir.path().join("query-teacher"));
     opts.distill_from = Some(dir.path().join("query-teacher"));
