@@ -84,7 +84,7 @@ def test_the_default_model_reads_the_others_and_its_world():
     positions = rng.uniform(-3, 3, (20, 4, 3))
     velocities = rng.uniform(-1, 1, (20, 4, 3))
     default = sc.Predictor()
-    assert sc.shipped_models() == ["interaction-conditioned", "interaction"]
+    assert sc.shipped_models() == ["interaction-conditioned", "interaction", "interaction-fast"]
     assert np.abs(
         default.predict(positions[:, :1], velocities[:, :1])
         - default.predict(positions, velocities, queries=[0])

@@ -23,6 +23,10 @@ pub enum ShippedModel {
     /// The interaction-aware model of the paper, trained by the paper's recipe (a random start,
     /// two stages, their weight average): the reproduced baseline of `reproduce`.
     Interaction,
+    /// The default distilled into half its layer sizes (32 / 32 / 64 / 32), for large teams:
+    /// it predicts in about a third of the default's time at a few per cent more error, told
+    /// the world as the default is.
+    InteractionFast,
 }
 
 macro_rules! model_file {
@@ -39,16 +43,18 @@ macro_rules! model_file {
 
 impl ShippedModel {
     /// Every shipped model, the default first.
-    pub const ALL: [ShippedModel; 2] = [
+    pub const ALL: [ShippedModel; 3] = [
         ShippedModel::InteractionConditioned,
         ShippedModel::Interaction,
+        ShippedModel::InteractionFast,
     ];
 
-    /// The folder name (`interaction-conditioned`, `interaction`).
+    /// The folder name (`interaction-conditioned`, `interaction`, `interaction-fast`).
     pub fn name(self) -> &'static str {
         match self {
             ShippedModel::InteractionConditioned => "interaction-conditioned",
             ShippedModel::Interaction => "interaction",
+            ShippedModel::InteractionFast => "interaction-fast",
         }
     }
 
@@ -69,6 +75,9 @@ impl ShippedModel {
                 model_file!("interaction-conditioned", "model.safetensors")
             }
             ShippedModel::Interaction => model_file!("interaction", "model.safetensors"),
+            ShippedModel::InteractionFast => {
+                model_file!("interaction-fast", "model.safetensors")
+            }
         }
     }
 
@@ -79,6 +88,7 @@ impl ShippedModel {
                 model_file!("interaction-conditioned", "config.json")
             }
             ShippedModel::Interaction => model_file!("interaction", "config.json"),
+            ShippedModel::InteractionFast => model_file!("interaction-fast", "config.json"),
         };
         std::str::from_utf8(bytes).expect("shipped config.json is UTF-8")
     }
@@ -90,8 +100,8 @@ impl ShippedModel {
 
     /// The parsed network, shared.
     fn cached(self) -> &'static Result<Arc<Network>, ModelError> {
-        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; 2] =
-            [OnceLock::new(), OnceLock::new()];
+        static CACHE: [OnceLock<Result<Arc<Network>, ModelError>>; ShippedModel::ALL.len()] =
+            [const { OnceLock::new() }; ShippedModel::ALL.len()];
         let index = Self::ALL.iter().position(|m| *m == self).expect("listed");
         CACHE[index].get_or_init(|| {
             let file = format!("(shipped) {}/model.safetensors", self.name());
