@@ -117,7 +117,7 @@ impl Rollout {
 
     /// Forgets the last cost evaluation, so that no gradient reuses it: call it whenever the
     /// problem (its data or settings) may have changed since.
-    pub fn forget(&mut self) {
+    pub(crate) fn forget(&mut self) {
         self.last.valid = false;
     }
 }
@@ -426,7 +426,7 @@ pub fn cost_and_gradient(
 /// [`cost_and_gradient`], reusing the stage costs and gradients of the last [`cost`] evaluation
 /// when it was at this same `u` and the rollout was not told to [`Rollout::forget`] it since.
 /// The result is the same as [`cost_and_gradient`]'s, bit for bit.
-pub fn cost_and_gradient_after_cost(
+pub(crate) fn cost_and_gradient_after_cost(
     cfg: &MpcConfig,
     data: &ProblemData,
     u: &[f64],
