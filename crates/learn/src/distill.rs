@@ -3,7 +3,7 @@
 //! reads its inputs exactly as the teacher does (the teacher's scaler, window lengths and
 //! condition inputs), so one batch serves both and the teacher's outputs are the targets.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
@@ -15,8 +15,11 @@ use crate::LearnError;
 /// A trained model whose predictions are the training targets.
 pub struct Teacher {
     net: PredictorNet,
-    // The teacher's weights; the network's layers borrow them from here.
-    _weights: VarMap,
+    /// The teacher's weights, which its network's layers share (read once; a pruned start
+    /// copies from them).
+    weights: VarMap,
+    /// Its weights file, for messages.
+    pub weights_file: PathBuf,
     /// The teacher's config (scaler, conditioning, window lengths).
     pub config: ModelConfig,
 }
@@ -33,34 +36,33 @@ impl Teacher {
         let weights = VarMap::new();
         let vb = VarBuilder::from_varmap(&weights, DType::F32, &Device::Cpu);
         let net = PredictorNet::new(&config, vb)?;
-        crate::query_start::load_widening(&weights, &dir.join("model.safetensors"))?;
+        let weights_file = dir.join("model.safetensors");
+        crate::query_start::load_widening(&weights, &weights_file)?;
         Ok(Self {
             net,
-            _weights: weights,
+            weights,
+            weights_file,
             config,
         })
+    }
+
+    /// The teacher's tensor `name` (as its weights file names it), if it has one.
+    pub fn tensor(&self, name: &str) -> Option<Tensor> {
+        let vars = self.weights.data().lock().expect("teacher weights lock");
+        vars.get(name).map(|v| v.as_tensor().clone())
     }
 
     /// Makes `student` read its inputs as the teacher does: with the teacher's scaler. The
     /// student keeps its own layer sizes and output gate. Refuses a student of another kind,
     /// window lengths, time step or condition inputs, naming the teacher's `config.json`.
     pub fn adopt_inputs(&self, student: &mut ModelConfig, dir: &Path) -> Result<(), LearnError> {
-        let differs = |field: &str| {
-            Err(LearnError::Data(format!(
+        let t = &self.config;
+        if let Some(field) = t.differing_windows(student) {
+            return Err(LearnError::Data(format!(
                 "{}: `{field}` differs from the model being trained (distill_from needs a \
                  teacher of the same kind, windows and time step)",
                 dir.join("config.json").display()
-            )))
-        };
-        let t = &self.config;
-        if t.kind != student.kind {
-            return differs("kind");
-        }
-        if t.history != student.history || t.horizon != student.horizon {
-            return differs("history/horizon");
-        }
-        if t.dt_s != student.dt_s {
-            return differs("dt_s");
+            )));
         }
         if t.conditioning != student.conditioning {
             return Err(LearnError::Data(format!(

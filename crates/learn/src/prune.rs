@@ -4,13 +4,13 @@
 //! at random.
 
 use std::collections::HashMap;
-use std::path::Path;
 
-use candle_core::{DType, Device, Tensor};
+use candle_core::Tensor;
 use candle_nn::VarMap;
 use swarmcast_core::OptionError;
 use swarmcast_lstm::{Architecture, ModelConfig, ModelKind};
 
+use crate::distill::Teacher;
 use crate::weights::sorted_vars;
 use crate::LearnError;
 
@@ -27,15 +27,15 @@ pub struct KeptUnits {
     pub dense: Vec<u32>,
 }
 
-/// Sets every variable of `student` (of `student_cfg`'s sizes) from the teacher's weights file
-/// `weights` (of `teacher_cfg`'s sizes), pruned to the student's sizes, and says which units were
-/// kept. The student must be of the teacher's kind with sizes no larger than its.
+/// Sets every variable of `student` (of `student_cfg`'s sizes) from `teacher`'s weights, pruned
+/// to the student's sizes, and says which units were kept. The student must be of the teacher's
+/// kind with sizes no larger than its.
 pub fn start_pruned(
     student: &VarMap,
     student_cfg: &ModelConfig,
-    teacher_cfg: &ModelConfig,
-    weights: &Path,
+    teacher: &Teacher,
 ) -> Result<KeptUnits, LearnError> {
+    let teacher_cfg = &teacher.config;
     check_sizes(&student_cfg.architecture, &teacher_cfg.architecture)?;
     if student_cfg.kind != teacher_cfg.kind || student_cfg.kind != ModelKind::Interaction {
         return Err(OptionError::new(
@@ -44,27 +44,19 @@ pub fn start_pruned(
         )
         .into());
     }
-    let tensors = candle_core::safetensors::load(weights, &Device::Cpu).map_err(|source| {
-        LearnError::Weights {
-            path: weights.to_path_buf(),
-            source,
-        }
-    })?;
+    let weights = teacher.weights_file.as_path();
     let get = |name: &str| -> Result<Tensor, LearnError> {
-        let t = tensors.get(name).ok_or_else(|| {
-            LearnError::Data(format!("{}: no tensor `{name}`", weights.display()))
-        })?;
-        Ok(t.to_dtype(DType::F32)?)
+        teacher
+            .tensor(name)
+            .ok_or_else(|| LearnError::Data(format!("{}: no tensor `{name}`", weights.display())))
     };
     let (s, t) = (student_cfg.architecture, teacher_cfg.architecture);
     let decoder_in = get("decoder.weight_ih_l0")?;
     // Importance of a unit: the norm of the weights that read it downstream.
-    let query = largest(
-        &column_norms(&decoder_in)?[..t.query_hidden],
-        s.query_hidden,
-    );
+    let code_importance = column_norms(&decoder_in)?;
+    let query = largest(&code_importance[..t.query_hidden], s.query_hidden);
     let others = largest(
-        &column_norms(&decoder_in)?[t.query_hidden..t.query_hidden + t.others_hidden],
+        &code_importance[t.query_hidden..t.query_hidden + t.others_hidden],
         s.others_hidden,
     );
     let dense_w = get("dense.weight")?;
@@ -129,7 +121,7 @@ pub fn start_pruned(
     dense_layer("obstacles", Some(&kept.others), &[0, 1, 2, 3, 4, 5])?;
     dense_layer("dense", Some(&kept.dense), &kept.decoder)?;
     dense_layer("output", None, &kept.dense)?;
-    if tensors.contains_key("blend.weight") {
+    if teacher.tensor("blend.weight").is_some() {
         dense_layer("blend", None, &kept.decoder)?;
     }
     for (name, var) in sorted_vars(student) {

@@ -312,17 +312,11 @@ fn parent_scaler(weights: &Path, cfg: &ModelConfig) -> Result<Scaler, LearnError
             path.display()
         )))
     };
-    if parent.kind != cfg.kind {
-        return differs("kind");
-    }
     if parent.architecture != cfg.architecture {
         return differs("architecture");
     }
-    if parent.history != cfg.history || parent.horizon != cfg.horizon {
-        return differs("history/horizon");
-    }
-    if parent.dt_s != cfg.dt_s {
-        return differs("dt_s");
+    if let Some(field) = parent.differing_windows(cfg) {
+        return differs(field);
     }
     Ok(parent.scaler)
 }
@@ -600,13 +594,8 @@ fn train_in_this_pool(opts: &TrainOptions) -> Result<TrainReport, LearnError> {
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
     let net = PredictorNet::new(&cfg, vb)?;
     seeded_init(&varmap, opts.seed)?;
-    if let (true, Some(teacher), Some(dir)) = (opts.prune_init, &teacher, &opts.distill_from) {
-        let kept = crate::prune::start_pruned(
-            &varmap,
-            &cfg,
-            &teacher.config,
-            &dir.join("model.safetensors"),
-        )?;
+    if let (true, Some(teacher)) = (opts.prune_init, &teacher) {
+        let kept = crate::prune::start_pruned(&varmap, &cfg, teacher)?;
         eprintln!(
             "pruned start: kept {} / {} / {} / {} units of the teacher's layers",
             kept.query.len(),

@@ -1185,8 +1185,8 @@ fn a_pruned_start_keeps_the_teachers_weights_between_the_kept_units() {
     let (_, teacher, _) = random_model(ModelKind::Interaction, 5);
     // Pruned to its own sizes, every unit is kept in order: the teacher itself.
     let (whole, whole_net, _) = random_model(ModelKind::Interaction, 6);
-    let kept =
-        swarmcast_learn::prune::start_pruned(&whole, &teacher_cfg, &teacher_cfg, &weights).unwrap();
+    let loaded = swarmcast_learn::distill::Teacher::load(&dir.path().join("teacher")).unwrap();
+    let kept = swarmcast_learn::prune::start_pruned(&whole, &teacher_cfg, &loaded).unwrap();
     assert_eq!(kept.decoder, (0..128).collect::<Vec<u32>>());
     assert_eq!(
         candle_forward(&whole_net, &input),
@@ -1203,8 +1203,7 @@ fn a_pruned_start_keeps_the_teachers_weights_between_the_kept_units() {
     let half = VarMap::new();
     let vb = VarBuilder::from_varmap(&half, DType::F32, &Device::Cpu);
     PredictorNet::new(&half_cfg, vb).unwrap();
-    let kept =
-        swarmcast_learn::prune::start_pruned(&half, &half_cfg, &teacher_cfg, &weights).unwrap();
+    let kept = swarmcast_learn::prune::start_pruned(&half, &half_cfg, &loaded).unwrap();
     assert_eq!(kept.dense.len(), 32);
     let tensors = candle_core::safetensors::load(&weights, &Device::Cpu).unwrap();
     let teacher_dense = tensors["dense.weight"].to_vec2::<f32>().unwrap();
@@ -1231,7 +1230,7 @@ fn a_pruned_start_keeps_the_teachers_weights_between_the_kept_units() {
     // Larger than the teacher, or without a teacher to distil, is refused by name.
     let mut wide = half_cfg.clone();
     wide.architecture.dense = 72;
-    let e = swarmcast_learn::prune::start_pruned(&half, &wide, &teacher_cfg, &weights)
+    let e = swarmcast_learn::prune::start_pruned(&half, &wide, &loaded)
         .unwrap_err()
         .to_string();
     assert!(e.contains("architecture.dense"), "{e}");

@@ -42,6 +42,23 @@ pub struct Architecture {
     pub dense: usize,
 }
 
+impl ModelConfig {
+    /// The first of kind, window lengths and time step in which `self` and `other` differ, by
+    /// its `config.json` field: two models read and predict the same windows only where none
+    /// does.
+    pub fn differing_windows(&self, other: &ModelConfig) -> Option<&'static str> {
+        if self.kind != other.kind {
+            Some("kind")
+        } else if self.history != other.history || self.horizon != other.horizon {
+            Some("history/horizon")
+        } else if self.dt_s != other.dt_s {
+            Some("dt_s")
+        } else {
+            None
+        }
+    }
+}
+
 impl Architecture {
     /// Each layer size with its field's path in a model's `config.json`
     /// (`architecture.query_hidden`, …), for checks that name the field.
