@@ -454,26 +454,14 @@ fn gradient_from_last_cost<V: Vehicle>(
     let last = &rollout.last;
     for k in 0..n {
         let uk = control_at(u, k);
-        for i in 0..3 {
-            total += cfg.settings.weights.input * uk[i] * uk[i] * scale[i];
-            grad[3 * k + i] = 2.0 * cfg.settings.weights.input * uk[i] * scale[i];
-        }
-        let (a, b) = model.jacobians(&last.states[k], &uk);
-        rollout.a[k] = a;
-        rollout.b[k] = b;
+        input_stage(cfg, &scale, &uk, &mut grad[3 * k..3 * k + 3], &mut total);
+        (rollout.a[k], rollout.b[k]) = model.jacobians(&last.states[k], &uk);
     }
     rollout.states.copy_from_slice(&last.states);
-    let mut lambda = State::zeros();
-    for k in (0..n).rev() {
-        total += last.stage_cost[k];
-        lambda += last.stage_gradient[k];
-        let gu = rollout.b[k].transpose() * lambda;
-        for i in 0..3 {
-            grad[3 * k + i] += gu[i];
-        }
-        lambda = rollout.a[k].transpose() * lambda;
-    }
-    total
+    adjoint_sweep(&rollout.a, &rollout.b, grad, total, |k, lambda| {
+        *lambda += last.stage_gradient[k];
+        last.stage_cost[k]
+    })
 }
 
 /// The adjoint pass; with `buffers`, it also keeps each stage's gradient and Gauss-Newton
@@ -499,37 +487,69 @@ fn cost_and_gradient_with<V: Vehicle>(
     rollout.states[0] = data.x0;
     for k in 0..n {
         let uk = control_at(u, k);
-        for i in 0..3 {
-            total += cfg.settings.weights.input * uk[i] * uk[i] * scale[i];
-            grad[3 * k + i] = 2.0 * cfg.settings.weights.input * uk[i] * scale[i];
-        }
+        input_stage(cfg, &scale, &uk, &mut grad[3 * k..3 * k + 3], &mut total);
         let (next, a, b) = model.step_with_jacobians(&rollout.states[k], &uk);
         rollout.states[k + 1] = next;
         rollout.a[k] = a;
         rollout.b[k] = b;
     }
-    let mut lambda = State::zeros();
-    for k in (0..n).rev() {
+    let states = &rollout.states;
+    adjoint_sweep(&rollout.a, &rollout.b, grad, total, |k, lambda| {
         // λ_{k+1} += ∇ℓ_{k+1}(x_{k+1})
-        let x = rollout.states[k + 1];
-        if let Some(b) = buffers.as_deref_mut() {
-            let mut gx = State::zeros();
-            let mut q = StageCurvature::zeros();
-            total += state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut gx), Some(&mut q));
-            lambda += gx;
-            b.stage_gradient[k] = gx;
-            b.curvature[k].fill(0.0);
-            b.curvature[k].fixed_view_mut::<6, 6>(0, 0).copy_from(&q);
-        } else {
-            total += state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut lambda), None);
+        let x = states[k + 1];
+        match buffers.as_deref_mut() {
+            Some(b) => {
+                let mut gx = State::zeros();
+                let mut q = StageCurvature::zeros();
+                let c = state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut gx), Some(&mut q));
+                *lambda += gx;
+                b.stage_gradient[k] = gx;
+                b.curvature[k].fill(0.0);
+                b.curvature[k].fixed_view_mut::<6, 6>(0, 0).copy_from(&q);
+                c
+            }
+            None => state_cost(cfg, data, k + 1, &x, &vmax, Some(lambda), None),
         }
-        let gu = rollout.b[k].transpose() * lambda;
+    })
+}
+
+/// Adds stage `k`'s input cost w·Σ sᵢuᵢ² into `total` term by term (the order every cost
+/// evaluation sums in) and writes its gradient into `grad_k` (the stage's 3 entries).
+#[inline]
+fn input_stage(
+    cfg: &MpcConfig,
+    scale: &[f64; 3],
+    uk: &Control,
+    grad_k: &mut [f64],
+    total: &mut f64,
+) {
+    let w = cfg.settings.weights.input;
+    for i in 0..3 {
+        *total += w * uk[i] * uk[i] * scale[i];
+        grad_k[i] = 2.0 * w * uk[i] * scale[i];
+    }
+}
+
+/// The backward sweep of the adjoint method from the last stage: `stage(k, λ)` adds
+/// ∇ℓ_{k+1}(x_{k+1}) into λ and returns ℓ_{k+1}, which is added to `total`; each stage's input
+/// gradient gets B_kᵀλ, and λ ← A_kᵀλ. Returns the total.
+#[inline]
+fn adjoint_sweep(
+    a: &[StateJacobian],
+    b: &[ControlJacobian],
+    grad: &mut [f64],
+    mut total: f64,
+    mut stage: impl FnMut(usize, &mut State) -> f64,
+) -> f64 {
+    let mut lambda = State::zeros();
+    for k in (0..a.len()).rev() {
+        total += stage(k, &mut lambda);
+        let gu = b[k].transpose() * lambda;
         for i in 0..3 {
             grad[3 * k + i] += gu[i];
         }
-        lambda = rollout.a[k].transpose() * lambda;
+        lambda = a[k].transpose() * lambda;
     }
-    debug_assert_eq!(lambda.len(), NX);
     total
 }
 
