@@ -9,8 +9,7 @@ use clap::{Args, Parser, Subcommand};
 use serde::Serialize;
 use swarmcast_lstm::ModelSource;
 
-pub use crate::scenario_flags::{model_source, shard, PlantArgs, ScenarioArgs};
-pub use crate::set::SetArgs;
+pub use swarmcast_flags::{model_source, shard, PlantArgs, ScenarioArgs, SetArgs};
 
 /// Communication-free multi-robot motion planning for quadrotors among moving obstacles.
 #[derive(Parser, Debug)]
@@ -56,24 +55,8 @@ pub enum Command {
     /// Chooses among weight averages of two models by validation prediction error and closed-loop runs → DIR/{model.safetensors, config.json, selection.md}.
     #[cfg(feature = "learn")]
     SelectAverage(SelectAverageArgs),
-    /// The flying space as a process: plant, obstacles, motion capture over zenoh → DIR/{metrics.json, episode.npz, runtime.json}.
-    #[cfg(feature = "runtime")]
-    Arena(crate::runtime::ArenaArgs),
     /// One very long episode checked for failures, stalls, leaks and non-finite values → DIR/{soak.jsonl, soak.json}.
     Soak(SoakArgs),
-    /// One robot's planner as a process: motion capture in, Bebop commands out (zenoh, ROS 2 messages).
-    #[cfg(feature = "runtime")]
-    Robot(crate::runtime::RobotArgs),
-    /// The arena and one process per robot on loopback → DIR/{metrics.json, episode.npz, runtime.json}.
-    #[cfg(feature = "runtime")]
-    Launch(crate::runtime::LaunchArgs),
-    /// An episode.npz as a rosbag2 bag (MCAP, ROS 2 Jazzy) → DIR/{metadata.yaml, DIR_0.mcap}.
-    #[cfg(feature = "runtime")]
-    Export(crate::runtime::ExportArgs),
-    /// One process of a `launch` (the arena or a robot), its options from the file it wrote.
-    #[cfg(feature = "runtime")]
-    #[command(hide = true)]
-    Child(crate::runtime::ChildArgs),
 }
 
 impl Command {
@@ -148,8 +131,8 @@ pub struct RunArgs {
     /// Also write an animated replay (replay.gif).
     #[arg(long)]
     pub gif: bool,
-    /// Also write the episode as a rosbag2 bag (MCAP) in this new folder, as `export` does.
-    #[cfg(feature = "runtime")]
+    /// Also write the episode as a rosbag2 bag (MCAP) in this new folder, as `export` does
+    /// (with `swarmcast-ros`).
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
     #[command(flatten)]

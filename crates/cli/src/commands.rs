@@ -14,63 +14,44 @@ use swarmcast_reports::{bench, prediction, reproduce, scale};
 
 use crate::args::*;
 use crate::bars::Bars;
-use crate::scenario_flags::{planner_settings, scenario_sources};
-use crate::set::options;
+use swarmcast_flags::folder::{write_into, OutputFolder};
+use swarmcast_flags::{options, planner_settings, scenario_sources};
 
 /// The output folder a command claims (its `--out`, named by the command) and what a rerun may
 /// reuse there: every command with an `--out` folder, but not `generate` and `merge` of data
-/// sets (a file) nor `launch` (its arena process claims it).
+/// sets (a file).
 fn output_folder(matches: &clap::ArgMatches) -> Option<(&str, PathBuf, Reuse)> {
     let (name, m) = matches.subcommand()?;
     let out = m.try_get_one::<PathBuf>("out").ok().flatten()?.clone();
     let reuse = match name {
-        "generate" | "launch" => return None,
+        "generate" => return None,
         "merge" if !m.get_many::<PathBuf>("inputs")?.all(|p| p.is_dir()) => return None,
         "reproduce" => Reuse::SameSettings,
         "train" if m.get_flag("resume") => Reuse::Always,
         _ => Reuse::Fresh,
     };
-    Some((if name == "child" { "arena" } else { name }, out, reuse))
+    Some((name, out, reuse))
 }
 
-/// Runs a parsed command line; a command that writes a folder claims it first and, on failure,
-/// takes back what it wrote (`swarmcast_io::run_folder`).
+/// Runs a parsed command line; a command that writes a folder claims it first
+/// (`swarmcast_flags::folder`).
 pub fn dispatch(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
-    use swarmcast_io::run_folder::{RunFolder, RunFolderError};
-    let Some((name, dir, reuse)) = output_folder(matches) else {
-        return execute(cli.command, cli.force);
+    let Some((command, dir, reuse)) = output_folder(matches) else {
+        return execute(cli.command);
     };
     let settings = cli.command.settings_key();
-    let folder = match RunFolder::claim(&dir, name, &settings, reuse, cli.force) {
-        Ok(folder) => folder,
-        Err(RunFolderError::Output(e)) => return Err(e.into()),
-        Err(refused) => return Err(anyhow::Error::new(refused).context("--out")),
+    let (dir, force) = (&dir, cli.force);
+    let out = OutputFolder {
+        dir,
+        command,
+        reuse,
+        settings: &settings,
+        force,
     };
-    // A panic is a bug, but even then the folder must not keep a half-written run: take its
-    // files back, then let the panic go on (exit 101).
-    let force = cli.force;
-    let outcome =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(cli.command, force)));
-    if !matches!(outcome, Ok(Ok(()))) {
-        if let Err(cleanup) = folder.abandon() {
-            eprintln!("swarmcast: could not take back the failed run's files: {cleanup}");
-        }
-        return outcome.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-    }
-    // What the run wrote, from the folder itself: the first few files by name.
-    let files = folder.finish()?;
-    let (shown, more) = files.split_at(files.len().min(8));
-    let more = match more.len() {
-        0 => String::new(),
-        n => format!(" and {n} more files"),
-    };
-    println!("wrote {}/{{{}}}{more}", dir.display(), shown.join(", "));
-    Ok(())
+    write_into(out, || execute(cli.command))
 }
 
-fn execute(command: Command, force: bool) -> Result<()> {
-    #[cfg(not(feature = "runtime"))]
-    let _ = force; // only `launch` passes it on
+fn execute(command: Command) -> Result<()> {
     match command {
         Command::Demo(a) => demo(a),
         Command::Scenarios => {
@@ -137,16 +118,6 @@ fn execute(command: Command, force: bool) -> Result<()> {
         Command::Average(a) => crate::learn::average(a),
         #[cfg(feature = "learn")]
         Command::SelectAverage(a) => crate::learn::select_average(a),
-        #[cfg(feature = "runtime")]
-        Command::Arena(a) => crate::runtime::arena(a),
-        #[cfg(feature = "runtime")]
-        Command::Robot(a) => crate::runtime::robot(a),
-        #[cfg(feature = "runtime")]
-        Command::Launch(a) => crate::runtime::launch(a, force),
-        #[cfg(feature = "runtime")]
-        Command::Export(a) => crate::runtime::export(a),
-        #[cfg(feature = "runtime")]
-        Command::Child(a) => crate::runtime::child(a),
     }
 }
 
@@ -193,13 +164,11 @@ fn sources_and_teams(
 
 fn run(a: RunArgs) -> Result<()> {
     let (sources, teams) = sources_and_teams(&[a.scenario], &[a.planner], &a.team)?;
-    #[cfg(feature = "runtime")]
-    let started_ns = swarmcast_runtime::ros::keys::wall_clock_ns().max(0) as u64;
+    let started_ns = crate::ros::wall_clock_ns();
     let episode = run_episode(&sources[0], &teams[0], a.instance, a.team.seed, true)?;
     print_episode(&a.team.out, &episode, a.gif)?;
-    #[cfg(feature = "runtime")]
     if let Some(dir) = &a.record {
-        crate::runtime::record_episode(&a.team.out.join("episode.npz"), dir, started_ns)?;
+        crate::ros::record_episode(&a.team.out.join("episode.npz"), dir, started_ns)?;
     }
     Ok(())
 }

@@ -8,7 +8,7 @@ use swarmcast_reports::selection::{selection_table, SelectOptions};
 
 use crate::args::{AverageArgs, SelectAverageArgs, TrainArgs};
 use crate::bars::Bars;
-use crate::set::options;
+use swarmcast_flags::options;
 
 /// `swarmcast train`.
 pub fn train(a: TrainArgs) -> Result<()> {

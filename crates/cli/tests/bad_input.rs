@@ -10,34 +10,15 @@ use swarmcast_data::dataset::DemoLog;
 
 mod common;
 use common::PAIR;
+#[path = "common/suite.rs"]
+mod suite;
+use suite::{case, files_below, Case};
 
 fn shipped_model() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../lstm/models/interaction")
 }
 
-/// One malformed input: the files it writes, the command line, and what the message must name.
-struct Case {
-    name: &'static str,
-    files: Vec<(String, Vec<u8>)>,
-    args: Vec<String>,
-    expect: Vec<&'static str>,
-}
-
-fn case(name: &'static str, args: &str, expect: &[&'static str]) -> Case {
-    Case {
-        name,
-        files: vec![],
-        args: args.split_whitespace().map(String::from).collect(),
-        expect: expect.to_vec(),
-    }
-}
-
 impl Case {
-    fn file(mut self, name: &str, text: impl Into<Vec<u8>>) -> Self {
-        self.files.push((name.to_string(), text.into()));
-        self
-    }
-
     fn scenario(self, text: String) -> Self {
         self.file("s.toml", text)
     }
@@ -51,29 +32,6 @@ impl Case {
             .push((format!("{dir}/model.safetensors"), weights));
         self
     }
-}
-
-/// Every file and folder below `dir` (folders end in `/`): a refused run may leave neither.
-fn files_below(dir: &Path) -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(here) = stack.pop() {
-        for entry in std::fs::read_dir(&here).unwrap() {
-            let path = entry.unwrap().path();
-            let relative = path
-                .strip_prefix(dir)
-                .unwrap()
-                .to_string_lossy()
-                .into_owned();
-            if path.is_dir() {
-                out.insert(format!("{relative}/"));
-                stack.push(path);
-            } else {
-                out.insert(relative);
-            }
-        }
-    }
-    out
 }
 
 /// The shipped weights with one entry of the first tensor set to NaN.
@@ -551,74 +509,10 @@ fn cases(exe: &Path) -> Vec<Case> {
             "generate --robots 2 --steps 10 --set respawn_lookahead_s=11 --out d.npz",
             &["--set respawn_lookahead_s"],
         ),
-        // The robot runtime: `launch` checks its robots' flags before it starts a process.
-        case(
-            "launch with the centralized planner",
-            "launch --scenario symmetric-swap --planner centralized --lockstep --out out",
-            &["--planner", "centralized"],
-        ),
-        case(
-            "launch with the shared-plans planner",
-            "launch --scenario symmetric-swap --planner shared-plans --lockstep --out out",
-            &["--planner", "shared-plans"],
-        ),
         case(
             "a mixed team of a communicating planner",
             "evaluate --scenario symmetric-swap --planner shared-plans+bvc:2 --instances 1 --out out",
             &["shared-plans"],
-        ),
-        case(
-            "launch with a missing model",
-            "launch --scenario symmetric-swap --model nowhere --lockstep --out out",
-            &["--model", "nowhere"],
-        ),
-        case(
-            "launch with a tilt setting of 0",
-            "launch --scenario symmetric-swap --max-tilt-deg 0 --lockstep --out out",
-            &["--max-tilt-deg"],
-        ),
-        case(
-            "launch --restart-after without --kill",
-            "launch --scenario symmetric-swap --restart-after 1 --lockstep --out out",
-            &["--restart-after", "--kill"],
-        ),
-        case(
-            "launch --timeout 0",
-            "launch --scenario symmetric-swap --timeout 0 --lockstep --out out",
-            &["--timeout"],
-        ),
-        case(
-            "arena --startup-timeout NaN",
-            "arena --scenario symmetric-swap --startup-timeout NaN --lockstep --out out",
-            &["--startup-timeout"],
-        ),
-        case(
-            "arena --command-hold 0",
-            "arena --scenario symmetric-swap --command-hold 0 --out out",
-            &["--command-hold"],
-        ),
-        case(
-            "export of a missing episode",
-            "export --episode missing.npz --rosbag2 bag",
-            &["missing.npz"],
-        ),
-        case(
-            "export of a file that is not an episode",
-            "export --episode notes.npz --rosbag2 bag",
-            &["notes.npz"],
-        )
-        .file("notes.npz", "not a zip archive"),
-        case(
-            "export into a folder of other files",
-            "export --episode e.npz --rosbag2 bag",
-            &["bag", "not empty"],
-        )
-        .file("bag/mine.txt", "mine")
-        .file("e.npz", "PK"),
-        case(
-            "robot --idle-timeout NaN (it would never expire)",
-            "robot --scenario symmetric-swap --index 0 --idle-timeout NaN --lockstep",
-            &["--idle-timeout"],
         ),
         // The bad inputs of the newcomer issue.
         case(
@@ -663,69 +557,22 @@ fn cases(exe: &Path) -> Vec<Case> {
     ]
 }
 
-/// Whether this build of the binary has `command` (the lean default build has neither training
-/// nor the robot runtime).
-#[allow(clippy::match_like_matches_macro)] // which arms are `true` depends on the features
+/// Whether this build of the binary has `command` (the lean default build has no training).
 fn compiled_in(command: &str) -> bool {
-    match command {
-        "train" | "average" | "select-average" => cfg!(feature = "learn"),
-        "arena" | "robot" | "launch" | "export" => cfg!(feature = "runtime"),
-        _ => true,
-    }
+    cfg!(feature = "learn") || !["train", "average", "select-average"].contains(&command)
 }
 
 #[test]
 fn every_malformed_input_exits_2_with_a_named_one_line_error_and_no_output() {
     let exe = Path::new(env!("CARGO_BIN_EXE_swarmcast"));
-    let mut failures = Vec::new();
     let all: Vec<Case> = cases(exe)
         .into_iter()
         .filter(|case| compiled_in(&case.args[0]))
         .collect();
-    if cfg!(all(feature = "learn", feature = "runtime")) {
-        assert!(all.len() >= 70, "the suite shrank: {}", all.len());
+    if cfg!(feature = "learn") {
+        assert!(all.len() >= 58, "the suite shrank: {}", all.len());
     }
-    for case in all {
-        let dir = tempfile::tempdir().unwrap();
-        for (name, bytes) in &case.files {
-            let path = dir.path().join(name);
-            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-            std::fs::write(path, bytes).unwrap();
-        }
-        let before = files_below(dir.path());
-        let out = Command::new(exe)
-            .args(&case.args)
-            .current_dir(dir.path())
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        let problems: Vec<String> = [
-            (out.status.code() != Some(2)).then(|| format!("exit {:?}", out.status.code())),
-            (err.trim().lines().count() != 1).then(|| "not one line".to_string()),
-            case.expect
-                .iter()
-                .find(|needle| !err.contains(**needle))
-                .map(|needle| format!("does not name `{needle}`")),
-            (files_below(dir.path()) != before).then(|| {
-                let left: Vec<_> = files_below(dir.path())
-                    .difference(&before)
-                    .cloned()
-                    .collect();
-                format!("left {left:?}")
-            }),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
-        if !problems.is_empty() {
-            failures.push(format!(
-                "{}: {} — stderr: {}",
-                case.name,
-                problems.join(", "),
-                err.trim()
-            ));
-        }
-    }
+    let failures = suite::failures(exe, all);
     assert!(failures.is_empty(), "\n{}", failures.join("\n"));
 }
 

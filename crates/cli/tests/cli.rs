@@ -740,3 +740,45 @@ fn sharded_evaluation_merges_into_the_unsharded_summary() {
     );
     assert_eq!(whole, without_timings(read("slurm/merged/summary.json")));
 }
+
+/// A copy of the binary alone in a folder of its own, where no `swarmcast-ros` is beside it.
+fn lone_binary(dir: &Path) -> std::path::PathBuf {
+    let exe = dir.join("swarmcast");
+    std::fs::copy(env!("CARGO_BIN_EXE_swarmcast"), &exe).unwrap();
+    exe
+}
+
+#[test]
+fn a_robot_bus_command_without_swarmcast_ros_says_how_to_install_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(lone_binary(dir.path()))
+        .args(["arena", "--scenario", "symmetric-swap", "--out", "o"])
+        .env("PATH", dir.path())
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("cargo install --path crates/ros"), "{err}");
+    assert!(!dir.path().join("o").exists());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_robot_bus_command_runs_swarmcast_ros_beside_the_binary_with_the_same_arguments() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let exe = lone_binary(dir.path());
+    // A stand-in that records its arguments and exits with a code of its own.
+    let ros = dir.path().join("swarmcast-ros");
+    std::fs::write(&ros, "#!/bin/sh\nprintf '%s|' \"$@\" > args.txt\nexit 7\n").unwrap();
+    std::fs::set_permissions(&ros, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let out = Command::new(exe)
+        .args(["--force", "launch", "--scenario", "a b", "--lockstep"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(7), "{out:?}");
+    let args = std::fs::read_to_string(dir.path().join("args.txt")).unwrap();
+    assert_eq!(args, "--force|launch|--scenario|a b|--lockstep|");
+}

@@ -1,4 +1,4 @@
-//! `swarmcast arena`, `robot`, `launch` and `export`: flags → `swarmcast-runtime` calls.
+//! `swarmcast-ros arena`, `robot`, `launch` and `export`: flags → `swarmcast-runtime` calls.
 
 use std::path::{Path, PathBuf};
 
@@ -10,8 +10,7 @@ use swarmcast_planners::PlannerKind;
 use swarmcast_runtime::bebop::DriverSettings;
 use swarmcast_runtime::{ArenaOptions, ChildOptions, Endpoints, LaunchOptions, RobotOptions};
 
-use crate::scenario_flags::{model_source, ScenarioArgs};
-use crate::set::{options, SetArgs};
+use swarmcast_flags::{model_source, options, ScenarioArgs, SetArgs};
 
 /// Network flags shared by the arena and the robots (the fields of `Endpoints`).
 #[derive(Args, Debug, Clone, Serialize)]
@@ -72,7 +71,7 @@ pub struct InstanceArgs {
 impl InstanceArgs {
     fn scenario(&self) -> Result<swarmcast_core::scenario::Scenario> {
         let names = std::slice::from_ref(&self.scenario);
-        let source = crate::scenario_flags::scenario_sources(names, &self.flags)?.remove(0);
+        let source = swarmcast_flags::scenario_sources(names, &self.flags)?.remove(0);
         Ok(source.instance(self.instance, self.seed))
     }
 }
@@ -230,18 +229,6 @@ pub fn export(a: ExportArgs) -> Result<()> {
     )?;
     let (n, topics, dir) = (bag.messages, bag.topics, a.rosbag2.display());
     println!("wrote a rosbag2 bag of {n} messages on {topics} topics to {dir}");
-    Ok(())
-}
-
-/// `run --record DIR`: the episode just written, as a bag whose first frame is `started_ns`.
-pub fn record_episode(episode: &Path, dir: &Path, started_ns: u64) -> Result<()> {
-    let driver = DriverSettings::default();
-    let bag = swarmcast_runtime::export::export_episode(episode, dir, Some(started_ns), &driver)?;
-    let (n, topics) = (bag.messages, bag.topics);
-    println!(
-        "recorded {n} messages on {topics} topics as a rosbag2 bag in {}",
-        dir.display()
-    );
     Ok(())
 }
 

@@ -1,7 +1,6 @@
-//! The robot runtime end to end on loopback: `swarmcast launch` starts the arena and one process
+//! The robot runtime end to end on loopback: `swarmcast-ros launch` starts the arena and one process
 //! per robot. Every test stops all its processes, also when it fails: the launch process is
 //! killed on drop, and it kills its own children on any exit; robots exit when the arena stops.
-#![cfg(feature = "runtime")]
 
 use std::fs::File;
 use std::path::Path;
@@ -10,6 +9,8 @@ use std::time::{Duration, Instant};
 
 use ndarray::ArrayD;
 use ndarray_npy::NpzReader;
+use swarmcast_core::settings::Assignment;
+use swarmcast_eval::{Overrides, ScenarioSource, Size, TeamSpec};
 
 /// A child process killed (and reaped) when dropped.
 struct Guard(Child);
@@ -22,7 +23,7 @@ impl Drop for Guard {
 }
 
 fn swarmcast(args: &[&str], timeout: Duration) -> (bool, String) {
-    let child = Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+    let child = Command::new(env!("CARGO_BIN_EXE_swarmcast-ros"))
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -73,7 +74,7 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_reader(File::open(path).expect("json")).expect("json")
 }
 
-/// `swarmcast launch` of the four-robot lab swap with cvm robots and `extra` flags, into `out`;
+/// `swarmcast-ros launch` of the four-robot lab swap with cvm robots and `extra` flags, into `out`;
 /// returns (runtime.json, metrics.json).
 fn launch_lab(out: &Path, extra: &[&str]) -> (serde_json::Value, serde_json::Value) {
     let scenario = concat!(
@@ -128,23 +129,19 @@ fn a_lockstep_distributed_swap_is_the_in_process_run() {
         Duration::from_secs(300),
     );
     assert!(ok, "{out}");
-    let (ok, out) = swarmcast(
-        &[
-            "run",
-            "--scenario",
-            "asymmetric-swap",
-            "--planner",
-            "rnn",
-            "--set",
-            "sensing.filter_velocities=true",
-            "--inject-solver-faults",
-            "0.1",
-            "--out",
-            in_process.to_str().unwrap(),
-        ],
-        Duration::from_secs(300),
-    );
-    assert!(ok, "{out}");
+    // The same episode in process, as `swarmcast run` flies it (the library's call).
+    let overrides = Overrides {
+        solver_fault_probability: Some(0.1),
+        settings: vec![Assignment::parse("sensing.filter_velocities=true").unwrap()],
+        ..Overrides::default()
+    };
+    let source = ScenarioSource::resolve("asymmetric-swap", Size::default())
+        .unwrap()
+        .with_overrides(&overrides);
+    let team = TeamSpec::parse_with_model("rnn", None, None).unwrap();
+    let episode = swarmcast_eval::run_episode(&source, &team, 0, 0, true).unwrap();
+    std::fs::create_dir_all(&in_process).unwrap();
+    swarmcast_eval::write_episode_outputs(&in_process, &episode, false).unwrap();
     let ours = arrays(&distributed.join("episode.npz"));
     let theirs = arrays(&in_process.join("episode.npz"));
     let mut compared = 0;

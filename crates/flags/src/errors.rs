@@ -1,12 +1,42 @@
 //! Errors in the command line's words: the libraries name the fields of their options
 //! (`max_epochs`, `world_m`); this layer alone speaks of flags, and decides the exit code.
 
+/// An error in a chain, as `anyhow` and the libraries hand it over.
+pub type Cause = dyn std::error::Error + 'static;
+
+/// What a program knows of its libraries' errors beyond those of `swarmcast-eval`, which every
+/// program knows: the option errors and the bad inputs of its own libraries.
+#[derive(Clone, Copy)]
+pub struct Errors {
+    /// The option field and reason of one of its libraries' option errors.
+    pub option_field: fn(&Cause) -> Option<(String, String)>,
+    /// Whether one of its libraries' errors is bad input (exit code 2).
+    pub is_bad_input: fn(&Cause) -> bool,
+}
+
+impl Errors {
+    /// A program whose libraries' errors are all `swarmcast-eval`'s.
+    pub const EVAL_ONLY: Errors = Errors {
+        option_field: |_| None,
+        is_bad_input: |_| false,
+    };
+}
+
 /// The one-line message for `err`: its chain joined by ": " (as `{:#}` prints it), with an
-/// option field the library names replaced by the flag of `command` that sets it.
-pub fn message(err: &anyhow::Error, command: Option<&str>) -> String {
+/// option field the library names replaced by the flag of the subcommand `command` of the
+/// program `cli` that sets it.
+pub fn message(
+    err: &anyhow::Error,
+    cli: &clap::Command,
+    command: Option<&str>,
+    errors: Errors,
+) -> String {
+    let command = command.and_then(|c| cli.find_subcommand(c));
     let mut parts = Vec::new();
     for cause in err.chain() {
-        if let Some((field, reason)) = option_of(cause) {
+        let option =
+            (errors.option_field)(cause).or_else(|| swarmcast_eval::error::option_field(cause));
+        if let Some((field, reason)) = option {
             parts.push(format!(
                 "{}: {}",
                 flag(command, &field),
@@ -32,18 +62,9 @@ pub fn message(err: &anyhow::Error, command: Option<&str>) -> String {
     parts.join(": ")
 }
 
-/// The option field and reason of an option error, wherever a library wraps it.
-fn option_of(cause: &(dyn std::error::Error + 'static)) -> Option<(String, String)> {
-    #[cfg(feature = "runtime")]
-    if let Some(field) = swarmcast_runtime::option_field(cause) {
-        return Some(field);
-    }
-    swarmcast_eval::error::option_field(cause)
-}
-
 /// `reason` with each other option it names in backticks (`` `init_from` ``) named by its flag;
 /// a list of the field names a settings type has (an unknown field's) stays as it is.
-fn flags_in(command: Option<&str>, reason: &str) -> String {
+fn flags_in(command: Option<&clap::Command>, reason: &str) -> String {
     if reason.contains("expected one of") {
         return reason.to_string();
     }
@@ -74,9 +95,10 @@ fn is_option_name(word: &str) -> bool {
 /// id is the field, its last part or the field with its dots as underscores
 /// (`overrides.plant.command_delay_steps` → `--command-delay`); else `--set FIELD` where the
 /// command has `--set`. A name that is already a flag stays as it is.
-fn flag(command: Option<&str>, field: &str) -> String {
+fn flag(command: Option<&clap::Command>, field: &str) -> String {
+    let name = command.map(|c| c.get_name());
     // A flag already, or `merge`'s positional shard folders (`shards[2]`).
-    if field.starts_with("--") || (command == Some("merge") && field.starts_with("shards")) {
+    if field.starts_with("--") || (name == Some("merge") && field.starts_with("shards")) {
         return field.to_string();
     }
     let key = field
@@ -89,13 +111,11 @@ fn flag(command: Option<&str>, field: &str) -> String {
         "driver.max_tilt_rad" => Some("max_tilt_deg"),
         "scenario.vehicle" => Some("scenario"),
         "sensing.position_std_m" if overridden => Some("sensing"),
-        "weights" if command == Some("average") => Some("weight"),
+        "weights" if name == Some("average") => Some("weight"),
         _ => None,
     };
     let last = field.rsplit('.').next().unwrap_or(field);
     let ids = [odd.unwrap_or(field), last, &field.replace('.', "_")];
-    let cli = <crate::args::Cli as clap::CommandFactory>::command();
-    let command = command.and_then(|c| cli.find_subcommand(c));
     let long = |id: &str| {
         let arg = command?.get_arguments().find(|a| a.get_id() == id)?;
         arg.get_long().map(|long| format!("--{long}"))
@@ -111,14 +131,10 @@ fn flag(command: Option<&str>, field: &str) -> String {
 }
 
 /// Exit code of an error: 2 for bad input (an option, a scenario, a model, a data set), 1 otherwise.
-pub fn exit_code(err: &anyhow::Error) -> u8 {
-    #[cfg(feature = "runtime")]
-    let runtime = swarmcast_runtime::is_bad_input;
-    #[cfg(not(feature = "runtime"))]
-    let runtime = |_: &(dyn std::error::Error + 'static)| false;
+pub fn exit_code(err: &anyhow::Error, errors: Errors) -> u8 {
     match err
         .chain()
-        .any(|e| swarmcast_eval::error::is_bad_input(e) || runtime(e))
+        .any(|e| swarmcast_eval::error::is_bad_input(e) || (errors.is_bad_input)(e))
     {
         true => 2,
         false => 1,
@@ -127,7 +143,20 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
 
 #[cfg(test)]
 mod tests {
-    use super::flag;
+    use super::{flag, flags_in, message, Errors};
+    use clap::{Arg, ArgAction, Command};
+
+    /// A program with one subcommand whose flags are named as the fields they set.
+    fn program() -> Command {
+        let train = Command::new("train")
+            .arg(Arg::new("max_epochs").long("epochs"))
+            .arg(Arg::new("init_from").long("init-from"))
+            .arg(Arg::new("command_delay_steps").long("command-delay"))
+            .arg(Arg::new("settings").long("set").action(ArgAction::Append));
+        Command::new("p")
+            .subcommand(train)
+            .subcommand(Command::new("plain"))
+    }
 
     #[test]
     fn a_source_printed_in_its_error_is_not_printed_twice() {
@@ -136,44 +165,30 @@ mod tests {
             file: "/x/d.npz".into(),
             source: io,
         });
-        assert_eq!(
-            super::message(&err, Some("generate")),
-            "/x/d.npz: no such folder"
-        );
+        let text = message(&err, &program(), Some("train"), Errors::EVAL_ONLY);
+        assert_eq!(text, "/x/d.npz: no such folder");
     }
 
     #[test]
     fn fields_become_the_flags_that_set_them() {
-        assert_eq!(flag(Some("run"), "goal_height_m"), "--set goal_height_m");
-        assert_eq!(flag(Some("generate"), "robots"), "--robots");
+        let cli = program();
+        let train = cli.find_subcommand("train");
+        let plain = cli.find_subcommand("plain");
+        assert_eq!(flag(train, "max_epochs"), "--epochs");
+        assert_eq!(flag(train, "goal_height_m"), "--set goal_height_m");
+        // A command without the flag nor `--set`: the field as a flag.
+        assert_eq!(flag(plain, "idle_timeout_s"), "--idle-timeout-s");
+        assert_eq!(flag(plain, "settings[sensing.x]"), "--set sensing.x");
         assert_eq!(
-            flag(Some("run"), "settings[sensing.dropout_probability]"),
-            "--set sensing.dropout_probability"
-        );
-        assert_eq!(flag(Some("robot"), "idle_timeout_s"), "--idle-timeout");
-        assert_eq!(flag(Some("train"), "max_epochs"), "--epochs");
-        assert_eq!(flag(Some("average"), "weights"), "--weight");
-        assert_eq!(flag(Some("select-average"), "weights"), "--set weights");
-        assert_eq!(flag(Some("train"), "settings[kind]"), "--model");
-        assert_eq!(
-            flag(Some("train"), "input_noise.fraction"),
-            "--input-noise-fraction"
-        );
-        assert_eq!(
-            flag(Some("run"), "overrides.plant.command_delay_steps"),
+            flag(train, "overrides.plant.command_delay_steps"),
             "--command-delay"
-        );
-        assert_eq!(flag(Some("robot"), "driver.max_tilt_rad"), "--max-tilt-deg");
-        assert_eq!(
-            flag(Some("robot"), "driver.max_vertical_speed_mps"),
-            "--max-vertical-speed"
         );
         assert_eq!(flag(None, "--out"), "--out");
         assert_eq!(
-            super::flags_in(Some("train"), "give `init_from`, not `interaction`"),
+            flags_in(train, "give `init_from`, not `interaction`"),
             "give --init-from, not `interaction`"
         );
         let unknown = "unknown field `x`, expected one of `seed`, `duration_s`";
-        assert_eq!(super::flags_in(Some("bench"), unknown), unknown);
+        assert_eq!(flags_in(train, unknown), unknown);
     }
 }

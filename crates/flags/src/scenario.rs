@@ -36,6 +36,7 @@ pub struct ScenarioArgs {
     #[arg(long = "world-size", value_name = "M")]
     #[serde(skip)]
     pub world_m: Option<u32>,
+    /// The plant's disturbance and latency.
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Motion-capture noise: std (m) of each position, velocities from a Kalman filter per body.
@@ -52,6 +53,7 @@ pub struct ScenarioArgs {
     /// Make this fraction of NMPC solves fail on purpose (seeded), so that the fallbacks act.
     #[arg(long = "inject-solver-faults", value_name = "P")]
     pub solver_fault_probability: Option<f64>,
+    /// Any field of the scenario by its path.
     #[command(flatten)]
     pub set: SetArgs,
 }
