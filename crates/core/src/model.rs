@@ -132,14 +132,22 @@ impl Bebop {
 
     /// Continuous-time dynamics ẋ = f(x, u).
     pub fn derivative(&self, x: &State, u: &Control) -> State {
+        self.derivative_with_tangents(x, u, [x[6].tan(), x[7].tan()])
+    }
+
+    /// ẋ = f(x, u) given `[tan roll, tan pitch]` of `x`: the tangents are the dynamics' only
+    /// transcendental functions, and the Jacobians reuse them (∂ tan φ / ∂φ = 1 + tan² φ).
+    #[inline]
+    fn derivative_with_tangents(&self, x: &State, u: &Control, tangents: [f64; 2]) -> State {
         let p = &self.params;
         let (roll, pitch) = (x[6], x[7]);
+        let [tan_roll, tan_pitch] = tangents;
         State::from([
             x[3],
             x[4],
             x[5],
-            p.gravity * pitch.tan() - p.drag_x * x[3],
-            -p.gravity * roll.tan() - p.drag_y * x[4],
+            p.gravity * tan_pitch - p.drag_x * x[3],
+            -p.gravity * tan_roll - p.drag_y * x[4],
             (p.gain_vz * u[2] - x[5]) / p.tau_vz,
             (p.gain_roll * u[0] - roll) / p.tau_roll,
             (p.gain_pitch * u[1] - pitch) / p.tau_pitch,
@@ -189,24 +197,76 @@ impl Bebop {
         x: &State,
         u: &Control,
     ) -> (State, StateJacobian, ControlJacobian) {
-        let k1 = self.derivative(x, u);
-        let mid = x + k1 * (0.5 * self.dt);
-        let next = x + self.derivative(&mid, u) * self.dt;
-        let (a, b) = self.jacobians_at(x, &mid);
+        let at_x = [x[6].tan(), x[7].tan()];
+        let mid = x + self.derivative_with_tangents(x, u, at_x) * (0.5 * self.dt);
+        let at_mid = [mid[6].tan(), mid[7].tan()];
+        let next = x + self.derivative_with_tangents(&mid, u, at_mid) * self.dt;
+        let (a, b) = self.jacobians_from_tangents(at_x, at_mid);
         (next, a, b)
     }
 
     /// The step's Jacobians `(∂x⁺/∂x, ∂x⁺/∂u)` alone, as [`Bebop::step_with_jacobians`] gives
     /// them, without the step itself.
     pub fn jacobians(&self, x: &State, u: &Control) -> (StateJacobian, ControlJacobian) {
-        let mid = x + self.derivative(x, u) * (0.5 * self.dt);
-        self.jacobians_at(x, &mid)
+        let at_x = [x[6].tan(), x[7].tan()];
+        let mid = x + self.derivative_with_tangents(x, u, at_x) * (0.5 * self.dt);
+        self.jacobians_from_tangents(at_x, [mid[6].tan(), mid[7].tan()])
     }
 
-    /// The Jacobians from the step's start `x` and its midpoint `mid`.
-    fn jacobians_at(&self, x: &State, mid: &State) -> (StateJacobian, ControlJacobian) {
+    /// The Jacobians from `[tan roll, tan pitch]` at the step's start and at its midpoint.
+    ///
+    /// `F` has ten nonzeros and `G` three, so the products of [`Bebop::step_with_jacobians`]'s
+    /// formula are written out entry by entry: with `M = F_mid·(I + h·F_x)`, `h = Δt/2`,
+    /// `∂x⁺/∂x = I + Δt·M` (twelve entries besides the identity) and `∂x⁺/∂u` has six.
+    fn jacobians_from_tangents(
+        &self,
+        at_x: [f64; 2],
+        at_mid: [f64; 2],
+    ) -> (StateJacobian, ControlJacobian) {
+        let p = &self.params;
+        let (dt, h, g) = (self.dt, 0.5 * self.dt, p.gravity);
+        // ∂(g tan φ)/∂φ = g (1 + tan² φ) at the start (x) and the midpoint (m).
+        let roll_x = g * (1.0 + at_x[0] * at_x[0]);
+        let pitch_x = g * (1.0 + at_x[1] * at_x[1]);
+        let roll_m = g * (1.0 + at_mid[0] * at_mid[0]);
+        let pitch_m = g * (1.0 + at_mid[1] * at_mid[1]);
+        let (dx, dy) = (p.drag_x, p.drag_y);
+        let (ez, er, ep) = (-1.0 / p.tau_vz, -1.0 / p.tau_roll, -1.0 / p.tau_pitch);
+        let mut a = StateJacobian::identity();
+        a[(0, 3)] = dt * (1.0 - h * dx);
+        a[(0, 7)] = dt * h * pitch_x;
+        a[(1, 4)] = dt * (1.0 - h * dy);
+        a[(1, 6)] = -dt * h * roll_x;
+        a[(2, 5)] = dt * (1.0 + h * ez);
+        a[(3, 3)] += dt * (-dx + h * dx * dx);
+        a[(3, 7)] = dt * (pitch_m + h * (pitch_m * ep - dx * pitch_x));
+        a[(4, 4)] += dt * (-dy + h * dy * dy);
+        a[(4, 6)] = dt * (-roll_m + h * (dy * roll_x - roll_m * er));
+        a[(5, 5)] += dt * (ez + h * ez * ez);
+        a[(6, 6)] += dt * (er + h * er * er);
+        a[(7, 7)] += dt * (ep + h * ep * ep);
+        let (gz, gr, gp) = (
+            p.gain_vz / p.tau_vz,
+            p.gain_roll / p.tau_roll,
+            p.gain_pitch / p.tau_pitch,
+        );
+        let mut b = ControlJacobian::zeros();
+        b[(2, 2)] = dt * h * gz;
+        b[(3, 1)] = dt * h * pitch_m * gp;
+        b[(4, 0)] = -dt * h * roll_m * gr;
+        b[(5, 2)] = dt * (gz + h * ez * gz);
+        b[(6, 0)] = dt * (gr + h * er * gr);
+        b[(7, 1)] = dt * (gp + h * ep * gp);
+        (a, b)
+    }
+
+    /// The Jacobians by the dense products of [`Bebop::step_with_jacobians`]'s formula, which
+    /// [`Bebop::jacobians_from_tangents`] writes out (a test compares the two).
+    #[cfg(test)]
+    fn jacobians_by_products(&self, x: &State, u: &Control) -> (StateJacobian, ControlJacobian) {
+        let mid = x + self.derivative(x, u) * (0.5 * self.dt);
         let f_x = self.derivative_state_jacobian(x);
-        let f_mid = self.derivative_state_jacobian(mid);
+        let f_mid = self.derivative_state_jacobian(&mid);
         let g = self.derivative_control_jacobian();
         let half = 0.5 * self.dt;
         let a =
@@ -233,6 +293,26 @@ impl Vehicle for Bebop {
         u: &Control,
     ) -> (State, StateJacobian, ControlJacobian) {
         Bebop::step_with_jacobians(self, x, u)
+    }
+
+    #[inline]
+    fn step_keeping(&self, x: &State, u: &Control, kept: &mut StepKept) -> State {
+        let at_x = [x[6].tan(), x[7].tan()];
+        let mid = x + self.derivative_with_tangents(x, u, at_x) * (0.5 * self.dt);
+        let at_mid = [mid[6].tan(), mid[7].tan()];
+        *kept = StepKept([at_x[0], at_x[1], at_mid[0], at_mid[1]]);
+        x + self.derivative_with_tangents(&mid, u, at_mid) * self.dt
+    }
+
+    #[inline]
+    fn jacobians_kept(
+        &self,
+        _x: &State,
+        _u: &Control,
+        kept: &StepKept,
+    ) -> (StateJacobian, ControlJacobian) {
+        let [rx, px, rm, pm] = kept.0;
+        self.jacobians_from_tangents([rx, px], [rm, pm])
     }
 
     #[inline]
@@ -266,6 +346,12 @@ impl Vehicle for Bebop {
     }
 }
 
+/// What a vehicle's step computed that its Jacobians at the same point reuse
+/// ([`Vehicle::step_keeping`], [`Vehicle::jacobians_kept`]): for the Bebop, the tangents of roll
+/// and pitch at the step's start and midpoint, the dynamics' only transcendental functions.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepKept([f64; 4]);
+
 /// What the simulator and the NMPC need of a vehicle: a discrete step of Δt with its Jacobians,
 /// the input box and the velocity bounds. States follow the shared layout `[p, v, i₁, i₂]` (see
 /// the module docs); inputs are three numbers of the vehicle's own meaning.
@@ -285,6 +371,26 @@ pub trait Vehicle {
     fn jacobians(&self, x: &State, u: &Control) -> (StateJacobian, ControlJacobian) {
         let (_, a, b) = self.step_with_jacobians(x, u);
         (a, b)
+    }
+    /// One step of Δt, as [`Vehicle::step`], that also keeps in `kept` what
+    /// [`Vehicle::jacobians_kept`] at the same `x` and `u` reuses (a vehicle with nothing to keep
+    /// leaves it alone).
+    #[inline]
+    fn step_keeping(&self, x: &State, u: &Control, kept: &mut StepKept) -> State {
+        let _ = kept;
+        self.step(x, u)
+    }
+    /// The Jacobians of [`Vehicle::jacobians`] at the `x` and `u` of a [`Vehicle::step_keeping`]
+    /// that filled `kept`, equal to them bit for bit.
+    #[inline]
+    fn jacobians_kept(
+        &self,
+        x: &State,
+        u: &Control,
+        kept: &StepKept,
+    ) -> (StateJacobian, ControlJacobian) {
+        let _ = kept;
+        self.jacobians(x, u)
     }
     /// The input box is |u_i| ≤ `max_control()[i]` (each entry > 0).
     fn max_control(&self) -> Control;
@@ -484,6 +590,32 @@ impl Vehicle for VehicleModel {
         match self {
             VehicleModel::Bebop2(v) => Vehicle::step_with_jacobians(v, x, u),
             VehicleModel::PointMass(v) => v.step_with_jacobians(x, u),
+        }
+    }
+    #[inline]
+    fn jacobians(&self, x: &State, u: &Control) -> (StateJacobian, ControlJacobian) {
+        match self {
+            VehicleModel::Bebop2(v) => Vehicle::jacobians(v, x, u),
+            VehicleModel::PointMass(v) => Vehicle::jacobians(v, x, u),
+        }
+    }
+    #[inline]
+    fn step_keeping(&self, x: &State, u: &Control, kept: &mut StepKept) -> State {
+        match self {
+            VehicleModel::Bebop2(v) => v.step_keeping(x, u, kept),
+            VehicleModel::PointMass(v) => v.step_keeping(x, u, kept),
+        }
+    }
+    #[inline]
+    fn jacobians_kept(
+        &self,
+        x: &State,
+        u: &Control,
+        kept: &StepKept,
+    ) -> (StateJacobian, ControlJacobian) {
+        match self {
+            VehicleModel::Bebop2(v) => v.jacobians_kept(x, u, kept),
+            VehicleModel::PointMass(v) => v.jacobians_kept(x, u, kept),
         }
     }
     #[inline]
@@ -700,6 +832,39 @@ mod tests {
                     b[(i, j)]
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_kept_step_gives_the_same_step_and_jacobians_bit_for_bit() {
+        for m in [
+            VehicleModel::default(),
+            VehicleModel::from_spec(&VehicleSpec::PointMass(PointMassParams::default()), 0.05),
+        ] {
+            let (x, u) = (sample_state(), Control::new(0.12, -0.09, 0.6));
+            let mut kept = StepKept::default();
+            assert_eq!(m.step_keeping(&x, &u, &mut kept), m.step(&x, &u));
+            assert_eq!(m.jacobians_kept(&x, &u, &kept), m.jacobians(&x, &u));
+            let (_, a, b) = m.step_with_jacobians(&x, &u);
+            assert_eq!(m.jacobians(&x, &u), (a, b));
+        }
+    }
+
+    #[test]
+    fn the_written_out_jacobians_are_the_dense_products() {
+        let m = Bebop::default();
+        for (x, u) in [
+            (sample_state(), Control::new(0.12, -0.09, 0.6)),
+            (hover_state([1.0, -2.0, 1.5]), Control::new(-0.2, 0.2, -1.0)),
+        ] {
+            let (a, b) = m.jacobians(&x, &u);
+            let (a_ref, b_ref) = m.jacobians_by_products(&x, &u);
+            assert!((a - a_ref).amax() < 1e-14, "{a} vs {a_ref}");
+            assert!((b - b_ref).amax() < 1e-14, "{b} vs {b_ref}");
+            assert_eq!((a, b), {
+                let (_, a, b) = m.step_with_jacobians(&x, &u);
+                (a, b)
+            });
         }
     }
 

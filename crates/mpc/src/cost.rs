@@ -13,7 +13,7 @@
 
 use nalgebra::{SMatrix, Vector3};
 use swarmcast_core::model::{
-    Control, ControlJacobian, State, StateJacobian, Vehicle, VehicleModel, NX,
+    Control, ControlJacobian, State, StateJacobian, StepKept, Vehicle, VehicleModel, NX,
 };
 use swarmcast_core::world::Vec3;
 
@@ -96,6 +96,8 @@ struct LastCost {
     /// ℓ_k(x_k) and ∇ℓ_k(x_k) of stages 1…N.
     stage_cost: Vec<f64>,
     stage_gradient: Vec<State>,
+    /// What each step k kept for its Jacobians ([`Vehicle::step_keeping`]).
+    kept: Vec<StepKept>,
 }
 
 impl Rollout {
@@ -111,6 +113,7 @@ impl Rollout {
                 states: vec![State::zeros(); horizon + 1],
                 stage_cost: vec![0.0; horizon],
                 stage_gradient: vec![State::zeros(); horizon],
+                kept: vec![StepKept::default(); horizon],
             },
         }
     }
@@ -135,8 +138,9 @@ fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, constraint: ConstraintTerm) 
     let mut slope = 0.0;
     let mut curvature = 0.0;
     let z = potential.lambda * (d - potential.beta);
-    // Beyond z = 35 the potential is below 1e-30: skip the exponential.
-    if z < 35.0 {
+    // Beyond z = 20 the potential σ² is below 5e-18, under the rounding of any cost it adds
+    // to: skip the exponential.
+    if z < 20.0 {
         let sigma = 1.0 / (1.0 + z.exp());
         let dsigma = -potential.lambda * sigma * (1.0 - sigma);
         value += w_c * sigma * sigma;
@@ -185,7 +189,8 @@ fn constraint_term(cfg: &MpcConfig, data: &ProblemData, index: usize) -> Constra
     }
 }
 
-/// Normalised distance d = ‖(p − q) ⊘ s‖ and, when `grad` is set, adds `scale·∂d/∂p` to it.
+/// Normalised distance d = ‖(p − q) ⊘ s‖ to an ellipsoid whose semi-axes have the inverse
+/// squares `inv_s2`, and ∂d/∂p.
 #[inline]
 fn scaled_distance(p: &Vec3, q: &Vec3, inv_s2: &Vec3) -> (f64, Vec3) {
     let delta = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
@@ -193,14 +198,27 @@ fn scaled_distance(p: &Vec3, q: &Vec3, inv_s2: &Vec3) -> (f64, Vec3) {
         + delta[1] * delta[1] * inv_s2[1]
         + delta[2] * delta[2] * inv_s2[2];
     let d = d2.sqrt().max(1e-9);
+    // One division for the three entries of the gradient (divisions are the slow part here).
+    let per_d = 1.0 / d;
     (
         d,
         [
-            delta[0] * inv_s2[0] / d,
-            delta[1] * inv_s2[1] / d,
-            delta[2] * inv_s2[2] / d,
+            delta[0] * inv_s2[0] * per_d,
+            delta[1] * inv_s2[1] * per_d,
+            delta[2] * inv_s2[2] * per_d,
         ],
     )
+}
+
+/// [`scaled_distance`] to a sphere of radius `s`: d = ‖p − q‖ / s and ∂d/∂p = (p − q) / (s² d).
+#[inline]
+fn sphere_distance(p: &Vec3, q: &Vec3, s: f64) -> (f64, Vec3) {
+    let delta = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+    let per_s = 1.0 / s;
+    let norm = (delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2]).sqrt();
+    let d = (norm * per_s).max(1e-9);
+    let scale = per_s * per_s / d;
+    (d, [delta[0] * scale, delta[1] * scale, delta[2] * scale])
 }
 
 /// Calls the generic `$f::<V>` with the concrete vehicle of `$model`, so that the hot loops are
@@ -247,9 +265,7 @@ fn state_cost(
     let pairs = n_robots + data.obstacle_axes.len();
     for j in 0..n_robots {
         let s = data.robot_axis_at(cfg, j, k);
-        let inv = [1.0 / (s * s); 3];
-        let q = &data.robots[j * n + k - 1];
-        let (d, dd) = scaled_distance(&p, q, &inv);
+        let (d, dd) = sphere_distance(&p, &data.robots[j * n + k - 1], s);
         let term = constraint_term(cfg, data, (k - 1) * pairs + j);
         let (c, slope, bend) = pair_cost(d, &cfg.settings.robot_potential, w_c, term);
         cost += c;
@@ -392,7 +408,7 @@ fn cost_with<V: Vehicle>(
         for i in 0..3 {
             total += cfg.settings.weights.input * uk[i] * uk[i] * scale[i];
         }
-        let x = model.step(&rollout.states[k], &uk);
+        let x = model.step_keeping(&rollout.states[k], &uk, &mut last.kept[k]);
         rollout.states[k + 1] = x;
         last.states[k + 1] = x;
         // The stage gradient costs little beside the stage cost and spares the gradient that
@@ -455,7 +471,7 @@ fn gradient_from_last_cost<V: Vehicle>(
     for k in 0..n {
         let uk = control_at(u, k);
         input_stage(cfg, &scale, &uk, &mut grad[3 * k..3 * k + 3], &mut total);
-        (rollout.a[k], rollout.b[k]) = model.jacobians(&last.states[k], &uk);
+        (rollout.a[k], rollout.b[k]) = model.jacobians_kept(&last.states[k], &uk, &last.kept[k]);
     }
     rollout.states.copy_from_slice(&last.states);
     adjoint_sweep(&rollout.a, &rollout.b, grad, total, |k, lambda| {
@@ -716,11 +732,10 @@ fn for_each_collision_constraint(
         let p = [x[0], x[1], x[2]];
         for j in 0..n_robots {
             let s = data.robot_axis_at(cfg, j, k + 1);
-            let robot_inv = [1.0 / (s * s); 3];
             visit(
                 k,
                 j,
-                1.0 - scaled_distance(&p, &data.robots[j * n + k], &robot_inv).0,
+                1.0 - sphere_distance(&p, &data.robots[j * n + k], s).0,
             );
         }
         for (o, axes) in data.obstacle_axes.iter().enumerate() {
