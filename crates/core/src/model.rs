@@ -121,6 +121,32 @@ impl Default for Bebop {
     }
 }
 
+/// Where the Bebop's step Jacobian ∂x⁺/∂x differs from the identity, in the order of
+/// [`JacobianEntries::a`].
+const A_ENTRIES: [(usize, usize); 12] = [
+    (0, 3),
+    (0, 7),
+    (1, 4),
+    (1, 6),
+    (2, 5),
+    (3, 3),
+    (3, 7),
+    (4, 4),
+    (4, 6),
+    (5, 5),
+    (6, 6),
+    (7, 7),
+];
+
+/// Where the Bebop's step Jacobian ∂x⁺/∂u is not zero, in the order of [`JacobianEntries::b`].
+const B_ENTRIES: [(usize, usize); 6] = [(2, 2), (3, 1), (4, 0), (5, 2), (6, 0), (7, 1)];
+
+/// The entries of the Bebop's step Jacobians at [`A_ENTRIES`] and [`B_ENTRIES`].
+struct JacobianEntries {
+    a: [f64; 12],
+    b: [f64; 6],
+}
+
 impl Bebop {
     /// A model with the identified parameters and sampling time `dt` (s).
     pub fn with_dt(dt: f64) -> Self {
@@ -214,15 +240,31 @@ impl Bebop {
     }
 
     /// The Jacobians from `[tan roll, tan pitch]` at the step's start and at its midpoint.
-    ///
-    /// `F` has ten nonzeros and `G` three, so the products of [`Bebop::step_with_jacobians`]'s
-    /// formula are written out entry by entry: with `M = F_mid·(I + h·F_x)`, `h = Δt/2`,
-    /// `∂x⁺/∂x = I + Δt·M` (twelve entries besides the identity) and `∂x⁺/∂u` has six.
     fn jacobians_from_tangents(
         &self,
         at_x: [f64; 2],
         at_mid: [f64; 2],
     ) -> (StateJacobian, ControlJacobian) {
+        let e = self.jacobian_entries(at_x, at_mid);
+        let mut a = StateJacobian::identity();
+        for (&(r, c), v) in A_ENTRIES.iter().zip(e.a) {
+            a[(r, c)] = v;
+        }
+        let mut b = ControlJacobian::zeros();
+        for (&(r, c), v) in B_ENTRIES.iter().zip(e.b) {
+            b[(r, c)] = v;
+        }
+        (a, b)
+    }
+
+    /// The entries of the Jacobians at [`A_ENTRIES`] and [`B_ENTRIES`]; every other entry is
+    /// the identity's (A) or zero.
+    ///
+    /// `F` has ten nonzeros and `G` three, so the products of [`Bebop::step_with_jacobians`]'s
+    /// formula are written out entry by entry: with `M = F_mid·(I + h·F_x)`, `h = Δt/2`,
+    /// `∂x⁺/∂x = I + Δt·M` and `∂x⁺/∂u = Δt·(h·F_mid·G + G)`.
+    #[inline]
+    fn jacobian_entries(&self, at_x: [f64; 2], at_mid: [f64; 2]) -> JacobianEntries {
         let p = &self.params;
         let (dt, h, g) = (self.dt, 0.5 * self.dt, p.gravity);
         // ∂(g tan φ)/∂φ = g (1 + tan² φ) at the start (x) and the midpoint (m).
@@ -232,32 +274,35 @@ impl Bebop {
         let pitch_m = g * (1.0 + at_mid[1] * at_mid[1]);
         let (dx, dy) = (p.drag_x, p.drag_y);
         let (ez, er, ep) = (-1.0 / p.tau_vz, -1.0 / p.tau_roll, -1.0 / p.tau_pitch);
-        let mut a = StateJacobian::identity();
-        a[(0, 3)] = dt * (1.0 - h * dx);
-        a[(0, 7)] = dt * h * pitch_x;
-        a[(1, 4)] = dt * (1.0 - h * dy);
-        a[(1, 6)] = -dt * h * roll_x;
-        a[(2, 5)] = dt * (1.0 + h * ez);
-        a[(3, 3)] += dt * (-dx + h * dx * dx);
-        a[(3, 7)] = dt * (pitch_m + h * (pitch_m * ep - dx * pitch_x));
-        a[(4, 4)] += dt * (-dy + h * dy * dy);
-        a[(4, 6)] = dt * (-roll_m + h * (dy * roll_x - roll_m * er));
-        a[(5, 5)] += dt * (ez + h * ez * ez);
-        a[(6, 6)] += dt * (er + h * er * er);
-        a[(7, 7)] += dt * (ep + h * ep * ep);
         let (gz, gr, gp) = (
             p.gain_vz / p.tau_vz,
             p.gain_roll / p.tau_roll,
             p.gain_pitch / p.tau_pitch,
         );
-        let mut b = ControlJacobian::zeros();
-        b[(2, 2)] = dt * h * gz;
-        b[(3, 1)] = dt * h * pitch_m * gp;
-        b[(4, 0)] = -dt * h * roll_m * gr;
-        b[(5, 2)] = dt * (gz + h * ez * gz);
-        b[(6, 0)] = dt * (gr + h * er * gr);
-        b[(7, 1)] = dt * (gp + h * ep * gp);
-        (a, b)
+        JacobianEntries {
+            a: [
+                dt * (1.0 - h * dx),
+                dt * h * pitch_x,
+                dt * (1.0 - h * dy),
+                -dt * h * roll_x,
+                dt * (1.0 + h * ez),
+                1.0 + dt * (-dx + h * dx * dx),
+                dt * (pitch_m + h * (pitch_m * ep - dx * pitch_x)),
+                1.0 + dt * (-dy + h * dy * dy),
+                dt * (-roll_m + h * (dy * roll_x - roll_m * er)),
+                1.0 + dt * (ez + h * ez * ez),
+                1.0 + dt * (er + h * er * er),
+                1.0 + dt * (ep + h * ep * ep),
+            ],
+            b: [
+                dt * h * gz,
+                dt * h * pitch_m * gp,
+                -dt * h * roll_m * gr,
+                dt * (gz + h * ez * gz),
+                dt * (gr + h * er * gr),
+                dt * (gp + h * ep * gp),
+            ],
+        }
     }
 
     /// The Jacobians by the dense products of [`Bebop::step_with_jacobians`]'s formula, which
@@ -313,6 +358,37 @@ impl Vehicle for Bebop {
     ) -> (StateJacobian, ControlJacobian) {
         let [rx, px, rm, pm] = kept.0;
         self.jacobians_from_tangents([rx, px], [rm, pm])
+    }
+
+    /// Aᵀλ and Bᵀλ over the 18 entries of A and B that are not those of the identity or zero
+    /// (20 products instead of 88).
+    #[inline]
+    fn adjoint_kept(
+        &self,
+        _x: &State,
+        _u: &Control,
+        kept: &StepKept,
+        l: &State,
+    ) -> (Control, State) {
+        let [rx, px, rm, pm] = kept.0;
+        let JacobianEntries { a, b } = self.jacobian_entries([rx, px], [rm, pm]);
+        // Aᵀλ: row j of Aᵀ is column j of A (A_ENTRIES), the identity's 1 where A has it.
+        let at_l = State::from([
+            l[0],
+            l[1],
+            l[2],
+            a[0] * l[0] + a[5] * l[3],
+            a[2] * l[1] + a[7] * l[4],
+            a[4] * l[2] + a[9] * l[5],
+            a[3] * l[1] + a[8] * l[4] + a[10] * l[6],
+            a[1] * l[0] + a[6] * l[3] + a[11] * l[7],
+        ]);
+        let bt_l = Control::new(
+            b[2] * l[4] + b[4] * l[6],
+            b[1] * l[3] + b[5] * l[7],
+            b[0] * l[2] + b[3] * l[5],
+        );
+        (bt_l, at_l)
     }
 
     #[inline]
@@ -391,6 +467,21 @@ pub trait Vehicle {
     ) -> (StateJacobian, ControlJacobian) {
         let _ = kept;
         self.jacobians(x, u)
+    }
+    /// The adjoint method's backward step through the step at the `x` and `u` of a
+    /// [`Vehicle::step_keeping`] that filled `kept`: `λ ↦ ((∂x⁺/∂u)ᵀλ, (∂x⁺/∂x)ᵀλ)`. By
+    /// default through [`Vehicle::jacobians_kept`]; a vehicle may apply its sparse Jacobians
+    /// without forming them.
+    #[inline]
+    fn adjoint_kept(
+        &self,
+        x: &State,
+        u: &Control,
+        kept: &StepKept,
+        lambda: &State,
+    ) -> (Control, State) {
+        let (a, b) = self.jacobians_kept(x, u, kept);
+        (b.transpose() * lambda, a.transpose() * lambda)
     }
     /// The input box is |u_i| ≤ `max_control()[i]` (each entry > 0).
     fn max_control(&self) -> Control;
@@ -616,6 +707,19 @@ impl Vehicle for VehicleModel {
         match self {
             VehicleModel::Bebop2(v) => v.jacobians_kept(x, u, kept),
             VehicleModel::PointMass(v) => v.jacobians_kept(x, u, kept),
+        }
+    }
+    #[inline]
+    fn adjoint_kept(
+        &self,
+        x: &State,
+        u: &Control,
+        kept: &StepKept,
+        lambda: &State,
+    ) -> (Control, State) {
+        match self {
+            VehicleModel::Bebop2(v) => v.adjoint_kept(x, u, kept, lambda),
+            VehicleModel::PointMass(v) => v.adjoint_kept(x, u, kept, lambda),
         }
     }
     #[inline]
@@ -848,6 +952,19 @@ mod tests {
             let (_, a, b) = m.step_with_jacobians(&x, &u);
             assert_eq!(m.jacobians(&x, &u), (a, b));
         }
+    }
+
+    #[test]
+    fn the_bebop_s_adjoint_step_is_the_transposed_jacobians_product() {
+        let m = Bebop::default();
+        let (x, u) = (sample_state(), Control::new(0.12, -0.09, 0.6));
+        let mut kept = StepKept::default();
+        m.step_keeping(&x, &u, &mut kept);
+        let lambda = State::from([0.3, -1.1, 0.7, 2.0, -0.4, 0.9, -1.7, 0.25]);
+        let (a, b) = m.jacobians(&x, &u);
+        let (bt, at) = m.adjoint_kept(&x, &u, &kept, &lambda);
+        assert!((at - a.transpose() * lambda).amax() < 1e-14);
+        assert!((bt - b.transpose() * lambda).amax() < 1e-14);
     }
 
     #[test]

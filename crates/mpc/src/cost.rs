@@ -77,6 +77,9 @@ impl ProblemData {
 pub struct Rollout {
     /// States x_0…x_N.
     pub states: Vec<State>,
+    /// What each step k kept for its adjoint ([`Vehicle::step_keeping`]).
+    kept: Vec<StepKept>,
+    /// The steps' Jacobians, for the Gauss-Newton step after a [`linearise`].
     a: Vec<StateJacobian>,
     b: Vec<ControlJacobian>,
     last: LastCost,
@@ -105,6 +108,7 @@ impl Rollout {
     pub fn new(horizon: usize) -> Self {
         Self {
             states: vec![State::zeros(); horizon + 1],
+            kept: vec![StepKept::default(); horizon],
             a: vec![StateJacobian::zeros(); horizon],
             b: vec![ControlJacobian::zeros(); horizon],
             last: LastCost {
@@ -130,18 +134,34 @@ fn control_at(u: &[f64], k: usize) -> Control {
     Control::new(u[3 * k], u[3 * k + 1], u[3 * k + 2])
 }
 
-/// Potential σ² plus slack penalty of one pair at normalised distance `d`: its value, its
-/// derivative in d and its Gauss-Newton curvature in d (2w·(∂r/∂d)² per squared term w·r²).
+/// Pairs per chunk of the stage cost (more than most robots have neighbours and obstacles).
+const PAIR_CHUNK: usize = 16;
+
+/// One chunk of collision pairs: normalised distances, their gradients, and z = λ(d − β),
+/// then e^z in place.
+#[derive(Default)]
+struct PairChunk {
+    d: [f64; PAIR_CHUNK],
+    dd: [Vec3; PAIR_CHUNK],
+    z: [f64; PAIR_CHUNK],
+}
+
+/// Potential σ² plus slack penalty of one pair at normalised distance `d`, with `exp_z` =
+/// e^{λ(d − β)} (∞ where the potential is negligible): its value, its derivative in d and its
+/// Gauss-Newton curvature in d (2w·(∂r/∂d)² per squared term w·r²).
 #[inline]
-fn pair_cost(d: f64, potential: &Sigmoid, w_c: f64, constraint: ConstraintTerm) -> (f64, f64, f64) {
+fn pair_cost(
+    d: f64,
+    exp_z: f64,
+    potential: &Sigmoid,
+    w_c: f64,
+    constraint: ConstraintTerm,
+) -> (f64, f64, f64) {
     let mut value = 0.0;
     let mut slope = 0.0;
     let mut curvature = 0.0;
-    let z = potential.lambda * (d - potential.beta);
-    // Beyond z = 20 the potential σ² is below 5e-18, under the rounding of any cost it adds
-    // to: skip the exponential.
-    if z < 20.0 {
-        let sigma = 1.0 / (1.0 + z.exp());
+    if exp_z < f64::INFINITY {
+        let sigma = 1.0 / (1.0 + exp_z);
         let dsigma = -potential.lambda * sigma * (1.0 - sigma);
         value += w_c * sigma * sigma;
         slope += w_c * 2.0 * sigma * dsigma;
@@ -260,38 +280,51 @@ fn state_cost(
         w.collision_stage
     };
 
-    // Robot–robot terms: spheres of radius r, so the combined semi-axis is 2r (+ margins).
+    // Robot–robot terms: spheres of radius r, so the combined semi-axis is 2r (+ margins);
+    // robot–obstacle terms: the ellipsoid enlarged by r (+ margin). In chunks of pairs whose
+    // distances come first and exponentials next, so that the libm calls run back to back
+    // instead of spilling every live value of the stage cost around each one.
     let n_robots = data.robots.len() / n;
     let pairs = n_robots + data.obstacle_axes.len();
-    for j in 0..n_robots {
-        let s = data.robot_axis_at(cfg, j, k);
-        let (d, dd) = sphere_distance(&p, &data.robots[j * n + k - 1], s);
-        let term = constraint_term(cfg, data, (k - 1) * pairs + j);
-        let (c, slope, bend) = pair_cost(d, &cfg.settings.robot_potential, w_c, term);
-        cost += c;
-        if slope != 0.0 {
-            for i in 0..3 {
-                gp[i] += slope * dd[i];
+    let mut chunk = PairChunk::default();
+    for first in (0..pairs).step_by(PAIR_CHUNK) {
+        let m = (pairs - first).min(PAIR_CHUNK);
+        for (i, pair) in (first..first + m).enumerate() {
+            let (d, dd, potential) = if pair < n_robots {
+                let s = data.robot_axis_at(cfg, pair, k);
+                let (d, dd) = sphere_distance(&p, &data.robots[pair * n + k - 1], s);
+                (d, dd, &cfg.settings.robot_potential)
+            } else {
+                let o = pair - n_robots;
+                let q = &data.obstacles[o * n + k - 1];
+                let (d, dd) = scaled_distance(&p, q, &inverse_squares(&data.obstacle_axes[o]));
+                (d, dd, &cfg.settings.obstacle_potential)
+            };
+            (chunk.d[i], chunk.dd[i]) = (d, dd);
+            chunk.z[i] = potential.lambda * (d - potential.beta);
+        }
+        for z in &mut chunk.z[..m] {
+            // Beyond z = 20 the potential σ² is below 5e-18, under the rounding of any cost
+            // it adds to: no exponential (σ = 1/(1 + ∞) = 0 adds exactly nothing).
+            *z = if *z < 20.0 { z.exp() } else { f64::INFINITY };
+        }
+        for (i, pair) in (first..first + m).enumerate() {
+            let potential = match pair < n_robots {
+                true => &cfg.settings.robot_potential,
+                false => &cfg.settings.obstacle_potential,
+            };
+            let term = constraint_term(cfg, data, (k - 1) * pairs + pair);
+            let (d, dd) = (chunk.d[i], chunk.dd[i]);
+            let (c, slope, bend) = pair_cost(d, chunk.z[i], potential, w_c, term);
+            cost += c;
+            if slope != 0.0 {
+                for i in 0..3 {
+                    gp[i] += slope * dd[i];
+                }
             }
-        }
-        if let Some(q) = curvature.as_deref_mut() {
-            add_outer(q, 0, bend, &dd);
-        }
-    }
-    // Robot–obstacle terms: the ellipsoid enlarged by r (+ margin).
-    for (o, axes) in data.obstacle_axes.iter().enumerate() {
-        let q = &data.obstacles[o * n + k - 1];
-        let (d, dd) = scaled_distance(&p, q, &inverse_squares(axes));
-        let term = constraint_term(cfg, data, (k - 1) * pairs + n_robots + o);
-        let (c, slope, bend) = pair_cost(d, &cfg.settings.obstacle_potential, w_c, term);
-        cost += c;
-        if slope != 0.0 {
-            for i in 0..3 {
-                gp[i] += slope * dd[i];
+            if let Some(q) = curvature.as_deref_mut() {
+                add_outer(q, 0, bend, &dd);
             }
-        }
-        if let Some(q) = curvature.as_deref_mut() {
-            add_outer(q, 0, bend, &dd);
         }
     }
     // Cell half-spaces (buffered Voronoi cell).
@@ -471,10 +504,12 @@ fn gradient_from_last_cost<V: Vehicle>(
     for k in 0..n {
         let uk = control_at(u, k);
         input_stage(cfg, &scale, &uk, &mut grad[3 * k..3 * k + 3], &mut total);
-        (rollout.a[k], rollout.b[k]) = model.jacobians_kept(&last.states[k], &uk, &last.kept[k]);
     }
     rollout.states.copy_from_slice(&last.states);
-    adjoint_sweep(&rollout.a, &rollout.b, grad, total, |k, lambda| {
+    let back = |k: usize, lambda: &State| {
+        model.adjoint_kept(&last.states[k], &control_at(u, k), &last.kept[k], lambda)
+    };
+    adjoint_sweep(n, back, grad, total, |k, lambda| {
         *lambda += last.stage_gradient[k];
         last.stage_cost[k]
     })
@@ -504,13 +539,17 @@ fn cost_and_gradient_with<V: Vehicle>(
     for k in 0..n {
         let uk = control_at(u, k);
         input_stage(cfg, &scale, &uk, &mut grad[3 * k..3 * k + 3], &mut total);
-        let (next, a, b) = model.step_with_jacobians(&rollout.states[k], &uk);
-        rollout.states[k + 1] = next;
-        rollout.a[k] = a;
-        rollout.b[k] = b;
+        let x = rollout.states[k];
+        rollout.states[k + 1] = model.step_keeping(&x, &uk, &mut rollout.kept[k]);
+        if buffers.is_some() {
+            (rollout.a[k], rollout.b[k]) = model.jacobians_kept(&x, &uk, &rollout.kept[k]);
+        }
     }
-    let states = &rollout.states;
-    adjoint_sweep(&rollout.a, &rollout.b, grad, total, |k, lambda| {
+    let (states, kept) = (&rollout.states, &rollout.kept);
+    let back = |k: usize, lambda: &State| {
+        model.adjoint_kept(&states[k], &control_at(u, k), &kept[k], lambda)
+    };
+    adjoint_sweep(n, back, grad, total, |k, lambda| {
         // λ_{k+1} += ∇ℓ_{k+1}(x_{k+1})
         let x = states[k + 1];
         match buffers.as_deref_mut() {
@@ -546,25 +585,26 @@ fn input_stage(
     }
 }
 
-/// The backward sweep of the adjoint method from the last stage: `stage(k, λ)` adds
-/// ∇ℓ_{k+1}(x_{k+1}) into λ and returns ℓ_{k+1}, which is added to `total`; each stage's input
-/// gradient gets B_kᵀλ, and λ ← A_kᵀλ. Returns the total.
+/// The backward sweep of the adjoint method over the `n` stages from the last: `stage(k, λ)`
+/// adds ∇ℓ_{k+1}(x_{k+1}) into λ and returns ℓ_{k+1}, which is added to `total`;
+/// `back(k, λ)` gives (B_kᵀλ, A_kᵀλ) ([`Vehicle::adjoint_kept`]); each stage's input gradient
+/// gets B_kᵀλ, and λ ← A_kᵀλ. Returns the total.
 #[inline]
 fn adjoint_sweep(
-    a: &[StateJacobian],
-    b: &[ControlJacobian],
+    n: usize,
+    back: impl Fn(usize, &State) -> (Control, State),
     grad: &mut [f64],
     mut total: f64,
     mut stage: impl FnMut(usize, &mut State) -> f64,
 ) -> f64 {
     let mut lambda = State::zeros();
-    for k in (0..a.len()).rev() {
+    for k in (0..n).rev() {
         total += stage(k, &mut lambda);
-        let gu = b[k].transpose() * lambda;
+        let (gu, next) = back(k, &lambda);
         for i in 0..3 {
             grad[3 * k + i] += gu[i];
         }
-        lambda = a[k].transpose() * lambda;
+        lambda = next;
     }
     total
 }
