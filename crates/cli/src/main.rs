@@ -14,7 +14,12 @@ use std::process::ExitCode;
 use swarmcast_flags::Errors;
 
 fn main() -> ExitCode {
-    let command = std::env::args().skip(1).find(|a| !a.starts_with('-'));
+    // The first argument that is no flag (only `--force` comes before the subcommand); read
+    // without `env::args`, which panics on an argument that is not UTF-8 (clap reports it).
+    let command = std::env::args_os()
+        .skip(1)
+        .find(|a| !a.to_string_lossy().starts_with('-'))
+        .and_then(|a| a.into_string().ok());
     if let Some(code) = command.as_deref().and_then(ros::forward) {
         return code;
     }

@@ -209,9 +209,18 @@ impl Bebop {
 
     /// One explicit-midpoint step of Δt: x⁺ = x + Δt·f(x + Δt/2·f(x, u), u).
     pub fn step(&self, x: &State, u: &Control) -> State {
-        let k1 = self.derivative(x, u);
-        let mid = x + k1 * (0.5 * self.dt);
-        x + self.derivative(&mid, u) * self.dt
+        self.step_and_tangents(x, u).0
+    }
+
+    /// [`Bebop::step`] with the tangents of roll and pitch it computed at the step's start and
+    /// at its midpoint, which the Jacobians reuse.
+    #[inline]
+    fn step_and_tangents(&self, x: &State, u: &Control) -> (State, StepKept) {
+        let at_x = [x[6].tan(), x[7].tan()];
+        let mid = x + self.derivative_with_tangents(x, u, at_x) * (0.5 * self.dt);
+        let at_mid = [mid[6].tan(), mid[7].tan()];
+        let next = x + self.derivative_with_tangents(&mid, u, at_mid) * self.dt;
+        (next, StepKept { at_x, at_mid })
     }
 
     /// One step together with its analytic Jacobians `(x⁺, ∂x⁺/∂x, ∂x⁺/∂u)`.
@@ -223,29 +232,20 @@ impl Bebop {
         x: &State,
         u: &Control,
     ) -> (State, StateJacobian, ControlJacobian) {
-        let at_x = [x[6].tan(), x[7].tan()];
-        let mid = x + self.derivative_with_tangents(x, u, at_x) * (0.5 * self.dt);
-        let at_mid = [mid[6].tan(), mid[7].tan()];
-        let next = x + self.derivative_with_tangents(&mid, u, at_mid) * self.dt;
-        let (a, b) = self.jacobians_from_tangents(at_x, at_mid);
+        let (next, kept) = self.step_and_tangents(x, u);
+        let (a, b) = self.jacobians_from_tangents(&kept);
         (next, a, b)
     }
 
     /// The step's Jacobians `(∂x⁺/∂x, ∂x⁺/∂u)` alone, as [`Bebop::step_with_jacobians`] gives
     /// them, without the step itself.
     pub fn jacobians(&self, x: &State, u: &Control) -> (StateJacobian, ControlJacobian) {
-        let at_x = [x[6].tan(), x[7].tan()];
-        let mid = x + self.derivative_with_tangents(x, u, at_x) * (0.5 * self.dt);
-        self.jacobians_from_tangents(at_x, [mid[6].tan(), mid[7].tan()])
+        self.jacobians_from_tangents(&self.step_and_tangents(x, u).1)
     }
 
-    /// The Jacobians from `[tan roll, tan pitch]` at the step's start and at its midpoint.
-    fn jacobians_from_tangents(
-        &self,
-        at_x: [f64; 2],
-        at_mid: [f64; 2],
-    ) -> (StateJacobian, ControlJacobian) {
-        let e = self.jacobian_entries(at_x, at_mid);
+    /// The Jacobians from the tangents of roll and pitch at the step's start and midpoint.
+    fn jacobians_from_tangents(&self, kept: &StepKept) -> (StateJacobian, ControlJacobian) {
+        let e = self.jacobian_entries(kept);
         let mut a = StateJacobian::identity();
         for (&(r, c), v) in A_ENTRIES.iter().zip(e.a) {
             a[(r, c)] = v;
@@ -264,7 +264,8 @@ impl Bebop {
     /// formula are written out entry by entry: with `M = F_mid·(I + h·F_x)`, `h = Δt/2`,
     /// `∂x⁺/∂x = I + Δt·M` and `∂x⁺/∂u = Δt·(h·F_mid·G + G)`.
     #[inline]
-    fn jacobian_entries(&self, at_x: [f64; 2], at_mid: [f64; 2]) -> JacobianEntries {
+    fn jacobian_entries(&self, kept: &StepKept) -> JacobianEntries {
+        let StepKept { at_x, at_mid } = *kept;
         let p = &self.params;
         let (dt, h, g) = (self.dt, 0.5 * self.dt, p.gravity);
         // ∂(g tan φ)/∂φ = g (1 + tan² φ) at the start (x) and the midpoint (m).
@@ -342,11 +343,9 @@ impl Vehicle for Bebop {
 
     #[inline]
     fn step_keeping(&self, x: &State, u: &Control, kept: &mut StepKept) -> State {
-        let at_x = [x[6].tan(), x[7].tan()];
-        let mid = x + self.derivative_with_tangents(x, u, at_x) * (0.5 * self.dt);
-        let at_mid = [mid[6].tan(), mid[7].tan()];
-        *kept = StepKept([at_x[0], at_x[1], at_mid[0], at_mid[1]]);
-        x + self.derivative_with_tangents(&mid, u, at_mid) * self.dt
+        let next;
+        (next, *kept) = self.step_and_tangents(x, u);
+        next
     }
 
     #[inline]
@@ -356,8 +355,7 @@ impl Vehicle for Bebop {
         _u: &Control,
         kept: &StepKept,
     ) -> (StateJacobian, ControlJacobian) {
-        let [rx, px, rm, pm] = kept.0;
-        self.jacobians_from_tangents([rx, px], [rm, pm])
+        self.jacobians_from_tangents(kept)
     }
 
     /// Aᵀλ and Bᵀλ over the 18 entries of A and B that are not those of the identity or zero
@@ -370,8 +368,7 @@ impl Vehicle for Bebop {
         kept: &StepKept,
         l: &State,
     ) -> (Control, State) {
-        let [rx, px, rm, pm] = kept.0;
-        let JacobianEntries { a, b } = self.jacobian_entries([rx, px], [rm, pm]);
+        let JacobianEntries { a, b } = self.jacobian_entries(kept);
         // Aᵀλ: row j of Aᵀ is column j of A (A_ENTRIES), the identity's 1 where A has it.
         let at_l = State::from([
             l[0],
@@ -426,7 +423,12 @@ impl Vehicle for Bebop {
 /// ([`Vehicle::step_keeping`], [`Vehicle::jacobians_kept`]): for the Bebop, the tangents of roll
 /// and pitch at the step's start and midpoint, the dynamics' only transcendental functions.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepKept([f64; 4]);
+pub struct StepKept {
+    /// `[tan roll, tan pitch]` at the step's start.
+    at_x: [f64; 2],
+    /// `[tan roll, tan pitch]` at the step's midpoint.
+    at_mid: [f64; 2],
+}
 
 /// What the simulator and the NMPC need of a vehicle: a discrete step of Δt with its Jacobians,
 /// the input box and the velocity bounds. States follow the shared layout `[p, v, i₁, i₂]` (see

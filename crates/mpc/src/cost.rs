@@ -137,13 +137,13 @@ fn control_at(u: &[f64], k: usize) -> Control {
 /// Pairs per chunk of the stage cost (more than most robots have neighbours and obstacles).
 const PAIR_CHUNK: usize = 16;
 
-/// One chunk of collision pairs: normalised distances, their gradients, and z = λ(d − β),
-/// then e^z in place.
+/// One chunk of collision pairs: normalised distances, their gradients, and e^z of each
+/// pair's z = λ(d − β) (z itself until the exponentials' loop).
 #[derive(Default)]
 struct PairChunk {
     d: [f64; PAIR_CHUNK],
     dd: [Vec3; PAIR_CHUNK],
-    z: [f64; PAIR_CHUNK],
+    exp_z: [f64; PAIR_CHUNK],
 }
 
 /// Potential σ² plus slack penalty of one pair at normalised distance `d`, with `exp_z` =
@@ -286,40 +286,38 @@ fn state_cost(
     // instead of spilling every live value of the stage cost around each one.
     let n_robots = data.robots.len() / n;
     let pairs = n_robots + data.obstacle_axes.len();
+    let potential = |pair: usize| match pair < n_robots {
+        true => &cfg.settings.robot_potential,
+        false => &cfg.settings.obstacle_potential,
+    };
     let mut chunk = PairChunk::default();
     for first in (0..pairs).step_by(PAIR_CHUNK) {
         let m = (pairs - first).min(PAIR_CHUNK);
         for (i, pair) in (first..first + m).enumerate() {
-            let (d, dd, potential) = if pair < n_robots {
+            let (d, dd) = if pair < n_robots {
                 let s = data.robot_axis_at(cfg, pair, k);
-                let (d, dd) = sphere_distance(&p, &data.robots[pair * n + k - 1], s);
-                (d, dd, &cfg.settings.robot_potential)
+                sphere_distance(&p, &data.robots[pair * n + k - 1], s)
             } else {
                 let o = pair - n_robots;
                 let q = &data.obstacles[o * n + k - 1];
-                let (d, dd) = scaled_distance(&p, q, &inverse_squares(&data.obstacle_axes[o]));
-                (d, dd, &cfg.settings.obstacle_potential)
+                scaled_distance(&p, q, &inverse_squares(&data.obstacle_axes[o]))
             };
             (chunk.d[i], chunk.dd[i]) = (d, dd);
-            chunk.z[i] = potential.lambda * (d - potential.beta);
+            chunk.exp_z[i] = potential(pair).lambda * (d - potential(pair).beta);
         }
-        for z in &mut chunk.z[..m] {
+        for z in &mut chunk.exp_z[..m] {
             // Beyond z = 20 the potential σ² is below 5e-18, under the rounding of any cost
             // it adds to: no exponential (σ = 1/(1 + ∞) = 0 adds exactly nothing).
             *z = if *z < 20.0 { z.exp() } else { f64::INFINITY };
         }
         for (i, pair) in (first..first + m).enumerate() {
-            let potential = match pair < n_robots {
-                true => &cfg.settings.robot_potential,
-                false => &cfg.settings.obstacle_potential,
-            };
             let term = constraint_term(cfg, data, (k - 1) * pairs + pair);
             let (d, dd) = (chunk.d[i], chunk.dd[i]);
-            let (c, slope, bend) = pair_cost(d, chunk.z[i], potential, w_c, term);
+            let (c, slope, bend) = pair_cost(d, chunk.exp_z[i], potential(pair), w_c, term);
             cost += c;
             if slope != 0.0 {
-                for i in 0..3 {
-                    gp[i] += slope * dd[i];
+                for axis in 0..3 {
+                    gp[axis] += slope * dd[axis];
                 }
             }
             if let Some(q) = curvature.as_deref_mut() {
