@@ -8,8 +8,8 @@
 //! 1.8 ms for 5 neighbours through `matrixmultiply` alone, 0.5 ms with this kernel). The weights
 //! are packed once at load time into panels of [`TILE`] columns (each panel's rows contiguous),
 //! and the epilogue sees a finished tile while it is still hot. On x86-64 with AVX2 + FMA a
-//! register-blocked kernel runs (3 rows × 32 columns per block; an AVX-512 copy with 8 rows per
-//! block was measured no faster on this VM's Xeon and dropped). Other CPUs take each panel's
+//! register-blocked kernel runs (3 rows × 32 columns per block), and with AVX-512 one of 8 rows ×
+//! 32 columns (two zmm registers per row) that gives the same bits. Other CPUs take each panel's
 //! product from `matrixmultiply` (tuned for SSE2, NEON, …) and run the same epilogues.
 
 use crate::activation::{Arith, PortableArith};
@@ -24,6 +24,21 @@ pub trait Epilogue {
     /// Receives columns `panel·TILE ..` of output row `row`; `A` says how the epilogue's own
     /// multiply-adds are done (fused in the SIMD kernels).
     fn tile<A: Arith>(&mut self, row: usize, panel: usize, tile: &[f32; TILE]);
+
+    /// Receives the tiles of panels `panel` and `panel + 1` of row `row` together (from kernels
+    /// whose registers hold twice a tile's width), by default one after the other. An epilogue
+    /// that overrides it must give the same result.
+    #[inline(always)]
+    fn tile_pair<A: Arith>(
+        &mut self,
+        row: usize,
+        panel: usize,
+        first: &[f32; TILE],
+        second: &[f32; TILE],
+    ) {
+        self.tile::<A>(row, panel, first);
+        self.tile::<A>(row, panel + 1, second);
+    }
 }
 
 /// The epilogue that stores whole tiles: row r, panel p at `out[r·stride + p·TILE ..]`.
@@ -143,6 +158,8 @@ impl PackedAffine {
         match simd() {
             // SAFETY: the CPU has the features; the asserts above bound every access.
             #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe { avx512::rows(self, used, rows, a, lda, init, epilogue) },
+            #[cfg(target_arch = "x86_64")]
             Simd::Avx2 => unsafe { avx2::rows(self, used, rows, a, lda, init, epilogue) },
             _ => self.rows_portable(used, rows, a, lda, init, epilogue),
         }
@@ -212,6 +229,7 @@ impl PackedAffine {
 /// Which kernel this CPU runs, detected once.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Simd {
+    Avx512,
     Avx2,
     Portable,
 }
@@ -219,13 +237,20 @@ enum Simd {
 fn simd() -> Simd {
     static DETECTED: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
     *DETECTED.get_or_init(|| {
-        // `SWARMCAST_SIMD=portable` forces the portable path (to compare kernels on one machine).
+        // `SWARMCAST_SIMD=portable` forces the portable path and `avx2` the AVX2 kernel (to
+        // compare kernels on one machine).
         let cap = std::env::var("SWARMCAST_SIMD").unwrap_or_default();
         if cap == "portable" {
             return Simd::Portable;
         }
         #[cfg(target_arch = "x86_64")]
         {
+            if cap != "avx2"
+                && std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Simd::Avx512;
+            }
             if std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
             {
@@ -345,6 +370,126 @@ mod avx2 {
     }
 }
 
+/// The AVX-512 kernel: a panel's 32 columns are two zmm registers, so a block takes 8 rows
+/// (16 accumulators + 8 broadcasts + 2 weight vectors of the 32 registers). Each output is
+/// accumulated over the inner index in the same order with the same fused multiply-adds as in
+/// the AVX2 kernel, and the epilogues are the same code, so both give the same bits.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use std::arch::x86_64::*;
+
+    use super::{Epilogue, Init, PackedAffine, TILE};
+    use crate::activation::Fused;
+
+    /// Rows per block.
+    const ROW_BLOCK: usize = 8;
+
+    /// [`PackedAffine::rows`] with AVX-512F + FMA; the epilogue is inlined and compiled for the
+    /// same features.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub(super) unsafe fn rows<E: Epilogue>(
+        pa: &PackedAffine,
+        used: usize,
+        rows: usize,
+        a: &[f32],
+        lda: usize,
+        init: Init<'_>,
+        epilogue: &mut E,
+    ) {
+        // Panels in pairs, so that an epilogue sees 16 units of an LSTM's gates at once and
+        // its activations fill the zmm registers too.
+        let mut p = 0;
+        while p < pa.panels {
+            let paired = p + 1 < pa.panels;
+            let mut r0 = 0;
+            while r0 + ROW_BLOCK <= rows {
+                rows_block::<E, ROW_BLOCK>(pa, used, a, lda, init, epilogue, r0, p, paired);
+                r0 += ROW_BLOCK;
+            }
+            macro_rules! rest {
+                ($($mr:literal),*) => {
+                    match rows - r0 {
+                        $($mr => rows_block::<E, $mr>(pa, used, a, lda, init, epilogue, r0, p, paired),)*
+                        _ => {}
+                    }
+                };
+            }
+            rest!(1, 2, 3, 4, 5, 6, 7);
+            p += if paired { 2 } else { 1 };
+        }
+    }
+
+    /// Rows `r0 .. r0 + MR` of panel `p` (and of panel `p + 1` if `paired`) through the
+    /// epilogue.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn rows_block<E: Epilogue, const MR: usize>(
+        pa: &PackedAffine,
+        used: usize,
+        a: &[f32],
+        lda: usize,
+        init: Init<'_>,
+        epilogue: &mut E,
+        r0: usize,
+        p: usize,
+        paired: bool,
+    ) {
+        let panel = |p: usize| pa.weights.as_ptr().add(p * pa.k * TILE);
+        let first = block::<MR>(pa, used, a, lda, init, panel(p), r0, p);
+        if paired {
+            let second = block::<MR>(pa, used, a, lda, init, panel(p + 1), r0, p + 1);
+            for (i, (first, second)) in first.iter().zip(&second).enumerate() {
+                epilogue.tile_pair::<Fused>(r0 + i, p, first, second);
+            }
+        } else {
+            for (i, tile) in first.iter().enumerate() {
+                epilogue.tile::<Fused>(r0 + i, p, tile);
+            }
+        }
+    }
+
+    /// MR rows × one panel: 2·MR zmm accumulators; per inner index MR broadcasts, two weight
+    /// loads and 2·MR fused multiply-adds.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn block<const MR: usize>(
+        pa: &PackedAffine,
+        used: usize,
+        a: &[f32],
+        lda: usize,
+        init: Init<'_>,
+        panel: *const f32,
+        r0: usize,
+        p: usize,
+    ) -> [[f32; TILE]; MR] {
+        let mut acc = [[_mm512_setzero_ps(); 2]; MR];
+        for (i, acc) in acc.iter_mut().enumerate() {
+            let start = pa.init_row(init, r0 + i, p).as_ptr();
+            acc[0] = _mm512_loadu_ps(start);
+            acc[1] = _mm512_loadu_ps(start.add(16));
+        }
+        let rows: [*const f32; MR] = std::array::from_fn(|i| a.as_ptr().add((r0 + i) * lda));
+        for kk in 0..used {
+            let w = panel.add(kk * TILE);
+            let w0 = _mm512_loadu_ps(w);
+            let w1 = _mm512_loadu_ps(w.add(16));
+            for (acc, row) in acc.iter_mut().zip(&rows) {
+                let x = _mm512_set1_ps(*row.add(kk));
+                acc[0] = _mm512_fmadd_ps(x, w0, acc[0]);
+                acc[1] = _mm512_fmadd_ps(x, w1, acc[1]);
+            }
+        }
+        let mut out = [[0.0f32; TILE]; MR];
+        for (o, acc) in out.iter_mut().zip(&acc) {
+            _mm512_storeu_ps(o.as_mut_ptr(), acc[0]);
+            _mm512_storeu_ps(o.as_mut_ptr().add(16), acc[1]);
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -365,7 +510,7 @@ mod tests {
         let w: Vec<f32> = (0..k * n).map(|_| lcg(&mut s)).collect();
         let b: Vec<f32> = (0..n).map(|_| lcg(&mut s)).collect();
         let pa = PackedAffine::from_fn(k, n, |r, c| w[r * n + c], |c| b[c]);
-        for rows in 1..8 {
+        for rows in 1..20 {
             let lda = k + 3;
             let a: Vec<f32> = (0..rows * lda).map(|_| lcg(&mut s)).collect();
             let start: Vec<f32> = (0..rows * n).map(|_| lcg(&mut s)).collect();
@@ -422,6 +567,43 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The AVX-512 kernel gives the AVX2 kernel's bits, including each LSTM-style epilogue's
+    /// fused arithmetic (where the CPU has both).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx512_and_avx2_kernels_agree_bit_for_bit() {
+        if !(std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma"))
+        {
+            eprintln!("skipped: this CPU lacks AVX-512F, AVX2 or FMA");
+            return;
+        }
+        let mut s = 11u64;
+        let (k, n) = (70, 256);
+        let w: Vec<f32> = (0..k * n).map(|_| lcg(&mut s)).collect();
+        let pa = PackedAffine::from_fn(k, n, |r, c| w[r * n + c], |_| lcg(&mut 3u64));
+        for rows in [1, 5, 8, 13, 25, 31] {
+            let a: Vec<f32> = (0..rows * k).map(|_| lcg(&mut s)).collect();
+            let mut wide = vec![f32::NAN; rows * n];
+            let mut narrow = vec![f32::NAN; rows * n];
+            for (out, avx512) in [(&mut wide, true), (&mut narrow, false)] {
+                let mut store = StoreTiles { out, stride: n };
+                // SAFETY: the features were checked above; `rows_leading`'s bounds hold (a
+                // holds rows × k, the store rows × n).
+                unsafe {
+                    if avx512 {
+                        avx512::rows(&pa, k, rows, &a, k, Init::Bias, &mut store);
+                    } else {
+                        avx2::rows(&pa, k, rows, &a, k, Init::Bias, &mut store);
+                    }
+                }
+            }
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&wide), bits(&narrow), "rows {rows}");
         }
     }
 }

@@ -129,13 +129,43 @@ const CELL_ARG: f32 = 20.0;
 /// h = (1−e_c) / ((1+e_o)(1+e_c)) with e_c = e^{−2c'}.
 #[inline(always)]
 fn cell_update<A: Arith>(tile: &[f32; TILE], c: &mut [f32], h: &mut [f32]) {
-    let (c, h) = (&mut c[..UNITS], &mut h[..UNITS]);
+    let gate = |g: usize| -> &[f32; UNITS] {
+        tile[g * UNITS..][..UNITS]
+            .try_into()
+            .expect("a tile holds four gates")
+    };
+    cell_update_lanes::<A, UNITS>([gate(0), gate(1), gate(2), gate(3)].map(|g| *g), c, h);
+}
+
+/// [`cell_update`] of 2·[`UNITS`] units from the tiles of two consecutive panels (whose units
+/// are consecutive in `c` and `h`): the same arithmetic per unit, in registers twice as wide.
+#[inline(always)]
+fn cell_update_pair<A: Arith>(
+    first: &[f32; TILE],
+    second: &[f32; TILE],
+    c: &mut [f32],
+    h: &mut [f32],
+) {
+    let gate = |g: usize| -> [f32; 2 * UNITS] {
+        std::array::from_fn(|u| match u < UNITS {
+            true => first[g * UNITS + u],
+            false => second[g * UNITS + u - UNITS],
+        })
+    };
+    cell_update_lanes::<A, { 2 * UNITS }>([gate(0), gate(1), gate(2), gate(3)], c, h);
+}
+
+/// The cell update of `U` units from their gate pre-activations `[i, f, g, o]`.
+#[inline(always)]
+fn cell_update_lanes<A: Arith, const U: usize>(gates: [[f32; U]; 4], c: &mut [f32], h: &mut [f32]) {
+    let (c, h) = (&mut c[..U], &mut h[..U]);
     let bounded = |x: f32| exp_in_range::<A>(bound(x, -CELL_ARG, CELL_ARG));
-    for u in 0..UNITS {
-        let ei = bounded(-tile[u]);
-        let ef = bounded(-tile[UNITS + u]);
-        let eg = bounded(-2.0 * tile[2 * UNITS + u]);
-        let eo = bounded(-tile[3 * UNITS + u]);
+    let [gi, gf, gg, go] = gates;
+    for u in 0..U {
+        let ei = bounded(-gi[u]);
+        let ef = bounded(-gf[u]);
+        let eg = bounded(-2.0 * gg[u]);
+        let eo = bounded(-go[u]);
         let a = 1.0 + ef;
         let b = (1.0 + ei) * (1.0 + eg);
         let cn = A::madd(c[u], b, (1.0 - eg) * a) / (a * b);
@@ -161,6 +191,23 @@ impl Epilogue for CellOut<'_> {
         let unit = panel * UNITS;
         cell_update::<A>(
             tile,
+            &mut self.c[row * self.hidden + unit..],
+            &mut self.h[row * self.h_stride + self.h_offset + unit..],
+        );
+    }
+
+    #[inline(always)]
+    fn tile_pair<A: Arith>(
+        &mut self,
+        row: usize,
+        panel: usize,
+        first: &[f32; TILE],
+        second: &[f32; TILE],
+    ) {
+        let unit = panel * UNITS;
+        cell_update_pair::<A>(
+            first,
+            second,
             &mut self.c[row * self.hidden + unit..],
             &mut self.h[row * self.h_stride + self.h_offset + unit..],
         );
@@ -678,7 +725,7 @@ impl Network {
 
 #[cfg(test)]
 mod tests {
-    use super::{cell_update, TILE, UNITS};
+    use super::{cell_update, cell_update_pair, TILE, UNITS};
     use crate::activation::{Fused, Separate};
 
     /// The shared-denominator cell update against the textbook one, including saturated gates.
@@ -712,6 +759,28 @@ mod tests {
                     assert!((h[u] - hn).abs() < 2e-6, "h {} vs {hn}", h[u]);
                 }
             }
+        }
+    }
+
+    /// Two panels' cell updates at once give the bits of one panel after the other.
+    #[test]
+    fn the_paired_cell_update_gives_the_single_ones_bits() {
+        let mut s = 9u32;
+        let mut rnd = |scale: f32| {
+            s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            ((s >> 8) as f32 / (1 << 24) as f32 * 2.0 - 1.0) * scale
+        };
+        for scale in [0.5f32, 4.0, 60.0] {
+            let first: [f32; TILE] = std::array::from_fn(|_| rnd(scale));
+            let second: [f32; TILE] = std::array::from_fn(|_| rnd(scale));
+            let c0: Vec<f32> = (0..2 * UNITS).map(|_| rnd(3.0)).collect();
+            let (mut c_pair, mut h_pair) = (c0.clone(), vec![0.0; 2 * UNITS]);
+            cell_update_pair::<Fused>(&first, &second, &mut c_pair, &mut h_pair);
+            let (mut c, mut h) = (c0.clone(), vec![0.0; 2 * UNITS]);
+            cell_update::<Fused>(&first, &mut c, &mut h);
+            cell_update::<Fused>(&second, &mut c[UNITS..], &mut h[UNITS..]);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!((bits(&c_pair), bits(&h_pair)), (bits(&c), bits(&h)));
         }
     }
 }
