@@ -401,20 +401,25 @@ mod avx512 {
         let mut p = 0;
         while p < pa.panels {
             let paired = p + 1 < pa.panels;
+            // Blocks of nearly equal size (25 rows: 7, 6, 6, 6 rather than 8, 8, 8, 1): a block
+            // of fewer than 4 rows has too few independent accumulators to hide the latency
+            // of its multiply-adds.
+            let blocks = rows.div_ceil(ROW_BLOCK);
+            let (size, larger) = (rows / blocks, rows % blocks);
             let mut r0 = 0;
-            while r0 + ROW_BLOCK <= rows {
-                rows_block::<E, ROW_BLOCK>(pa, used, a, lda, init, epilogue, r0, p, paired);
-                r0 += ROW_BLOCK;
+            for b in 0..blocks {
+                let mr = size + usize::from(b < larger);
+                macro_rules! block_of {
+                    ($($n:literal),*) => {
+                        match mr {
+                            $($n => rows_block::<E, $n>(pa, used, a, lda, init, epilogue, r0, p, paired),)*
+                            _ => unreachable!("blocks hold 1 to {ROW_BLOCK} rows"),
+                        }
+                    };
+                }
+                block_of!(1, 2, 3, 4, 5, 6, 7, 8);
+                r0 += mr;
             }
-            macro_rules! rest {
-                ($($mr:literal),*) => {
-                    match rows - r0 {
-                        $($mr => rows_block::<E, $mr>(pa, used, a, lda, init, epilogue, r0, p, paired),)*
-                        _ => {}
-                    }
-                };
-            }
-            rest!(1, 2, 3, 4, 5, 6, 7);
             p += if paired { 2 } else { 1 };
         }
     }
