@@ -748,15 +748,29 @@ fn lone_binary(dir: &Path) -> std::path::PathBuf {
     exe
 }
 
+/// Runs a command whose executable was just written, retrying while the kernel calls it busy:
+/// a child that another test's thread forked meanwhile holds the file open until it execs.
+fn output_of_fresh_executable(command: &mut Command) -> std::process::Output {
+    for _ in 0..100 {
+        match command.output() {
+            Err(e) if e.kind() == std::io::ErrorKind::ExecutableFileBusy => {
+                std::thread::sleep(std::time::Duration::from_millis(20))
+            }
+            other => return other.expect("the copied binary runs"),
+        }
+    }
+    panic!("the copied binary stayed busy for 2 s");
+}
+
 #[test]
 fn a_robot_bus_command_without_swarmcast_ros_says_how_to_install_it() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(lone_binary(dir.path()))
-        .args(["arena", "--scenario", "symmetric-swap", "--out", "o"])
-        .env("PATH", dir.path())
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
+    let out = output_of_fresh_executable(
+        Command::new(lone_binary(dir.path()))
+            .args(["arena", "--scenario", "symmetric-swap", "--out", "o"])
+            .env("PATH", dir.path())
+            .current_dir(dir.path()),
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("cargo install --path crates/ros"), "{err}");
@@ -773,11 +787,11 @@ fn a_robot_bus_command_runs_swarmcast_ros_beside_the_binary_with_the_same_argume
     let ros = dir.path().join("swarmcast-ros");
     std::fs::write(&ros, "#!/bin/sh\nprintf '%s|' \"$@\" > args.txt\nexit 7\n").unwrap();
     std::fs::set_permissions(&ros, std::fs::Permissions::from_mode(0o755)).unwrap();
-    let out = Command::new(exe)
-        .args(["--force", "launch", "--scenario", "a b", "--lockstep"])
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
+    let out = output_of_fresh_executable(
+        Command::new(exe)
+            .args(["--force", "launch", "--scenario", "a b", "--lockstep"])
+            .current_dir(dir.path()),
+    );
     assert_eq!(out.status.code(), Some(7), "{out:?}");
     let args = std::fs::read_to_string(dir.path().join("args.txt")).unwrap();
     assert_eq!(args, "--force|launch|--scenario|a b|--lockstep|");
