@@ -396,16 +396,16 @@ mod avx512 {
         init: Init<'_>,
         epilogue: &mut E,
     ) {
+        // Blocks of nearly equal size (25 rows: 7, 6, 6, 6 rather than 8, 8, 8, 1): a block of
+        // fewer than 4 rows has too few independent accumulators to hide the latency of its
+        // multiply-adds.
+        let blocks = rows.div_ceil(ROW_BLOCK);
+        let (size, larger) = (rows / blocks, rows % blocks);
         // Panels in pairs, so that an epilogue sees 16 units of an LSTM's gates at once and
         // its activations fill the zmm registers too.
         let mut p = 0;
         while p < pa.panels {
             let paired = p + 1 < pa.panels;
-            // Blocks of nearly equal size (25 rows: 7, 6, 6, 6 rather than 8, 8, 8, 1): a block
-            // of fewer than 4 rows has too few independent accumulators to hide the latency
-            // of its multiply-adds.
-            let blocks = rows.div_ceil(ROW_BLOCK);
-            let (size, larger) = (rows / blocks, rows % blocks);
             let mut r0 = 0;
             for b in 0..blocks {
                 let mr = size + usize::from(b < larger);
@@ -590,7 +590,8 @@ mod tests {
         let mut s = 11u64;
         let (k, n) = (70, 256);
         let w: Vec<f32> = (0..k * n).map(|_| lcg(&mut s)).collect();
-        let pa = PackedAffine::from_fn(k, n, |r, c| w[r * n + c], |_| lcg(&mut 3u64));
+        let b: Vec<f32> = (0..n).map(|_| lcg(&mut s)).collect();
+        let pa = PackedAffine::from_fn(k, n, |r, c| w[r * n + c], |c| b[c]);
         for rows in [1, 5, 8, 13, 25, 31] {
             let a: Vec<f32> = (0..rows * k).map(|_| lcg(&mut s)).collect();
             let mut wide = vec![f32::NAN; rows * n];

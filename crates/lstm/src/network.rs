@@ -129,12 +129,8 @@ const CELL_ARG: f32 = 20.0;
 /// h = (1−e_c) / ((1+e_o)(1+e_c)) with e_c = e^{−2c'}.
 #[inline(always)]
 fn cell_update<A: Arith>(tile: &[f32; TILE], c: &mut [f32], h: &mut [f32]) {
-    let gate = |g: usize| -> &[f32; UNITS] {
-        tile[g * UNITS..][..UNITS]
-            .try_into()
-            .expect("a tile holds four gates")
-    };
-    cell_update_lanes::<A, UNITS>([gate(0), gate(1), gate(2), gate(3)].map(|g| *g), c, h);
+    let gate = |g: usize| -> [f32; UNITS] { std::array::from_fn(|u| tile[g * UNITS + u]) };
+    cell_update_lanes::<A, UNITS>([gate(0), gate(1), gate(2), gate(3)], c, h);
 }
 
 /// [`cell_update`] of 2·[`UNITS`] units from the tiles of two consecutive panels (whose units
@@ -188,12 +184,8 @@ struct CellOut<'a> {
 impl Epilogue for CellOut<'_> {
     #[inline(always)]
     fn tile<A: Arith>(&mut self, row: usize, panel: usize, tile: &[f32; TILE]) {
-        let unit = panel * UNITS;
-        cell_update::<A>(
-            tile,
-            &mut self.c[row * self.hidden + unit..],
-            &mut self.h[row * self.h_stride + self.h_offset + unit..],
-        );
+        let (c, h) = self.units_from(row, panel);
+        cell_update::<A>(tile, c, h);
     }
 
     #[inline(always)]
@@ -204,13 +196,20 @@ impl Epilogue for CellOut<'_> {
         first: &[f32; TILE],
         second: &[f32; TILE],
     ) {
+        let (c, h) = self.units_from(row, panel);
+        cell_update_pair::<A>(first, second, c, h);
+    }
+}
+
+impl CellOut<'_> {
+    /// Row `row`'s cell and hidden states from the first unit of panel `panel` on.
+    #[inline(always)]
+    fn units_from(&mut self, row: usize, panel: usize) -> (&mut [f32], &mut [f32]) {
         let unit = panel * UNITS;
-        cell_update_pair::<A>(
-            first,
-            second,
+        (
             &mut self.c[row * self.hidden + unit..],
             &mut self.h[row * self.h_stride + self.h_offset + unit..],
-        );
+        )
     }
 }
 
