@@ -28,6 +28,29 @@ pub enum ModelKind {
     QueryOnly,
 }
 
+/// How the forward pass multiplies an LSTM's recurrent weights by its hidden state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Products {
+    /// In f32, as trained.
+    #[default]
+    F32,
+    /// Weights and hidden states rounded to bf16 (8 significant bits), sums in f32: twice the
+    /// multiply-adds per instruction where the CPU has AVX-512 BF16, the same bits on every x86-64
+    /// CPU with AVX2 (`crate::kernel`). The inputs of each step, the decoder's input product and
+    /// the dense layers stay in f32.
+    Bf16,
+}
+
+impl std::fmt::Display for Products {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Products::F32 => "f32",
+            Products::Bf16 => "bf16",
+        })
+    }
+}
+
 /// Layer sizes (the paper: 64, 64, 64, 128, 64).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -20,7 +20,7 @@ pub mod shipped;
 
 pub use calibration::StepCalibration;
 pub use condition::{Condition, ConditionScale};
-pub use config::{Architecture, MinMax, ModelConfig, ModelKind, Scaler};
+pub use config::{Architecture, MinMax, ModelConfig, ModelKind, Products, Scaler};
 pub use network::{Network, Workspace};
 pub use predictor::LstmPredictor;
 pub use shipped::{ModelSource, ShippedModel};
