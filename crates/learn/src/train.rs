@@ -408,6 +408,7 @@ pub fn paper_config(kind: ModelKind, scaler: Scaler, dt_s: f64) -> ModelConfig {
         conditioning: None,
         cvm_blend: false,
         step_calibration: None,
+        products: swarmcast_lstm::Products::F32,
         training: serde_json::Value::Null,
     }
 }

@@ -1,11 +1,12 @@
 //! Times the bare forward pass (no feature extraction) for a given team:
 //! `cargo run --release -p swarmcast-lstm --example forward_timing -- models/interaction 20 10`
 //! (robots, obstacles, calls, and optionally the other robots each prediction encodes, which
-//! default to every other robot).
+//! default to every other robot, and the products, `f32` or `bf16`, which default to the
+//! model's).
 
 use std::time::Instant;
 
-use swarmcast_lstm::{Network, Workspace};
+use swarmcast_lstm::{Network, Products, Workspace};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -29,16 +30,24 @@ fn main() {
     let query = rnd(q * t_o * 3);
     let others = rnd(q * k * t_o * 6);
     let obs = rnd(q * obstacles * 6);
+    // A conditioned model told the true states.
+    let condition = vec![0.0; net.config.condition_inputs()];
     let mut ws = Workspace::default();
+    ws.products = args.get(6).map(|s| match s.as_str() {
+        "f32" => Products::F32,
+        "bf16" => Products::Bf16,
+        other => panic!("products: f32 or bf16, not {other}"),
+    });
     let mut times = Vec::with_capacity(calls);
     for _ in 0..calls {
         let start = Instant::now();
-        std::hint::black_box(net.forward(&mut ws, q, &query, k, &others, obstacles, &obs, &[]));
+        std::hint::black_box(net.forward(&mut ws, q, &query, k, &others, obstacles, &obs, &condition));
         times.push(start.elapsed().as_secs_f64() * 1e3);
     }
     times.sort_by(f64::total_cmp);
     println!(
-        "{q} predicted robots, each with {k} robots and {obstacles} obstacles: forward p50 {:.3} ms, min {:.3} ms",
+        "{q} predicted robots, each with {k} robots and {obstacles} obstacles, {} products: forward p50 {:.3} ms, min {:.3} ms",
+        ws.products.unwrap_or(net.config.products),
         times[calls / 2],
         times[0]
     );

@@ -42,6 +42,13 @@ pub enum Products {
     Bf16,
 }
 
+impl Products {
+    /// Whether these are the f32 products (a config file's default).
+    pub fn is_f32(&self) -> bool {
+        *self == Products::F32
+    }
+}
+
 impl std::fmt::Display for Products {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
@@ -200,6 +207,10 @@ pub struct ModelConfig {
     /// training ([`crate::calibration`]); none: the network's velocities as they are.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step_calibration: Option<StepCalibration>,
+    /// How the forward pass multiplies the LSTMs' recurrent weights (`f32` where the file does
+    /// not say); a predictor may override it ([`crate::LstmPredictor::with_products`]).
+    #[serde(default, skip_serializing_if = "Products::is_f32")]
+    pub products: Products,
     /// Free-form training record (data set hash, command, metrics, wall time).
     #[serde(default)]
     pub training: serde_json::Value,

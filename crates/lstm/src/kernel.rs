@@ -341,12 +341,10 @@ impl PackedAffine {
             #[cfg(target_arch = "x86_64")]
             if kernel == Simd::Avx512Bf16 {
                 words.clear();
-                for r in 0..rows {
-                    let x = rows_of(r);
-                    words.extend((0..bf16.pairs).map(|m| {
-                        let (lo, hi) = bf16_pair(x, bf16.from + 2 * m);
-                        u32::from(lo) | u32::from(hi) << 16
-                    }));
+                words.resize(rows * bf16.pairs, 0);
+                for (r, out) in words.chunks_exact_mut(bf16.pairs).enumerate() {
+                    // SAFETY: the CPU has AVX-512 BF16 (`kernel`).
+                    unsafe { avx512::bf16_words(&rows_of(r)[bf16.from..], out) };
                 }
                 // SAFETY: the caller's bounds hold for `a` and `init`; `words` holds rows ×
                 // pairs and the packed words panels × pairs × TILE.
@@ -815,6 +813,31 @@ mod avx512 {
                 }
             }
             acc
+        }
+    }
+
+    /// `x` in bf16, two entries per word (`x[2m]` in the low half of `out[m]`), rounded as
+    /// [`super::to_bf16`] rounds (`vcvtne2ps2bf16`: to nearest even, tiny values flushed);
+    /// `out` holds ⌈len/2⌉ words, and an odd length's last word has a zero high half.
+    #[target_feature(enable = "avx512f,avx512bf16")]
+    pub(super) unsafe fn bf16_words(x: &[f32], out: &mut [u32]) {
+        debug_assert_eq!(out.len(), x.len().div_ceil(2));
+        for (i, words) in out.chunks_mut(16).enumerate() {
+            let at = 32 * i;
+            let left = x.len() - at;
+            // Masked loads read zeros past the end.
+            let lo_mask: __mmask16 = if left >= 16 { !0 } else { (1u16 << left) - 1 };
+            let hi_left = left.saturating_sub(16);
+            let hi_mask: __mmask16 = if hi_left >= 16 { !0 } else { (1u16 << hi_left) - 1 };
+            let lo = _mm512_maskz_loadu_ps(lo_mask, x.as_ptr().add(at));
+            let hi = _mm512_maskz_loadu_ps(hi_mask, x.as_ptr().add(at + 16.min(left)));
+            let packed: __m512i = std::mem::transmute(_mm512_cvtne2ps_pbh(hi, lo));
+            let word_mask: __mmask16 = if words.len() >= 16 {
+                !0
+            } else {
+                (1u16 << words.len()) - 1
+            };
+            _mm512_mask_storeu_epi32(words.as_mut_ptr().cast(), word_mask, packed);
         }
     }
 

@@ -12,7 +12,7 @@ use std::path::Path;
 use safetensors::{Dtype, SafeTensors};
 
 use crate::activation::{bound, exp_in_range, tanh, Arith};
-use crate::config::{ModelConfig, ModelKind};
+use crate::config::{ModelConfig, ModelKind, Products};
 use crate::kernel::{Epilogue, Init, PackedAffine, StoreTiles, TILE};
 use crate::ModelError;
 
@@ -110,6 +110,9 @@ pub struct Workspace {
     obstacles_at: Vec<usize>,
     /// Output: scaled velocities (Q × T_H × 3).
     pub output: Vec<f32>,
+    /// The products of this workspace's forward passes, where they are not the network's own
+    /// ([`ModelConfig::products`]).
+    pub products: Option<Products>,
 }
 
 fn grow(buffer: &mut Vec<f32>, len: usize) {
@@ -253,7 +256,8 @@ impl EncoderLstm {
                 }
             },
             |j| t.bias[t.gate_row(j)],
-        );
+        )
+        .with_bf16_from(input);
         Self {
             input,
             hidden,
@@ -268,6 +272,7 @@ impl EncoderLstm {
     #[allow(clippy::too_many_arguments)]
     fn run_last(
         &self,
+        products: Products,
         ws: &mut Workspace,
         batch: usize,
         steps: usize,
@@ -320,7 +325,7 @@ impl EncoderLstm {
             // At t = 0 the previous hidden state is zero: only the input rows of W count.
             let used = if t == 0 { input } else { width };
             self.weights
-                .rows_leading(used, batch, cur, width, Init::Bias, &mut epilogue);
+                .rows_in(products, used, batch, cur, width, Init::Bias, &mut epilogue);
             std::mem::swap(cur, next);
         }
     }
@@ -342,7 +347,8 @@ impl DecoderLstm {
                 4 * hidden,
                 |k, j| t.w_hh[t.gate_row(j) * hidden + k],
                 |_| 0.0,
-            ),
+            )
+            .with_bf16_from(0),
         }
     }
 }
@@ -600,7 +606,9 @@ impl Network {
         // Query encoder, straight into the first part of the joint code.
         let mut joint = std::mem::take(&mut ws.joint);
         grow(&mut joint, queries * joint_size);
+        let products = ws.products.unwrap_or(self.config.products);
         self.query.run_last(
+            products,
             ws,
             queries,
             t_o,
@@ -616,7 +624,16 @@ impl Network {
             let mut codes = std::mem::take(&mut ws.others_code);
             grow(&mut codes, rows * he);
             if rows > 0 {
-                others.run_last(ws, rows, t_o, others_seq, encoder_extra, &mut codes, he);
+                others.run_last(
+                    products,
+                    ws,
+                    rows,
+                    t_o,
+                    others_seq,
+                    encoder_extra,
+                    &mut codes,
+                    he,
+                );
             }
             ws.others_code = codes;
             let orows = obstacles_at[queries];
@@ -691,7 +708,7 @@ impl Network {
             let used = if t == 0 { 0 } else { hd };
             self.decoder
                 .recurrent
-                .rows_leading(used, queries, h, hd, init, &mut epilogue);
+                .rows_in(products, used, queries, h, hd, init, &mut epilogue);
             std::mem::swap(h, h_next);
             self.dense.apply(queries, h, &mut ws.dense, a.dense, true);
             // Row q's step t lands at (q·T_H + t)·3.

@@ -10,7 +10,7 @@ use swarmcast_core::predict::{ObservationMemory, Predictor};
 use swarmcast_core::world::Vec3;
 
 use crate::condition::Condition;
-use crate::config::ModelKind;
+use crate::config::{ModelKind, Products};
 use crate::features::{write_neighbour_features, write_query_features, History, MemoryHistory};
 use crate::network::{Network, Workspace};
 use crate::ModelError;
@@ -113,6 +113,20 @@ impl LstmPredictor {
     /// The neighbourhood each predicted robot's encoder takes.
     pub fn neighbourhood(&self) -> &Neighbourhood {
         &self.neighbourhood
+    }
+
+    /// The same predictor multiplying the recurrent weights by `products` instead of the
+    /// model's own ([`crate::ModelConfig::products`]).
+    pub fn with_products(mut self, products: Products) -> Self {
+        self.workspace.products = Some(products);
+        self
+    }
+
+    /// The products its forward passes use.
+    pub fn products(&self) -> Products {
+        self.workspace
+            .products
+            .unwrap_or(self.network.config.products)
     }
 
     /// Loads `DIR/model.safetensors` and `DIR/config.json`.
