@@ -41,7 +41,9 @@ fn main() {
     let mut times = Vec::with_capacity(calls);
     for _ in 0..calls {
         let start = Instant::now();
-        std::hint::black_box(net.forward(&mut ws, q, &query, k, &others, obstacles, &obs, &condition));
+        std::hint::black_box(
+            net.forward(&mut ws, q, &query, k, &others, obstacles, &obs, &condition),
+        );
         times.push(start.elapsed().as_secs_f64() * 1e3);
     }
     times.sort_by(f64::total_cmp);

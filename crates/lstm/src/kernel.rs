@@ -279,7 +279,18 @@ impl PackedAffine {
         assert!(used <= self.k && lda >= used && a.len() >= (rows - 1) * lda + used);
         self.check_init(rows, init);
         // SAFETY: the asserts above bound every access.
-        unsafe { rows_f32(simd(), self.f32_panels(), used, rows, a, lda, init, epilogue) }
+        unsafe {
+            rows_f32(
+                simd(),
+                self.f32_panels(),
+                used,
+                rows,
+                a,
+                lda,
+                init,
+                epilogue,
+            )
+        }
     }
 
     /// [`Self::rows`] with the products `products` says: with [`Products::Bf16`] and a bf16
@@ -377,7 +388,9 @@ impl PackedAffine {
             }
             // SAFETY: `floats` holds rows × the emulated k; the caller bounds `init`.
             unsafe {
-                rows_f32(kernel, emulated, emulated.k, rows, floats, emulated.k, init, epilogue)
+                rows_f32(
+                    kernel, emulated, emulated.k, rows, floats, emulated.k, init, epilogue,
+                )
             }
         });
     }
@@ -446,44 +459,44 @@ fn rows_portable<E: Epilogue>(
     init: Init<'_>,
     epilogue: &mut E,
 ) {
-        thread_local! {
-            static PRODUCT: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    thread_local! {
+        static PRODUCT: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    PRODUCT.with_borrow_mut(|product| {
+        if product.len() < rows * TILE {
+            product.resize(rows * TILE, 0.0);
         }
-        PRODUCT.with_borrow_mut(|product| {
-            if product.len() < rows * TILE {
-                product.resize(rows * TILE, 0.0);
+        for p in 0..pa.panels {
+            for r in 0..rows {
+                product[r * TILE..(r + 1) * TILE].copy_from_slice(pa.init_row(init, r, p));
             }
-            for p in 0..pa.panels {
-                for r in 0..rows {
-                    product[r * TILE..(r + 1) * TILE].copy_from_slice(pa.init_row(init, r, p));
-                }
-                let panel = &pa.weights[p * pa.k * TILE..(p + 1) * pa.k * TILE];
-                // SAFETY: `rows` checked that `a` holds rows × lda (last row k); the panel holds
-                // k × TILE and the product rows × TILE.
-                unsafe {
-                    matrixmultiply::sgemm(
-                        rows,
-                        used,
-                        TILE,
-                        1.0,
-                        a.as_ptr(),
-                        lda as isize,
-                        1,
-                        panel.as_ptr(),
-                        TILE as isize,
-                        1,
-                        1.0,
-                        product.as_mut_ptr(),
-                        TILE as isize,
-                        1,
-                    );
-                }
-                for (r, tile) in product[..rows * TILE].chunks_exact(TILE).enumerate() {
-                    let tile: &[f32; TILE] = tile.try_into().expect("TILE-sized chunk");
-                    epilogue.tile::<PortableArith>(r, p, tile);
-                }
+            let panel = &pa.weights[p * pa.k * TILE..(p + 1) * pa.k * TILE];
+            // SAFETY: `rows` checked that `a` holds rows × lda (last row k); the panel holds
+            // k × TILE and the product rows × TILE.
+            unsafe {
+                matrixmultiply::sgemm(
+                    rows,
+                    used,
+                    TILE,
+                    1.0,
+                    a.as_ptr(),
+                    lda as isize,
+                    1,
+                    panel.as_ptr(),
+                    TILE as isize,
+                    1,
+                    1.0,
+                    product.as_mut_ptr(),
+                    TILE as isize,
+                    1,
+                );
             }
-        });
+            for (r, tile) in product[..rows * TILE].chunks_exact(TILE).enumerate() {
+                let tile: &[f32; TILE] = tile.try_into().expect("TILE-sized chunk");
+                epilogue.tile::<PortableArith>(r, p, tile);
+            }
+        }
+    });
 }
 
 /// Which kernel this CPU runs, detected once.
@@ -660,6 +673,20 @@ mod avx512 {
         /// Called only from a function with the features its intrinsics need, on rows and a
         /// panel in range.
         unsafe fn block<const MR: usize>(&self, r0: usize, p: usize) -> [[f32; TILE]; MR];
+
+        /// The tiles of rows `r0 .. r0 + MR` for panels `p` and `p + 1`; by default one panel
+        /// after the other.
+        ///
+        /// # Safety
+        /// As [`Blocks::block`], for both panels.
+        #[inline(always)]
+        unsafe fn block_pair<const MR: usize>(
+            &self,
+            r0: usize,
+            p: usize,
+        ) -> ([[f32; TILE]; MR], [[f32; TILE]; MR]) {
+            (self.block::<MR>(r0, p), self.block::<MR>(r0, p + 1))
+        }
     }
 
     /// The f32 product over the first `used` inner rows.
@@ -775,14 +802,13 @@ mod avx512 {
         p: usize,
         paired: bool,
     ) {
-        let first = blocks.block::<MR>(r0, p);
         if paired {
-            let second = blocks.block::<MR>(r0, p + 1);
+            let (first, second) = blocks.block_pair::<MR>(r0, p);
             for (i, (first, second)) in first.iter().zip(&second).enumerate() {
                 epilogue.tile_pair::<Fused>(r0 + i, p, first, second);
             }
         } else {
-            for (i, tile) in first.iter().enumerate() {
+            for (i, tile) in blocks.block::<MR>(r0, p).iter().enumerate() {
                 epilogue.tile::<Fused>(r0 + i, p, tile);
             }
         }
@@ -828,7 +854,11 @@ mod avx512 {
             // Masked loads read zeros past the end.
             let lo_mask: __mmask16 = if left >= 16 { !0 } else { (1u16 << left) - 1 };
             let hi_left = left.saturating_sub(16);
-            let hi_mask: __mmask16 = if hi_left >= 16 { !0 } else { (1u16 << hi_left) - 1 };
+            let hi_mask: __mmask16 = if hi_left >= 16 {
+                !0
+            } else {
+                (1u16 << hi_left) - 1
+            };
             let lo = _mm512_maskz_loadu_ps(lo_mask, x.as_ptr().add(at));
             let hi = _mm512_maskz_loadu_ps(hi_mask, x.as_ptr().add(at + 16.min(left)));
             let packed: __m512i = std::mem::transmute(_mm512_cvtne2ps_pbh(hi, lo));
@@ -889,6 +919,41 @@ mod avx512 {
                 }
             }
             tiles(&acc)
+        }
+
+        /// For up to 5 rows, both panels' pairs in one loop: 4·MR accumulator chains instead
+        /// of 2·MR, enough to hide `vdpbf16ps`'s latency (about twice a multiply-add's), in
+        /// 4·MR + MR broadcasts + 4 weight vectors ≤ 29 registers. Each output's sums are in
+        /// the same order as in [`Blocks::block`].
+        #[inline(always)]
+        unsafe fn block_pair<const MR: usize>(
+            &self,
+            r0: usize,
+            p: usize,
+        ) -> ([[f32; TILE]; MR], [[f32; TILE]; MR]) {
+            if MR > 5 {
+                return (self.block::<MR>(r0, p), self.block::<MR>(r0, p + 1));
+            }
+            let mut first = self.f32_rows.accumulate::<MR>(r0, p);
+            let mut second = self.f32_rows.accumulate::<MR>(r0, p + 1);
+            let panel = self.weights.as_ptr().add(p * self.pairs * TILE);
+            let next = panel.add(self.pairs * TILE);
+            let rows: [*const u32; MR] =
+                std::array::from_fn(|i| self.inputs.as_ptr().add((r0 + i) * self.pairs));
+            let load =
+                |w: *const u32| -> __m512bh { std::mem::transmute(_mm512_loadu_si512(w.cast())) };
+            for m in 0..self.pairs {
+                let (w, v) = (panel.add(m * TILE), next.add(m * TILE));
+                let (w0, w1, v0, v1) = (load(w), load(w.add(16)), load(v), load(v.add(16)));
+                for ((a, b), row) in first.iter_mut().zip(second.iter_mut()).zip(&rows) {
+                    let x: __m512bh = std::mem::transmute(_mm512_set1_epi32(*row.add(m) as i32));
+                    a[0] = _mm512_dpbf16_ps(a[0], x, w0);
+                    a[1] = _mm512_dpbf16_ps(a[1], x, w1);
+                    b[0] = _mm512_dpbf16_ps(b[0], x, v0);
+                    b[1] = _mm512_dpbf16_ps(b[1], x, v1);
+                }
+            }
+            (tiles(&first), tiles(&second))
         }
     }
 }

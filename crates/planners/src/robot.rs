@@ -360,9 +360,12 @@ impl RobotBuilder {
                     let model = &predictor.network().config;
                     check_model(model, c.dt_s, mpc.horizon())?;
                     memory_length = model.history;
-                    let predictor = predictor
+                    let mut predictor = predictor
                         .with_neighbourhood(near)
                         .with_condition(rnn.condition);
+                    if let Some(products) = rnn.products {
+                        predictor = predictor.with_products(products);
+                    }
                     Box::new(
                         PredictiveMpc::new(predictor, mpc, robots, obstacles)
                             .with_neighbourhood(near)

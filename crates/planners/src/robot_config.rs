@@ -7,7 +7,7 @@ use swarmcast_core::config::{BvcSettings, GuideSettings, MpcSettings};
 use swarmcast_core::model::VehicleSpec;
 use swarmcast_core::neighbourhood::Neighbourhood;
 use swarmcast_core::world::{WorldBox, DEFAULT_ROBOT_RADIUS_M};
-use swarmcast_lstm::{Condition, ModelSource};
+use swarmcast_lstm::{Condition, ModelSource, Products};
 
 use crate::PlannerKind;
 
@@ -26,6 +26,7 @@ use crate::PlannerKind;
 /// [planner]
 /// kind = "rnn"                 # rnn | cvm | bvc | go-to-goal
 /// model = "interaction-conditioned"   # rnn only: a shipped model or a folder
+/// products = "bf16"            # rnn only: f32 or bf16 recurrent products (default: the model's)
 /// [planner.mpc]
 /// horizon = 20
 /// max_solve_time_s = 0.02      # a wall-clock cap for real-time use
@@ -117,6 +118,10 @@ pub struct RnnSettings {
     /// The robots and obstacles it predicts and plans against, and those its learned
     /// predictor encodes around each predicted robot.
     pub neighbourhood: Neighbourhood,
+    /// How its predictor multiplies the model's recurrent weights, `f32` or `bf16`, where not
+    /// as the model's `config.json` says (the shipped models: `bf16`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub products: Option<Products>,
 }
 
 /// The `cvm` planner's settings.
@@ -229,6 +234,7 @@ struct Table {
     kind: PlannerKind,
     model: Option<ModelSource>,
     condition: Option<Condition>,
+    products: Option<Products>,
     mpc: Option<MpcSettings>,
     guide: Option<GuideSettings>,
     neighbourhood: Option<Neighbourhood>,
@@ -256,9 +262,11 @@ impl Table {
             RobotPlannerConfig::Rnn(rnn) => {
                 rnn.model = self.model.unwrap_or_default();
                 rnn.condition = self.condition.unwrap_or_default();
+                rnn.products = self.products;
             }
             _ if self.model.is_some() => return Err(refuse("model")),
             _ if self.condition.is_some() => return Err(refuse("condition")),
+            _ if self.products.is_some() => return Err(refuse("products")),
             _ => {}
         }
         match &mut planner {

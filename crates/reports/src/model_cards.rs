@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 use swarmcast_core::metrics::Summary;
-use swarmcast_lstm::{ModelConfig, ShippedModel};
+use swarmcast_lstm::{ModelConfig, Products, ShippedModel};
 
 use swarmcast_eval::error::{EvalError, Result};
 
@@ -115,7 +115,7 @@ fn card_section(page: &mut String, model: ShippedModel, folder: &Path) -> Result
     let a = config.architecture;
     let _ = writeln!(
         page,
-        "Network: {:?}, LSTM {} / {} / decoder {} / Dense {}, history {} and horizon {} steps of {} s{}{}.\n",
+        "Network: {:?}, LSTM {} / {} / decoder {} / Dense {}, history {} and horizon {} steps of {} s{}{}{}.\n",
         config.kind,
         a.query_hidden,
         a.others_hidden,
@@ -135,6 +135,12 @@ fn card_section(page: &mut String, model: ShippedModel, folder: &Path) -> Result
             "; each predicted velocity blended with constant velocity by a learned gate"
         } else {
             ""
+        },
+        match config.products {
+            Products::Bf16 => {
+                "; the LSTMs' recurrent products in bf16 (`\"products\": \"bf16\"` in `config.json`)"
+            }
+            Products::F32 => "",
         }
     );
     let record = &config.training;
