@@ -137,54 +137,13 @@ fn control_at(u: &[f64], k: usize) -> Control {
 /// Pairs per chunk of the stage cost (more than most robots have neighbours and obstacles).
 const PAIR_CHUNK: usize = 16;
 
-/// One chunk of collision pairs, by field (so that each pass over a chunk vectorises): the
-/// offsets to the neighbours, each pair's metric, then the normalised distances, their
-/// gradients and e^z of each pair's z = λ(d − β) (z itself until the exponentials' pass).
+/// One chunk of collision pairs: normalised distances, their gradients, and e^z of each
+/// pair's z = λ(d − β) (z itself until the exponentials' loop).
 #[derive(Default)]
 struct PairChunk {
-    /// p − q per axis (m).
-    delta: [[f64; PAIR_CHUNK]; 3],
-    /// An obstacle's combined semi-axes per axis, 1 for a robot (m).
-    axes: [[f64; PAIR_CHUNK]; 3],
-    /// A robot's combined radius, 1 for an obstacle (m).
-    radius: [f64; PAIR_CHUNK],
-    /// The potential's λ and β.
-    lambda: [f64; PAIR_CHUNK],
-    beta: [f64; PAIR_CHUNK],
     d: [f64; PAIR_CHUNK],
-    dd: [[f64; PAIR_CHUNK]; 3],
+    dd: [Vec3; PAIR_CHUNK],
     exp_z: [f64; PAIR_CHUNK],
-}
-
-impl PairChunk {
-    /// The distances of the first `m` pairs, their gradients and z = λ(d − β). A robot's
-    /// sphere is the ellipsoid of unit axes scaled by its radius, so that one formula serves
-    /// both kinds, each operation (multiplications by 1 included) rounding as in
-    /// [`sphere_distance`] and [`scaled_distance`]: the same bits, with the square roots and
-    /// divisions of several pairs in one vector instruction (IEEE rounds them alike in every
-    /// lane).
-    #[inline]
-    fn distances(&mut self, m: usize) {
-        let [dx, dy, dz] = &self.delta;
-        let [ax, ay, az] = &self.axes;
-        let [gx, gy, gz] = &mut self.dd;
-        for i in 0..m {
-            let inv = [
-                1.0 / (ax[i] * ax[i]),
-                1.0 / (ay[i] * ay[i]),
-                1.0 / (az[i] * az[i]),
-            ];
-            let d2 = dx[i] * dx[i] * inv[0] + dy[i] * dy[i] * inv[1] + dz[i] * dz[i] * inv[2];
-            let per_s = 1.0 / self.radius[i];
-            let d = (d2.sqrt() * per_s).max(1e-9);
-            let scale = per_s * per_s / d;
-            gx[i] = dx[i] * inv[0] * scale;
-            gy[i] = dy[i] * inv[1] * scale;
-            gz[i] = dz[i] * inv[2] * scale;
-            self.d[i] = d;
-            self.exp_z[i] = self.lambda[i] * (d - self.beta[i]);
-        }
-    }
 }
 
 /// Potential σ² plus slack penalty of one pair at normalised distance `d`, with `exp_z` =
@@ -335,22 +294,17 @@ fn state_cost(
     for first in (0..pairs).step_by(PAIR_CHUNK) {
         let m = (pairs - first).min(PAIR_CHUNK);
         for (i, pair) in (first..first + m).enumerate() {
-            let (q, axes, radius) = if pair < n_robots {
+            let (d, dd) = if pair < n_robots {
                 let s = data.robot_axis_at(cfg, pair, k);
-                (&data.robots[pair * n + k - 1], [1.0; 3], s)
+                sphere_distance(&p, &data.robots[pair * n + k - 1], s)
             } else {
                 let o = pair - n_robots;
-                (&data.obstacles[o * n + k - 1], data.obstacle_axes[o], 1.0)
+                let q = &data.obstacles[o * n + k - 1];
+                scaled_distance(&p, q, &inverse_squares(&data.obstacle_axes[o]))
             };
-            for axis in 0..3 {
-                chunk.delta[axis][i] = p[axis] - q[axis];
-                chunk.axes[axis][i] = axes[axis];
-            }
-            chunk.radius[i] = radius;
-            chunk.lambda[i] = potential(pair).lambda;
-            chunk.beta[i] = potential(pair).beta;
+            (chunk.d[i], chunk.dd[i]) = (d, dd);
+            chunk.exp_z[i] = potential(pair).lambda * (d - potential(pair).beta);
         }
-        chunk.distances(m);
         for z in &mut chunk.exp_z[..m] {
             // Beyond z = 20 the potential σ² is below 5e-18, under the rounding of any cost
             // it adds to: no exponential (σ = 1/(1 + ∞) = 0 adds exactly nothing).
@@ -358,8 +312,7 @@ fn state_cost(
         }
         for (i, pair) in (first..first + m).enumerate() {
             let term = constraint_term(cfg, data, (k - 1) * pairs + pair);
-            let d = chunk.d[i];
-            let dd = [chunk.dd[0][i], chunk.dd[1][i], chunk.dd[2][i]];
+            let (d, dd) = (chunk.d[i], chunk.dd[i]);
             let (c, slope, bend) = pair_cost(d, chunk.exp_z[i], potential(pair), w_c, term);
             cost += c;
             if slope != 0.0 {
