@@ -341,7 +341,8 @@ impl DecoderLstm {
                 4 * hidden,
                 |k, j| t.w_ih[t.gate_row(j) * input + k],
                 |j| t.bias[t.gate_row(j)],
-            ),
+            )
+            .with_bf16_from(0),
             recurrent: PackedAffine::from_fn(
                 hidden,
                 4 * hidden,
@@ -365,16 +366,33 @@ impl Dense {
         Self { output, weights }
     }
 
-    /// out (B × out, row stride `ldo`) = act(x (B × in) · Wᵀ + b).
-    fn apply(&self, batch: usize, x: &[f32], out: &mut [f32], ldo: usize, tanh_act: bool) {
+    /// This layer with the bf16 form of all its weights (a layer whose inputs are bounded
+    /// hidden states).
+    fn with_bf16(mut self) -> Self {
+        self.weights = self.weights.with_bf16_from(0);
+        self
+    }
+
+    /// out (B × out, row stride `ldo`) = act(x (B × in) · Wᵀ + b), with `products` where the
+    /// layer has a bf16 form ([`Dense::with_bf16`]).
+    fn apply(
+        &self,
+        products: Products,
+        batch: usize,
+        x: &[f32],
+        out: &mut [f32],
+        ldo: usize,
+        tanh_act: bool,
+    ) {
         let mut epilogue = DenseOut {
             out,
             stride: ldo,
             width: self.output,
             tanh: tanh_act,
         };
+        let k = self.weights.inputs();
         self.weights
-            .rows(batch, x, self.weights.inputs(), Init::Bias, &mut epilogue);
+            .rows_in(products, k, batch, x, k, Init::Bias, &mut epilogue);
     }
 }
 
@@ -503,8 +521,8 @@ impl Network {
         };
         let joint = config.decoder_inputs();
         let decoder = DecoderLstm::new(&load_lstm(&st, file, "decoder", joint, a.decoder_hidden)?);
-        let dense = load_dense(&st, file, "dense", a.decoder_hidden, a.dense)?;
-        let output = load_dense(&st, file, "output", a.dense, 3)?;
+        let dense = load_dense(&st, file, "dense", a.decoder_hidden, a.dense)?.with_bf16();
+        let output = load_dense(&st, file, "output", a.dense, 3)?.with_bf16();
         let blend = if config.cvm_blend {
             Some(CvmGate {
                 weight: tensor(&st, file, "blend.weight", &[1, a.decoder_hidden])?,
@@ -639,7 +657,14 @@ impl Network {
             let orows = obstacles_at[queries];
             grow(&mut ws.obstacle_code, orows * he);
             if orows > 0 {
-                obstacle_layer.apply(orows, obstacles, &mut ws.obstacle_code, he, true);
+                obstacle_layer.apply(
+                    Products::F32,
+                    orows,
+                    obstacles,
+                    &mut ws.obstacle_code,
+                    he,
+                    true,
+                );
             }
             for q in 0..queries {
                 let pooled = &mut joint[q * joint_size + hq..q * joint_size + hq + he];
@@ -671,7 +696,9 @@ impl Network {
         let hd = self.decoder.hidden;
         let gates = 4 * hd;
         grow(&mut ws.projection, queries * gates);
-        self.decoder.input_weights.rows(
+        self.decoder.input_weights.rows_in(
+            products,
+            joint_size,
             queries,
             &joint,
             joint_size,
@@ -710,10 +737,17 @@ impl Network {
                 .recurrent
                 .rows_in(products, used, queries, h, hd, init, &mut epilogue);
             std::mem::swap(h, h_next);
-            self.dense.apply(queries, h, &mut ws.dense, a.dense, true);
+            self.dense
+                .apply(products, queries, h, &mut ws.dense, a.dense, true);
             // Row q's step t lands at (q·T_H + t)·3.
-            self.output
-                .apply(queries, &ws.dense, &mut ws.output[t * 3..], t_h * 3, false);
+            self.output.apply(
+                products,
+                queries,
+                &ws.dense,
+                &mut ws.output[t * 3..],
+                t_h * 3,
+                false,
+            );
             if let Some(gate) = &self.blend {
                 let map = &gate.query_to_target;
                 for q in 0..queries {
