@@ -83,6 +83,33 @@ pub struct Rollout {
     a: Vec<StateJacobian>,
     b: Vec<ControlJacobian>,
     last: LastCost,
+    metric: PairMetric,
+}
+
+/// What every stage's collision terms divide by, worked out once per cost evaluation instead
+/// of once per stage: each robot's 1/s at each stage and each obstacle's 1/s² per axis (the
+/// same divisions, so the same bits).
+#[derive(Clone, Debug, Default)]
+struct PairMetric {
+    /// 1 / [`ProblemData::robot_axis_at`] of robot j at stage k, at `j·N + k − 1`.
+    robot_inverse_axes: Vec<f64>,
+    /// [`inverse_squares`] of each obstacle's combined semi-axes.
+    obstacle_inverse_squares: Vec<Vec3>,
+}
+
+impl PairMetric {
+    /// Recomputes it for `data` (every cost evaluation: the data may change between them).
+    fn update(&mut self, cfg: &MpcConfig, data: &ProblemData) {
+        let n = cfg.settings.horizon;
+        self.robot_inverse_axes.clear();
+        self.robot_inverse_axes.extend(
+            (0..data.robots.len() / n)
+                .flat_map(|j| (1..=n).map(move |k| 1.0 / data.robot_axis_at(cfg, j, k))),
+        );
+        self.obstacle_inverse_squares.clear();
+        self.obstacle_inverse_squares
+            .extend(data.obstacle_axes.iter().map(inverse_squares));
+    }
 }
 
 /// What the last [`cost`] evaluation found at each stage: PANOC evaluates the cost and then the
@@ -119,6 +146,7 @@ impl Rollout {
                 stage_gradient: vec![State::zeros(); horizon],
                 kept: vec![StepKept::default(); horizon],
             },
+            metric: PairMetric::default(),
         }
     }
 
@@ -233,8 +261,13 @@ fn scaled_distance(p: &Vec3, q: &Vec3, inv_s2: &Vec3) -> (f64, Vec3) {
 /// [`scaled_distance`] to a sphere of radius `s`: d = ‖p − q‖ / s and ∂d/∂p = (p − q) / (s² d).
 #[inline]
 fn sphere_distance(p: &Vec3, q: &Vec3, s: f64) -> (f64, Vec3) {
+    sphere_distance_per(p, q, 1.0 / s)
+}
+
+/// [`sphere_distance`] given `per_s` = 1/s.
+#[inline]
+fn sphere_distance_per(p: &Vec3, q: &Vec3, per_s: f64) -> (f64, Vec3) {
     let delta = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
-    let per_s = 1.0 / s;
     let norm = (delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2]).sqrt();
     let d = (norm * per_s).max(1e-9);
     let scale = per_s * per_s / d;
@@ -259,9 +292,11 @@ pub type StageCurvature = SMatrix<f64, 6, 6>;
 
 /// The stage cost of state `x` at stage `k` (1…N), with its gradient added into `grad` and its
 /// Gauss-Newton curvature into `curvature` if given; `vmax` are the velocity bounds (m/s).
+#[allow(clippy::too_many_arguments)]
 fn state_cost(
     cfg: &MpcConfig,
     data: &ProblemData,
+    metric: &PairMetric,
     k: usize,
     x: &State,
     vmax: &Vec3,
@@ -295,12 +330,12 @@ fn state_cost(
         let m = (pairs - first).min(PAIR_CHUNK);
         for (i, pair) in (first..first + m).enumerate() {
             let (d, dd) = if pair < n_robots {
-                let s = data.robot_axis_at(cfg, pair, k);
-                sphere_distance(&p, &data.robots[pair * n + k - 1], s)
+                let per_s = metric.robot_inverse_axes[pair * n + k - 1];
+                sphere_distance_per(&p, &data.robots[pair * n + k - 1], per_s)
             } else {
                 let o = pair - n_robots;
                 let q = &data.obstacles[o * n + k - 1];
-                scaled_distance(&p, q, &inverse_squares(&data.obstacle_axes[o]))
+                scaled_distance(&p, q, &metric.obstacle_inverse_squares[o])
             };
             (chunk.d[i], chunk.dd[i]) = (d, dd);
             chunk.exp_z[i] = potential(pair).lambda * (d - potential(pair).beta);
@@ -431,6 +466,7 @@ fn cost_with<V: Vehicle>(
     let scale = input_scale(model);
     let vmax = model.max_velocity_mps();
     let mut total = 0.0;
+    rollout.metric.update(cfg, data);
     rollout.states[0] = data.x0;
     let last = &mut rollout.last;
     last.states[0] = data.x0;
@@ -445,7 +481,16 @@ fn cost_with<V: Vehicle>(
         // The stage gradient costs little beside the stage cost and spares the gradient that
         // follows at this point a second evaluation of it.
         let mut gx = State::zeros();
-        let c = state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut gx), None);
+        let c = state_cost(
+            cfg,
+            data,
+            &rollout.metric,
+            k + 1,
+            &x,
+            &vmax,
+            Some(&mut gx),
+            None,
+        );
         last.stage_cost[k] = c;
         last.stage_gradient[k] = gx;
         total += c;
@@ -533,6 +578,7 @@ fn cost_and_gradient_with<V: Vehicle>(
             *curvature = 2.0 * cfg.settings.weights.input * s;
         }
     }
+    rollout.metric.update(cfg, data);
     rollout.states[0] = data.x0;
     for k in 0..n {
         let uk = control_at(u, k);
@@ -543,7 +589,7 @@ fn cost_and_gradient_with<V: Vehicle>(
             (rollout.a[k], rollout.b[k]) = model.jacobians_kept(&x, &uk, &rollout.kept[k]);
         }
     }
-    let (states, kept) = (&rollout.states, &rollout.kept);
+    let (states, kept, metric) = (&rollout.states, &rollout.kept, &rollout.metric);
     let back = |k: usize, lambda: &State| {
         model.adjoint_kept(&states[k], &control_at(u, k), &kept[k], lambda)
     };
@@ -554,14 +600,23 @@ fn cost_and_gradient_with<V: Vehicle>(
             Some(b) => {
                 let mut gx = State::zeros();
                 let mut q = StageCurvature::zeros();
-                let c = state_cost(cfg, data, k + 1, &x, &vmax, Some(&mut gx), Some(&mut q));
+                let c = state_cost(
+                    cfg,
+                    data,
+                    metric,
+                    k + 1,
+                    &x,
+                    &vmax,
+                    Some(&mut gx),
+                    Some(&mut q),
+                );
                 *lambda += gx;
                 b.stage_gradient[k] = gx;
                 b.curvature[k].fill(0.0);
                 b.curvature[k].fixed_view_mut::<6, 6>(0, 0).copy_from(&q);
                 c
             }
-            None => state_cost(cfg, data, k + 1, &x, &vmax, Some(lambda), None),
+            None => state_cost(cfg, data, metric, k + 1, &x, &vmax, Some(lambda), None),
         }
     })
 }
