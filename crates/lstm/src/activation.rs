@@ -40,6 +40,33 @@ pub type PortableArith = Separate;
 /// polynomial (relative error < 3e-7 in f32), 2^n by building the exponent bits.
 #[inline(always)]
 pub fn exp_in_range<A: Arith>(x: f32) -> f32 {
+    // Degree-5 near-minimax polynomial (Chebyshev fit on |r| ≤ ln 2 / 2, relative error ≈ 1e-7),
+    // by Horner's rule: 5 multiply-adds.
+    exp_reduced::<A>(x, |r| {
+        let p = A::madd(r, 0.008_375_13, 0.041_917_53);
+        let p = A::madd(r, p, 0.166_664_15);
+        let p = A::madd(r, p, 0.499_988_69);
+        let p = A::madd(r, p, 1.0);
+        A::madd(r, p, 1.000_000_1)
+    })
+}
+
+/// [`exp_in_range`] with a degree-3 polynomial: relative error ≤ 1.1e-4 (e^0 = 1 exactly) in
+/// two multiply-adds fewer, for the epilogues of bf16 products, whose sums carry bf16's
+/// rounding of 2⁻⁹ in each term.
+#[inline(always)]
+pub fn exp_in_range_coarse<A: Arith>(x: f32) -> f32 {
+    // Minimax for the relative error on |r| ≤ ln 2 / 2 with p(0) = 1 (Lawson's algorithm).
+    exp_reduced::<A>(x, |r| {
+        let p = A::madd(r, 0.165_179_76, 0.504_130_4);
+        let p = A::madd(r, p, 1.000_195_8);
+        A::madd(r, p, 1.0)
+    })
+}
+
+/// e^x for |x| ≤ 87 from `poly(r)` ≈ e^r on |r| ≤ ln 2 / 2.
+#[inline(always)]
+fn exp_reduced<A: Arith>(x: f32, poly: impl Fn(f32) -> f32) -> f32 {
     // Round to nearest by adding 1.5·2²³: n then sits in the low mantissa bits of `shifted`, so
     // neither `roundf` nor a float-to-int conversion is needed.
     const SHIFT: f32 = 12_582_912.0;
@@ -47,13 +74,7 @@ pub fn exp_in_range<A: Arith>(x: f32) -> f32 {
     let n = shifted - SHIFT;
     // ln 2 split in two for an exact reduction.
     let r = A::madd(n, -1.428_606_8e-6, A::madd(n, -0.693_145_75, x));
-    // Degree-5 near-minimax polynomial (Chebyshev fit on |r| ≤ ln 2 / 2, relative error ≈ 1e-7),
-    // by Horner's rule: 5 multiply-adds.
-    let p = A::madd(r, 0.008_375_13, 0.041_917_53);
-    let p = A::madd(r, p, 0.166_664_15);
-    let p = A::madd(r, p, 0.499_988_69);
-    let p = A::madd(r, p, 1.0);
-    let p = A::madd(r, p, 1.000_000_1);
+    let p = poly(r);
     // 2^n: the biased exponent n + 127 (1 ..= 254 for |x| ≤ 87) in the exponent field.
     let bits = shifted
         .to_bits()
@@ -109,6 +130,23 @@ mod tests {
             x += 0.001;
         }
         worst
+    }
+
+    #[test]
+    fn the_coarse_exp_is_within_its_bound() {
+        let mut x = -20.0f32;
+        while x < 20.0 {
+            for worst in [
+                exp_in_range_coarse::<Separate>(x),
+                exp_in_range_coarse::<Fused>(x),
+            ] {
+                let exact = f64::from(x).exp();
+                let error = ((f64::from(worst) - exact) / exact).abs();
+                assert!(error < 1.1e-4, "e^{x}: relative error {error}");
+            }
+            x += 0.001;
+        }
+        assert_eq!(exp_in_range_coarse::<Fused>(0.0), 1.0);
     }
 
     #[test]

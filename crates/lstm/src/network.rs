@@ -11,7 +11,7 @@ use std::path::Path;
 
 use safetensors::{Dtype, SafeTensors};
 
-use crate::activation::{bound, exp_in_range, tanh, Arith};
+use crate::activation::{bound, exp_in_range, exp_in_range_coarse, tanh, Arith};
 use crate::config::{ModelConfig, ModelKind, Products};
 use crate::kernel::{Epilogue, Init, PackedAffine, StoreTiles, TILE};
 use crate::ModelError;
@@ -130,16 +130,17 @@ const CELL_ARG: f32 = 20.0;
 /// share denominators, so two divisions per unit do the work of five:
 /// c' = (c·(1+e_i)(1+e_g) + (1−e_g)(1+e_f)) / ((1+e_f)(1+e_i)(1+e_g)),
 /// h = (1−e_c) / ((1+e_o)(1+e_c)) with e_c = e^{−2c'}.
+/// `COARSE` takes the exponentials from [`exp_in_range_coarse`] (after bf16 products).
 #[inline(always)]
-fn cell_update<A: Arith>(tile: &[f32; TILE], c: &mut [f32], h: &mut [f32]) {
+fn cell_update<A: Arith, const COARSE: bool>(tile: &[f32; TILE], c: &mut [f32], h: &mut [f32]) {
     let gate = |g: usize| -> [f32; UNITS] { std::array::from_fn(|u| tile[g * UNITS + u]) };
-    cell_update_lanes::<A, UNITS>([gate(0), gate(1), gate(2), gate(3)], c, h);
+    cell_update_lanes::<A, UNITS, COARSE>([gate(0), gate(1), gate(2), gate(3)], c, h);
 }
 
 /// [`cell_update`] of 2·[`UNITS`] units from the tiles of two consecutive panels (whose units
 /// are consecutive in `c` and `h`): the same arithmetic per unit, in registers twice as wide.
 #[inline(always)]
-fn cell_update_pair<A: Arith>(
+fn cell_update_pair<A: Arith, const COARSE: bool>(
     first: &[f32; TILE],
     second: &[f32; TILE],
     c: &mut [f32],
@@ -151,14 +152,21 @@ fn cell_update_pair<A: Arith>(
             false => second[g * UNITS + u - UNITS],
         })
     };
-    cell_update_lanes::<A, { 2 * UNITS }>([gate(0), gate(1), gate(2), gate(3)], c, h);
+    cell_update_lanes::<A, { 2 * UNITS }, COARSE>([gate(0), gate(1), gate(2), gate(3)], c, h);
 }
 
 /// The cell update of `U` units from their gate pre-activations `[i, f, g, o]`.
 #[inline(always)]
-fn cell_update_lanes<A: Arith, const U: usize>(gates: [[f32; U]; 4], c: &mut [f32], h: &mut [f32]) {
+fn cell_update_lanes<A: Arith, const U: usize, const COARSE: bool>(
+    gates: [[f32; U]; 4],
+    c: &mut [f32],
+    h: &mut [f32],
+) {
     let (c, h) = (&mut c[..U], &mut h[..U]);
-    let bounded = |x: f32| exp_in_range::<A>(bound(x, -CELL_ARG, CELL_ARG));
+    let bounded = |x: f32| match COARSE {
+        true => exp_in_range_coarse::<A>(bound(x, -CELL_ARG, CELL_ARG)),
+        false => exp_in_range::<A>(bound(x, -CELL_ARG, CELL_ARG)),
+    };
     let [gi, gf, gg, go] = gates;
     for u in 0..U {
         let ei = bounded(-gi[u]);
@@ -174,9 +182,9 @@ fn cell_update_lanes<A: Arith, const U: usize>(gates: [[f32; U]; 4], c: &mut [f3
     }
 }
 
-/// The epilogue of an LSTM step: the cell update of row r's units, c (stride H) in place, h to
+/// Where an LSTM step's cell update writes: row r's units' c (stride H) in place, h to
 /// `h[r·h_stride + h_offset ..]`.
-struct CellOut<'a> {
+struct CellTarget<'a> {
     c: &'a mut [f32],
     hidden: usize,
     h: &'a mut [f32],
@@ -184,11 +192,27 @@ struct CellOut<'a> {
     h_offset: usize,
 }
 
-impl Epilogue for CellOut<'_> {
+impl CellTarget<'_> {
+    /// Row `row`'s cell and hidden states from the first unit of panel `panel` on.
+    #[inline(always)]
+    fn units_from(&mut self, row: usize, panel: usize) -> (&mut [f32], &mut [f32]) {
+        let unit = panel * UNITS;
+        (
+            &mut self.c[row * self.hidden + unit..],
+            &mut self.h[row * self.h_stride + self.h_offset + unit..],
+        )
+    }
+}
+
+/// The epilogue of an LSTM step: the cell update into its [`CellTarget`], with the coarse
+/// exponentials ([`exp_in_range_coarse`]) where `COARSE` (after bf16 products).
+struct CellOut<'a, const COARSE: bool>(CellTarget<'a>);
+
+impl<const COARSE: bool> Epilogue for CellOut<'_, COARSE> {
     #[inline(always)]
     fn tile<A: Arith>(&mut self, row: usize, panel: usize, tile: &[f32; TILE]) {
-        let (c, h) = self.units_from(row, panel);
-        cell_update::<A>(tile, c, h);
+        let (c, h) = self.0.units_from(row, panel);
+        cell_update::<A, COARSE>(tile, c, h);
     }
 
     #[inline(always)]
@@ -199,20 +223,44 @@ impl Epilogue for CellOut<'_> {
         first: &[f32; TILE],
         second: &[f32; TILE],
     ) {
-        let (c, h) = self.units_from(row, panel);
-        cell_update_pair::<A>(first, second, c, h);
+        let (c, h) = self.0.units_from(row, panel);
+        cell_update_pair::<A, COARSE>(first, second, c, h);
     }
 }
 
-impl CellOut<'_> {
-    /// Row `row`'s cell and hidden states from the first unit of panel `panel` on.
-    #[inline(always)]
-    fn units_from(&mut self, row: usize, panel: usize) -> (&mut [f32], &mut [f32]) {
-        let unit = panel * UNITS;
-        (
-            &mut self.c[row * self.hidden + unit..],
-            &mut self.h[row * self.h_stride + self.h_offset + unit..],
-        )
+/// One LSTM step: the product of `weights` with `rows` rows of `a` (their first `used`
+/// inputs) from `init`, through the cell update into `cell`; the coarse exponentials after
+/// bf16 products.
+#[allow(clippy::too_many_arguments)]
+fn lstm_step(
+    weights: &PackedAffine,
+    products: Products,
+    used: usize,
+    rows: usize,
+    a: &[f32],
+    lda: usize,
+    init: Init<'_>,
+    cell: CellTarget<'_>,
+) {
+    match products {
+        Products::Bf16 => weights.rows_in(
+            products,
+            used,
+            rows,
+            a,
+            lda,
+            init,
+            &mut CellOut::<true>(cell),
+        ),
+        Products::F32 => weights.rows_in(
+            products,
+            used,
+            rows,
+            a,
+            lda,
+            init,
+            &mut CellOut::<false>(cell),
+        ),
     }
 }
 
@@ -305,8 +353,8 @@ impl EncoderLstm {
                 cur[b * width..b * width + own].copy_from_slice(&x[src..src + own]);
                 cur[b * width + own..b * width + input].copy_from_slice(extra);
             }
-            let mut epilogue = if t + 1 == steps {
-                CellOut {
+            let cell = if t + 1 == steps {
+                CellTarget {
                     c,
                     hidden: hd,
                     h: out,
@@ -314,7 +362,7 @@ impl EncoderLstm {
                     h_offset: 0,
                 }
             } else {
-                CellOut {
+                CellTarget {
                     c,
                     hidden: hd,
                     h: next,
@@ -324,8 +372,16 @@ impl EncoderLstm {
             };
             // At t = 0 the previous hidden state is zero: only the input rows of W count.
             let used = if t == 0 { input } else { width };
-            self.weights
-                .rows_in(products, used, batch, cur, width, Init::Bias, &mut epilogue);
+            lstm_step(
+                &self.weights,
+                products,
+                used,
+                batch,
+                cur,
+                width,
+                Init::Bias,
+                cell,
+            );
             std::mem::swap(cur, next);
         }
     }
@@ -724,7 +780,7 @@ impl Network {
             stride: gates,
         };
         for t in 0..t_h {
-            let mut epilogue = CellOut {
+            let cell = CellTarget {
                 c,
                 hidden: hd,
                 h: h_next,
@@ -733,9 +789,16 @@ impl Network {
             };
             // The first step's hidden state is zero: the gates are the input product alone.
             let used = if t == 0 { 0 } else { hd };
-            self.decoder
-                .recurrent
-                .rows_in(products, used, queries, h, hd, init, &mut epilogue);
+            lstm_step(
+                &self.decoder.recurrent,
+                products,
+                used,
+                queries,
+                h,
+                hd,
+                init,
+                cell,
+            );
             std::mem::swap(h, h_next);
             self.dense
                 .apply(products, queries, h, &mut ws.dense, a.dense, true);
@@ -778,9 +841,15 @@ mod tests {
     use super::{cell_update, cell_update_pair, TILE, UNITS};
     use crate::activation::{Fused, Separate};
 
-    /// The shared-denominator cell update against the textbook one, including saturated gates.
+    /// The shared-denominator cell update against the textbook one, including saturated gates
+    /// (the coarse exponentials' within their bound).
     #[test]
     fn cell_update_matches_the_plain_formula() {
+        cell_update_matches_within::<false>(2e-6);
+        cell_update_matches_within::<true>(2e-4);
+    }
+
+    fn cell_update_matches_within<const COARSE: bool>(tolerance: f32) {
         let mut s = 3u32;
         let mut rnd = |scale: f32| {
             s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
@@ -792,9 +861,9 @@ mod tests {
                 let tile: [f32; TILE] = std::array::from_fn(|_| rnd(scale));
                 let c0: Vec<f32> = (0..UNITS).map(|_| rnd(3.0)).collect();
                 let (mut c, mut h) = (c0.clone(), vec![0.0; UNITS]);
-                cell_update::<Separate>(&tile, &mut c, &mut h);
+                cell_update::<Separate, COARSE>(&tile, &mut c, &mut h);
                 let (mut c_fused, mut h_fused) = (c0.clone(), vec![0.0; UNITS]);
-                cell_update::<Fused>(&tile, &mut c_fused, &mut h_fused);
+                cell_update::<Fused, COARSE>(&tile, &mut c_fused, &mut h_fused);
                 for u in 0..UNITS {
                     assert!((c[u] - c_fused[u]).abs() < 1e-6 * (1.0 + c[u].abs()));
                     assert!((h[u] - h_fused[u]).abs() < 1e-6);
@@ -802,11 +871,11 @@ mod tests {
                         + exact(tile[u]) * tile[2 * UNITS + u].tanh();
                     let hn = exact(tile[3 * UNITS + u]) * cn.tanh();
                     assert!(
-                        (c[u] - cn).abs() < 2e-6 * (1.0 + cn.abs()),
+                        (c[u] - cn).abs() < tolerance * (1.0 + cn.abs()),
                         "c {} vs {cn}",
                         c[u]
                     );
-                    assert!((h[u] - hn).abs() < 2e-6, "h {} vs {hn}", h[u]);
+                    assert!((h[u] - hn).abs() < tolerance, "h {} vs {hn}", h[u]);
                 }
             }
         }
@@ -815,6 +884,11 @@ mod tests {
     /// Two panels' cell updates at once give the bits of one panel after the other.
     #[test]
     fn the_paired_cell_update_gives_the_single_ones_bits() {
+        paired_cell_update_gives_the_single_ones_bits::<false>();
+        paired_cell_update_gives_the_single_ones_bits::<true>();
+    }
+
+    fn paired_cell_update_gives_the_single_ones_bits<const COARSE: bool>() {
         let mut s = 9u32;
         let mut rnd = |scale: f32| {
             s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
@@ -825,10 +899,10 @@ mod tests {
             let second: [f32; TILE] = std::array::from_fn(|_| rnd(scale));
             let c0: Vec<f32> = (0..2 * UNITS).map(|_| rnd(3.0)).collect();
             let (mut c_pair, mut h_pair) = (c0.clone(), vec![0.0; 2 * UNITS]);
-            cell_update_pair::<Fused>(&first, &second, &mut c_pair, &mut h_pair);
+            cell_update_pair::<Fused, COARSE>(&first, &second, &mut c_pair, &mut h_pair);
             let (mut c, mut h) = (c0.clone(), vec![0.0; 2 * UNITS]);
-            cell_update::<Fused>(&first, &mut c, &mut h);
-            cell_update::<Fused>(&second, &mut c[UNITS..], &mut h[UNITS..]);
+            cell_update::<Fused, COARSE>(&first, &mut c, &mut h);
+            cell_update::<Fused, COARSE>(&second, &mut c[UNITS..], &mut h[UNITS..]);
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!((bits(&c_pair), bits(&h_pair)), (bits(&c), bits(&h)));
         }
