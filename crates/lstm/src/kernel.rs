@@ -122,27 +122,33 @@ impl<'a> Panels<'a> {
 /// signed zero as `vdpbf16ps` reads them.
 #[inline(always)]
 fn to_bf16(x: f32) -> u16 {
+    (rounded_bits(x) >> 16) as u16
+}
+
+/// The bits of `x` rounded to bf16 as [`to_bf16`] rounds, in the high half (the low half zero):
+/// branch-free, so that a loop of them vectorises.
+#[inline(always)]
+fn rounded_bits(x: f32) -> u32 {
     let bits = x.to_bits();
-    if bits & 0x7f80_0000 == 0 {
-        return ((bits >> 16) & 0x8000) as u16;
+    // Wraps only for NaNs (above 0xff80_0000), which take the quiet value instead.
+    let nearest = bits.wrapping_add(0x7fff + ((bits >> 16) & 1)) & 0xffff_0000;
+    let tiny = bits & 0x7f80_0000 == 0;
+    let nan = bits & 0x7fff_ffff > 0x7f80_0000;
+    let quiet = (bits | 0x0040_0000) & 0xffff_0000;
+    let sign = bits & 0x8000_0000;
+    if nan {
+        quiet
+    } else if tiny {
+        sign
+    } else {
+        nearest
     }
-    if x.is_nan() {
-        return ((bits >> 16) | 0x40) as u16;
-    }
-    ((bits + 0x7fff + ((bits >> 16) & 1)) >> 16) as u16
 }
 
-/// A bf16 as the f32 it stands for.
+/// `x` rounded to bf16, as the f32 it stands for.
 #[inline(always)]
-fn widen(b: u16) -> f32 {
-    f32::from_bits(u32::from(b) << 16)
-}
-
-/// Entries `at` and `at + 1` of `x` in bf16 (zero past its end).
-#[inline(always)]
-fn bf16_pair(x: &[f32], at: usize) -> (u16, u16) {
-    let get = |i: usize| x.get(i).map_or(0, |v| to_bf16(*v));
-    (get(at), get(at + 1))
+fn round_to_bf16(x: f32) -> f32 {
+    f32::from_bits(rounded_bits(x))
 }
 
 /// Where the accumulators of each row start.
@@ -213,7 +219,7 @@ impl PackedAffine {
             emulated.extend_from_slice(&self.weights[p * k * TILE..(p * k + from) * TILE]);
             for m in 0..pairs {
                 for row in [from + 2 * m + 1, from + 2 * m] {
-                    emulated.extend((0..TILE).map(|j| widen(to_bf16(at(p, row, j)))));
+                    emulated.extend((0..TILE).map(|j| round_to_bf16(at(p, row, j))));
                 }
             }
         }
@@ -377,13 +383,23 @@ impl PackedAffine {
             }
             // The same rounded values through the f32 kernels, each pair in `vdpbf16ps`'s
             // order (its high half first).
+            let width = emulated.k;
             floats.clear();
-            for r in 0..rows {
+            floats.resize(rows * width, 0.0);
+            for (r, out) in floats.chunks_exact_mut(width).enumerate() {
                 let x = rows_of(r);
-                floats.extend_from_slice(&x[..bf16.from]);
-                for m in 0..bf16.pairs {
-                    let (lo, hi) = bf16_pair(x, bf16.from + 2 * m);
-                    floats.extend([widen(hi), widen(lo)]);
+                let (f32_part, pairs) = out.split_at_mut(bf16.from);
+                f32_part.copy_from_slice(&x[..bf16.from]);
+                let tail = &x[bf16.from..];
+                for (out, x) in pairs.chunks_exact_mut(2).zip(tail.chunks_exact(2)) {
+                    out[0] = round_to_bf16(x[1]);
+                    out[1] = round_to_bf16(x[0]);
+                }
+                if tail.len() % 2 == 1 {
+                    // The padded pair (last, 0): its zero high half first.
+                    let n = pairs.len();
+                    pairs[n - 2] = 0.0;
+                    pairs[n - 1] = round_to_bf16(tail[tail.len() - 1]);
                 }
             }
             // SAFETY: `floats` holds rows × the emulated k; the caller bounds `init`.
@@ -1076,6 +1092,11 @@ mod tests {
         }
     }
 
+    /// A bf16 as the f32 it stands for.
+    fn widen(b: u16) -> f32 {
+        f32::from_bits(u32::from(b) << 16)
+    }
+
     #[test]
     fn bf16_rounding_is_to_nearest_even_and_flushes_tiny_values() {
         assert_eq!(to_bf16(1.0), 0x3f80);
@@ -1088,6 +1109,8 @@ mod tests {
         assert_eq!(to_bf16(-1e-39), 0x8000);
         assert_eq!(to_bf16(f32::MAX), 0x7f80, "rounds up to infinity");
         assert!(widen(to_bf16(f32::NAN)).is_nan());
+        assert_eq!(to_bf16(f32::INFINITY), 0x7f80);
+        assert_eq!(to_bf16(-f32::MAX), 0xff80, "rounds down to minus infinity");
         assert_eq!(widen(to_bf16(0.333_333_34)), 0.333_984_38);
     }
 
