@@ -1,7 +1,8 @@
 //! The core's f32 multiply-add peak, for the forward pass's fraction of it:
 //! `cargo run --release -p swarmcast-lstm --example fma_peak` times independent chains of
 //! fused multiply-adds on registers (12 in ymm, 24 in zmm; no memory traffic), 8 lanes wide
-//! (AVX2) and 16 wide (AVX-512F), and prints multiply-adds per second.
+//! (AVX2) and 16 wide (AVX-512F), and of `vdpbf16ps` (AVX-512 BF16: two bf16 multiply-adds per
+//! f32 lane), and prints multiply-adds per second.
 
 #[cfg(target_arch = "x86_64")]
 mod probe {
@@ -47,6 +48,26 @@ mod probe {
         )
     }
 
+    #[target_feature(enable = "avx512f,avx512bf16")]
+    unsafe fn bf16_chains(rounds: usize) -> f32 {
+        let mut acc = [_mm512_set1_ps(1.0); AVX512_CHAINS];
+        // Pairs of bf16 ones and of 1e-7 (0x33d6).
+        let (a, b) = std::hint::black_box((
+            _mm512_set1_epi32(0x3f80_3f80),
+            _mm512_set1_epi32(0x33d6_33d6),
+        ));
+        let (a, b): (__m512bh, __m512bh) = (std::mem::transmute(a), std::mem::transmute(b));
+        for _ in 0..rounds {
+            for v in acc.iter_mut() {
+                *v = _mm512_dpbf16_ps(*v, a, b);
+            }
+        }
+        _mm512_reduce_add_ps(
+            acc.iter()
+                .fold(_mm512_setzero_ps(), |s, v| _mm512_add_ps(s, *v)),
+        )
+    }
+
     fn report(name: &str, lanes: usize, chains: usize, run: impl Fn(usize) -> f32) {
         let _ = run(ROUNDS / 20); // warm-up (clock ramp)
         let best = (0..5)
@@ -72,6 +93,15 @@ mod probe {
             report("AVX-512F, 16 lanes", 16, AVX512_CHAINS, |r| unsafe {
                 avx512_chains(r)
             });
+        }
+        if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512bf16") {
+            // SAFETY: the features were just checked.
+            report(
+                "AVX-512 BF16 (vdpbf16ps), 16 lanes × 2",
+                32,
+                AVX512_CHAINS,
+                |r| unsafe { bf16_chains(r) },
+            );
         }
     }
 }
