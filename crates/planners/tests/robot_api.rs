@@ -254,3 +254,46 @@ fn a_neighbour_of_another_radius_is_kept_at_the_sum_of_the_radii() {
         .unwrap_err();
     assert!(err.to_string().contains("robots[id 7].radius_m"), "{err}");
 }
+
+/// The commands of an rnn robot built from `[planner]` TOML flown 40 steps past robots 3, 5
+/// and 8 (as floats, to compare bit for bit).
+fn fly_config(planner: &str) -> Vec<[f64; 3]> {
+    let config: swarmcast_planners::RobotConfig = toml::from_str(planner).unwrap();
+    let mut robot = RobotController::from_config(0, &config).unwrap();
+    let vehicle = VehicleModel::default();
+    let mut state = State::from([-3.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    (0..40)
+        .map(|k| {
+            let robots: Vec<TrackedRobot> =
+                visible(k).into_iter().map(|id| neighbour(id, k)).collect();
+            let t = k as f64 * 0.05;
+            let observation =
+                RobotObservation::new(t, EgoState::from_state(&state), [3.0, 0.0, 1.2])
+                    .with_robots(robots);
+            let u = robot.step(observation).unwrap().command.control;
+            state = vehicle.step(&state, &u);
+            [u[0], u[1], u[2]]
+        })
+        .collect()
+}
+
+#[test]
+fn an_rnn_robot_config_chooses_its_predictors_products() {
+    let shipped = fly_config("[planner]\nkind = \"rnn\"\n");
+    // The shipped model's own products are bf16; f32 ones move the predictions, and so the
+    // commands, by their rounding.
+    assert_eq!(
+        fly_config("[planner]\nkind = \"rnn\"\nproducts = \"bf16\"\n"),
+        shipped
+    );
+    assert_ne!(
+        fly_config("[planner]\nkind = \"rnn\"\nproducts = \"f32\"\n"),
+        shipped
+    );
+    let refused = toml::from_str::<swarmcast_planners::RobotConfig>(
+        "[planner]\nkind = \"cvm\"\nproducts = \"f32\"\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(refused.contains("`products`"), "{refused}");
+}
