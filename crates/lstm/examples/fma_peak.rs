@@ -56,7 +56,8 @@ mod probe {
             _mm512_set1_epi32(0x3f80_3f80),
             _mm512_set1_epi32(0x33d6_33d6),
         ));
-        let (a, b): (__m512bh, __m512bh) = (std::mem::transmute(a), std::mem::transmute(b));
+        let a = std::mem::transmute::<__m512i, __m512bh>(a);
+        let b = std::mem::transmute::<__m512i, __m512bh>(b);
         for _ in 0..rounds {
             for v in acc.iter_mut() {
                 *v = _mm512_dpbf16_ps(*v, a, b);
