@@ -86,26 +86,17 @@ pub struct Rollout {
     metric: PairMetric,
 }
 
-/// What every stage's collision terms divide by, worked out once per cost evaluation instead
-/// of once per stage: each robot's 1/s at each stage and each obstacle's 1/s² per axis (the
-/// same divisions, so the same bits).
+/// What every stage's obstacle terms divide by, worked out once per cost evaluation instead of
+/// once per stage: each obstacle's 1/s² per axis (the same divisions, so the same bits).
 #[derive(Clone, Debug, Default)]
 struct PairMetric {
-    /// 1 / [`ProblemData::robot_axis_at`] of robot j at stage k, at `j·N + k − 1`.
-    robot_inverse_axes: Vec<f64>,
     /// [`inverse_squares`] of each obstacle's combined semi-axes.
     obstacle_inverse_squares: Vec<Vec3>,
 }
 
 impl PairMetric {
     /// Recomputes it for `data` (every cost evaluation: the data may change between them).
-    fn update(&mut self, cfg: &MpcConfig, data: &ProblemData) {
-        let n = cfg.settings.horizon;
-        self.robot_inverse_axes.clear();
-        self.robot_inverse_axes.extend(
-            (0..data.robots.len() / n)
-                .flat_map(|j| (1..=n).map(move |k| 1.0 / data.robot_axis_at(cfg, j, k))),
-        );
+    fn update(&mut self, data: &ProblemData) {
         self.obstacle_inverse_squares.clear();
         self.obstacle_inverse_squares
             .extend(data.obstacle_axes.iter().map(inverse_squares));
@@ -261,13 +252,8 @@ fn scaled_distance(p: &Vec3, q: &Vec3, inv_s2: &Vec3) -> (f64, Vec3) {
 /// [`scaled_distance`] to a sphere of radius `s`: d = ‖p − q‖ / s and ∂d/∂p = (p − q) / (s² d).
 #[inline]
 fn sphere_distance(p: &Vec3, q: &Vec3, s: f64) -> (f64, Vec3) {
-    sphere_distance_per(p, q, 1.0 / s)
-}
-
-/// [`sphere_distance`] given `per_s` = 1/s.
-#[inline]
-fn sphere_distance_per(p: &Vec3, q: &Vec3, per_s: f64) -> (f64, Vec3) {
     let delta = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+    let per_s = 1.0 / s;
     let norm = (delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2]).sqrt();
     let d = (norm * per_s).max(1e-9);
     let scale = per_s * per_s / d;
@@ -330,8 +316,8 @@ fn state_cost(
         let m = (pairs - first).min(PAIR_CHUNK);
         for (i, pair) in (first..first + m).enumerate() {
             let (d, dd) = if pair < n_robots {
-                let per_s = metric.robot_inverse_axes[pair * n + k - 1];
-                sphere_distance_per(&p, &data.robots[pair * n + k - 1], per_s)
+                let s = data.robot_axis_at(cfg, pair, k);
+                sphere_distance(&p, &data.robots[pair * n + k - 1], s)
             } else {
                 let o = pair - n_robots;
                 let q = &data.obstacles[o * n + k - 1];
@@ -466,7 +452,7 @@ fn cost_with<V: Vehicle>(
     let scale = input_scale(model);
     let vmax = model.max_velocity_mps();
     let mut total = 0.0;
-    rollout.metric.update(cfg, data);
+    rollout.metric.update(data);
     rollout.states[0] = data.x0;
     let last = &mut rollout.last;
     last.states[0] = data.x0;
@@ -578,7 +564,7 @@ fn cost_and_gradient_with<V: Vehicle>(
             *curvature = 2.0 * cfg.settings.weights.input * s;
         }
     }
-    rollout.metric.update(cfg, data);
+    rollout.metric.update(data);
     rollout.states[0] = data.x0;
     for k in 0..n {
         let uk = control_at(u, k);
