@@ -2,10 +2,11 @@
 //!
 //! The interaction-aware LSTM predictor of the paper without a deep-learning framework, so that
 //! the control loop pays no framework overhead: feature extraction shared with training
-//! ([`features`]), the model config and scaler ([`config`]), safetensors loading and an f32 forward
-//! pass ([`network`]) over weights packed once for its fused products ([`kernel`]), a per-step
-//! blend with constant velocity fitted after training ([`calibration`]), the core's
-//! `Predictor` ([`LstmPredictor`]) and the trained models compiled in ([`ShippedModel`]).
+//! ([`features`]), the model config and scaler ([`config`]), safetensors loading and a forward
+//! pass with f32 or bf16 products ([`network`]) over weights packed once for its fused
+//! products ([`kernel`]), a per-step blend with constant velocity fitted after training
+//! ([`calibration`]), the core's `Predictor` ([`LstmPredictor`]) and the trained models
+//! compiled in ([`ShippedModel`]).
 #![warn(missing_docs)]
 
 pub mod activation;

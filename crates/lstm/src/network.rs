@@ -1,6 +1,6 @@
-//! The network in plain f32: weights loaded from safetensors and packed once for the products of
-//! [`crate::kernel`], and a batched forward pass that fuses each LSTM cell update into its matrix
-//! product. Buffers live in a [`Workspace`] that only grows, so repeated calls of one size
+//! The network: weights loaded from safetensors and packed once for the products of
+//! [`crate::kernel`] (in f32, and in bf16 for the products [`Products::Bf16`] takes there), and
+//! a batched forward pass that fuses each LSTM cell update into its matrix product. Buffers live in a [`Workspace`] that only grows, so repeated calls of one size
 //! allocate nothing.
 //!
 //! Parameter names and layouts are those of candle-nn (PyTorch's): an LSTM `P` has
