@@ -355,6 +355,9 @@ impl PackedAffine {
         }
         INPUTS.with_borrow_mut(|(words, floats)| {
             let rows_of = |r: usize| &a[r * lda..r * lda + self.k];
+            // Only the x86-64 kernel reads input words.
+            #[cfg(not(target_arch = "x86_64"))]
+            let _ = words;
             #[cfg(target_arch = "x86_64")]
             if kernel == Simd::Avx512Bf16 {
                 words.clear();
