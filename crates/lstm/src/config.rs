@@ -28,17 +28,18 @@ pub enum ModelKind {
     QueryOnly,
 }
 
-/// How the forward pass multiplies an LSTM's recurrent weights by its hidden state.
+/// How the forward pass multiplies the weights that take bounded hidden states: the LSTMs'
+/// recurrent weights, the decoder's input product and the dense layers.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Products {
     /// In f32, as trained.
     #[default]
     F32,
-    /// Weights and hidden states rounded to bf16 (8 significant bits), sums in f32: twice the
-    /// multiply-adds per instruction where the CPU has AVX-512 BF16, the same bits on every x86-64
-    /// CPU with AVX2 (`crate::kernel`). The inputs of each step, the decoder's input product and
-    /// the dense layers stay in f32.
+    /// Weights and hidden states rounded to bf16 (8 significant bits), sums in f32, and the cell
+    /// updates after them with a coarser exponential: twice the multiply-adds per instruction
+    /// where the CPU has AVX-512 BF16, the same bits on every x86-64 CPU with AVX2
+    /// (`crate::kernel`). Each encoder step's own inputs and the walkers' encoder stay in f32.
     Bf16,
 }
 
@@ -207,8 +208,8 @@ pub struct ModelConfig {
     /// training ([`crate::calibration`]); none: the network's velocities as they are.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step_calibration: Option<StepCalibration>,
-    /// How the forward pass multiplies the LSTMs' recurrent weights (`f32` where the file does
-    /// not say); a predictor may override it ([`crate::LstmPredictor::with_products`]).
+    /// How the forward pass multiplies ([`Products`]; `f32` where the file does not say); a
+    /// predictor may override it ([`crate::LstmPredictor::with_products`]).
     #[serde(default, skip_serializing_if = "Products::is_f32")]
     pub products: Products,
     /// Free-form training record (data set hash, command, metrics, wall time).

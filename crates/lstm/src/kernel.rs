@@ -281,10 +281,8 @@ impl PackedAffine {
         if rows == 0 {
             return;
         }
-        // These bounds make every raw read of the kernels below in range.
-        assert!(used <= self.k && lda >= used && a.len() >= (rows - 1) * lda + used);
-        self.check_init(rows, init);
-        // SAFETY: the asserts above bound every access.
+        self.check_bounds(used, rows, a, lda, init);
+        // SAFETY: `check_bounds` bounds every access.
         unsafe {
             rows_f32(
                 simd(),
@@ -322,9 +320,8 @@ impl PackedAffine {
             used == self.k,
             "bf16 products take all inner rows or only the f32 ones"
         );
-        assert!(lda >= self.k && a.len() >= (rows - 1) * lda + self.k);
-        self.check_init(rows, init);
-        // SAFETY: `simd()` is this CPU's kernel; the bounds were checked above.
+        self.check_bounds(used, rows, a, lda, init);
+        // SAFETY: `simd()` is this CPU's kernel; `check_bounds` bounds every access.
         unsafe { self.rows_bf16(simd(), bf16, rows, a, lda, init, epilogue) };
     }
 
@@ -406,16 +403,14 @@ impl PackedAffine {
                 }
             }
             // SAFETY: `floats` holds rows × the emulated k; the caller bounds `init`.
-            unsafe {
-                rows_f32(
-                    kernel, emulated, emulated.k, rows, floats, emulated.k, init, epilogue,
-                )
-            }
+            unsafe { rows_f32(kernel, emulated, width, rows, floats, width, init, epilogue) }
         });
     }
 
-    /// The bounds of `init`'s rows, which the kernels read unchecked.
-    fn check_init(&self, rows: usize, init: Init<'_>) {
+    /// The bounds of `rows` (≥ 1) rows of `a` whose first `used` inputs are read and of
+    /// `init`'s rows, which the kernels read unchecked.
+    fn check_bounds(&self, used: usize, rows: usize, a: &[f32], lda: usize, init: Init<'_>) {
+        assert!(used <= self.k && lda >= used && a.len() >= (rows - 1) * lda + used);
         if let Init::Rows { values, stride } = init {
             assert!(
                 stride >= self.columns() && values.len() >= (rows - 1) * stride + self.columns()

@@ -430,7 +430,7 @@ impl Dense {
     }
 
     /// out (B × out, row stride `ldo`) = act(x (B × in) · Wᵀ + b), with `products` where the
-    /// layer has a bf16 form ([`Dense::with_bf16`]).
+    /// layer has a bf16 form ([`Dense::with_bf16`]) and in f32 where it has none.
     fn apply(
         &self,
         products: Products,
@@ -713,14 +713,8 @@ impl Network {
             let orows = obstacles_at[queries];
             grow(&mut ws.obstacle_code, orows * he);
             if orows > 0 {
-                obstacle_layer.apply(
-                    Products::F32,
-                    orows,
-                    obstacles,
-                    &mut ws.obstacle_code,
-                    he,
-                    true,
-                );
+                // No bf16 form (its inputs are positions, not hidden states): f32 products.
+                obstacle_layer.apply(products, orows, obstacles, &mut ws.obstacle_code, he, true);
             }
             for q in 0..queries {
                 let pooled = &mut joint[q * joint_size + hq..q * joint_size + hq + he];

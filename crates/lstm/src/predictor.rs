@@ -115,8 +115,8 @@ impl LstmPredictor {
         &self.neighbourhood
     }
 
-    /// The same predictor multiplying the recurrent weights by `products` instead of the
-    /// model's own ([`crate::ModelConfig::products`]).
+    /// The same predictor with the products `products` instead of the model's own
+    /// ([`crate::ModelConfig::products`]).
     pub fn with_products(mut self, products: Products) -> Self {
         self.workspace.products = Some(products);
         self

@@ -83,18 +83,18 @@ pub struct Rollout {
     a: Vec<StateJacobian>,
     b: Vec<ControlJacobian>,
     last: LastCost,
-    metric: PairMetric,
+    metric: ObstacleMetric,
 }
 
 /// What every stage's obstacle terms divide by, worked out once per cost evaluation instead of
 /// once per stage: each obstacle's 1/s² per axis (the same divisions, so the same bits).
 #[derive(Clone, Debug, Default)]
-struct PairMetric {
+struct ObstacleMetric {
     /// [`inverse_squares`] of each obstacle's combined semi-axes.
     obstacle_inverse_squares: Vec<Vec3>,
 }
 
-impl PairMetric {
+impl ObstacleMetric {
     /// Recomputes it for `data` (every cost evaluation: the data may change between them).
     fn update(&mut self, data: &ProblemData) {
         self.obstacle_inverse_squares.clear();
@@ -137,7 +137,7 @@ impl Rollout {
                 stage_gradient: vec![State::zeros(); horizon],
                 kept: vec![StepKept::default(); horizon],
             },
-            metric: PairMetric::default(),
+            metric: ObstacleMetric::default(),
         }
     }
 
@@ -282,7 +282,7 @@ pub type StageCurvature = SMatrix<f64, 6, 6>;
 fn state_cost(
     cfg: &MpcConfig,
     data: &ProblemData,
-    metric: &PairMetric,
+    metric: &ObstacleMetric,
     k: usize,
     x: &State,
     vmax: &Vec3,

@@ -26,7 +26,7 @@ use crate::PlannerKind;
 /// [planner]
 /// kind = "rnn"                 # rnn | cvm | bvc | go-to-goal
 /// model = "interaction-conditioned"   # rnn only: a shipped model or a folder
-/// products = "bf16"            # rnn only: f32 or bf16 recurrent products (default: the model's)
+/// products = "bf16"            # rnn only: f32 or bf16 products (default: the model's)
 /// [planner.mpc]
 /// horizon = 20
 /// max_solve_time_s = 0.02      # a wall-clock cap for real-time use
@@ -118,8 +118,8 @@ pub struct RnnSettings {
     /// The robots and obstacles it predicts and plans against, and those its learned
     /// predictor encodes around each predicted robot.
     pub neighbourhood: Neighbourhood,
-    /// How its predictor multiplies the model's recurrent weights, `f32` or `bf16`, where not
-    /// as the model's `config.json` says (the shipped models: `bf16`).
+    /// Its predictor's products (`swarmcast_lstm::Products`), `f32` or `bf16`, where not as the
+    /// model's `config.json` says (the shipped models: `bf16`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub products: Option<Products>,
 }

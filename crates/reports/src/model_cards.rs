@@ -138,7 +138,7 @@ fn card_section(page: &mut String, model: ShippedModel, folder: &Path) -> Result
         },
         match config.products {
             Products::Bf16 => {
-                "; the LSTMs' recurrent products in bf16 (`\"products\": \"bf16\"` in `config.json`)"
+                "; products in bf16: the LSTMs' recurrent weights, the decoder's input and the dense layers (`\"products\": \"bf16\"` in `config.json`)"
             }
             Products::F32 => "",
         }
